@@ -1,0 +1,330 @@
+//! What a shooting solution means: the observables of MODEL.md §8, the identities every
+//! correct solution satisfies (force balance, volume, receptor number, constant tension),
+//! the validity conditions of §7 as signed margins, and the profiles along φ.
+
+use super::shooting::{CellNode, Shot, Unknowns};
+use crate::model::binding::binding_force;
+use crate::model::equations::{idx, FreeMembrane, Side};
+use crate::model::membrane::Dilation;
+use crate::model::Params;
+use serde::Serialize;
+use std::f64::consts::PI;
+
+/// Observables and identities of one solution.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Observables {
+    /// F̄_ad, adhesion force in units of p_f0 (2r₀)².
+    #[serde(rename = "F_ad")]
+    pub f_ad: f64,
+    /// F̄_ad P0, adhesion force in units of (K_m/R)(2r₀)².
+    #[serde(rename = "F_ad_km")]
+    pub f_ad_km: f64,
+    /// p̄_f, fluid pressure in units of p_f0.
+    pub p_f: f64,
+    /// p̄_c, contact pressure in units of p_f0.
+    pub p_c: f64,
+    /// p̄_m = σ̄, membrane tension.
+    pub p_m: f64,
+    /// h̄_T, cell height.
+    pub height: f64,
+    /// ū_c, contact radius.
+    pub u_c: f64,
+    /// φ_c, contact front.
+    pub phi_c: f64,
+    /// φ_s, shielding front.
+    pub phi_s: f64,
+    /// ρ̄_B, receptor density on the contact.
+    #[serde(rename = "rho_B")]
+    pub rho_b: f64,
+    /// ρ̄_T, receptor density at the top.
+    #[serde(rename = "rho_T")]
+    pub rho_t: f64,
+    /// λ_B, stretch at the bottom pole.
+    #[serde(rename = "lambda_B")]
+    pub lambda_b: f64,
+    /// λ_T, stretch at the top pole.
+    #[serde(rename = "lambda_T")]
+    pub lambda_t: f64,
+    /// ‖residual‖∞.
+    pub residual: f64,
+    /// |F̄_ad − (γ̄/P0) ∫ f̄_b cos²τ dā| (global vertical equilibrium).
+    pub force_balance_error: f64,
+    /// |V̄/(π/6) − 1|.
+    pub volume_error: f64,
+    /// |N − 1|.
+    pub receptor_error: f64,
+    /// max |σ̄ − σ̄_B| along the membrane (σ̄ is a first integral).
+    pub tension_spread: f64,
+}
+
+/// A violated validity condition of MODEL.md §7.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Violation {
+    /// σ̄ ≤ 0: the membrane would be in compression.
+    TensionNotPositive,
+    /// h̄ ≤ 0 off the contact: the membrane would pass through the substrate.
+    MembraneBelowSubstrate,
+    /// ū ≤ 0 inside (0, π).
+    RadiusNotPositive,
+    /// 1 − ζ̄ J_e ρ̄ ≤ 0: receptors would need more than all of the area.
+    ReceptorDilationSaturated,
+    /// φ_s ≥ φ_c.
+    ShieldingFrontBelowContact,
+    /// φ_c > π.
+    ContactBeyondPole,
+}
+
+impl Violation {
+    /// Snake-case name, as in output files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Violation::TensionNotPositive => "tension_not_positive",
+            Violation::MembraneBelowSubstrate => "membrane_below_substrate",
+            Violation::RadiusNotPositive => "radius_not_positive",
+            Violation::ReceptorDilationSaturated => "receptor_dilation_saturated",
+            Violation::ShieldingFrontBelowContact => "shielding_front_below_contact",
+            Violation::ContactBeyondPole => "contact_beyond_pole",
+        }
+    }
+
+    /// All conditions, in the order of [`Margins::values`].
+    pub const ALL: [Violation; 6] = [
+        Violation::TensionNotPositive,
+        Violation::MembraneBelowSubstrate,
+        Violation::RadiusNotPositive,
+        Violation::ReceptorDilationSaturated,
+        Violation::ShieldingFrontBelowContact,
+        Violation::ContactBeyondPole,
+    ];
+}
+
+/// Signed distances to each validity boundary: positive means valid (δ ≥ 0 for the
+/// contact, where zero is the admissible point contact).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Margins {
+    /// min σ̄.
+    pub tension: f64,
+    /// min h̄ off the contact (over the trajectory nodes).
+    pub height: f64,
+    /// min ū inside (0, π).
+    pub radius: f64,
+    /// min (1 − ζ̄ J_e ρ̄).
+    pub receptor_room: f64,
+    /// φ_c − φ_s.
+    pub shielding_gap: f64,
+    /// δ = π − φ_c.
+    pub contact_angle: f64,
+}
+
+impl Margins {
+    /// The margins in the order of [`Violation::ALL`].
+    pub fn values(&self) -> [f64; 6] {
+        [
+            self.tension,
+            self.height,
+            self.radius,
+            self.receptor_room,
+            self.shielding_gap,
+            self.contact_angle,
+        ]
+    }
+
+    /// The violated conditions.
+    pub fn violations(&self) -> Vec<Violation> {
+        Violation::ALL
+            .into_iter()
+            .zip(self.values())
+            .filter(|(v, m)| match v {
+                Violation::ContactBeyondPole => *m < 0.0,
+                _ => *m <= 0.0,
+            })
+            .map(|(v, _)| v)
+            .collect()
+    }
+}
+
+/// One row of a profile along φ.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ProfileRow {
+    /// φ.
+    pub phi: f64,
+    /// ū.
+    pub u: f64,
+    /// h̄.
+    pub h: f64,
+    /// λ.
+    pub lambda: f64,
+    /// μ.
+    pub mu: f64,
+    /// τ.
+    pub tau: f64,
+    /// ρ̄.
+    pub rho: f64,
+    /// f̄_b.
+    pub f_b: f64,
+    /// J.
+    pub j: f64,
+    /// J_sp.
+    pub j_sp: f64,
+    /// J_e.
+    pub j_e: f64,
+}
+
+impl ProfileRow {
+    /// Column names for CSV output.
+    pub const HEADER: &'static str = "phi,u,h,lambda,mu,tau,rho,f_b,J,J_sp,J_e";
+}
+
+/// Observables of a converged shot (taken with nodes).
+pub fn observables(p: &Params, x: &Unknowns, shot: &Shot) -> Observables {
+    let p0 = p.p0();
+    let contact = x.contact();
+    let u_c = contact.radius(p);
+    let p_c_km = contact.pressure_km(p, x.pressure_km);
+    let f_ad_km = p_c_km * PI * u_c * u_c;
+    let bottom_dilation = Dilation::new(
+        p.zeta,
+        x.stretch_bottom,
+        x.stretch_bottom,
+        x.density_bottom,
+    );
+    let tension = bottom_dilation.tension();
+    let binding_km = shot.top_end[idx::BINDING] + shot.bottom_end[idx::BINDING];
+    let tension_spread = shot.nodes.as_ref().map_or(0.0, |(top, bottom)| {
+        nodes_with_side(top, bottom)
+            .map(|(side, n)| (local(p, x, side, n).1.tension() - tension).abs())
+            .fold(0.0, f64::max)
+    });
+    Observables {
+        f_ad: f_ad_km / p0,
+        f_ad_km,
+        p_f: x.pressure_km / p0,
+        p_c: p_c_km / p0,
+        p_m: tension,
+        height: x.height_top,
+        u_c,
+        phi_c: PI - x.contact_angle,
+        phi_s: x.shielding_front,
+        rho_b: x.density_bottom,
+        rho_t: x.density_top,
+        lambda_b: x.stretch_bottom,
+        lambda_t: x.stretch_top,
+        residual: shot.residual.iter().fold(0.0, |m, r| m.max(r.abs())),
+        force_balance_error: (f_ad_km - binding_km).abs() / p0,
+        volume_error: shot.residual[5].abs(),
+        receptor_error: shot.residual[6].abs(),
+        tension_spread,
+    }
+}
+
+fn nodes_with_side<'a>(
+    top: &'a [CellNode],
+    bottom: &'a [CellNode],
+) -> impl Iterator<Item = (Side, &'a CellNode)> {
+    top.iter()
+        .map(|n| (Side::Top, n))
+        .chain(bottom.iter().map(|n| (Side::Bottom, n)))
+}
+
+fn local(p: &Params, x: &Unknowns, side: Side, n: &CellNode) -> (f64, Dilation) {
+    let m = FreeMembrane {
+        params: *p,
+        pressure_km: x.pressure_km,
+        side,
+    };
+    let l = m.local(n.mode, n.t, &n.y);
+    (l.hoop, l.dilation)
+}
+
+/// Validity margins of a shot taken with nodes.
+pub fn margins(p: &Params, x: &Unknowns, shot: &Shot) -> Margins {
+    let mut m = Margins {
+        tension: f64::INFINITY,
+        height: f64::INFINITY,
+        radius: f64::INFINITY,
+        receptor_room: f64::INFINITY,
+        shielding_gap: PI - x.contact_angle - x.shielding_front,
+        contact_angle: x.contact_angle,
+    };
+    if let Some((top, bottom)) = &shot.nodes {
+        for (k, (side, n)) in nodes_with_side(top, bottom).enumerate() {
+            let (_, dil) = local(p, x, side, n);
+            m.tension = m.tension.min(dil.tension());
+            m.receptor_room = m
+                .receptor_room
+                .min(1.0 - p.zeta * dil.elastic * n.y[idx::DENSITY]);
+            let at_pole = n.t == 0.0;
+            let at_contact = side == Side::Bottom && k == top.len();
+            if !at_pole {
+                m.radius = m.radius.min(n.y[idx::RADIUS]);
+            }
+            if !at_contact {
+                m.height = m.height.min(n.y[idx::HEIGHT]);
+            }
+        }
+    }
+    m
+}
+
+/// The profile along φ from the top pole to the bottom pole, contact included.
+pub fn profile(p: &Params, x: &Unknowns, shot: &Shot, contact_samples: usize) -> Vec<ProfileRow> {
+    let mut rows = Vec::new();
+    let Some((top, bottom)) = &shot.nodes else {
+        return rows;
+    };
+    let row = |side: Side, n: &CellNode| {
+        let (hoop, dil) = local(p, x, side, n);
+        let (phi, tau) = match side {
+            Side::Top => (n.t, n.y[idx::ANGLE]),
+            Side::Bottom => (PI - n.t, PI - n.y[idx::ANGLE]),
+        };
+        // Report f̄_b with the true min(), whatever mode the node was integrated in.
+        let f_b = match side {
+            Side::Top => 0.0,
+            Side::Bottom => binding_force(
+                p.kappa,
+                p.h0,
+                n.y[idx::HEIGHT],
+                n.y[idx::DENSITY].min(p.rho_l),
+            ),
+        };
+        ProfileRow {
+            phi,
+            u: n.y[idx::RADIUS],
+            h: n.y[idx::HEIGHT],
+            lambda: n.y[idx::STRETCH],
+            mu: hoop,
+            tau,
+            rho: n.y[idx::DENSITY],
+            f_b,
+            j: dil.total,
+            j_sp: dil.spontaneous,
+            j_e: dil.elastic,
+        }
+    };
+    rows.extend(top.iter().map(|n| row(Side::Top, n)));
+    // Skip the bottom's end node: it duplicates the top's end at φ_s.
+    rows.extend(bottom.iter().rev().skip(1).map(|n| row(Side::Bottom, n)));
+    let c = x.contact();
+    let dil = Dilation::new(p.zeta, c.stretch, c.stretch, c.density);
+    let phi_c = PI - x.contact_angle;
+    for k in 1..=contact_samples {
+        let phi = phi_c + (PI - phi_c) * k as f64 / contact_samples as f64;
+        let half_sin = (0.5 * phi).sin();
+        rows.push(ProfileRow {
+            phi,
+            u: 2.0 * c.stretch / p.r0 * (0.5 * phi).cos().max(0.0),
+            h: 0.0,
+            lambda: c.stretch * half_sin,
+            mu: c.stretch / half_sin,
+            tau: PI,
+            rho: c.density,
+            f_b: c.binding(p),
+            j: dil.total,
+            j_sp: dil.spontaneous,
+            j_e: dil.elastic,
+        });
+    }
+    rows
+}

@@ -1,0 +1,454 @@
+//! Unknowns → residual: the two-segment shooting problem of MODEL.md §6.
+//!
+//! The top segment runs from the top pole to the shielding front φ_s; it is shielded, so
+//! it is the exact spherical cap of [`ShieldedCap`] and needs no integration. The bottom
+//! segment runs from the contact front φ_c up to
+//! φ_s in ψ = π − φ (exposed). The segments meet at φ_s, where the five membrane states
+//! must be continuous; continuity there is equivalent to continuity at π/2, and neither
+//! segment then contains the shielding discontinuity. The ligand/receptor switch of
+//! min() is a located mode change of the bottom segment.
+
+use crate::model::binding::Supply;
+use crate::model::equations::{idx, ContactRegion, FreeMembrane, ShieldedCap, Side, STATE_DIM};
+use crate::model::Params;
+use crate::numerics::ode::{self, Node, OdeError, OdeStats, OdeSystem, Stepping, Tolerances};
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+use std::f64::consts::{FRAC_PI_2, PI};
+
+/// Number of unknowns and residuals.
+pub const UNKNOWNS: usize = 8;
+
+/// The eight unknowns. Internally the contact front is carried as δ = π − φ_c and the
+/// fluid pressure as P0 p̄_f: both stay well conditioned where φ_c → π and P0 → 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Unknowns {
+    /// λ_B, stretch at the bottom pole (contact).
+    pub stretch_bottom: f64,
+    /// ρ̄_B, receptor density on the contact.
+    pub density_bottom: f64,
+    /// h̄_T, height of the top pole.
+    pub height_top: f64,
+    /// λ_T, stretch at the top pole.
+    pub stretch_top: f64,
+    /// ρ̄_T, receptor density at the top pole.
+    pub density_top: f64,
+    /// δ = π − φ_c, the contact front measured from the bottom pole (0: point contact).
+    pub contact_angle: f64,
+    /// P0 p̄_f, fluid pressure in units of K_m/R.
+    pub pressure_km: f64,
+    /// φ_s, the shielding front.
+    pub shielding_front: f64,
+}
+
+impl Unknowns {
+    /// The free inflated sphere: λ ≡ r̄₀/2, ρ̄ ≡ 1, p̄_f = 1, h̄_T = 1, φ_c = π, φ_s = π/2.
+    pub fn free_sphere(p: &Params) -> Self {
+        Unknowns {
+            stretch_bottom: p.r0 / 2.0,
+            density_bottom: 1.0,
+            height_top: 1.0,
+            stretch_top: p.r0 / 2.0,
+            density_top: 1.0,
+            contact_angle: 0.0,
+            pressure_km: p.p0(),
+            shielding_front: FRAC_PI_2,
+        }
+    }
+
+    /// As a vector (order of the fields).
+    pub fn to_vector(&self) -> DVector<f64> {
+        DVector::from_column_slice(&self.to_array())
+    }
+
+    /// As an array (order of the fields).
+    pub fn to_array(&self) -> [f64; UNKNOWNS] {
+        [
+            self.stretch_bottom,
+            self.density_bottom,
+            self.height_top,
+            self.stretch_top,
+            self.density_top,
+            self.contact_angle,
+            self.pressure_km,
+            self.shielding_front,
+        ]
+    }
+
+    /// From a vector or slice (order of the fields).
+    pub fn from_slice(x: &[f64]) -> Self {
+        Unknowns {
+            stretch_bottom: x[0],
+            density_bottom: x[1],
+            height_top: x[2],
+            stretch_top: x[3],
+            density_top: x[4],
+            contact_angle: x[5],
+            pressure_km: x[6],
+            shielding_front: x[7],
+        }
+    }
+
+    /// The contact region these unknowns describe.
+    pub fn contact(&self) -> ContactRegion {
+        ContactRegion {
+            stretch: self.stretch_bottom,
+            density: self.density_bottom,
+            angle: self.contact_angle,
+        }
+    }
+}
+
+/// Integration method of the shooting map.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case", tag = "method", deny_unknown_fields)]
+pub enum Method {
+    /// Classical RK4 with `steps` equal steps in ln ψ on the bottom segment (the top is
+    /// the exact cap).
+    Rk4 {
+        /// Steps per segment.
+        steps: usize,
+    },
+    /// Dormand–Prince 5(4) with relative and absolute tolerance `tol`.
+    Adaptive {
+        /// rtol = atol.
+        tol: f64,
+    },
+}
+
+impl Default for Method {
+    fn default() -> Self {
+        Method::Adaptive { tol: 1e-12 }
+    }
+}
+
+/// Why the shooting map could not be evaluated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ShootError {
+    /// The unknowns leave the domain where the segments are defined.
+    #[error("unknowns out of domain: {0}")]
+    Domain(&'static str),
+    /// An integration failed.
+    #[error("{side:?} segment: {source}")]
+    Integration {
+        /// Which segment.
+        side: Side,
+        /// The integrator's error.
+        source: OdeError,
+    },
+}
+
+/// The bottom segment as an ODE system in s = ln ψ, with the min() switch as its modes.
+///
+/// The bottom pole ψ = 0 is a regular singular point (terms in 1/sin ψ); explicit
+/// Runge–Kutta steps that are not small against ψ lose order there. In s = ln ψ the
+/// system dy/ds = ψ f(ψ, y) is regular, so RK4 keeps order 4 for any contact size and
+/// the boundary layer of width δ at the contact front is resolved by construction.
+struct SegmentSystem(FreeMembrane);
+
+impl OdeSystem<STATE_DIM> for SegmentSystem {
+    type Mode = Supply;
+    fn rhs(&self, mode: Supply, s: f64, y: &[f64; STATE_DIM]) -> [f64; STATE_DIM] {
+        let psi = s.exp();
+        let mut d = self.0.rhs(mode, psi, y);
+        for v in &mut d {
+            *v *= psi;
+        }
+        d
+    }
+    fn switching(&self, mode: Supply, y: &[f64; STATE_DIM]) -> Option<f64> {
+        if self.0.side == Side::Top {
+            return None; // shielded: no binding, the switch is irrelevant
+        }
+        let excess = y[idx::DENSITY] - self.0.params.rho_l;
+        Some(match mode {
+            Supply::LigandLimited => excess,
+            Supply::ReceptorLimited => -excess,
+        })
+    }
+    fn next_mode(&self, mode: Supply) -> Supply {
+        match mode {
+            Supply::LigandLimited => Supply::ReceptorLimited,
+            Supply::ReceptorLimited => Supply::LigandLimited,
+        }
+    }
+}
+
+/// A trajectory node of the cell ODE.
+pub type CellNode = Node<STATE_DIM, Supply>;
+
+/// The result of one shot: residual, end states and optionally the trajectories.
+#[derive(Debug, Clone)]
+pub struct Shot {
+    /// The eight residuals.
+    pub residual: [f64; UNKNOWNS],
+    /// Top segment end state at φ_s.
+    pub top_end: [f64; STATE_DIM],
+    /// Bottom segment end state at φ_s.
+    pub bottom_end: [f64; STATE_DIM],
+    /// Step grid of the bottom segment, for replay.
+    pub grid: Vec<f64>,
+    /// Trajectories (top cap sampled from φ = 0, bottom from ψ = δ), if kept.
+    pub nodes: Option<(Vec<CellNode>, Vec<CellNode>)>,
+    /// Integration work (the top cap is closed-form).
+    pub stats: OdeStats,
+}
+
+/// The shooting map at fixed parameters.
+#[derive(Debug, Clone, Copy)]
+pub struct Shooting {
+    /// The seven groups.
+    pub params: Params,
+    /// Integration method.
+    pub method: Method,
+}
+
+impl Shooting {
+    /// Evaluate the shooting map: the top cap in closed form, the bottom segment
+    /// integrated (or, for a point contact without any binding force, the exact cap too).
+    pub fn shoot(&self, x: &Unknowns, keep_nodes: bool) -> Result<Shot, ShootError> {
+        self.shoot_with(x, Discretisation::Best, keep_nodes)
+    }
+
+    /// [`Shooting::shoot`] with the bottom segment's discretisation chosen.
+    pub fn shoot_with(
+        &self,
+        x: &Unknowns,
+        discretisation: Discretisation<'_>,
+        keep_nodes: bool,
+    ) -> Result<Shot, ShootError> {
+        let p = &self.params;
+        check_domain(x)?;
+        let bottom_sys = SegmentSystem(FreeMembrane {
+            params: *p,
+            pressure_km: x.pressure_km,
+            side: Side::Bottom,
+        });
+        let method = self.method;
+        fn stepping(method: Method, grid: Option<&[f64]>) -> Stepping<'_> {
+            match (grid, method) {
+                (_, Method::Rk4 { steps }) => Stepping::Rk4 { steps },
+                (Some(g), Method::Adaptive { .. }) => Stepping::Replay(g),
+                (None, Method::Adaptive { tol }) => Stepping::Adaptive(Tolerances {
+                    rtol: tol,
+                    atol: tol,
+                }),
+            }
+        }
+
+        let cap = ShieldedCap::new(p, x.height_top, x.stretch_top, x.density_top, x.pressure_km)
+            .ok_or(ShootError::Domain("no shielded cap: tension or pressure not positive"))?;
+        let top_end = cap
+            .state(x.shielding_front)
+            .ok_or(ShootError::Domain("shielding front beyond the end of the cap"))?;
+
+        let no_binding = p.gamma * p.rho_l == 0.0;
+        if x.contact_angle == 0.0 && no_binding && discretisation == Discretisation::Best {
+            return self.two_caps(x, cap, top_end, keep_nodes);
+        }
+        let replay = match discretisation {
+            Discretisation::Replay(grid) => Some(grid),
+            _ => None,
+        };
+        let (psi0, start) = x.contact().start(p, x.pressure_km);
+        if !(PI - x.shielding_front > psi0) {
+            return Err(ShootError::Domain("shielding front at or below the contact front"));
+        }
+        let mut bottom = ode::integrate(
+            &bottom_sys,
+            Supply::at(x.density_bottom, p.rho_l),
+            psi0.ln(),
+            start,
+            (PI - x.shielding_front).ln(),
+            stepping(method, replay),
+            keep_nodes,
+        )
+        .map_err(|source| ShootError::Integration {
+            side: Side::Bottom,
+            source,
+        })?;
+        // Hand out nodes in ψ, pinned exactly at both ends.
+        if let Some(nodes) = &mut bottom.nodes {
+            for n in nodes.iter_mut() {
+                n.t = n.t.exp();
+            }
+            if let Some(first) = nodes.first_mut() {
+                first.t = psi0;
+            }
+            if let Some(last) = nodes.last_mut() {
+                last.t = PI - x.shielding_front;
+            }
+        }
+
+        let residual = matching_residual(&top_end, &bottom.end);
+        let nodes = bottom.nodes.map(|b| (cap_nodes(&cap, x.shielding_front, false), b));
+        Ok(Shot {
+            residual,
+            top_end,
+            bottom_end: bottom.end,
+            grid: bottom.grid,
+            nodes,
+            stats: bottom.stats,
+        })
+    }
+
+    /// Point contact without binding: the bottom obeys the shielded equations too, so it
+    /// is a cap from the bottom pole (mirrored in height).
+    fn two_caps(
+        &self,
+        x: &Unknowns,
+        top: ShieldedCap,
+        top_end: [f64; STATE_DIM],
+        keep_nodes: bool,
+    ) -> Result<Shot, ShootError> {
+        let bottom = ShieldedCap::new(
+            &self.params,
+            0.0,
+            x.stretch_bottom,
+            x.density_bottom,
+            x.pressure_km,
+        )
+        .ok_or(ShootError::Domain("no bottom cap: tension or pressure not positive"))?;
+        let psi_end = PI - x.shielding_front;
+        let mut bottom_end = bottom
+            .state(psi_end)
+            .ok_or(ShootError::Domain("shielding front beyond the end of the bottom cap"))?;
+        bottom_end[idx::HEIGHT] = -bottom_end[idx::HEIGHT];
+        let nodes = keep_nodes.then(|| {
+            (
+                cap_nodes(&top, x.shielding_front, false),
+                cap_nodes(&bottom, psi_end, true),
+            )
+        });
+        Ok(Shot {
+            residual: matching_residual(&top_end, &bottom_end),
+            top_end,
+            bottom_end,
+            grid: Vec::new(),
+            nodes,
+            stats: OdeStats::default(),
+        })
+    }
+
+    /// Residual and forward-difference Jacobian with respect to the unknowns, and (if
+    /// `param_column` is given) the derivative of the residual along that closure's
+    /// parameter path, as an extra column. The perturbed shots replay the base shot's
+    /// step grid, so the differences see a smooth discretisation.
+    pub fn jacobian<F>(
+        &self,
+        x: &Unknowns,
+        param_column: Option<(f64, F)>,
+    ) -> Result<(Shot, DMatrix<f64>), ShootError>
+    where
+        F: Fn(f64) -> Params + Sync,
+    {
+        let base = self.shoot_with(x, Discretisation::Integrated, false)?;
+        let grid = base.grid.as_slice();
+        let xa = x.to_array();
+        let columns = UNKNOWNS + usize::from(param_column.is_some());
+        let cols: Vec<Result<[f64; UNKNOWNS], ShootError>> = (0..columns)
+            .into_par_iter()
+            .map(|j| {
+                let (shooting, point, step) = if j < UNKNOWNS {
+                    let step = fd_step(xa[j]);
+                    let mut xp = xa;
+                    xp[j] += step;
+                    (*self, Unknowns::from_slice(&xp), step)
+                } else {
+                    let (value, path) = param_column.as_ref().expect("parameter column");
+                    let step = fd_step(*value);
+                    let shooting = Shooting {
+                        params: path(value + step),
+                        method: self.method,
+                    };
+                    (shooting, *x, step)
+                };
+                let discretisation = match self.method {
+                    Method::Adaptive { .. } => Discretisation::Replay(grid),
+                    Method::Rk4 { .. } => Discretisation::Integrated,
+                };
+                let shot = shooting.shoot_with(&point, discretisation, false)?;
+                let mut col = [0.0; UNKNOWNS];
+                for i in 0..UNKNOWNS {
+                    col[i] = (shot.residual[i] - base.residual[i]) / step;
+                }
+                Ok(col)
+            })
+            .collect();
+        let mut jac = DMatrix::zeros(UNKNOWNS, columns);
+        for (j, col) in cols.into_iter().enumerate() {
+            let col = col?;
+            for i in 0..UNKNOWNS {
+                jac[(i, j)] = col[i];
+            }
+        }
+        Ok((base, jac))
+    }
+}
+
+/// Points at which the closed-form cap is sampled for profiles.
+const CAP_SAMPLES: usize = 48;
+
+fn cap_nodes(cap: &ShieldedCap, end: f64, mirrored: bool) -> Vec<CellNode> {
+    (0..=CAP_SAMPLES)
+        .filter_map(|k| {
+            let t = end * k as f64 / CAP_SAMPLES as f64;
+            cap.state(t).map(|mut y| {
+                if mirrored {
+                    y[idx::HEIGHT] = -y[idx::HEIGHT];
+                }
+                Node {
+                    t,
+                    y,
+                    mode: Supply::ReceptorLimited,
+                }
+            })
+        })
+        .collect()
+}
+
+/// Forward-difference step: √ε relative, with a floor for values near zero.
+fn fd_step(value: f64) -> f64 {
+    1e-7 * value.abs().max(1e-2)
+}
+
+/// Discretisation of the bottom segment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Discretisation<'a> {
+    /// Closed form where exact, otherwise the method's own stepping.
+    Best,
+    /// Always integrate with the method's own stepping.
+    Integrated,
+    /// Replay a recorded step grid (adaptive method only).
+    Replay(&'a [f64]),
+}
+
+/// The eight residuals of MODEL.md §6 from the two segment end states at φ_s.
+fn matching_residual(t: &[f64; STATE_DIM], b: &[f64; STATE_DIM]) -> [f64; UNKNOWNS] {
+    [
+        t[idx::RADIUS] - b[idx::RADIUS],
+        t[idx::HEIGHT] - b[idx::HEIGHT],
+        t[idx::STRETCH] - b[idx::STRETCH],
+        t[idx::ANGLE] - (PI - b[idx::ANGLE]),
+        t[idx::DENSITY] - b[idx::DENSITY],
+        (t[idx::VOLUME] + b[idx::VOLUME]) / (PI / 6.0) - 1.0,
+        t[idx::RECEPTORS] + b[idx::RECEPTORS] - 1.0,
+        t[idx::ANGLE] - FRAC_PI_2,
+    ]
+}
+
+fn check_domain(x: &Unknowns) -> Result<(), ShootError> {
+    if !x.to_array().iter().all(|v| v.is_finite()) {
+        return Err(ShootError::Domain("non-finite unknown"));
+    }
+    if x.contact_angle < 0.0 {
+        return Err(ShootError::Domain("contact front beyond the bottom pole"));
+    }
+    if !(x.shielding_front > 0.0 && x.shielding_front < PI - x.contact_angle) {
+        return Err(ShootError::Domain("shielding front outside (0, φ_c)"));
+    }
+    if x.stretch_bottom <= 0.0 || x.stretch_top <= 0.0 {
+        return Err(ShootError::Domain("non-positive pole stretch"));
+    }
+    Ok(())
+}

@@ -1,0 +1,210 @@
+//! One solve: a guess in, a converged and checked [`Solution`] out (or a reasoned failure).
+
+use super::observables::{self, Margins, Observables, ProfileRow, Violation};
+use super::shooting::{Method, ShootError, Shooting, Unknowns, UNKNOWNS};
+use crate::model::binding::binding_force;
+use crate::model::Params;
+use crate::numerics::newton::{self, NewtonSettings, SquareSystem};
+use nalgebra::{DMatrix, DVector};
+use std::f64::consts::PI;
+use std::time::Instant;
+
+/// Settings of a solve.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SolverSettings {
+    /// Integration method of the shooting map.
+    pub method: Method,
+    /// Newton settings (tolerance on ‖r‖∞ and iteration limits).
+    pub newton: NewtonSettings,
+}
+
+/// Work of one solve.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct Work {
+    /// Newton iterations (all phases).
+    pub newton_iterations: u64,
+    /// Shooting integrations (residuals, Jacobian columns, the final checked shot).
+    pub shooting_integrations: u64,
+    /// Whether the trust-region fallback was needed.
+    pub used_trust_region: bool,
+    /// Wall time in milliseconds.
+    pub wall_ms: f64,
+}
+
+/// A converged solution with its observables, identities and validity.
+#[derive(Debug, Clone)]
+pub struct Solution {
+    /// Parameters it solves.
+    pub params: Params,
+    /// The eight unknowns.
+    pub unknowns: Unknowns,
+    /// Observables and identities.
+    pub observables: Observables,
+    /// Validity margins (positive: valid).
+    pub margins: Margins,
+    /// Violated validity conditions (empty: physical).
+    pub violations: Vec<Violation>,
+    /// Solver work.
+    pub work: Work,
+    /// Method used.
+    pub method: Method,
+}
+
+impl Solution {
+    /// Whether every validity condition holds.
+    pub fn is_valid(&self) -> bool {
+        self.violations.is_empty()
+    }
+
+    /// The profile along φ (re-integrates once, keeping the trajectory).
+    pub fn profile(&self) -> Result<Vec<ProfileRow>, ShootError> {
+        let shooting = Shooting {
+            params: self.params,
+            method: self.method,
+        };
+        let shot = shooting.shoot(&self.unknowns, true)?;
+        Ok(observables::profile(&self.params, &self.unknowns, &shot, 24))
+    }
+}
+
+/// Why a solve failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SolveError {
+    /// Newton (and the trust-region fallback) did not reach the tolerance.
+    #[error(
+        "no convergence: best residual {best_residual:.3e} after {iterations} iterations ({reason})"
+    )]
+    NotConverged {
+        /// Best ‖r‖∞ reached.
+        best_residual: f64,
+        /// Iterations spent.
+        iterations: u64,
+        /// Why the last phase stopped.
+        reason: String,
+        /// Best point reached.
+        best: Unknowns,
+    },
+    /// The converged point could not be re-evaluated.
+    #[error("converged point cannot be evaluated: {0}")]
+    Shoot(#[from] ShootError),
+}
+
+impl SquareSystem for Shooting {
+    fn residual(&self, x: &DVector<f64>) -> Result<DVector<f64>, String> {
+        self.shoot(&Unknowns::from_slice(x.as_slice()), false)
+            .map(|s| DVector::from_column_slice(&s.residual))
+            .map_err(|e| e.to_string())
+    }
+    fn jacobian(&self, x: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        self.jacobian(
+            &Unknowns::from_slice(x.as_slice()),
+            None::<(f64, fn(f64) -> Params)>,
+        )
+        .map(|(shot, j)| (DVector::from_column_slice(&shot.residual), j))
+        .map_err(|e| e.to_string())
+    }
+}
+
+/// Solve at `params` from `guess`.
+pub fn solve(
+    params: &Params,
+    guess: &Unknowns,
+    settings: &SolverSettings,
+) -> Result<Solution, SolveError> {
+    let start = Instant::now();
+    let shooting = Shooting {
+        params: *params,
+        method: settings.method,
+    };
+    let report = newton::solve(&shooting, guess.to_vector(), &settings.newton);
+    if !report.converged {
+        return Err(SolveError::NotConverged {
+            best_residual: report.residual_inf,
+            iterations: report.iterations,
+            reason: report.stop_reason,
+            best: Unknowns::from_slice(report.x.as_slice()),
+        });
+    }
+    let unknowns = Unknowns::from_slice(report.x.as_slice());
+    let mut solution = evaluate(params, &unknowns, settings.method)?;
+    solution.work = Work {
+        newton_iterations: report.iterations,
+        shooting_integrations: report.residual_evaluations
+            + report.jacobian_evaluations * (UNKNOWNS as u64 + 1)
+            + 1,
+        used_trust_region: report.used_trust_region,
+        wall_ms: start.elapsed().as_secs_f64() * 1e3,
+    };
+    Ok(solution)
+}
+
+/// Observables, margins and violations at given unknowns (one shot with trajectory).
+pub fn evaluate(params: &Params, x: &Unknowns, method: Method) -> Result<Solution, ShootError> {
+    let shooting = Shooting {
+        params: *params,
+        method,
+    };
+    let shot = shooting.shoot(x, true)?;
+    let margins = observables::margins(params, x, &shot);
+    Ok(Solution {
+        params: *params,
+        unknowns: *x,
+        observables: observables::observables(params, x, &shot),
+        violations: margins.violations(),
+        margins,
+        work: Work::default(),
+        method,
+    })
+}
+
+/// The free sphere with a contact estimated from linearised force balance: the binding
+/// force on the undeformed lower hemisphere is carried by the contact pressure over
+/// π ū_c². Exact (no contact) where ρ̄_l = 0 or γ̄ = 0.
+pub fn sphere_guess(p: &Params) -> Unknowns {
+    let mut guess = Unknowns::free_sphere(p);
+    let bound = p.rho_l.min(1.0);
+    if p.gamma * bound <= 0.0 {
+        return guess;
+    }
+    // ∫_{π/2}^{π} γ̄ f̄_b cos²φ 2π (½ sin φ)(½) dφ on the sphere, by Simpson's rule.
+    let n = 64;
+    let integrand = |phi: f64| {
+        let h = 0.5 * (1.0 + phi.cos());
+        p.gamma * binding_force(p.kappa, p.h0, h, bound) * phi.cos().powi(2) * 0.5 * PI * phi.sin()
+    };
+    let (a, b) = (0.5 * PI, PI);
+    let dx = (b - a) / n as f64;
+    let mut sum = integrand(a) + integrand(b);
+    for k in 1..n {
+        sum += integrand(a + k as f64 * dx) * if k % 2 == 1 { 4.0 } else { 2.0 };
+    }
+    let force_km = sum * dx / 3.0;
+    let contact_pressure = p.p0() + p.gamma * binding_force(p.kappa, p.h0, 0.0, bound);
+    let u_c = (force_km / (PI * contact_pressure)).sqrt().min(0.45);
+    guess.contact_angle = 2.0 * u_c.asin();
+    guess
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::ParamName;
+
+    #[test]
+    fn sphere_guess_is_exact_without_ligands() {
+        let p = Params::default().with(ParamName::RhoL, 0.0);
+        let s = solve(&p, &sphere_guess(&p), &SolverSettings::default()).unwrap();
+        assert_eq!(s.work.newton_iterations, 0);
+        let o = s.observables;
+        assert!((o.p_f - 1.0).abs() < 1e-12 && (o.height - 1.0).abs() < 1e-12, "{o:?}");
+        assert!(o.f_ad == 0.0 && o.residual < 1e-12);
+    }
+
+    #[test]
+    fn sanity_value() {
+        let p = Params::default().with(ParamName::RhoL, 0.5);
+        let s = solve(&p, &sphere_guess(&p), &SolverSettings::default()).unwrap();
+        eprintln!("{:?}\n{:?}", s.observables, s.work);
+        assert!((s.observables.height - 0.9762).abs() < 5e-5);
+    }
+}

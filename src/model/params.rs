@@ -1,0 +1,244 @@
+//! The seven dimensionless groups, their defaults ("original state"), validation and P0.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Name of one of the seven dimensionless groups, as spelled in scenes and on the CLI.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
+#[serde(rename_all = "snake_case")]
+pub enum ParamName {
+    /// r̄₀: diameter of the inflated sphere over the reference radius.
+    R0,
+    /// ζ̄: spontaneous areal dilation per receptor.
+    Zeta,
+    /// K̄: inverse Debye length.
+    Kappa,
+    /// γ̄: binding strength over membrane stiffness.
+    Gamma,
+    /// γ₃: receptor drift over diffusion.
+    Gamma3,
+    /// h̄₀: gap between membrane and substrate at contact.
+    H0,
+    /// ρ̄_l: ligand density on the substrate.
+    RhoL,
+}
+
+impl ParamName {
+    /// All seven, in the order of MODEL.md §1.
+    pub const ALL: [ParamName; 7] = [
+        ParamName::R0,
+        ParamName::Zeta,
+        ParamName::Kappa,
+        ParamName::Gamma,
+        ParamName::Gamma3,
+        ParamName::H0,
+        ParamName::RhoL,
+    ];
+
+    /// The name used in scene files and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ParamName::R0 => "r0",
+            ParamName::Zeta => "zeta",
+            ParamName::Kappa => "kappa",
+            ParamName::Gamma => "gamma",
+            ParamName::Gamma3 => "gamma3",
+            ParamName::H0 => "h0",
+            ParamName::RhoL => "rho_l",
+        }
+    }
+
+    /// The symbol and what it is, for axis titles.
+    pub fn description(self) -> &'static str {
+        match self {
+            ParamName::R0 => "inflation r̄₀",
+            ParamName::Zeta => "receptor dilation ζ̄",
+            ParamName::Kappa => "inverse Debye length K̄",
+            ParamName::Gamma => "binding strength γ̄",
+            ParamName::Gamma3 => "receptor drift γ₃",
+            ParamName::H0 => "contact gap h̄₀",
+            ParamName::RhoL => "ligand density ρ̄_l",
+        }
+    }
+
+    /// Parse a CLI / scene name.
+    pub fn parse(name: &str) -> Option<ParamName> {
+        ParamName::ALL.into_iter().find(|p| p.as_str() == name)
+    }
+
+    /// The allowed range in words, for error messages.
+    pub fn allowed(self) -> &'static str {
+        match self {
+            ParamName::R0 => "finite, > 0, with r0^2 (1 - zeta) > 4 so that P0 > 0",
+            ParamName::Zeta => "finite, >= 0, with zeta < 1 - 4/r0^2 so that P0 > 0",
+            ParamName::H0 => "finite, > 0",
+            _ => "finite, >= 0",
+        }
+    }
+}
+
+impl fmt::Display for ParamName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A rejected parameter set: which group, its value and the allowed range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("parameter {name} = {value}: allowed range is {allowed}")]
+pub struct ParamsError {
+    /// The offending group.
+    pub name: ParamName,
+    /// Its value.
+    pub value: f64,
+    /// The allowed range in words.
+    pub allowed: &'static str,
+}
+
+/// The seven dimensionless groups of MODEL.md §1.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Params {
+    /// r̄₀ = 2r₀/R.
+    pub r0: f64,
+    /// ζ̄ = ζ ρ_r0.
+    pub zeta: f64,
+    /// K̄ = 2 r₀ K.
+    pub kappa: f64,
+    /// γ̄ = R C ρ_r0 / (K_m (2r₀)⁵).
+    pub gamma: f64,
+    /// γ₃ = M R C / (D (2r₀)⁵).
+    pub gamma3: f64,
+    /// h̄₀ = h₀ / (2r₀).
+    pub h0: f64,
+    /// ρ̄_l = ρ_l / ρ_r0.
+    pub rho_l: f64,
+}
+
+impl Default for Params {
+    /// The thesis' original state with the printed γ̄ = 1e-4 (MODEL.md §1).
+    fn default() -> Self {
+        Params {
+            r0: 3.0,
+            zeta: 0.5,
+            kappa: 0.025,
+            gamma: 1e-4,
+            gamma3: 1e-5,
+            h0: 0.35,
+            rho_l: 1.0,
+        }
+    }
+}
+
+impl Params {
+    /// Value of one group.
+    pub fn get(&self, name: ParamName) -> f64 {
+        match name {
+            ParamName::R0 => self.r0,
+            ParamName::Zeta => self.zeta,
+            ParamName::Kappa => self.kappa,
+            ParamName::Gamma => self.gamma,
+            ParamName::Gamma3 => self.gamma3,
+            ParamName::H0 => self.h0,
+            ParamName::RhoL => self.rho_l,
+        }
+    }
+
+    /// Set one group (unvalidated; call [`Params::validate`] afterwards).
+    pub fn set(&mut self, name: ParamName, value: f64) {
+        let slot = match name {
+            ParamName::R0 => &mut self.r0,
+            ParamName::Zeta => &mut self.zeta,
+            ParamName::Kappa => &mut self.kappa,
+            ParamName::Gamma => &mut self.gamma,
+            ParamName::Gamma3 => &mut self.gamma3,
+            ParamName::H0 => &mut self.h0,
+            ParamName::RhoL => &mut self.rho_l,
+        };
+        *slot = value;
+    }
+
+    /// A copy with one group changed.
+    pub fn with(mut self, name: ParamName, value: f64) -> Self {
+        self.set(name, value);
+        self
+    }
+
+    /// The inflated-sphere pressure scale P0 = p_f0 R / K_m.
+    pub fn p0(&self) -> f64 {
+        let r2 = self.r0 * self.r0;
+        8.0 / self.r0 * (r2 / (4.0 + self.zeta * r2) - 1.0)
+    }
+
+    /// Check every group against MODEL.md §1; the first violation is returned.
+    pub fn validate(&self) -> Result<(), ParamsError> {
+        for name in ParamName::ALL {
+            let value = self.get(name);
+            let ok = value.is_finite()
+                && match name {
+                    ParamName::R0 | ParamName::H0 => value > 0.0,
+                    _ => value >= 0.0,
+                };
+            if !ok {
+                return Err(ParamsError {
+                    name,
+                    value,
+                    allowed: name.allowed(),
+                });
+            }
+        }
+        if self.p0() <= 0.0 {
+            // Blame zeta unless zeta is zero (then r0 alone is too small).
+            let name = if self.zeta > 0.0 {
+                ParamName::Zeta
+            } else {
+                ParamName::R0
+            };
+            return Err(ParamsError {
+                name,
+                value: self.get(name),
+                allowed: name.allowed(),
+            });
+        }
+        Ok(())
+    }
+
+    /// The equilibrium elastic dilation of the free inflated sphere, r̄₀²/(4 + ζ̄ r̄₀²).
+    pub fn sphere_elastic_dilation(&self) -> f64 {
+        let r2 = self.r0 * self.r0;
+        r2 / (4.0 + self.zeta * r2)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_is_valid_and_p0_positive() {
+        let p = Params::default();
+        p.validate().unwrap();
+        // r0 = 3, zeta = 0.5: J_e = 9/8.5, P0 = 8/3 (9/8.5 - 1).
+        assert!((p.p0() - 8.0 / 3.0 * (9.0 / 8.5 - 1.0)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn wrinkling_edge_is_rejected() {
+        let p = Params::default().with(ParamName::Zeta, 5.0 / 9.0);
+        let err = p.validate().unwrap_err();
+        assert_eq!(err.name, ParamName::Zeta);
+        let p = Params::default().with(ParamName::Zeta, 0.0).with(ParamName::R0, 2.0);
+        assert_eq!(p.validate().unwrap_err().name, ParamName::R0);
+    }
+
+    #[test]
+    fn non_finite_and_negative_are_rejected() {
+        for name in ParamName::ALL {
+            for bad in [f64::NAN, f64::INFINITY, -1.0] {
+                let err = Params::default().with(name, bad).validate().unwrap_err();
+                assert_eq!(err.name, name);
+            }
+        }
+        assert!(Params::default().with(ParamName::H0, 0.0).validate().is_err());
+    }
+}

@@ -1,0 +1,5 @@
+//! Numerical methods that know nothing about cells: integrators, Newton solves through
+//! argmin, pseudo-arclength continuation and event location.
+
+pub mod newton;
+pub mod ode;

@@ -1,0 +1,584 @@
+//! Explicit Runge–Kutta integration of one segment to an exact end point.
+//!
+//! Two methods: fixed-step classical RK4 (the source thesis' method, kept for
+//! comparison) and the adaptive Dormand–Prince 5(4) pair. A system may have *modes*
+//! with a smooth right-hand side each (e.g. the two sides of a min()); a mode ends where
+//! its switching function crosses zero, and that crossing is located inside the step by
+//! re-stepping from the step's start (Illinois iteration on the step length), so a kink of
+//! the right-hand side never sits inside a step and the method keeps its order.
+//!
+//! An adaptive run records its accepted step grid as fractions of the interval; replaying
+//! that grid ([`Stepping::Replay`]) gives a discretisation that is a smooth function of
+//! the initial state and of both end points, which is what a finite-difference Jacobian
+//! of a shooting map needs.
+
+use std::fmt::Debug;
+
+/// A system of `N` first-order ODEs with optional modes.
+pub trait OdeSystem<const N: usize> {
+    /// The smooth pieces of a piecewise-smooth right-hand side.
+    type Mode: Copy + PartialEq + Debug;
+    /// dy/dt in the given mode.
+    fn rhs(&self, mode: Self::Mode, t: f64, y: &[f64; N]) -> [f64; N];
+    /// Switching function of `mode`: non-negative while the mode holds; `None` if the mode
+    /// never ends.
+    fn switching(&self, _mode: Self::Mode, _y: &[f64; N]) -> Option<f64> {
+        None
+    }
+    /// The mode that follows `mode` after its switching function crossed zero.
+    fn next_mode(&self, mode: Self::Mode) -> Self::Mode {
+        mode
+    }
+}
+
+/// Error tolerances of the adaptive method.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerances {
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Absolute tolerance.
+    pub atol: f64,
+}
+
+/// How to step.
+#[derive(Debug, Clone, Copy)]
+pub enum Stepping<'a> {
+    /// Classical RK4 with this many equal steps over the interval.
+    Rk4 {
+        /// Number of steps.
+        steps: usize,
+    },
+    /// Dormand–Prince 5(4) with error control.
+    Adaptive(Tolerances),
+    /// Dormand–Prince 5 steps on a recorded grid (fractions of the interval, increasing,
+    /// ending at 1), without error control.
+    Replay(&'a [f64]),
+}
+
+/// One stored point of a trajectory.
+#[derive(Debug, Clone, Copy)]
+pub struct Node<const N: usize, M> {
+    /// Independent variable.
+    pub t: f64,
+    /// State.
+    pub y: [f64; N],
+    /// Mode in force from this point on.
+    pub mode: M,
+}
+
+/// Work counters.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct OdeStats {
+    /// Accepted steps.
+    pub steps: usize,
+    /// Rejected steps.
+    pub rejected: usize,
+    /// Right-hand-side evaluations.
+    pub evaluations: usize,
+    /// Located mode switches.
+    pub switches: usize,
+}
+
+/// Result of integrating one segment.
+#[derive(Debug, Clone)]
+pub struct Segment<const N: usize, M> {
+    /// State at the end point.
+    pub end: [f64; N],
+    /// Mode at the end point.
+    pub mode: M,
+    /// Work done.
+    pub stats: OdeStats,
+    /// Accepted step grid as fractions of the interval (for [`Stepping::Replay`]).
+    pub grid: Vec<f64>,
+    /// Every accepted node, if requested.
+    pub nodes: Option<Vec<Node<N, M>>>,
+}
+
+/// Why an integration failed.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum OdeError {
+    /// The state or its derivative stopped being finite.
+    #[error("state became non-finite at t = {t}")]
+    NonFinite {
+        /// Where.
+        t: f64,
+    },
+    /// The adaptive step size fell below what double precision can resolve.
+    #[error("step size underflow at t = {t}")]
+    StepTooSmall {
+        /// Where.
+        t: f64,
+    },
+    /// More steps than allowed.
+    #[error("more than {max} steps")]
+    TooManySteps {
+        /// The limit.
+        max: usize,
+    },
+}
+
+/// Upper bound on steps per segment: a hang guard, far above any sane need.
+pub const MAX_STEPS: usize = 200_000;
+
+/// Integrate `sys` from (`t0`, `y0`) in `mode` to exactly `t1` (> `t0`).
+pub fn integrate<const N: usize, S: OdeSystem<N>>(
+    sys: &S,
+    mode: S::Mode,
+    t0: f64,
+    y0: [f64; N],
+    t1: f64,
+    stepping: Stepping<'_>,
+    keep_nodes: bool,
+) -> Result<Segment<N, S::Mode>, OdeError> {
+    let mut run = Run {
+        sys,
+        t: t0,
+        y: y0,
+        mode,
+        stats: OdeStats::default(),
+        grid: Vec::new(),
+        nodes: keep_nodes.then(|| vec![Node { t: t0, y: y0, mode }]),
+        t0,
+        span: t1 - t0,
+    };
+    if !(run.span > 0.0) {
+        return Ok(run.finish());
+    }
+    check_finite(&y0, t0)?;
+    match stepping {
+        Stepping::Rk4 { steps } => {
+            let steps = steps.max(1);
+            for k in 1..=steps {
+                let target = if k == steps {
+                    t1
+                } else {
+                    t0 + run.span * k as f64 / steps as f64
+                };
+                run.fixed_step(target, rk4_step)?;
+            }
+        }
+        Stepping::Replay(grid) => {
+            for &fraction in grid {
+                let target = if fraction >= 1.0 {
+                    t1
+                } else {
+                    t0 + run.span * fraction
+                };
+                run.fixed_step(target, dp5_step_no_error)?;
+            }
+            if run.t < t1 {
+                run.fixed_step(t1, dp5_step_no_error)?;
+            }
+        }
+        Stepping::Adaptive(tol) => run.adaptive(t1, tol)?,
+    }
+    Ok(run.finish())
+}
+
+struct Run<'s, const N: usize, S: OdeSystem<N>> {
+    sys: &'s S,
+    t: f64,
+    y: [f64; N],
+    mode: S::Mode,
+    stats: OdeStats,
+    grid: Vec<f64>,
+    nodes: Option<Vec<Node<N, S::Mode>>>,
+    t0: f64,
+    span: f64,
+}
+
+type StepFn<const N: usize, S> =
+    fn(&S, <S as OdeSystem<N>>::Mode, f64, &[f64; N], f64, &mut usize) -> [f64; N];
+
+impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
+    fn finish(self) -> Segment<N, S::Mode> {
+        Segment {
+            end: self.y,
+            mode: self.mode,
+            stats: self.stats,
+            grid: self.grid,
+            nodes: self.nodes,
+        }
+    }
+
+    fn accept(&mut self, t: f64, y: [f64; N]) -> Result<(), OdeError> {
+        check_finite(&y, t)?;
+        self.t = t;
+        self.y = y;
+        self.stats.steps += 1;
+        if self.stats.steps > MAX_STEPS {
+            return Err(OdeError::TooManySteps { max: MAX_STEPS });
+        }
+        self.grid.push(((t - self.t0) / self.span).min(1.0));
+        if let Some(nodes) = &mut self.nodes {
+            nodes.push(Node {
+                t,
+                y,
+                mode: self.mode,
+            });
+        }
+        Ok(())
+    }
+
+    /// Step to `target`, splitting the step at mode switches.
+    fn fixed_step(&mut self, target: f64, step: StepFn<N, S>) -> Result<(), OdeError> {
+        loop {
+            let h = target - self.t;
+            let y1 = step(
+                self.sys,
+                self.mode,
+                self.t,
+                &self.y,
+                h,
+                &mut self.stats.evaluations,
+            );
+            match self.locate_switch(&y1, h, step) {
+                None => return self.accept(target, y1),
+                Some((h_event, y_event)) => {
+                    self.accept(self.t + h_event, y_event)?;
+                    self.mode = self.sys.next_mode(self.mode);
+                    self.stats.switches += 1;
+                    if self.t >= target {
+                        return Ok(());
+                    }
+                }
+            }
+        }
+    }
+
+    /// If the mode's switching function goes negative over the step of length `h` that
+    /// ends in `y1`, find the crossing: the shortest step length whose end is past it.
+    fn locate_switch(
+        &mut self,
+        y1: &[f64; N],
+        h: f64,
+        step: StepFn<N, S>,
+    ) -> Option<(f64, [f64; N])> {
+        let g0 = self.sys.switching(self.mode, &self.y)?.max(0.0);
+        let g1 = self.sys.switching(self.mode, y1)?;
+        if g1 >= 0.0 {
+            return None;
+        }
+        // Illinois (modified regula falsi) on g(step(h')) over [0, h].
+        let (mut a, mut ga) = (0.0, g0);
+        let (mut b, mut gb, mut yb) = (h, g1, *y1);
+        let mut side = 0i8;
+        for _ in 0..60 {
+            if b - a <= 4.0 * f64::EPSILON * (self.t.abs() + h.abs()) || gb == 0.0 {
+                break;
+            }
+            let mut c = b - gb * (b - a) / (gb - ga);
+            if !(c > a && c < b) {
+                c = 0.5 * (a + b);
+            }
+            let yc = step(
+                self.sys,
+                self.mode,
+                self.t,
+                &self.y,
+                c,
+                &mut self.stats.evaluations,
+            );
+            let gc = match self.sys.switching(self.mode, &yc) {
+                Some(g) if g.is_finite() => g,
+                _ => break,
+            };
+            if gc < 0.0 {
+                (b, gb, yb) = (c, gc, yc);
+                if side == -1 {
+                    ga *= 0.5;
+                }
+                side = -1;
+            } else {
+                (a, ga) = (c, gc);
+                if side == 1 {
+                    gb *= 0.5;
+                }
+                side = 1;
+            }
+        }
+        Some((b, yb))
+    }
+
+    fn adaptive(&mut self, t1: f64, tol: Tolerances) -> Result<(), OdeError> {
+        let mut h = initial_step(self.span);
+        let mut k1 = self.sys.rhs(self.mode, self.t, &self.y);
+        self.stats.evaluations += 1;
+        while self.t < t1 {
+            let last = self.t + h >= t1 - 1e-12 * self.span;
+            let h_try = if last { t1 - self.t } else { h };
+            let (y1, k7, err) = dp5_with_error(
+                self.sys,
+                self.mode,
+                self.t,
+                &self.y,
+                &k1,
+                h_try,
+                tol,
+                &mut self.stats.evaluations,
+            );
+            if !err.is_finite() || err > 1.0 {
+                self.stats.rejected += 1;
+                let shrink = if err.is_finite() {
+                    (0.9 * err.powf(-0.2)).clamp(0.1, 0.9)
+                } else {
+                    0.1
+                };
+                h = h_try * shrink;
+                if h < 1e-14 * (1.0 + self.t.abs()) {
+                    return Err(OdeError::StepTooSmall { t: self.t });
+                }
+                continue;
+            }
+            let target = if last { t1 } else { self.t + h_try };
+            match self.locate_switch(&y1, h_try, dp5_step_no_error) {
+                None => {
+                    self.accept(target, y1)?;
+                    k1 = k7;
+                }
+                Some((h_event, y_event)) => {
+                    self.accept(self.t + h_event, y_event)?;
+                    self.mode = self.sys.next_mode(self.mode);
+                    self.stats.switches += 1;
+                    k1 = self.sys.rhs(self.mode, self.t, &self.y);
+                    self.stats.evaluations += 1;
+                    if last && h_event >= h_try {
+                        break;
+                    }
+                }
+            }
+            let grow = if err > 0.0 {
+                (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+            } else {
+                5.0
+            };
+            h = h_try * grow;
+        }
+        Ok(())
+    }
+}
+
+fn initial_step(span: f64) -> f64 {
+    1e-3 * span
+}
+
+fn check_finite<const N: usize>(y: &[f64; N], t: f64) -> Result<(), OdeError> {
+    if y.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(OdeError::NonFinite { t })
+    }
+}
+
+/// y + h Σ a_j k_j.
+fn combine<const N: usize>(y: &[f64; N], h: f64, terms: &[(f64, &[f64; N])]) -> [f64; N] {
+    let mut out = *y;
+    for (a, k) in terms {
+        if *a != 0.0 {
+            let ha = h * a;
+            for i in 0..N {
+                out[i] += ha * k[i];
+            }
+        }
+    }
+    out
+}
+
+fn rk4_step<const N: usize, S: OdeSystem<N>>(
+    sys: &S,
+    mode: S::Mode,
+    t: f64,
+    y: &[f64; N],
+    h: f64,
+    evals: &mut usize,
+) -> [f64; N] {
+    let k1 = sys.rhs(mode, t, y);
+    let k2 = sys.rhs(mode, t + 0.5 * h, &combine(y, h, &[(0.5, &k1)]));
+    let k3 = sys.rhs(mode, t + 0.5 * h, &combine(y, h, &[(0.5, &k2)]));
+    let k4 = sys.rhs(mode, t + h, &combine(y, h, &[(1.0, &k3)]));
+    *evals += 4;
+    combine(
+        y,
+        h,
+        &[(1.0 / 6.0, &k1), (1.0 / 3.0, &k2), (1.0 / 3.0, &k3), (1.0 / 6.0, &k4)],
+    )
+}
+
+// Dormand–Prince 5(4) tableau.
+const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
+const A21: f64 = 0.2;
+const A3: [f64; 2] = [3.0 / 40.0, 9.0 / 40.0];
+const A4: [f64; 3] = [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0];
+const A5: [f64; 4] = [
+    19372.0 / 6561.0,
+    -25360.0 / 2187.0,
+    64448.0 / 6561.0,
+    -212.0 / 729.0,
+];
+const A6: [f64; 5] = [
+    9017.0 / 3168.0,
+    -355.0 / 33.0,
+    46732.0 / 5247.0,
+    49.0 / 176.0,
+    -5103.0 / 18656.0,
+];
+const B: [f64; 6] = [
+    35.0 / 384.0,
+    0.0,
+    500.0 / 1113.0,
+    125.0 / 192.0,
+    -2187.0 / 6784.0,
+    11.0 / 84.0,
+];
+const E: [f64; 7] = [
+    71.0 / 57600.0,
+    0.0,
+    -71.0 / 16695.0,
+    71.0 / 1920.0,
+    -17253.0 / 339200.0,
+    22.0 / 525.0,
+    -1.0 / 40.0,
+];
+
+/// The six stages of a DP5 step from `k1`; returns the fifth-order solution and stages.
+#[allow(clippy::too_many_arguments)]
+fn dp5_stages<const N: usize, S: OdeSystem<N>>(
+    sys: &S,
+    mode: S::Mode,
+    t: f64,
+    y: &[f64; N],
+    k1: &[f64; N],
+    h: f64,
+    evals: &mut usize,
+) -> ([f64; N], [[f64; N]; 6]) {
+    let k2 = sys.rhs(mode, t + C[1] * h, &combine(y, h, &[(A21, k1)]));
+    let k3 = sys.rhs(mode, t + C[2] * h, &combine(y, h, &[(A3[0], k1), (A3[1], &k2)]));
+    let k4 = sys.rhs(
+        mode,
+        t + C[3] * h,
+        &combine(y, h, &[(A4[0], k1), (A4[1], &k2), (A4[2], &k3)]),
+    );
+    let k5 = sys.rhs(
+        mode,
+        t + C[4] * h,
+        &combine(y, h, &[(A5[0], k1), (A5[1], &k2), (A5[2], &k3), (A5[3], &k4)]),
+    );
+    let k6 = sys.rhs(
+        mode,
+        t + h,
+        &combine(
+            y,
+            h,
+            &[(A6[0], k1), (A6[1], &k2), (A6[2], &k3), (A6[3], &k4), (A6[4], &k5)],
+        ),
+    );
+    *evals += 5;
+    let y1 = combine(
+        y,
+        h,
+        &[(B[0], k1), (B[2], &k3), (B[3], &k4), (B[4], &k5), (B[5], &k6)],
+    );
+    (y1, [*k1, k2, k3, k4, k5, k6])
+}
+
+fn dp5_step_no_error<const N: usize, S: OdeSystem<N>>(
+    sys: &S,
+    mode: S::Mode,
+    t: f64,
+    y: &[f64; N],
+    h: f64,
+    evals: &mut usize,
+) -> [f64; N] {
+    let k1 = sys.rhs(mode, t, y);
+    *evals += 1;
+    dp5_stages(sys, mode, t, y, &k1, h, evals).0
+}
+
+/// A DP5 step with its scaled RMS error estimate; also returns f(y1) (FSAL).
+#[allow(clippy::too_many_arguments)]
+fn dp5_with_error<const N: usize, S: OdeSystem<N>>(
+    sys: &S,
+    mode: S::Mode,
+    t: f64,
+    y: &[f64; N],
+    k1: &[f64; N],
+    h: f64,
+    tol: Tolerances,
+    evals: &mut usize,
+) -> ([f64; N], [f64; N], f64) {
+    let (y1, k) = dp5_stages(sys, mode, t, y, k1, h, evals);
+    let k7 = sys.rhs(mode, t + h, &y1);
+    *evals += 1;
+    let mut sum = 0.0;
+    for i in 0..N {
+        let e = h
+            * (E[0] * k[0][i]
+                + E[2] * k[2][i]
+                + E[3] * k[3][i]
+                + E[4] * k[4][i]
+                + E[5] * k[5][i]
+                + E[6] * k7[i]);
+        let scale = tol.atol + tol.rtol * y[i].abs().max(y1[i].abs());
+        sum += (e / scale).powi(2);
+    }
+    (y1, k7, (sum / N as f64).sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// y' = -y + |t - 1|-type kink via modes: y' = a y, with a switching at y = 0.5.
+    struct Decay;
+    impl OdeSystem<2> for Decay {
+        type Mode = bool; // true: fast decay while y > 0.5
+        fn rhs(&self, fast: bool, t: f64, y: &[f64; 2]) -> [f64; 2] {
+            let rate = if fast { -2.0 } else { -1.0 };
+            [rate * y[0], t.cos()]
+        }
+        fn switching(&self, fast: bool, y: &[f64; 2]) -> Option<f64> {
+            fast.then(|| y[0] - 0.5)
+        }
+        fn next_mode(&self, _: bool) -> bool {
+            false
+        }
+    }
+
+    fn exact(t: f64) -> f64 {
+        // e^{-2t} until t* = ln 2 / 2, then 0.5 e^{-(t - t*)}.
+        let ts = 0.5 * 2f64.ln();
+        if t < ts {
+            (-2.0 * t).exp()
+        } else {
+            0.5 * (-(t - ts)).exp()
+        }
+    }
+
+    #[test]
+    fn rk4_keeps_order_four_across_a_located_switch() {
+        let err = |n| {
+            let s = integrate(&Decay, true, 0.0, [1.0, 0.0], 2.0, Stepping::Rk4 { steps: n }, false)
+                .unwrap();
+            assert_eq!(s.stats.switches, 1);
+            (s.end[0] - exact(2.0)).abs()
+        };
+        let order = (err(20) / err(40)).log2();
+        assert!((order - 4.0).abs() < 0.2, "observed order {order}");
+    }
+
+    #[test]
+    fn adaptive_error_falls_with_tolerance_and_replay_matches() {
+        let mut last = f64::INFINITY;
+        for rtol in [1e-4, 1e-7, 1e-10] {
+            let tol = Tolerances { rtol, atol: rtol };
+            let s = integrate(&Decay, true, 0.0, [1.0, 0.0], 2.0, Stepping::Adaptive(tol), false)
+                .unwrap();
+            let e = (s.end[0] - exact(2.0)).abs().max((s.end[1] - 2f64.sin()).abs());
+            assert!(e < 50.0 * rtol && e < last, "rtol {rtol}: error {e}");
+            last = e;
+            let r = integrate(&Decay, true, 0.0, [1.0, 0.0], 2.0, Stepping::Replay(&s.grid), false)
+                .unwrap();
+            assert!((r.end[0] - s.end[0]).abs() < 1e-3 * rtol);
+        }
+    }
+}
