@@ -1,1 +1,75 @@
-fn main(){}
+//! `cellad-cont`: thin binary over the `cellad` library.
+
+use cellad::cli::{self, CliError};
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "cellad-cont",
+    version,
+    about = "Continuation and bifurcation tracking for receptor-ligand adhesion of an inflated cell"
+)]
+struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Solve the eight-unknown shooting problem at one parameter set.
+    Solve {
+        /// Set a parameter: NAME=VALUE with NAME one of r0 zeta kappa gamma gamma3 h0 rho_l.
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        sets: Vec<String>,
+        /// Integration method: rk4 (fixed steps) or adaptive (Dormand-Prince 5(4)).
+        #[arg(long, default_value = "adaptive")]
+        method: String,
+        /// RK4 steps on the bottom segment.
+        #[arg(long)]
+        steps: Option<usize>,
+        /// Adaptive tolerance (relative = absolute).
+        #[arg(long)]
+        tol: Option<f64>,
+        /// Print one JSON object instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn run(args: Args) -> Result<String, CliError> {
+    match args.command {
+        Command::Solve {
+            sets,
+            method,
+            steps,
+            tol,
+            json,
+        } => {
+            let params = cli::params_from_sets(&sets)?;
+            let method = cli::method_from_args(&method, steps, tol)?;
+            cli::solve_command(&params, method, json)
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let args = match Args::try_parse() {
+        Ok(a) => a,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    match run(args) {
+        Ok(out) => {
+            println!("{}", out.trim_end());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}

@@ -183,12 +183,8 @@ pub fn observables(p: &Params, x: &Unknowns, shot: &Shot) -> Observables {
     let u_c = contact.radius(p);
     let p_c_km = contact.pressure_km(p, x.pressure_km);
     let f_ad_km = p_c_km * PI * u_c * u_c;
-    let bottom_dilation = Dilation::new(
-        p.zeta,
-        x.stretch_bottom,
-        x.stretch_bottom,
-        x.density_bottom,
-    );
+    let bottom_dilation =
+        Dilation::new(p.zeta, x.stretch_bottom, x.stretch_bottom, x.density_bottom);
     let tension = bottom_dilation.tension();
     let binding_km = shot.top_end[idx::BINDING] + shot.bottom_end[idx::BINDING];
     let tension_spread = shot.nodes.as_ref().map_or(0.0, |(top, bottom)| {

@@ -237,10 +237,12 @@ impl Shooting {
         }
 
         let cap = ShieldedCap::new(p, x.height_top, x.stretch_top, x.density_top, x.pressure_km)
-            .ok_or(ShootError::Domain("no shielded cap: tension or pressure not positive"))?;
-        let top_end = cap
-            .state(x.shielding_front)
-            .ok_or(ShootError::Domain("shielding front beyond the end of the cap"))?;
+            .ok_or(ShootError::Domain(
+                "no shielded cap: tension or pressure not positive",
+            ))?;
+        let top_end = cap.state(x.shielding_front).ok_or(ShootError::Domain(
+            "shielding front beyond the end of the cap",
+        ))?;
 
         let no_binding = p.gamma * p.rho_l == 0.0;
         if x.contact_angle == 0.0 && no_binding && discretisation == Discretisation::Best {
@@ -252,7 +254,9 @@ impl Shooting {
         };
         let (psi0, start) = x.contact().start(p, x.pressure_km);
         if !(PI - x.shielding_front > psi0) {
-            return Err(ShootError::Domain("shielding front at or below the contact front"));
+            return Err(ShootError::Domain(
+                "shielding front at or below the contact front",
+            ));
         }
         let mut bottom = ode::integrate(
             &bottom_sys,
@@ -281,7 +285,9 @@ impl Shooting {
         }
 
         let residual = matching_residual(&top_end, &bottom.end);
-        let nodes = bottom.nodes.map(|b| (cap_nodes(&cap, x.shielding_front, false), b));
+        let nodes = bottom
+            .nodes
+            .map(|b| (cap_nodes(&cap, x.shielding_front, false), b));
         Ok(Shot {
             residual,
             top_end,
@@ -308,11 +314,13 @@ impl Shooting {
             x.density_bottom,
             x.pressure_km,
         )
-        .ok_or(ShootError::Domain("no bottom cap: tension or pressure not positive"))?;
+        .ok_or(ShootError::Domain(
+            "no bottom cap: tension or pressure not positive",
+        ))?;
         let psi_end = PI - x.shielding_front;
-        let mut bottom_end = bottom
-            .state(psi_end)
-            .ok_or(ShootError::Domain("shielding front beyond the end of the bottom cap"))?;
+        let mut bottom_end = bottom.state(psi_end).ok_or(ShootError::Domain(
+            "shielding front beyond the end of the bottom cap",
+        ))?;
         bottom_end[idx::HEIGHT] = -bottom_end[idx::HEIGHT];
         let nodes = keep_nodes.then(|| {
             (
@@ -451,4 +459,56 @@ fn check_domain(x: &Unknowns) -> Result<(), ShootError> {
         return Err(ShootError::Domain("non-positive pole stretch"));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::ParamName;
+
+    /// The forward-difference Jacobian on the replayed grid against central differences
+    /// with a larger step on independently adapted grids (tight tolerance): they agree to
+    /// the forward difference's O(√ε) accuracy, column by column.
+    #[test]
+    fn replayed_forward_jacobian_matches_central_differences() {
+        let p = Params::default().with(ParamName::Gamma, 2.0 * PI * 1e-4);
+        let s = crate::cell::solve(
+            &p,
+            &crate::cell::solve::sphere_guess(&p),
+            &Default::default(),
+        )
+        .unwrap();
+        let x = s.unknowns;
+        let shooting = Shooting {
+            params: p,
+            method: Method::Adaptive { tol: 1e-13 },
+        };
+        let (_, jac) = shooting
+            .jacobian(&x, None::<(f64, fn(f64) -> Params)>)
+            .unwrap();
+        let xa = x.to_array();
+        for j in 0..UNKNOWNS {
+            let h = 1e-5 * xa[j].abs().max(1e-2);
+            let at = |d: f64| {
+                let mut xp = xa;
+                xp[j] += d;
+                shooting
+                    .shoot(&Unknowns::from_slice(&xp), false)
+                    .unwrap()
+                    .residual
+            };
+            let (plus, minus) = (at(h), at(-h));
+            let scale = (0..UNKNOWNS)
+                .map(|i| jac[(i, j)].abs())
+                .fold(1e-3, f64::max);
+            for i in 0..UNKNOWNS {
+                let central = (plus[i] - minus[i]) / (2.0 * h);
+                assert!(
+                    (central - jac[(i, j)]).abs() < 1e-5 * scale,
+                    "J[{i},{j}]: forward {} vs central {central}",
+                    jac[(i, j)]
+                );
+            }
+        }
+    }
 }

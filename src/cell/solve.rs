@@ -63,7 +63,12 @@ impl Solution {
             method: self.method,
         };
         let shot = shooting.shoot(&self.unknowns, true)?;
-        Ok(observables::profile(&self.params, &self.unknowns, &shot, 24))
+        Ok(observables::profile(
+            &self.params,
+            &self.unknowns,
+            &shot,
+            24,
+        ))
     }
 }
 
@@ -196,7 +201,10 @@ mod tests {
         let s = solve(&p, &sphere_guess(&p), &SolverSettings::default()).unwrap();
         assert_eq!(s.work.newton_iterations, 0);
         let o = s.observables;
-        assert!((o.p_f - 1.0).abs() < 1e-12 && (o.height - 1.0).abs() < 1e-12, "{o:?}");
+        assert!(
+            (o.p_f - 1.0).abs() < 1e-12 && (o.height - 1.0).abs() < 1e-12,
+            "{o:?}"
+        );
         assert!(o.f_ad == 0.0 && o.residual < 1e-12);
     }
 

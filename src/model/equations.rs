@@ -242,7 +242,11 @@ mod tests {
         let p = Params::default();
         let pressure = 0.9 * p.p0();
         let cap = ShieldedCap::new(&p, 0.97, 1.52, 0.98, pressure).unwrap();
-        let m = FreeMembrane { params: p, pressure_km: pressure, side: Side::Top };
+        let m = FreeMembrane {
+            params: p,
+            pressure_km: pressure,
+            side: Side::Top,
+        };
         let (a, b, n) = (0.2, 1.4, 2000);
         let mut y = cap.state(a).unwrap();
         let h = (b - a) / n as f64;
@@ -251,7 +255,9 @@ mod tests {
             let f = |q: f64, y: &[f64; STATE_DIM]| m.rhs(Supply::ReceptorLimited, q, y);
             let add = |y: &[f64; STATE_DIM], k: &[f64; STATE_DIM], s: f64| {
                 let mut o = *y;
-                for i in 0..STATE_DIM { o[i] += s * k[i]; }
+                for i in 0..STATE_DIM {
+                    o[i] += s * k[i];
+                }
                 o
             };
             let k1 = f(q, &y);
@@ -264,7 +270,12 @@ mod tests {
         }
         let exact = cap.state(b).unwrap();
         for i in 0..STATE_DIM {
-            assert!((y[i] - exact[i]).abs() < 1e-11, "component {i}: {} vs {}", y[i], exact[i]);
+            assert!(
+                (y[i] - exact[i]).abs() < 1e-11,
+                "component {i}: {} vs {}",
+                y[i],
+                exact[i]
+            );
         }
     }
 
@@ -308,7 +319,13 @@ pub struct ShieldedCap {
 
 impl ShieldedCap {
     /// The cap for given top-pole unknowns; `None` where σ̄ ≤ 0 or P0 p̄_f ≤ 0 (no cap).
-    pub fn new(p: &Params, height_top: f64, stretch_top: f64, density: f64, pressure_km: f64) -> Option<Self> {
+    pub fn new(
+        p: &Params,
+        height_top: f64,
+        stretch_top: f64,
+        density: f64,
+        pressure_km: f64,
+    ) -> Option<Self> {
         let dilation = stretch_top * stretch_top;
         let tension = Dilation::new(p.zeta, stretch_top, stretch_top, density).tension();
         if !(tension > 0.0 && pressure_km > 0.0) {

@@ -227,7 +227,9 @@ mod tests {
         let p = Params::default().with(ParamName::Zeta, 5.0 / 9.0);
         let err = p.validate().unwrap_err();
         assert_eq!(err.name, ParamName::Zeta);
-        let p = Params::default().with(ParamName::Zeta, 0.0).with(ParamName::R0, 2.0);
+        let p = Params::default()
+            .with(ParamName::Zeta, 0.0)
+            .with(ParamName::R0, 2.0);
         assert_eq!(p.validate().unwrap_err().name, ParamName::R0);
     }
 
@@ -239,6 +241,9 @@ mod tests {
                 assert_eq!(err.name, name);
             }
         }
-        assert!(Params::default().with(ParamName::H0, 0.0).validate().is_err());
+        assert!(Params::default()
+            .with(ParamName::H0, 0.0)
+            .validate()
+            .is_err());
     }
 }

@@ -6,8 +6,7 @@
 //! Gauss–Newton polish. Convergence is judged on ‖r‖∞.
 
 use argmin::core::{
-    CostFunction, Error as ArgminError, Executor, Gradient, Hessian, Jacobian, Operator,
-    State as _,
+    CostFunction, Error as ArgminError, Executor, Gradient, Hessian, Jacobian, Operator, State as _,
 };
 use argmin::solver::gaussnewton::GaussNewtonLS;
 use argmin::solver::linesearch::condition::ArmijoCondition;
@@ -247,7 +246,13 @@ fn gauss_newton<S: SquareSystem>(
                 .get_best_param()
                 .cloned()
                 .unwrap_or_else(|| x0.clone());
-            (x, state.get_iter(), state.get_termination_reason().map_or_else(|| "stopped".into(), |r| r.text().to_string()))
+            (
+                x,
+                state.get_iter(),
+                state
+                    .get_termination_reason()
+                    .map_or_else(|| "stopped".into(), |r| r.text().to_string()),
+            )
         }
         Err(e) => (x0, 0, format!("Gauss-Newton failed: {e}")),
     }
@@ -277,7 +282,13 @@ fn trust_region<S: SquareSystem>(
                 .get_best_param()
                 .cloned()
                 .unwrap_or_else(|| x0.clone());
-            (x, state.get_iter(), state.get_termination_reason().map_or_else(|| "stopped".into(), |r| r.text().to_string()))
+            (
+                x,
+                state.get_iter(),
+                state
+                    .get_termination_reason()
+                    .map_or_else(|| "stopped".into(), |r| r.text().to_string()),
+            )
         }
         Err(e) => (x0, 0, format!("trust region failed: {e}")),
     }

@@ -400,7 +400,12 @@ fn rk4_step<const N: usize, S: OdeSystem<N>>(
     combine(
         y,
         h,
-        &[(1.0 / 6.0, &k1), (1.0 / 3.0, &k2), (1.0 / 3.0, &k3), (1.0 / 6.0, &k4)],
+        &[
+            (1.0 / 6.0, &k1),
+            (1.0 / 3.0, &k2),
+            (1.0 / 3.0, &k3),
+            (1.0 / 6.0, &k4),
+        ],
     )
 }
 
@@ -452,7 +457,11 @@ fn dp5_stages<const N: usize, S: OdeSystem<N>>(
     evals: &mut usize,
 ) -> ([f64; N], [[f64; N]; 6]) {
     let k2 = sys.rhs(mode, t + C[1] * h, &combine(y, h, &[(A21, k1)]));
-    let k3 = sys.rhs(mode, t + C[2] * h, &combine(y, h, &[(A3[0], k1), (A3[1], &k2)]));
+    let k3 = sys.rhs(
+        mode,
+        t + C[2] * h,
+        &combine(y, h, &[(A3[0], k1), (A3[1], &k2)]),
+    );
     let k4 = sys.rhs(
         mode,
         t + C[3] * h,
@@ -461,7 +470,11 @@ fn dp5_stages<const N: usize, S: OdeSystem<N>>(
     let k5 = sys.rhs(
         mode,
         t + C[4] * h,
-        &combine(y, h, &[(A5[0], k1), (A5[1], &k2), (A5[2], &k3), (A5[3], &k4)]),
+        &combine(
+            y,
+            h,
+            &[(A5[0], k1), (A5[1], &k2), (A5[2], &k3), (A5[3], &k4)],
+        ),
     );
     let k6 = sys.rhs(
         mode,
@@ -469,14 +482,26 @@ fn dp5_stages<const N: usize, S: OdeSystem<N>>(
         &combine(
             y,
             h,
-            &[(A6[0], k1), (A6[1], &k2), (A6[2], &k3), (A6[3], &k4), (A6[4], &k5)],
+            &[
+                (A6[0], k1),
+                (A6[1], &k2),
+                (A6[2], &k3),
+                (A6[3], &k4),
+                (A6[4], &k5),
+            ],
         ),
     );
     *evals += 5;
     let y1 = combine(
         y,
         h,
-        &[(B[0], k1), (B[2], &k3), (B[3], &k4), (B[4], &k5), (B[5], &k6)],
+        &[
+            (B[0], k1),
+            (B[2], &k3),
+            (B[3], &k4),
+            (B[4], &k5),
+            (B[5], &k6),
+        ],
     );
     (y1, [*k1, k2, k3, k4, k5, k6])
 }
@@ -557,8 +582,16 @@ mod tests {
     #[test]
     fn rk4_keeps_order_four_across_a_located_switch() {
         let err = |n| {
-            let s = integrate(&Decay, true, 0.0, [1.0, 0.0], 2.0, Stepping::Rk4 { steps: n }, false)
-                .unwrap();
+            let s = integrate(
+                &Decay,
+                true,
+                0.0,
+                [1.0, 0.0],
+                2.0,
+                Stepping::Rk4 { steps: n },
+                false,
+            )
+            .unwrap();
             assert_eq!(s.stats.switches, 1);
             (s.end[0] - exact(2.0)).abs()
         };
@@ -571,13 +604,31 @@ mod tests {
         let mut last = f64::INFINITY;
         for rtol in [1e-4, 1e-7, 1e-10] {
             let tol = Tolerances { rtol, atol: rtol };
-            let s = integrate(&Decay, true, 0.0, [1.0, 0.0], 2.0, Stepping::Adaptive(tol), false)
-                .unwrap();
-            let e = (s.end[0] - exact(2.0)).abs().max((s.end[1] - 2f64.sin()).abs());
+            let s = integrate(
+                &Decay,
+                true,
+                0.0,
+                [1.0, 0.0],
+                2.0,
+                Stepping::Adaptive(tol),
+                false,
+            )
+            .unwrap();
+            let e = (s.end[0] - exact(2.0))
+                .abs()
+                .max((s.end[1] - 2f64.sin()).abs());
             assert!(e < 50.0 * rtol && e < last, "rtol {rtol}: error {e}");
             last = e;
-            let r = integrate(&Decay, true, 0.0, [1.0, 0.0], 2.0, Stepping::Replay(&s.grid), false)
-                .unwrap();
+            let r = integrate(
+                &Decay,
+                true,
+                0.0,
+                [1.0, 0.0],
+                2.0,
+                Stepping::Replay(&s.grid),
+                false,
+            )
+            .unwrap();
             assert!((r.end[0] - s.end[0]).abs() < 1e-3 * rtol);
         }
     }

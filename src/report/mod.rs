@@ -1,0 +1,3 @@
+//! Everything users read: solution tables and JSON, data files, charts.
+
+pub mod solution;

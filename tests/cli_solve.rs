@@ -1,0 +1,91 @@
+//! `cellad-cont solve` through the binary: output schema and rejection of bad input.
+
+use std::process::Command;
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
+        .args(args)
+        .output()
+        .expect("binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn json_has_the_documented_keys() {
+    let (code, stdout, _) = run(&["solve", "--json", "--set", "rho_l=0.5"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    for key in [
+        "params",
+        "converged",
+        "valid",
+        "violations",
+        "F_ad",
+        "F_ad_km",
+        "p_f",
+        "p_c",
+        "p_m",
+        "height",
+        "u_c",
+        "phi_c",
+        "phi_s",
+        "rho_B",
+        "rho_T",
+        "lambda_B",
+        "lambda_T",
+        "residual",
+        "force_balance_error",
+        "volume_error",
+        "receptor_error",
+        "newton_iterations",
+        "wall_ms",
+    ] {
+        assert!(v.get(key).is_some(), "missing key {key}");
+    }
+    assert_eq!(v["params"]["rho_l"], 0.5);
+    assert_eq!(v["converged"], true);
+    assert!((v["height"].as_f64().unwrap() - 0.9762).abs() < 5e-5);
+}
+
+#[test]
+fn table_and_rk4_work() {
+    let (code, stdout, _) = run(&["solve", "--method", "rk4", "--steps", "100"]);
+    assert_eq!(code, 0);
+    assert!(stdout.contains("force_balance_error") && stdout.contains("valid"));
+}
+
+#[test]
+fn bad_input_exits_2_with_one_line_and_no_stdout() {
+    let cases: &[&[&str]] = &[
+        &["solve", "--set", "foo=1"],
+        &["solve", "--set", "gamma=abc"],
+        &["solve", "--set", "gamma"],
+        &["solve", "--set", "gamma=-1"],
+        &["solve", "--set", "h0=0"],
+        &["solve", "--set", "kappa=nan"],
+        &["solve", "--set", "rho_l=inf"],
+        &["solve", "--set", "zeta=0.56"],
+        &["solve", "--set", "r0=2"],
+        &["solve", "--method", "euler"],
+        &["solve", "--method", "adaptive", "--steps", "10"],
+        &["solve", "--tol", "0"],
+        &["solve", "--method", "rk4", "--steps", "0"],
+        &["solve", "--bogus"],
+    ];
+    for args in cases {
+        let (code, stdout, stderr) = run(args);
+        assert_eq!(code, 2, "{args:?}: {stderr}");
+        assert!(stdout.is_empty(), "{args:?} printed {stdout}");
+        assert!(!stderr.trim().is_empty(), "{args:?} gave no message");
+    }
+    let (_, _, stderr) = run(&["solve", "--set", "zeta=0.56"]);
+    assert!(
+        stderr.contains("zeta") && stderr.contains("0.56"),
+        "{stderr}"
+    );
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+}
