@@ -109,3 +109,117 @@ pub fn solve_command(params: &Params, method: Method, json: bool) -> Result<Stri
         solve_table(&solution)
     })
 }
+
+/// Progress bars, one per branch, on stderr (hidden when asked or when not a terminal).
+struct Bars {
+    bars: Vec<indicatif::ProgressBar>,
+    _multi: indicatif::MultiProgress,
+}
+
+impl crate::run::Progress for Bars {
+    fn point(&self, index: usize, value: f64) {
+        let bar = &self.bars[index];
+        bar.set_message(format!("{value:.6e}"));
+        bar.inc(1);
+    }
+    fn finish(&self, index: usize) {
+        self.bars[index].finish();
+    }
+}
+
+/// `cellad-cont sweep`: run scenes, write their data, return a summary line per branch.
+pub fn sweep_command(
+    paths: &[std::path::PathBuf],
+    out: Option<&std::path::Path>,
+    quiet: bool,
+) -> Result<String, CliError> {
+    use crate::run::{output, run_scenes};
+    if paths.is_empty() {
+        return Err(CliError::Input("sweep: give at least one scene file".into()));
+    }
+    // Everything is validated before anything is computed or written.
+    let scenes = paths
+        .iter()
+        .map(|p| crate::scene::load(p).map_err(|e| CliError::Input(e.to_string())))
+        .collect::<Result<Vec<_>, _>>()?;
+    let dirs: Vec<std::path::PathBuf> = scenes
+        .iter()
+        .map(|s| match out {
+            Some(d) if scenes.len() == 1 => d.to_path_buf(),
+            Some(d) => d.join(&s.name),
+            None => std::path::Path::new("output").join(&s.name),
+        })
+        .collect();
+    for (i, d) in dirs.iter().enumerate() {
+        if dirs[..i].contains(d) {
+            return Err(CliError::Input(format!(
+                "{}: two scenes would write to the same directory {}",
+                paths[i].display(),
+                d.display()
+            )));
+        }
+        std::fs::create_dir_all(d).map_err(|e| {
+            CliError::Input(format!("cannot create output directory {}: {e}", d.display()))
+        })?;
+        output::write_atomic(d, ".write-test", b"")
+            .and_then(|p| std::fs::remove_file(p))
+            .map_err(|e| CliError::Input(format!("output directory {} is not writable: {e}", d.display())))?;
+    }
+    let target = if quiet {
+        indicatif::ProgressDrawTarget::hidden()
+    } else {
+        indicatif::ProgressDrawTarget::stderr()
+    };
+    let multi = indicatif::MultiProgress::with_draw_target(target);
+    let style = indicatif::ProgressStyle::with_template("{spinner} {prefix:<28} {pos:>4} points  {msg}")
+        .expect("valid template");
+    let bars = scenes
+        .iter()
+        .flat_map(|s| s.branches.iter().map(move |b| (s, b)))
+        .map(|(s, b)| {
+            let bar = multi.add(indicatif::ProgressBar::new_spinner());
+            bar.set_style(style.clone());
+            bar.set_prefix(format!("{}/{} ({})", s.name, b.name, b.param));
+            bar
+        })
+        .collect();
+    let progress = Bars { bars, _multi: multi };
+    let results = run_scenes(&scenes, &progress);
+    let mut lines = Vec::new();
+    let mut failed = Vec::new();
+    for (result, dir) in results.iter().zip(&dirs) {
+        output::write_scene(dir, &output::files(result))
+            .map_err(|e| CliError::Failed(format!("writing {}: {e}", dir.display())))?;
+        for b in &result.branches {
+            let kinks: Vec<String> = b
+                .events
+                .iter()
+                .filter(|e| e.kind == "kink")
+                .map(|e| format!("kink at {} = {:.10} (F_ad = {:.8})", b.param, e.value, e.solution.observables.f_ad))
+                .collect();
+            let line = format!(
+                "{}/{}: {} points, {}{}{} [{:.2} s]",
+                result.scene.name,
+                b.name,
+                b.points.len(),
+                b.stop,
+                if kinks.is_empty() { "" } else { "; " },
+                kinks.join("; "),
+                b.timing.wall_s
+            );
+            if b.failed {
+                failed.push(line.clone());
+            }
+            lines.push(line);
+        }
+        lines.push(format!("wrote {}", dir.display()));
+    }
+    if !failed.is_empty() {
+        return Err(CliError::Failed(format!(
+            "{} branch(es) did not reach their end (data written):\n{}",
+            failed.len(),
+            failed.join("\n")
+        )));
+    }
+    Ok(lines.join("\n"))
+}

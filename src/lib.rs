@@ -15,3 +15,5 @@ pub mod cli;
 pub mod model;
 pub mod numerics;
 pub mod report;
+pub mod run;
+pub mod scene;

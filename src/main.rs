@@ -35,6 +35,17 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Continue solution branches of one or more scene files and write their data.
+    Sweep {
+        /// Scene files (JSON).
+        scenes: Vec<std::path::PathBuf>,
+        /// Output directory (default output/<scene name>; with several scenes, DIR/<scene name>).
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
+        /// No progress display.
+        #[arg(long)]
+        quiet: bool,
+    },
 }
 
 fn run(args: Args) -> Result<String, CliError> {
@@ -50,6 +61,7 @@ fn run(args: Args) -> Result<String, CliError> {
             let method = cli::method_from_args(&method, steps, tol)?;
             cli::solve_command(&params, method, json)
         }
+        Command::Sweep { scenes, out, quiet } => cli::sweep_command(&scenes, out.as_deref(), quiet),
     }
 }
 

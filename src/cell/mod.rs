@@ -2,6 +2,7 @@
 //! eight unknowns, observables and identities of a solution, and the continuation problems.
 
 pub mod observables;
+pub mod problem;
 pub mod shooting;
 pub mod solve;
 

@@ -1,0 +1,550 @@
+//! Pseudo-arclength continuation over a [`ContinuationProblem`], with step control,
+//! exact landing on marks and on the end value, and events: sign changes of the
+//! problem's monitor functions and folds (sign changes of the tangent's parameter
+//! component), each located on the branch.
+//!
+//! The corrector solves the bordered system [F(x, p); tᵀ(z − z_pred)] = 0 with the
+//! argmin-based Newton of [`super::newton`].
+
+use super::newton::{self, NewtonSettings, SquareSystem};
+use nalgebra::{DMatrix, DVector};
+
+/// A problem F(x, p) = 0 with n unknowns x and one parameter p.
+pub trait ContinuationProblem: Sync {
+    /// Number of unknowns n.
+    fn dim(&self) -> usize;
+    /// F(x, p); `Err` where it cannot be evaluated.
+    fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String>;
+    /// F and [F_x | F_p] (n × (n + 1)).
+    fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>), String>;
+    /// Monitored test functions at a solution point; an event is a sign change.
+    fn monitors(&self, _x: &DVector<f64>, _p: f64) -> Result<Vec<f64>, String> {
+        Ok(Vec::new())
+    }
+    /// Whether a sign change of monitor `index` ends the branch (e.g. a validity bound).
+    fn monitor_is_terminal(&self, _index: usize) -> bool {
+        false
+    }
+}
+
+/// Continuation settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContinuationSettings {
+    /// First arclength step.
+    pub ds: f64,
+    /// Smallest step before giving up.
+    pub ds_min: f64,
+    /// Largest step.
+    pub ds_max: f64,
+    /// Upper bound on branch points (a hang guard).
+    pub max_points: usize,
+    /// Corrector settings.
+    pub newton: NewtonSettings,
+    /// Parameter values to land on exactly.
+    pub marks: Vec<f64>,
+    /// Detect folds.
+    pub detect_folds: bool,
+    /// Locate events to |Δp| ≤ this.
+    pub event_tol: f64,
+}
+
+impl Default for ContinuationSettings {
+    fn default() -> Self {
+        ContinuationSettings {
+            ds: 0.02,
+            ds_min: 1e-7,
+            ds_max: 0.1,
+            max_points: 2000,
+            newton: NewtonSettings {
+                max_iters: 10,
+                max_trust_iters: 0,
+                ..NewtonSettings::default()
+            },
+            marks: Vec::new(),
+            detect_folds: true,
+            event_tol: 1e-10,
+        }
+    }
+}
+
+/// A point on the branch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BranchPoint {
+    /// Unknowns.
+    pub x: DVector<f64>,
+    /// Parameter.
+    pub p: f64,
+    /// Unit tangent (x, p) with the branch's orientation.
+    pub tangent: DVector<f64>,
+    /// Corrector iterations spent on it.
+    pub iterations: u64,
+}
+
+/// What happened at an event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EventKind {
+    /// Monitor `index` changed sign.
+    Monitor(usize),
+    /// The parameter component of the tangent changed sign.
+    Fold,
+}
+
+/// A located event.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Event {
+    /// Kind.
+    pub kind: EventKind,
+    /// The point on the branch where it happens.
+    pub point: BranchPoint,
+    /// Whether it ended the branch.
+    pub terminal: bool,
+}
+
+/// Why the branch ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Stop {
+    /// Reached the end value.
+    Reached,
+    /// A terminal event.
+    Terminal(EventKind),
+    /// The step size fell below `ds_min`.
+    StepTooSmall {
+        /// Last parameter value reached.
+        p: f64,
+        /// Why the last corrector failed.
+        reason: String,
+    },
+    /// `max_points` reached.
+    TooManyPoints,
+}
+
+/// Work counters.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ContinuationWork {
+    /// Corrector (and landing) Newton iterations.
+    pub newton_iterations: u64,
+    /// Residual evaluations.
+    pub residual_evaluations: u64,
+    /// Jacobian evaluations.
+    pub jacobian_evaluations: u64,
+    /// Rejected steps.
+    pub rejected_steps: u64,
+}
+
+/// A computed branch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Branch {
+    /// Points in order of arclength.
+    pub points: Vec<BranchPoint>,
+    /// Located events in order.
+    pub events: Vec<Event>,
+    /// Points exactly at the marks, with the mark's index in the settings.
+    pub marks: Vec<(usize, BranchPoint)>,
+    /// Why it ended.
+    pub stop: Stop,
+    /// Work.
+    pub work: ContinuationWork,
+}
+
+/// Bordered corrector system: F(x, p) = 0 and tᵀ(z − anchor) = 0.
+struct Bordered<'a, P: ContinuationProblem> {
+    problem: &'a P,
+    tangent: &'a DVector<f64>,
+    anchor: DVector<f64>,
+}
+
+impl<P: ContinuationProblem> SquareSystem for Bordered<'_, P> {
+    fn residual(&self, z: &DVector<f64>) -> Result<DVector<f64>, String> {
+        let n = self.problem.dim();
+        let f = self.problem.residual(&z.rows(0, n).into(), z[n])?;
+        Ok(append(&f, self.tangent.dot(&(z - &self.anchor))))
+    }
+    fn jacobian(&self, z: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        let n = self.problem.dim();
+        let (f, j) = self.problem.jacobian(&z.rows(0, n).into(), z[n])?;
+        let mut full = j.insert_row(n, 0.0);
+        full.row_mut(n).copy_from(&self.tangent.transpose());
+        Ok((append(&f, self.tangent.dot(&(z - &self.anchor))), full))
+    }
+}
+
+/// Fixed-parameter system F(·, p) = 0.
+struct AtParameter<'a, P: ContinuationProblem> {
+    problem: &'a P,
+    p: f64,
+}
+
+impl<P: ContinuationProblem> SquareSystem for AtParameter<'_, P> {
+    fn residual(&self, x: &DVector<f64>) -> Result<DVector<f64>, String> {
+        self.problem.residual(x, self.p)
+    }
+    fn jacobian(&self, x: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        let n = self.problem.dim();
+        let (f, j) = self.problem.jacobian(x, self.p)?;
+        Ok((f, j.columns(0, n).into()))
+    }
+}
+
+fn append(v: &DVector<f64>, last: f64) -> DVector<f64> {
+    let n = v.len();
+    v.clone().insert_row(n, last)
+}
+
+fn join(x: &DVector<f64>, p: f64) -> DVector<f64> {
+    append(x, p)
+}
+
+/// The tangent at (x, p): the null vector of [F_x | F_p], oriented along `previous`.
+fn tangent_from(jac: &DMatrix<f64>, previous: &DVector<f64>) -> Option<DVector<f64>> {
+    let n = jac.nrows();
+    let mut a = jac.clone().insert_row(n, 0.0);
+    a.row_mut(n).copy_from(&previous.transpose());
+    let mut rhs = DVector::zeros(n + 1);
+    rhs[n] = 1.0;
+    let t = a.lu().solve(&rhs)?;
+    let norm = t.norm();
+    (norm.is_finite() && norm > 0.0).then(|| t / norm)
+}
+
+/// Driver state for one branch.
+struct Walker<'a, P: ContinuationProblem> {
+    problem: &'a P,
+    settings: &'a ContinuationSettings,
+    work: ContinuationWork,
+}
+
+impl<P: ContinuationProblem> Walker<'_, P> {
+    fn count(&mut self, r: &newton::NewtonReport) {
+        self.work.newton_iterations += r.iterations;
+        self.work.residual_evaluations += r.residual_evaluations;
+        self.work.jacobian_evaluations += r.jacobian_evaluations;
+    }
+
+    /// The branch point at arclength `s` from `from` along its tangent.
+    fn correct(&mut self, from: &BranchPoint, s: f64) -> Result<BranchPoint, String> {
+        let n = self.problem.dim();
+        let z0 = join(&from.x, from.p);
+        let anchor = &z0 + &from.tangent * s;
+        let system = Bordered {
+            problem: self.problem,
+            tangent: &from.tangent,
+            anchor: anchor.clone(),
+        };
+        let report = newton::solve(&system, anchor, &self.settings.newton);
+        self.count(&report);
+        if !report.converged {
+            return Err(format!(
+                "corrector: residual {:.2e} ({})",
+                report.residual_inf, report.stop_reason
+            ));
+        }
+        let z = report.x;
+        let x: DVector<f64> = z.rows(0, n).into();
+        let p = z[n];
+        let (_, jac) = self.problem.jacobian(&x, p)?;
+        self.work.jacobian_evaluations += 1;
+        let tangent = tangent_from(&jac, &from.tangent).ok_or("singular tangent system")?;
+        Ok(BranchPoint {
+            x,
+            p,
+            tangent,
+            iterations: report.iterations,
+        })
+    }
+
+    /// The branch point at parameter `p`, from a guess between two neighbours.
+    fn land(&mut self, a: &BranchPoint, b: &BranchPoint, p: f64) -> Result<BranchPoint, String> {
+        let w = if b.p != a.p { (p - a.p) / (b.p - a.p) } else { 0.5 };
+        let guess = &a.x * (1.0 - w) + &b.x * w;
+        let system = AtParameter {
+            problem: self.problem,
+            p,
+        };
+        let report = newton::solve(&system, guess, &self.settings.newton);
+        self.count(&report);
+        if !report.converged {
+            return Err(format!("landing at p = {p}: residual {:.2e}", report.residual_inf));
+        }
+        let (_, jac) = self.problem.jacobian(&report.x, p)?;
+        self.work.jacobian_evaluations += 1;
+        let previous = (&a.tangent * (1.0 - w) + &b.tangent * w).normalize();
+        let tangent = tangent_from(&jac, &previous).ok_or("singular tangent system")?;
+        Ok(BranchPoint {
+            x: report.x,
+            p,
+            tangent,
+            iterations: report.iterations,
+        })
+    }
+
+    /// Locate the zero of `g` between `a` (g_a) and `b` (g_b) by Illinois iteration on the
+    /// arclength from `a` (which works through folds, where p is not monotone).
+    fn locate(
+        &mut self,
+        a: &BranchPoint,
+        b: &BranchPoint,
+        g: &dyn Fn(&P, &BranchPoint) -> Result<f64, String>,
+        ga: f64,
+        gb: f64,
+    ) -> Result<BranchPoint, String> {
+        let total = (join(&b.x, b.p) - join(&a.x, a.p)).dot(&a.tangent);
+        let (mut sa, mut fa) = (0.0, ga);
+        let (mut sb, mut fb) = (total, gb);
+        let mut best = b.clone();
+        let mut side = 0;
+        for _ in 0..60 {
+            let mut s = sb - fb * (sb - sa) / (fb - fa);
+            if !(s > sa.min(sb) && s < sa.max(sb)) {
+                s = 0.5 * (sa + sb);
+            }
+            let point = self.correct(a, s)?;
+            let gs = g(self.problem, &point)?;
+            let dp = (point.p - best.p).abs();
+            best = point;
+            if gs == 0.0 || dp <= self.settings.event_tol && side != 0 {
+                break;
+            }
+            if (gs > 0.0) == (fa > 0.0) {
+                (sa, fa) = (s, gs);
+                if side == 1 {
+                    fb *= 0.5;
+                }
+                side = 1;
+            } else {
+                (sb, fb) = (s, gs);
+                if side == -1 {
+                    fa *= 0.5;
+                }
+                side = -1;
+            }
+        }
+        Ok(best)
+    }
+}
+
+/// Continue from the solution `x0` at `p0` towards `p_end`. `tangent0` is the initial
+/// tangent (x, p), or `None` to take the null vector of [F_x | F_p] oriented towards
+/// `p_end` (a singular start, such as a branch leaving a fold, needs it given).
+/// `on_point` observes each accepted point (progress display).
+pub fn continuation<P: ContinuationProblem>(
+    problem: &P,
+    x0: DVector<f64>,
+    p0: f64,
+    p_end: f64,
+    tangent0: Option<DVector<f64>>,
+    settings: &ContinuationSettings,
+    on_point: &dyn Fn(&BranchPoint),
+) -> Result<Branch, String> {
+    let n = problem.dim();
+    let direction = (p_end - p0).signum();
+    let tangent = match tangent0 {
+        Some(t) => t.normalize(),
+        None => {
+            let (_, jac) = problem.jacobian(&x0, p0)?;
+            let mut hint = DVector::zeros(n + 1);
+            hint[n] = direction;
+            tangent_from(&jac, &hint).ok_or("singular start: give the initial tangent")?
+        }
+    };
+    let mut walker = Walker {
+        problem,
+        settings,
+        work: ContinuationWork::default(),
+    };
+    let start = BranchPoint {
+        x: x0,
+        p: p0,
+        tangent,
+        iterations: 0,
+    };
+    let mut monitors_prev = problem.monitors(&start.x, start.p)?;
+    let mut points = vec![start];
+    let mut events = Vec::new();
+    let mut marks = Vec::new();
+    // Marks at the start value are the start point.
+    for (i, &m) in settings.marks.iter().enumerate() {
+        if m == p0 {
+            marks.push((i, points[0].clone()));
+        }
+    }
+    let mut ds = settings.ds;
+    let stop = loop {
+        if points.len() >= settings.max_points {
+            break Stop::TooManyPoints;
+        }
+        let last = points.last().expect("branch has a start").clone();
+        let next = match walker.correct(&last, ds) {
+            Ok(p) => p,
+            Err(reason) => {
+                walker.work.rejected_steps += 1;
+                ds *= 0.5;
+                if ds < settings.ds_min {
+                    break Stop::StepTooSmall { p: last.p, reason };
+                }
+                continue;
+            }
+        };
+        // Step control: aim at about three corrector iterations.
+        let iters = next.iterations;
+        let factor = match iters {
+            0..=2 => 1.6,
+            3 => 1.2,
+            4..=5 => 0.9,
+            _ => 0.6,
+        };
+
+        // Events between last and next, in order of arclength.
+        let mut found: Vec<(f64, Event)> = Vec::new();
+        let monitors_next = problem.monitors(&next.x, next.p)?;
+        for (i, (&ga, &gb)) in monitors_prev.iter().zip(&monitors_next).enumerate() {
+            if ga != 0.0 && (ga > 0.0) != (gb > 0.0) {
+                let g = move |pr: &P, pt: &BranchPoint| -> Result<f64, String> {
+                    Ok(pr.monitors(&pt.x, pt.p)?[i])
+                };
+                let point = walker.locate(&last, &next, &g, ga, gb)?;
+                let s = (join(&point.x, point.p) - join(&last.x, last.p)).dot(&last.tangent);
+                found.push((
+                    s,
+                    Event {
+                        kind: EventKind::Monitor(i),
+                        point,
+                        terminal: problem.monitor_is_terminal(i),
+                    },
+                ));
+            }
+        }
+        let (ta, tb) = (last.tangent[n], next.tangent[n]);
+        if settings.detect_folds && ta != 0.0 && (ta > 0.0) != (tb > 0.0) {
+            let g = |_: &P, pt: &BranchPoint| Ok(pt.tangent[n]);
+            let point = walker.locate(&last, &next, &g, ta, tb)?;
+            let s = (join(&point.x, point.p) - join(&last.x, last.p)).dot(&last.tangent);
+            found.push((
+                s,
+                Event {
+                    kind: EventKind::Fold,
+                    point,
+                    terminal: false,
+                },
+            ));
+        }
+        found.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let terminal = found.iter().position(|(_, e)| e.terminal);
+        let crossing = |p: f64| (last.p - p) * (next.p - p) <= 0.0 && next.p != p || next.p == p;
+        // End value and marks crossed before any terminal event.
+        let limit_s = terminal.map_or(f64::INFINITY, |k| found[k].0);
+        let within = |pt_p: f64| {
+            // Arclength of a parameter value, linearly between the two points.
+            let w = if next.p != last.p { (pt_p - last.p) / (next.p - last.p) } else { 0.0 };
+            w * (join(&next.x, next.p) - join(&last.x, last.p)).dot(&last.tangent) <= limit_s
+        };
+        for (i, &m) in settings.marks.iter().enumerate() {
+            if m != last.p && crossing(m) && within(m) && !marks.iter().any(|(k, _)| *k == i) {
+                marks.push((i, walker.land(&last, &next, m)?));
+            }
+        }
+        let reaches_end = crossing(p_end) && within(p_end);
+        for (_, e) in found.iter().take(terminal.map_or(found.len(), |k| k + 1)) {
+            events.push(e.clone());
+        }
+        if let Some(k) = terminal {
+            let point = found[k].1.point.clone();
+            points.push(point);
+            break Stop::Terminal(found[k].1.kind);
+        }
+        if reaches_end {
+            let end = walker.land(&last, &next, p_end)?;
+            points.push(end);
+            break Stop::Reached;
+        }
+        monitors_prev = monitors_next;
+        on_point(&next);
+        points.push(next);
+        ds = (ds * factor).clamp(settings.ds_min, settings.ds_max);
+    };
+    marks.sort_by_key(|(i, _)| *i);
+    Ok(Branch {
+        points,
+        events,
+        marks,
+        stop,
+        work: walker.work,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// x0² + p − 1 = 0, x1 − x0 = 0: a turning point at x = 0, p = 1.
+    struct Parabola;
+    impl ContinuationProblem for Parabola {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
+            Ok(DVector::from_vec(vec![x[0] * x[0] + p - 1.0, x[1] - x[0]]))
+        }
+        fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+            let j = DMatrix::from_row_slice(2, 3, &[2.0 * x[0], 0.0, 1.0, -1.0, 1.0, 0.0]);
+            Ok((self.residual(x, p)?, j))
+        }
+        fn monitors(&self, x: &DVector<f64>, _p: f64) -> Result<Vec<f64>, String> {
+            Ok(vec![x[0] - 0.5]) // crosses at p = 0.75 after the fold
+        }
+    }
+
+    #[test]
+    fn follows_a_fold_locates_it_and_lands_on_marks() {
+        let settings = ContinuationSettings {
+            ds: 0.1,
+            ds_max: 0.2,
+            marks: vec![0.5, 0.9],
+            ..Default::default()
+        };
+        // From x = -1 at p = 0 towards p = 2: the branch turns at p = 1 and comes back
+        // through x > 0; it is stopped when it returns to p = 0.
+        let b = continuation(
+            &Parabola,
+            DVector::from_vec(vec![-1.0, -1.0]),
+            0.0,
+            2.0,
+            None,
+            &ContinuationSettings {
+                max_points: 60,
+                ..settings
+            },
+            &|_| {},
+        )
+        .unwrap();
+        let fold = b.events.iter().find(|e| e.kind == EventKind::Fold).expect("fold found");
+        assert!((fold.point.p - 1.0).abs() < 1e-9, "fold at p = {}", fold.point.p);
+        assert!(fold.point.x[0].abs() < 1e-4);
+        // After the fold the branch continues on the other side (x > 0).
+        assert!(b.points.iter().any(|pt| pt.x[0] > 0.5));
+        let monitor = b.events.iter().find(|e| e.kind == EventKind::Monitor(0)).unwrap();
+        assert!((monitor.point.p - 0.75).abs() < 1e-9, "{}", monitor.point.p);
+        // Marks before the fold are landed exactly, on the x < 0 side.
+        for (i, pt) in &b.marks {
+            assert_eq!(pt.p, [0.5, 0.9][*i]);
+            assert!(pt.x[0] < 0.0);
+            assert!((pt.x[0] * pt.x[0] + pt.p - 1.0).abs() < 1e-10);
+        }
+        assert_eq!(b.marks.len(), 2);
+    }
+
+    #[test]
+    fn ends_exactly_at_the_end_value() {
+        let b = continuation(
+            &Parabola,
+            DVector::from_vec(vec![-1.0, -1.0]),
+            0.0,
+            0.6,
+            None,
+            &ContinuationSettings::default(),
+            &|_| {},
+        )
+        .unwrap();
+        assert_eq!(b.stop, Stop::Reached);
+        assert_eq!(b.points.last().unwrap().p, 0.6);
+    }
+}

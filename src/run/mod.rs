@@ -1,0 +1,323 @@
+//! Running scenes: branch planning (every branch starts from the free sphere), branches in
+//! parallel with rayon, kink slopes, and the records the output files are made of.
+
+pub mod output;
+
+use crate::cell::problem::{CellFamily, Monitor};
+use crate::cell::solve::{evaluate, Solution};
+use crate::cell::{solve, ProfileRow, SolverSettings, Unknowns};
+use crate::model::{ParamName, Params};
+use crate::numerics::continuation::{
+    self, BranchPoint, ContinuationSettings, EventKind, Stop,
+};
+use crate::report::solution::SolutionRecord;
+use crate::scene::{Branch, Scene};
+use nalgebra::DVector;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::time::Instant;
+
+/// An event with the observables there.
+#[derive(Debug, Clone, Serialize)]
+pub struct EventRecord {
+    /// "kink", "fold" or "invalid".
+    pub kind: &'static str,
+    /// The swept parameter.
+    pub param: ParamName,
+    /// Its value at the event.
+    pub value: f64,
+    /// For "invalid": the violated condition.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub condition: Option<&'static str>,
+    /// For "kink": dF_ad/dparam just below the kink value.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub slope_below: Option<f64>,
+    /// For "kink": dF_ad/dparam just above the kink value.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub slope_above: Option<f64>,
+    /// The solution there.
+    #[serde(flatten)]
+    pub solution: SolutionRecord,
+}
+
+/// A mark with its observables and profile.
+#[derive(Debug, Clone, Serialize)]
+pub struct MarkRecord {
+    /// The mark value.
+    pub value: f64,
+    /// The solution there.
+    #[serde(flatten)]
+    pub solution: SolutionRecord,
+    /// The profile along φ (written as CSV, not in JSON).
+    #[serde(skip)]
+    pub profile: Vec<ProfileRow>,
+}
+
+/// Work and time of one branch (kept apart from the data: timings vary run to run).
+#[derive(Debug, Clone, Copy, Serialize, Default)]
+pub struct BranchTiming {
+    /// Wall time in seconds.
+    pub wall_s: f64,
+    /// Newton iterations (corrector, landing, event location, prelude).
+    pub newton_iterations: u64,
+    /// Shooting integrations.
+    pub shooting_integrations: u64,
+    /// Rejected continuation steps.
+    pub rejected_steps: u64,
+}
+
+/// A computed branch.
+#[derive(Debug, Clone, Serialize)]
+pub struct BranchResult {
+    /// Name.
+    pub name: String,
+    /// Swept parameter.
+    pub param: ParamName,
+    /// Logarithmic.
+    pub log: bool,
+    /// Points in order of arclength.
+    pub points: Vec<SolutionRecord>,
+    /// Events in order.
+    pub events: Vec<EventRecord>,
+    /// Marks in the order given.
+    pub marks: Vec<MarkRecord>,
+    /// "reached" or why the branch stopped early.
+    pub stop: String,
+    /// Whether the branch stopped for a numerical reason (not reached, not a validity event).
+    #[serde(skip)]
+    pub failed: bool,
+    /// Timing.
+    #[serde(skip)]
+    pub timing: BranchTiming,
+}
+
+/// A computed scene.
+#[derive(Debug, Clone)]
+pub struct SceneResult {
+    /// The scene.
+    pub scene: Scene,
+    /// Its branches in the scene's order.
+    pub branches: Vec<BranchResult>,
+}
+
+/// Progress reporting for a branch: called with the parameter value of each new point.
+pub trait Progress: Sync {
+    /// A new point at `value` on branch `index` of the flattened run.
+    fn point(&self, index: usize, value: f64);
+    /// Branch `index` finished.
+    fn finish(&self, index: usize);
+}
+
+/// No progress display.
+pub struct Silent;
+impl Progress for Silent {
+    fn point(&self, _: usize, _: f64) {}
+    fn finish(&self, _: usize) {}
+}
+
+/// Run scenes; branches of all scenes in parallel. Results are independent of the thread
+/// count: each branch is computed sequentially and in isolation.
+pub fn run_scenes(scenes: &[Scene], progress: &dyn Progress) -> Vec<SceneResult> {
+    let jobs: Vec<(usize, &Scene, &Branch)> = scenes
+        .iter()
+        .flat_map(|s| s.branches.iter().map(move |b| (s, b)))
+        .enumerate()
+        .map(|(i, (s, b))| (i, s, b))
+        .collect();
+    let mut results: Vec<BranchResult> = jobs
+        .par_iter()
+        .map(|(i, scene, branch)| {
+            let r = run_branch(&scene.params, branch, &|v| progress.point(*i, v));
+            progress.finish(*i);
+            r
+        })
+        .collect();
+    let mut out = Vec::new();
+    for s in scenes {
+        let rest = results.split_off(s.branches.len());
+        out.push(SceneResult {
+            scene: s.clone(),
+            branches: std::mem::replace(&mut results, rest),
+        });
+    }
+    out
+}
+
+fn settings_for(branch: &Branch, marks: Vec<f64>) -> ContinuationSettings {
+    ContinuationSettings {
+        ds: branch.solver.ds,
+        ds_min: branch.solver.ds_min,
+        ds_max: branch.solver.ds_max,
+        max_points: branch.solver.max_points,
+        marks,
+        detect_folds: branch.events.fold,
+        ..ContinuationSettings::default()
+    }
+}
+
+/// The free sphere's null vector: at ρ̄_l = 0 the branch leaves the sphere along the
+/// contact angle δ alone (π − φ_c ∝ √ρ̄_l, a fold-like start with dρ̄_l/ds = 0).
+fn sphere_tangent() -> DVector<f64> {
+    let mut t = DVector::zeros(crate::cell::shooting::UNKNOWNS + 1);
+    t[5] = 1.0;
+    t
+}
+
+/// Continue ρ̄_l from the free sphere (ρ̄_l = 0) to `rho_l` at otherwise fixed `params`.
+fn from_free_sphere(params: &Params, rho_l: f64, branch: &Branch, timing: &mut BranchTiming) -> Result<Unknowns, String> {
+    let base = params.with(ParamName::RhoL, 0.0);
+    let sphere = Unknowns::free_sphere(&base);
+    if rho_l == 0.0 {
+        return Ok(sphere);
+    }
+    let mut family = CellFamily::new(base, ParamName::RhoL, false, branch.solver.method);
+    family.monitors.clear();
+    let mut settings = settings_for(branch, Vec::new());
+    settings.detect_folds = false;
+    let b = continuation::continuation(&family, sphere.to_vector(), 0.0, rho_l, Some(sphere_tangent()), &settings, &|_| {})
+        .map_err(|e| format!("continuing rho_l from the free sphere: {e}"))?;
+    add_work(timing, &b.work);
+    match b.stop {
+        Stop::Reached => Ok(Unknowns::from_slice(b.points.last().expect("end point").x.as_slice())),
+        other => Err(format!("continuing rho_l from the free sphere to {rho_l} stopped: {other:?}")),
+    }
+}
+
+fn add_work(t: &mut BranchTiming, w: &continuation::ContinuationWork) {
+    t.newton_iterations += w.newton_iterations;
+    t.rejected_steps += w.rejected_steps;
+    t.shooting_integrations += w.residual_evaluations + w.jacobian_evaluations * (crate::cell::shooting::UNKNOWNS as u64 + 2);
+}
+
+/// Run one branch.
+pub fn run_branch(params: &Params, branch: &Branch, on_value: &dyn Fn(f64)) -> BranchResult {
+    let start = Instant::now();
+    let mut timing = BranchTiming::default();
+    let mut result = BranchResult {
+        name: branch.name.clone(),
+        param: branch.param,
+        log: branch.log,
+        points: Vec::new(),
+        events: Vec::new(),
+        marks: Vec::new(),
+        stop: String::new(),
+        failed: false,
+        timing,
+    };
+    match compute_branch(params, branch, on_value, &mut timing, &mut result) {
+        Ok(()) => {}
+        Err(e) => {
+            result.stop = e;
+            result.failed = true;
+        }
+    }
+    timing.wall_s = start.elapsed().as_secs_f64();
+    result.timing = timing;
+    result
+}
+
+fn compute_branch(
+    params: &Params,
+    branch: &Branch,
+    on_value: &dyn Fn(f64),
+    timing: &mut BranchTiming,
+    result: &mut BranchResult,
+) -> Result<(), String> {
+    let mut family = CellFamily::new(*params, branch.param, branch.log, branch.solver.method);
+    family.companion = branch.companion;
+    family.monitors.retain(|m| match m {
+        Monitor::Kink => branch.events.kink,
+        Monitor::Validity(_) => branch.events.invalid,
+    });
+    let p_from = family.coordinate(branch.from);
+    let p_to = family.coordinate(branch.to);
+    let at_from = family.params_at(p_from);
+    let (x0, tangent0) = if branch.param == ParamName::RhoL && branch.from == 0.0 {
+        (Unknowns::free_sphere(&at_from), Some(sphere_tangent()))
+    } else {
+        (from_free_sphere(&at_from, at_from.rho_l, branch, timing)?, None)
+    };
+    let marks: Vec<f64> = branch.marks.iter().map(|&m| family.coordinate(m)).collect();
+    let settings = settings_for(branch, marks);
+    let b = continuation::continuation(&family, x0.to_vector(), p_from, p_to, tangent0, &settings, &|pt| {
+        on_value(family.value(pt.p))
+    })?;
+    add_work(timing, &b.work);
+    let solution_at = |pt: &BranchPoint| -> Result<Solution, String> {
+        let params = family.params_at(pt.p);
+        let mut s = evaluate(&params, &Unknowns::from_slice(pt.x.as_slice()), branch.solver.method)
+            .map_err(|e| e.to_string())?;
+        s.work.newton_iterations = pt.iterations;
+        Ok(s)
+    };
+    for pt in &b.points {
+        result.points.push(SolutionRecord::new(&solution_at(pt)?));
+    }
+    for e in &b.events {
+        let s = solution_at(&e.point)?;
+        let value = family.value(e.point.p);
+        let (kind, condition) = match e.kind {
+            EventKind::Fold => ("fold", None),
+            EventKind::Monitor(i) => match family.monitors[i] {
+                Monitor::Kink => ("kink", None),
+                Monitor::Validity(v) => ("invalid", Some(v.name())),
+            },
+        };
+        let (slope_below, slope_above) = if kind == "kink" {
+            let (a, b) = kink_slopes(&family, &s, e.point.p, branch)?;
+            (Some(a), Some(b))
+        } else {
+            (None, None)
+        };
+        result.events.push(EventRecord {
+            kind,
+            param: branch.param,
+            value,
+            condition,
+            slope_below,
+            slope_above,
+            solution: SolutionRecord::new(&s),
+        });
+    }
+    for (i, pt) in &b.marks {
+        let s = solution_at(pt)?;
+        result.marks.push(MarkRecord {
+            value: branch.marks[*i],
+            profile: s.profile().map_err(|e| e.to_string())?,
+            solution: SolutionRecord::new(&s),
+        });
+    }
+    let (stop, failed) = match &b.stop {
+        Stop::Reached => ("reached".to_string(), false),
+        Stop::Terminal(_) => ("stopped at an invalid boundary".to_string(), false),
+        Stop::StepTooSmall { p, reason } => (
+            format!("step size below ds_min at {} = {}: {reason}", branch.param, family.value(*p)),
+            true,
+        ),
+        Stop::TooManyPoints => (format!("max_points = {} reached", branch.solver.max_points), true),
+    };
+    result.stop = stop;
+    result.failed = failed;
+    Ok(())
+}
+
+/// One-sided slopes dF_ad/d(value) at a kink: second-order one-sided differences from
+/// solves at two points on each side.
+fn kink_slopes(family: &CellFamily, at: &Solution, p: f64, branch: &Branch) -> Result<(f64, f64), String> {
+    let v = family.value(p);
+    let eps = 1e-4 * v.abs().max(1e-3);
+    let settings = SolverSettings {
+        method: branch.solver.method,
+        ..Default::default()
+    };
+    let f = |value: f64| -> Result<f64, String> {
+        let params = family.params_at(family.coordinate(value));
+        solve(&params, &at.unknowns, &settings)
+            .map(|s| s.observables.f_ad)
+            .map_err(|e| format!("kink slope at {value}: {e}"))
+    };
+    let f0 = at.observables.f_ad;
+    let below = (3.0 * f0 - 4.0 * f(v - eps)? + f(v - 2.0 * eps)?) / (2.0 * eps);
+    let above = (-3.0 * f0 + 4.0 * f(v + eps)? - f(v + 2.0 * eps)?) / (2.0 * eps);
+    Ok((below, above))
+}
