@@ -135,7 +135,9 @@ pub fn sweep_command(
 ) -> Result<String, CliError> {
     use crate::run::{output, run_scenes};
     if paths.is_empty() {
-        return Err(CliError::Input("sweep: give at least one scene file".into()));
+        return Err(CliError::Input(
+            "sweep: give at least one scene file".into(),
+        ));
     }
     // Everything is validated before anything is computed or written.
     let scenes = paths
@@ -159,11 +161,19 @@ pub fn sweep_command(
             )));
         }
         std::fs::create_dir_all(d).map_err(|e| {
-            CliError::Input(format!("cannot create output directory {}: {e}", d.display()))
+            CliError::Input(format!(
+                "cannot create output directory {}: {e}",
+                d.display()
+            ))
         })?;
         output::write_atomic(d, ".write-test", b"")
-            .and_then(|p| std::fs::remove_file(p))
-            .map_err(|e| CliError::Input(format!("output directory {} is not writable: {e}", d.display())))?;
+            .and_then(std::fs::remove_file)
+            .map_err(|e| {
+                CliError::Input(format!(
+                    "output directory {} is not writable: {e}",
+                    d.display()
+                ))
+            })?;
     }
     let target = if quiet {
         indicatif::ProgressDrawTarget::hidden()
@@ -171,8 +181,9 @@ pub fn sweep_command(
         indicatif::ProgressDrawTarget::stderr()
     };
     let multi = indicatif::MultiProgress::with_draw_target(target);
-    let style = indicatif::ProgressStyle::with_template("{spinner} {prefix:<28} {pos:>4} points  {msg}")
-        .expect("valid template");
+    let style =
+        indicatif::ProgressStyle::with_template("{spinner} {prefix:<28} {pos:>4} points  {msg}")
+            .expect("valid template");
     let bars = scenes
         .iter()
         .flat_map(|s| s.branches.iter().map(move |b| (s, b)))
@@ -183,7 +194,10 @@ pub fn sweep_command(
             bar
         })
         .collect();
-    let progress = Bars { bars, _multi: multi };
+    let progress = Bars {
+        bars,
+        _multi: multi,
+    };
     let results = run_scenes(&scenes, &progress);
     let mut lines = Vec::new();
     let mut failed = Vec::new();
@@ -195,7 +209,12 @@ pub fn sweep_command(
                 .events
                 .iter()
                 .filter(|e| e.kind == "kink")
-                .map(|e| format!("kink at {} = {:.10} (F_ad = {:.8})", b.param, e.value, e.solution.observables.f_ad))
+                .map(|e| {
+                    format!(
+                        "kink at {} = {:.10} (F_ad = {:.8})",
+                        b.param, e.value, e.solution.observables.f_ad
+                    )
+                })
                 .collect();
             let line = format!(
                 "{}/{}: {} points, {}{}{} [{:.2} s]",

@@ -122,9 +122,16 @@ impl ContinuationProblem for CellFamily {
     fn monitors(&self, x: &DVector<f64>, p: f64) -> Result<Vec<f64>, String> {
         let params = self.params_at(p);
         let unknowns = Unknowns::from_slice(x.as_slice());
-        let needs_margins = self.monitors.iter().any(|m| matches!(m, Monitor::Validity(_)));
+        let needs_margins = self
+            .monitors
+            .iter()
+            .any(|m| matches!(m, Monitor::Validity(_)));
         let margins = if needs_margins {
-            Some(evaluate(&params, &unknowns, self.method).map_err(|e| e.to_string())?.margins)
+            Some(
+                evaluate(&params, &unknowns, self.method)
+                    .map_err(|e| e.to_string())?
+                    .margins,
+            )
         } else {
             None
         };

@@ -254,7 +254,11 @@ impl<P: ContinuationProblem> Walker<'_, P> {
 
     /// The branch point at parameter `p`, from a guess between two neighbours.
     fn land(&mut self, a: &BranchPoint, b: &BranchPoint, p: f64) -> Result<BranchPoint, String> {
-        let w = if b.p != a.p { (p - a.p) / (b.p - a.p) } else { 0.5 };
+        let w = if b.p != a.p {
+            (p - a.p) / (b.p - a.p)
+        } else {
+            0.5
+        };
         let guess = &a.x * (1.0 - w) + &b.x * w;
         let system = AtParameter {
             problem: self.problem,
@@ -263,7 +267,10 @@ impl<P: ContinuationProblem> Walker<'_, P> {
         let report = newton::solve(&system, guess, &self.settings.newton);
         self.count(&report);
         if !report.converged {
-            return Err(format!("landing at p = {p}: residual {:.2e}", report.residual_inf));
+            return Err(format!(
+                "landing at p = {p}: residual {:.2e}",
+                report.residual_inf
+            ));
         }
         let (_, jac) = self.problem.jacobian(&report.x, p)?;
         self.work.jacobian_evaluations += 1;
@@ -434,7 +441,11 @@ pub fn continuation<P: ContinuationProblem>(
         let limit_s = terminal.map_or(f64::INFINITY, |k| found[k].0);
         let within = |pt_p: f64| {
             // Arclength of a parameter value, linearly between the two points.
-            let w = if next.p != last.p { (pt_p - last.p) / (next.p - last.p) } else { 0.0 };
+            let w = if next.p != last.p {
+                (pt_p - last.p) / (next.p - last.p)
+            } else {
+                0.0
+            };
             w * (join(&next.x, next.p) - join(&last.x, last.p)).dot(&last.tangent) <= limit_s
         };
         for (i, &m) in settings.marks.iter().enumerate() {
@@ -484,7 +495,11 @@ mod tests {
         fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
             Ok(DVector::from_vec(vec![x[0] * x[0] + p - 1.0, x[1] - x[0]]))
         }
-        fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        fn jacobian(
+            &self,
+            x: &DVector<f64>,
+            p: f64,
+        ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
             let j = DMatrix::from_row_slice(2, 3, &[2.0 * x[0], 0.0, 1.0, -1.0, 1.0, 0.0]);
             Ok((self.residual(x, p)?, j))
         }
@@ -516,12 +531,24 @@ mod tests {
             &|_| {},
         )
         .unwrap();
-        let fold = b.events.iter().find(|e| e.kind == EventKind::Fold).expect("fold found");
-        assert!((fold.point.p - 1.0).abs() < 1e-9, "fold at p = {}", fold.point.p);
+        let fold = b
+            .events
+            .iter()
+            .find(|e| e.kind == EventKind::Fold)
+            .expect("fold found");
+        assert!(
+            (fold.point.p - 1.0).abs() < 1e-9,
+            "fold at p = {}",
+            fold.point.p
+        );
         assert!(fold.point.x[0].abs() < 1e-4);
         // After the fold the branch continues on the other side (x > 0).
         assert!(b.points.iter().any(|pt| pt.x[0] > 0.5));
-        let monitor = b.events.iter().find(|e| e.kind == EventKind::Monitor(0)).unwrap();
+        let monitor = b
+            .events
+            .iter()
+            .find(|e| e.kind == EventKind::Monitor(0))
+            .unwrap();
         assert!((monitor.point.p - 0.75).abs() < 1e-9, "{}", monitor.point.p);
         // Marks before the fold are landed exactly, on the x < 0 side.
         for (i, pt) in &b.marks {

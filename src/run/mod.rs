@@ -7,9 +7,7 @@ use crate::cell::problem::{CellFamily, Monitor};
 use crate::cell::solve::{evaluate, Solution};
 use crate::cell::{solve, ProfileRow, SolverSettings, Unknowns};
 use crate::model::{ParamName, Params};
-use crate::numerics::continuation::{
-    self, BranchPoint, ContinuationSettings, EventKind, Stop,
-};
+use crate::numerics::continuation::{self, BranchPoint, ContinuationSettings, EventKind, Stop};
 use crate::report::solution::SolutionRecord;
 use crate::scene::{Branch, Scene};
 use nalgebra::DVector;
@@ -164,7 +162,12 @@ fn sphere_tangent() -> DVector<f64> {
 }
 
 /// Continue ρ̄_l from the free sphere (ρ̄_l = 0) to `rho_l` at otherwise fixed `params`.
-fn from_free_sphere(params: &Params, rho_l: f64, branch: &Branch, timing: &mut BranchTiming) -> Result<Unknowns, String> {
+fn from_free_sphere(
+    params: &Params,
+    rho_l: f64,
+    branch: &Branch,
+    timing: &mut BranchTiming,
+) -> Result<Unknowns, String> {
     let base = params.with(ParamName::RhoL, 0.0);
     let sphere = Unknowns::free_sphere(&base);
     if rho_l == 0.0 {
@@ -174,19 +177,32 @@ fn from_free_sphere(params: &Params, rho_l: f64, branch: &Branch, timing: &mut B
     family.monitors.clear();
     let mut settings = settings_for(branch, Vec::new());
     settings.detect_folds = false;
-    let b = continuation::continuation(&family, sphere.to_vector(), 0.0, rho_l, Some(sphere_tangent()), &settings, &|_| {})
-        .map_err(|e| format!("continuing rho_l from the free sphere: {e}"))?;
+    let b = continuation::continuation(
+        &family,
+        sphere.to_vector(),
+        0.0,
+        rho_l,
+        Some(sphere_tangent()),
+        &settings,
+        &|_| {},
+    )
+    .map_err(|e| format!("continuing rho_l from the free sphere: {e}"))?;
     add_work(timing, &b.work);
     match b.stop {
-        Stop::Reached => Ok(Unknowns::from_slice(b.points.last().expect("end point").x.as_slice())),
-        other => Err(format!("continuing rho_l from the free sphere to {rho_l} stopped: {other:?}")),
+        Stop::Reached => Ok(Unknowns::from_slice(
+            b.points.last().expect("end point").x.as_slice(),
+        )),
+        other => Err(format!(
+            "continuing rho_l from the free sphere to {rho_l} stopped: {other:?}"
+        )),
     }
 }
 
 fn add_work(t: &mut BranchTiming, w: &continuation::ContinuationWork) {
     t.newton_iterations += w.newton_iterations;
     t.rejected_steps += w.rejected_steps;
-    t.shooting_integrations += w.residual_evaluations + w.jacobian_evaluations * (crate::cell::shooting::UNKNOWNS as u64 + 2);
+    t.shooting_integrations += w.residual_evaluations
+        + w.jacobian_evaluations * (crate::cell::shooting::UNKNOWNS as u64 + 2);
 }
 
 /// Run one branch.
@@ -235,18 +251,31 @@ fn compute_branch(
     let (x0, tangent0) = if branch.param == ParamName::RhoL && branch.from == 0.0 {
         (Unknowns::free_sphere(&at_from), Some(sphere_tangent()))
     } else {
-        (from_free_sphere(&at_from, at_from.rho_l, branch, timing)?, None)
+        (
+            from_free_sphere(&at_from, at_from.rho_l, branch, timing)?,
+            None,
+        )
     };
     let marks: Vec<f64> = branch.marks.iter().map(|&m| family.coordinate(m)).collect();
     let settings = settings_for(branch, marks);
-    let b = continuation::continuation(&family, x0.to_vector(), p_from, p_to, tangent0, &settings, &|pt| {
-        on_value(family.value(pt.p))
-    })?;
+    let b = continuation::continuation(
+        &family,
+        x0.to_vector(),
+        p_from,
+        p_to,
+        tangent0,
+        &settings,
+        &|pt| on_value(family.value(pt.p)),
+    )?;
     add_work(timing, &b.work);
     let solution_at = |pt: &BranchPoint| -> Result<Solution, String> {
         let params = family.params_at(pt.p);
-        let mut s = evaluate(&params, &Unknowns::from_slice(pt.x.as_slice()), branch.solver.method)
-            .map_err(|e| e.to_string())?;
+        let mut s = evaluate(
+            &params,
+            &Unknowns::from_slice(pt.x.as_slice()),
+            branch.solver.method,
+        )
+        .map_err(|e| e.to_string())?;
         s.work.newton_iterations = pt.iterations;
         Ok(s)
     };
@@ -291,10 +320,17 @@ fn compute_branch(
         Stop::Reached => ("reached".to_string(), false),
         Stop::Terminal(_) => ("stopped at an invalid boundary".to_string(), false),
         Stop::StepTooSmall { p, reason } => (
-            format!("step size below ds_min at {} = {}: {reason}", branch.param, family.value(*p)),
+            format!(
+                "step size below ds_min at {} = {}: {reason}",
+                branch.param,
+                family.value(*p)
+            ),
             true,
         ),
-        Stop::TooManyPoints => (format!("max_points = {} reached", branch.solver.max_points), true),
+        Stop::TooManyPoints => (
+            format!("max_points = {} reached", branch.solver.max_points),
+            true,
+        ),
     };
     result.stop = stop;
     result.failed = failed;
@@ -303,7 +339,12 @@ fn compute_branch(
 
 /// One-sided slopes dF_ad/d(value) at a kink: second-order one-sided differences from
 /// solves at two points on each side.
-fn kink_slopes(family: &CellFamily, at: &Solution, p: f64, branch: &Branch) -> Result<(f64, f64), String> {
+fn kink_slopes(
+    family: &CellFamily,
+    at: &Solution,
+    p: f64,
+    branch: &Branch,
+) -> Result<(f64, f64), String> {
     let v = family.value(p);
     let eps = 1e-4 * v.abs().max(1e-3);
     let settings = SolverSettings {

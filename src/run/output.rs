@@ -22,7 +22,12 @@ pub fn files(result: &SceneResult) -> Vec<(String, String)> {
         .iter()
         .map(|b| {
             let mut v = serde_json::to_value(b).expect("branch serialises");
-            for (k, m) in v["marks"].as_array_mut().expect("marks").iter_mut().enumerate() {
+            for (k, m) in v["marks"]
+                .as_array_mut()
+                .expect("marks")
+                .iter_mut()
+                .enumerate()
+            {
                 m["profile_file"] = profile_file(&b.name, k).into();
             }
             v
@@ -97,8 +102,15 @@ fn branch_csv(b: &BranchResult) -> String {
 }
 
 fn write_record(s: &mut String, r: &SolutionRecord) {
-    let mut cells: Vec<String> = ParamName::ALL.iter().map(|p| r.params.get(*p).to_string()).collect();
-    cells.extend(observable_values(&r.observables).iter().map(|v| v.to_string()));
+    let mut cells: Vec<String> = ParamName::ALL
+        .iter()
+        .map(|p| r.params.get(*p).to_string())
+        .collect();
+    cells.extend(
+        observable_values(&r.observables)
+            .iter()
+            .map(|v| v.to_string()),
+    );
     cells.push(r.valid.to_string());
     let _ = writeln!(s, "{}", cells.join(","));
 }

@@ -224,9 +224,12 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
             raw.name
         ));
     }
-    raw.params
-        .validate()
-        .map_err(|e| format!("params.{}", e))?;
+    raw.params.validate().map_err(|e| {
+        format!(
+            "params.{} = {}: allowed range is {}",
+            e.name, e.value, e.allowed
+        )
+    })?;
     if raw.branches.is_empty() {
         return Err("branches: at least one branch is required".into());
     }
@@ -253,7 +256,12 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
             }
         }
         if b.from == b.to {
-            return Err(format!("{} = {}: must differ from from = {}", at("to"), b.to, b.from));
+            return Err(format!(
+                "{} = {}: must differ from from = {}",
+                at("to"),
+                b.to,
+                b.from
+            ));
         }
         if b.log && !(b.from > 0.0 && b.to > 0.0) {
             return Err(format!(
@@ -267,10 +275,18 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
             None => None,
             Some(c) => {
                 if c.param == b.param {
-                    return Err(format!("{} = {}: must differ from the swept param", at("companion.param"), c.param));
+                    return Err(format!(
+                        "{} = {}: must differ from the swept param",
+                        at("companion.param"),
+                        c.param
+                    ));
                 }
                 if !(c.ratio.is_finite() && c.ratio > 0.0) {
-                    return Err(format!("{} = {}: allowed range is finite, > 0", at("companion.ratio"), c.ratio));
+                    return Err(format!(
+                        "{} = {}: allowed range is finite, > 0",
+                        at("companion.ratio"),
+                        c.ratio
+                    ));
                 }
                 Some(Companion {
                     param: c.param,
@@ -295,14 +311,35 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
                 ));
             }
         }
-        let solver = merge_solver(&scene_solver, b.solver.as_ref())
-            .map_err(|e| format!("{}.{e}", if b.solver.is_some() { at("solver") } else { "solver".into() }))?;
-        let name = b.name.clone().unwrap_or_else(|| b.param.as_str().to_string());
-        if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_')) {
-            return Err(format!("{} = {name:?}: allowed are letters, digits, '-' and '_'", at("name")));
+        let solver = merge_solver(&scene_solver, b.solver.as_ref()).map_err(|e| {
+            format!(
+                "{}.{e}",
+                if b.solver.is_some() {
+                    at("solver")
+                } else {
+                    "solver".into()
+                }
+            )
+        })?;
+        let name = b
+            .name
+            .clone()
+            .unwrap_or_else(|| b.param.as_str().to_string());
+        if name.is_empty()
+            || !name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_'))
+        {
+            return Err(format!(
+                "{} = {name:?}: allowed are letters, digits, '-' and '_'",
+                at("name")
+            ));
         }
         if branches.iter().any(|x: &Branch| x.name == name) {
-            return Err(format!("{} = {name:?}: branch names must be unique", at("name")));
+            return Err(format!(
+                "{} = {name:?}: branch names must be unique",
+                at("name")
+            ));
         }
         branches.push(Branch {
             name,
@@ -328,7 +365,11 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
 
 fn merge_solver(scene: &SolverFile, branch: Option<&SolverFile>) -> Result<BranchSolver, String> {
     let b = branch.cloned().unwrap_or_default();
-    let method_name = b.method.clone().or(scene.method.clone()).unwrap_or_else(|| "adaptive".into());
+    let method_name = b
+        .method
+        .clone()
+        .or(scene.method.clone())
+        .unwrap_or_else(|| "adaptive".into());
     let tol = b.tol.or(scene.tol);
     let steps = b.steps.or(scene.steps);
     let method = match method_name.as_str() {
@@ -346,7 +387,11 @@ fn merge_solver(scene: &SolverFile, branch: Option<&SolverFile>) -> Result<Branc
             }
             Method::Rk4 { steps }
         }
-        other => return Err(format!("method = {other:?}: allowed are \"adaptive\", \"rk4\"")),
+        other => {
+            return Err(format!(
+                "method = {other:?}: allowed are \"adaptive\", \"rk4\""
+            ))
+        }
     };
     let defaults = crate::numerics::continuation::ContinuationSettings::default();
     let ds = b.ds.or(scene.ds).unwrap_or(defaults.ds);
@@ -358,11 +403,15 @@ fn merge_solver(scene: &SolverFile, branch: Option<&SolverFile>) -> Result<Branc
         }
     }
     if !(ds_min <= ds && ds <= ds_max) {
-        return Err(format!("ds = {ds}: must lie in [ds_min, ds_max] = [{ds_min}, {ds_max}]"));
+        return Err(format!(
+            "ds = {ds}: must lie in [ds_min, ds_max] = [{ds_min}, {ds_max}]"
+        ));
     }
     let max_points = b.max_points.or(scene.max_points).unwrap_or(2000);
     if !(2..=100_000).contains(&max_points) {
-        return Err(format!("max_points = {max_points}: allowed range is [2, 100000]"));
+        return Err(format!(
+            "max_points = {max_points}: allowed range is [2, 100000]"
+        ));
     }
     Ok(BranchSolver {
         method,

@@ -1,0 +1,233 @@
+//! The sweep: continuation from the free sphere, the kink, marks, determinism, bad scenes.
+
+use cellad::cell::{solve, SolverSettings, Unknowns};
+use cellad::model::{ParamName, Params};
+use cellad::run::{run_scenes, Silent};
+use std::path::Path;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
+}
+
+#[test]
+fn ligand_branch_from_the_free_sphere_saturates_at_the_kink() {
+    let scene = cellad::scene::load(Path::new("sweeps/ligand.json")).unwrap();
+    let result = run_scenes(std::slice::from_ref(&scene), &Silent);
+    let b = &result[0].branches[0];
+    assert_eq!(b.stop, "reached");
+    let first = &b.points[0];
+    assert_eq!(first.params.rho_l, 0.0);
+    assert_eq!(first.observables.f_ad, 0.0);
+    assert!((first.observables.height - 1.0).abs() < 1e-14);
+    assert_eq!(b.points.last().unwrap().params.rho_l, 2.0);
+
+    let kinks: Vec<_> = b.events.iter().filter(|e| e.kind == "kink").collect();
+    assert_eq!(kinks.len(), 1, "one kink");
+    let kink = kinks[0];
+    // ρ̄_l* equals ρ̄_B of the receptor-limited solution (ρ̄_l = ∞, here 10).
+    let p = scene.params.with(ParamName::RhoL, 10.0);
+    let guess = Unknowns::from_slice(&b.points.last().unwrap().observables_unknowns());
+    let limited = solve(&p, &guess, &SolverSettings::default()).unwrap();
+    assert!(
+        (kink.value - limited.observables.rho_b).abs() < 1e-8,
+        "kink at {} vs rho_B = {}",
+        kink.value,
+        limited.observables.rho_b
+    );
+    let f_star = kink.solution.observables.f_ad;
+    assert!(kink.slope_below.unwrap() > 0.1 && kink.slope_above.unwrap().abs() < 1e-6);
+    // F_ad rises up to the kink and is constant after it.
+    let mut last = -1.0;
+    for pt in &b.points {
+        let f = pt.observables.f_ad;
+        if pt.params.rho_l < kink.value {
+            assert!(f > last, "F_ad not rising at rho_l = {}", pt.params.rho_l);
+            last = f;
+        } else {
+            assert!(
+                (f - f_star).abs() < 1e-9,
+                "F_ad = {f} after the kink, F* = {f_star}"
+            );
+        }
+        assert!(pt.valid && pt.observables.force_balance_error < 1e-9);
+    }
+    // Marks are hit exactly.
+    let values: Vec<f64> = b.marks.iter().map(|m| m.solution.params.rho_l).collect();
+    assert_eq!(values, vec![0.1, 0.5, 1.0]);
+    assert!(b.marks.iter().all(|m| !m.profile.is_empty()));
+}
+
+/// Unknowns from a record: the observables carry all eight.
+trait RecordUnknowns {
+    fn observables_unknowns(&self) -> [f64; 8];
+}
+impl RecordUnknowns for cellad::report::solution::SolutionRecord {
+    fn observables_unknowns(&self) -> [f64; 8] {
+        let o = &self.observables;
+        [
+            o.lambda_b,
+            o.rho_b,
+            o.height,
+            o.lambda_t,
+            o.rho_t,
+            std::f64::consts::PI - o.phi_c,
+            o.p_f * self.params.p0(),
+            o.phi_s,
+        ]
+    }
+}
+
+#[test]
+fn branches_in_other_parameters_start_from_the_free_sphere_and_cross_the_kink() {
+    let text = r#"{"name": "t", "params": {"gamma": 6.283185307179586e-4},
+        "branches": [{"param": "zeta", "from": 0.0, "to": 0.5, "marks": [0.25]},
+                     {"param": "kappa", "from": 0.025, "to": 25, "log": true}]}"#;
+    let scene = cellad::scene::parse(text, "inline").unwrap();
+    let result = run_scenes(&[scene], &Silent);
+    for b in &result[0].branches {
+        assert_eq!(b.stop, "reached", "{}", b.name);
+        let kink = b
+            .events
+            .iter()
+            .find(|e| e.kind == "kink")
+            .expect("kink crossed");
+        // At the kink ρ̄_B = ρ̄_l = 1.
+        assert!((kink.solution.observables.rho_b - 1.0).abs() < 1e-8);
+    }
+    // The base of the zeta branch is the ρ̄_l-continued solution at zeta = 0.
+    let zeta = &result[0].branches[0];
+    let direct = solve(
+        &Params::default()
+            .with(ParamName::Gamma, 6.283185307179586e-4)
+            .with(ParamName::Zeta, 0.25),
+        &Unknowns::from_slice(&zeta.marks[0].solution.observables_unknowns()),
+        &SolverSettings::default(),
+    )
+    .unwrap();
+    assert!((direct.observables.f_ad - zeta.marks[0].solution.observables.f_ad).abs() < 1e-10);
+}
+
+#[test]
+fn data_files_are_identical_for_one_and_two_threads() {
+    let scene = r#"{"name": "det", "params": {"gamma": 6.283185307179586e-4},
+        "branches": [{"param": "rho_l", "from": 0, "to": 1.5, "marks": [0.5]},
+                     {"param": "h0", "from": 0.35, "to": 0.3}]}"#;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("det.json");
+    std::fs::write(&path, scene).unwrap();
+    let mut outputs = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.path().join(format!("out{threads}"));
+        let status = bin()
+            .args([
+                "sweep",
+                "--quiet",
+                path.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .env("RAYON_NUM_THREADS", threads)
+            .status()
+            .unwrap();
+        assert!(status.success());
+        outputs.push(out);
+    }
+    let mut names: Vec<_> = std::fs::read_dir(&outputs[0])
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    names.sort();
+    assert!(names.len() >= 5, "{names:?}");
+    for name in names.iter().filter(|n| *n != "timing.json") {
+        let a = std::fs::read(outputs[0].join(name)).unwrap();
+        let b = std::fs::read(outputs[1].join(name)).unwrap();
+        assert!(a == b, "{name:?} differs between thread counts");
+    }
+}
+
+#[test]
+fn bad_scenes_are_rejected_without_output() {
+    let cases = [
+        ("{", "EOF"),
+        (r#"{"name": "x", "branches": [], "colour": 1}"#, "colour"),
+        (
+            r#"{"name": "x", "branches": [{"param": "rho_l", "from": 0, "to": 1, "step": 2}]}"#,
+            "branches[0]",
+        ),
+        (
+            r#"{"name": "x", "branches": [{"param": "rho", "from": 0, "to": 1}]}"#,
+            "branches[0].param",
+        ),
+        (
+            r#"{"name": "x", "branches": [{"param": "rho_l", "from": "0", "to": 1}]}"#,
+            "branches[0].from",
+        ),
+        (
+            r#"{"name": "x", "branches": [{"param": "rho_l", "from": 1, "to": 1}]}"#,
+            "branches[0].to",
+        ),
+        (
+            r#"{"name": "x", "branches": [{"param": "zeta", "from": 0, "to": 0.6}]}"#,
+            "branches[0].to",
+        ),
+        (
+            r#"{"name": "x", "branches": [{"param": "kappa", "from": 0, "to": 1, "log": true}]}"#,
+            "branches[0].log",
+        ),
+        (
+            r#"{"name": "x", "branches": [{"param": "rho_l", "from": 0, "to": 1, "marks": [3]}]}"#,
+            "branches[0].marks[0]",
+        ),
+        (
+            r#"{"name": "x", "params": {"h0": -1}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,
+            "params.h0",
+        ),
+        (
+            r#"{"name": "x", "branches": [{"param": "rho_l", "from": 0, "to": 1, "solver": {"tol": 0}}]}"#,
+            "tol",
+        ),
+        (
+            r#"{"name": "../x", "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,
+            "name",
+        ),
+        (r#"{"name": "x", "branches": []}"#, "branches"),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    for (k, (text, expect)) in cases.iter().enumerate() {
+        let path = dir.path().join(format!("bad{k}.json"));
+        std::fs::write(&path, text).unwrap();
+        let out = dir.path().join(format!("out{k}"));
+        let o = bin()
+            .args([
+                "sweep",
+                "--quiet",
+                path.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{text}: {stderr}");
+        assert!(
+            stderr.contains(expect),
+            "{text}: message {stderr:?} lacks {expect:?}"
+        );
+        assert!(stderr.contains(&format!("bad{k}.json")), "{stderr}");
+        assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+        assert!(!out.exists(), "{text}: output written");
+    }
+    let o = bin()
+        .args(["sweep", "--quiet", "no/such/file.json"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn shipped_ligand_scene_is_the_main_job() {
+    let readme = std::fs::read_to_string("README.md").unwrap();
+    assert!(readme.contains("cargo run --release -- sweep sweeps/ligand.json"));
+    assert!(cellad::scene::load(Path::new("sweeps/ligand.json")).is_ok());
+}
