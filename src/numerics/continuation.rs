@@ -559,6 +559,51 @@ mod tests {
         assert_eq!(b.marks.len(), 2);
     }
 
+    /// The parabola with a terminal monitor: the branch must stop exactly where x0 = -0.5
+    /// (p = 0.75), before reaching the end value.
+    struct Bounded;
+    impl ContinuationProblem for Bounded {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
+            Parabola.residual(x, p)
+        }
+        fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+            Parabola.jacobian(x, p)
+        }
+        fn monitors(&self, x: &DVector<f64>, _p: f64) -> Result<Vec<f64>, String> {
+            Ok(vec![-0.5 - x[0]])
+        }
+        fn monitor_is_terminal(&self, _: usize) -> bool {
+            true
+        }
+    }
+
+    #[test]
+    fn a_terminal_monitor_stops_the_branch_at_its_boundary() {
+        let b = continuation(
+            &Bounded,
+            DVector::from_vec(vec![-1.0, -1.0]),
+            0.0,
+            0.9,
+            None,
+            &ContinuationSettings {
+                marks: vec![0.5, 0.8],
+                ..Default::default()
+            },
+            &|_| {},
+        )
+        .unwrap();
+        assert_eq!(b.stop, Stop::Terminal(EventKind::Monitor(0)));
+        let end = b.points.last().unwrap();
+        assert!((end.p - 0.75).abs() < 1e-9, "stopped at {}", end.p);
+        assert!(b.events[0].terminal);
+        // The mark before the boundary is landed, the one beyond it is not.
+        assert_eq!(b.marks.len(), 1);
+        assert_eq!(b.marks[0].1.p, 0.5);
+    }
+
     #[test]
     fn ends_exactly_at_the_end_value() {
         let b = continuation(
