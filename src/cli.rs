@@ -202,7 +202,8 @@ pub fn sweep_command(
     let mut lines = Vec::new();
     let mut failed = Vec::new();
     for (result, dir) in results.iter().zip(&dirs) {
-        output::write_scene(dir, &output::files(result))
+        let files = output::files(result).map_err(CliError::Failed)?;
+        output::write_scene(dir, &files)
             .map_err(|e| CliError::Failed(format!("writing {}: {e}", dir.display())))?;
         for b in &result.branches {
             let kinks: Vec<String> = b

@@ -569,7 +569,11 @@ mod tests {
         fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
             Parabola.residual(x, p)
         }
-        fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        fn jacobian(
+            &self,
+            x: &DVector<f64>,
+            p: f64,
+        ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
             Parabola.jacobian(x, p)
         }
         fn monitors(&self, x: &DVector<f64>, _p: f64) -> Result<Vec<f64>, String> {

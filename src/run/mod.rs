@@ -67,6 +67,9 @@ pub struct BranchTiming {
 /// A computed branch.
 #[derive(Debug, Clone, Serialize)]
 pub struct BranchResult {
+    /// The companion group, if any.
+    #[serde(skip)]
+    pub companion: Option<crate::cell::problem::Companion>,
     /// Name.
     pub name: String,
     /// Swept parameter.
@@ -210,6 +213,7 @@ pub fn run_branch(params: &Params, branch: &Branch, on_value: &dyn Fn(f64)) -> B
     let start = Instant::now();
     let mut timing = BranchTiming::default();
     let mut result = BranchResult {
+        companion: branch.companion,
         name: branch.name.clone(),
         param: branch.param,
         log: branch.log,

@@ -14,8 +14,9 @@ pub fn profile_file(branch: &str, k: usize) -> String {
     format!("{branch}-mark{k}.csv")
 }
 
-/// The files of a scene result, as (name, contents), in a fixed order.
-pub fn files(result: &SceneResult) -> Vec<(String, String)> {
+/// The files of a scene result, as (name, contents), in a fixed order: data, then the
+/// charts the scene asks for.
+pub fn files(result: &SceneResult) -> Result<Vec<(String, String)>, String> {
     let mut files = Vec::new();
     let branches: Vec<serde_json::Value> = result
         .branches
@@ -58,7 +59,8 @@ pub fn files(result: &SceneResult) -> Vec<(String, String)> {
             files.push((profile_file(&b.name, k), profile_csv(&m.profile)));
         }
     }
-    files
+    files.extend(crate::report::charts::scene_charts(result)?);
+    Ok(files)
 }
 
 fn pretty(v: &serde_json::Value) -> String {

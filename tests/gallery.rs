@@ -1,0 +1,199 @@
+//! Every shipped scene runs, and every chart it asks for is well-formed SVG with one
+//! series per branch (or per mark) and one marker per event.
+
+use cellad::run::{output, run_scenes, Silent};
+use std::path::Path;
+
+fn shipped() -> Vec<cellad::scene::Scene> {
+    let mut paths: Vec<_> = std::fs::read_dir("sweeps")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    paths.sort();
+    paths
+        .iter()
+        .map(|p| cellad::scene::load(p).unwrap())
+        .collect()
+}
+
+struct Counts {
+    series: usize,
+    kinks: usize,
+    folds: usize,
+    invalid: usize,
+}
+
+fn count(svg: &str) -> Counts {
+    let doc = roxmltree::Document::parse(svg).expect("well-formed SVG");
+    let mut c = Counts {
+        series: 0,
+        kinks: 0,
+        folds: 0,
+        invalid: 0,
+    };
+    for n in doc.descendants() {
+        match n.tag_name().name() {
+            // Data series: width-2 polylines with more than the legend sample's two points.
+            "polyline" if n.attribute("stroke-width") == Some("2") => {
+                if n.attribute("points")
+                    .unwrap_or("")
+                    .split_whitespace()
+                    .count()
+                    > 2
+                {
+                    c.series += 1;
+                }
+            }
+            "circle" if n.attribute("r") == Some("6") => c.kinks += 1,
+            "polygon" => c.folds += 1,
+            "line" | "polyline" if n.attribute("stroke") == Some("#FF0000") => c.invalid += 1,
+            _ => {}
+        }
+    }
+    c
+}
+
+#[test]
+fn shipped_scenes_run_and_draw_what_they_ask_for() {
+    let scenes = shipped();
+    let names: Vec<&str> = scenes.iter().map(|s| s.name.as_str()).collect();
+    for expected in [
+        "binding",
+        "debye",
+        "diffusion",
+        "dilation",
+        "ligand",
+        "ligand-printed",
+    ] {
+        assert!(names.contains(&expected), "missing scene {expected}");
+    }
+    let results = run_scenes(&scenes, &Silent);
+    for r in &results {
+        assert!(
+            !r.scene.description.is_empty(),
+            "{}: no description",
+            r.scene.name
+        );
+        let files = output::files(r).unwrap();
+        let svg = |name: &str| {
+            files
+                .iter()
+                .find(|(n, _)| n == name)
+                .unwrap_or_else(|| panic!("{}: no {name}", r.scene.name))
+                .1
+                .clone()
+        };
+        let charts = files.iter().filter(|(n, _)| n.ends_with(".svg")).count();
+        let marked: Vec<_> = r.branches.iter().filter(|b| !b.marks.is_empty()).collect();
+        assert_eq!(
+            charts,
+            r.scene.curves.len() + r.scene.profiles.len() * marked.len(),
+            "{}: charts nobody asked for",
+            r.scene.name
+        );
+        for (b, spec) in r.branches.iter().zip(&r.scene.branches) {
+            assert_eq!(b.stop, "reached", "{}/{}", r.scene.name, b.name);
+            assert_eq!(
+                b.marks.len(),
+                spec.marks.len(),
+                "{}/{}: marks landed",
+                r.scene.name,
+                b.name
+            );
+        }
+        for obs in &r.scene.curves {
+            let c = count(&svg(&format!("{obs}.svg")));
+            let events = |kind: &str| {
+                r.branches
+                    .iter()
+                    .flat_map(|b| &b.events)
+                    .filter(|e| e.kind == kind)
+                    .count()
+            };
+            assert_eq!(c.series, r.branches.len(), "{}/{obs}: series", r.scene.name);
+            assert_eq!(
+                c.kinks,
+                events("kink"),
+                "{}/{obs}: kink markers",
+                r.scene.name
+            );
+            assert_eq!(
+                c.folds,
+                events("fold"),
+                "{}/{obs}: fold markers",
+                r.scene.name
+            );
+            assert_eq!(
+                c.invalid > 0,
+                events("invalid") > 0,
+                "{}/{obs}: invalid markers",
+                r.scene.name
+            );
+        }
+        for b in &marked {
+            for prof in &r.scene.profiles {
+                let c = count(&svg(&format!("{}-{prof}.svg", b.name)));
+                assert_eq!(
+                    c.series,
+                    b.marks.len(),
+                    "{}/{}-{prof}",
+                    r.scene.name,
+                    b.name
+                );
+            }
+        }
+    }
+    // The figure groups' marked values are marks of their scenes.
+    let marks = |name: &str| -> Vec<f64> {
+        results
+            .iter()
+            .find(|r| r.scene.name == name)
+            .unwrap()
+            .branches[0]
+            .marks
+            .iter()
+            .map(|m| m.value)
+            .collect()
+    };
+    assert_eq!(marks("ligand"), vec![0.0, 0.1, 0.5, 1.0]);
+    assert_eq!(marks("dilation"), vec![0.0, 0.1, 0.25, 0.5]);
+    assert_eq!(marks("debye"), vec![0.025, 0.25, 2.5, 25.0]);
+    assert_eq!(marks("diffusion"), vec![1e-8, 1e-7, 1e-6, 1e-5]);
+    let binding = marks("binding");
+    for (m, printed) in binding.iter().zip([1e-7, 1e-6, 1e-5, 1e-4]) {
+        assert!((m / (2.0 * std::f64::consts::PI * printed) - 1.0).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn committed_gallery_has_every_shipped_chart() {
+    for s in shipped() {
+        for obs in &s.curves {
+            let p = Path::new("output").join(&s.name).join(format!("{obs}.svg"));
+            assert!(p.exists(), "gallery lacks {}", p.display());
+        }
+    }
+}
+
+#[test]
+fn fold_and_invalid_events_are_drawn_and_labelled() {
+    let scene = cellad::scene::load(Path::new("sweeps/ligand.json")).unwrap();
+    let mut r = run_scenes(std::slice::from_ref(&scene), &Silent).remove(0);
+    let b = &mut r.branches[0];
+    let mut fold = b.events[0].clone();
+    fold.kind = "fold";
+    fold.value = 0.5;
+    let mut invalid = b.events[0].clone();
+    invalid.kind = "invalid";
+    invalid.condition = Some("membrane_below_substrate");
+    invalid.value = 1.5;
+    b.events.push(fold);
+    b.events.push(invalid);
+    let svg = cellad::report::charts::response_chart(&r, &[&r.branches[0]], "F_ad").unwrap();
+    let c = count(&svg);
+    assert_eq!((c.kinks, c.folds), (1, 1));
+    assert!(c.invalid > 0);
+    assert!(svg.contains("fold: ρ̄_l* = 0.5") && svg.contains("invalid (membrane_below_substrate)"));
+    assert!(svg.contains("kink: ρ̄_l* = 0.98866"));
+}
