@@ -35,15 +35,15 @@ fn count(svg: &str) -> Counts {
     for n in doc.descendants() {
         match n.tag_name().name() {
             // Data series: width-2 polylines with more than the legend sample's two points.
-            "polyline" if n.attribute("stroke-width") == Some("2") => {
-                if n.attribute("points")
-                    .unwrap_or("")
-                    .split_whitespace()
-                    .count()
-                    > 2
-                {
-                    c.series += 1;
-                }
+            "polyline"
+                if n.attribute("stroke-width") == Some("2")
+                    && n.attribute("points")
+                        .unwrap_or("")
+                        .split_whitespace()
+                        .count()
+                        > 2 =>
+            {
+                c.series += 1
             }
             "circle" if n.attribute("r") == Some("6") => c.kinks += 1,
             "polygon" => c.folds += 1,
