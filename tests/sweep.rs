@@ -54,7 +54,7 @@ fn ligand_branch_from_the_free_sphere_saturates_at_the_kink() {
     }
     // Marks are hit exactly.
     let values: Vec<f64> = b.marks.iter().map(|m| m.solution.params.rho_l).collect();
-    assert_eq!(values, vec![0.1, 0.5, 1.0]);
+    assert_eq!(values, vec![0.0, 0.1, 0.5, 1.0]);
     assert!(b.marks.iter().all(|m| !m.profile.is_empty()));
 }
 
