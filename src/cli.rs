@@ -77,7 +77,7 @@ pub fn method_from_args(
                     "--steps applies to --method rk4, not adaptive".into(),
                 ));
             }
-            let tol = tol.unwrap_or(1e-12);
+            let tol = tol.unwrap_or(1e-11);
             if !(tol.is_finite() && (1e-15..=1e-2).contains(&tol)) {
                 return Err(CliError::Input(format!(
                     "--tol {tol}: allowed range is 1e-15 ..= 1e-2"
@@ -242,4 +242,35 @@ pub fn sweep_command(
         )));
     }
     Ok(lines.join("\n"))
+}
+
+/// `cellad-cont accuracy`: error against run time at one parameter set; writes
+/// DIR/accuracy.json and DIR/accuracy.svg and returns the table.
+pub fn accuracy_command(params: &Params, out: &std::path::Path) -> Result<String, CliError> {
+    use crate::run::{accuracy, output};
+    std::fs::create_dir_all(out).map_err(|e| {
+        CliError::Input(format!(
+            "cannot create output directory {}: {e}",
+            out.display()
+        ))
+    })?;
+    output::write_atomic(out, ".write-test", b"")
+        .and_then(std::fs::remove_file)
+        .map_err(|e| {
+            CliError::Input(format!(
+                "output directory {} is not writable: {e}",
+                out.display()
+            ))
+        })?;
+    let report = accuracy::accuracy(params).map_err(CliError::Failed)?;
+    let json = serde_json::to_string_pretty(&report).expect("report serialises") + "\n";
+    let svg = crate::report::charts::accuracy_chart(&report).map_err(CliError::Failed)?;
+    output::write_atomic(out, "accuracy.json", json.as_bytes())
+        .and_then(|_| output::write_atomic(out, "accuracy.svg", svg.as_bytes()))
+        .map_err(|e| CliError::Failed(format!("writing {}: {e}", out.display())))?;
+    Ok(format!(
+        "{}\nwrote {}",
+        accuracy::table(&report),
+        out.display()
+    ))
 }

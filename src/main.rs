@@ -35,6 +35,15 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Error against run time of RK4 and the adaptive method at one parameter set.
+    Accuracy {
+        /// Set a parameter (default: the original state with gamma = 2 pi 1e-4, rho_l = 1).
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        sets: Vec<String>,
+        /// Output directory.
+        #[arg(long, default_value = "output/accuracy")]
+        out: std::path::PathBuf,
+    },
     /// Continue solution branches of one or more scene files and write their data.
     Sweep {
         /// Scene files (JSON).
@@ -60,6 +69,12 @@ fn run(args: Args) -> Result<String, CliError> {
             let params = cli::params_from_sets(&sets)?;
             let method = cli::method_from_args(&method, steps, tol)?;
             cli::solve_command(&params, method, json)
+        }
+        Command::Accuracy { sets, out } => {
+            let mut all = vec![format!("gamma={}", 2.0 * std::f64::consts::PI * 1e-4)];
+            all.extend(sets);
+            let params = cli::params_from_sets(&all)?;
+            cli::accuracy_command(&params, &out)
         }
         Command::Sweep { scenes, out, quiet } => cli::sweep_command(&scenes, out.as_deref(), quiet),
     }

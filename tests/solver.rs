@@ -4,10 +4,15 @@ use cellad::cell::solve::sphere_guess;
 use cellad::cell::{solve, Method, Solution, SolverSettings};
 use cellad::model::{ParamName, Params};
 
+/// Settings with Newton converged far below the discretisation error, so that
+/// differences between resolutions measure the integrator alone.
 fn settings(method: Method) -> SolverSettings {
     SolverSettings {
         method,
-        ..Default::default()
+        newton: cellad::numerics::newton::NewtonSettings {
+            tol: 1e-13,
+            ..Default::default()
+        },
     }
 }
 

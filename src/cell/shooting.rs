@@ -118,7 +118,7 @@ pub enum Method {
 
 impl Default for Method {
     fn default() -> Self {
-        Method::Adaptive { tol: 1e-12 }
+        Method::Adaptive { tol: 1e-11 }
     }
 }
 

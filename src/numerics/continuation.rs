@@ -146,11 +146,39 @@ pub struct Branch {
     pub work: ContinuationWork,
 }
 
-/// Bordered corrector system: F(x, p) = 0 and tᵀ(z − anchor) = 0.
+/// Bordered corrector system: F(x, p) = 0 and tᵀ(z − anchor) = 0. With a `frozen`
+/// Jacobian the corrector is a chord iteration: it reuses a cached [F_x | F_p] (bordered
+/// by tᵀ) instead of differentiating at every iterate.
 struct Bordered<'a, P: ContinuationProblem> {
     problem: &'a P,
     tangent: &'a DVector<f64>,
     anchor: DVector<f64>,
+    frozen: Option<DMatrix<f64>>,
+}
+
+impl<'a, P: ContinuationProblem> Bordered<'a, P> {
+    fn new(
+        problem: &'a P,
+        tangent: &'a DVector<f64>,
+        anchor: DVector<f64>,
+        frozen: Option<DMatrix<f64>>,
+    ) -> Self {
+        let n = problem.dim();
+        let frozen = frozen.map(|j| border(j, tangent, n));
+        Bordered {
+            problem,
+            tangent,
+            anchor,
+            frozen,
+        }
+    }
+}
+
+/// [J; tᵀ].
+fn border(j: DMatrix<f64>, tangent: &DVector<f64>, n: usize) -> DMatrix<f64> {
+    let mut full = j.insert_row(n, 0.0);
+    full.row_mut(n).copy_from(&tangent.transpose());
+    full
 }
 
 impl<P: ContinuationProblem> SquareSystem for Bordered<'_, P> {
@@ -162,16 +190,21 @@ impl<P: ContinuationProblem> SquareSystem for Bordered<'_, P> {
     fn jacobian(&self, z: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
         let n = self.problem.dim();
         let (f, j) = self.problem.jacobian(&z.rows(0, n).into(), z[n])?;
-        let mut full = j.insert_row(n, 0.0);
-        full.row_mut(n).copy_from(&self.tangent.transpose());
-        Ok((append(&f, self.tangent.dot(&(z - &self.anchor))), full))
+        Ok((
+            append(&f, self.tangent.dot(&(z - &self.anchor))),
+            border(j, self.tangent, n),
+        ))
+    }
+    fn frozen_jacobian(&self) -> Option<&DMatrix<f64>> {
+        self.frozen.as_ref()
     }
 }
 
-/// Fixed-parameter system F(·, p) = 0.
+/// Fixed-parameter system F(·, p) = 0, optionally with a frozen (chord) Jacobian.
 struct AtParameter<'a, P: ContinuationProblem> {
     problem: &'a P,
     p: f64,
+    frozen: Option<DMatrix<f64>>,
 }
 
 impl<P: ContinuationProblem> SquareSystem for AtParameter<'_, P> {
@@ -182,6 +215,9 @@ impl<P: ContinuationProblem> SquareSystem for AtParameter<'_, P> {
         let n = self.problem.dim();
         let (f, j) = self.problem.jacobian(x, self.p)?;
         Ok((f, j.columns(0, n).into()))
+    }
+    fn frozen_jacobian(&self) -> Option<&DMatrix<f64>> {
+        self.frozen.as_ref()
     }
 }
 
@@ -211,6 +247,8 @@ struct Walker<'a, P: ContinuationProblem> {
     problem: &'a P,
     settings: &'a ContinuationSettings,
     work: ContinuationWork,
+    /// The last [F_x | F_p] computed, reused by chord iterations until they stall.
+    jacobian: Option<DMatrix<f64>>,
 }
 
 impl<P: ContinuationProblem> Walker<'_, P> {
@@ -220,35 +258,71 @@ impl<P: ContinuationProblem> Walker<'_, P> {
         self.work.jacobian_evaluations += r.jacobian_evaluations;
     }
 
-    /// The branch point at arclength `s` from `from` along its tangent.
+    /// A fresh [F_x | F_p] at a point, which also becomes the cached chord Jacobian.
+    fn refresh(&mut self, x: &DVector<f64>, p: f64) -> Result<DMatrix<f64>, String> {
+        let (_, jac) = self.problem.jacobian(x, p)?;
+        self.work.jacobian_evaluations += 1;
+        self.jacobian = Some(jac.clone());
+        Ok(jac)
+    }
+
+    /// Solve `system(frozen)` by chord iterations with the cached Jacobian, then with a
+    /// Jacobian refreshed at (`x`, `p`), then by full Newton. Returns the report and the
+    /// number of failed attempts.
+    fn chord_solve<S: SquareSystem>(
+        &mut self,
+        x: &DVector<f64>,
+        p: f64,
+        start: &DVector<f64>,
+        system: impl Fn(Option<DMatrix<f64>>) -> S,
+    ) -> Result<(newton::NewtonReport, u64), String> {
+        let mut failures = 0;
+        let mut last = None;
+        for attempt in 0..3 {
+            let jac = match attempt {
+                0 => match self.jacobian.clone() {
+                    Some(j) => Some(j),
+                    None => continue,
+                },
+                1 => Some(self.refresh(x, p)?),
+                _ => None,
+            };
+            let r = newton::solve(&system(jac), start.clone(), &self.settings.newton);
+            self.count(&r);
+            if r.converged {
+                return Ok((r, failures));
+            }
+            failures += 1;
+            last = Some(r);
+        }
+        let r = last.expect("a corrector ran");
+        Err(format!(
+            "corrector: residual {:.2e} ({})",
+            r.residual_inf, r.stop_reason
+        ))
+    }
+
+    /// The branch point at arclength `s` from `from` along its direction.
     fn correct(&mut self, from: &BranchPoint, s: f64) -> Result<BranchPoint, String> {
         let n = self.problem.dim();
         let z0 = join(&from.x, from.p);
         let anchor = &z0 + &from.tangent * s;
-        let system = Bordered {
-            problem: self.problem,
-            tangent: &from.tangent,
-            anchor: anchor.clone(),
-        };
-        let report = newton::solve(&system, anchor, &self.settings.newton);
-        self.count(&report);
-        if !report.converged {
-            return Err(format!(
-                "corrector: residual {:.2e} ({})",
-                report.residual_inf, report.stop_reason
-            ));
-        }
+        let problem = self.problem;
+        let (report, failures) = self.chord_solve(&from.x, from.p, &anchor, |frozen| {
+            Bordered::new(problem, &from.tangent, anchor.clone(), frozen)
+        })?;
         let z = report.x;
         let x: DVector<f64> = z.rows(0, n).into();
         let p = z[n];
-        let (_, jac) = self.problem.jacobian(&x, p)?;
-        self.work.jacobian_evaluations += 1;
+        // The Jacobian here gives the tangent and is the next corrector's chord Jacobian.
+        let jac = self.refresh(&x, p)?;
         let tangent = tangent_from(&jac, &from.tangent).ok_or("singular tangent system")?;
         Ok(BranchPoint {
             x,
             p,
             tangent,
-            iterations: report.iterations,
+            // A stalled chord means the step outran the Jacobian: count it as hard work.
+            iterations: report.iterations + 3 * failures,
         })
     }
 
@@ -260,20 +334,15 @@ impl<P: ContinuationProblem> Walker<'_, P> {
             0.5
         };
         let guess = &a.x * (1.0 - w) + &b.x * w;
-        let system = AtParameter {
-            problem: self.problem,
-            p,
-        };
-        let report = newton::solve(&system, guess, &self.settings.newton);
-        self.count(&report);
-        if !report.converged {
-            return Err(format!(
-                "landing at p = {p}: residual {:.2e}",
-                report.residual_inf
-            ));
-        }
-        let (_, jac) = self.problem.jacobian(&report.x, p)?;
-        self.work.jacobian_evaluations += 1;
+        let problem = self.problem;
+        let (report, _) = self
+            .chord_solve(&a.x, a.p, &guess, |frozen| AtParameter {
+                problem,
+                p,
+                frozen: frozen.map(|j| j.columns(0, problem.dim()).into()),
+            })
+            .map_err(|e| format!("landing at p = {p}: {e}"))?;
+        let jac = self.refresh(&report.x, p)?;
         let previous = (&a.tangent * (1.0 - w) + &b.tangent * w).normalize();
         let tangent = tangent_from(&jac, &previous).ok_or("singular tangent system")?;
         Ok(BranchPoint {
@@ -357,6 +426,7 @@ pub fn continuation<P: ContinuationProblem>(
         problem,
         settings,
         work: ContinuationWork::default(),
+        jacobian: None,
     };
     let start = BranchPoint {
         x: x0,
@@ -391,13 +461,15 @@ pub fn continuation<P: ContinuationProblem>(
                 continue;
             }
         };
-        // Step control: aim at about three corrector iterations.
+        // Step control: aim at about four corrector iterations (chord iterations converge
+        // linearly, so a few more than Newton's).
         let iters = next.iterations;
         let factor = match iters {
-            0..=2 => 1.6,
-            3 => 1.2,
-            4..=5 => 0.9,
-            _ => 0.6,
+            0..=2 => 1.8,
+            3 => 1.4,
+            4 => 1.1,
+            5..=6 => 0.8,
+            _ => 0.5,
         };
 
         // Events between last and next, in order of arclength.

@@ -22,6 +22,11 @@ pub trait SquareSystem {
     fn residual(&self, x: &DVector<f64>) -> Result<DVector<f64>, String>;
     /// Residual and Jacobian dF/dx at x.
     fn jacobian(&self, x: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String>;
+    /// A constant Jacobian to use instead of [`SquareSystem::jacobian`] (a chord
+    /// iteration), if the system has one.
+    fn frozen_jacobian(&self) -> Option<&DMatrix<f64>> {
+        None
+    }
 }
 
 /// Settings of a Newton solve.
@@ -108,6 +113,9 @@ impl<'a, S: SquareSystem> Adapter<'a, S> {
     }
 
     fn jacobian(&self, x: &DVector<f64>) -> Result<DMatrix<f64>, ArgminError> {
+        if let Some(j) = self.system.frozen_jacobian() {
+            return Ok(j.clone());
+        }
         if let Some((at, j)) = &*self.last_jacobian.lock().unwrap() {
             if at == x {
                 return Ok(j.clone());

@@ -589,3 +589,78 @@ pub fn scene_charts(result: &SceneResult) -> Result<Vec<(String, String)>, Strin
     }
     Ok(files)
 }
+
+/// Error of F̄_ad against wall time per solve, log–log, one line per method.
+pub fn accuracy_chart(r: &crate::run::accuracy::AccuracyReport) -> Result<String, String> {
+    let floor = 1e-16;
+    let pts = |m: &crate::run::accuracy::AccuracyMethod| -> Vec<(f64, f64)> {
+        m.runs
+            .iter()
+            .map(|run| (run.wall_s, run.error_f_ad.max(floor)))
+            .collect()
+    };
+    let all: Vec<(f64, f64)> = r.methods.iter().flat_map(pts).collect();
+    let (tlo, thi) = all.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
+        (a.min(p.0), b.max(p.0))
+    });
+    let (elo, ehi) = all.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
+        (a.min(p.1), b.max(p.1))
+    });
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                "error of F̄_ad against run time per solve",
+                ("sans-serif", 22),
+            )
+            .margin(14)
+            .x_label_area_size(48)
+            .y_label_area_size(78)
+            .build_cartesian_2d(
+                (tlo * 0.8..thi * 1.25).log_scale(),
+                (elo * 0.3..ehi * 3.0).log_scale(),
+            )
+            .map_err(draw_err)?;
+        chart
+            .configure_mesh()
+            .x_desc("wall time per solve [s]")
+            .y_desc("|F̄_ad − F̄_ad(reference)|")
+            .x_label_formatter(&|v| format!("{v:.0e}"))
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .label_style(("sans-serif", 15))
+            .axis_desc_style(("sans-serif", 17))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(draw_err)?;
+        for (k, m) in r.methods.iter().enumerate() {
+            let colour = PALETTE[k % PALETTE.len()];
+            let label = format!("{} (order {:.2})", m.method, m.observed_order);
+            chart
+                .draw_series(LineSeries::new(pts(m), colour.stroke_width(2)))
+                .map_err(draw_err)?
+                .label(label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(2))
+                });
+            chart
+                .draw_series(
+                    pts(m)
+                        .into_iter()
+                        .map(|p| Circle::new(p, 4, colour.filled())),
+                )
+                .map_err(draw_err)?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(160, 160, 160))
+            .label_font(("sans-serif", 15))
+            .draw()
+            .map_err(draw_err)?;
+        root.present().map_err(draw_err)?;
+    }
+    Ok(svg)
+}

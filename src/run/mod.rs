@@ -1,6 +1,7 @@
 //! Running scenes: branch planning (every branch starts from the free sphere), branches in
 //! parallel with rayon, kink slopes, and the records the output files are made of.
 
+pub mod accuracy;
 pub mod output;
 
 use crate::cell::problem::{CellFamily, Monitor};

@@ -374,7 +374,7 @@ fn merge_solver(scene: &SolverFile, branch: Option<&SolverFile>) -> Result<Branc
     let steps = b.steps.or(scene.steps);
     let method = match method_name.as_str() {
         "adaptive" => {
-            let tol = tol.unwrap_or(1e-12);
+            let tol = tol.unwrap_or(1e-11);
             if !(tol.is_finite() && (1e-15..=1e-2).contains(&tol)) {
                 return Err(format!("tol = {tol}: allowed range is [1e-15, 1e-2]"));
             }
