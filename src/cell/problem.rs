@@ -8,6 +8,7 @@ use super::solve::evaluate;
 use crate::model::{ParamName, Params};
 use crate::numerics::continuation::ContinuationProblem;
 use nalgebra::{DMatrix, DVector};
+use std::sync::Mutex;
 
 /// A group that moves in proportion to the swept one (value = ratio × swept value).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -25,10 +26,19 @@ pub enum Monitor {
     Kink,
     /// A validity margin.
     Validity(Violation),
+    /// Resolution of the contact: log10(‖∂r/∂δ‖∞ δ / (10 tol)). Positive while changing the
+    /// contact angle by its own size changes the residual by more than ten times the Newton
+    /// tolerance; as the contact shrinks to a point the residual depends on it only at
+    /// O(δ²), the Jacobian turns singular (the free sphere's fold-like point contact), and
+    /// below this bound δ is no longer determined by the equations.
+    ContactVanishing,
 }
 
+/// Contact angles above this are resolvable whatever the tolerance (checked cheaply).
+const RESOLVED_CONTACT: f64 = 1e-3;
+
 /// A one-parameter family of cell problems.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct CellFamily {
     /// All groups but the swept one (and its companion).
     pub base: Params,
@@ -42,6 +52,10 @@ pub struct CellFamily {
     pub method: Method,
     /// The monitors, in order.
     pub monitors: Vec<Monitor>,
+    /// A frozen step grid for the solves in progress (see [`ContinuationProblem::freeze`]).
+    frozen: Mutex<Option<Vec<f64>>>,
+    /// Newton tolerance the branch is solved to (for the contact-resolution monitor).
+    pub tol: f64,
 }
 
 impl CellFamily {
@@ -49,6 +63,7 @@ impl CellFamily {
     pub fn new(base: Params, param: ParamName, log: bool, method: Method) -> Self {
         let mut monitors = vec![Monitor::Kink];
         monitors.extend(Violation::ALL.map(Monitor::Validity));
+        monitors.push(Monitor::ContactVanishing);
         CellFamily {
             base,
             param,
@@ -56,6 +71,8 @@ impl CellFamily {
             companion: None,
             method,
             monitors,
+            frozen: Mutex::new(None),
+            tol: crate::numerics::newton::NewtonSettings::default().tol,
         }
     }
 
@@ -97,26 +114,79 @@ impl CellFamily {
     }
 }
 
+impl CellFamily {
+    /// The [`Monitor::ContactVanishing`] value at a solution.
+    fn contact_resolution(&self, params: &Params, x: &Unknowns) -> f64 {
+        let delta = x.contact_angle;
+        if delta >= RESOLVED_CONTACT {
+            return 1.0;
+        }
+        if delta <= 0.0 {
+            return f64::NEG_INFINITY;
+        }
+        let shooting = Shooting {
+            params: *params,
+            method: self.method,
+        };
+        let grid = shooting.grid_at(x);
+        let h = 1e-3 * delta;
+        let mut moved = *x;
+        moved.contact_angle += h;
+        match (
+            shooting.residual_on(x, grid.as_deref()),
+            shooting.residual_on(&moved, grid.as_deref()),
+        ) {
+            (Ok(a), Ok(b)) => {
+                let slope = a
+                    .iter()
+                    .zip(&b)
+                    .fold(0.0f64, |m, (a, b)| m.max((b - a).abs()))
+                    / h;
+                (slope * delta / (10.0 * self.tol)).log10()
+            }
+            _ => f64::NEG_INFINITY,
+        }
+    }
+}
+
 impl ContinuationProblem for CellFamily {
     fn dim(&self) -> usize {
         UNKNOWNS
     }
 
     fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
-        let shot = self
+        let frozen = self.frozen.lock().expect("grid lock");
+        let r = self
             .shooting(p)?
-            .shoot(&Unknowns::from_slice(x.as_slice()), false)
+            .residual_on(&Unknowns::from_slice(x.as_slice()), frozen.as_deref())
             .map_err(|e| e.to_string())?;
-        Ok(DVector::from_column_slice(&shot.residual))
+        Ok(DVector::from_column_slice(&r))
     }
 
     fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
         let path = |q: f64| self.params_at(q);
+        let frozen = self.frozen.lock().expect("grid lock").clone();
         let (shot, jac) = self
             .shooting(p)?
-            .jacobian(&Unknowns::from_slice(x.as_slice()), Some((p, path)))
+            .jacobian_on(
+                &Unknowns::from_slice(x.as_slice()),
+                Some((p, path)),
+                frozen.as_deref(),
+            )
             .map_err(|e| e.to_string())?;
         Ok((DVector::from_column_slice(&shot.residual), jac))
+    }
+
+    fn freeze(&self, x: &DVector<f64>, p: f64) {
+        let grid = self
+            .shooting(p)
+            .ok()
+            .and_then(|s| s.grid_at(&Unknowns::from_slice(x.as_slice())));
+        *self.frozen.lock().expect("grid lock") = grid;
+    }
+
+    fn thaw(&self) {
+        *self.frozen.lock().expect("grid lock") = None;
     }
 
     fn monitors(&self, x: &DVector<f64>, p: f64) -> Result<Vec<f64>, String> {
@@ -140,6 +210,7 @@ impl ContinuationProblem for CellFamily {
             .iter()
             .map(|m| match m {
                 Monitor::Kink => unknowns.density_bottom - params.rho_l,
+                Monitor::ContactVanishing => self.contact_resolution(&params, &unknowns),
                 Monitor::Validity(v) => {
                     let k = Violation::ALL.iter().position(|w| w == v).expect("listed");
                     let value = margins.expect("computed above").values()[k];
@@ -156,6 +227,9 @@ impl ContinuationProblem for CellFamily {
     }
 
     fn monitor_is_terminal(&self, index: usize) -> bool {
-        matches!(self.monitors[index], Monitor::Validity(_))
+        matches!(
+            self.monitors[index],
+            Monitor::Validity(_) | Monitor::ContactVanishing
+        )
     }
 }

@@ -350,8 +350,24 @@ impl Shooting {
     where
         F: Fn(f64) -> Params + Sync,
     {
-        let base = self.shoot_with(x, Discretisation::Integrated, false)?;
-        let grid = base.grid.as_slice();
+        self.jacobian_on(x, param_column, None)
+    }
+
+    /// [`Shooting::jacobian`] on a given (frozen) step grid, or on the base shot's own.
+    pub fn jacobian_on<F>(
+        &self,
+        x: &Unknowns,
+        param_column: Option<(f64, F)>,
+        frozen: Option<&[f64]>,
+    ) -> Result<(Shot, DMatrix<f64>), ShootError>
+    where
+        F: Fn(f64) -> Params + Sync,
+    {
+        let base = match self.replayable(frozen) {
+            Some(g) => self.shoot_with(x, Discretisation::Replay(g), false)?,
+            None => self.shoot_with(x, Discretisation::Integrated, false)?,
+        };
+        let grid = frozen.unwrap_or(base.grid.as_slice());
         let xa = x.to_array();
         let columns = UNKNOWNS + usize::from(param_column.is_some());
         let cols: Vec<Result<[f64; UNKNOWNS], ShootError>> = (0..columns)
@@ -391,6 +407,42 @@ impl Shooting {
             }
         }
         Ok((base, jac))
+    }
+}
+
+impl Shooting {
+    /// The adaptive step grid at `x`, to freeze the discretisation of the solves that
+    /// follow (`None` for RK4, whose grid is fixed anyway, and where `x` cannot be shot).
+    pub fn grid_at(&self, x: &Unknowns) -> Option<Vec<f64>> {
+        match self.method {
+            Method::Rk4 { .. } => None,
+            Method::Adaptive { .. } => self
+                .shoot_with(x, Discretisation::Integrated, false)
+                .ok()
+                .map(|s| s.grid)
+                .filter(|g| !g.is_empty()),
+        }
+    }
+
+    /// A frozen grid this method can replay.
+    fn replayable<'g>(&self, frozen: Option<&'g [f64]>) -> Option<&'g [f64]> {
+        match self.method {
+            Method::Adaptive { .. } => frozen.filter(|g| !g.is_empty()),
+            Method::Rk4 { .. } => None,
+        }
+    }
+
+    /// Residual on a frozen grid (or the adaptive one where there is none).
+    pub fn residual_on(
+        &self,
+        x: &Unknowns,
+        frozen: Option<&[f64]>,
+    ) -> Result<[f64; UNKNOWNS], ShootError> {
+        let d = match self.replayable(frozen) {
+            Some(g) => Discretisation::Replay(g),
+            None => Discretisation::Best,
+        };
+        Ok(self.shoot_with(x, d, false)?.residual)
     }
 }
 

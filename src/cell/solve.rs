@@ -94,20 +94,96 @@ pub enum SolveError {
     Shoot(#[from] ShootError),
 }
 
-impl SquareSystem for Shooting {
+/// The shooting map on a frozen step grid: a smooth function of the unknowns, so Newton
+/// converges quadratically instead of stalling on the noise of re-adapted grids.
+struct OnGrid<'g> {
+    shooting: Shooting,
+    grid: Option<&'g [f64]>,
+}
+
+impl SquareSystem for OnGrid<'_> {
     fn residual(&self, x: &DVector<f64>) -> Result<DVector<f64>, String> {
-        self.shoot(&Unknowns::from_slice(x.as_slice()), false)
-            .map(|s| DVector::from_column_slice(&s.residual))
+        self.shooting
+            .residual_on(&Unknowns::from_slice(x.as_slice()), self.grid)
+            .map(|r| DVector::from_column_slice(&r))
             .map_err(|e| e.to_string())
     }
     fn jacobian(&self, x: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-        self.jacobian(
-            &Unknowns::from_slice(x.as_slice()),
-            None::<(f64, fn(f64) -> Params)>,
-        )
-        .map(|(shot, j)| (DVector::from_column_slice(&shot.residual), j))
-        .map_err(|e| e.to_string())
+        self.shooting
+            .jacobian_on(
+                &Unknowns::from_slice(x.as_slice()),
+                None::<(f64, fn(f64) -> Params)>,
+                self.grid,
+            )
+            .map(|(shot, j)| (DVector::from_column_slice(&shot.residual), j))
+            .map_err(|e| e.to_string())
     }
+}
+
+/// Rounds of "freeze the grid at x, Newton to tol/2 on it, re-adapt at the solution".
+const FROZEN_ROUNDS: usize = 4;
+
+/// Newton on the shooting map with the discretisation frozen per round; converged when the
+/// residual on the grid adapted at the result meets the tolerance.
+pub fn newton_frozen(
+    shooting: &Shooting,
+    guess: &Unknowns,
+    settings: &NewtonSettings,
+) -> newton::NewtonReport {
+    let mut x = *guess;
+    let at_guess = shooting
+        .shoot(guess, false)
+        .map(|s| s.residual.iter().fold(0.0f64, |m, v| m.max(v.abs())));
+    if let Ok(r) = at_guess {
+        if r <= settings.tol {
+            return newton::NewtonReport {
+                x: guess.to_vector(),
+                residual_inf: r,
+                converged: true,
+                iterations: 0,
+                residual_evaluations: 1,
+                jacobian_evaluations: 0,
+                used_trust_region: false,
+                stop_reason: "converged at the initial guess".into(),
+            };
+        }
+    }
+    let mut total: Option<newton::NewtonReport> = None;
+    let inner = NewtonSettings {
+        tol: 0.5 * settings.tol,
+        ..*settings
+    };
+    for _ in 0..FROZEN_ROUNDS {
+        let grid = shooting.grid_at(&x);
+        let system = OnGrid {
+            shooting: *shooting,
+            grid: grid.as_deref(),
+        };
+        let mut r = newton::solve(&system, x.to_vector(), &inner);
+        // Judge on the adaptive map at the result (the grid it would choose there).
+        let candidate = Unknowns::from_slice(r.x.as_slice());
+        let adaptive = shooting
+            .shoot(&candidate, false)
+            .map(|s| s.residual.iter().fold(0.0f64, |m, v| m.max(v.abs())))
+            .unwrap_or(f64::INFINITY);
+        r.residual_inf = adaptive;
+        r.converged = adaptive <= settings.tol;
+        if let Some(t) = &total {
+            r.iterations += t.iterations;
+            r.residual_evaluations += t.residual_evaluations + 1;
+            r.jacobian_evaluations += t.jacobian_evaluations;
+            r.used_trust_region |= t.used_trust_region;
+        }
+        let done = r.converged || grid.is_none();
+        if adaptive.is_finite() {
+            x = candidate;
+        }
+        total = Some(r);
+        if done {
+            break;
+        }
+    }
+    total.expect("at least one round")
 }
 
 /// Solve at `params` from `guess`.
@@ -121,7 +197,7 @@ pub fn solve(
         params: *params,
         method: settings.method,
     };
-    let report = newton::solve(&shooting, guess.to_vector(), &settings.newton);
+    let report = newton_frozen(&shooting, guess, &settings.newton);
     if !report.converged {
         return Err(SolveError::NotConverged {
             best_residual: report.residual_inf,

@@ -21,10 +21,17 @@ pub trait ContinuationProblem: Sync {
     fn monitors(&self, _x: &DVector<f64>, _p: f64) -> Result<Vec<f64>, String> {
         Ok(Vec::new())
     }
-    /// Whether a sign change of monitor `index` ends the branch (e.g. a validity bound).
+    /// Whether monitor `index` bounds an admissible region (positive inside): the branch
+    /// ends where it turns non-positive (e.g. a validity bound). Others are events only.
     fn monitor_is_terminal(&self, _index: usize) -> bool {
         false
     }
+    /// Freeze the discretisation at (x, p) for the evaluations that follow, so that a
+    /// corrector sees a smooth map (e.g. an adaptive integrator's step grid). A solve is
+    /// accepted only once the residual meets the tolerance after [`ContinuationProblem::thaw`].
+    fn freeze(&self, _x: &DVector<f64>, _p: f64) {}
+    /// Back to the problem's own (adaptive) discretisation.
+    fn thaw(&self) {}
 }
 
 /// Continuation settings.
@@ -116,6 +123,23 @@ pub enum Stop {
     },
     /// `max_points` reached.
     TooManyPoints,
+    /// A solve past the last point failed (event location, landing, monitors).
+    Failed {
+        /// Last parameter value reached.
+        p: f64,
+        /// What failed.
+        reason: String,
+    },
+}
+
+/// Unwrap, or end the walk with [`Stop::Failed`] at the last point (keeping the branch).
+macro_rules! or_stop {
+    ($walk:lifetime, $e:expr, $p:expr) => {
+        match $e {
+            Ok(v) => v,
+            Err(reason) => break $walk Stop::Failed { p: $p, reason },
+        }
+    };
 }
 
 /// Work counters.
@@ -274,32 +298,66 @@ impl<P: ContinuationProblem> Walker<'_, P> {
         x: &DVector<f64>,
         p: f64,
         start: &DVector<f64>,
+        fixed_p: Option<f64>,
         system: impl Fn(Option<DMatrix<f64>>) -> S,
     ) -> Result<(newton::NewtonReport, u64), String> {
+        let n = self.problem.dim();
+        let tol = self.settings.newton.tol;
+        let inner = NewtonSettings {
+            tol: 0.5 * tol,
+            ..self.settings.newton
+        };
         let mut failures = 0;
-        let mut last = None;
-        for attempt in 0..3 {
-            let jac = match attempt {
-                0 => match self.jacobian.clone() {
-                    Some(j) => Some(j),
-                    None => continue,
-                },
-                1 => Some(self.refresh(x, p)?),
-                _ => None,
-            };
-            let r = newton::solve(&system(jac), start.clone(), &self.settings.newton);
-            self.count(&r);
-            if r.converged {
-                return Ok((r, failures));
+        let mut iterations = 0;
+        let mut z = start.clone();
+        let mut last = String::from("no attempt");
+        // Rounds: freeze the discretisation at the current iterate, solve on it, accept
+        // when the residual of the thawed problem meets the tolerance.
+        for _round in 0..3 {
+            // The system's unknowns are (x, p), or x alone at a fixed parameter.
+            let at_p = fixed_p.unwrap_or_else(|| z[n]);
+            self.problem.freeze(&z.rows(0, n).into(), at_p);
+            let mut solved = None;
+            for attempt in 0..3 {
+                let jac = match attempt {
+                    0 => match self.jacobian.clone() {
+                        Some(j) => Some(j),
+                        None => continue,
+                    },
+                    1 => Some(self.refresh(x, p)?),
+                    _ => None,
+                };
+                let r = newton::solve(&system(jac), z.clone(), &inner);
+                self.count(&r);
+                iterations += r.iterations;
+                if r.converged {
+                    solved = Some(r);
+                    break;
+                }
+                failures += 1;
+                last = format!("residual {:.2e} ({})", r.residual_inf, r.stop_reason);
             }
-            failures += 1;
-            last = Some(r);
+            self.problem.thaw();
+            let Some(mut r) = solved else { break };
+            let thawed = system(None).residual(&r.x).map(|v| v.amax());
+            self.work.residual_evaluations += 1;
+            match thawed {
+                Ok(res) if res <= tol => {
+                    r.residual_inf = res;
+                    r.iterations = iterations;
+                    return Ok((r, failures));
+                }
+                Ok(res) => {
+                    last = format!("residual {res:.2e} after re-adapting the discretisation");
+                    z = r.x;
+                }
+                Err(e) => {
+                    last = e;
+                    break;
+                }
+            }
         }
-        let r = last.expect("a corrector ran");
-        Err(format!(
-            "corrector: residual {:.2e} ({})",
-            r.residual_inf, r.stop_reason
-        ))
+        Err(format!("corrector: {last}"))
     }
 
     /// The branch point at arclength `s` from `from` along its direction.
@@ -308,7 +366,7 @@ impl<P: ContinuationProblem> Walker<'_, P> {
         let z0 = join(&from.x, from.p);
         let anchor = &z0 + &from.tangent * s;
         let problem = self.problem;
-        let (report, failures) = self.chord_solve(&from.x, from.p, &anchor, |frozen| {
+        let (report, failures) = self.chord_solve(&from.x, from.p, &anchor, None, |frozen| {
             Bordered::new(problem, &from.tangent, anchor.clone(), frozen)
         })?;
         let z = report.x;
@@ -336,7 +394,7 @@ impl<P: ContinuationProblem> Walker<'_, P> {
         let guess = &a.x * (1.0 - w) + &b.x * w;
         let problem = self.problem;
         let (report, _) = self
-            .chord_solve(&a.x, a.p, &guess, |frozen| AtParameter {
+            .chord_solve(&a.x, a.p, &guess, Some(p), |frozen| AtParameter {
                 problem,
                 p,
                 frozen: frozen.map(|j| j.columns(0, problem.dim()).into()),
@@ -445,12 +503,30 @@ pub fn continuation<P: ContinuationProblem>(
         }
     }
     let mut ds = settings.ds;
-    let stop = loop {
+    let stop = 'walk: loop {
         if points.len() >= settings.max_points {
             break Stop::TooManyPoints;
         }
         let last = points.last().expect("branch has a start").clone();
-        let next = match walker.correct(&last, ds) {
+        // A step that would reach or cross the end value lands on it directly: the
+        // problem need not be defined beyond the end (e.g. a parameter ending at 0).
+        let predicted_p = last.p + ds * last.tangent[n];
+        let landed = if (predicted_p - p_end) * (last.p - p_end) <= 0.0 && last.p != p_end {
+            let predicted = BranchPoint {
+                x: &last.x + last.tangent.rows(0, n) * ds,
+                p: predicted_p,
+                tangent: last.tangent.clone(),
+                iterations: 0,
+            };
+            walker.land(&last, &predicted, p_end).ok()
+        } else {
+            None
+        };
+        let corrected = match landed {
+            Some(end) => Ok(end),
+            None => walker.correct(&last, ds),
+        };
+        let next = match corrected {
             Ok(p) => p,
             Err(reason) => {
                 walker.work.rejected_steps += 1;
@@ -474,13 +550,26 @@ pub fn continuation<P: ContinuationProblem>(
 
         // Events between last and next, in order of arclength.
         let mut found: Vec<(f64, Event)> = Vec::new();
-        let monitors_next = problem.monitors(&next.x, next.p)?;
+        let monitors_next = or_stop!('walk, problem.monitors(&next.x, next.p), last.p);
         for (i, (&ga, &gb)) in monitors_prev.iter().zip(&monitors_next).enumerate() {
-            if ga != 0.0 && (ga > 0.0) != (gb > 0.0) {
+            // Terminal monitors bound an admissible region (positive inside): only leaving
+            // it counts. Others count in either direction.
+            let crossed = if problem.monitor_is_terminal(i) {
+                ga > 0.0 && gb <= 0.0
+            } else {
+                ga != 0.0 && (ga > 0.0) != (gb > 0.0)
+            };
+            if crossed {
                 let g = move |pr: &P, pt: &BranchPoint| -> Result<f64, String> {
                     Ok(pr.monitors(&pt.x, pt.p)?[i])
                 };
-                let point = walker.locate(&last, &next, &g, ga, gb)?;
+                let point = match walker.locate(&last, &next, &g, ga, gb) {
+                    Ok(point) => point,
+                    // A boundary where the problem degenerates may not be locatable: the
+                    // branch then ends at its last admissible point.
+                    Err(_) if problem.monitor_is_terminal(i) => last.clone(),
+                    Err(reason) => break 'walk Stop::Failed { p: last.p, reason },
+                };
                 let s = (join(&point.x, point.p) - join(&last.x, last.p)).dot(&last.tangent);
                 found.push((
                     s,
@@ -495,7 +584,7 @@ pub fn continuation<P: ContinuationProblem>(
         let (ta, tb) = (last.tangent[n], next.tangent[n]);
         if settings.detect_folds && ta != 0.0 && (ta > 0.0) != (tb > 0.0) {
             let g = |_: &P, pt: &BranchPoint| Ok(pt.tangent[n]);
-            let point = walker.locate(&last, &next, &g, ta, tb)?;
+            let point = or_stop!('walk, walker.locate(&last, &next, &g, ta, tb), last.p);
             let s = (join(&point.x, point.p) - join(&last.x, last.p)).dot(&last.tangent);
             found.push((
                 s,
@@ -522,7 +611,7 @@ pub fn continuation<P: ContinuationProblem>(
         };
         for (i, &m) in settings.marks.iter().enumerate() {
             if m != last.p && crossing(m) && within(m) && !marks.iter().any(|(k, _)| *k == i) {
-                marks.push((i, walker.land(&last, &next, m)?));
+                marks.push((i, or_stop!('walk, walker.land(&last, &next, m), last.p)));
             }
         }
         let reaches_end = crossing(p_end) && within(p_end);
@@ -531,11 +620,17 @@ pub fn continuation<P: ContinuationProblem>(
         }
         if let Some(k) = terminal {
             let point = found[k].1.point.clone();
-            points.push(point);
+            if point != last {
+                points.push(point);
+            }
             break Stop::Terminal(found[k].1.kind);
         }
         if reaches_end {
-            let end = walker.land(&last, &next, p_end)?;
+            let end = if next.p == p_end {
+                next
+            } else {
+                or_stop!('walk, walker.land(&last, &next, p_end), last.p)
+            };
             points.push(end);
             break Stop::Reached;
         }

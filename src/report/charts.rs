@@ -183,6 +183,7 @@ fn event_label(e: &EventRecord, obs: &str) -> String {
         ),
         "kink" => format!("kink: {at}"),
         "fold" => format!("fold: {at}"),
+        "contact_vanished" => format!("contact vanished: {at}"),
         _ => format!("invalid ({}): {at}", e.condition.unwrap_or("?")),
     }
 }

@@ -48,7 +48,7 @@ pub struct AccuracyMethod {
 /// The whole report.
 #[derive(Debug, Clone, Serialize)]
 pub struct AccuracyReport {
-    /// The reference solution (adaptive, tol 1e-14, Newton to 1e-13).
+    /// The reference solution (adaptive, tol 1e-14, Newton to 1e-12).
     pub reference: SolutionRecord,
     /// The methods.
     pub methods: Vec<AccuracyMethod>,
@@ -78,7 +78,7 @@ fn tight_solve(
     reference: &Solution,
 ) -> Result<(Solution, f64), String> {
     let newton_tol = match method {
-        Method::Adaptive { tol } => (0.01 * tol).clamp(1e-13, 1e-10),
+        Method::Adaptive { tol } => (0.01 * tol).clamp(1e-12, 1e-10),
         Method::Rk4 { .. } => 1e-13,
     };
     let s = settings(method, newton_tol);
@@ -137,7 +137,7 @@ fn run(p: &Params, method: Method, reference: &Solution) -> Result<AccuracyRun, 
 pub fn accuracy(p: &Params) -> Result<AccuracyReport, String> {
     let reference_method = Method::Adaptive { tol: 1e-14 };
     let reference = solve(p, &sphere_guess(p), &settings(reference_method, 1e-10))
-        .and_then(|s| solve(p, &s.unknowns, &settings(reference_method, 1e-13)))
+        .and_then(|s| solve(p, &s.unknowns, &settings(reference_method, 1e-12)))
         .map_err(|e| format!("reference solve: {e} (reach these parameters by a sweep first)"))?;
     let rk4 = (0..8)
         .map(|k| run(p, Method::Rk4 { steps: 25 << k }, &reference))

@@ -6,7 +6,7 @@ pub mod output;
 
 use crate::cell::problem::{CellFamily, Monitor};
 use crate::cell::solve::{evaluate, Solution};
-use crate::cell::{solve, ProfileRow, SolverSettings, Unknowns};
+use crate::cell::{solve, Method, ProfileRow, SolverSettings, Unknowns};
 use crate::model::{ParamName, Params};
 use crate::numerics::continuation::{self, BranchPoint, ContinuationSettings, EventKind, Stop};
 use crate::report::solution::SolutionRecord;
@@ -39,11 +39,27 @@ pub struct EventRecord {
     pub solution: SolutionRecord,
 }
 
+/// Estimated error of a mark's observables: their difference to a re-solve with the
+/// method tightened (adaptive: tol/100; RK4: twice the steps) and Newton converged to
+/// 1e-12, which bounds both the discretisation and the Newton stopping error.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct ErrorEstimate {
+    /// Estimated |error| of F̄_ad.
+    #[serde(rename = "F_ad")]
+    pub f_ad: f64,
+    /// Estimated |error| of h̄_T.
+    pub height: f64,
+    /// Estimated |error| of p̄_f.
+    pub p_f: f64,
+}
+
 /// A mark with its observables and profile.
 #[derive(Debug, Clone, Serialize)]
 pub struct MarkRecord {
     /// The mark value.
     pub value: f64,
+    /// Estimated error of the observables.
+    pub error_estimate: ErrorEstimate,
     /// The solution there.
     #[serde(flatten)]
     pub solution: SolutionRecord,
@@ -248,7 +264,7 @@ fn compute_branch(
     family.companion = branch.companion;
     family.monitors.retain(|m| match m {
         Monitor::Kink => branch.events.kink,
-        Monitor::Validity(_) => branch.events.invalid,
+        Monitor::Validity(_) | Monitor::ContactVanishing => branch.events.invalid,
     });
     let p_from = family.coordinate(branch.from);
     let p_to = family.coordinate(branch.to);
@@ -295,6 +311,7 @@ fn compute_branch(
             EventKind::Monitor(i) => match family.monitors[i] {
                 Monitor::Kink => ("kink", None),
                 Monitor::Validity(v) => ("invalid", Some(v.name())),
+                Monitor::ContactVanishing => ("contact_vanished", None),
             },
         };
         let (slope_below, slope_above) = if kind == "kink" {
@@ -317,13 +334,28 @@ fn compute_branch(
         let s = solution_at(pt)?;
         result.marks.push(MarkRecord {
             value: branch.marks[*i],
+            error_estimate: error_estimate(&s)?,
             profile: s.profile().map_err(|e| e.to_string())?,
             solution: SolutionRecord::new(&s),
         });
     }
     let (stop, failed) = match &b.stop {
         Stop::Reached => ("reached".to_string(), false),
-        Stop::Terminal(_) => ("stopped at an invalid boundary".to_string(), false),
+        Stop::Terminal(kind) => {
+            let what = match kind {
+                EventKind::Monitor(i) => match family.monitors[*i] {
+                    Monitor::Validity(v) => format!("invalid: {}", v.name()),
+                    Monitor::ContactVanishing => {
+                        "contact vanished: the contact angle is no longer resolved by the residual"
+                            .to_string()
+                    }
+                    Monitor::Kink => "kink".to_string(),
+                },
+                EventKind::Fold => "fold".to_string(),
+            };
+            let at = b.points.last().map_or(f64::NAN, |pt| family.value(pt.p));
+            (format!("stopped at {} = {at}: {what}", branch.param), false)
+        }
         Stop::StepTooSmall { p, reason } => (
             format!(
                 "step size below ds_min at {} = {}: {reason}",
@@ -336,10 +368,46 @@ fn compute_branch(
             format!("max_points = {} reached", branch.solver.max_points),
             true,
         ),
+        Stop::Failed { p, reason } => (
+            format!(
+                "failed after {} = {}: {reason}",
+                branch.param,
+                family.value(*p)
+            ),
+            true,
+        ),
     };
     result.stop = stop;
     result.failed = failed;
     Ok(())
+}
+
+/// Re-solve a solution with the method tightened and compare.
+fn error_estimate(s: &Solution) -> Result<ErrorEstimate, String> {
+    let tighter = match s.method {
+        Method::Adaptive { tol } => Method::Adaptive {
+            tol: (tol / 100.0).max(1e-14),
+        },
+        Method::Rk4 { steps } => Method::Rk4 { steps: 2 * steps },
+    };
+    let settings = SolverSettings {
+        method: tighter,
+        newton: crate::numerics::newton::NewtonSettings {
+            // The floor an adaptive solve reaches: replayed and re-adapted grids agree to
+            // about 1e-13.
+            tol: 1e-12,
+            ..Default::default()
+        },
+    };
+    let t = solve(&s.params, &s.unknowns, &settings)
+        .map_err(|e| format!("error estimate at {:?}: {e}", s.params))?
+        .observables;
+    let o = &s.observables;
+    Ok(ErrorEstimate {
+        f_ad: (o.f_ad - t.f_ad).abs(),
+        height: (o.height - t.height).abs(),
+        p_f: (o.p_f - t.p_f).abs(),
+    })
 }
 
 /// One-sided slopes dF_ad/d(value) at a kink: second-order one-sided differences from
