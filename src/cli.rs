@@ -1,7 +1,7 @@
 //! Command-line front end: turns arguments into library calls and errors into exit codes
 //! (0 success, 1 a computation that did not succeed, 2 bad input).
 
-use crate::cell::{solve::sphere_guess, Method, SolverSettings};
+use crate::cell::{Method, SolverSettings};
 use crate::model::{ParamName, Params};
 use crate::report::solution::{solve_json, solve_table};
 
@@ -97,16 +97,17 @@ pub fn solve_command(params: &Params, method: Method, json: bool) -> Result<Stri
         method,
         ..Default::default()
     };
-    let solution = crate::cell::solve(params, &sphere_guess(params), &settings).map_err(|e| {
+    let (solution, route) = crate::run::reach::solve_reaching(params, &settings).map_err(|e| {
         CliError::Failed(format!(
-            "{e}. The free-sphere guess may be too far from this solution: reach it by continuation \
-             (cellad-cont sweep with a branch towards these parameters)"
+            "{e} (neither from the free-sphere guess nor by continuation)"
         ))
     })?;
     Ok(if json {
-        solve_json(&solution).to_string()
+        let mut v = solve_json(&solution);
+        v["route"] = route.describe().into();
+        v.to_string()
     } else {
-        solve_table(&solution)
+        format!("{}  reached {}\n", solve_table(&solution), route.describe())
     })
 }
 
@@ -125,6 +126,32 @@ impl crate::run::Progress for Bars {
     fn finish(&self, index: usize) {
         self.bars[index].finish();
     }
+}
+
+/// Create (and test writing to) every output directory; on a failure remove the ones this
+/// call created, so that bad input leaves nothing behind.
+fn prepare_dirs(dirs: &[std::path::PathBuf]) -> Result<(), CliError> {
+    let mut created = Vec::new();
+    for d in dirs {
+        let existed = d.exists();
+        let ok = std::fs::create_dir_all(d)
+            .map_err(|e| format!("cannot create output directory {}: {e}", d.display()))
+            .and_then(|_| {
+                if !existed {
+                    created.push(d.clone());
+                }
+                crate::run::output::write_atomic(d, ".write-test", b"")
+                    .and_then(std::fs::remove_file)
+                    .map_err(|e| format!("output directory {} is not writable: {e}", d.display()))
+            });
+        if let Err(message) = ok {
+            for c in created.iter().rev() {
+                let _ = std::fs::remove_dir(c);
+            }
+            return Err(CliError::Input(message));
+        }
+    }
+    Ok(())
 }
 
 /// `cellad-cont sweep`: run scenes, write their data, return a summary line per branch.
@@ -160,21 +187,8 @@ pub fn sweep_command(
                 d.display()
             )));
         }
-        std::fs::create_dir_all(d).map_err(|e| {
-            CliError::Input(format!(
-                "cannot create output directory {}: {e}",
-                d.display()
-            ))
-        })?;
-        output::write_atomic(d, ".write-test", b"")
-            .and_then(std::fs::remove_file)
-            .map_err(|e| {
-                CliError::Input(format!(
-                    "output directory {} is not writable: {e}",
-                    d.display()
-                ))
-            })?;
     }
+    prepare_dirs(&dirs)?;
     let target = if quiet {
         indicatif::ProgressDrawTarget::hidden()
     } else {
@@ -248,20 +262,7 @@ pub fn sweep_command(
 /// DIR/accuracy.json and DIR/accuracy.svg and returns the table.
 pub fn accuracy_command(params: &Params, out: &std::path::Path) -> Result<String, CliError> {
     use crate::run::{accuracy, output};
-    std::fs::create_dir_all(out).map_err(|e| {
-        CliError::Input(format!(
-            "cannot create output directory {}: {e}",
-            out.display()
-        ))
-    })?;
-    output::write_atomic(out, ".write-test", b"")
-        .and_then(std::fs::remove_file)
-        .map_err(|e| {
-            CliError::Input(format!(
-                "output directory {} is not writable: {e}",
-                out.display()
-            ))
-        })?;
+    prepare_dirs(&[out.to_path_buf()])?;
     let report = accuracy::accuracy(params).map_err(CliError::Failed)?;
     let json = serde_json::to_string_pretty(&report).expect("report serialises") + "\n";
     let svg = crate::report::charts::accuracy_chart(&report).map_err(CliError::Failed)?;

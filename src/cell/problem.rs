@@ -4,7 +4,7 @@
 
 use super::observables::Violation;
 use super::shooting::{Method, Shooting, Unknowns, UNKNOWNS};
-use super::solve::evaluate;
+use super::solve::{evaluate, Solution};
 use crate::model::{ParamName, Params};
 use crate::numerics::continuation::ContinuationProblem;
 use nalgebra::{DMatrix, DVector};
@@ -34,6 +34,23 @@ pub enum Monitor {
     ContactVanishing,
 }
 
+/// A frozen grid and the point (with its residual) it was adapted at.
+#[derive(Debug)]
+struct Frozen {
+    grid: Vec<f64>,
+    x: DVector<f64>,
+    p: f64,
+    residual: DVector<f64>,
+}
+
+/// Key of a point (x, p) for caches: the exact bits.
+fn key(x: &DVector<f64>, p: f64) -> Vec<u64> {
+    x.iter()
+        .chain(std::iter::once(&p))
+        .map(|v| v.to_bits())
+        .collect()
+}
+
 /// Contact angles above this are resolvable whatever the tolerance (checked cheaply).
 const RESOLVED_CONTACT: f64 = 1e-3;
 
@@ -52,10 +69,18 @@ pub struct CellFamily {
     pub method: Method,
     /// The monitors, in order.
     pub monitors: Vec<Monitor>,
-    /// A frozen step grid for the solves in progress (see [`ContinuationProblem::freeze`]).
-    frozen: Mutex<Option<Vec<f64>>>,
+    /// A frozen step grid for the solves in progress (see [`ContinuationProblem::freeze`]),
+    /// with the residual of the shot that made it (the corrector's first evaluation).
+    frozen: Mutex<Option<Frozen>>,
+    /// Shooting integrations made (residuals, Jacobian columns, evaluations).
+    shots: std::sync::atomic::AtomicU64,
+    /// Solutions evaluated for the monitors, by point: the branch's records reuse them.
+    evaluated: Mutex<std::collections::HashMap<Vec<u64>, Solution>>,
     /// Newton tolerance the branch is solved to (for the contact-resolution monitor).
     pub tol: f64,
+    /// Values given by the user (from, to, marks): in log coordinates exp(ln v) need not
+    /// round back to v, so these coordinates map back to their values exactly.
+    pinned: Vec<(f64, f64)>,
 }
 
 impl CellFamily {
@@ -72,12 +97,23 @@ impl CellFamily {
             method,
             monitors,
             frozen: Mutex::new(None),
+            evaluated: Mutex::new(Default::default()),
+            shots: Default::default(),
             tol: crate::numerics::newton::NewtonSettings::default().tol,
+            pinned: Vec::new(),
         }
+    }
+
+    /// Make `value`'s coordinate map back to exactly `value`.
+    pub fn pin(&mut self, value: f64) {
+        self.pinned.push((self.coordinate(value), value));
     }
 
     /// Parameter value at continuation coordinate `p`.
     pub fn value(&self, p: f64) -> f64 {
+        if let Some(&(_, v)) = self.pinned.iter().find(|(c, _)| *c == p) {
+            return v;
+        }
         if self.log {
             p.exp()
         } else {
@@ -115,6 +151,36 @@ impl CellFamily {
 }
 
 impl CellFamily {
+    fn count(&self, n: u64) {
+        self.shots
+            .fetch_add(n, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// Shooting integrations made so far.
+    pub fn shots(&self) -> u64 {
+        self.shots.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    /// The checked solution at a point (x, p): observables, margins, validity. Cached, so
+    /// the monitors and the branch's records share one evaluation per point.
+    pub fn evaluate(&self, x: &DVector<f64>, p: f64) -> Result<Solution, String> {
+        let k = key(x, p);
+        if let Some(s) = self.evaluated.lock().expect("cache lock").get(&k) {
+            return Ok(s.clone());
+        }
+        let s = evaluate(
+            &self.params_at(p),
+            &Unknowns::from_slice(x.as_slice()),
+            self.method,
+        )
+        .map_err(|e| e.to_string())?;
+        self.evaluated
+            .lock()
+            .expect("cache lock")
+            .insert(k, s.clone());
+        Ok(s)
+    }
+
     /// The [`Monitor::ContactVanishing`] value at a solution.
     fn contact_resolution(&self, params: &Params, x: &Unknowns) -> f64 {
         let delta = x.contact_angle;
@@ -128,6 +194,7 @@ impl CellFamily {
             params: *params,
             method: self.method,
         };
+        self.count(3);
         let grid = shooting.grid_at(x);
         let h = 1e-3 * delta;
         let mut moved = *x;
@@ -156,16 +223,31 @@ impl ContinuationProblem for CellFamily {
 
     fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
         let frozen = self.frozen.lock().expect("grid lock");
+        if let Some(f) = frozen.as_ref() {
+            if f.p == p && &f.x == x {
+                return Ok(f.residual.clone());
+            }
+        }
+        self.count(1);
         let r = self
             .shooting(p)?
-            .residual_on(&Unknowns::from_slice(x.as_slice()), frozen.as_deref())
+            .residual_on(
+                &Unknowns::from_slice(x.as_slice()),
+                frozen.as_ref().map(|f| f.grid.as_slice()),
+            )
             .map_err(|e| e.to_string())?;
         Ok(DVector::from_column_slice(&r))
     }
 
     fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        self.count(UNKNOWNS as u64 + 2);
         let path = |q: f64| self.params_at(q);
-        let frozen = self.frozen.lock().expect("grid lock").clone();
+        let frozen = self
+            .frozen
+            .lock()
+            .expect("grid lock")
+            .as_ref()
+            .map(|f| f.grid.clone());
         let (shot, jac) = self
             .shooting(p)?
             .jacobian_on(
@@ -178,11 +260,25 @@ impl ContinuationProblem for CellFamily {
     }
 
     fn freeze(&self, x: &DVector<f64>, p: f64) {
-        let grid = self
-            .shooting(p)
-            .ok()
-            .and_then(|s| s.grid_at(&Unknowns::from_slice(x.as_slice())));
-        *self.frozen.lock().expect("grid lock") = grid;
+        self.count(1);
+        let frozen = self.shooting(p).ok().and_then(|s| {
+            let shot = s
+                .shoot_with(
+                    &Unknowns::from_slice(x.as_slice()),
+                    crate::cell::shooting::Discretisation::Integrated,
+                    false,
+                )
+                .ok()?;
+            (matches!(self.method, Method::Adaptive { .. }) && !shot.grid.is_empty()).then(|| {
+                Frozen {
+                    grid: shot.grid,
+                    x: x.clone(),
+                    p,
+                    residual: DVector::from_column_slice(&shot.residual),
+                }
+            })
+        });
+        *self.frozen.lock().expect("grid lock") = frozen;
     }
 
     fn thaw(&self) {

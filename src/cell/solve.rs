@@ -18,6 +18,26 @@ pub struct SolverSettings {
     pub newton: NewtonSettings,
 }
 
+impl SolverSettings {
+    /// The Newton settings in force: an adaptive shooting map is only defined to about its
+    /// integration tolerance (re-adapted grids differ by that much), so Newton converges to
+    /// max(tol_newton, 2 tol_integration). The default 1e-11 keeps 1e-10.
+    pub fn effective_newton(&self) -> NewtonSettings {
+        NewtonSettings {
+            tol: effective_tol(self.newton.tol, self.method),
+            ..self.newton
+        }
+    }
+}
+
+/// max(tol_newton, 2 tol_integration) for the adaptive method, tol_newton for RK4.
+pub fn effective_tol(newton_tol: f64, method: Method) -> f64 {
+    match method {
+        Method::Adaptive { tol } => newton_tol.max(2.0 * tol),
+        Method::Rk4 { .. } => newton_tol,
+    }
+}
+
 /// Work of one solve.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct Work {
@@ -197,7 +217,7 @@ pub fn solve(
         params: *params,
         method: settings.method,
     };
-    let report = newton_frozen(&shooting, guess, &settings.newton);
+    let report = newton_frozen(&shooting, guess, &settings.effective_newton());
     if !report.converged {
         return Err(SolveError::NotConverged {
             best_residual: report.residual_inf,

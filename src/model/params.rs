@@ -155,7 +155,8 @@ impl Params {
             ParamName::H0 => &mut self.h0,
             ParamName::RhoL => &mut self.rho_l,
         };
-        *slot = value;
+        // −0 is 0: keep it out of output.
+        *slot = if value == 0.0 { 0.0 } else { value };
     }
 
     /// A copy with one group changed.

@@ -77,8 +77,10 @@ fn tight_solve(
     method: Method,
     reference: &Solution,
 ) -> Result<(Solution, f64), String> {
+    // Newton well below the discretisation error where the map allows it: RK4's fixed
+    // grid is smooth to rounding; an adaptive map only to about its tolerance.
     let newton_tol = match method {
-        Method::Adaptive { tol } => (0.01 * tol).clamp(1e-12, 1e-10),
+        Method::Adaptive { tol } => tol.max(1e-12),
         Method::Rk4 { .. } => 1e-13,
     };
     let s = settings(method, newton_tol);

@@ -3,9 +3,10 @@
 
 pub mod accuracy;
 pub mod output;
+pub mod reach;
 
 use crate::cell::problem::{CellFamily, Monitor};
-use crate::cell::solve::{evaluate, Solution};
+use crate::cell::solve::Solution;
 use crate::cell::{solve, Method, ProfileRow, SolverSettings, Unknowns};
 use crate::model::{ParamName, Params};
 use crate::numerics::continuation::{self, BranchPoint, ContinuationSettings, EventKind, Stop};
@@ -162,7 +163,12 @@ pub fn run_scenes(scenes: &[Scene], progress: &dyn Progress) -> Vec<SceneResult>
 }
 
 fn settings_for(branch: &Branch, marks: Vec<f64>) -> ContinuationSettings {
+    let defaults = ContinuationSettings::default();
     ContinuationSettings {
+        newton: crate::numerics::newton::NewtonSettings {
+            tol: crate::cell::solve::effective_tol(defaults.newton.tol, branch.solver.method),
+            ..defaults.newton
+        },
         ds: branch.solver.ds,
         ds_min: branch.solver.ds_min,
         ds_max: branch.solver.ds_max,
@@ -188,41 +194,75 @@ fn from_free_sphere(
     branch: &Branch,
     timing: &mut BranchTiming,
 ) -> Result<Unknowns, String> {
+    let mut settings = settings_for(branch, Vec::new());
+    settings.detect_folds = false;
+    let (x, work, shots) = walk_from_free_sphere(params, rho_l, branch.solver.method, &settings)?;
+    add_work(timing, &work);
+    timing.shooting_integrations += shots;
+    Ok(x)
+}
+
+/// The solution at ρ̄_l = `rho_l` (other groups from `params`), by continuation from the
+/// free sphere; with the work and the number of shooting integrations.
+pub fn walk_from_free_sphere(
+    params: &Params,
+    rho_l: f64,
+    method: Method,
+    settings: &ContinuationSettings,
+) -> Result<(Unknowns, continuation::ContinuationWork, u64), String> {
     let base = params.with(ParamName::RhoL, 0.0);
     let sphere = Unknowns::free_sphere(&base);
     if rho_l == 0.0 {
-        return Ok(sphere);
+        return Ok((sphere, Default::default(), 0));
     }
-    let mut family = CellFamily::new(base, ParamName::RhoL, false, branch.solver.method);
+    let mut family = CellFamily::new(base, ParamName::RhoL, false, method);
     family.monitors.clear();
-    let mut settings = settings_for(branch, Vec::new());
-    settings.detect_folds = false;
-    let b = continuation::continuation(
+    family.pin(rho_l);
+    let (x, work) = walk(
         &family,
-        sphere.to_vector(),
+        sphere,
         0.0,
         rho_l,
         Some(sphere_tangent()),
-        &settings,
-        &|_| {},
+        settings,
     )
-    .map_err(|e| format!("continuing rho_l from the free sphere: {e}"))?;
-    add_work(timing, &b.work);
+    .map_err(|e| format!("continuing rho_l from the free sphere to {rho_l}: {e}"))?;
+    Ok((x, work, family.shots()))
+}
+
+/// Continue `family` from `x0` at `from` to `to` (values) and return the end solution.
+pub fn walk(
+    family: &CellFamily,
+    x0: Unknowns,
+    from: f64,
+    to: f64,
+    tangent0: Option<DVector<f64>>,
+    settings: &ContinuationSettings,
+) -> Result<(Unknowns, continuation::ContinuationWork), String> {
+    let b = continuation::continuation(
+        family,
+        x0.to_vector(),
+        family.coordinate(from),
+        family.coordinate(to),
+        tangent0,
+        settings,
+        &|_| {},
+    )?;
     match b.stop {
-        Stop::Reached => Ok(Unknowns::from_slice(
-            b.points.last().expect("end point").x.as_slice(),
+        Stop::Reached => Ok((
+            Unknowns::from_slice(b.points.last().expect("end point").x.as_slice()),
+            b.work,
         )),
-        other => Err(format!(
-            "continuing rho_l from the free sphere to {rho_l} stopped: {other:?}"
-        )),
+        other => {
+            let at = b.points.last().map_or(f64::NAN, |pt| family.value(pt.p));
+            Err(format!("stopped at {} = {at}: {other:?}", family.param))
+        }
     }
 }
 
 fn add_work(t: &mut BranchTiming, w: &continuation::ContinuationWork) {
     t.newton_iterations += w.newton_iterations;
     t.rejected_steps += w.rejected_steps;
-    t.shooting_integrations += w.residual_evaluations
-        + w.jacobian_evaluations * (crate::cell::shooting::UNKNOWNS as u64 + 2);
 }
 
 /// Run one branch.
@@ -262,6 +302,9 @@ fn compute_branch(
 ) -> Result<(), String> {
     let mut family = CellFamily::new(*params, branch.param, branch.log, branch.solver.method);
     family.companion = branch.companion;
+    for v in [branch.from, branch.to].iter().chain(&branch.marks) {
+        family.pin(*v);
+    }
     family.monitors.retain(|m| match m {
         Monitor::Kink => branch.events.kink,
         Monitor::Validity(_) | Monitor::ContactVanishing => branch.events.invalid,
@@ -290,13 +333,7 @@ fn compute_branch(
     )?;
     add_work(timing, &b.work);
     let solution_at = |pt: &BranchPoint| -> Result<Solution, String> {
-        let params = family.params_at(pt.p);
-        let mut s = evaluate(
-            &params,
-            &Unknowns::from_slice(pt.x.as_slice()),
-            branch.solver.method,
-        )
-        .map_err(|e| e.to_string())?;
+        let mut s = family.evaluate(&pt.x, pt.p)?;
         s.work.newton_iterations = pt.iterations;
         Ok(s)
     };
@@ -315,7 +352,8 @@ fn compute_branch(
             },
         };
         let (slope_below, slope_above) = if kind == "kink" {
-            let (a, b) = kink_slopes(&family, &s, e.point.p, branch)?;
+            let (a, b, shots) = kink_slopes(&family, &s, e.point.p, branch)?;
+            timing.shooting_integrations += shots;
             (Some(a), Some(b))
         } else {
             (None, None)
@@ -334,11 +372,16 @@ fn compute_branch(
         let s = solution_at(pt)?;
         result.marks.push(MarkRecord {
             value: branch.marks[*i],
-            error_estimate: error_estimate(&s)?,
+            error_estimate: {
+                let (estimate, shots) = error_estimate(&s)?;
+                timing.shooting_integrations += shots;
+                estimate
+            },
             profile: s.profile().map_err(|e| e.to_string())?,
             solution: SolutionRecord::new(&s),
         });
     }
+    timing.shooting_integrations += family.shots();
     let (stop, failed) = match &b.stop {
         Stop::Reached => ("reached".to_string(), false),
         Stop::Terminal(kind) => {
@@ -382,8 +425,8 @@ fn compute_branch(
     Ok(())
 }
 
-/// Re-solve a solution with the method tightened and compare.
-fn error_estimate(s: &Solution) -> Result<ErrorEstimate, String> {
+/// Re-solve a solution with the method tightened and compare (and the integrations spent).
+fn error_estimate(s: &Solution) -> Result<(ErrorEstimate, u64), String> {
     let tighter = match s.method {
         Method::Adaptive { tol } => Method::Adaptive {
             tol: (tol / 100.0).max(1e-14),
@@ -399,15 +442,17 @@ fn error_estimate(s: &Solution) -> Result<ErrorEstimate, String> {
             ..Default::default()
         },
     };
-    let t = solve(&s.params, &s.unknowns, &settings)
-        .map_err(|e| format!("error estimate at {:?}: {e}", s.params))?
-        .observables;
-    let o = &s.observables;
-    Ok(ErrorEstimate {
-        f_ad: (o.f_ad - t.f_ad).abs(),
-        height: (o.height - t.height).abs(),
-        p_f: (o.p_f - t.p_f).abs(),
-    })
+    let tight = solve(&s.params, &s.unknowns, &settings)
+        .map_err(|e| format!("error estimate at {:?}: {e}", s.params))?;
+    let (o, t) = (&s.observables, &tight.observables);
+    Ok((
+        ErrorEstimate {
+            f_ad: (o.f_ad - t.f_ad).abs(),
+            height: (o.height - t.height).abs(),
+            p_f: (o.p_f - t.p_f).abs(),
+        },
+        tight.work.shooting_integrations,
+    ))
 }
 
 /// One-sided slopes dF_ad/d(value) at a kink: second-order one-sided differences from
@@ -417,21 +462,23 @@ fn kink_slopes(
     at: &Solution,
     p: f64,
     branch: &Branch,
-) -> Result<(f64, f64), String> {
+) -> Result<(f64, f64, u64), String> {
     let v = family.value(p);
     let eps = 1e-4 * v.abs().max(1e-3);
     let settings = SolverSettings {
         method: branch.solver.method,
         ..Default::default()
     };
+    let shots = std::cell::Cell::new(0);
     let f = |value: f64| -> Result<f64, String> {
         let params = family.params_at(family.coordinate(value));
-        solve(&params, &at.unknowns, &settings)
-            .map(|s| s.observables.f_ad)
-            .map_err(|e| format!("kink slope at {value}: {e}"))
+        let s = solve(&params, &at.unknowns, &settings)
+            .map_err(|e| format!("kink slope at {value}: {e}"))?;
+        shots.set(shots.get() + s.work.shooting_integrations);
+        Ok(s.observables.f_ad)
     };
     let f0 = at.observables.f_ad;
     let below = (3.0 * f0 - 4.0 * f(v - eps)? + f(v - 2.0 * eps)?) / (2.0 * eps);
     let above = (-3.0 * f0 + 4.0 * f(v + eps)? - f(v + 2.0 * eps)?) / (2.0 * eps);
-    Ok((below, above))
+    Ok((below, above, shots.get()))
 }

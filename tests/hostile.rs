@@ -1,0 +1,195 @@
+//! Hostile input: every kind of bad scene or value gets one clear line, exit code 2 and no
+//! output; random scenes and parameter sets never panic, hang or produce NaN.
+
+use cellad::cell::solve::sphere_guess;
+use cellad::cell::{solve, SolverSettings};
+use cellad::model::Params;
+use proptest::prelude::*;
+use std::process::Command;
+
+fn sweep(text: &str) -> (i32, String, bool) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("scene.json");
+    std::fs::write(&path, text).unwrap();
+    let out = dir.path().join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
+        .args([
+            "sweep",
+            "--quiet",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+        out.exists(),
+    )
+}
+
+#[test]
+fn malformed_overflowing_and_nonfinite_input_is_rejected_with_position() {
+    let cases = [
+        ("{\"name\": \"x\",\n \"branches\": [ {\"param\": \"rho_l\", \"from\": 0, \"to\": 1},\n ] }", "line 3 column 2"),
+        (r#"{"name": "x", "branches": [{"param": "rho_l", "from": 0, "to": 1e999}]}"#, "number out of range"),
+        (r#"{"name": "x", "branches": [{"param": "rho_l", "from": NaN, "to": 1}]}"#, "branches[0].from"),
+        (r#"{"name": "x", "branches": [{"param": "rho_l", "from": 0, "to": Infinity}]}"#, "branches[0].to"),
+        (r#"{"name": "x", "params": {"gamma": -1e-4}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#, "params.gamma = -0.0001"),
+        (r#"{"name": "x", "params": {"zeta": 0.9}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#, "P0 > 0"),
+        (r#"{"name": "x", "branches": [{"param": "gamma", "from": 1e-4, "to": 1e-4, "log": true}]}"#, "must differ"),
+        (r#"{"name": "x", "branches": [{"param": "rho_l", "from": 0, "to": 1, "companion": {"param": "gamma3", "ratio": -1}}]}"#, "companion.ratio"),
+        (r#"{"name": "x", "branches": [{"param": "rho_l", "from": 0, "to": 1}], "curves": ["F"]}"#, "curves[0]"),
+        (r#"{"name": 5, "branches": []}"#, "name"),
+        ("", "EOF"),
+        ("[]", "expected struct"),
+    ];
+    for (text, expect) in cases {
+        let (code, stderr, wrote) = sweep(text);
+        assert_eq!(code, 2, "{text}: {stderr}");
+        assert!(
+            stderr.contains(expect),
+            "{text}: {stderr:?} lacks {expect:?}"
+        );
+        assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+        assert!(!wrote, "{text}: output directory created");
+    }
+}
+
+#[test]
+fn unreadable_files_and_unwritable_output_are_rejected() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (code, err) = run(&["sweep", "--quiet", dir.path().to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("cannot read"));
+    let (code, err) = run(&["sweep", "--quiet", "missing.json"]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("missing.json"));
+    // An output path below a regular file cannot be created.
+    let file = dir.path().join("file");
+    std::fs::write(&file, "x").unwrap();
+    let out = file.join("out");
+    let (code, err) = run(&[
+        "sweep",
+        "--quiet",
+        "sweeps/ligand.json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("cannot create output directory"));
+    let (code, err) = run(&["accuracy", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+}
+
+#[test]
+fn solve_reaches_stress_cases_by_continuation() {
+    let gamma = format!("gamma={}", 2.0 * std::f64::consts::PI * 1e-4);
+    for set in [
+        "h0=0.1",
+        "gamma=0.01",
+        "zeta=0.54",
+        "gamma3=0.01",
+        "kappa=25",
+        "rho_l=0.001",
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
+            .args(["solve", "--json", "--set", &gamma, "--set", set])
+            .output()
+            .unwrap();
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{set}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["valid"], true, "{set}");
+        assert!(v["residual"].as_f64().unwrap() <= 1e-10);
+        assert!(
+            v["force_balance_error"].as_f64().unwrap()
+                <= 1e-9 * v["F_ad"].as_f64().unwrap().max(1.0)
+        );
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    /// Arbitrary text and arbitrary JSON never panic the scene parser.
+    #[test]
+    fn scene_parser_never_panics(text in ".{0,200}") {
+        let _ = cellad::scene::parse(&text, "random");
+    }
+
+    /// Structurally plausible scenes with random values: accepted scenes satisfy the rules.
+    #[test]
+    fn random_scenes_are_accepted_only_when_valid(
+        param in prop::sample::select(vec!["r0", "zeta", "kappa", "gamma", "gamma3", "h0", "rho_l", "bogus"]),
+        from in prop::num::f64::ANY,
+        to in prop::num::f64::ANY,
+        log in any::<bool>(),
+        mark in prop::num::f64::ANY,
+    ) {
+        let text = format!(
+            r#"{{"name": "p", "branches": [{{"param": "{param}", "from": {from:e}, "to": {to:e}, "log": {log}, "marks": [{mark:e}]}}]}}"#
+        );
+        if let Ok(scene) = cellad::scene::parse(&text, "random") {
+            let b = &scene.branches[0];
+            prop_assert!(b.from.is_finite() && b.to.is_finite() && b.from != b.to);
+            prop_assert!(!b.log || (b.from > 0.0 && b.to > 0.0));
+            let (lo, hi) = (b.from.min(b.to), b.from.max(b.to));
+            prop_assert!(b.marks.iter().all(|m| *m >= lo && *m <= hi));
+            for v in [b.from, b.to] {
+                prop_assert!(scene.params.with(b.param, v).validate().is_ok());
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    /// Random admissible parameter sets: a solve either converges with finite, checked
+    /// observables or fails with a reason; it never panics and never returns NaN.
+    #[test]
+    fn random_solves_never_panic_or_return_nan(
+        r0 in 2.9f64..4.0,
+        zeta_fraction in 0.0f64..0.99,
+        kappa in 0.0f64..100.0,
+        gamma_exp in -8.0f64..-2.0,
+        gamma3_exp in -9.0f64..-2.0,
+        h0 in 0.05f64..1.0,
+        rho_l in 0.0f64..3.0,
+    ) {
+        let zeta_max = 1.0 - 4.0 / (r0 * r0);
+        let p = Params {
+            r0,
+            zeta: zeta_fraction * zeta_max,
+            kappa,
+            gamma: 10f64.powf(gamma_exp),
+            gamma3: 10f64.powf(gamma3_exp),
+            h0,
+            rho_l,
+        };
+        prop_assume!(p.validate().is_ok());
+        if let Ok(s) = solve(&p, &sphere_guess(&p), &SolverSettings::default()) {
+            let o = s.observables;
+            for v in [o.f_ad, o.f_ad_km, o.p_f, o.p_c, o.p_m, o.height, o.u_c, o.phi_c, o.phi_s, o.residual] {
+                prop_assert!(v.is_finite(), "{:?}", o);
+            }
+            prop_assert!(o.residual <= 1e-10);
+        }
+    }
+}
