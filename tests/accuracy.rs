@@ -1,0 +1,59 @@
+//! `cellad-cont accuracy`: schema of accuracy.json, observed orders, the chart.
+
+use std::process::Command;
+
+#[test]
+fn accuracy_report_has_the_schema_and_the_orders() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
+        .args(["accuracy", "--out", dir.path().to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("observed order"));
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("accuracy.json")).unwrap()).unwrap();
+    assert!(v["reference"]["F_ad"].as_f64().unwrap() > 0.0);
+    let methods = v["methods"].as_array().unwrap();
+    assert_eq!(methods.len(), 2);
+    for m in methods {
+        let order = m["observed_order"].as_f64().unwrap();
+        let runs = m["runs"].as_array().unwrap();
+        match m["method"].as_str().unwrap() {
+            "rk4" => {
+                assert!((order - 4.0).abs() < 0.2, "RK4 order {order}");
+                assert_eq!(runs.len(), 8);
+                assert_eq!(runs[0]["steps"], 25);
+            }
+            "adaptive" => {
+                assert!(order > 4.5, "DP5 order {order}");
+                assert_eq!(runs.len(), 10);
+                assert_eq!(runs[0]["tol"], 1e-3);
+            }
+            other => panic!("unexpected method {other}"),
+        }
+        for r in runs {
+            for key in ["wall_s", "error_F_ad", "error_height", "error_p_f"] {
+                assert!(r[key].as_f64().unwrap().is_finite(), "{key}");
+            }
+        }
+        // Errors fall with resolution (allowing noise at the rounding floor).
+        let first = runs.first().unwrap()["error_F_ad"].as_f64().unwrap();
+        let last = runs.last().unwrap()["error_F_ad"].as_f64().unwrap();
+        assert!(last < 1e-6 * first, "{first} -> {last}");
+    }
+    let svg = std::fs::read_to_string(dir.path().join("accuracy.svg")).unwrap();
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    let lines = doc
+        .descendants()
+        .filter(|n| n.tag_name().name() == "polyline" && n.attribute("stroke-width") == Some("2"))
+        .filter(|n| {
+            n.attribute("points")
+                .unwrap_or("")
+                .split_whitespace()
+                .count()
+                > 2
+        })
+        .count();
+    assert_eq!(lines, 2, "one line per method");
+}
