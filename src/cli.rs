@@ -198,13 +198,12 @@ pub fn sweep_command(
     let style =
         indicatif::ProgressStyle::with_template("{spinner} {prefix:<28} {pos:>4} points  {msg}")
             .expect("valid template");
-    let bars = scenes
-        .iter()
-        .flat_map(|s| s.branches.iter().map(move |b| (s, b)))
-        .map(|(s, b)| {
+    let bars = crate::run::jobs(&scenes)
+        .into_iter()
+        .map(|job| {
             let bar = multi.add(indicatif::ProgressBar::new_spinner());
             bar.set_style(style.clone());
-            bar.set_prefix(format!("{}/{} ({})", s.name, b.name, b.param));
+            bar.set_prefix(job.label);
             bar
         })
         .collect();

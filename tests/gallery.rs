@@ -86,9 +86,14 @@ fn shipped_scenes_run_and_draw_what_they_ask_for() {
         };
         let charts = files.iter().filter(|(n, _)| n.ends_with(".svg")).count();
         let marked: Vec<_> = r.branches.iter().filter(|b| !b.marks.is_empty()).collect();
+        // Curves are drawn for the scene's branches (one parameter each here), profiles per
+        // marked branch, and one chart per map.
+        let curve_groups = usize::from(!r.branches.is_empty());
         assert_eq!(
             charts,
-            r.scene.curves.len() + r.scene.profiles.len() * marked.len(),
+            r.scene.curves.len() * curve_groups
+                + r.scene.profiles.len() * marked.len()
+                + r.maps.len(),
             "{}: charts nobody asked for",
             r.scene.name
         );

@@ -112,7 +112,10 @@ fn branches_in_other_parameters_start_from_the_free_sphere_and_cross_the_kink() 
 fn data_files_are_identical_for_one_and_two_threads() {
     let scene = r#"{"name": "det", "params": {"gamma": 6.283185307179586e-4},
         "branches": [{"param": "rho_l", "from": 0, "to": 1.5, "marks": [0.5]},
-                     {"param": "h0", "from": 0.35, "to": 0.3}]}"#;
+                     {"param": "h0", "from": 0.35, "to": 0.3}],
+        "maps": [{"name": "m", "of": "kink", "quantity": "rho_l",
+                  "x": {"param": "zeta", "from": 0.4, "to": 0.5, "n": 2},
+                  "y": {"param": "kappa", "from": 0.025, "to": 0.25, "n": 2, "log": true}}]}"#;
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("det.json");
     std::fs::write(&path, scene).unwrap();

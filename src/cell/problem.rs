@@ -3,10 +3,11 @@
 //! ρ̄_B − ρ̄_l as a monitor, and the validity margins of MODEL.md §7 as terminal monitors.
 
 use super::observables::Violation;
-use super::shooting::{Method, Shooting, Unknowns, UNKNOWNS};
+use super::shooting::{Discretisation, Method, ParamPath, Shooting, Unknowns, UNKNOWNS};
 use super::solve::{evaluate, Solution};
 use crate::model::{ParamName, Params};
 use crate::numerics::continuation::ContinuationProblem;
+use crate::numerics::tracking::TwoParameterProblem;
 use nalgebra::{DMatrix, DVector};
 use std::sync::Mutex;
 
@@ -39,15 +40,16 @@ pub enum Monitor {
 struct Frozen {
     grid: Vec<f64>,
     x: DVector<f64>,
-    p: f64,
+    params: Params,
     residual: DVector<f64>,
 }
 
-/// Key of a point (x, p) for caches: the exact bits.
-fn key(x: &DVector<f64>, p: f64) -> Vec<u64> {
+/// Key of a point (x, parameters) for caches: the exact bits.
+fn key(x: &DVector<f64>, params: &Params) -> Vec<u64> {
     x.iter()
-        .chain(std::iter::once(&p))
-        .map(|v| v.to_bits())
+        .copied()
+        .chain(ParamName::ALL.iter().map(|n| params.get(*n)))
+        .map(f64::to_bits)
         .collect()
 }
 
@@ -139,15 +141,6 @@ impl CellFamily {
         }
         params
     }
-
-    fn shooting(&self, p: f64) -> Result<Shooting, String> {
-        let params = self.params_at(p);
-        params.validate().map_err(|e| e.to_string())?;
-        Ok(Shooting {
-            params,
-            method: self.method,
-        })
-    }
 }
 
 impl CellFamily {
@@ -161,24 +154,148 @@ impl CellFamily {
         self.shots.load(std::sync::atomic::Ordering::Relaxed)
     }
 
-    /// The checked solution at a point (x, p): observables, margins, validity. Cached, so
-    /// the monitors and the branch's records share one evaluation per point.
+    fn checked(&self, params: &Params) -> Result<Shooting, String> {
+        params.validate().map_err(|e| e.to_string())?;
+        Ok(Shooting {
+            params: *params,
+            method: self.method,
+        })
+    }
+
+    /// The checked solution at unknowns `x` and coordinate `p`; see [`CellFamily::evaluate_at`].
     pub fn evaluate(&self, x: &DVector<f64>, p: f64) -> Result<Solution, String> {
-        let k = key(x, p);
+        self.evaluate_at(&self.params_at(p), x)
+    }
+
+    /// The checked solution (observables, margins, validity) at `params` and `x`. Cached, so
+    /// the monitors and the branch's records share one evaluation per point.
+    pub fn evaluate_at(&self, params: &Params, x: &DVector<f64>) -> Result<Solution, String> {
+        let k = key(x, params);
         if let Some(s) = self.evaluated.lock().expect("cache lock").get(&k) {
             return Ok(s.clone());
         }
-        let s = evaluate(
-            &self.params_at(p),
-            &Unknowns::from_slice(x.as_slice()),
-            self.method,
-        )
-        .map_err(|e| e.to_string())?;
+        self.count(1);
+        let s = evaluate(params, &Unknowns::from_slice(x.as_slice()), self.method)
+            .map_err(|e| e.to_string())?;
         self.evaluated
             .lock()
             .expect("cache lock")
             .insert(k, s.clone());
         Ok(s)
+    }
+
+    /// The residual at `params` and `x`, on the frozen grid if one is set.
+    pub fn residual_at(&self, params: &Params, x: &DVector<f64>) -> Result<DVector<f64>, String> {
+        let frozen = self.frozen.lock().expect("grid lock");
+        if let Some(f) = frozen.as_ref() {
+            if f.params == *params && &f.x == x {
+                return Ok(f.residual.clone());
+            }
+        }
+        self.count(1);
+        let r = self
+            .checked(params)?
+            .residual_on(
+                &Unknowns::from_slice(x.as_slice()),
+                frozen.as_ref().map(|f| f.grid.as_slice()),
+            )
+            .map_err(|e| e.to_string())?;
+        Ok(DVector::from_column_slice(&r))
+    }
+
+    /// Residual and [F_x | one column per path] at `params` and `x`, on the frozen grid if
+    /// one is set.
+    pub fn jacobian_at(
+        &self,
+        params: &Params,
+        x: &DVector<f64>,
+        paths: &[ParamPath<'_>],
+    ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        self.count((UNKNOWNS + 1 + paths.len()) as u64);
+        let frozen = self
+            .frozen
+            .lock()
+            .expect("grid lock")
+            .as_ref()
+            .map(|f| f.grid.clone());
+        let (shot, jac) = self
+            .checked(params)?
+            .jacobian_on(
+                &Unknowns::from_slice(x.as_slice()),
+                paths,
+                frozen.as_deref(),
+            )
+            .map_err(|e| e.to_string())?;
+        Ok((DVector::from_column_slice(&shot.residual), jac))
+    }
+
+    /// Freeze the step grid adapted at `params` and `x`.
+    pub fn freeze_at(&self, params: &Params, x: &DVector<f64>) {
+        self.count(1);
+        let frozen = self.checked(params).ok().and_then(|s| {
+            let shot = s
+                .shoot_with(
+                    &Unknowns::from_slice(x.as_slice()),
+                    Discretisation::Integrated,
+                    false,
+                )
+                .ok()?;
+            (matches!(self.method, Method::Adaptive { .. }) && !shot.grid.is_empty()).then(|| {
+                Frozen {
+                    grid: shot.grid,
+                    x: x.clone(),
+                    params: *params,
+                    residual: DVector::from_column_slice(&shot.residual),
+                }
+            })
+        });
+        *self.frozen.lock().expect("grid lock") = frozen;
+    }
+
+    /// Back to adaptive grids.
+    pub fn thaw_grid(&self) {
+        *self.frozen.lock().expect("grid lock") = None;
+    }
+
+    /// The monitor values at `params` and `x`, in the order of [`CellFamily::monitors`].
+    pub fn monitor_values(&self, params: &Params, x: &DVector<f64>) -> Result<Vec<f64>, String> {
+        let unknowns = Unknowns::from_slice(x.as_slice());
+        let needs_margins = self
+            .monitors
+            .iter()
+            .any(|m| matches!(m, Monitor::Validity(_)));
+        let margins = if needs_margins {
+            Some(self.evaluate_at(params, x)?.margins)
+        } else {
+            None
+        };
+        Ok(self
+            .monitors
+            .iter()
+            .map(|m| match m {
+                Monitor::Kink => unknowns.density_bottom - params.rho_l,
+                Monitor::ContactVanishing => self.contact_resolution(params, &unknowns),
+                Monitor::Validity(v) => {
+                    let k = Violation::ALL.iter().position(|w| w == v).expect("listed");
+                    let value = margins.expect("computed above").values()[k];
+                    // The contact may shrink to a point (δ = 0) but not beyond: watch δ
+                    // crossing zero from above, with the point contact itself admissible.
+                    if *v == Violation::ContactBeyondPole && value == 0.0 {
+                        f64::MIN_POSITIVE
+                    } else {
+                        value
+                    }
+                }
+            })
+            .collect())
+    }
+
+    /// Whether monitor `index` bounds the admissible region.
+    pub fn is_terminal(&self, index: usize) -> bool {
+        matches!(
+            self.monitors[index],
+            Monitor::Validity(_) | Monitor::ContactVanishing
+        )
     }
 
     /// The [`Monitor::ContactVanishing`] value at a solution.
@@ -222,110 +339,77 @@ impl ContinuationProblem for CellFamily {
     }
 
     fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
-        let frozen = self.frozen.lock().expect("grid lock");
-        if let Some(f) = frozen.as_ref() {
-            if f.p == p && &f.x == x {
-                return Ok(f.residual.clone());
-            }
-        }
-        self.count(1);
-        let r = self
-            .shooting(p)?
-            .residual_on(
-                &Unknowns::from_slice(x.as_slice()),
-                frozen.as_ref().map(|f| f.grid.as_slice()),
-            )
-            .map_err(|e| e.to_string())?;
-        Ok(DVector::from_column_slice(&r))
+        self.residual_at(&self.params_at(p), x)
     }
 
     fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-        self.count(UNKNOWNS as u64 + 2);
         let path = |q: f64| self.params_at(q);
-        let frozen = self
-            .frozen
-            .lock()
-            .expect("grid lock")
-            .as_ref()
-            .map(|f| f.grid.clone());
-        let (shot, jac) = self
-            .shooting(p)?
-            .jacobian_on(
-                &Unknowns::from_slice(x.as_slice()),
-                Some((p, path)),
-                frozen.as_deref(),
-            )
-            .map_err(|e| e.to_string())?;
-        Ok((DVector::from_column_slice(&shot.residual), jac))
+        self.jacobian_at(&self.params_at(p), x, &[(p, &path)])
     }
 
     fn freeze(&self, x: &DVector<f64>, p: f64) {
-        self.count(1);
-        let frozen = self.shooting(p).ok().and_then(|s| {
-            let shot = s
-                .shoot_with(
-                    &Unknowns::from_slice(x.as_slice()),
-                    crate::cell::shooting::Discretisation::Integrated,
-                    false,
-                )
-                .ok()?;
-            (matches!(self.method, Method::Adaptive { .. }) && !shot.grid.is_empty()).then(|| {
-                Frozen {
-                    grid: shot.grid,
-                    x: x.clone(),
-                    p,
-                    residual: DVector::from_column_slice(&shot.residual),
-                }
-            })
-        });
-        *self.frozen.lock().expect("grid lock") = frozen;
+        self.freeze_at(&self.params_at(p), x);
     }
 
     fn thaw(&self) {
-        *self.frozen.lock().expect("grid lock") = None;
+        self.thaw_grid();
     }
 
     fn monitors(&self, x: &DVector<f64>, p: f64) -> Result<Vec<f64>, String> {
-        let params = self.params_at(p);
-        let unknowns = Unknowns::from_slice(x.as_slice());
-        let needs_margins = self
-            .monitors
-            .iter()
-            .any(|m| matches!(m, Monitor::Validity(_)));
-        let margins = if needs_margins {
-            Some(
-                evaluate(&params, &unknowns, self.method)
-                    .map_err(|e| e.to_string())?
-                    .margins,
-            )
-        } else {
-            None
-        };
-        Ok(self
-            .monitors
-            .iter()
-            .map(|m| match m {
-                Monitor::Kink => unknowns.density_bottom - params.rho_l,
-                Monitor::ContactVanishing => self.contact_resolution(&params, &unknowns),
-                Monitor::Validity(v) => {
-                    let k = Violation::ALL.iter().position(|w| w == v).expect("listed");
-                    let value = margins.expect("computed above").values()[k];
-                    // The contact may shrink to a point (δ = 0) but not beyond: watch δ
-                    // crossing zero from above, with the point contact itself admissible.
-                    if *v == Violation::ContactBeyondPole && value == 0.0 {
-                        f64::MIN_POSITIVE
-                    } else {
-                        value
-                    }
-                }
-            })
-            .collect())
+        self.monitor_values(&self.params_at(p), x)
     }
 
     fn monitor_is_terminal(&self, index: usize) -> bool {
-        matches!(
-            self.monitors[index],
-            Monitor::Validity(_) | Monitor::ContactVanishing
-        )
+        self.is_terminal(index)
+    }
+}
+
+/// The cell with a second free group `a` (linear) besides the family's swept group `b` (the
+/// family's coordinate): the [`TwoParameterProblem`] on which kinks and folds are tracked.
+/// It shares the family's grid freezing, evaluation cache, monitors and shot count.
+#[derive(Debug)]
+pub struct CellPlane {
+    /// The family in the tracking parameter b (its monitors watch the tracked curve).
+    pub family: CellFamily,
+    /// The free group a.
+    pub a: ParamName,
+}
+
+impl CellPlane {
+    /// The seven groups at a and at coordinate b.
+    pub fn params_at(&self, a: f64, b: f64) -> Params {
+        self.family.params_at(b).with(self.a, a)
+    }
+}
+
+impl TwoParameterProblem for CellPlane {
+    fn dim(&self) -> usize {
+        UNKNOWNS
+    }
+    fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>, String> {
+        self.family.residual_at(&self.params_at(a, b), x)
+    }
+    fn jacobian(
+        &self,
+        x: &DVector<f64>,
+        a: f64,
+        b: f64,
+    ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        let along_a = |q: f64| self.params_at(q, b);
+        let along_b = |q: f64| self.params_at(a, q);
+        self.family
+            .jacobian_at(&self.params_at(a, b), x, &[(a, &along_a), (b, &along_b)])
+    }
+    fn monitors(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<Vec<f64>, String> {
+        self.family.monitor_values(&self.params_at(a, b), x)
+    }
+    fn monitor_is_terminal(&self, index: usize) -> bool {
+        self.family.is_terminal(index)
+    }
+    fn freeze(&self, x: &DVector<f64>, a: f64, b: f64) {
+        self.family.freeze_at(&self.params_at(a, b), x);
+    }
+    fn thaw(&self) {
+        self.family.thaw_grid();
     }
 }

@@ -338,38 +338,32 @@ impl Shooting {
         })
     }
 
-    /// Residual and forward-difference Jacobian with respect to the unknowns, and (if
-    /// `param_column` is given) the derivative of the residual along that closure's
-    /// parameter path, as an extra column. The perturbed shots replay the base shot's
-    /// step grid, so the differences see a smooth discretisation.
-    pub fn jacobian<F>(
+    /// Residual and forward-difference Jacobian with respect to the unknowns, followed by
+    /// one column per parameter path: the derivative of the residual along each path at its
+    /// value. The perturbed shots replay the base shot's step grid, so the differences see
+    /// a smooth discretisation.
+    pub fn jacobian(
         &self,
         x: &Unknowns,
-        param_column: Option<(f64, F)>,
-    ) -> Result<(Shot, DMatrix<f64>), ShootError>
-    where
-        F: Fn(f64) -> Params + Sync,
-    {
-        self.jacobian_on(x, param_column, None)
+        paths: &[ParamPath<'_>],
+    ) -> Result<(Shot, DMatrix<f64>), ShootError> {
+        self.jacobian_on(x, paths, None)
     }
 
     /// [`Shooting::jacobian`] on a given (frozen) step grid, or on the base shot's own.
-    pub fn jacobian_on<F>(
+    pub fn jacobian_on(
         &self,
         x: &Unknowns,
-        param_column: Option<(f64, F)>,
+        paths: &[ParamPath<'_>],
         frozen: Option<&[f64]>,
-    ) -> Result<(Shot, DMatrix<f64>), ShootError>
-    where
-        F: Fn(f64) -> Params + Sync,
-    {
+    ) -> Result<(Shot, DMatrix<f64>), ShootError> {
         let base = match self.replayable(frozen) {
             Some(g) => self.shoot_with(x, Discretisation::Replay(g), false)?,
             None => self.shoot_with(x, Discretisation::Integrated, false)?,
         };
         let grid = frozen.unwrap_or(base.grid.as_slice());
         let xa = x.to_array();
-        let columns = UNKNOWNS + usize::from(param_column.is_some());
+        let columns = UNKNOWNS + paths.len();
         let cols: Vec<Result<[f64; UNKNOWNS], ShootError>> = (0..columns)
             .into_par_iter()
             .map(|j| {
@@ -379,7 +373,7 @@ impl Shooting {
                     xp[j] += step;
                     (*self, Unknowns::from_slice(&xp), step)
                 } else {
-                    let (value, path) = param_column.as_ref().expect("parameter column");
+                    let (value, path) = &paths[j - UNKNOWNS];
                     let step = fd_step(*value);
                     let shooting = Shooting {
                         params: path(value + step),
@@ -472,6 +466,9 @@ fn fd_step(value: f64) -> f64 {
     1e-7 * value.abs().max(1e-2)
 }
 
+/// A parameter path for a Jacobian column: the current value and the groups at a value.
+pub type ParamPath<'a> = (f64, &'a (dyn Fn(f64) -> Params + Sync));
+
 /// Discretisation of the bottom segment.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Discretisation<'a> {
@@ -535,9 +532,7 @@ mod tests {
             params: p,
             method: Method::Adaptive { tol: 1e-13 },
         };
-        let (_, jac) = shooting
-            .jacobian(&x, None::<(f64, fn(f64) -> Params)>)
-            .unwrap();
+        let (_, jac) = shooting.jacobian(&x, &[]).unwrap();
         let xa = x.to_array();
         for j in 0..UNKNOWNS {
             let h = 1e-5 * xa[j].abs().max(1e-2);

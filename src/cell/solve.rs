@@ -130,11 +130,7 @@ impl SquareSystem for OnGrid<'_> {
     }
     fn jacobian(&self, x: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
         self.shooting
-            .jacobian_on(
-                &Unknowns::from_slice(x.as_slice()),
-                None::<(f64, fn(f64) -> Params)>,
-                self.grid,
-            )
+            .jacobian_on(&Unknowns::from_slice(x.as_slice()), &[], self.grid)
             .map(|(shot, j)| (DVector::from_column_slice(&shot.residual), j))
             .map_err(|e| e.to_string())
     }

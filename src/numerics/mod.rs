@@ -4,3 +4,4 @@
 pub mod continuation;
 pub mod newton;
 pub mod ode;
+pub mod tracking;

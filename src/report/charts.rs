@@ -32,6 +32,7 @@ pub fn observable_title(name: &str) -> &'static str {
         "p_f" => "fluid pressure p̄_f [p_f0]",
         "p_m" => "membrane tension p̄_m = σ̄",
         "height" => "cell height h̄_T",
+        "rho_l" => "ligand density ρ̄_l (at a tracked kink: ρ̄_l*)",
         "rho" => "receptor density ρ̄",
         "f_b" => "binding force f̄_b",
         "J" => "areal dilation J",
@@ -41,15 +42,7 @@ pub fn observable_title(name: &str) -> &'static str {
 }
 
 fn observable(r: &crate::report::solution::SolutionRecord, name: &str) -> f64 {
-    let o = &r.observables;
-    match name {
-        "F_ad" => o.f_ad,
-        "F_ad_km" => o.f_ad_km,
-        "p_f" => o.p_f,
-        "p_m" => o.p_m,
-        "height" => o.height,
-        _ => f64::NAN,
-    }
+    r.value(name).unwrap_or(f64::NAN)
 }
 
 fn profile_value(r: &ProfileRow, name: &str) -> f64 {
@@ -97,6 +90,7 @@ fn caption(params: &Params, moved: &[ParamName], companions: &[(ParamName, Compa
 
 fn branch_caption(params: &Params, b: &BranchResult) -> String {
     let mut moved = vec![b.param];
+    moved.extend(b.free);
     let companions: Vec<(ParamName, Companion)> =
         b.companion.map(|c| (b.param, c)).into_iter().collect();
     moved.extend(companions.iter().map(|(_, c)| c.param));
@@ -220,6 +214,7 @@ pub fn response_chart(
         .filter_map(|b| b.companion.map(|c| (b.param, c)))
         .collect();
     moved.extend(companions.iter().map(|(_, c)| c.param));
+    moved.extend(branches.iter().filter_map(|b| b.free));
     let caption = caption(&result.scene.params, &moved, &companions);
     let title = format!("{}: {}", result.scene.name, observable_title(obs));
     let mut svg = String::new();
@@ -550,6 +545,178 @@ pub fn profile_chart(
     Ok(svg)
 }
 
+/// A perceptually uniform colour map (viridis, sampled) at t ∈ [0, 1].
+fn viridis(t: f64) -> RGBColor {
+    const STOPS: [(f64, f64, f64); 9] = [
+        (68.0, 1.0, 84.0),
+        (71.0, 44.0, 122.0),
+        (59.0, 81.0, 139.0),
+        (44.0, 113.0, 142.0),
+        (33.0, 144.0, 141.0),
+        (39.0, 173.0, 129.0),
+        (92.0, 200.0, 99.0),
+        (170.0, 220.0, 50.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let t = t.clamp(0.0, 1.0) * (STOPS.len() - 1) as f64;
+    let k = (t.floor() as usize).min(STOPS.len() - 2);
+    let f = t - k as f64;
+    let (a, b) = (STOPS[k], STOPS[k + 1]);
+    let mix = |p: f64, q: f64| (p + f * (q - p)).round() as u8;
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// Cell edges of a grid axis in its plotting coordinate (log10 for log axes): midpoints,
+/// the end cells extended by half a spacing.
+fn cell_edges(values: &[f64], log: bool) -> Vec<f64> {
+    let c: Vec<f64> = values
+        .iter()
+        .map(|v| if log { v.log10() } else { *v })
+        .collect();
+    let mut edges = vec![c[0] - 0.5 * (c[1] - c[0])];
+    edges.extend(c.windows(2).map(|w| 0.5 * (w[0] + w[1])));
+    edges.push(c[c.len() - 1] + 0.5 * (c[c.len() - 1] - c[c.len() - 2]));
+    edges
+}
+
+/// A parameter map as a heat map with a colour bar; cells without a value are grey.
+pub fn map_chart(result: &SceneResult, m: &crate::run::MapResult) -> Result<String, String> {
+    let map = &m.map;
+    let known: Vec<f64> = m
+        .values
+        .iter()
+        .flatten()
+        .flatten()
+        .copied()
+        .filter(|v| v.is_finite())
+        .collect();
+    let (lo, hi) = known
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(*v), b.max(*v))
+        });
+    // Values spanning more than two decades are coloured by their logarithm.
+    let log_colour = !known.is_empty() && lo > 0.0 && hi / lo > 100.0;
+    let scale_of = |v: f64| if log_colour { v.log10() } else { v };
+    let (lo, hi) = if known.is_empty() {
+        (0.0, 1.0)
+    } else if hi > lo {
+        (scale_of(lo), scale_of(hi))
+    } else {
+        (lo - 0.5, hi + 0.5)
+    };
+    let xe = cell_edges(&map.x.values, map.x.log);
+    let ye = cell_edges(&map.y.values, map.y.log);
+    let axis_label = |log: bool| {
+        move |v: &f64| {
+            if log {
+                format!("{:.0e}", 10f64.powf(*v))
+            } else {
+                tick(*v)
+            }
+        }
+    };
+    let what = if map.of_kink {
+        "at the saturation kink"
+    } else {
+        "of the solution"
+    };
+    let title = format!(
+        "{}: {} {what}",
+        result.scene.name,
+        observable_title(&map.quantity)
+    );
+    let mut moved = vec![map.x.param, map.y.param];
+    if map.of_kink {
+        moved.push(ParamName::RhoL);
+    }
+    let caption = caption(&result.scene.params, &moved, &[]);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err)?;
+        let (upper, lower) = root.split_vertically(SIZE.1 - 30);
+        let (plot, bar) = upper.split_horizontally(SIZE.0 - 130);
+        let mut chart = ChartBuilder::on(&plot)
+            .caption(&title, ("sans-serif", 19))
+            .margin(14)
+            .x_label_area_size(48)
+            .y_label_area_size(78)
+            .build_cartesian_2d(xe[0]..xe[xe.len() - 1], ye[0]..ye[ye.len() - 1])
+            .map_err(draw_err)?;
+        let (xl, yl) = (axis_label(map.x.log), axis_label(map.y.log));
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(map.x.param.description())
+            .y_desc(map.y.param.description())
+            .x_label_formatter(&xl)
+            .y_label_formatter(&yl)
+            .label_style(("sans-serif", 15))
+            .axis_desc_style(("sans-serif", 17))
+            .draw()
+            .map_err(draw_err)?;
+        let mut cells = Vec::new();
+        for (r, row) in m.values.iter().enumerate() {
+            for (c, v) in row.iter().enumerate() {
+                let colour = match v {
+                    Some(v) if v.is_finite() => viridis((scale_of(*v) - lo) / (hi - lo)),
+                    _ => RGBColor(200, 200, 200),
+                };
+                cells.push(Rectangle::new(
+                    [(xe[c], ye[r]), (xe[c + 1], ye[r + 1])],
+                    colour.filled(),
+                ));
+            }
+        }
+        chart.draw_series(cells).map_err(draw_err)?;
+        // Colour bar: a vertical gradient with the value axis.
+        let mut scale = ChartBuilder::on(&bar)
+            .margin_top(54)
+            .margin_bottom(62)
+            .margin_right(14)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..1.0, lo..hi)
+            .map_err(draw_err)?;
+        let linear = linear_ticks(&(lo..hi));
+        let bar_ticks = |v: &f64| {
+            if log_colour {
+                format!("{:.0e}", 10f64.powf(*v))
+            } else {
+                linear(v)
+            }
+        };
+        scale
+            .configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .y_desc(if log_colour { "log scale" } else { "" })
+            .y_label_formatter(&bar_ticks)
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(draw_err)?;
+        let steps = 64;
+        scale
+            .draw_series((0..steps).map(|k| {
+                let (a, b) = (k as f64 / steps as f64, (k + 1) as f64 / steps as f64);
+                Rectangle::new(
+                    [(0.0, lo + a * (hi - lo)), (1.0, lo + b * (hi - lo))],
+                    viridis(0.5 * (a + b)).filled(),
+                )
+            }))
+            .map_err(draw_err)?;
+        lower
+            .draw(&Text::new(
+                caption,
+                (18, 6),
+                ("sans-serif", 14).into_font().color(&RGBColor(60, 60, 60)),
+            ))
+            .map_err(draw_err)?;
+        root.present().map_err(draw_err)?;
+    }
+    Ok(svg)
+}
+
 /// All charts a scene asks for, as (file name, SVG).
 pub fn scene_charts(result: &SceneResult) -> Result<Vec<(String, String)>, String> {
     let mut files = Vec::new();
@@ -587,6 +754,9 @@ pub fn scene_charts(result: &SceneResult) -> Result<Vec<(String, String)>, Strin
             };
             files.push((format!("{}-{prof}.svg", b.name), svg));
         }
+    }
+    for m in &result.maps {
+        files.push((format!("{}.svg", m.map.name), map_chart(result, m)?));
     }
     Ok(files)
 }

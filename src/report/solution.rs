@@ -37,6 +37,22 @@ impl SolutionRecord {
     }
 }
 
+impl SolutionRecord {
+    /// A quantity by its curve name ("F_ad", "F_ad_km", "p_f", "p_m", "height", "rho_l").
+    pub fn value(&self, name: &str) -> Option<f64> {
+        let o = &self.observables;
+        match name {
+            "F_ad" => Some(o.f_ad),
+            "F_ad_km" => Some(o.f_ad_km),
+            "p_f" => Some(o.p_f),
+            "p_m" => Some(o.p_m),
+            "height" => Some(o.height),
+            "rho_l" => Some(self.params.rho_l),
+            _ => None,
+        }
+    }
+}
+
 /// `solve --json` output: the record plus wall time.
 pub fn solve_json(s: &Solution) -> serde_json::Value {
     let mut v = serde_json::to_value(SolutionRecord::new(s)).expect("records serialise");

@@ -5,13 +5,15 @@ pub mod accuracy;
 pub mod output;
 pub mod reach;
 
-use crate::cell::problem::{CellFamily, Monitor};
+use crate::cell::problem::{CellFamily, CellPlane, Monitor};
+use crate::cell::shooting::UNKNOWNS;
 use crate::cell::solve::Solution;
 use crate::cell::{solve, Method, ProfileRow, SolverSettings, Unknowns};
 use crate::model::{ParamName, Params};
 use crate::numerics::continuation::{self, BranchPoint, ContinuationSettings, EventKind, Stop};
+use crate::numerics::tracking::{FoldCurve, ZeroCurve};
 use crate::report::solution::SolutionRecord;
-use crate::scene::{Branch, Scene};
+use crate::scene::{Branch, Scene, Track};
 use nalgebra::DVector;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -88,12 +90,19 @@ pub struct BranchResult {
     /// The companion group, if any.
     #[serde(skip)]
     pub companion: Option<crate::cell::problem::Companion>,
+    /// The free group of a tracked event (ρ̄_l for a kink, the fold's group for a fold).
+    #[serde(skip)]
+    pub free: Option<ParamName>,
     /// Name.
     pub name: String,
     /// Swept parameter.
     pub param: ParamName,
     /// Logarithmic.
     pub log: bool,
+    /// "kink" or "fold" for a tracked event (points are then the event's points, with the
+    /// free group at its value there); absent for a solution branch.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub track: Option<&'static str>,
     /// Points in order of arclength.
     pub points: Vec<SolutionRecord>,
     /// Events in order.
@@ -117,6 +126,8 @@ pub struct SceneResult {
     pub scene: Scene,
     /// Its branches in the scene's order.
     pub branches: Vec<BranchResult>,
+    /// Its parameter maps in the scene's order.
+    pub maps: Vec<MapResult>,
 }
 
 /// Progress reporting for a branch: called with the parameter value of each new point.
@@ -134,30 +145,121 @@ impl Progress for Silent {
     fn finish(&self, _: usize) {}
 }
 
-/// Run scenes; branches of all scenes in parallel. Results are independent of the thread
-/// count: each branch is computed sequentially and in isolation.
+/// One unit of parallel work: a branch of a scene, or one row of a parameter map (a
+/// branch along the map's x axis at one y value, with marks at the grid's x values).
+#[derive(Debug, Clone)]
+pub struct Job {
+    /// Index of the scene.
+    pub scene: usize,
+    /// For a map row: (map index, row index).
+    pub map_row: Option<(usize, usize)>,
+    /// Label for progress display.
+    pub label: String,
+    /// The groups the branch starts from.
+    pub params: Params,
+    /// The branch.
+    pub branch: Branch,
+}
+
+/// All jobs of some scenes, in a fixed order: each scene's branches, then its map rows.
+pub fn jobs(scenes: &[Scene]) -> Vec<Job> {
+    let mut jobs = Vec::new();
+    for (k, s) in scenes.iter().enumerate() {
+        for b in &s.branches {
+            jobs.push(Job {
+                scene: k,
+                map_row: None,
+                label: format!("{}/{} ({})", s.name, b.name, b.param),
+                params: s.params,
+                branch: b.clone(),
+            });
+        }
+        for (m, map) in s.maps.iter().enumerate() {
+            for (r, &y) in map.y.values.iter().enumerate() {
+                let x = &map.x;
+                jobs.push(Job {
+                    scene: k,
+                    map_row: Some((m, r)),
+                    label: format!("{}/{} {} = {}", s.name, map.name, map.y.param, y),
+                    params: s.params.with(map.y.param, y),
+                    branch: Branch {
+                        name: format!("{}-row{r}", map.name),
+                        param: x.param,
+                        from: x.values[0],
+                        to: *x.values.last().expect("two or more values"),
+                        log: x.log,
+                        marks: x.values.clone(),
+                        companion: None,
+                        solver: map.solver.clone(),
+                        events: crate::scene::EventsFile {
+                            kink: false,
+                            fold: true,
+                            invalid: true,
+                        },
+                        track: map.of_kink.then_some(Track::Kink),
+                    },
+                });
+            }
+        }
+    }
+    jobs
+}
+
+/// A computed parameter map.
+#[derive(Debug, Clone)]
+pub struct MapResult {
+    /// The map.
+    pub map: crate::scene::Map,
+    /// values[row][column]: the quantity at (x[column], y[row]); `None` where the row's
+    /// branch did not reach that x.
+    pub values: Vec<Vec<Option<f64>>>,
+    /// The row branches (their stop reasons and timings).
+    pub rows: Vec<BranchResult>,
+}
+
+/// Run scenes: all branches and map rows of all scenes in parallel. Results are
+/// independent of the thread count: each branch is computed sequentially and in isolation.
 pub fn run_scenes(scenes: &[Scene], progress: &dyn Progress) -> Vec<SceneResult> {
-    let jobs: Vec<(usize, &Scene, &Branch)> = scenes
-        .iter()
-        .flat_map(|s| s.branches.iter().map(move |b| (s, b)))
-        .enumerate()
-        .map(|(i, (s, b))| (i, s, b))
-        .collect();
-    let mut results: Vec<BranchResult> = jobs
+    let jobs = jobs(scenes);
+    let results: Vec<BranchResult> = jobs
         .par_iter()
-        .map(|(i, scene, branch)| {
-            let r = run_branch(&scene.params, branch, &|v| progress.point(*i, v));
-            progress.finish(*i);
+        .enumerate()
+        .map(|(i, job)| {
+            let r = run_branch(&job.params, &job.branch, &|v| progress.point(i, v));
+            progress.finish(i);
             r
         })
         .collect();
-    let mut out = Vec::new();
-    for s in scenes {
-        let rest = results.split_off(s.branches.len());
-        out.push(SceneResult {
+    let mut out: Vec<SceneResult> = scenes
+        .iter()
+        .map(|s| SceneResult {
             scene: s.clone(),
-            branches: std::mem::replace(&mut results, rest),
-        });
+            branches: Vec::new(),
+            maps: s
+                .maps
+                .iter()
+                .map(|m| MapResult {
+                    map: m.clone(),
+                    values: vec![vec![None; m.x.values.len()]; m.y.values.len()],
+                    rows: Vec::new(),
+                })
+                .collect(),
+        })
+        .collect();
+    for (job, result) in jobs.iter().zip(results) {
+        let scene = &mut out[job.scene];
+        match job.map_row {
+            None => scene.branches.push(result),
+            Some((m, r)) => {
+                let map = &mut scene.maps[m];
+                for mark in &result.marks {
+                    if let Some(c) = map.map.x.values.iter().position(|v| *v == mark.value) {
+                        map.values[r][c] = mark.solution.value(&map.map.quantity);
+                    }
+                }
+                map.rows.push(result);
+            }
+        }
     }
     out
 }
@@ -271,9 +373,17 @@ pub fn run_branch(params: &Params, branch: &Branch, on_value: &dyn Fn(f64)) -> B
     let mut timing = BranchTiming::default();
     let mut result = BranchResult {
         companion: branch.companion,
+        free: branch.track.map(|t| match t {
+            Track::Kink => ParamName::RhoL,
+            Track::Fold { param, .. } => param,
+        }),
         name: branch.name.clone(),
         param: branch.param,
         log: branch.log,
+        track: branch.track.map(|t| match t {
+            Track::Kink => "kink",
+            Track::Fold { .. } => "fold",
+        }),
         points: Vec::new(),
         events: Vec::new(),
         marks: Vec::new(),
@@ -306,34 +416,166 @@ fn compute_branch(
         family.pin(*v);
     }
     family.monitors.retain(|m| match m {
-        Monitor::Kink => branch.events.kink,
+        // On a tracked kink the kink is the curve itself, not an event.
+        Monitor::Kink => branch.events.kink && branch.track.is_none(),
         Monitor::Validity(_) | Monitor::ContactVanishing => branch.events.invalid,
     });
     let p_from = family.coordinate(branch.from);
     let p_to = family.coordinate(branch.to);
     let at_from = family.params_at(p_from);
-    let (x0, tangent0) = if branch.param == ParamName::RhoL && branch.from == 0.0 {
-        (Unknowns::free_sphere(&at_from), Some(sphere_tangent()))
-    } else {
-        (
-            from_free_sphere(&at_from, at_from.rho_l, branch, timing)?,
-            None,
-        )
-    };
     let marks: Vec<f64> = branch.marks.iter().map(|&m| family.coordinate(m)).collect();
     let settings = settings_for(branch, marks);
+    match branch.track {
+        None => {
+            let (x0, tangent0) = if branch.param == ParamName::RhoL && branch.from == 0.0 {
+                (Unknowns::free_sphere(&at_from), Some(sphere_tangent()))
+            } else {
+                (
+                    from_free_sphere(&at_from, at_from.rho_l, branch, timing)?,
+                    None,
+                )
+            };
+            let b = continuation::continuation(
+                &family,
+                x0.to_vector(),
+                p_from,
+                p_to,
+                tangent0,
+                &settings,
+                &|pt| on_value(family.value(pt.p)),
+            )?;
+            let solution_at = |pt: &BranchPoint| family.evaluate(&pt.x, pt.p);
+            record(&family, branch, &b, &solution_at, timing, result)
+        }
+        Some(Track::Kink) => {
+            let (x, rho_star) = find_kink(&at_from, branch, timing)?;
+            let plane = CellPlane {
+                family,
+                a: ParamName::RhoL,
+            };
+            // The kink: ρ̄_B − ρ̄_l = 0 with ρ̄_l free (MODEL.md §7).
+            let curve = ZeroCurve {
+                problem: &plane,
+                test: |x: &DVector<f64>, a: f64, _b: f64| x[1] - a,
+            };
+            let z0 = x.to_vector().insert_row(UNKNOWNS, rho_star);
+            let b = continuation::continuation(&curve, z0, p_from, p_to, None, &settings, &|pt| {
+                on_value(plane.family.value(pt.p))
+            })?;
+            let solution_at = |pt: &BranchPoint| plane_solution(&plane, pt);
+            record(&plane.family, branch, &b, &solution_at, timing, result)
+        }
+        Some(Track::Fold { param: a, to: a_to }) => {
+            let (x, a_star) = find_fold(&at_from, a, a_to, branch, timing)?;
+            let plane = CellPlane { family, a };
+            let curve = FoldCurve::new(&plane, &x.to_vector(), a_star, p_from)?;
+            let z0 = x.to_vector().insert_row(UNKNOWNS, a_star);
+            let mut settings = settings;
+            settings.detect_folds = false;
+            let b = continuation::continuation(&curve, z0, p_from, p_to, None, &settings, &|pt| {
+                on_value(plane.family.value(pt.p))
+            })?;
+            let solution_at = |pt: &BranchPoint| plane_solution(&plane, pt);
+            record(&plane.family, branch, &b, &solution_at, timing, result)
+        }
+    }
+}
+
+/// The solution at a point (x, a; b) of a tracked curve.
+fn plane_solution(plane: &CellPlane, pt: &BranchPoint) -> Result<Solution, String> {
+    let x: DVector<f64> = pt.x.rows(0, UNKNOWNS).into();
+    plane
+        .family
+        .evaluate_at(&plane.params_at(pt.x[UNKNOWNS], pt.p), &x)
+}
+
+/// The saturation kink on the ρ̄_l branch from the free sphere at `params`: (x, ρ̄_l*).
+fn find_kink(
+    params: &Params,
+    branch: &Branch,
+    timing: &mut BranchTiming,
+) -> Result<(Unknowns, f64), String> {
+    const SEARCH_TO: f64 = 10.0;
+    let base = params.with(ParamName::RhoL, 0.0);
+    let mut family = CellFamily::new(base, ParamName::RhoL, false, branch.solver.method);
+    family.monitors.retain(|m| matches!(m, Monitor::Kink));
+    let mut settings = settings_for(branch, Vec::new());
+    settings.detect_folds = false;
+    let b = continuation::continuation(
+        &family,
+        Unknowns::free_sphere(&base).to_vector(),
+        0.0,
+        SEARCH_TO,
+        Some(sphere_tangent()),
+        &settings,
+        &|_| {},
+    )?;
+    add_work(timing, &b.work);
+    timing.shooting_integrations += family.shots();
+    let kink = b
+        .events
+        .iter()
+        .find(|e| e.kind == EventKind::Monitor(0))
+        .ok_or_else(|| format!("no saturation kink for rho_l in [0, {SEARCH_TO}] at {params:?}"))?;
+    Ok((Unknowns::from_slice(kink.point.x.as_slice()), kink.point.p))
+}
+
+/// A fold of the branch in `a` from its value in `params` to `a_to` (solution reached from
+/// the free sphere): (x, a*).
+fn find_fold(
+    params: &Params,
+    a: ParamName,
+    a_to: f64,
+    branch: &Branch,
+    timing: &mut BranchTiming,
+) -> Result<(Unknowns, f64), String> {
+    let x0 = from_free_sphere(params, params.rho_l, branch, timing)?;
+    let mut family = CellFamily::new(*params, a, false, branch.solver.method);
+    family.monitors.retain(|m| !matches!(m, Monitor::Kink));
+    family.pin(a_to);
+    let mut settings = settings_for(branch, Vec::new());
+    settings.detect_folds = true;
+    let from = params.get(a);
     let b = continuation::continuation(
         &family,
         x0.to_vector(),
-        p_from,
-        p_to,
-        tangent0,
+        from,
+        a_to,
+        None,
         &settings,
-        &|pt| on_value(family.value(pt.p)),
+        &|_| {},
     )?;
     add_work(timing, &b.work);
+    timing.shooting_integrations += family.shots();
+    let fold = b
+        .events
+        .iter()
+        .find(|e| e.kind == EventKind::Fold)
+        .ok_or_else(|| {
+            format!(
+                "no fold of the branch in {a} from {from} to {a_to} (it {}); the model has none there",
+                match &b.stop {
+                    Stop::Reached => "reached its end without turning".to_string(),
+                    other => format!("stopped: {other:?}"),
+                }
+            )
+        })?;
+    Ok((Unknowns::from_slice(fold.point.x.as_slice()), fold.point.p))
+}
+
+/// Turn a computed branch into records: points, events (with kink slopes on solution
+/// branches), marks with profiles and error estimates, and the stop reason.
+fn record(
+    family: &CellFamily,
+    branch: &Branch,
+    b: &continuation::Branch,
+    solution_at: &dyn Fn(&BranchPoint) -> Result<Solution, String>,
+    timing: &mut BranchTiming,
+    result: &mut BranchResult,
+) -> Result<(), String> {
+    add_work(timing, &b.work);
     let solution_at = |pt: &BranchPoint| -> Result<Solution, String> {
-        let mut s = family.evaluate(&pt.x, pt.p)?;
+        let mut s = solution_at(pt)?;
         s.work.newton_iterations = pt.iterations;
         Ok(s)
     };
@@ -352,7 +594,7 @@ fn compute_branch(
             },
         };
         let (slope_below, slope_above) = if kind == "kink" {
-            let (a, b, shots) = kink_slopes(&family, &s, e.point.p, branch)?;
+            let (a, b, shots) = kink_slopes(family, &s, e.point.p, branch)?;
             timing.shooting_integrations += shots;
             (Some(a), Some(b))
         } else {
@@ -370,13 +612,11 @@ fn compute_branch(
     }
     for (i, pt) in &b.marks {
         let s = solution_at(pt)?;
+        let (estimate, shots) = error_estimate(&s)?;
+        timing.shooting_integrations += shots;
         result.marks.push(MarkRecord {
             value: branch.marks[*i],
-            error_estimate: {
-                let (estimate, shots) = error_estimate(&s)?;
-                timing.shooting_integrations += shots;
-                estimate
-            },
+            error_estimate: estimate,
             profile: s.profile().map_err(|e| e.to_string())?,
             solution: SolutionRecord::new(&s),
         });

@@ -34,15 +34,38 @@ pub fn files(result: &SceneResult) -> Result<Vec<(String, String)>, String> {
             v
         })
         .collect();
-    let summary = serde_json::json!({
+    let maps: Vec<serde_json::Value> = result
+        .maps
+        .iter()
+        .map(|m| {
+            let axis = |a: &crate::scene::Axis| serde_json::json!({"param": a.param, "log": a.log, "values": a.values});
+            serde_json::json!({
+                "name": m.map.name,
+                "of": if m.map.of_kink { "kink" } else { "solution" },
+                "quantity": m.map.quantity,
+                "x": axis(&m.map.x),
+                "y": axis(&m.map.y),
+                "values": m.values,
+                "rows": m.rows.iter().map(|r| r.stop.clone()).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    let mut summary = serde_json::json!({
         "scene": result.scene.name,
         "description": result.scene.description,
         "branches": branches,
     });
+    if !maps.is_empty() {
+        summary["maps"] = maps.into();
+    }
     files.push(("summary.json".into(), pretty(&summary)));
+    let all = result
+        .branches
+        .iter()
+        .chain(result.maps.iter().flat_map(|m| m.rows.iter()));
     let timing = serde_json::json!({
         "scene": result.scene.name,
-        "branches": result.branches.iter().map(|b| serde_json::json!({
+        "branches": all.map(|b| serde_json::json!({
             "name": b.name,
             "points": b.points.len(),
             "wall_s": b.timing.wall_s,
@@ -58,6 +81,9 @@ pub fn files(result: &SceneResult) -> Result<Vec<(String, String)>, String> {
         for (k, m) in b.marks.iter().enumerate() {
             files.push((profile_file(&b.name, k), profile_csv(&m.profile)));
         }
+    }
+    for m in &result.maps {
+        files.push((format!("{}.csv", m.map.name), map_csv(m)));
     }
     files.extend(crate::report::charts::scene_charts(result)?);
     Ok(files)
@@ -115,6 +141,18 @@ fn write_record(s: &mut String, r: &SolutionRecord) {
     );
     cells.push(r.valid.to_string());
     let _ = writeln!(s, "{}", cells.join(","));
+}
+
+fn map_csv(m: &super::MapResult) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "{},{},{}", m.map.x.param, m.map.y.param, m.map.quantity);
+    for (r, y) in m.map.y.values.iter().enumerate() {
+        for (c, x) in m.map.x.values.iter().enumerate() {
+            let v = m.values[r][c].map_or(String::new(), |v| v.to_string());
+            let _ = writeln!(s, "{x},{y},{v}");
+        }
+    }
+    s
 }
 
 fn profile_csv(rows: &[ProfileRow]) -> String {

@@ -86,6 +86,37 @@ pub struct BranchFile {
     /// Events to search for.
     #[serde(default)]
     pub events: EventsFile,
+    /// Track an event instead of a solution: "kink" (the saturation kink, ρ̄_l free) or
+    /// "fold" (a fold in `fold_param`, found on a branch from its scene value to `fold_to`).
+    pub track: Option<TrackFile>,
+    /// For "fold": the group in which the fold is a turning point.
+    pub fold_param: Option<ParamName>,
+    /// For "fold": where the search branch in `fold_param` ends.
+    pub fold_to: Option<f64>,
+}
+
+/// What a branch may track.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrackFile {
+    /// The saturation kink ρ̄_l* = ρ̄_B.
+    Kink,
+    /// A fold.
+    Fold,
+}
+
+/// What a validated branch follows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Track {
+    /// The saturation kink, with ρ̄_l free.
+    Kink,
+    /// A fold in `param`, found on a branch from the scene value of `param` to `to`.
+    Fold {
+        /// The group in which the solution branch turns.
+        param: ParamName,
+        /// End of the search branch.
+        to: f64,
+    },
 }
 
 /// A scene file.
@@ -110,6 +141,81 @@ pub struct SceneFile {
     /// Profile charts to draw at the marks.
     #[serde(default)]
     pub profiles: Vec<String>,
+    /// Parameter maps.
+    #[serde(default)]
+    pub maps: Vec<MapFile>,
+}
+
+/// One axis of a parameter map in a scene file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AxisFile {
+    /// The group on this axis.
+    pub param: ParamName,
+    /// First grid value.
+    pub from: f64,
+    /// Last grid value.
+    pub to: f64,
+    /// Number of grid values (2 ..= 64).
+    pub n: usize,
+    /// Geometric spacing (and a log axis).
+    #[serde(default)]
+    pub log: bool,
+}
+
+/// A parameter map in a scene file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MapFile {
+    /// Name (file name of the chart).
+    pub name: String,
+    /// "kink": the tracked saturation kink's quantities; "solution": the solution's at
+    /// the scene's ρ̄_l.
+    pub of: TrackFileOrSolution,
+    /// The quantity mapped (a curve name, e.g. "F_ad" or, for kinks, "rho_l").
+    pub quantity: String,
+    /// Horizontal axis: each row is a branch along it.
+    pub x: AxisFile,
+    /// Vertical axis: one row per value.
+    pub y: AxisFile,
+}
+
+/// What a map shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrackFileOrSolution {
+    /// The saturation kink.
+    Kink,
+    /// The solution.
+    Solution,
+}
+
+/// A validated map axis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    /// The group.
+    pub param: ParamName,
+    /// Grid values in order.
+    pub values: Vec<f64>,
+    /// Log axis.
+    pub log: bool,
+}
+
+/// A validated map.
+#[derive(Debug, Clone)]
+pub struct Map {
+    /// Name.
+    pub name: String,
+    /// Kink or solution quantities.
+    pub of_kink: bool,
+    /// The quantity.
+    pub quantity: String,
+    /// Horizontal axis.
+    pub x: Axis,
+    /// Vertical axis.
+    pub y: Axis,
+    /// Solver settings of the row branches (the scene's).
+    pub solver: BranchSolver,
 }
 
 /// Continuation and solver settings of a branch, validated.
@@ -148,6 +254,8 @@ pub struct Branch {
     pub solver: BranchSolver,
     /// Events.
     pub events: EventsFile,
+    /// A tracked event instead of a solution branch.
+    pub track: Option<Track>,
 }
 
 /// A validated scene.
@@ -165,6 +273,8 @@ pub struct Scene {
     pub curves: Vec<String>,
     /// Profiles to draw.
     pub profiles: Vec<String>,
+    /// Parameter maps.
+    pub maps: Vec<Map>,
 }
 
 /// A rejected scene: one line naming the file, the key path and the problem.
@@ -178,7 +288,7 @@ pub struct SceneError {
 }
 
 /// Observables a scene may ask to draw as curves.
-pub const CURVES: [&str; 5] = ["F_ad", "F_ad_km", "p_f", "p_m", "height"];
+pub const CURVES: [&str; 6] = ["F_ad", "F_ad_km", "p_f", "p_m", "height", "rho_l"];
 /// Profile charts a scene may ask for.
 pub const PROFILES: [&str; 5] = ["shape", "rho", "f_b", "J", "J_sp"];
 
@@ -230,8 +340,8 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
             e.name, e.value, e.allowed
         )
     })?;
-    if raw.branches.is_empty() {
-        return Err("branches: at least one branch is required".into());
+    if raw.branches.is_empty() && raw.maps.is_empty() {
+        return Err("branches: at least one branch (or map) is required".into());
     }
     for (key, list, allowed) in [
         ("curves", &raw.curves, &CURVES[..]),
@@ -321,6 +431,58 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
                 }
             )
         })?;
+        let track = match (b.track, b.fold_param, b.fold_to) {
+            (None, None, None) => None,
+            (None, _, _) => {
+                return Err(format!(
+                    "{}: fold_param and fold_to go with \"track\": \"fold\"",
+                    at("fold_param")
+                ))
+            }
+            (Some(TrackFile::Kink), None, None) => {
+                if b.param == ParamName::RhoL
+                    || companion.is_some_and(|c| c.param == ParamName::RhoL)
+                {
+                    return Err(format!(
+                        "{} = rho_l: a tracked kink has rho_l free; sweep another group",
+                        at("param")
+                    ));
+                }
+                Some(Track::Kink)
+            }
+            (Some(TrackFile::Kink), _, _) => {
+                return Err(format!(
+                    "{}: fold_param and fold_to go with \"track\": \"fold\"",
+                    at("track")
+                ))
+            }
+            (Some(TrackFile::Fold), Some(fp), Some(to)) => {
+                if fp == b.param || companion.is_some_and(|c| c.param == fp) {
+                    return Err(format!(
+                        "{} = {fp}: must differ from the swept groups",
+                        at("fold_param")
+                    ));
+                }
+                let start = raw.params.get(fp);
+                if !to.is_finite() || to == start {
+                    return Err(format!(
+                        "{} = {to}: must be finite and differ from the scene value {fp} = {start}",
+                        at("fold_to")
+                    ));
+                }
+                raw.params
+                    .with(fp, to)
+                    .validate()
+                    .map_err(|e| format!("{} = {to}: gives {e}", at("fold_to")))?;
+                Some(Track::Fold { param: fp, to })
+            }
+            (Some(TrackFile::Fold), _, _) => {
+                return Err(format!(
+                    "{}: \"track\": \"fold\" needs fold_param and fold_to",
+                    at("track")
+                ))
+            }
+        };
         let name = b
             .name
             .clone()
@@ -351,6 +513,100 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
             companion,
             solver,
             events: b.events,
+            track,
+        });
+    }
+    let mut maps = Vec::new();
+    for (i, m) in raw.maps.iter().enumerate() {
+        let at = |key: &str| format!("maps[{i}].{key}");
+        let valid_name = !m.name.is_empty()
+            && m.name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_'));
+        if !valid_name || maps.iter().any(|x: &Map| x.name == m.name) {
+            return Err(format!(
+                "{} = {:?}: letters, digits, '-' and '_', unique among maps",
+                at("name"),
+                m.name
+            ));
+        }
+        let of_kink = m.of == TrackFileOrSolution::Kink;
+        let mut allowed: Vec<&str> = CURVES.to_vec();
+        if !of_kink {
+            allowed.retain(|c| *c != "rho_l");
+        }
+        if !allowed.contains(&m.quantity.as_str()) {
+            return Err(format!(
+                "{} = {:?}: allowed are {}",
+                at("quantity"),
+                m.quantity,
+                allowed.join(", ")
+            ));
+        }
+        if m.x.param == m.y.param {
+            return Err(format!(
+                "{} = {}: must differ from x.param",
+                at("y.param"),
+                m.y.param
+            ));
+        }
+        let mut axes = Vec::new();
+        for (key, a) in [("x", &m.x), ("y", &m.y)] {
+            if of_kink && a.param == ParamName::RhoL {
+                return Err(format!(
+                    "{}.param = rho_l: a kink map has rho_l free",
+                    at(key)
+                ));
+            }
+            if !(2..=64).contains(&a.n) {
+                return Err(format!("{}.n = {}: allowed range is [2, 64]", at(key), a.n));
+            }
+            if !(a.from.is_finite() && a.to.is_finite()) || a.from == a.to {
+                return Err(format!(
+                    "{}: from = {} and to = {} must be finite and differ",
+                    at(key),
+                    a.from,
+                    a.to
+                ));
+            }
+            if a.log && !(a.from > 0.0 && a.to > 0.0) {
+                return Err(format!("{}.log: needs from > 0 and to > 0", at(key)));
+            }
+            for v in [a.from, a.to] {
+                raw.params
+                    .with(a.param, v)
+                    .validate()
+                    .map_err(|e| format!("{} = {v}: gives {e}", at(key)))?;
+            }
+            let values: Vec<f64> = (0..a.n)
+                .map(|k| {
+                    let t = k as f64 / (a.n - 1) as f64;
+                    if k == 0 {
+                        a.from
+                    } else if k == a.n - 1 {
+                        a.to
+                    } else if a.log {
+                        a.from * (a.to / a.from).powf(t)
+                    } else {
+                        a.from + (a.to - a.from) * t
+                    }
+                })
+                .collect();
+            axes.push(Axis {
+                param: a.param,
+                values,
+                log: a.log,
+            });
+        }
+        let y = axes.pop().expect("two axes");
+        let x = axes.pop().expect("two axes");
+        maps.push(Map {
+            name: m.name.clone(),
+            of_kink,
+            quantity: m.quantity.clone(),
+            x,
+            y,
+            solver: merge_solver(&scene_solver, None).map_err(|e| format!("solver.{e}"))?,
         });
     }
     Ok(Scene {
@@ -360,6 +616,7 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
         branches,
         curves: raw.curves,
         profiles: raw.profiles,
+        maps,
     })
 }
 

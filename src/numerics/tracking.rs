@@ -1,0 +1,331 @@
+//! Tracking a codimension-one condition of a one-parameter family in a second parameter:
+//! the zero of a test function ([`ZeroCurve`], e.g. the saturation kink) or a fold
+//! ([`FoldCurve`], the minimally augmented system). Both are [`ContinuationProblem`]s in
+//! the unknowns (x, a) with the second parameter b as continuation parameter, so the
+//! pseudo-arclength continuation, its step control, marks and events serve unchanged.
+
+use super::continuation::ContinuationProblem;
+use nalgebra::{DMatrix, DVector};
+
+/// F(x; a, b) = 0 with n unknowns and two parameters.
+pub trait TwoParameterProblem: Sync {
+    /// Number of unknowns n.
+    fn dim(&self) -> usize;
+    /// F(x; a, b).
+    fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>, String>;
+    /// F and [F_x | F_a | F_b] (n × (n + 2)).
+    fn jacobian(
+        &self,
+        x: &DVector<f64>,
+        a: f64,
+        b: f64,
+    ) -> Result<(DVector<f64>, DMatrix<f64>), String>;
+    /// Monitored test functions (see [`ContinuationProblem::monitors`]).
+    fn monitors(&self, _x: &DVector<f64>, _a: f64, _b: f64) -> Result<Vec<f64>, String> {
+        Ok(Vec::new())
+    }
+    /// See [`ContinuationProblem::monitor_is_terminal`].
+    fn monitor_is_terminal(&self, _index: usize) -> bool {
+        false
+    }
+    /// See [`ContinuationProblem::freeze`].
+    fn freeze(&self, _x: &DVector<f64>, _a: f64, _b: f64) {}
+    /// See [`ContinuationProblem::thaw`].
+    fn thaw(&self) {}
+}
+
+fn split(z: &DVector<f64>, n: usize) -> (DVector<f64>, f64) {
+    (z.rows(0, n).into(), z[n])
+}
+
+fn append(v: &DVector<f64>, last: f64) -> DVector<f64> {
+    v.clone().insert_row(v.len(), last)
+}
+
+/// The curve g(x, a, b) = 0 on F = 0: unknowns (x, a), parameter b. The test function's
+/// gradient is taken by forward differences (it is meant to be cheap, e.g. algebraic).
+pub struct ZeroCurve<'a, P, G> {
+    /// The two-parameter problem.
+    pub problem: &'a P,
+    /// The test function.
+    pub test: G,
+}
+
+impl<P, G> ContinuationProblem for ZeroCurve<'_, P, G>
+where
+    P: TwoParameterProblem,
+    G: Fn(&DVector<f64>, f64, f64) -> f64 + Sync,
+{
+    fn dim(&self) -> usize {
+        self.problem.dim() + 1
+    }
+    fn residual(&self, z: &DVector<f64>, b: f64) -> Result<DVector<f64>, String> {
+        let (x, a) = split(z, self.problem.dim());
+        let f = self.problem.residual(&x, a, b)?;
+        Ok(append(&f, (self.test)(&x, a, b)))
+    }
+    fn jacobian(&self, z: &DVector<f64>, b: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        let n = self.problem.dim();
+        let (x, a) = split(z, n);
+        let (f, j) = self.problem.jacobian(&x, a, b)?;
+        let g0 = (self.test)(&x, a, b);
+        let mut full = j.insert_row(n, 0.0);
+        for k in 0..n + 2 {
+            let (mut xk, mut ak, mut bk) = (x.clone(), a, b);
+            let value = if k < n {
+                x[k]
+            } else if k == n {
+                a
+            } else {
+                b
+            };
+            let h = 1e-7 * value.abs().max(1e-2);
+            match k {
+                _ if k < n => xk[k] += h,
+                _ if k == n => ak += h,
+                _ => bk += h,
+            }
+            full[(n, k)] = ((self.test)(&xk, ak, bk) - g0) / h;
+        }
+        Ok((append(&f, g0), full))
+    }
+    fn monitors(&self, z: &DVector<f64>, b: f64) -> Result<Vec<f64>, String> {
+        let (x, a) = split(z, self.problem.dim());
+        self.problem.monitors(&x, a, b)
+    }
+    fn monitor_is_terminal(&self, index: usize) -> bool {
+        self.problem.monitor_is_terminal(index)
+    }
+    fn freeze(&self, z: &DVector<f64>, b: f64) {
+        let (x, a) = split(z, self.problem.dim());
+        self.problem.freeze(&x, a, b);
+    }
+    fn thaw(&self) {
+        self.problem.thaw();
+    }
+}
+
+/// The fold curve by the minimally augmented system: F(x; a, b) = 0 and g(x; a, b) = 0,
+/// where [F_x β; γᵀ 0] (v, g) = (0, 1) with fixed bordering vectors β, γ (the left and
+/// right null vectors of F_x at the starting fold). g vanishes exactly where F_x is
+/// singular. Its gradient is g_z = −wᵀ (∂_z F_x) v with w from the transposed bordered
+/// system, and (∂_z F_x) v is the derivative of [F_x | F_a | F_b] along v, taken by one
+/// extra Jacobian at x + εv.
+pub struct FoldCurve<'a, P> {
+    /// The two-parameter problem.
+    pub problem: &'a P,
+    beta: DVector<f64>,
+    gamma: DVector<f64>,
+    /// Step of the directional difference of the Jacobian.
+    pub epsilon: f64,
+}
+
+impl<'a, P: TwoParameterProblem> FoldCurve<'a, P> {
+    /// Bordering from the null vectors of F_x at (x, a, b), a point at (or near) a fold.
+    pub fn new(problem: &'a P, x: &DVector<f64>, a: f64, b: f64) -> Result<Self, String> {
+        let n = problem.dim();
+        let (_, j) = problem.jacobian(x, a, b)?;
+        let fx: DMatrix<f64> = j.columns(0, n).into();
+        let svd = fx.clone().svd(true, true);
+        let k = svd
+            .singular_values
+            .iter()
+            .enumerate()
+            .min_by(|p, q| p.1.total_cmp(q.1))
+            .map(|(i, _)| i)
+            .ok_or("empty Jacobian")?;
+        let u = svd.u.ok_or("SVD failed")?;
+        let vt = svd.v_t.ok_or("SVD failed")?;
+        Ok(FoldCurve {
+            problem,
+            beta: u.column(k).into(),
+            gamma: vt.row(k).transpose(),
+            epsilon: 1e-6,
+        })
+    }
+
+    fn bordered(&self, fx: &DMatrix<f64>, transpose: bool) -> Result<(DVector<f64>, f64), String> {
+        let n = fx.nrows();
+        let (m, col, row) = if transpose {
+            (fx.transpose(), &self.gamma, &self.beta)
+        } else {
+            (fx.clone(), &self.beta, &self.gamma)
+        };
+        let mut a = DMatrix::zeros(n + 1, n + 1);
+        a.view_mut((0, 0), (n, n)).copy_from(&m);
+        a.view_mut((0, n), (n, 1)).copy_from(col);
+        a.view_mut((n, 0), (1, n)).copy_from(&row.transpose());
+        let mut rhs = DVector::zeros(n + 1);
+        rhs[n] = 1.0;
+        let s = a.lu().solve(&rhs).ok_or("singular bordered system")?;
+        Ok((s.rows(0, n).into(), s[n]))
+    }
+
+    /// The test function g at (x, a, b): zero exactly at folds.
+    pub fn test(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<f64, String> {
+        let n = self.problem.dim();
+        let (_, j) = self.problem.jacobian(x, a, b)?;
+        Ok(self.bordered(&j.columns(0, n).into(), false)?.1)
+    }
+}
+
+impl<P: TwoParameterProblem> ContinuationProblem for FoldCurve<'_, P> {
+    fn dim(&self) -> usize {
+        self.problem.dim() + 1
+    }
+    fn residual(&self, z: &DVector<f64>, b: f64) -> Result<DVector<f64>, String> {
+        let (x, a) = split(z, self.problem.dim());
+        let f = self.problem.residual(&x, a, b)?;
+        Ok(append(&f, self.test(&x, a, b)?))
+    }
+    fn jacobian(&self, z: &DVector<f64>, b: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        let n = self.problem.dim();
+        let (x, a) = split(z, n);
+        let (f, j) = self.problem.jacobian(&x, a, b)?;
+        let fx: DMatrix<f64> = j.columns(0, n).into();
+        let (v, g) = self.bordered(&fx, false)?;
+        let (w, _) = self.bordered(&fx, true)?;
+        let (_, j2) = self.problem.jacobian(&(&x + &v * self.epsilon), a, b)?;
+        let gz = -((j2 - &j) / self.epsilon).transpose() * w;
+        let mut full = j.insert_row(n, 0.0);
+        full.row_mut(n).copy_from(&gz.transpose());
+        Ok((append(&f, g), full))
+    }
+    fn monitors(&self, z: &DVector<f64>, b: f64) -> Result<Vec<f64>, String> {
+        let (x, a) = split(z, self.problem.dim());
+        self.problem.monitors(&x, a, b)
+    }
+    fn monitor_is_terminal(&self, index: usize) -> bool {
+        self.problem.monitor_is_terminal(index)
+    }
+    fn freeze(&self, z: &DVector<f64>, b: f64) {
+        let (x, a) = split(z, self.problem.dim());
+        self.problem.freeze(&x, a, b);
+    }
+    fn thaw(&self) {
+        self.problem.thaw();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::continuation::{continuation, ContinuationSettings, EventKind, Stop};
+
+    /// x0² + b x0 − a = 0, x1 − x0 = 0. In a it folds where 2 x0 + b = 0: the fold curve is
+    /// a*(b) = −b²/4, x0* = −b/2.
+    struct Quadratic;
+    impl TwoParameterProblem for Quadratic {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>, String> {
+            Ok(DVector::from_vec(vec![
+                x[0] * x[0] + b * x[0] - a,
+                x[1] - x[0],
+            ]))
+        }
+        fn jacobian(
+            &self,
+            x: &DVector<f64>,
+            a: f64,
+            b: f64,
+        ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+            let j = DMatrix::from_row_slice(
+                2,
+                4,
+                &[2.0 * x[0] + b, 0.0, -1.0, x[0], -1.0, 1.0, 0.0, 0.0],
+            );
+            Ok((self.residual(x, a, b)?, j))
+        }
+    }
+
+    /// The same family as a one-parameter problem in a at fixed b.
+    struct InA(f64);
+    impl ContinuationProblem for InA {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn residual(&self, x: &DVector<f64>, a: f64) -> Result<DVector<f64>, String> {
+            Quadratic.residual(x, a, self.0)
+        }
+        fn jacobian(
+            &self,
+            x: &DVector<f64>,
+            a: f64,
+        ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+            let (f, j) = Quadratic.jacobian(x, a, self.0)?;
+            Ok((f, j.columns(0, 3).into()))
+        }
+    }
+
+    #[test]
+    fn a_fold_found_by_a_branch_is_tracked_along_its_closed_form() {
+        // A one-parameter branch in a at b = 0.5 finds the fold at a = −1/16.
+        let b0 = 0.5;
+        let branch = continuation(
+            &InA(b0),
+            DVector::from_vec(vec![1.0, 1.0]),
+            1.5,
+            -1.0,
+            None,
+            &ContinuationSettings {
+                max_points: 200,
+                ..Default::default()
+            },
+            &|_| {},
+        )
+        .unwrap();
+        let fold = branch
+            .events
+            .iter()
+            .find(|e| e.kind == EventKind::Fold)
+            .expect("fold");
+        assert!(
+            (fold.point.p + b0 * b0 / 4.0).abs() < 1e-8,
+            "fold at a = {}",
+            fold.point.p
+        );
+        // Track it in b from 0.5 to 2.
+        let curve = FoldCurve::new(&Quadratic, &fold.point.x, fold.point.p, b0).unwrap();
+        let z0 = fold.point.x.clone().insert_row(2, fold.point.p);
+        let settings = ContinuationSettings {
+            marks: vec![1.0, 1.5],
+            detect_folds: false,
+            ..Default::default()
+        };
+        let tracked = continuation(&curve, z0, b0, 2.0, None, &settings, &|_| {}).unwrap();
+        assert_eq!(tracked.stop, Stop::Reached);
+        for pt in tracked
+            .points
+            .iter()
+            .chain(tracked.marks.iter().map(|(_, p)| p))
+        {
+            let b = pt.p;
+            assert!(
+                (pt.x[2] + b * b / 4.0).abs() < 1e-8,
+                "a*({b}) = {} vs {}",
+                pt.x[2],
+                -b * b / 4.0
+            );
+            assert!((pt.x[0] + b / 2.0).abs() < 1e-6, "x0*({b}) = {}", pt.x[0]);
+        }
+        assert_eq!(tracked.points.last().unwrap().p, 2.0);
+    }
+
+    #[test]
+    fn a_zero_of_a_test_function_is_tracked_along_its_closed_form() {
+        // Where x0 = 1 on the family: a = 1 + b.
+        let curve = ZeroCurve {
+            problem: &Quadratic,
+            test: |x: &DVector<f64>, _a: f64, _b: f64| x[0] - 1.0,
+        };
+        let z0 = DVector::from_vec(vec![1.0, 1.0, 1.0]);
+        let tracked =
+            continuation(&curve, z0, 0.0, 3.0, None, &Default::default(), &|_| {}).unwrap();
+        assert_eq!(tracked.stop, Stop::Reached);
+        for pt in &tracked.points {
+            assert!((pt.x[2] - (1.0 + pt.p)).abs() < 1e-9);
+        }
+    }
+}
