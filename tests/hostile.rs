@@ -7,27 +7,7 @@ use cellad::model::Params;
 use proptest::prelude::*;
 use std::process::Command;
 
-fn sweep(text: &str) -> (i32, String, bool) {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("scene.json");
-    std::fs::write(&path, text).unwrap();
-    let out = dir.path().join("out");
-    let o = Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
-        .args([
-            "sweep",
-            "--quiet",
-            path.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-        out.exists(),
-    )
-}
+mod common;
 
 #[test]
 fn malformed_overflowing_and_nonfinite_input_is_rejected_with_position() {
@@ -46,14 +26,7 @@ fn malformed_overflowing_and_nonfinite_input_is_rejected_with_position() {
         ("[]", "expected struct"),
     ];
     for (text, expect) in cases {
-        let (code, stderr, wrote) = sweep(text);
-        assert_eq!(code, 2, "{text}: {stderr}");
-        assert!(
-            stderr.contains(expect),
-            "{text}: {stderr:?} lacks {expect:?}"
-        );
-        assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
-        assert!(!wrote, "{text}: output directory created");
+        common::assert_rejected(text, expect);
     }
 }
 

@@ -4,11 +4,9 @@ use cellad::cell::{solve, SolverSettings, Unknowns};
 use cellad::model::{ParamName, Params};
 use cellad::run::{run_scenes, Silent};
 use std::path::Path;
-use std::process::Command;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
-}
+mod common;
+use common::bin;
 
 #[test]
 fn ligand_branch_from_the_free_sphere_saturates_at_the_kink() {
@@ -196,30 +194,8 @@ fn bad_scenes_are_rejected_without_output() {
         ),
         (r#"{"name": "x", "branches": []}"#, "branches"),
     ];
-    let dir = tempfile::tempdir().unwrap();
-    for (k, (text, expect)) in cases.iter().enumerate() {
-        let path = dir.path().join(format!("bad{k}.json"));
-        std::fs::write(&path, text).unwrap();
-        let out = dir.path().join(format!("out{k}"));
-        let o = bin()
-            .args([
-                "sweep",
-                "--quiet",
-                path.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-            ])
-            .output()
-            .unwrap();
-        let stderr = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{text}: {stderr}");
-        assert!(
-            stderr.contains(expect),
-            "{text}: message {stderr:?} lacks {expect:?}"
-        );
-        assert!(stderr.contains(&format!("bad{k}.json")), "{stderr}");
-        assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
-        assert!(!out.exists(), "{text}: output written");
+    for (text, expect) in cases {
+        common::assert_rejected(text, expect);
     }
     let o = bin()
         .args(["sweep", "--quiet", "no/such/file.json"])

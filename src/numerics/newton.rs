@@ -6,7 +6,7 @@
 //! Gauss–Newton polish. Convergence is judged on ‖r‖∞.
 
 use argmin::core::{
-    CostFunction, Error as ArgminError, Executor, Gradient, Hessian, Jacobian, Operator, State as _,
+    CostFunction, Error as ArgminError, Executor, Gradient, Hessian, Jacobian, Operator, State,
 };
 use argmin::solver::gaussnewton::GaussNewtonLS;
 use argmin::solver::linesearch::condition::ArmijoCondition;
@@ -247,22 +247,27 @@ fn gauss_newton<S: SquareSystem>(
                 .target_cost(settings.tol)
         })
         .run();
+    outcome(run.map(|r| r.state), x0, "Gauss-Newton")
+}
+
+/// Best point, iterations and stop reason of an argmin run (the start point if it failed).
+fn outcome<I>(
+    run: Result<I, ArgminError>,
+    x0: DVector<f64>,
+    what: &str,
+) -> (DVector<f64>, u64, String)
+where
+    I: State<Param = DVector<f64>>,
+{
     match run {
-        Ok(result) => {
-            let state = result.state();
-            let x = state
-                .get_best_param()
-                .cloned()
-                .unwrap_or_else(|| x0.clone());
-            (
-                x,
-                state.get_iter(),
-                state
-                    .get_termination_reason()
-                    .map_or_else(|| "stopped".into(), |r| r.text().to_string()),
-            )
+        Ok(state) => {
+            let x = state.get_best_param().cloned().unwrap_or(x0);
+            let reason = state
+                .get_termination_reason()
+                .map_or_else(|| "stopped".into(), |r| r.text().to_string());
+            (x, state.get_iter(), reason)
         }
-        Err(e) => (x0, 0, format!("Gauss-Newton failed: {e}")),
+        Err(e) => (x0, 0, format!("{what} failed: {e}")),
     }
 }
 
@@ -283,23 +288,7 @@ fn trust_region<S: SquareSystem>(
                 .target_cost(target)
         })
         .run();
-    match run {
-        Ok(result) => {
-            let state = result.state();
-            let x = state
-                .get_best_param()
-                .cloned()
-                .unwrap_or_else(|| x0.clone());
-            (
-                x,
-                state.get_iter(),
-                state
-                    .get_termination_reason()
-                    .map_or_else(|| "stopped".into(), |r| r.text().to_string()),
-            )
-        }
-        Err(e) => (x0, 0, format!("trust region failed: {e}")),
-    }
+    outcome(run.map(|r| r.state), x0, "trust region")
 }
 
 /// argmin takes problems by value; this lends it the adapter.

@@ -1,8 +1,9 @@
 //! Tracking a codimension-one condition of a one-parameter family in a second parameter:
 //! the zero of a test function ([`ZeroCurve`], e.g. the saturation kink) or a fold
-//! ([`FoldCurve`], the minimally augmented system). Both are [`ContinuationProblem`]s in
-//! the unknowns (x, a) with the second parameter b as continuation parameter, so the
-//! pseudo-arclength continuation, its step control, marks and events serve unchanged.
+//! ([`FoldCurve`], the minimally augmented system). Both are one [`Augmented`] problem, F = 0
+//! plus one [`AugmentingEquation`], a [`ContinuationProblem`] in the unknowns (x, a) with the
+//! second parameter b as continuation parameter, so the pseudo-arclength continuation, its
+//! step control, marks and events serve unchanged.
 
 use super::continuation::ContinuationProblem;
 use nalgebra::{DMatrix, DVector};
@@ -42,52 +43,63 @@ fn append(v: &DVector<f64>, last: f64) -> DVector<f64> {
     v.clone().insert_row(v.len(), last)
 }
 
-/// The curve g(x, a, b) = 0 on F = 0: unknowns (x, a), parameter b. The test function's
-/// gradient is taken by forward differences (it is meant to be cheap, e.g. algebraic).
-pub struct ZeroCurve<'a, P, G> {
-    /// The two-parameter problem.
-    pub problem: &'a P,
-    /// The test function.
-    pub test: G,
+/// A scalar equation that augments F = 0 to fix the free parameter a: its value and its
+/// gradient row over (x, a, b), given F's Jacobian at the point.
+pub trait AugmentingEquation<P: TwoParameterProblem>: Sync {
+    /// Whether [`AugmentingEquation::value`] reads F's Jacobian (otherwise it gets an empty
+    /// matrix, and a residual costs no Jacobian).
+    const NEEDS_JACOBIAN: bool;
+    /// The equation's value at (x, a, b); `jac` is [F_x | F_a | F_b] there.
+    fn value(
+        &self,
+        problem: &P,
+        x: &DVector<f64>,
+        a: f64,
+        b: f64,
+        jac: &DMatrix<f64>,
+    ) -> Result<f64, String>;
+    /// Its gradient over (x, a, b) (length n + 2).
+    fn gradient(
+        &self,
+        problem: &P,
+        x: &DVector<f64>,
+        a: f64,
+        b: f64,
+        jac: &DMatrix<f64>,
+    ) -> Result<DVector<f64>, String>;
 }
 
-impl<P, G> ContinuationProblem for ZeroCurve<'_, P, G>
-where
-    P: TwoParameterProblem,
-    G: Fn(&DVector<f64>, f64, f64) -> f64 + Sync,
-{
+/// F(x; a, b) = 0 and one augmenting equation, as a [`ContinuationProblem`] in (x, a)
+/// with b as its parameter. Monitors and grid freezing are the underlying problem's.
+pub struct Augmented<'a, P, E> {
+    /// The two-parameter problem.
+    pub problem: &'a P,
+    /// The extra equation.
+    pub equation: E,
+}
+
+impl<P: TwoParameterProblem, E: AugmentingEquation<P>> ContinuationProblem for Augmented<'_, P, E> {
     fn dim(&self) -> usize {
         self.problem.dim() + 1
     }
     fn residual(&self, z: &DVector<f64>, b: f64) -> Result<DVector<f64>, String> {
         let (x, a) = split(z, self.problem.dim());
-        let f = self.problem.residual(&x, a, b)?;
-        Ok(append(&f, (self.test)(&x, a, b)))
+        let (f, j) = if E::NEEDS_JACOBIAN {
+            self.problem.jacobian(&x, a, b)?
+        } else {
+            (self.problem.residual(&x, a, b)?, DMatrix::zeros(0, 0))
+        };
+        Ok(append(&f, self.equation.value(self.problem, &x, a, b, &j)?))
     }
     fn jacobian(&self, z: &DVector<f64>, b: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
         let n = self.problem.dim();
         let (x, a) = split(z, n);
         let (f, j) = self.problem.jacobian(&x, a, b)?;
-        let g0 = (self.test)(&x, a, b);
+        let g = self.equation.value(self.problem, &x, a, b, &j)?;
+        let row = self.equation.gradient(self.problem, &x, a, b, &j)?;
         let mut full = j.insert_row(n, 0.0);
-        for k in 0..n + 2 {
-            let (mut xk, mut ak, mut bk) = (x.clone(), a, b);
-            let value = if k < n {
-                x[k]
-            } else if k == n {
-                a
-            } else {
-                b
-            };
-            let h = 1e-7 * value.abs().max(1e-2);
-            match k {
-                _ if k < n => xk[k] += h,
-                _ if k == n => ak += h,
-                _ => bk += h,
-            }
-            full[(n, k)] = ((self.test)(&xk, ak, bk) - g0) / h;
-        }
-        Ok((append(&f, g0), full))
+        full.row_mut(n).copy_from(&row.transpose());
+        Ok((append(&f, g), full))
     }
     fn monitors(&self, z: &DVector<f64>, b: f64) -> Result<Vec<f64>, String> {
         let (x, a) = split(z, self.problem.dim());
@@ -105,45 +117,83 @@ where
     }
 }
 
-/// The fold curve by the minimally augmented system: F(x; a, b) = 0 and g(x; a, b) = 0,
-/// where [F_x β; γᵀ 0] (v, g) = (0, 1) with fixed bordering vectors β, γ (the left and
-/// right null vectors of F_x at the starting fold). g vanishes exactly where F_x is
-/// singular. Its gradient is g_z = −wᵀ (∂_z F_x) v with w from the transposed bordered
-/// system, and (∂_z F_x) v is the derivative of [F_x | F_a | F_b] along v, taken by one
-/// extra Jacobian at x + εv.
-pub struct FoldCurve<'a, P> {
-    /// The two-parameter problem.
-    pub problem: &'a P,
+/// g(x, a, b) = 0 for a cheap (e.g. algebraic) test function g, its gradient by forward
+/// differences: e.g. the saturation kink ρ̄_B − ρ̄_l = 0.
+pub struct TestFunction<G>(pub G);
+
+impl<P, G> AugmentingEquation<P> for TestFunction<G>
+where
+    P: TwoParameterProblem,
+    G: Fn(&DVector<f64>, f64, f64) -> f64 + Sync,
+{
+    const NEEDS_JACOBIAN: bool = false;
+    fn value(
+        &self,
+        _: &P,
+        x: &DVector<f64>,
+        a: f64,
+        b: f64,
+        _: &DMatrix<f64>,
+    ) -> Result<f64, String> {
+        Ok((self.0)(x, a, b))
+    }
+    fn gradient(
+        &self,
+        _: &P,
+        x: &DVector<f64>,
+        a: f64,
+        b: f64,
+        _: &DMatrix<f64>,
+    ) -> Result<DVector<f64>, String> {
+        let n = x.len();
+        let g0 = (self.0)(x, a, b);
+        Ok(DVector::from_fn(n + 2, |k, _| {
+            let (mut xk, mut ak, mut bk) = (x.clone(), a, b);
+            let value = if k < n {
+                x[k]
+            } else if k == n {
+                a
+            } else {
+                b
+            };
+            let h = 1e-7 * value.abs().max(1e-2);
+            match k {
+                _ if k < n => xk[k] += h,
+                _ if k == n => ak += h,
+                _ => bk += h,
+            }
+            ((self.0)(&xk, ak, bk) - g0) / h
+        }))
+    }
+}
+
+/// The curve where a test function vanishes on F = 0.
+pub type ZeroCurve<'a, P, G> = Augmented<'a, P, TestFunction<G>>;
+
+impl<'a, P: TwoParameterProblem, G> ZeroCurve<'a, P, G> {
+    /// The curve g = 0 of `problem`.
+    pub fn new(problem: &'a P, test: G) -> Self {
+        Augmented {
+            problem,
+            equation: TestFunction(test),
+        }
+    }
+}
+
+/// The fold condition of the minimally augmented system: g(x; a, b) = 0 where
+/// [F_x β; γᵀ 0] (v, g) = (0, 1) with fixed bordering vectors β, γ (the left and right
+/// null vectors of F_x at the starting fold). g vanishes exactly where F_x is singular. Its
+/// gradient is g_z = −wᵀ (∂_z F_x) v with w from the transposed bordered system, and
+/// (∂_z F_x) v is the derivative of [F_x | F_a | F_b] along v, taken by one extra Jacobian
+/// at x + εv.
+pub struct FoldCondition {
     beta: DVector<f64>,
     gamma: DVector<f64>,
     /// Step of the directional difference of the Jacobian.
     pub epsilon: f64,
 }
 
-impl<'a, P: TwoParameterProblem> FoldCurve<'a, P> {
-    /// Bordering from the null vectors of F_x at (x, a, b), a point at (or near) a fold.
-    pub fn new(problem: &'a P, x: &DVector<f64>, a: f64, b: f64) -> Result<Self, String> {
-        let n = problem.dim();
-        let (_, j) = problem.jacobian(x, a, b)?;
-        let fx: DMatrix<f64> = j.columns(0, n).into();
-        let svd = fx.clone().svd(true, true);
-        let k = svd
-            .singular_values
-            .iter()
-            .enumerate()
-            .min_by(|p, q| p.1.total_cmp(q.1))
-            .map(|(i, _)| i)
-            .ok_or("empty Jacobian")?;
-        let u = svd.u.ok_or("SVD failed")?;
-        let vt = svd.v_t.ok_or("SVD failed")?;
-        Ok(FoldCurve {
-            problem,
-            beta: u.column(k).into(),
-            gamma: vt.row(k).transpose(),
-            epsilon: 1e-6,
-        })
-    }
-
+impl FoldCondition {
     fn bordered(&self, fx: &DMatrix<f64>, transpose: bool) -> Result<(DVector<f64>, f64), String> {
         let n = fx.nrows();
         let (m, col, row) = if transpose {
@@ -160,50 +210,63 @@ impl<'a, P: TwoParameterProblem> FoldCurve<'a, P> {
         let s = a.lu().solve(&rhs).ok_or("singular bordered system")?;
         Ok((s.rows(0, n).into(), s[n]))
     }
+}
 
-    /// The test function g at (x, a, b): zero exactly at folds.
-    pub fn test(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<f64, String> {
-        let n = self.problem.dim();
-        let (_, j) = self.problem.jacobian(x, a, b)?;
-        Ok(self.bordered(&j.columns(0, n).into(), false)?.1)
+impl<P: TwoParameterProblem> AugmentingEquation<P> for FoldCondition {
+    const NEEDS_JACOBIAN: bool = true;
+    fn value(
+        &self,
+        _: &P,
+        x: &DVector<f64>,
+        _a: f64,
+        _b: f64,
+        jac: &DMatrix<f64>,
+    ) -> Result<f64, String> {
+        Ok(self.bordered(&jac.columns(0, x.len()).into(), false)?.1)
+    }
+    fn gradient(
+        &self,
+        problem: &P,
+        x: &DVector<f64>,
+        a: f64,
+        b: f64,
+        jac: &DMatrix<f64>,
+    ) -> Result<DVector<f64>, String> {
+        let fx: DMatrix<f64> = jac.columns(0, x.len()).into();
+        let (v, _) = self.bordered(&fx, false)?;
+        let (w, _) = self.bordered(&fx, true)?;
+        let (_, moved) = problem.jacobian(&(x + &v * self.epsilon), a, b)?;
+        Ok(-((moved - jac) / self.epsilon).transpose() * w)
     }
 }
 
-impl<P: TwoParameterProblem> ContinuationProblem for FoldCurve<'_, P> {
-    fn dim(&self) -> usize {
-        self.problem.dim() + 1
-    }
-    fn residual(&self, z: &DVector<f64>, b: f64) -> Result<DVector<f64>, String> {
-        let (x, a) = split(z, self.problem.dim());
-        let f = self.problem.residual(&x, a, b)?;
-        Ok(append(&f, self.test(&x, a, b)?))
-    }
-    fn jacobian(&self, z: &DVector<f64>, b: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-        let n = self.problem.dim();
-        let (x, a) = split(z, n);
-        let (f, j) = self.problem.jacobian(&x, a, b)?;
+/// The fold curve by the minimally augmented system.
+pub type FoldCurve<'a, P> = Augmented<'a, P, FoldCondition>;
+
+impl<'a, P: TwoParameterProblem> FoldCurve<'a, P> {
+    /// Bordering from the null vectors of F_x at (x, a, b), a point at (or near) a fold.
+    pub fn new(problem: &'a P, x: &DVector<f64>, a: f64, b: f64) -> Result<Self, String> {
+        let n = problem.dim();
+        let (_, j) = problem.jacobian(x, a, b)?;
         let fx: DMatrix<f64> = j.columns(0, n).into();
-        let (v, g) = self.bordered(&fx, false)?;
-        let (w, _) = self.bordered(&fx, true)?;
-        let (_, j2) = self.problem.jacobian(&(&x + &v * self.epsilon), a, b)?;
-        let gz = -((j2 - &j) / self.epsilon).transpose() * w;
-        let mut full = j.insert_row(n, 0.0);
-        full.row_mut(n).copy_from(&gz.transpose());
-        Ok((append(&f, g), full))
-    }
-    fn monitors(&self, z: &DVector<f64>, b: f64) -> Result<Vec<f64>, String> {
-        let (x, a) = split(z, self.problem.dim());
-        self.problem.monitors(&x, a, b)
-    }
-    fn monitor_is_terminal(&self, index: usize) -> bool {
-        self.problem.monitor_is_terminal(index)
-    }
-    fn freeze(&self, z: &DVector<f64>, b: f64) {
-        let (x, a) = split(z, self.problem.dim());
-        self.problem.freeze(&x, a, b);
-    }
-    fn thaw(&self) {
-        self.problem.thaw();
+        let svd = fx.svd(true, true);
+        let k = svd
+            .singular_values
+            .iter()
+            .enumerate()
+            .min_by(|p, q| p.1.total_cmp(q.1))
+            .map(|(i, _)| i)
+            .ok_or("empty Jacobian")?;
+        let u = svd.u.ok_or("SVD failed")?;
+        let vt = svd.v_t.ok_or("SVD failed")?;
+        Ok(Augmented {
+            problem,
+            equation: FoldCondition {
+                beta: u.column(k).into(),
+                gamma: vt.row(k).transpose(),
+                epsilon: 1e-6,
+            },
+        })
     }
 }
 
@@ -316,10 +379,7 @@ mod tests {
     #[test]
     fn a_zero_of_a_test_function_is_tracked_along_its_closed_form() {
         // Where x0 = 1 on the family: a = 1 + b.
-        let curve = ZeroCurve {
-            problem: &Quadratic,
-            test: |x: &DVector<f64>, _a: f64, _b: f64| x[0] - 1.0,
-        };
+        let curve = ZeroCurve::new(&Quadratic, |x: &DVector<f64>, _a: f64, _b: f64| x[0] - 1.0);
         let z0 = DVector::from_vec(vec![1.0, 1.0, 1.0]);
         let tracked =
             continuation(&curve, z0, 0.0, 3.0, None, &Default::default(), &|_| {}).unwrap();

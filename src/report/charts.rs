@@ -7,6 +7,7 @@ use crate::model::{ParamName, Params};
 use crate::run::{BranchResult, EventRecord, SceneResult};
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::coord::types::RangedCoordf64;
+
 use plotters::prelude::*;
 use std::ops::Range;
 
@@ -184,6 +185,52 @@ fn event_label(e: &EventRecord, obs: &str) -> String {
 
 type Svg<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
 
+/// The legend box, top right.
+fn draw_legend<'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, SVGBackend<'a>, CT>,
+    font_size: u32,
+) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(160, 160, 160))
+        .label_font(("sans-serif", font_size))
+        .draw()
+        .map_err(draw_err)
+}
+
+/// A data series (width 2, the test suite counts these) with its legend sample.
+fn draw_line<'a, X, Y>(
+    chart: &mut ChartContext<'a, SVGBackend<'a>, Cartesian2d<X, Y>>,
+    points: Vec<(f64, f64)>,
+    colour: RGBColor,
+    label: impl Into<String>,
+) -> Result<(), String>
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    chart
+        .draw_series(LineSeries::new(points, colour.stroke_width(2)))
+        .map_err(draw_err)?
+        .label(label)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(2)));
+    Ok(())
+}
+
+/// The caption line under a chart (the fixed parameters).
+fn draw_caption(area: &Svg<'_>, text: String, left: i32, font_size: u32) -> Result<(), String> {
+    area.draw(&Text::new(
+        text,
+        (left, 6),
+        ("sans-serif", font_size)
+            .into_font()
+            .color(&RGBColor(60, 60, 60)),
+    ))
+    .map_err(draw_err)
+}
+
 fn draw_err<E: std::fmt::Debug>(e: E) -> String {
     format!("drawing failed: {e:?}")
 }
@@ -286,13 +333,7 @@ where
             .iter()
             .map(|p| (p.params.get(param), observable(p, obs)))
             .collect();
-        chart
-            .draw_series(LineSeries::new(pts, colour.stroke_width(2)))
-            .map_err(draw_err)?
-            .label(b.name.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(2))
-            });
+        draw_line(&mut chart, pts, colour, b.name.clone())?;
     }
     for b in branches {
         for e in &b.events {
@@ -329,22 +370,9 @@ where
         }
     }
     if branches.len() > 1 {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .label_font(("sans-serif", 15))
-            .draw()
-            .map_err(draw_err)?;
+        draw_legend(&mut chart, 15)?;
     }
-    lower
-        .draw(&Text::new(
-            caption.to_string(),
-            (18, 6),
-            ("sans-serif", 14).into_font().color(&RGBColor(60, 60, 60)),
-        ))
-        .map_err(draw_err)?;
+    draw_caption(&lower, caption.to_string(), 18, 14)?;
     Ok(())
 }
 
@@ -414,29 +442,10 @@ pub fn shape_chart(result: &SceneResult, b: &BranchResult) -> Result<String, Str
             // The meridian from the top pole down to the bottom pole, then mirrored.
             let mut outline: Vec<(f64, f64)> = m.profile.iter().map(|r| (r.u, r.h)).collect();
             outline.extend(m.profile.iter().rev().map(|r| (-r.u, r.h)));
-            chart
-                .draw_series(LineSeries::new(outline, colour.stroke_width(2)))
-                .map_err(draw_err)?
-                .label(mark_label(b, m.value))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(2))
-                });
+            draw_line(&mut chart, outline, colour, mark_label(b, m.value))?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(draw_err)?;
-        lower
-            .draw(&Text::new(
-                caption,
-                (14, 6),
-                ("sans-serif", 13).into_font().color(&RGBColor(60, 60, 60)),
-            ))
-            .map_err(draw_err)?;
+        draw_legend(&mut chart, 14)?;
+        draw_caption(&lower, caption, 14, 13)?;
         root.present().map_err(draw_err)?;
     }
     Ok(svg)
@@ -517,29 +526,10 @@ pub fn profile_chart(
             .map_err(draw_err)?;
         for (k, m) in b.marks.iter().enumerate() {
             let colour = PALETTE[k % PALETTE.len()];
-            chart
-                .draw_series(LineSeries::new(rows(m), colour.stroke_width(2)))
-                .map_err(draw_err)?
-                .label(mark_label(b, m.value))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(2))
-                });
+            draw_line(&mut chart, rows(m), colour, mark_label(b, m.value))?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .label_font(("sans-serif", 15))
-            .draw()
-            .map_err(draw_err)?;
-        lower
-            .draw(&Text::new(
-                caption,
-                (18, 6),
-                ("sans-serif", 14).into_font().color(&RGBColor(60, 60, 60)),
-            ))
-            .map_err(draw_err)?;
+        draw_legend(&mut chart, 15)?;
+        draw_caption(&lower, caption, 18, 14)?;
         root.present().map_err(draw_err)?;
     }
     Ok(svg)
@@ -705,13 +695,7 @@ pub fn map_chart(result: &SceneResult, m: &crate::run::MapResult) -> Result<Stri
                 )
             }))
             .map_err(draw_err)?;
-        lower
-            .draw(&Text::new(
-                caption,
-                (18, 6),
-                ("sans-serif", 14).into_font().color(&RGBColor(60, 60, 60)),
-            ))
-            .map_err(draw_err)?;
+        draw_caption(&lower, caption, 18, 14)?;
         root.present().map_err(draw_err)?;
     }
     Ok(svg)
@@ -808,13 +792,7 @@ pub fn accuracy_chart(r: &crate::run::accuracy::AccuracyReport) -> Result<String
         for (k, m) in r.methods.iter().enumerate() {
             let colour = PALETTE[k % PALETTE.len()];
             let label = format!("{} (order {:.2})", m.method, m.observed_order);
-            chart
-                .draw_series(LineSeries::new(pts(m), colour.stroke_width(2)))
-                .map_err(draw_err)?
-                .label(label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(2))
-                });
+            draw_line(&mut chart, pts(m), colour, label)?;
             chart
                 .draw_series(
                     pts(m)
@@ -823,14 +801,7 @@ pub fn accuracy_chart(r: &crate::run::accuracy::AccuracyReport) -> Result<String
                 )
                 .map_err(draw_err)?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .label_font(("sans-serif", 15))
-            .draw()
-            .map_err(draw_err)?;
+        draw_legend(&mut chart, 15)?;
         root.present().map_err(draw_err)?;
     }
     Ok(svg)

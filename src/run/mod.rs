@@ -454,10 +454,7 @@ fn compute_branch(
                 a: ParamName::RhoL,
             };
             // The kink: ρ̄_B − ρ̄_l = 0 with ρ̄_l free (MODEL.md §7).
-            let curve = ZeroCurve {
-                problem: &plane,
-                test: |x: &DVector<f64>, a: f64, _b: f64| x[1] - a,
-            };
+            let curve = ZeroCurve::new(&plane, |x: &DVector<f64>, a: f64, _b: f64| x[1] - a);
             let z0 = x.to_vector().insert_row(UNKNOWNS, rho_star);
             let b = continuation::continuation(&curve, z0, p_from, p_to, None, &settings, &|pt| {
                 on_value(plane.family.value(pt.p))
