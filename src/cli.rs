@@ -114,13 +114,19 @@ pub fn solve_command(params: &Params, method: Method, json: bool) -> Result<Stri
 /// Progress bars, one per branch, on stderr (hidden when asked or when not a terminal).
 struct Bars {
     bars: Vec<indicatif::ProgressBar>,
+    /// The swept group of each bar's branch.
+    params: Vec<crate::model::ParamName>,
     _multi: indicatif::MultiProgress,
 }
 
 impl crate::run::Progress for Bars {
     fn point(&self, index: usize, value: f64) {
         let bar = &self.bars[index];
-        bar.set_message(format!("{value:.6e}"));
+        bar.set_message(format!(
+            "{} = {}",
+            self.params[index],
+            crate::report::charts::number(value)
+        ));
         bar.inc(1);
     }
     fn finish(&self, index: usize) {
@@ -198,7 +204,9 @@ pub fn sweep_command(
     let style =
         indicatif::ProgressStyle::with_template("{spinner} {prefix:<28} {pos:>4} points  {msg}")
             .expect("valid template");
-    let bars = crate::run::jobs(&scenes)
+    let jobs = crate::run::jobs(&scenes);
+    let params = jobs.iter().map(|j| j.branch.param).collect();
+    let bars = jobs
         .into_iter()
         .map(|job| {
             let bar = multi.add(indicatif::ProgressBar::new_spinner());
@@ -209,6 +217,7 @@ pub fn sweep_command(
         .collect();
     let progress = Bars {
         bars,
+        params,
         _multi: multi,
     };
     let results = run_scenes(&scenes, &progress);

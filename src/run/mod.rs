@@ -180,7 +180,13 @@ pub fn jobs(scenes: &[Scene]) -> Vec<Job> {
                 jobs.push(Job {
                     scene: k,
                     map_row: Some((m, r)),
-                    label: format!("{}/{} {} = {}", s.name, map.name, map.y.param, y),
+                    label: format!(
+                        "{}/{} {} = {}",
+                        s.name,
+                        map.name,
+                        map.y.param,
+                        crate::report::charts::number(y)
+                    ),
                     params: s.params.with(map.y.param, y),
                     branch: Branch {
                         name: format!("{}-row{r}", map.name),
