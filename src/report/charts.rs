@@ -200,6 +200,31 @@ fn draw_legend<'a, CT: plotters::coord::CoordTranslate>(
         .map_err(draw_err)
 }
 
+/// Axes, titles, tick labels and the light grid, in the common style.
+fn draw_mesh<'a, X, Y>(
+    chart: &mut ChartContext<'a, SVGBackend<'a>, Cartesian2d<X, Y>>,
+    x_desc: impl Into<String>,
+    y_desc: impl Into<String>,
+    x_ticks: &dyn Fn(&f64) -> String,
+    y_ticks: &dyn Fn(&f64) -> String,
+) -> Result<(), String>
+where
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .x_label_formatter(x_ticks)
+        .y_label_formatter(y_ticks)
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 17))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(draw_err)
+}
+
 /// A data series (width 2, the test suite counts these) with its legend sample.
 fn draw_line<'a, X, Y>(
     chart: &mut ChartContext<'a, SVGBackend<'a>, Cartesian2d<X, Y>>,
@@ -315,17 +340,7 @@ where
     let y_ticks = linear_ticks(&y);
     let x_title = param.description().to_string();
     let y_title = observable_title(obs);
-    chart
-        .configure_mesh()
-        .x_desc(x_title)
-        .y_desc(y_title)
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&y_ticks)
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 17))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(draw_err)?;
+    draw_mesh(&mut chart, x_title, y_title, &|v| tick(*v), &y_ticks)?;
     for (k, b) in branches.iter().enumerate() {
         let colour = PALETTE[k % PALETTE.len()];
         let pts: Vec<(f64, f64)> = b
@@ -513,17 +528,13 @@ pub fn profile_chart(
             linear_ticks(&padded(xlo, xhi)),
             linear_ticks(&padded(ylo, yhi)),
         );
-        chart
-            .configure_mesh()
-            .x_desc("height above the substrate h̄")
-            .y_desc(observable_title(quantity))
-            .x_label_formatter(&x_ticks)
-            .y_label_formatter(&y_ticks)
-            .label_style(("sans-serif", 15))
-            .axis_desc_style(("sans-serif", 17))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(draw_err)?;
+        draw_mesh(
+            &mut chart,
+            "height above the substrate h̄",
+            observable_title(quantity),
+            &x_ticks,
+            &y_ticks,
+        )?;
         for (k, m) in b.marks.iter().enumerate() {
             let colour = PALETTE[k % PALETTE.len()];
             draw_line(&mut chart, rows(m), colour, mark_label(b, m.value))?;
@@ -778,17 +789,13 @@ pub fn accuracy_chart(r: &crate::run::accuracy::AccuracyReport) -> Result<String
                 (elo * 0.3..ehi * 3.0).log_scale(),
             )
             .map_err(draw_err)?;
-        chart
-            .configure_mesh()
-            .x_desc("wall time per solve [s]")
-            .y_desc("|F̄_ad − F̄_ad(reference)|")
-            .x_label_formatter(&|v| format!("{v:.0e}"))
-            .y_label_formatter(&|v| format!("{v:.0e}"))
-            .label_style(("sans-serif", 15))
-            .axis_desc_style(("sans-serif", 17))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(draw_err)?;
+        draw_mesh(
+            &mut chart,
+            "wall time per solve [s]",
+            "|F̄_ad − F̄_ad(reference)|",
+            &|v| format!("{v:.0e}"),
+            &|v| format!("{v:.0e}"),
+        )?;
         for (k, m) in r.methods.iter().enumerate() {
             let colour = PALETTE[k % PALETTE.len()];
             let label = format!("{} (order {:.2})", m.method, m.observed_order);
