@@ -78,7 +78,8 @@ pub struct CellFamily {
     shots: std::sync::atomic::AtomicU64,
     /// Solutions evaluated for the monitors, by point: the branch's records reuse them.
     evaluated: Mutex<std::collections::HashMap<Vec<u64>, Solution>>,
-    /// Newton tolerance the branch is solved to (for the contact-resolution monitor).
+    /// Newton tolerance the branch is solved to, max(1e-10, 2 tol) for the adaptive method
+    /// (for the contact-resolution monitor).
     pub tol: f64,
     /// Values given by the user (from, to, marks): in log coordinates exp(ln v) need not
     /// round back to v, so these coordinates map back to their values exactly.
@@ -101,7 +102,10 @@ impl CellFamily {
             frozen: Mutex::new(None),
             evaluated: Mutex::new(Default::default()),
             shots: Default::default(),
-            tol: crate::numerics::newton::NewtonSettings::default().tol,
+            tol: super::solve::effective_tol(
+                crate::numerics::newton::NewtonSettings::default().tol,
+                method,
+            ),
             pinned: Vec::new(),
         }
     }

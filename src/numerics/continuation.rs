@@ -245,13 +245,10 @@ impl<P: ContinuationProblem> SquareSystem for AtParameter<'_, P> {
     }
 }
 
-fn append(v: &DVector<f64>, last: f64) -> DVector<f64> {
+/// (v, last): a vector with one more component, e.g. a point (x, p) of the branch.
+pub(crate) fn append(v: &DVector<f64>, last: f64) -> DVector<f64> {
     let n = v.len();
     v.clone().insert_row(n, last)
-}
-
-fn join(x: &DVector<f64>, p: f64) -> DVector<f64> {
-    append(x, p)
 }
 
 /// The tangent at (x, p): the null vector of [F_x | F_p], oriented along `previous`.
@@ -363,7 +360,7 @@ impl<P: ContinuationProblem> Walker<'_, P> {
     /// The branch point at arclength `s` from `from` along its direction.
     fn correct(&mut self, from: &BranchPoint, s: f64) -> Result<BranchPoint, String> {
         let n = self.problem.dim();
-        let z0 = join(&from.x, from.p);
+        let z0 = append(&from.x, from.p);
         let anchor = &z0 + &from.tangent * s;
         let problem = self.problem;
         let (report, failures) = self.chord_solve(&from.x, from.p, &anchor, None, |frozen| {
@@ -421,7 +418,7 @@ impl<P: ContinuationProblem> Walker<'_, P> {
         ga: f64,
         gb: f64,
     ) -> Result<BranchPoint, String> {
-        let total = (join(&b.x, b.p) - join(&a.x, a.p)).dot(&a.tangent);
+        let total = (append(&b.x, b.p) - append(&a.x, a.p)).dot(&a.tangent);
         let (mut sa, mut fa) = (0.0, ga);
         let (mut sb, mut fb) = (total, gb);
         let mut best = b.clone();
@@ -570,7 +567,7 @@ pub fn continuation<P: ContinuationProblem>(
                     Err(_) if problem.monitor_is_terminal(i) => last.clone(),
                     Err(reason) => break 'walk Stop::Failed { p: last.p, reason },
                 };
-                let s = (join(&point.x, point.p) - join(&last.x, last.p)).dot(&last.tangent);
+                let s = (append(&point.x, point.p) - append(&last.x, last.p)).dot(&last.tangent);
                 found.push((
                     s,
                     Event {
@@ -585,7 +582,7 @@ pub fn continuation<P: ContinuationProblem>(
         if settings.detect_folds && ta != 0.0 && (ta > 0.0) != (tb > 0.0) {
             let g = |_: &P, pt: &BranchPoint| Ok(pt.tangent[n]);
             let point = or_stop!('walk, walker.locate(&last, &next, &g, ta, tb), last.p);
-            let s = (join(&point.x, point.p) - join(&last.x, last.p)).dot(&last.tangent);
+            let s = (append(&point.x, point.p) - append(&last.x, last.p)).dot(&last.tangent);
             found.push((
                 s,
                 Event {
@@ -607,7 +604,7 @@ pub fn continuation<P: ContinuationProblem>(
             } else {
                 0.0
             };
-            w * (join(&next.x, next.p) - join(&last.x, last.p)).dot(&last.tangent) <= limit_s
+            w * (append(&next.x, next.p) - append(&last.x, last.p)).dot(&last.tangent) <= limit_s
         };
         for (i, &m) in settings.marks.iter().enumerate() {
             if m != last.p && crossing(m) && within(m) && !marks.iter().any(|(k, _)| *k == i) {

@@ -5,7 +5,7 @@
 //! second parameter b as continuation parameter, so the pseudo-arclength continuation, its
 //! step control, marks and events serve unchanged.
 
-use super::continuation::ContinuationProblem;
+use super::continuation::{append, ContinuationProblem};
 use nalgebra::{DMatrix, DVector};
 
 /// F(x; a, b) = 0 with n unknowns and two parameters.
@@ -37,10 +37,6 @@ pub trait TwoParameterProblem: Sync {
 
 fn split(z: &DVector<f64>, n: usize) -> (DVector<f64>, f64) {
     (z.rows(0, n).into(), z[n])
-}
-
-fn append(v: &DVector<f64>, last: f64) -> DVector<f64> {
-    v.clone().insert_row(v.len(), last)
 }
 
 /// A scalar equation that augments F = 0 to fix the free parameter a: its value and its

@@ -270,20 +270,32 @@ pub fn run_scenes(scenes: &[Scene], progress: &dyn Progress) -> Vec<SceneResult>
     out
 }
 
-fn settings_for(branch: &Branch, marks: Vec<f64>) -> ContinuationSettings {
+/// Default continuation settings with the corrector's Newton tolerance in force for
+/// `method` (see [`crate::cell::solve::effective_tol`]).
+pub fn corrector_settings(method: Method, newton_tol: f64) -> ContinuationSettings {
     let defaults = ContinuationSettings::default();
     ContinuationSettings {
         newton: crate::numerics::newton::NewtonSettings {
-            tol: crate::cell::solve::effective_tol(defaults.newton.tol, branch.solver.method),
+            tol: crate::cell::solve::effective_tol(newton_tol, method),
             ..defaults.newton
         },
+        ..defaults
+    }
+}
+
+fn settings_for(branch: &Branch, marks: Vec<f64>) -> ContinuationSettings {
+    let defaults = corrector_settings(
+        branch.solver.method,
+        crate::numerics::newton::NewtonSettings::default().tol,
+    );
+    ContinuationSettings {
         ds: branch.solver.ds,
         ds_min: branch.solver.ds_min,
         ds_max: branch.solver.ds_max,
         max_points: branch.solver.max_points,
         marks,
         detect_folds: branch.events.fold,
-        ..ContinuationSettings::default()
+        ..defaults
     }
 }
 

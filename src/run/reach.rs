@@ -3,7 +3,7 @@
 //! free sphere at the target's own groups, then (if that branch is cut off) from the
 //! original state, one group at a time.
 
-use super::{walk, walk_from_free_sphere};
+use super::{corrector_settings, walk, walk_from_free_sphere};
 use crate::cell::problem::CellFamily;
 use crate::cell::solve::sphere_guess;
 use crate::cell::{solve, Solution, SolverSettings};
@@ -59,14 +59,9 @@ pub fn solve_reaching(
     if let Ok(s) = solve(target, &sphere_guess(target), settings) {
         return Ok((s, Route::Direct));
     }
-    let defaults = ContinuationSettings::default();
     let continuation = ContinuationSettings {
         detect_folds: false,
-        newton: crate::numerics::newton::NewtonSettings {
-            tol: crate::cell::solve::effective_tol(settings.newton.tol, settings.method),
-            ..defaults.newton
-        },
-        ..defaults
+        ..corrector_settings(settings.method, settings.newton.tol)
     };
     let first = walk_from_free_sphere(target, target.rho_l, settings.method, &continuation)
         .and_then(|(x, _, _)| solve(target, &x, settings).map_err(|e| e.to_string()));
