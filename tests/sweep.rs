@@ -120,14 +120,7 @@ fn data_files_are_identical_for_one_and_two_threads() {
     let mut outputs = Vec::new();
     for threads in ["1", "2"] {
         let out = dir.path().join(format!("out{threads}"));
-        let status = bin()
-            .args([
-                "sweep",
-                "--quiet",
-                path.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-            ])
+        let status = common::sweep(&path, &out)
             .env("RAYON_NUM_THREADS", threads)
             .status()
             .unwrap();

@@ -1,10 +1,24 @@
 //! Helpers shared by the integration tests.
 
+use std::path::Path;
 use std::process::Command;
 
 /// The binary under test.
 pub fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
+}
+
+/// `cellad-cont sweep --quiet SCENE --out OUT`, ready to run.
+pub fn sweep(scene: &Path, out: &Path) -> Command {
+    let mut c = bin();
+    c.args([
+        "sweep",
+        "--quiet",
+        scene.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    c
 }
 
 /// Run `sweep` on a scene text written to a fresh file; assert it is rejected with exit
@@ -14,16 +28,7 @@ pub fn assert_rejected(text: &str, expect: &str) {
     let path = dir.path().join("scene-under-test.json");
     std::fs::write(&path, text).unwrap();
     let out = dir.path().join("out");
-    let o = bin()
-        .args([
-            "sweep",
-            "--quiet",
-            path.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let o = sweep(&path, &out).output().unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{text}: {stderr}");
     assert!(
