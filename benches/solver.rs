@@ -21,7 +21,7 @@ fn benches(c: &mut Criterion) {
     group.bench_function("rho_l 0 -> 2 with the kink, marks and profiles", |b| {
         b.iter(|| {
             let r = run_branch(&scene.params, &scene.branches[0], &|_| {});
-            assert_eq!(r.stop, "reached");
+            assert_eq!(r.outcome, cellad::results::Outcome::Reached);
             r
         })
     });

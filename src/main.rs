@@ -1,7 +1,9 @@
 //! `cellad-cont`: thin binary over the `cellad` library.
 
-use cellad::cli::{self, CliError};
+mod cli;
+
 use clap::{Parser, Subcommand};
+use cli::CliError;
 use std::process::ExitCode;
 
 #[derive(Parser)]

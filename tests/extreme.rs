@@ -2,6 +2,7 @@
 //! either reaches its edge with every identity within tolerance and valid, or stops with a
 //! named diagnostic; never NaN, never a numerical failure.
 
+use cellad::results::{Boundary, EventKind, Outcome};
 use cellad::run::{run_scenes, Silent};
 
 #[test]
@@ -18,7 +19,7 @@ fn every_stress_case_converges_or_stops_with_a_named_diagnostic() {
         .collect();
     for r in run_scenes(&scenes, &Silent) {
         let b = &r.branches[0];
-        assert!(!b.failed, "{}: {}", r.scene.name, b.stop);
+        assert!(!b.outcome.is_failure(), "{}: {}", r.scene.name, b.outcome);
         assert!(!b.points.is_empty());
         for pt in &b.points {
             let o = &pt.observables;
@@ -54,20 +55,23 @@ fn every_stress_case_converges_or_stops_with_a_named_diagnostic() {
         }
         let spec = &r.scene.branches[0];
         let last = b.points.last().unwrap().params.get(spec.param);
-        if b.stop == "reached" {
-            assert_eq!(last, spec.to, "{}", r.scene.name);
-        } else {
-            // A named stop: the event that ended the branch is in the record.
-            let named = b
-                .events
-                .iter()
-                .any(|e| e.kind == "invalid" || e.kind == "contact_vanished");
-            assert!(
-                named && b.stop.starts_with("stopped at"),
-                "{}: {}",
-                r.scene.name,
-                b.stop
-            );
+        match &b.outcome {
+            Outcome::Reached => assert_eq!(last, spec.to, "{}", r.scene.name),
+            Outcome::Stopped { at, why } => {
+                // A named stop: the event that ended the branch is in the record, at the
+                // place the branch stopped.
+                let event = b.events.last().expect("the boundary event");
+                let same = matches!(
+                    (why, event.kind),
+                    (Boundary::Invalid(v), EventKind::Invalid { condition }) if *v == condition
+                ) || matches!(
+                    (why, event.kind),
+                    (Boundary::ContactVanished, EventKind::ContactVanished)
+                );
+                assert!(same, "{}: {} after {}", r.scene.name, b.outcome, event);
+                assert_eq!((at.param, at.value), (spec.param, last), "{}", r.scene.name);
+            }
+            Outcome::Failed { .. } => unreachable!("checked above"),
         }
     }
 }

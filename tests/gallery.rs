@@ -1,7 +1,11 @@
 //! Every shipped scene runs, and every chart it asks for is well-formed SVG with one
 //! series per branch (or per mark) and one marker per event.
 
-use cellad::run::{output, run_scenes, Silent};
+use cellad::cell::observables::Violation;
+use cellad::cell::{Curve, Quantity};
+use cellad::output;
+use cellad::results::{EventKind, Outcome};
+use cellad::run::{run_scenes, Silent};
 use std::path::Path;
 
 fn shipped() -> Vec<cellad::scene::Scene> {
@@ -98,7 +102,7 @@ fn shipped_scenes_run_and_draw_what_they_ask_for() {
             r.scene.name
         );
         for (b, spec) in r.branches.iter().zip(&r.scene.branches) {
-            assert_eq!(b.stop, "reached", "{}/{}", r.scene.name, b.name);
+            assert_eq!(b.outcome, Outcome::Reached, "{}/{}", r.scene.name, b.name);
             assert_eq!(
                 b.marks.len(),
                 spec.marks.len(),
@@ -109,29 +113,29 @@ fn shipped_scenes_run_and_draw_what_they_ask_for() {
         }
         for obs in &r.scene.curves {
             let c = count(&svg(&format!("{obs}.svg")));
-            let events = |kind: &str| {
+            let events = |is_kind: fn(&EventKind) -> bool| {
                 r.branches
                     .iter()
                     .flat_map(|b| &b.events)
-                    .filter(|e| e.kind == kind)
+                    .filter(|e| is_kind(&e.kind))
                     .count()
             };
             assert_eq!(c.series, r.branches.len(), "{}/{obs}: series", r.scene.name);
             assert_eq!(
                 c.kinks,
-                events("kink"),
+                events(|k| matches!(k, EventKind::Kink { .. })),
                 "{}/{obs}: kink markers",
                 r.scene.name
             );
             assert_eq!(
                 c.folds,
-                events("fold"),
+                events(|k| *k == EventKind::Fold),
                 "{}/{obs}: fold markers",
                 r.scene.name
             );
             assert_eq!(
                 c.invalid > 0,
-                events("invalid") > 0,
+                events(|k| matches!(k, EventKind::Invalid { .. })) > 0,
                 "{}/{obs}: invalid markers",
                 r.scene.name
             );
@@ -187,15 +191,17 @@ fn fold_and_invalid_events_are_drawn_and_labelled() {
     let mut r = run_scenes(std::slice::from_ref(&scene), &Silent).remove(0);
     let b = &mut r.branches[0];
     let mut fold = b.events[0].clone();
-    fold.kind = "fold";
+    fold.kind = EventKind::Fold;
     fold.value = 0.5;
     let mut invalid = b.events[0].clone();
-    invalid.kind = "invalid";
-    invalid.condition = Some("membrane_below_substrate");
+    invalid.kind = EventKind::Invalid {
+        condition: Violation::MembraneBelowSubstrate,
+    };
     invalid.value = 1.5;
     b.events.push(fold);
     b.events.push(invalid);
-    let svg = cellad::report::charts::response_chart(&r, &[&r.branches[0]], "F_ad").unwrap();
+    let svg =
+        output::charts::response_chart(&r, &[&r.branches[0]], Curve::Of(Quantity::FAd)).unwrap();
     let c = count(&svg);
     assert_eq!((c.kinks, c.folds), (1, 1));
     assert!(c.invalid > 0);

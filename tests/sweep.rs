@@ -2,6 +2,7 @@
 
 use cellad::cell::{solve, SolverSettings, Unknowns};
 use cellad::model::{ParamName, Params};
+use cellad::results::{EventKind, Outcome};
 use cellad::run::{run_scenes, Silent};
 use std::path::Path;
 
@@ -13,14 +14,14 @@ fn ligand_branch_from_the_free_sphere_saturates_at_the_kink() {
     let scene = cellad::scene::load(Path::new("sweeps/ligand.json")).unwrap();
     let result = run_scenes(std::slice::from_ref(&scene), &Silent);
     let b = &result[0].branches[0];
-    assert_eq!(b.stop, "reached");
+    assert_eq!(b.outcome, Outcome::Reached);
     let first = &b.points[0];
     assert_eq!(first.params.rho_l, 0.0);
     assert_eq!(first.observables.f_ad, 0.0);
     assert!((first.observables.height - 1.0).abs() < 1e-14);
     assert_eq!(b.points.last().unwrap().params.rho_l, 2.0);
 
-    let kinks: Vec<_> = b.events.iter().filter(|e| e.kind == "kink").collect();
+    let kinks: Vec<_> = b.kinks().collect();
     assert_eq!(kinks.len(), 1, "one kink");
     let kink = kinks[0];
     // ρ̄_l* equals ρ̄_B of the receptor-limited solution (ρ̄_l = ∞, here 10).
@@ -34,7 +35,14 @@ fn ligand_branch_from_the_free_sphere_saturates_at_the_kink() {
         limited.observables.rho_b
     );
     let f_star = kink.solution.observables.f_ad;
-    assert!(kink.slope_below.unwrap() > 0.1 && kink.slope_above.unwrap().abs() < 1e-6);
+    let EventKind::Kink {
+        slope_below,
+        slope_above,
+    } = kink.kind
+    else {
+        panic!("not a kink: {kink}")
+    };
+    assert!(slope_below > 0.1 && slope_above.abs() < 1e-6);
     // F_ad rises up to the kink and is constant after it.
     let mut last = -1.0;
     for pt in &b.points {
@@ -60,7 +68,7 @@ fn ligand_branch_from_the_free_sphere_saturates_at_the_kink() {
 trait RecordUnknowns {
     fn observables_unknowns(&self) -> [f64; 8];
 }
-impl RecordUnknowns for cellad::report::solution::SolutionRecord {
+impl RecordUnknowns for cellad::results::SolutionRecord {
     fn observables_unknowns(&self) -> [f64; 8] {
         let o = &self.observables;
         [
@@ -84,12 +92,8 @@ fn branches_in_other_parameters_start_from_the_free_sphere_and_cross_the_kink() 
     let scene = cellad::scene::parse(text, "inline").unwrap();
     let result = run_scenes(&[scene], &Silent);
     for b in &result[0].branches {
-        assert_eq!(b.stop, "reached", "{}", b.name);
-        let kink = b
-            .events
-            .iter()
-            .find(|e| e.kind == "kink")
-            .expect("kink crossed");
+        assert_eq!(b.outcome, Outcome::Reached, "{}", b.name);
+        let kink = b.kinks().next().expect("kink crossed");
         // At the kink ρ̄_B = ρ̄_l = 1.
         assert!((kink.solution.observables.rho_b - 1.0).abs() < 1e-8);
     }

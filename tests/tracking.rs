@@ -2,10 +2,12 @@
 
 use cellad::cell::{solve, SolverSettings, Unknowns};
 use cellad::model::ParamName;
-use cellad::run::{output, run_scenes, Silent};
+use cellad::output;
+use cellad::results::{Failure, Outcome, Tracked};
+use cellad::run::{run_scenes, Silent};
 use std::path::Path;
 
-fn unknowns(r: &cellad::report::solution::SolutionRecord) -> Unknowns {
+fn unknowns(r: &cellad::results::SolutionRecord) -> Unknowns {
     let o = &r.observables;
     Unknowns {
         stretch_bottom: o.lambda_b,
@@ -24,8 +26,8 @@ fn tracked_kink_equals_the_receptor_limited_density_along_zeta() {
     let scene = cellad::scene::load(Path::new("sweeps/kink-zeta.json")).unwrap();
     let r = run_scenes(std::slice::from_ref(&scene), &Silent).remove(0);
     let b = &r.branches[0];
-    assert_eq!(b.stop, "reached");
-    assert_eq!(b.track, Some("kink"));
+    assert_eq!(b.outcome, Outcome::Reached);
+    assert_eq!(b.track, Some(Tracked::Kink));
     assert_eq!(b.marks.len(), 4);
     for m in &b.marks {
         let kink = &m.solution;
@@ -108,11 +110,12 @@ fn fold_tracking_on_the_cell_says_when_the_model_has_no_fold() {
     let scene = cellad::scene::parse(text, "inline").unwrap();
     let r = run_scenes(&[scene], &Silent).remove(0);
     let b = &r.branches[0];
-    assert!(b.failed);
+    // The message is the failure's own text: the type says it failed at the start.
     assert!(
-        b.stop.contains("no fold of the branch in rho_l"),
+        matches!(&b.outcome, Outcome::Failed { at: None, why: Failure::Start(why) }
+            if why.contains("no fold of the branch in rho_l")),
         "{}",
-        b.stop
+        b.outcome
     );
 }
 

@@ -3,9 +3,11 @@
 
 pub mod observables;
 pub mod problem;
+pub mod quantity;
 pub mod shooting;
 pub mod solve;
 
 pub use observables::{Observables, ProfileRow, Violation};
-pub use shooting::{Method, Shooting, Unknowns};
+pub use quantity::{Curve, Profile, Quantity};
+pub use shooting::{Method, MethodError, Shooting, Unknowns};
 pub use solve::{solve, Solution, SolveError, SolverSettings};

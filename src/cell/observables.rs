@@ -10,14 +10,13 @@ use crate::model::Params;
 use serde::Serialize;
 use std::f64::consts::PI;
 
-/// Observables and identities of one solution.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+/// Observables and identities of one solution (serialised by [`super::quantity::Quantity`]
+/// names).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Observables {
     /// F̄_ad, adhesion force in units of p_f0 (2r₀)².
-    #[serde(rename = "F_ad")]
     pub f_ad: f64,
     /// F̄_ad P0, adhesion force in units of (K_m/R)(2r₀)².
-    #[serde(rename = "F_ad_km")]
     pub f_ad_km: f64,
     /// p̄_f, fluid pressure in units of p_f0.
     pub p_f: f64,
@@ -34,16 +33,12 @@ pub struct Observables {
     /// φ_s, shielding front.
     pub phi_s: f64,
     /// ρ̄_B, receptor density on the contact.
-    #[serde(rename = "rho_B")]
     pub rho_b: f64,
     /// ρ̄_T, receptor density at the top.
-    #[serde(rename = "rho_T")]
     pub rho_t: f64,
     /// λ_B, stretch at the bottom pole.
-    #[serde(rename = "lambda_B")]
     pub lambda_b: f64,
     /// λ_T, stretch at the top pole.
-    #[serde(rename = "lambda_T")]
     pub lambda_t: f64,
     /// ‖residual‖∞.
     pub residual: f64,
@@ -73,6 +68,22 @@ pub enum Violation {
     ShieldingFrontBelowContact,
     /// φ_c > π.
     ContactBeyondPole,
+}
+
+impl std::fmt::Display for Violation {
+    /// What fails, in words.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Violation::TensionNotPositive => "the membrane tension is no longer positive",
+            Violation::MembraneBelowSubstrate => "the membrane reaches below the substrate",
+            Violation::RadiusNotPositive => "the membrane radius is no longer positive",
+            Violation::ReceptorDilationSaturated => {
+                "the receptors would need more than all of the membrane area"
+            }
+            Violation::ShieldingFrontBelowContact => "the shielding front passes the contact front",
+            Violation::ContactBeyondPole => "the contact front passes the bottom pole",
+        })
+    }
 }
 
 impl Violation {

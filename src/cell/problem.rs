@@ -9,7 +9,8 @@ use crate::model::{ParamName, Params};
 use crate::numerics::continuation::ContinuationProblem;
 use crate::numerics::tracking::TwoParameterProblem;
 use nalgebra::{DMatrix, DVector};
-use std::sync::Mutex;
+use std::cell::{Cell, RefCell};
+use std::collections::HashMap;
 
 /// A group that moves in proportion to the swept one (value = ratio × swept value).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -36,7 +37,7 @@ pub enum Monitor {
 }
 
 /// A frozen grid and the point (with its residual) it was adapted at.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 struct Frozen {
     grid: Vec<f64>,
     x: DVector<f64>,
@@ -56,9 +57,10 @@ fn key(x: &DVector<f64>, params: &Params) -> Vec<u64> {
 /// Contact angles above this are resolvable whatever the tolerance (checked cheaply).
 const RESOLVED_CONTACT: f64 = 1e-3;
 
-/// A one-parameter family of cell problems.
-#[derive(Debug)]
-pub struct CellFamily {
+/// How a family's continuation coordinate maps to the seven groups: one swept group,
+/// optionally in its logarithm, optionally with a companion moving in proportion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sweep {
     /// All groups but the swept one (and its companion).
     pub base: Params,
     /// The swept group.
@@ -67,45 +69,19 @@ pub struct CellFamily {
     pub log: bool,
     /// A group moving in proportion.
     pub companion: Option<Companion>,
-    /// Integration method.
-    pub method: Method,
-    /// The monitors, in order.
-    pub monitors: Vec<Monitor>,
-    /// A frozen step grid for the solves in progress (see [`ContinuationProblem::freeze`]),
-    /// with the residual of the shot that made it (the corrector's first evaluation).
-    frozen: Mutex<Option<Frozen>>,
-    /// Shooting integrations made (residuals, Jacobian columns, evaluations).
-    shots: std::sync::atomic::AtomicU64,
-    /// Solutions evaluated for the monitors, by point: the branch's records reuse them.
-    evaluated: Mutex<std::collections::HashMap<Vec<u64>, Solution>>,
-    /// Newton tolerance the branch is solved to, max(1e-10, 2 tol) for the adaptive method
-    /// (for the contact-resolution monitor).
-    pub tol: f64,
     /// Values given by the user (from, to, marks): in log coordinates exp(ln v) need not
     /// round back to v, so these coordinates map back to their values exactly.
     pinned: Vec<(f64, f64)>,
 }
 
-impl CellFamily {
-    /// A family with the kink and all validity monitors.
-    pub fn new(base: Params, param: ParamName, log: bool, method: Method) -> Self {
-        let mut monitors = vec![Monitor::Kink];
-        monitors.extend(Violation::ALL.map(Monitor::Validity));
-        monitors.push(Monitor::ContactVanishing);
-        CellFamily {
+impl Sweep {
+    /// `param` swept from `base`, linearly or in its logarithm.
+    pub fn new(base: Params, param: ParamName, log: bool) -> Self {
+        Sweep {
             base,
             param,
             log,
             companion: None,
-            method,
-            monitors,
-            frozen: Mutex::new(None),
-            evaluated: Mutex::new(Default::default()),
-            shots: Default::default(),
-            tol: super::solve::effective_tol(
-                crate::numerics::newton::NewtonSettings::default().tol,
-                method,
-            ),
             pinned: Vec::new(),
         }
     }
@@ -147,15 +123,78 @@ impl CellFamily {
     }
 }
 
+/// A one-parameter family of cell problems.
+#[derive(Debug)]
+pub struct CellFamily {
+    /// The swept group and how the coordinate maps to the groups.
+    pub sweep: Sweep,
+    /// Integration method.
+    pub method: Method,
+    /// The monitors, in order.
+    pub monitors: Vec<Monitor>,
+    /// Shooting integrations made (residuals, Jacobian columns, evaluations).
+    shots: Cell<u64>,
+    /// Solutions evaluated for the monitors, by point: the branch's records reuse them,
+    /// and [`CellFamily::forget_evaluations`] empties it once they are recorded.
+    evaluated: RefCell<HashMap<Vec<u64>, Solution>>,
+    /// Newton tolerance the branch is solved to, max(1e-10, 2 tol) for the adaptive method
+    /// (for the contact-resolution monitor).
+    pub tol: f64,
+}
+
+impl CellFamily {
+    /// A family along `sweep` with the kink and all validity monitors.
+    pub fn new(sweep: Sweep, method: Method) -> Self {
+        let mut monitors = vec![Monitor::Kink];
+        monitors.extend(Violation::ALL.map(Monitor::Validity));
+        monitors.push(Monitor::ContactVanishing);
+        CellFamily {
+            sweep,
+            method,
+            monitors,
+            evaluated: Default::default(),
+            shots: Default::default(),
+            tol: super::solve::effective_tol(
+                crate::numerics::newton::NewtonSettings::default().tol,
+                method,
+            ),
+        }
+    }
+
+    /// The swept group.
+    pub fn param(&self) -> ParamName {
+        self.sweep.param
+    }
+
+    /// Parameter value at continuation coordinate `p`.
+    pub fn value(&self, p: f64) -> f64 {
+        self.sweep.value(p)
+    }
+
+    /// Continuation coordinate of a parameter value.
+    pub fn coordinate(&self, value: f64) -> f64 {
+        self.sweep.coordinate(value)
+    }
+
+    /// The seven groups at coordinate `p`.
+    pub fn params_at(&self, p: f64) -> Params {
+        self.sweep.params_at(p)
+    }
+}
+
 impl CellFamily {
     fn count(&self, n: u64) {
-        self.shots
-            .fetch_add(n, std::sync::atomic::Ordering::Relaxed);
+        self.shots.set(self.shots.get() + n);
     }
 
     /// Shooting integrations made so far.
     pub fn shots(&self) -> u64 {
-        self.shots.load(std::sync::atomic::Ordering::Relaxed)
+        self.shots.get()
+    }
+
+    /// Drop the solutions kept for the records (once the branch is recorded).
+    pub fn forget_evaluations(&self) {
+        self.evaluated.borrow_mut().clear();
     }
 
     fn checked(&self, params: &Params) -> Result<Shooting, String> {
@@ -175,23 +214,24 @@ impl CellFamily {
     /// the monitors and the branch's records share one evaluation per point.
     pub fn evaluate_at(&self, params: &Params, x: &DVector<f64>) -> Result<Solution, String> {
         let k = key(x, params);
-        if let Some(s) = self.evaluated.lock().expect("cache lock").get(&k) {
+        if let Some(s) = self.evaluated.borrow().get(&k) {
             return Ok(s.clone());
         }
         self.count(1);
         let s = evaluate(params, &Unknowns::from_slice(x.as_slice()), self.method)
             .map_err(|e| e.to_string())?;
-        self.evaluated
-            .lock()
-            .expect("cache lock")
-            .insert(k, s.clone());
+        self.evaluated.borrow_mut().insert(k, s.clone());
         Ok(s)
     }
 
-    /// The residual at `params` and `x`, on the frozen grid if one is set.
-    pub fn residual_at(&self, params: &Params, x: &DVector<f64>) -> Result<DVector<f64>, String> {
-        let frozen = self.frozen.lock().expect("grid lock");
-        if let Some(f) = frozen.as_ref() {
+    /// The residual at `params` and `x`, on a frozen grid if given.
+    fn residual_on(
+        &self,
+        params: &Params,
+        x: &DVector<f64>,
+        frozen: Option<&Frozen>,
+    ) -> Result<DVector<f64>, String> {
+        if let Some(f) = frozen {
             if f.params == *params && &f.x == x {
                 return Ok(f.residual.clone());
             }
@@ -201,64 +241,52 @@ impl CellFamily {
             .checked(params)?
             .residual_on(
                 &Unknowns::from_slice(x.as_slice()),
-                frozen.as_ref().map(|f| f.grid.as_slice()),
+                frozen.map(|f| f.grid.as_slice()),
             )
             .map_err(|e| e.to_string())?;
         Ok(DVector::from_column_slice(&r))
     }
 
-    /// Residual and [F_x | one column per path] at `params` and `x`, on the frozen grid if
-    /// one is set.
-    pub fn jacobian_at(
+    /// Residual and [F_x | one column per path] at `params` and `x`, on a frozen grid if
+    /// given.
+    fn jacobian_on(
         &self,
         params: &Params,
         x: &DVector<f64>,
         paths: &[ParamPath<'_>],
+        frozen: Option<&Frozen>,
     ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
         self.count((UNKNOWNS + 1 + paths.len()) as u64);
-        let frozen = self
-            .frozen
-            .lock()
-            .expect("grid lock")
-            .as_ref()
-            .map(|f| f.grid.clone());
         let (shot, jac) = self
             .checked(params)?
             .jacobian_on(
                 &Unknowns::from_slice(x.as_slice()),
                 paths,
-                frozen.as_deref(),
+                frozen.map(|f| f.grid.as_slice()),
             )
             .map_err(|e| e.to_string())?;
         Ok((DVector::from_column_slice(&shot.residual), jac))
     }
 
-    /// Freeze the step grid adapted at `params` and `x`.
-    pub fn freeze_at(&self, params: &Params, x: &DVector<f64>) {
+    /// The step grid adapted at `params` and `x`, frozen (`None` for RK4, whose grid is
+    /// fixed, and where `x` cannot be shot).
+    fn frozen_at(&self, params: &Params, x: &DVector<f64>) -> Option<Frozen> {
         self.count(1);
-        let frozen = self.checked(params).ok().and_then(|s| {
-            let shot = s
-                .shoot_with(
-                    &Unknowns::from_slice(x.as_slice()),
-                    Discretisation::Integrated,
-                    false,
-                )
-                .ok()?;
-            (matches!(self.method, Method::Adaptive { .. }) && !shot.grid.is_empty()).then(|| {
-                Frozen {
-                    grid: shot.grid,
-                    x: x.clone(),
-                    params: *params,
-                    residual: DVector::from_column_slice(&shot.residual),
-                }
-            })
-        });
-        *self.frozen.lock().expect("grid lock") = frozen;
-    }
-
-    /// Back to adaptive grids.
-    pub fn thaw_grid(&self) {
-        *self.frozen.lock().expect("grid lock") = None;
+        let shot = self
+            .checked(params)
+            .ok()?
+            .shoot_with(
+                &Unknowns::from_slice(x.as_slice()),
+                Discretisation::Integrated,
+                false,
+            )
+            .ok()?;
+        (matches!(self.method, Method::Adaptive { .. }) && !shot.grid.is_empty()).then(|| Frozen {
+            grid: shot.grid,
+            x: x.clone(),
+            params: *params,
+            residual: DVector::from_column_slice(&shot.residual),
+        })
     }
 
     /// The monitor values at `params` and `x`, in the order of [`CellFamily::monitors`].
@@ -343,20 +371,21 @@ impl ContinuationProblem for CellFamily {
     }
 
     fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
-        self.residual_at(&self.params_at(p), x)
+        self.residual_on(&self.params_at(p), x, None)
     }
 
     fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-        let path = |q: f64| self.params_at(q);
-        self.jacobian_at(&self.params_at(p), x, &[(p, &path)])
+        let sweep = &self.sweep;
+        let path = |q: f64| sweep.params_at(q);
+        self.jacobian_on(&self.params_at(p), x, &[(p, &path)], None)
     }
 
-    fn freeze(&self, x: &DVector<f64>, p: f64) {
-        self.freeze_at(&self.params_at(p), x);
-    }
-
-    fn thaw(&self) {
-        self.thaw_grid();
+    fn freeze(&self, x: &DVector<f64>, p: f64) -> Option<Box<dyn ContinuationProblem + '_>> {
+        let frozen = self.frozen_at(&self.params_at(p), x)?;
+        Some(Box::new(FrozenFamily {
+            family: self,
+            frozen,
+        }))
     }
 
     fn monitors(&self, x: &DVector<f64>, p: f64) -> Result<Vec<f64>, String> {
@@ -368,9 +397,41 @@ impl ContinuationProblem for CellFamily {
     }
 }
 
+/// A [`CellFamily`] on a step grid frozen at one point: a smooth map for the corrector.
+struct FrozenFamily<'a> {
+    family: &'a CellFamily,
+    frozen: Frozen,
+}
+
+impl ContinuationProblem for FrozenFamily<'_> {
+    fn dim(&self) -> usize {
+        UNKNOWNS
+    }
+
+    fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
+        let f = self.family;
+        f.residual_on(&f.params_at(p), x, Some(&self.frozen))
+    }
+
+    fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        let f = self.family;
+        let sweep = &f.sweep;
+        let path = |q: f64| sweep.params_at(q);
+        f.jacobian_on(&f.params_at(p), x, &[(p, &path)], Some(&self.frozen))
+    }
+
+    fn monitors(&self, x: &DVector<f64>, p: f64) -> Result<Vec<f64>, String> {
+        self.family.monitors(x, p)
+    }
+
+    fn monitor_is_terminal(&self, index: usize) -> bool {
+        self.family.is_terminal(index)
+    }
+}
+
 /// The cell with a second free group `a` (linear) besides the family's swept group `b` (the
 /// family's coordinate): the [`TwoParameterProblem`] on which kinks and folds are tracked.
-/// It shares the family's grid freezing, evaluation cache, monitors and shot count.
+/// It shares the family's evaluation cache, monitors and shot count.
 #[derive(Debug)]
 pub struct CellPlane {
     /// The family in the tracking parameter b (its monitors watch the tracked curve).
@@ -384,6 +445,21 @@ impl CellPlane {
     pub fn params_at(&self, a: f64, b: f64) -> Params {
         self.family.params_at(b).with(self.a, a)
     }
+
+    fn jacobian_on(
+        &self,
+        x: &DVector<f64>,
+        a: f64,
+        b: f64,
+        frozen: Option<&Frozen>,
+    ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        let (sweep, free) = (&self.family.sweep, self.a);
+        let along_a = |q: f64| sweep.params_at(b).with(free, q);
+        let along_b = |q: f64| sweep.params_at(q).with(free, a);
+        let paths: [ParamPath<'_>; 2] = [(a, &along_a), (b, &along_b)];
+        self.family
+            .jacobian_on(&self.params_at(a, b), x, &paths, frozen)
+    }
 }
 
 impl TwoParameterProblem for CellPlane {
@@ -391,7 +467,7 @@ impl TwoParameterProblem for CellPlane {
         UNKNOWNS
     }
     fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>, String> {
-        self.family.residual_at(&self.params_at(a, b), x)
+        self.family.residual_on(&self.params_at(a, b), x, None)
     }
     fn jacobian(
         &self,
@@ -399,10 +475,7 @@ impl TwoParameterProblem for CellPlane {
         a: f64,
         b: f64,
     ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-        let along_a = |q: f64| self.params_at(q, b);
-        let along_b = |q: f64| self.params_at(a, q);
-        self.family
-            .jacobian_at(&self.params_at(a, b), x, &[(a, &along_a), (b, &along_b)])
+        self.jacobian_on(x, a, b, None)
     }
     fn monitors(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<Vec<f64>, String> {
         self.family.monitor_values(&self.params_at(a, b), x)
@@ -410,10 +483,47 @@ impl TwoParameterProblem for CellPlane {
     fn monitor_is_terminal(&self, index: usize) -> bool {
         self.family.is_terminal(index)
     }
-    fn freeze(&self, x: &DVector<f64>, a: f64, b: f64) {
-        self.family.freeze_at(&self.params_at(a, b), x);
+    fn freeze(
+        &self,
+        x: &DVector<f64>,
+        a: f64,
+        b: f64,
+    ) -> Option<Box<dyn TwoParameterProblem + '_>> {
+        let frozen = self.family.frozen_at(&self.params_at(a, b), x)?;
+        Some(Box::new(FrozenPlane {
+            plane: self,
+            frozen,
+        }))
     }
-    fn thaw(&self) {
-        self.family.thaw_grid();
+}
+
+/// A [`CellPlane`] on a step grid frozen at one point.
+struct FrozenPlane<'a> {
+    plane: &'a CellPlane,
+    frozen: Frozen,
+}
+
+impl TwoParameterProblem for FrozenPlane<'_> {
+    fn dim(&self) -> usize {
+        UNKNOWNS
+    }
+    fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>, String> {
+        let p = self.plane;
+        p.family
+            .residual_on(&p.params_at(a, b), x, Some(&self.frozen))
+    }
+    fn jacobian(
+        &self,
+        x: &DVector<f64>,
+        a: f64,
+        b: f64,
+    ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        self.plane.jacobian_on(x, a, b, Some(&self.frozen))
+    }
+    fn monitors(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<Vec<f64>, String> {
+        self.plane.monitors(x, a, b)
+    }
+    fn monitor_is_terminal(&self, index: usize) -> bool {
+        self.plane.monitor_is_terminal(index)
     }
 }

@@ -42,6 +42,23 @@ pub struct Unknowns {
 }
 
 impl Unknowns {
+    /// Index of λ_B in the unknowns' vector.
+    pub const STRETCH_BOTTOM: usize = 0;
+    /// Index of ρ̄_B.
+    pub const DENSITY_BOTTOM: usize = 1;
+    /// Index of h̄_T.
+    pub const HEIGHT_TOP: usize = 2;
+    /// Index of λ_T.
+    pub const STRETCH_TOP: usize = 3;
+    /// Index of ρ̄_T.
+    pub const DENSITY_TOP: usize = 4;
+    /// Index of δ = π − φ_c.
+    pub const CONTACT_ANGLE: usize = 5;
+    /// Index of P0 p̄_f.
+    pub const PRESSURE_KM: usize = 6;
+    /// Index of φ_s.
+    pub const SHIELDING_FRONT: usize = 7;
+
     /// The free inflated sphere: λ ≡ r̄₀/2, ρ̄ ≡ 1, p̄_f = 1, h̄_T = 1, φ_c = π, φ_s = π/2.
     pub fn free_sphere(p: &Params) -> Self {
         Unknowns {
@@ -63,30 +80,45 @@ impl Unknowns {
 
     /// As an array (order of the fields).
     pub fn to_array(&self) -> [f64; UNKNOWNS] {
-        [
-            self.stretch_bottom,
-            self.density_bottom,
-            self.height_top,
-            self.stretch_top,
-            self.density_top,
-            self.contact_angle,
-            self.pressure_km,
-            self.shielding_front,
-        ]
+        let mut a = [0.0; UNKNOWNS];
+        a[Self::STRETCH_BOTTOM] = self.stretch_bottom;
+        a[Self::DENSITY_BOTTOM] = self.density_bottom;
+        a[Self::HEIGHT_TOP] = self.height_top;
+        a[Self::STRETCH_TOP] = self.stretch_top;
+        a[Self::DENSITY_TOP] = self.density_top;
+        a[Self::CONTACT_ANGLE] = self.contact_angle;
+        a[Self::PRESSURE_KM] = self.pressure_km;
+        a[Self::SHIELDING_FRONT] = self.shielding_front;
+        a
     }
 
     /// From a vector or slice (order of the fields).
     pub fn from_slice(x: &[f64]) -> Self {
         Unknowns {
-            stretch_bottom: x[0],
-            density_bottom: x[1],
-            height_top: x[2],
-            stretch_top: x[3],
-            density_top: x[4],
-            contact_angle: x[5],
-            pressure_km: x[6],
-            shielding_front: x[7],
+            stretch_bottom: x[Self::STRETCH_BOTTOM],
+            density_bottom: x[Self::DENSITY_BOTTOM],
+            height_top: x[Self::HEIGHT_TOP],
+            stretch_top: x[Self::STRETCH_TOP],
+            density_top: x[Self::DENSITY_TOP],
+            contact_angle: x[Self::CONTACT_ANGLE],
+            pressure_km: x[Self::PRESSURE_KM],
+            shielding_front: x[Self::SHIELDING_FRONT],
         }
+    }
+
+    /// The direction in which the solution leaves the free sphere as ρ̄_l grows from 0, as
+    /// a tangent (x, ρ̄_l): the sphere's null vector, along the contact angle δ alone
+    /// (π − φ_c ∝ √ρ̄_l, a fold-like start with dρ̄_l/ds = 0).
+    pub fn free_sphere_tangent() -> DVector<f64> {
+        let mut t = DVector::zeros(UNKNOWNS + 1);
+        t[Self::CONTACT_ANGLE] = 1.0;
+        t
+    }
+
+    /// The saturation-kink test function ρ̄_B − ρ̄_l at unknowns `x` (MODEL.md §7): it
+    /// changes sign where the supply switches from ligand- to receptor-limited.
+    pub fn kink_test(x: &DVector<f64>, rho_l: f64) -> f64 {
+        x[Self::DENSITY_BOTTOM] - rho_l
     }
 
     /// The contact region these unknowns describe.
@@ -118,7 +150,62 @@ pub enum Method {
 
 impl Default for Method {
     fn default() -> Self {
-        Method::Adaptive { tol: 1e-11 }
+        Method::Adaptive {
+            tol: Method::DEFAULT_TOL,
+        }
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Method::Rk4 { steps } => write!(f, "rk4 with {steps} steps"),
+            Method::Adaptive { tol } => write!(f, "adaptive with tol {tol:e}"),
+        }
+    }
+}
+
+/// A method setting outside its range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MethodError {
+    /// Not a method name.
+    #[error("method = {0:?}: allowed are \"adaptive\", \"rk4\"")]
+    Unknown(String),
+    /// Adaptive tolerance out of range.
+    #[error("tol = {0}: allowed range is [1e-15, 1e-2]")]
+    Tol(f64),
+    /// RK4 steps out of range.
+    #[error("steps = {0}: allowed range is [4, 1000000]")]
+    Steps(usize),
+}
+
+impl Method {
+    /// Default adaptive tolerance (rtol = atol), chosen from the `accuracy` report.
+    pub const DEFAULT_TOL: f64 = 1e-11;
+    /// Default RK4 steps on the bottom segment.
+    pub const DEFAULT_RK4_STEPS: usize = 400;
+
+    /// The method called `name` ("adaptive" or "rk4") with its setting (`tol` for the
+    /// adaptive method, `steps` for RK4; the other one is not used), defaults filled in and
+    /// ranges checked. The one parser of methods, for the CLI and scene files alike.
+    pub fn parse(name: &str, steps: Option<usize>, tol: Option<f64>) -> Result<Self, MethodError> {
+        match name {
+            "adaptive" => {
+                let tol = tol.unwrap_or(Method::DEFAULT_TOL);
+                if !(tol.is_finite() && (1e-15..=1e-2).contains(&tol)) {
+                    return Err(MethodError::Tol(tol));
+                }
+                Ok(Method::Adaptive { tol })
+            }
+            "rk4" => {
+                let steps = steps.unwrap_or(Method::DEFAULT_RK4_STEPS);
+                if !(4..=1_000_000).contains(&steps) {
+                    return Err(MethodError::Steps(steps));
+                }
+                Ok(Method::Rk4 { steps })
+            }
+            other => Err(MethodError::Unknown(other.to_string())),
+        }
     }
 }
 

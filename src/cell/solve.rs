@@ -136,21 +136,21 @@ impl SquareSystem for OnGrid<'_> {
     }
 }
 
-/// Rounds of "freeze the grid at x, Newton to tol/2 on it, re-adapt at the solution".
-const FROZEN_ROUNDS: usize = 4;
+/// ‖r‖∞ of the shooting map on its own (adaptive) discretisation.
+fn adaptive_residual(shooting: &Shooting, x: &Unknowns) -> Result<f64, String> {
+    shooting
+        .shoot(x, false)
+        .map(|s| s.residual.iter().fold(0.0f64, |m, v| m.max(v.abs())))
+        .map_err(|e| e.to_string())
+}
 
-/// Newton on the shooting map with the discretisation frozen per round; converged when the
-/// residual on the grid adapted at the result meets the tolerance.
+/// Newton on the shooting map in frozen-grid rounds ([`newton::solve_in_rounds`]).
 pub fn newton_frozen(
     shooting: &Shooting,
     guess: &Unknowns,
     settings: &NewtonSettings,
 ) -> newton::NewtonReport {
-    let mut x = *guess;
-    let at_guess = shooting
-        .shoot(guess, false)
-        .map(|s| s.residual.iter().fold(0.0f64, |m, v| m.max(v.abs())));
-    if let Ok(r) = at_guess {
+    if let Ok(r) = adaptive_residual(shooting, guess) {
         if r <= settings.tol {
             return newton::NewtonReport {
                 x: guess.to_vector(),
@@ -164,42 +164,26 @@ pub fn newton_frozen(
             };
         }
     }
-    let mut total: Option<newton::NewtonReport> = None;
     let inner = NewtonSettings {
         tol: 0.5 * settings.tol,
         ..*settings
     };
-    for _ in 0..FROZEN_ROUNDS {
-        let grid = shooting.grid_at(&x);
-        let system = OnGrid {
-            shooting: *shooting,
-            grid: grid.as_deref(),
-        };
-        let mut r = newton::solve(&system, x.to_vector(), &inner);
-        // Judge on the adaptive map at the result (the grid it would choose there).
-        let candidate = Unknowns::from_slice(r.x.as_slice());
-        let adaptive = shooting
-            .shoot(&candidate, false)
-            .map(|s| s.residual.iter().fold(0.0f64, |m, v| m.max(v.abs())))
-            .unwrap_or(f64::INFINITY);
-        r.residual_inf = adaptive;
-        r.converged = adaptive <= settings.tol;
-        if let Some(t) = &total {
-            r.iterations += t.iterations;
-            r.residual_evaluations += t.residual_evaluations + 1;
-            r.jacobian_evaluations += t.jacobian_evaluations;
-            r.used_trust_region |= t.used_trust_region;
-        }
-        let done = r.converged || grid.is_none();
-        if adaptive.is_finite() {
-            x = candidate;
-        }
-        total = Some(r);
-        if done {
-            break;
-        }
-    }
-    total.expect("at least one round")
+    newton::solve_in_rounds(
+        guess.to_vector(),
+        settings.tol,
+        |x| {
+            let grid = shooting.grid_at(&Unknowns::from_slice(x.as_slice()));
+            let system = OnGrid {
+                shooting: *shooting,
+                grid: grid.as_deref(),
+            };
+            Ok(newton::Round {
+                report: newton::solve(&system, x.clone(), &inner),
+                frozen: grid.is_some(),
+            })
+        },
+        |x| adaptive_residual(shooting, &Unknowns::from_slice(x.as_slice())),
+    )
 }
 
 /// Solve at `params` from `guess`.

@@ -115,6 +115,17 @@ pub struct Params {
     pub rho_l: f64,
 }
 
+impl fmt::Display for Params {
+    /// "r0 = 3, zeta = 0.5, …": every group by its scene name.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (k, name) in ParamName::ALL.iter().enumerate() {
+            let sep = if k == 0 { "" } else { ", " };
+            write!(f, "{sep}{name} = {}", self.get(*name))?;
+        }
+        Ok(())
+    }
+}
+
 impl Default for Params {
     /// The thesis' original state with the printed γ̄ = 1e-4 (MODEL.md §1).
     fn default() -> Self {

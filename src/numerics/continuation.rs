@@ -6,11 +6,12 @@
 //! The corrector solves the bordered system [F(x, p); tᵀ(z − z_pred)] = 0 with the
 //! argmin-based Newton of [`super::newton`].
 
-use super::newton::{self, NewtonSettings, SquareSystem};
+use super::events::{self, Status};
+use super::newton::{self, NewtonSettings, Round, SquareSystem};
 use nalgebra::{DMatrix, DVector};
 
 /// A problem F(x, p) = 0 with n unknowns x and one parameter p.
-pub trait ContinuationProblem: Sync {
+pub trait ContinuationProblem {
     /// Number of unknowns n.
     fn dim(&self) -> usize;
     /// F(x, p); `Err` where it cannot be evaluated.
@@ -26,33 +27,40 @@ pub trait ContinuationProblem: Sync {
     fn monitor_is_terminal(&self, _index: usize) -> bool {
         false
     }
-    /// Freeze the discretisation at (x, p) for the evaluations that follow, so that a
-    /// corrector sees a smooth map (e.g. an adaptive integrator's step grid). A solve is
-    /// accepted only once the residual meets the tolerance after [`ContinuationProblem::thaw`].
-    fn freeze(&self, _x: &DVector<f64>, _p: f64) {}
-    /// Back to the problem's own (adaptive) discretisation.
-    fn thaw(&self) {}
+    /// The problem on the discretisation adapted at (x, p), frozen, as a value: a smooth
+    /// map for the corrector's Newton iterations (e.g. an adaptive integrator's step grid
+    /// replayed). A corrector accepts a point only once the residual of the problem itself
+    /// meets the tolerance. `None` (the default) where the discretisation does not depend
+    /// on the point.
+    fn freeze(&self, _x: &DVector<f64>, _p: f64) -> Option<Box<dyn ContinuationProblem + '_>> {
+        None
+    }
 }
 
-/// Continuation settings.
+/// A setting outside its allowed range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{name} = {value}: allowed range is {allowed}")]
+pub struct SettingsError {
+    /// The setting.
+    pub name: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// The allowed range in words.
+    pub allowed: String,
+}
+
+/// Continuation settings, checked when built: every value of this type is usable (the
+/// fields are private; [`ContinuationSettings::builder`] checks them).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ContinuationSettings {
-    /// First arclength step.
-    pub ds: f64,
-    /// Smallest step before giving up.
-    pub ds_min: f64,
-    /// Largest step.
-    pub ds_max: f64,
-    /// Upper bound on branch points (a hang guard).
-    pub max_points: usize,
-    /// Corrector settings.
-    pub newton: NewtonSettings,
-    /// Parameter values to land on exactly.
-    pub marks: Vec<f64>,
-    /// Detect folds.
-    pub detect_folds: bool,
-    /// Locate events to |Δp| ≤ this.
-    pub event_tol: f64,
+    ds: f64,
+    ds_min: f64,
+    ds_max: f64,
+    max_points: usize,
+    newton: NewtonSettings,
+    marks: Vec<f64>,
+    detect_folds: bool,
+    event_tol: f64,
 }
 
 impl Default for ContinuationSettings {
@@ -71,6 +79,141 @@ impl Default for ContinuationSettings {
             detect_folds: true,
             event_tol: 1e-10,
         }
+    }
+}
+
+impl ContinuationSettings {
+    /// A builder starting from the defaults.
+    pub fn builder() -> SettingsBuilder {
+        SettingsBuilder(ContinuationSettings::default())
+    }
+    /// A builder starting from these settings.
+    pub fn to_builder(&self) -> SettingsBuilder {
+        SettingsBuilder(self.clone())
+    }
+    /// First arclength step.
+    pub fn ds(&self) -> f64 {
+        self.ds
+    }
+    /// Smallest step before giving up.
+    pub fn ds_min(&self) -> f64 {
+        self.ds_min
+    }
+    /// Largest step.
+    pub fn ds_max(&self) -> f64 {
+        self.ds_max
+    }
+    /// Upper bound on branch points (a hang guard).
+    pub fn max_points(&self) -> usize {
+        self.max_points
+    }
+    /// Corrector settings.
+    pub fn newton(&self) -> &NewtonSettings {
+        &self.newton
+    }
+    /// Parameter values to land on exactly.
+    pub fn marks(&self) -> &[f64] {
+        &self.marks
+    }
+    /// Whether folds are detected.
+    pub fn detect_folds(&self) -> bool {
+        self.detect_folds
+    }
+    /// Events are located to |Δp| ≤ this.
+    pub fn event_tol(&self) -> f64 {
+        self.event_tol
+    }
+}
+
+/// Builds [`ContinuationSettings`]; [`SettingsBuilder::build`] checks every value.
+#[derive(Debug, Clone)]
+pub struct SettingsBuilder(ContinuationSettings);
+
+impl SettingsBuilder {
+    /// First arclength step.
+    pub fn ds(mut self, v: f64) -> Self {
+        self.0.ds = v;
+        self
+    }
+    /// Smallest step before giving up.
+    pub fn ds_min(mut self, v: f64) -> Self {
+        self.0.ds_min = v;
+        self
+    }
+    /// Largest step.
+    pub fn ds_max(mut self, v: f64) -> Self {
+        self.0.ds_max = v;
+        self
+    }
+    /// Upper bound on branch points.
+    pub fn max_points(mut self, v: usize) -> Self {
+        self.0.max_points = v;
+        self
+    }
+    /// Corrector settings.
+    pub fn newton(mut self, v: NewtonSettings) -> Self {
+        self.0.newton = v;
+        self
+    }
+    /// The corrector's tolerance on ‖F‖∞.
+    pub fn newton_tol(mut self, v: f64) -> Self {
+        self.0.newton.tol = v;
+        self
+    }
+    /// Parameter values to land on exactly.
+    pub fn marks(mut self, v: Vec<f64>) -> Self {
+        self.0.marks = v;
+        self
+    }
+    /// Detect folds.
+    pub fn detect_folds(mut self, v: bool) -> Self {
+        self.0.detect_folds = v;
+        self
+    }
+    /// Locate events to |Δp| ≤ this.
+    pub fn event_tol(mut self, v: f64) -> Self {
+        self.0.event_tol = v;
+        self
+    }
+    /// The settings, or the first value outside its range.
+    pub fn build(self) -> Result<ContinuationSettings, SettingsError> {
+        let s = self.0;
+        let out = |name, value: f64, allowed: &str| SettingsError {
+            name,
+            value,
+            allowed: allowed.to_string(),
+        };
+        for (name, v) in [("ds_min", s.ds_min), ("ds_max", s.ds_max)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(out(name, v, "finite, > 0"));
+            }
+        }
+        if !(s.ds_min <= s.ds_max) {
+            return Err(out(
+                "ds_min",
+                s.ds_min,
+                &format!("<= ds_max = {}", s.ds_max),
+            ));
+        }
+        if !(s.ds >= s.ds_min && s.ds <= s.ds_max) {
+            let range = format!("[ds_min, ds_max] = [{}, {}]", s.ds_min, s.ds_max);
+            return Err(out("ds", s.ds, &range));
+        }
+        if s.max_points < 2 {
+            return Err(out("max_points", s.max_points as f64, ">= 2"));
+        }
+        for (name, v) in [("newton.tol", s.newton.tol), ("event_tol", s.event_tol)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(out(name, v, "finite, > 0"));
+            }
+        }
+        if s.newton.max_iters == 0 {
+            return Err(out("newton.max_iters", 0.0, ">= 1"));
+        }
+        if let Some(m) = s.marks.iter().find(|m| !m.is_finite()) {
+            return Err(out("marks", *m, "finite"));
+        }
+        Ok(s)
     }
 }
 
@@ -94,6 +237,15 @@ pub enum EventKind {
     Monitor(usize),
     /// The parameter component of the tangent changed sign.
     Fold,
+}
+
+impl std::fmt::Display for EventKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            EventKind::Monitor(i) => write!(f, "a sign change of monitor {i}"),
+            EventKind::Fold => f.write_str("a fold"),
+        }
+    }
 }
 
 /// A located event.
@@ -130,6 +282,20 @@ pub enum Stop {
         /// What failed.
         reason: String,
     },
+}
+
+impl std::fmt::Display for Stop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Stop::Reached => f.write_str("reached the end value"),
+            Stop::Terminal(kind) => write!(f, "ended at {kind}"),
+            Stop::StepTooSmall { p, reason } => {
+                write!(f, "the step fell below ds_min at p = {p} ({reason})")
+            }
+            Stop::TooManyPoints => f.write_str("the point limit was reached"),
+            Stop::Failed { p, reason } => write!(f, "a solve failed after p = {p}: {reason}"),
+        }
+    }
 }
 
 /// Unwrap, or end the walk with [`Stop::Failed`] at the last point (keeping the branch).
@@ -170,78 +336,85 @@ pub struct Branch {
     pub work: ContinuationWork,
 }
 
-/// Bordered corrector system: F(x, p) = 0 and tᵀ(z − anchor) = 0. With a `frozen`
-/// Jacobian the corrector is a chord iteration: it reuses a cached [F_x | F_p] (bordered
-/// by tᵀ) instead of differentiating at every iterate.
-struct Bordered<'a, P: ContinuationProblem> {
-    problem: &'a P,
-    tangent: &'a DVector<f64>,
-    anchor: DVector<f64>,
-    frozen: Option<DMatrix<f64>>,
+/// What a corrector solves for besides F = 0.
+#[derive(Clone, Copy)]
+enum Constraint<'a> {
+    /// The pseudo-arclength condition tᵀ(z − anchor) = 0 in z = (x, p).
+    Arclength {
+        tangent: &'a DVector<f64>,
+        anchor: &'a DVector<f64>,
+    },
+    /// A fixed parameter: F(·, p) = 0 in x alone (landing on a value).
+    Parameter(f64),
 }
 
-impl<'a, P: ContinuationProblem> Bordered<'a, P> {
+/// The corrector's square system on a problem (frozen or not). With a `chord` Jacobian it
+/// is a chord iteration: a cached [F_x | F_p], bordered, instead of differentiating at
+/// every iterate.
+struct Corrector<'a> {
+    problem: &'a dyn ContinuationProblem,
+    constraint: Constraint<'a>,
+    chord: Option<DMatrix<f64>>,
+}
+
+impl<'a> Corrector<'a> {
     fn new(
-        problem: &'a P,
-        tangent: &'a DVector<f64>,
-        anchor: DVector<f64>,
-        frozen: Option<DMatrix<f64>>,
+        problem: &'a dyn ContinuationProblem,
+        constraint: Constraint<'a>,
+        jacobian: Option<DMatrix<f64>>,
     ) -> Self {
-        let n = problem.dim();
-        let frozen = frozen.map(|j| border(j, tangent, n));
-        Bordered {
+        let chord = jacobian.map(|j| constraint.square(j, problem.dim()));
+        Corrector {
             problem,
-            tangent,
-            anchor,
-            frozen,
+            constraint,
+            chord,
         }
     }
 }
 
-/// [J; tᵀ].
-fn border(j: DMatrix<f64>, tangent: &DVector<f64>, n: usize) -> DMatrix<f64> {
-    let mut full = j.insert_row(n, 0.0);
-    full.row_mut(n).copy_from(&tangent.transpose());
-    full
+impl Constraint<'_> {
+    /// [F_x | F_p] made square: bordered by tᵀ, or F_x alone.
+    fn square(&self, j: DMatrix<f64>, n: usize) -> DMatrix<f64> {
+        match self {
+            Constraint::Arclength { tangent, .. } => {
+                let mut full = j.insert_row(n, 0.0);
+                full.row_mut(n).copy_from(&tangent.transpose());
+                full
+            }
+            Constraint::Parameter(_) => j.columns(0, n).into(),
+        }
+    }
 }
 
-impl<P: ContinuationProblem> SquareSystem for Bordered<'_, P> {
+impl SquareSystem for Corrector<'_> {
     fn residual(&self, z: &DVector<f64>) -> Result<DVector<f64>, String> {
         let n = self.problem.dim();
-        let f = self.problem.residual(&z.rows(0, n).into(), z[n])?;
-        Ok(append(&f, self.tangent.dot(&(z - &self.anchor))))
+        match self.constraint {
+            Constraint::Arclength { tangent, anchor } => {
+                let f = self.problem.residual(&z.rows(0, n).into(), z[n])?;
+                Ok(append(&f, tangent.dot(&(z - anchor))))
+            }
+            Constraint::Parameter(p) => self.problem.residual(z, p),
+        }
     }
     fn jacobian(&self, z: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
         let n = self.problem.dim();
-        let (f, j) = self.problem.jacobian(&z.rows(0, n).into(), z[n])?;
-        Ok((
-            append(&f, self.tangent.dot(&(z - &self.anchor))),
-            border(j, self.tangent, n),
-        ))
+        match self.constraint {
+            Constraint::Arclength { tangent, anchor } => {
+                let (f, j) = self.problem.jacobian(&z.rows(0, n).into(), z[n])?;
+                Ok((
+                    append(&f, tangent.dot(&(z - anchor))),
+                    self.constraint.square(j, n),
+                ))
+            }
+            Constraint::Parameter(p) => {
+                let (f, j) = self.problem.jacobian(z, p)?;
+                Ok((f, self.constraint.square(j, n)))
+            }
+        }
     }
     fn frozen_jacobian(&self) -> Option<&DMatrix<f64>> {
-        self.frozen.as_ref()
-    }
-}
-
-/// Fixed-parameter system F(·, p) = 0, optionally with a frozen (chord) Jacobian.
-struct AtParameter<'a, P: ContinuationProblem> {
-    problem: &'a P,
-    p: f64,
-    frozen: Option<DMatrix<f64>>,
-}
-
-impl<P: ContinuationProblem> SquareSystem for AtParameter<'_, P> {
-    fn residual(&self, x: &DVector<f64>) -> Result<DVector<f64>, String> {
-        self.problem.residual(x, self.p)
-    }
-    fn jacobian(&self, x: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-        let n = self.problem.dim();
-        let (f, j) = self.problem.jacobian(x, self.p)?;
-        Ok((f, j.columns(0, n).into()))
-    }
-    fn frozen_jacobian(&self) -> Option<&DMatrix<f64>> {
-        self.frozen.as_ref()
+        self.chord.as_ref()
     }
 }
 
@@ -264,39 +437,45 @@ fn tangent_from(jac: &DMatrix<f64>, previous: &DVector<f64>) -> Option<DVector<f
 }
 
 /// Driver state for one branch.
-struct Walker<'a, P: ContinuationProblem> {
-    problem: &'a P,
+struct Walker<'a> {
+    problem: &'a dyn ContinuationProblem,
     settings: &'a ContinuationSettings,
     work: ContinuationWork,
     /// The last [F_x | F_p] computed, reused by chord iterations until they stall.
     jacobian: Option<DMatrix<f64>>,
 }
 
-impl<P: ContinuationProblem> Walker<'_, P> {
+impl Walker<'_> {
     fn count(&mut self, r: &newton::NewtonReport) {
         self.work.newton_iterations += r.iterations;
         self.work.residual_evaluations += r.residual_evaluations;
         self.work.jacobian_evaluations += r.jacobian_evaluations;
     }
 
-    /// A fresh [F_x | F_p] at a point, which also becomes the cached chord Jacobian.
-    fn refresh(&mut self, x: &DVector<f64>, p: f64) -> Result<DMatrix<f64>, String> {
-        let (_, jac) = self.problem.jacobian(x, p)?;
+    /// A fresh [F_x | F_p] of `problem` at a point, which also becomes the cached chord
+    /// Jacobian.
+    fn refresh(
+        &mut self,
+        problem: &dyn ContinuationProblem,
+        x: &DVector<f64>,
+        p: f64,
+    ) -> Result<DMatrix<f64>, String> {
+        let (_, jac) = problem.jacobian(x, p)?;
         self.work.jacobian_evaluations += 1;
         self.jacobian = Some(jac.clone());
         Ok(jac)
     }
 
-    /// Solve `system(frozen)` by chord iterations with the cached Jacobian, then with a
-    /// Jacobian refreshed at (`x`, `p`), then by full Newton. Returns the report and the
-    /// number of failed attempts.
-    fn chord_solve<S: SquareSystem>(
+    /// Solve F = 0 with `constraint` from `start` in frozen-discretisation rounds (see
+    /// [`newton::solve_in_rounds`]); in each round by chord iterations with the cached
+    /// Jacobian, then with one refreshed at the last point (`x`, `p`), then by full Newton.
+    /// Returns the report and the number of failed attempts.
+    fn chord_solve(
         &mut self,
         x: &DVector<f64>,
         p: f64,
         start: &DVector<f64>,
-        fixed_p: Option<f64>,
-        system: impl Fn(Option<DMatrix<f64>>) -> S,
+        constraint: Constraint<'_>,
     ) -> Result<(newton::NewtonReport, u64), String> {
         let n = self.problem.dim();
         let tol = self.settings.newton.tol;
@@ -304,57 +483,60 @@ impl<P: ContinuationProblem> Walker<'_, P> {
             tol: 0.5 * tol,
             ..self.settings.newton
         };
+        let problem = self.problem;
         let mut failures = 0;
-        let mut iterations = 0;
-        let mut z = start.clone();
-        let mut last = String::from("no attempt");
-        // Rounds: freeze the discretisation at the current iterate, solve on it, accept
-        // when the residual of the thawed problem meets the tolerance.
-        for _round in 0..3 {
-            // The system's unknowns are (x, p), or x alone at a fixed parameter.
-            let at_p = fixed_p.unwrap_or_else(|| z[n]);
-            self.problem.freeze(&z.rows(0, n).into(), at_p);
-            let mut solved = None;
-            for attempt in 0..3 {
-                let jac = match attempt {
-                    0 => match self.jacobian.clone() {
-                        Some(j) => Some(j),
-                        None => continue,
-                    },
-                    1 => Some(self.refresh(x, p)?),
-                    _ => None,
+        let report = newton::solve_in_rounds(
+            start.clone(),
+            tol,
+            |z| {
+                // The system's unknowns are (x, p), or x alone at a fixed parameter.
+                let at_p = match constraint {
+                    Constraint::Parameter(p) => p,
+                    Constraint::Arclength { .. } => z[n],
                 };
-                let r = newton::solve(&system(jac), z.clone(), &inner);
-                self.count(&r);
-                iterations += r.iterations;
-                if r.converged {
-                    solved = Some(r);
-                    break;
+                let frozen = problem.freeze(&z.rows(0, n).into(), at_p);
+                let on: &dyn ContinuationProblem = frozen.as_deref().unwrap_or(problem);
+                let mut tried: Option<newton::NewtonReport> = None;
+                for attempt in 0..3 {
+                    let jac = match attempt {
+                        0 => match self.jacobian.clone() {
+                            Some(j) => Some(j),
+                            None => continue,
+                        },
+                        1 => Some(self.refresh(on, x, p)?),
+                        _ => None,
+                    };
+                    let mut r =
+                        newton::solve(&Corrector::new(on, constraint, jac), z.clone(), &inner);
+                    if let Some(t) = &tried {
+                        r.iterations += t.iterations;
+                        r.residual_evaluations += t.residual_evaluations;
+                        r.jacobian_evaluations += t.jacobian_evaluations;
+                    }
+                    let converged = r.converged;
+                    tried = Some(r);
+                    if converged {
+                        break;
+                    }
+                    failures += 1;
                 }
-                failures += 1;
-                last = format!("residual {:.2e} ({})", r.residual_inf, r.stop_reason);
-            }
-            self.problem.thaw();
-            let Some(mut r) = solved else { break };
-            let thawed = system(None).residual(&r.x).map(|v| v.amax());
-            self.work.residual_evaluations += 1;
-            match thawed {
-                Ok(res) if res <= tol => {
-                    r.residual_inf = res;
-                    r.iterations = iterations;
-                    return Ok((r, failures));
-                }
-                Ok(res) => {
-                    last = format!("residual {res:.2e} after re-adapting the discretisation");
-                    z = r.x;
-                }
-                Err(e) => {
-                    last = e;
-                    break;
-                }
-            }
+                Ok(Round {
+                    report: tried.expect("the full Newton attempt always runs"),
+                    frozen: frozen.is_some(),
+                })
+            },
+            |z| {
+                Ok(Corrector::new(problem, constraint, None)
+                    .residual(z)?
+                    .amax())
+            },
+        );
+        self.count(&report);
+        if report.converged {
+            Ok((report, failures))
+        } else {
+            Err(format!("corrector: {}", report.stop_reason))
         }
-        Err(format!("corrector: {last}"))
     }
 
     /// The branch point at arclength `s` from `from` along its direction.
@@ -362,15 +544,16 @@ impl<P: ContinuationProblem> Walker<'_, P> {
         let n = self.problem.dim();
         let z0 = append(&from.x, from.p);
         let anchor = &z0 + &from.tangent * s;
-        let problem = self.problem;
-        let (report, failures) = self.chord_solve(&from.x, from.p, &anchor, None, |frozen| {
-            Bordered::new(problem, &from.tangent, anchor.clone(), frozen)
-        })?;
+        let constraint = Constraint::Arclength {
+            tangent: &from.tangent,
+            anchor: &anchor,
+        };
+        let (report, failures) = self.chord_solve(&from.x, from.p, &anchor, constraint)?;
         let z = report.x;
         let x: DVector<f64> = z.rows(0, n).into();
         let p = z[n];
         // The Jacobian here gives the tangent and is the next corrector's chord Jacobian.
-        let jac = self.refresh(&x, p)?;
+        let jac = self.refresh(self.problem, &x, p)?;
         let tangent = tangent_from(&jac, &from.tangent).ok_or("singular tangent system")?;
         Ok(BranchPoint {
             x,
@@ -389,15 +572,10 @@ impl<P: ContinuationProblem> Walker<'_, P> {
             0.5
         };
         let guess = &a.x * (1.0 - w) + &b.x * w;
-        let problem = self.problem;
         let (report, _) = self
-            .chord_solve(&a.x, a.p, &guess, Some(p), |frozen| AtParameter {
-                problem,
-                p,
-                frozen: frozen.map(|j| j.columns(0, problem.dim()).into()),
-            })
+            .chord_solve(&a.x, a.p, &guess, Constraint::Parameter(p))
             .map_err(|e| format!("landing at p = {p}: {e}"))?;
-        let jac = self.refresh(&report.x, p)?;
+        let jac = self.refresh(self.problem, &report.x, p)?;
         let previous = (&a.tangent * (1.0 - w) + &b.tangent * w).normalize();
         let tangent = tangent_from(&jac, &previous).ok_or("singular tangent system")?;
         Ok(BranchPoint {
@@ -409,47 +587,44 @@ impl<P: ContinuationProblem> Walker<'_, P> {
     }
 
     /// Locate the zero of `g` between `a` (g_a) and `b` (g_b) by Illinois iteration on the
-    /// arclength from `a` (which works through folds, where p is not monotone).
+    /// arclength from `a` (which works through folds, where p is not monotone). Stops when
+    /// successive iterates agree in p to `event_tol`.
     fn locate(
         &mut self,
         a: &BranchPoint,
         b: &BranchPoint,
-        g: &dyn Fn(&P, &BranchPoint) -> Result<f64, String>,
+        g: &dyn Fn(&dyn ContinuationProblem, &BranchPoint) -> Result<f64, String>,
         ga: f64,
         gb: f64,
     ) -> Result<BranchPoint, String> {
         let total = (append(&b.x, b.p) - append(&a.x, a.p)).dot(&a.tangent);
-        let (mut sa, mut fa) = (0.0, ga);
-        let (mut sb, mut fb) = (total, gb);
-        let mut best = b.clone();
-        let mut side = 0;
-        for _ in 0..60 {
-            let mut s = sb - fb * (sb - sa) / (fb - fa);
-            if !(s > sa.min(sb) && s < sa.max(sb)) {
-                s = 0.5 * (sa + sb);
-            }
-            let point = self.correct(a, s)?;
-            let gs = g(self.problem, &point)?;
-            let dp = (point.p - best.p).abs();
-            best = point;
-            if gs == 0.0 || dp <= self.settings.event_tol && side != 0 {
-                break;
-            }
-            if (gs > 0.0) == (fa > 0.0) {
-                (sa, fa) = (s, gs);
-                if side == 1 {
-                    fb *= 0.5;
+        let event_tol = self.settings.event_tol;
+        // p of the iterate before the latest (b's to begin with).
+        let mut previous_p = b.p;
+        let (bracket, status) = events::illinois(
+            (0.0, ga),
+            (total, gb),
+            60,
+            |s| {
+                let point = self.correct(a, s)?;
+                let gs = g(self.problem, &point)?;
+                Ok((gs, point))
+            },
+            |bracket| match &bracket.latest {
+                None => false,
+                Some(latest) => {
+                    let dp = (latest.data.p - previous_p).abs();
+                    previous_p = latest.data.p;
+                    latest.g == 0.0 || dp <= event_tol && bracket.iterations > 1
                 }
-                side = 1;
-            } else {
-                (sb, fb) = (s, gs);
-                if side == -1 {
-                    fa *= 0.5;
-                }
-                side = -1;
+            },
+        );
+        match status {
+            Status::Failed(e) => Err(e),
+            Status::Converged | Status::IterationLimit => {
+                Ok(bracket.latest.map_or_else(|| b.clone(), |l| l.data))
             }
         }
-        Ok(best)
     }
 }
 
@@ -478,7 +653,7 @@ pub fn continuation<P: ContinuationProblem>(
         }
     };
     let mut walker = Walker {
-        problem,
+        problem: problem as &dyn ContinuationProblem,
         settings,
         work: ContinuationWork::default(),
         jacobian: None,
@@ -557,9 +732,10 @@ pub fn continuation<P: ContinuationProblem>(
                 ga != 0.0 && (ga > 0.0) != (gb > 0.0)
             };
             if crossed {
-                let g = move |pr: &P, pt: &BranchPoint| -> Result<f64, String> {
-                    Ok(pr.monitors(&pt.x, pt.p)?[i])
-                };
+                let g =
+                    move |pr: &dyn ContinuationProblem, pt: &BranchPoint| -> Result<f64, String> {
+                        Ok(pr.monitors(&pt.x, pt.p)?[i])
+                    };
                 let point = match walker.locate(&last, &next, &g, ga, gb) {
                     Ok(point) => point,
                     // A boundary where the problem degenerates may not be locatable: the
@@ -580,7 +756,7 @@ pub fn continuation<P: ContinuationProblem>(
         }
         let (ta, tb) = (last.tangent[n], next.tangent[n]);
         if settings.detect_folds && ta != 0.0 && (ta > 0.0) != (tb > 0.0) {
-            let g = |_: &P, pt: &BranchPoint| Ok(pt.tangent[n]);
+            let g = |_: &dyn ContinuationProblem, pt: &BranchPoint| Ok(pt.tangent[n]);
             let point = or_stop!('walk, walker.locate(&last, &next, &g, ta, tb), last.p);
             let s = (append(&point.x, point.p) - append(&last.x, last.p)).dot(&last.tangent);
             found.push((
@@ -770,6 +946,23 @@ mod tests {
         // The mark before the boundary is landed, the one beyond it is not.
         assert_eq!(b.marks.len(), 1);
         assert_eq!(b.marks[0].1.p, 0.5);
+    }
+
+    #[test]
+    fn settings_that_cannot_work_are_rejected_not_panicked_on() {
+        let b = ContinuationSettings::builder;
+        let rejected = |r: Result<ContinuationSettings, SettingsError>| r.unwrap_err().name;
+        assert_eq!(rejected(b().ds_min(0.5).ds_max(0.1).build()), "ds_min");
+        assert_eq!(rejected(b().ds(1.0).build()), "ds");
+        assert_eq!(rejected(b().ds_min(f64::NAN).build()), "ds_min");
+        assert_eq!(rejected(b().newton_tol(0.0).build()), "newton.tol");
+        assert_eq!(rejected(b().event_tol(-1.0).build()), "event_tol");
+        assert_eq!(rejected(b().max_points(1).build()), "max_points");
+        assert_eq!(rejected(b().marks(vec![f64::INFINITY]).build()), "marks");
+        let s = b().ds(0.05).ds_max(0.5).build().unwrap();
+        assert_eq!((s.ds(), s.ds_max()), (0.05, 0.5));
+        // A rebuilt copy is checked again.
+        assert!(s.to_builder().ds_min(1.0).build().is_err());
     }
 
     #[test]

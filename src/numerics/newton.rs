@@ -7,6 +7,7 @@
 
 use argmin::core::{
     CostFunction, Error as ArgminError, Executor, Gradient, Hessian, Jacobian, Operator, State,
+    TerminationReason, TerminationStatus,
 };
 use argmin::solver::gaussnewton::GaussNewtonLS;
 use argmin::solver::linesearch::condition::ArmijoCondition;
@@ -76,7 +77,7 @@ const UNEVALUABLE: f64 = 1e8;
 
 /// argmin adapter: caches the last residual and Jacobian (argmin asks for both at the same
 /// point) and counts evaluations.
-struct Adapter<'a, S: SquareSystem> {
+struct Adapter<'a, S: SquareSystem + ?Sized> {
     system: &'a S,
     dim: usize,
     last_residual: Mutex<Option<(DVector<f64>, DVector<f64>)>>,
@@ -85,7 +86,7 @@ struct Adapter<'a, S: SquareSystem> {
     jacobians: Cell<u64>,
 }
 
-impl<'a, S: SquareSystem> Adapter<'a, S> {
+impl<'a, S: SquareSystem + ?Sized> Adapter<'a, S> {
     fn new(system: &'a S, dim: usize) -> Self {
         Adapter {
             system,
@@ -135,7 +136,7 @@ impl<'a, S: SquareSystem> Adapter<'a, S> {
     }
 }
 
-impl<S: SquareSystem> Operator for Adapter<'_, S> {
+impl<S: SquareSystem + ?Sized> Operator for Adapter<'_, S> {
     type Param = DVector<f64>;
     type Output = DVector<f64>;
     fn apply(&self, x: &Self::Param) -> Result<Self::Output, ArgminError> {
@@ -143,7 +144,7 @@ impl<S: SquareSystem> Operator for Adapter<'_, S> {
     }
 }
 
-impl<S: SquareSystem> Jacobian for Adapter<'_, S> {
+impl<S: SquareSystem + ?Sized> Jacobian for Adapter<'_, S> {
     type Param = DVector<f64>;
     type Jacobian = DMatrix<f64>;
     fn jacobian(&self, x: &Self::Param) -> Result<Self::Jacobian, ArgminError> {
@@ -151,7 +152,7 @@ impl<S: SquareSystem> Jacobian for Adapter<'_, S> {
     }
 }
 
-impl<S: SquareSystem> CostFunction for Adapter<'_, S> {
+impl<S: SquareSystem + ?Sized> CostFunction for Adapter<'_, S> {
     type Param = DVector<f64>;
     type Output = f64;
     fn cost(&self, x: &Self::Param) -> Result<f64, ArgminError> {
@@ -159,7 +160,7 @@ impl<S: SquareSystem> CostFunction for Adapter<'_, S> {
     }
 }
 
-impl<S: SquareSystem> Gradient for Adapter<'_, S> {
+impl<S: SquareSystem + ?Sized> Gradient for Adapter<'_, S> {
     type Param = DVector<f64>;
     type Gradient = DVector<f64>;
     fn gradient(&self, x: &Self::Param) -> Result<Self::Gradient, ArgminError> {
@@ -168,7 +169,7 @@ impl<S: SquareSystem> Gradient for Adapter<'_, S> {
     }
 }
 
-impl<S: SquareSystem> Hessian for Adapter<'_, S> {
+impl<S: SquareSystem + ?Sized> Hessian for Adapter<'_, S> {
     type Param = DVector<f64>;
     type Hessian = DMatrix<f64>;
     fn hessian(&self, x: &Self::Param) -> Result<Self::Hessian, ArgminError> {
@@ -178,7 +179,7 @@ impl<S: SquareSystem> Hessian for Adapter<'_, S> {
 }
 
 /// Solve F(x) = 0 from `x0`.
-pub fn solve<S: SquareSystem>(
+pub fn solve<S: SquareSystem + ?Sized>(
     system: &S,
     x0: DVector<f64>,
     settings: &NewtonSettings,
@@ -227,7 +228,7 @@ pub fn solve<S: SquareSystem>(
     }
 }
 
-fn gauss_newton<S: SquareSystem>(
+fn gauss_newton<S: SquareSystem + ?Sized>(
     adapter: &Adapter<'_, S>,
     x0: DVector<f64>,
     settings: &NewtonSettings,
@@ -250,7 +251,8 @@ fn gauss_newton<S: SquareSystem>(
     outcome(run.map(|r| r.state), x0, "Gauss-Newton")
 }
 
-/// Best point, iterations and stop reason of an argmin run (the start point if it failed).
+/// Best point, iterations and stop reason of an argmin run (the start point if it failed),
+/// the reason as a phrase for people.
 fn outcome<I>(
     run: Result<I, ArgminError>,
     x0: DVector<f64>,
@@ -262,16 +264,110 @@ where
     match run {
         Ok(state) => {
             let x = state.get_best_param().cloned().unwrap_or(x0);
-            let reason = state
-                .get_termination_reason()
-                .map_or_else(|| "stopped".into(), |r| r.text().to_string());
+            let reason = match state.get_termination_status() {
+                TerminationStatus::Terminated(r) => termination_phrase(r),
+                TerminationStatus::NotTerminated => "stopped".into(),
+            };
             (x, state.get_iter(), reason)
         }
         Err(e) => (x0, 0, format!("{what} failed: {e}")),
     }
 }
 
-fn trust_region<S: SquareSystem>(
+/// argmin's termination reason in words that make sense where a solve did not reach its
+/// tolerance (argmin says "Solver converged" where the step no longer lowers the cost).
+fn termination_phrase(reason: &TerminationReason) -> String {
+    match reason {
+        TerminationReason::MaxItersReached => "iteration limit reached".into(),
+        TerminationReason::TargetCostReached => "target reached".into(),
+        TerminationReason::SolverConverged => "no further decrease of the residual".into(),
+        TerminationReason::Interrupt => "interrupted".into(),
+        TerminationReason::SolverExit(why) => why.clone(),
+        TerminationReason::Timeout => "timed out".into(),
+    }
+}
+
+/// Rounds of "freeze the discretisation at the current point, solve on it, judge on the
+/// problem's own discretisation": the one frozen-grid Newton of the crate, used by single
+/// solves and by the continuation's corrector. An adaptive integrator's grid makes the map
+/// a noisy function of the unknowns; on a frozen grid it is smooth and Newton converges
+/// quadratically, and re-adapting at the result removes the grid's own error.
+pub const FROZEN_ROUNDS: usize = 4;
+
+/// The solve of one round on a frozen discretisation.
+#[derive(Debug, Clone)]
+pub struct Round {
+    /// Its Newton report (converged to half the tolerance on the frozen map, or not).
+    pub report: NewtonReport,
+    /// Whether the discretisation was frozen: without one the frozen map is the map
+    /// itself, and further rounds cannot improve on this one.
+    pub frozen: bool,
+}
+
+/// Frozen-discretisation rounds from `start`: `round(z)` freezes at z and solves on the
+/// frozen map to `tol / 2`; `thawed(x)` is ‖F(x)‖∞ on the problem's own discretisation.
+/// Converged when a round's result meets `tol` thawed. Counts are summed over the rounds
+/// (one residual evaluation per judgement).
+pub fn solve_in_rounds(
+    start: DVector<f64>,
+    tol: f64,
+    mut round: impl FnMut(&DVector<f64>) -> Result<Round, String>,
+    thawed: impl Fn(&DVector<f64>) -> Result<f64, String>,
+) -> NewtonReport {
+    let mut total = NewtonReport {
+        x: start,
+        residual_inf: f64::INFINITY,
+        converged: false,
+        iterations: 0,
+        residual_evaluations: 0,
+        jacobian_evaluations: 0,
+        used_trust_region: false,
+        stop_reason: "no round was run".into(),
+    };
+    for _ in 0..FROZEN_ROUNDS {
+        let Round { report, frozen } = match round(&total.x) {
+            Ok(r) => r,
+            Err(e) => {
+                total.stop_reason = e;
+                break;
+            }
+        };
+        total.iterations += report.iterations;
+        total.residual_evaluations += report.residual_evaluations + 1;
+        total.jacobian_evaluations += report.jacobian_evaluations;
+        total.used_trust_region |= report.used_trust_region;
+        let residual = match thawed(&report.x) {
+            Ok(r) => r,
+            Err(e) => {
+                total.stop_reason = e;
+                break;
+            }
+        };
+        if residual.is_finite() {
+            total.x = report.x;
+            total.residual_inf = residual;
+        }
+        if residual <= tol {
+            total.converged = true;
+            total.stop_reason = report.stop_reason;
+            break;
+        }
+        total.stop_reason = if report.converged {
+            format!("residual {residual:.2e} after re-adapting the discretisation")
+        } else {
+            format!(
+                "residual {:.2e} ({})",
+                report.residual_inf, report.stop_reason
+            )
+        };
+        if !report.converged || !frozen {
+            break;
+        }
+    }
+    total
+}
+
+fn trust_region<S: SquareSystem + ?Sized>(
     adapter: &Adapter<'_, S>,
     x0: DVector<f64>,
     settings: &NewtonSettings,
@@ -292,37 +388,37 @@ fn trust_region<S: SquareSystem>(
 }
 
 /// argmin takes problems by value; this lends it the adapter.
-struct AdapterRef<'r, 'a, S: SquareSystem>(&'r Adapter<'a, S>);
+struct AdapterRef<'r, 'a, S: SquareSystem + ?Sized>(&'r Adapter<'a, S>);
 
-impl<S: SquareSystem> Operator for AdapterRef<'_, '_, S> {
+impl<S: SquareSystem + ?Sized> Operator for AdapterRef<'_, '_, S> {
     type Param = DVector<f64>;
     type Output = DVector<f64>;
     fn apply(&self, x: &Self::Param) -> Result<Self::Output, ArgminError> {
         self.0.apply(x)
     }
 }
-impl<S: SquareSystem> Jacobian for AdapterRef<'_, '_, S> {
+impl<S: SquareSystem + ?Sized> Jacobian for AdapterRef<'_, '_, S> {
     type Param = DVector<f64>;
     type Jacobian = DMatrix<f64>;
     fn jacobian(&self, x: &Self::Param) -> Result<Self::Jacobian, ArgminError> {
         Adapter::jacobian(self.0, x)
     }
 }
-impl<S: SquareSystem> CostFunction for AdapterRef<'_, '_, S> {
+impl<S: SquareSystem + ?Sized> CostFunction for AdapterRef<'_, '_, S> {
     type Param = DVector<f64>;
     type Output = f64;
     fn cost(&self, x: &Self::Param) -> Result<f64, ArgminError> {
         self.0.cost(x)
     }
 }
-impl<S: SquareSystem> Gradient for AdapterRef<'_, '_, S> {
+impl<S: SquareSystem + ?Sized> Gradient for AdapterRef<'_, '_, S> {
     type Param = DVector<f64>;
     type Gradient = DVector<f64>;
     fn gradient(&self, x: &Self::Param) -> Result<Self::Gradient, ArgminError> {
         self.0.gradient(x)
     }
 }
-impl<S: SquareSystem> Hessian for AdapterRef<'_, '_, S> {
+impl<S: SquareSystem + ?Sized> Hessian for AdapterRef<'_, '_, S> {
     type Param = DVector<f64>;
     type Hessian = DMatrix<f64>;
     fn hessian(&self, x: &Self::Param) -> Result<Self::Hessian, ArgminError> {

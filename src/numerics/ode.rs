@@ -12,6 +12,7 @@
 //! the initial state and of both end points, which is what a finite-difference Jacobian
 //! of a shooting map needs.
 
+use super::events;
 use std::fmt::Debug;
 
 /// A system of `N` first-order ODEs with optional modes.
@@ -259,45 +260,25 @@ impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
         if g1 >= 0.0 {
             return None;
         }
-        // Illinois (modified regula falsi) on g(step(h')) over [0, h].
-        let (mut a, mut ga) = (0.0, g0);
-        let (mut b, mut gb, mut yb) = (h, g1, *y1);
-        let mut side = 0i8;
-        for _ in 0..60 {
-            if b - a <= 4.0 * f64::EPSILON * (self.t.abs() + h.abs()) || gb == 0.0 {
-                break;
-            }
-            let mut c = b - gb * (b - a) / (gb - ga);
-            if !(c > a && c < b) {
-                c = 0.5 * (a + b);
-            }
-            let yc = step(
-                self.sys,
-                self.mode,
-                self.t,
-                &self.y,
-                c,
-                &mut self.stats.evaluations,
-            );
-            let gc = match self.sys.switching(self.mode, &yc) {
-                Some(g) if g.is_finite() => g,
-                _ => break,
-            };
-            if gc < 0.0 {
-                (b, gb, yb) = (c, gc, yc);
-                if side == -1 {
-                    ga *= 0.5;
+        // Illinois on g(step(h')) over [0, h], down to rounding of the step length.
+        let width = 4.0 * f64::EPSILON * (self.t.abs() + h.abs());
+        let (sys, mode, t, y) = (self.sys, self.mode, self.t, self.y);
+        let evaluations = &mut self.stats.evaluations;
+        let (bracket, _) = events::illinois(
+            (0.0, g0),
+            (h, g1),
+            60,
+            |c| {
+                let yc = step(sys, mode, t, &y, c, evaluations);
+                match sys.switching(mode, &yc) {
+                    Some(g) if g.is_finite() => Ok((g, yc)),
+                    // The end past the crossing found so far stands.
+                    _ => Err(()),
                 }
-                side = -1;
-            } else {
-                (a, ga) = (c, gc);
-                if side == 1 {
-                    gb *= 0.5;
-                }
-                side = 1;
-            }
-        }
-        Some((b, yb))
+            },
+            |b| b.width() <= width || b.b.1 == 0.0,
+        );
+        Some((bracket.b.0, bracket.b_data.unwrap_or(*y1)))
     }
 
     fn adaptive(&mut self, t1: f64, tol: Tolerances) -> Result<(), OdeError> {

@@ -9,7 +9,7 @@ use super::continuation::{append, ContinuationProblem};
 use nalgebra::{DMatrix, DVector};
 
 /// F(x; a, b) = 0 with n unknowns and two parameters.
-pub trait TwoParameterProblem: Sync {
+pub trait TwoParameterProblem {
     /// Number of unknowns n.
     fn dim(&self) -> usize;
     /// F(x; a, b).
@@ -29,10 +29,16 @@ pub trait TwoParameterProblem: Sync {
     fn monitor_is_terminal(&self, _index: usize) -> bool {
         false
     }
-    /// See [`ContinuationProblem::freeze`].
-    fn freeze(&self, _x: &DVector<f64>, _a: f64, _b: f64) {}
-    /// See [`ContinuationProblem::thaw`].
-    fn thaw(&self) {}
+    /// The problem on the discretisation adapted at (x; a, b), frozen (see
+    /// [`ContinuationProblem::freeze`]).
+    fn freeze(
+        &self,
+        _x: &DVector<f64>,
+        _a: f64,
+        _b: f64,
+    ) -> Option<Box<dyn TwoParameterProblem + '_>> {
+        None
+    }
 }
 
 fn split(z: &DVector<f64>, n: usize) -> (DVector<f64>, f64) {
@@ -41,14 +47,14 @@ fn split(z: &DVector<f64>, n: usize) -> (DVector<f64>, f64) {
 
 /// A scalar equation that augments F = 0 to fix the free parameter a: its value and its
 /// gradient row over (x, a, b), given F's Jacobian at the point.
-pub trait AugmentingEquation<P: TwoParameterProblem>: Sync {
+pub trait AugmentingEquation {
     /// Whether [`AugmentingEquation::value`] reads F's Jacobian (otherwise it gets an empty
     /// matrix, and a residual costs no Jacobian).
     const NEEDS_JACOBIAN: bool;
     /// The equation's value at (x, a, b); `jac` is [F_x | F_a | F_b] there.
     fn value(
         &self,
-        problem: &P,
+        problem: &dyn TwoParameterProblem,
         x: &DVector<f64>,
         a: f64,
         b: f64,
@@ -57,7 +63,7 @@ pub trait AugmentingEquation<P: TwoParameterProblem>: Sync {
     /// Its gradient over (x, a, b) (length n + 2).
     fn gradient(
         &self,
-        problem: &P,
+        problem: &dyn TwoParameterProblem,
         x: &DVector<f64>,
         a: f64,
         b: f64,
@@ -65,16 +71,40 @@ pub trait AugmentingEquation<P: TwoParameterProblem>: Sync {
     ) -> Result<DVector<f64>, String>;
 }
 
+impl<E: AugmentingEquation> AugmentingEquation for &E {
+    const NEEDS_JACOBIAN: bool = E::NEEDS_JACOBIAN;
+    fn value(
+        &self,
+        problem: &dyn TwoParameterProblem,
+        x: &DVector<f64>,
+        a: f64,
+        b: f64,
+        jac: &DMatrix<f64>,
+    ) -> Result<f64, String> {
+        (*self).value(problem, x, a, b, jac)
+    }
+    fn gradient(
+        &self,
+        problem: &dyn TwoParameterProblem,
+        x: &DVector<f64>,
+        a: f64,
+        b: f64,
+        jac: &DMatrix<f64>,
+    ) -> Result<DVector<f64>, String> {
+        (*self).gradient(problem, x, a, b, jac)
+    }
+}
+
 /// F(x; a, b) = 0 and one augmenting equation, as a [`ContinuationProblem`] in (x, a)
-/// with b as its parameter. Monitors and grid freezing are the underlying problem's.
-pub struct Augmented<'a, P, E> {
+/// with b as its parameter. Monitors and freezing are the underlying problem's.
+pub struct Augmented<'a, E> {
     /// The two-parameter problem.
-    pub problem: &'a P,
+    pub problem: &'a dyn TwoParameterProblem,
     /// The extra equation.
     pub equation: E,
 }
 
-impl<P: TwoParameterProblem, E: AugmentingEquation<P>> ContinuationProblem for Augmented<'_, P, E> {
+impl<E: AugmentingEquation> ContinuationProblem for Augmented<'_, E> {
     fn dim(&self) -> usize {
         self.problem.dim() + 1
     }
@@ -104,12 +134,46 @@ impl<P: TwoParameterProblem, E: AugmentingEquation<P>> ContinuationProblem for A
     fn monitor_is_terminal(&self, index: usize) -> bool {
         self.problem.monitor_is_terminal(index)
     }
-    fn freeze(&self, z: &DVector<f64>, b: f64) {
+    fn freeze(&self, z: &DVector<f64>, b: f64) -> Option<Box<dyn ContinuationProblem + '_>> {
         let (x, a) = split(z, self.problem.dim());
-        self.problem.freeze(&x, a, b);
+        let problem = self.problem.freeze(&x, a, b)?;
+        Some(Box::new(FrozenAugmented {
+            problem,
+            equation: &self.equation,
+        }))
     }
-    fn thaw(&self) {
-        self.problem.thaw();
+}
+
+/// [`Augmented`] over a frozen problem it owns.
+struct FrozenAugmented<'a, E> {
+    problem: Box<dyn TwoParameterProblem + 'a>,
+    equation: &'a E,
+}
+
+impl<E: AugmentingEquation> FrozenAugmented<'_, E> {
+    fn view(&self) -> Augmented<'_, &E> {
+        Augmented {
+            problem: self.problem.as_ref(),
+            equation: self.equation,
+        }
+    }
+}
+
+impl<E: AugmentingEquation> ContinuationProblem for FrozenAugmented<'_, E> {
+    fn dim(&self) -> usize {
+        self.problem.dim() + 1
+    }
+    fn residual(&self, z: &DVector<f64>, b: f64) -> Result<DVector<f64>, String> {
+        self.view().residual(z, b)
+    }
+    fn jacobian(&self, z: &DVector<f64>, b: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        self.view().jacobian(z, b)
+    }
+    fn monitors(&self, z: &DVector<f64>, b: f64) -> Result<Vec<f64>, String> {
+        self.view().monitors(z, b)
+    }
+    fn monitor_is_terminal(&self, index: usize) -> bool {
+        self.problem.monitor_is_terminal(index)
     }
 }
 
@@ -117,15 +181,14 @@ impl<P: TwoParameterProblem, E: AugmentingEquation<P>> ContinuationProblem for A
 /// differences: e.g. the saturation kink ρ̄_B − ρ̄_l = 0.
 pub struct TestFunction<G>(pub G);
 
-impl<P, G> AugmentingEquation<P> for TestFunction<G>
+impl<G> AugmentingEquation for TestFunction<G>
 where
-    P: TwoParameterProblem,
-    G: Fn(&DVector<f64>, f64, f64) -> f64 + Sync,
+    G: Fn(&DVector<f64>, f64, f64) -> f64,
 {
     const NEEDS_JACOBIAN: bool = false;
     fn value(
         &self,
-        _: &P,
+        _: &dyn TwoParameterProblem,
         x: &DVector<f64>,
         a: f64,
         b: f64,
@@ -135,7 +198,7 @@ where
     }
     fn gradient(
         &self,
-        _: &P,
+        _: &dyn TwoParameterProblem,
         x: &DVector<f64>,
         a: f64,
         b: f64,
@@ -164,11 +227,11 @@ where
 }
 
 /// The curve where a test function vanishes on F = 0.
-pub type ZeroCurve<'a, P, G> = Augmented<'a, P, TestFunction<G>>;
+pub type ZeroCurve<'a, G> = Augmented<'a, TestFunction<G>>;
 
-impl<'a, P: TwoParameterProblem, G> ZeroCurve<'a, P, G> {
+impl<'a, G> ZeroCurve<'a, G> {
     /// The curve g = 0 of `problem`.
-    pub fn new(problem: &'a P, test: G) -> Self {
+    pub fn new(problem: &'a dyn TwoParameterProblem, test: G) -> Self {
         Augmented {
             problem,
             equation: TestFunction(test),
@@ -208,11 +271,11 @@ impl FoldCondition {
     }
 }
 
-impl<P: TwoParameterProblem> AugmentingEquation<P> for FoldCondition {
+impl AugmentingEquation for FoldCondition {
     const NEEDS_JACOBIAN: bool = true;
     fn value(
         &self,
-        _: &P,
+        _: &dyn TwoParameterProblem,
         x: &DVector<f64>,
         _a: f64,
         _b: f64,
@@ -222,7 +285,7 @@ impl<P: TwoParameterProblem> AugmentingEquation<P> for FoldCondition {
     }
     fn gradient(
         &self,
-        problem: &P,
+        problem: &dyn TwoParameterProblem,
         x: &DVector<f64>,
         a: f64,
         b: f64,
@@ -237,11 +300,16 @@ impl<P: TwoParameterProblem> AugmentingEquation<P> for FoldCondition {
 }
 
 /// The fold curve by the minimally augmented system.
-pub type FoldCurve<'a, P> = Augmented<'a, P, FoldCondition>;
+pub type FoldCurve<'a> = Augmented<'a, FoldCondition>;
 
-impl<'a, P: TwoParameterProblem> FoldCurve<'a, P> {
+impl<'a> FoldCurve<'a> {
     /// Bordering from the null vectors of F_x at (x, a, b), a point at (or near) a fold.
-    pub fn new(problem: &'a P, x: &DVector<f64>, a: f64, b: f64) -> Result<Self, String> {
+    pub fn new(
+        problem: &'a dyn TwoParameterProblem,
+        x: &DVector<f64>,
+        a: f64,
+        b: f64,
+    ) -> Result<Self, String> {
         let n = problem.dim();
         let (_, j) = problem.jacobian(x, a, b)?;
         let fx: DMatrix<f64> = j.columns(0, n).into();
@@ -328,10 +396,10 @@ mod tests {
             1.5,
             -1.0,
             None,
-            &ContinuationSettings {
-                max_points: 200,
-                ..Default::default()
-            },
+            &ContinuationSettings::builder()
+                .max_points(200)
+                .build()
+                .unwrap(),
             &|_| {},
         )
         .unwrap();
@@ -348,11 +416,11 @@ mod tests {
         // Track it in b from 0.5 to 2.
         let curve = FoldCurve::new(&Quadratic, &fold.point.x, fold.point.p, b0).unwrap();
         let z0 = fold.point.x.clone().insert_row(2, fold.point.p);
-        let settings = ContinuationSettings {
-            marks: vec![1.0, 1.5],
-            detect_folds: false,
-            ..Default::default()
-        };
+        let settings = ContinuationSettings::builder()
+            .marks(vec![1.0, 1.5])
+            .detect_folds(false)
+            .build()
+            .unwrap();
         let tracked = continuation(&curve, z0, b0, 2.0, None, &settings, &|_| {}).unwrap();
         assert_eq!(tracked.stop, Stop::Reached);
         for pt in tracked

@@ -6,53 +6,8 @@ use crate::cell::solve::sphere_guess;
 use crate::cell::{solve, Method, Observables, Solution, SolverSettings};
 use crate::model::Params;
 use crate::numerics::newton::NewtonSettings;
-use crate::report::solution::SolutionRecord;
-use serde::Serialize;
+use crate::results::{AccuracyMethod, AccuracyReport, AccuracyRun, SolutionRecord};
 use std::time::Instant;
-
-/// One run of one method.
-#[derive(Debug, Clone, Serialize)]
-pub struct AccuracyRun {
-    /// RK4 steps (bottom segment).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub steps: Option<usize>,
-    /// Adaptive tolerance.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub tol: Option<f64>,
-    /// Median wall time of a solve from the free-sphere guess, in seconds.
-    pub wall_s: f64,
-    /// Accepted integration steps of the converged shot.
-    pub integration_steps: usize,
-    /// |F̄_ad − reference|.
-    #[serde(rename = "error_F_ad")]
-    pub error_f_ad: f64,
-    /// |h̄_T − reference|.
-    pub error_height: f64,
-    /// |p̄_f − reference|.
-    pub error_p_f: f64,
-}
-
-/// One method's runs.
-#[derive(Debug, Clone, Serialize)]
-pub struct AccuracyMethod {
-    /// "rk4" or "adaptive".
-    pub method: &'static str,
-    /// −d log(error of h̄_T) / d log(steps), fitted over the runs with at least 16 steps and
-    /// errors above the rounding floor: the convergence order in the number of steps (4 for
-    /// RK4, 5 for Dormand–Prince 5(4)).
-    pub observed_order: f64,
-    /// The runs.
-    pub runs: Vec<AccuracyRun>,
-}
-
-/// The whole report.
-#[derive(Debug, Clone, Serialize)]
-pub struct AccuracyReport {
-    /// The reference solution (adaptive, tol 1e-14, Newton to 1e-12).
-    pub reference: SolutionRecord,
-    /// The methods.
-    pub methods: Vec<AccuracyMethod>,
-}
 
 /// Errors below this are rounding, not discretisation, and are left out of order fits.
 const ROUNDING_FLOOR: f64 = 1e-12;
@@ -90,7 +45,7 @@ fn tight_solve(
         let start = Instant::now();
         let r = solve(p, &sphere_guess(p), &s).or_else(|_| solve(p, &reference.unknowns, &s));
         times.push(start.elapsed().as_secs_f64());
-        last = Some(r.map_err(|e| format!("{method:?}: {e}"))?);
+        last = Some(r.map_err(|e| format!("{method}: {e}"))?);
     }
     times.sort_by(f64::total_cmp);
     Ok((last.expect("five runs"), times[times.len() / 2]))
@@ -170,35 +125,4 @@ pub fn accuracy(p: &Params) -> Result<AccuracyReport, String> {
             },
         ],
     })
-}
-
-/// The report as a table.
-pub fn table(r: &AccuracyReport) -> String {
-    let mut out = format!(
-        "reference (adaptive, tol 1e-14): F_ad = {:.15}, height = {:.15}, p_f = {:.15}\n",
-        r.reference.observables.f_ad, r.reference.observables.height, r.reference.observables.p_f
-    );
-    for m in &r.methods {
-        out.push_str(&format!(
-            "\n{} (observed order {:.2} in the number of steps)\n",
-            m.method, m.observed_order
-        ));
-        out.push_str("  setting      steps   wall [ms]   err F_ad    err height  err p_f\n");
-        for run in &m.runs {
-            let setting = match (run.steps, run.tol) {
-                (Some(n), _) => format!("n = {n}"),
-                (_, Some(t)) => format!("tol = {t:.0e}"),
-                _ => String::new(),
-            };
-            out.push_str(&format!(
-                "  {setting:<12} {:>5}   {:>9.3}   {:>9.2e}   {:>9.2e}   {:>9.2e}\n",
-                run.integration_steps,
-                run.wall_s * 1e3,
-                run.error_f_ad,
-                run.error_height,
-                run.error_p_f
-            ));
-        }
-    }
-    out
 }

@@ -4,11 +4,10 @@
 //! original state, one group at a time.
 
 use super::{corrector_settings, walk, walk_from_free_sphere};
-use crate::cell::problem::CellFamily;
+use crate::cell::problem::{CellFamily, Monitor, Sweep};
 use crate::cell::solve::sphere_guess;
 use crate::cell::{solve, Solution, SolverSettings};
 use crate::model::{ParamName, Params};
-use crate::numerics::continuation::ContinuationSettings;
 
 /// How a solution was reached.
 #[derive(Debug, Clone, PartialEq)]
@@ -21,20 +20,20 @@ pub enum Route {
     FromOriginalState(Vec<ParamName>),
 }
 
-impl Route {
-    /// In words, for messages.
-    pub fn describe(&self) -> String {
+impl std::fmt::Display for Route {
+    /// How, in words ("directly from the free-sphere guess", …).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Route::Direct => "directly from the free-sphere guess".into(),
-            Route::FromFreeSphere => "by continuation of rho_l from the free sphere".into(),
-            Route::FromOriginalState(names) => format!(
-                "by continuation from the original state through {}",
-                names
-                    .iter()
-                    .map(|n| n.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
+            Route::Direct => f.write_str("directly from the free-sphere guess"),
+            Route::FromFreeSphere => f.write_str("by continuation of rho_l from the free sphere"),
+            Route::FromOriginalState(names) => {
+                let names: Vec<&str> = names.iter().map(|n| n.as_str()).collect();
+                write!(
+                    f,
+                    "by continuation from the original state through {}",
+                    names.join(", ")
+                )
+            }
         }
     }
 }
@@ -59,10 +58,9 @@ pub fn solve_reaching(
     if let Ok(s) = solve(target, &sphere_guess(target), settings) {
         return Ok((s, Route::Direct));
     }
-    let continuation = ContinuationSettings {
-        detect_folds: false,
-        ..corrector_settings(settings.method, settings.newton.tol)
-    };
+    let continuation = corrector_settings(settings.method, settings.newton.tol)
+        .and_then(|c| c.to_builder().detect_folds(false).build())
+        .map_err(|e| e.to_string())?;
     let first = walk_from_free_sphere(target, target.rho_l, settings.method, &continuation)
         .and_then(|(x, _, _)| solve(target, &x, settings).map_err(|e| e.to_string()));
     let first_error = match first {
@@ -80,12 +78,11 @@ pub fn solve_reaching(
             continue;
         }
         let log = from > 0.0 && to > 0.0 && name != ParamName::R0 && name != ParamName::Zeta;
-        let mut family = CellFamily::new(current, name, log, settings.method);
-        family
-            .monitors
-            .retain(|m| !matches!(m, crate::cell::problem::Monitor::Kink));
-        family.pin(from);
-        family.pin(to);
+        let mut sweep = Sweep::new(current, name, log);
+        sweep.pin(from);
+        sweep.pin(to);
+        let mut family = CellFamily::new(sweep, settings.method);
+        family.monitors.retain(|m| !matches!(m, Monitor::Kink));
         x = walk(&family, x, from, to, None, &continuation)
             .map_err(|e| format!("{first_error}; from the original state: {e}"))?
             .0;

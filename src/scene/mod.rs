@@ -4,8 +4,9 @@
 //! A scene states only what differs from the original state.
 
 use crate::cell::problem::Companion;
-use crate::cell::Method;
+use crate::cell::{Curve, Method, Profile};
 use crate::model::{ParamName, Params};
+use crate::numerics::continuation::ContinuationSettings;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -135,12 +136,12 @@ pub struct SceneFile {
     pub solver: Option<SolverFile>,
     /// The branches.
     pub branches: Vec<BranchFile>,
-    /// Response curves to draw (observable names).
+    /// Response curves to draw.
     #[serde(default)]
-    pub curves: Vec<String>,
+    pub curves: Vec<Curve>,
     /// Profile charts to draw at the marks.
     #[serde(default)]
-    pub profiles: Vec<String>,
+    pub profiles: Vec<Profile>,
     /// Parameter maps.
     #[serde(default)]
     pub maps: Vec<MapFile>,
@@ -172,8 +173,8 @@ pub struct MapFile {
     /// "kink": the tracked saturation kink's quantities; "solution": the solution's at
     /// the scene's ρ̄_l.
     pub of: TrackFileOrSolution,
-    /// The quantity mapped (a curve name, e.g. "F_ad" or, for kinks, "rho_l").
-    pub quantity: String,
+    /// The quantity mapped (e.g. "F_ad" or, for kinks, "rho_l").
+    pub quantity: Curve,
     /// Horizontal axis: each row is a branch along it.
     pub x: AxisFile,
     /// Vertical axis: one row per value.
@@ -209,7 +210,7 @@ pub struct Map {
     /// Kink or solution quantities.
     pub of_kink: bool,
     /// The quantity.
-    pub quantity: String,
+    pub quantity: Curve,
     /// Horizontal axis.
     pub x: Axis,
     /// Vertical axis.
@@ -223,14 +224,9 @@ pub struct Map {
 pub struct BranchSolver {
     /// Integration method.
     pub method: Method,
-    /// First arclength step.
-    pub ds: f64,
-    /// Smallest step.
-    pub ds_min: f64,
-    /// Largest step.
-    pub ds_max: f64,
-    /// Most points.
-    pub max_points: usize,
+    /// Continuation settings (steps, point limit, the corrector's tolerance for `method`;
+    /// no marks yet).
+    pub continuation: ContinuationSettings,
 }
 
 /// A validated branch.
@@ -270,9 +266,9 @@ pub struct Scene {
     /// Branches.
     pub branches: Vec<Branch>,
     /// Curves to draw.
-    pub curves: Vec<String>,
+    pub curves: Vec<Curve>,
     /// Profiles to draw.
-    pub profiles: Vec<String>,
+    pub profiles: Vec<Profile>,
     /// Parameter maps.
     pub maps: Vec<Map>,
 }
@@ -286,11 +282,6 @@ pub struct SceneError {
     /// Key path, value and allowed range, or the parser's message with line:column.
     pub message: String,
 }
-
-/// Observables a scene may ask to draw as curves.
-pub const CURVES: [&str; 6] = ["F_ad", "F_ad_km", "p_f", "p_m", "height", "rho_l"];
-/// Profile charts a scene may ask for.
-pub const PROFILES: [&str; 5] = ["shape", "rho", "f_b", "J", "J_sp"];
 
 /// Read and validate a scene file.
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
@@ -322,18 +313,7 @@ pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
 }
 
 fn validate(raw: SceneFile) -> Result<Scene, String> {
-    if raw.name.is_empty()
-        || !raw
-            .name
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'))
-        || raw.name.starts_with('.')
-    {
-        return Err(format!(
-            "name = {:?}: allowed are letters, digits, '-', '_' and '.', not starting with '.'",
-            raw.name
-        ));
-    }
+    check_name("name", &raw.name, true)?;
     raw.params.validate().map_err(|e| {
         format!(
             "params.{} = {}: allowed range is {}",
@@ -343,271 +323,28 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
     if raw.branches.is_empty() && raw.maps.is_empty() {
         return Err("branches: at least one branch (or map) is required".into());
     }
-    for (key, list, allowed) in [
-        ("curves", &raw.curves, &CURVES[..]),
-        ("profiles", &raw.profiles, &PROFILES[..]),
-    ] {
-        for (i, c) in list.iter().enumerate() {
-            if !allowed.contains(&c.as_str()) {
-                return Err(format!(
-                    "{key}[{i}] = {c:?}: allowed are {}",
-                    allowed.join(", ")
-                ));
-            }
-        }
-    }
     let scene_solver = raw.solver.clone().unwrap_or_default();
-    let mut branches = Vec::new();
+    let mut branches: Vec<Branch> = Vec::new();
     for (i, b) in raw.branches.iter().enumerate() {
-        let at = |key: &str| format!("branches[{i}].{key}");
-        for (key, v) in [("from", b.from), ("to", b.to)] {
-            if !v.is_finite() {
-                return Err(format!("{} = {v}: must be finite", at(key)));
-            }
-        }
-        if b.from == b.to {
+        let branch = validate_branch(&raw.params, &scene_solver, b, &format!("branches[{i}]"))?;
+        if branches.iter().any(|x| x.name == branch.name) {
             return Err(format!(
-                "{} = {}: must differ from from = {}",
-                at("to"),
-                b.to,
-                b.from
+                "branches[{i}].name = {:?}: branch names must be unique",
+                branch.name
             ));
         }
-        if b.log && !(b.from > 0.0 && b.to > 0.0) {
-            return Err(format!(
-                "{}: a logarithmic branch needs from > 0 and to > 0 (from = {}, to = {})",
-                at("log"),
-                b.from,
-                b.to
-            ));
-        }
-        let companion = match &b.companion {
-            None => None,
-            Some(c) => {
-                if c.param == b.param {
-                    return Err(format!(
-                        "{} = {}: must differ from the swept param",
-                        at("companion.param"),
-                        c.param
-                    ));
-                }
-                if !(c.ratio.is_finite() && c.ratio > 0.0) {
-                    return Err(format!(
-                        "{} = {}: allowed range is finite, > 0",
-                        at("companion.ratio"),
-                        c.ratio
-                    ));
-                }
-                Some(Companion {
-                    param: c.param,
-                    ratio: c.ratio,
-                })
-            }
-        };
-        for (key, v) in [("from", b.from), ("to", b.to)] {
-            let mut p = raw.params.with(b.param, v);
-            if let Some(c) = companion {
-                p.set(c.param, c.ratio * v);
-            }
-            p.validate()
-                .map_err(|e| format!("{} = {v}: gives {e}", at(key)))?;
-        }
-        let (lo, hi) = (b.from.min(b.to), b.from.max(b.to));
-        for (k, &m) in b.marks.iter().enumerate() {
-            if !(m >= lo && m <= hi) {
-                return Err(format!(
-                    "{}[{k}] = {m}: allowed range is [{lo}, {hi}] (between from and to)",
-                    at("marks")
-                ));
-            }
-        }
-        let solver = merge_solver(&scene_solver, b.solver.as_ref()).map_err(|e| {
-            format!(
-                "{}.{e}",
-                if b.solver.is_some() {
-                    at("solver")
-                } else {
-                    "solver".into()
-                }
-            )
-        })?;
-        let track = match (b.track, b.fold_param, b.fold_to) {
-            (None, None, None) => None,
-            (None, _, _) => {
-                return Err(format!(
-                    "{}: fold_param and fold_to go with \"track\": \"fold\"",
-                    at("fold_param")
-                ))
-            }
-            (Some(TrackFile::Kink), None, None) => {
-                if b.param == ParamName::RhoL
-                    || companion.is_some_and(|c| c.param == ParamName::RhoL)
-                {
-                    return Err(format!(
-                        "{} = rho_l: a tracked kink has rho_l free; sweep another group",
-                        at("param")
-                    ));
-                }
-                Some(Track::Kink)
-            }
-            (Some(TrackFile::Kink), _, _) => {
-                return Err(format!(
-                    "{}: fold_param and fold_to go with \"track\": \"fold\"",
-                    at("track")
-                ))
-            }
-            (Some(TrackFile::Fold), Some(fp), Some(to)) => {
-                if fp == b.param || companion.is_some_and(|c| c.param == fp) {
-                    return Err(format!(
-                        "{} = {fp}: must differ from the swept groups",
-                        at("fold_param")
-                    ));
-                }
-                let start = raw.params.get(fp);
-                if !to.is_finite() || to == start {
-                    return Err(format!(
-                        "{} = {to}: must be finite and differ from the scene value {fp} = {start}",
-                        at("fold_to")
-                    ));
-                }
-                raw.params
-                    .with(fp, to)
-                    .validate()
-                    .map_err(|e| format!("{} = {to}: gives {e}", at("fold_to")))?;
-                Some(Track::Fold { param: fp, to })
-            }
-            (Some(TrackFile::Fold), _, _) => {
-                return Err(format!(
-                    "{}: \"track\": \"fold\" needs fold_param and fold_to",
-                    at("track")
-                ))
-            }
-        };
-        let name = b
-            .name
-            .clone()
-            .unwrap_or_else(|| b.param.as_str().to_string());
-        if name.is_empty()
-            || !name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_'))
-        {
-            return Err(format!(
-                "{} = {name:?}: allowed are letters, digits, '-' and '_'",
-                at("name")
-            ));
-        }
-        if branches.iter().any(|x: &Branch| x.name == name) {
-            return Err(format!(
-                "{} = {name:?}: branch names must be unique",
-                at("name")
-            ));
-        }
-        branches.push(Branch {
-            name,
-            param: b.param,
-            from: b.from,
-            to: b.to,
-            log: b.log,
-            marks: b.marks.clone(),
-            companion,
-            solver,
-            events: b.events,
-            track,
-        });
+        branches.push(branch);
     }
-    let mut maps = Vec::new();
+    let mut maps: Vec<Map> = Vec::new();
     for (i, m) in raw.maps.iter().enumerate() {
-        let at = |key: &str| format!("maps[{i}].{key}");
-        let valid_name = !m.name.is_empty()
-            && m.name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_'));
-        if !valid_name || maps.iter().any(|x: &Map| x.name == m.name) {
+        let at = format!("maps[{i}]");
+        if maps.iter().any(|x| x.name == m.name) {
             return Err(format!(
-                "{} = {:?}: letters, digits, '-' and '_', unique among maps",
-                at("name"),
+                "{at}.name = {:?}: map names must be unique",
                 m.name
             ));
         }
-        let of_kink = m.of == TrackFileOrSolution::Kink;
-        let mut allowed: Vec<&str> = CURVES.to_vec();
-        if !of_kink {
-            allowed.retain(|c| *c != "rho_l");
-        }
-        if !allowed.contains(&m.quantity.as_str()) {
-            return Err(format!(
-                "{} = {:?}: allowed are {}",
-                at("quantity"),
-                m.quantity,
-                allowed.join(", ")
-            ));
-        }
-        if m.x.param == m.y.param {
-            return Err(format!(
-                "{} = {}: must differ from x.param",
-                at("y.param"),
-                m.y.param
-            ));
-        }
-        let mut axes = Vec::new();
-        for (key, a) in [("x", &m.x), ("y", &m.y)] {
-            if of_kink && a.param == ParamName::RhoL {
-                return Err(format!(
-                    "{}.param = rho_l: a kink map has rho_l free",
-                    at(key)
-                ));
-            }
-            if !(2..=64).contains(&a.n) {
-                return Err(format!("{}.n = {}: allowed range is [2, 64]", at(key), a.n));
-            }
-            if !(a.from.is_finite() && a.to.is_finite()) || a.from == a.to {
-                return Err(format!(
-                    "{}: from = {} and to = {} must be finite and differ",
-                    at(key),
-                    a.from,
-                    a.to
-                ));
-            }
-            if a.log && !(a.from > 0.0 && a.to > 0.0) {
-                return Err(format!("{}.log: needs from > 0 and to > 0", at(key)));
-            }
-            for v in [a.from, a.to] {
-                raw.params
-                    .with(a.param, v)
-                    .validate()
-                    .map_err(|e| format!("{} = {v}: gives {e}", at(key)))?;
-            }
-            let values: Vec<f64> = (0..a.n)
-                .map(|k| {
-                    let t = k as f64 / (a.n - 1) as f64;
-                    if k == 0 {
-                        a.from
-                    } else if k == a.n - 1 {
-                        a.to
-                    } else if a.log {
-                        a.from * (a.to / a.from).powf(t)
-                    } else {
-                        a.from + (a.to - a.from) * t
-                    }
-                })
-                .collect();
-            axes.push(Axis {
-                param: a.param,
-                values,
-                log: a.log,
-            });
-        }
-        let y = axes.pop().expect("two axes");
-        let x = axes.pop().expect("two axes");
-        maps.push(Map {
-            name: m.name.clone(),
-            of_kink,
-            quantity: m.quantity.clone(),
-            x,
-            y,
-            solver: merge_solver(&scene_solver, None).map_err(|e| format!("solver.{e}"))?,
-        });
+        maps.push(validate_map(&raw.params, &scene_solver, m, &at)?);
     }
     Ok(Scene {
         name: raw.name,
@@ -620,6 +357,236 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
     })
 }
 
+/// A name that becomes (part of) a file name: letters, digits, '-', '_' (and '.', not
+/// leading, where `dots`).
+fn check_name(key: &str, name: &str, dots: bool) -> Result<(), String> {
+    let allowed = |c: char| c.is_ascii_alphanumeric() || matches!(c, '-' | '_') || dots && c == '.';
+    if name.is_empty() || !name.chars().all(allowed) || name.starts_with('.') {
+        return Err(if dots {
+            format!("{key} = {name:?}: allowed are letters, digits, '-', '_' and '.', not starting with '.'")
+        } else {
+            format!("{key} = {name:?}: allowed are letters, digits, '-' and '_'")
+        });
+    }
+    Ok(())
+}
+
+/// One branch, checked; `at` is its key path.
+fn validate_branch(
+    params: &Params,
+    scene_solver: &SolverFile,
+    b: &BranchFile,
+    at: &str,
+) -> Result<Branch, String> {
+    let key = |k: &str| format!("{at}.{k}");
+    for (k, v) in [("from", b.from), ("to", b.to)] {
+        if !v.is_finite() {
+            return Err(format!("{} = {v}: must be finite", key(k)));
+        }
+    }
+    if b.from == b.to {
+        return Err(format!(
+            "{} = {}: must differ from from = {}",
+            key("to"),
+            b.to,
+            b.from
+        ));
+    }
+    if b.log && !(b.from > 0.0 && b.to > 0.0) {
+        return Err(format!(
+            "{}: a logarithmic branch needs from > 0 and to > 0 (from = {}, to = {})",
+            key("log"),
+            b.from,
+            b.to
+        ));
+    }
+    let companion = validate_companion(b, at)?;
+    for (k, v) in [("from", b.from), ("to", b.to)] {
+        let mut p = params.with(b.param, v);
+        if let Some(c) = companion {
+            p.set(c.param, c.ratio * v);
+        }
+        p.validate()
+            .map_err(|e| format!("{} = {v}: gives {e}", key(k)))?;
+    }
+    let (lo, hi) = (b.from.min(b.to), b.from.max(b.to));
+    for (k, &m) in b.marks.iter().enumerate() {
+        if !(m >= lo && m <= hi) {
+            return Err(format!(
+                "{}[{k}] = {m}: allowed range is [{lo}, {hi}] (between from and to)",
+                key("marks")
+            ));
+        }
+    }
+    let solver = merge_solver(scene_solver, b.solver.as_ref()).map_err(|e| {
+        let prefix = if b.solver.is_some() {
+            key("solver")
+        } else {
+            "solver".into()
+        };
+        format!("{prefix}.{e}")
+    })?;
+    let track = validate_track(params, b, companion, at)?;
+    let name = b
+        .name
+        .clone()
+        .unwrap_or_else(|| b.param.as_str().to_string());
+    check_name(&key("name"), &name, false)?;
+    Ok(Branch {
+        name,
+        param: b.param,
+        from: b.from,
+        to: b.to,
+        log: b.log,
+        marks: b.marks.clone(),
+        companion,
+        solver,
+        events: b.events,
+        track,
+    })
+}
+
+fn validate_companion(b: &BranchFile, at: &str) -> Result<Option<Companion>, String> {
+    let Some(c) = &b.companion else {
+        return Ok(None);
+    };
+    if c.param == b.param {
+        return Err(format!(
+            "{at}.companion.param = {}: must differ from the swept param",
+            c.param
+        ));
+    }
+    if !(c.ratio.is_finite() && c.ratio > 0.0) {
+        return Err(format!(
+            "{at}.companion.ratio = {}: allowed range is finite, > 0",
+            c.ratio
+        ));
+    }
+    Ok(Some(Companion {
+        param: c.param,
+        ratio: c.ratio,
+    }))
+}
+
+fn validate_track(
+    params: &Params,
+    b: &BranchFile,
+    companion: Option<Companion>,
+    at: &str,
+) -> Result<Option<Track>, String> {
+    let fold_keys =
+        |k: &str| format!("{at}.{k}: fold_param and fold_to go with \"track\": \"fold\"");
+    match (b.track, b.fold_param, b.fold_to) {
+        (None, None, None) => Ok(None),
+        (None, _, _) => Err(fold_keys("fold_param")),
+        (Some(TrackFile::Kink), None, None) => {
+            if b.param == ParamName::RhoL || companion.is_some_and(|c| c.param == ParamName::RhoL) {
+                return Err(format!(
+                    "{at}.param = rho_l: a tracked kink has rho_l free; sweep another group"
+                ));
+            }
+            Ok(Some(Track::Kink))
+        }
+        (Some(TrackFile::Kink), _, _) => Err(fold_keys("track")),
+        (Some(TrackFile::Fold), Some(fp), Some(to)) => {
+            if fp == b.param || companion.is_some_and(|c| c.param == fp) {
+                return Err(format!(
+                    "{at}.fold_param = {fp}: must differ from the swept groups"
+                ));
+            }
+            let start = params.get(fp);
+            if !to.is_finite() || to == start {
+                return Err(format!(
+                    "{at}.fold_to = {to}: must be finite and differ from the scene value {fp} = {start}"
+                ));
+            }
+            params
+                .with(fp, to)
+                .validate()
+                .map_err(|e| format!("{at}.fold_to = {to}: gives {e}"))?;
+            Ok(Some(Track::Fold { param: fp, to }))
+        }
+        (Some(TrackFile::Fold), _, _) => Err(format!(
+            "{at}.track: \"track\": \"fold\" needs fold_param and fold_to"
+        )),
+    }
+}
+
+/// One map, checked; `at` is its key path.
+fn validate_map(
+    params: &Params,
+    scene_solver: &SolverFile,
+    m: &MapFile,
+    at: &str,
+) -> Result<Map, String> {
+    check_name(&format!("{at}.name"), &m.name, false)?;
+    let of_kink = m.of == TrackFileOrSolution::Kink;
+    if !of_kink && m.quantity == Curve::LigandDensity {
+        return Err(format!(
+            "{at}.quantity = \"rho_l\": a solution map has rho_l fixed (map a quantity of the solution, or the kink's rho_l)"
+        ));
+    }
+    if m.x.param == m.y.param {
+        return Err(format!(
+            "{at}.y.param = {}: must differ from x.param",
+            m.y.param
+        ));
+    }
+    let x = validate_axis(params, &m.x, of_kink, &format!("{at}.x"))?;
+    let y = validate_axis(params, &m.y, of_kink, &format!("{at}.y"))?;
+    Ok(Map {
+        name: m.name.clone(),
+        of_kink,
+        quantity: m.quantity,
+        x,
+        y,
+        solver: merge_solver(scene_solver, None).map_err(|e| format!("solver.{e}"))?,
+    })
+}
+
+fn validate_axis(params: &Params, a: &AxisFile, of_kink: bool, at: &str) -> Result<Axis, String> {
+    if of_kink && a.param == ParamName::RhoL {
+        return Err(format!("{at}.param = rho_l: a kink map has rho_l free"));
+    }
+    if !(2..=64).contains(&a.n) {
+        return Err(format!("{at}.n = {}: allowed range is [2, 64]", a.n));
+    }
+    if !(a.from.is_finite() && a.to.is_finite()) || a.from == a.to {
+        return Err(format!(
+            "{at}: from = {} and to = {} must be finite and differ",
+            a.from, a.to
+        ));
+    }
+    if a.log && !(a.from > 0.0 && a.to > 0.0) {
+        return Err(format!("{at}.log: needs from > 0 and to > 0"));
+    }
+    for v in [a.from, a.to] {
+        params
+            .with(a.param, v)
+            .validate()
+            .map_err(|e| format!("{at} = {v}: gives {e}"))?;
+    }
+    let values: Vec<f64> = (0..a.n)
+        .map(|k| {
+            let t = k as f64 / (a.n - 1) as f64;
+            if k == 0 {
+                a.from
+            } else if k == a.n - 1 {
+                a.to
+            } else if a.log {
+                a.from * (a.to / a.from).powf(t)
+            } else {
+                a.from + (a.to - a.from) * t
+            }
+        })
+        .collect();
+    Ok(Axis {
+        param: a.param,
+        values,
+        log: a.log,
+    })
+}
+
 fn merge_solver(scene: &SolverFile, branch: Option<&SolverFile>) -> Result<BranchSolver, String> {
     let b = branch.cloned().unwrap_or_default();
     let method_name = b
@@ -627,42 +594,17 @@ fn merge_solver(scene: &SolverFile, branch: Option<&SolverFile>) -> Result<Branc
         .clone()
         .or(scene.method.clone())
         .unwrap_or_else(|| "adaptive".into());
-    let tol = b.tol.or(scene.tol);
-    let steps = b.steps.or(scene.steps);
-    let method = match method_name.as_str() {
-        "adaptive" => {
-            let tol = tol.unwrap_or(1e-11);
-            if !(tol.is_finite() && (1e-15..=1e-2).contains(&tol)) {
-                return Err(format!("tol = {tol}: allowed range is [1e-15, 1e-2]"));
-            }
-            Method::Adaptive { tol }
-        }
-        "rk4" => {
-            let steps = steps.unwrap_or(400);
-            if !(4..=1_000_000).contains(&steps) {
-                return Err(format!("steps = {steps}: allowed range is [4, 1000000]"));
-            }
-            Method::Rk4 { steps }
-        }
-        other => {
-            return Err(format!(
-                "method = {other:?}: allowed are \"adaptive\", \"rk4\""
-            ))
-        }
-    };
-    let defaults = crate::numerics::continuation::ContinuationSettings::default();
-    let ds = b.ds.or(scene.ds).unwrap_or(defaults.ds);
-    let ds_min = b.ds_min.or(scene.ds_min).unwrap_or(defaults.ds_min);
-    let ds_max = b.ds_max.or(scene.ds_max).unwrap_or(defaults.ds_max);
+    let method = Method::parse(&method_name, b.steps.or(scene.steps), b.tol.or(scene.tol))
+        .map_err(|e| e.to_string())?;
+    let defaults = ContinuationSettings::default();
+    let ds = b.ds.or(scene.ds).unwrap_or(defaults.ds());
+    let ds_min = b.ds_min.or(scene.ds_min).unwrap_or(defaults.ds_min());
+    let ds_max = b.ds_max.or(scene.ds_max).unwrap_or(defaults.ds_max());
+    // Scene-level bounds beyond what the engine itself requires.
     for (key, v) in [("ds", ds), ("ds_min", ds_min), ("ds_max", ds_max)] {
         if !(v.is_finite() && v > 0.0 && v <= 10.0) {
             return Err(format!("{key} = {v}: allowed range is (0, 10]"));
         }
-    }
-    if !(ds_min <= ds && ds <= ds_max) {
-        return Err(format!(
-            "ds = {ds}: must lie in [ds_min, ds_max] = [{ds_min}, {ds_max}]"
-        ));
     }
     let max_points = b.max_points.or(scene.max_points).unwrap_or(2000);
     if !(2..=100_000).contains(&max_points) {
@@ -670,11 +612,19 @@ fn merge_solver(scene: &SolverFile, branch: Option<&SolverFile>) -> Result<Branc
             "max_points = {max_points}: allowed range is [2, 100000]"
         ));
     }
+    let continuation = ContinuationSettings::builder()
+        .ds(ds)
+        .ds_min(ds_min)
+        .ds_max(ds_max)
+        .max_points(max_points)
+        .newton_tol(crate::cell::solve::effective_tol(
+            defaults.newton().tol,
+            method,
+        ))
+        .build()
+        .map_err(|e| e.to_string())?;
     Ok(BranchSolver {
         method,
-        ds,
-        ds_min,
-        ds_max,
-        max_points,
+        continuation,
     })
 }

@@ -1,0 +1,363 @@
+//! The names of what a solution reports, as types: every CSV header, JSON key, chart
+//! label and scene keyword for an observable comes from here, and nowhere else.
+
+use super::observables::{Observables, ProfileRow};
+use crate::model::{ParamName, Params};
+use serde::{Deserialize, Serialize};
+
+/// An observable or identity check of one solution (MODEL.md §7–§8).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Quantity {
+    /// F̄_ad in p_f0 (2r₀)².
+    FAd,
+    /// F̄_ad P0 in (K_m/R)(2r₀)².
+    FAdKm,
+    /// p̄_f.
+    PF,
+    /// p̄_c.
+    PC,
+    /// p̄_m = σ̄.
+    PM,
+    /// h̄_T.
+    Height,
+    /// ū_c.
+    UC,
+    /// φ_c.
+    PhiC,
+    /// φ_s.
+    PhiS,
+    /// ρ̄_B.
+    RhoB,
+    /// ρ̄_T.
+    RhoT,
+    /// λ_B.
+    LambdaB,
+    /// λ_T.
+    LambdaT,
+    /// ‖residual‖∞.
+    Residual,
+    /// Force balance error.
+    ForceBalanceError,
+    /// Volume error.
+    VolumeError,
+    /// Receptor number error.
+    ReceptorError,
+    /// Spread of the constant tension along the membrane.
+    TensionSpread,
+}
+
+impl Quantity {
+    /// All, in the order of JSON objects: the observables, then the checks.
+    pub const ALL: [Quantity; 18] = [
+        Quantity::FAd,
+        Quantity::FAdKm,
+        Quantity::PF,
+        Quantity::PC,
+        Quantity::PM,
+        Quantity::Height,
+        Quantity::UC,
+        Quantity::PhiC,
+        Quantity::PhiS,
+        Quantity::RhoB,
+        Quantity::RhoT,
+        Quantity::LambdaB,
+        Quantity::LambdaT,
+        Quantity::Residual,
+        Quantity::ForceBalanceError,
+        Quantity::VolumeError,
+        Quantity::ReceptorError,
+        Quantity::TensionSpread,
+    ];
+
+    /// The physical observables (the first thirteen of [`Quantity::ALL`]).
+    pub const OBSERVABLES: &'static [Quantity] = Quantity::ALL.split_at(13).0;
+
+    /// The identity checks every correct solution satisfies.
+    pub const CHECKS: &'static [Quantity] = Quantity::ALL.split_at(13).1;
+
+    /// The columns of a branch's CSV: all but the tension spread, an integrator
+    /// diagnostic that the JSON records carry.
+    pub const TABULATED: &'static [Quantity] = Quantity::ALL.split_at(17).0;
+
+    /// The name in files, scenes and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Quantity::FAd => "F_ad",
+            Quantity::FAdKm => "F_ad_km",
+            Quantity::PF => "p_f",
+            Quantity::PC => "p_c",
+            Quantity::PM => "p_m",
+            Quantity::Height => "height",
+            Quantity::UC => "u_c",
+            Quantity::PhiC => "phi_c",
+            Quantity::PhiS => "phi_s",
+            Quantity::RhoB => "rho_B",
+            Quantity::RhoT => "rho_T",
+            Quantity::LambdaB => "lambda_B",
+            Quantity::LambdaT => "lambda_T",
+            Quantity::Residual => "residual",
+            Quantity::ForceBalanceError => "force_balance_error",
+            Quantity::VolumeError => "volume_error",
+            Quantity::ReceptorError => "receptor_error",
+            Quantity::TensionSpread => "tension_spread",
+        }
+    }
+
+    /// What it is, with its symbol and unit, for axis titles and tables.
+    pub fn title(self) -> &'static str {
+        match self {
+            Quantity::FAd => "adhesion force F̄_ad [p_f0 (2r₀)²]",
+            Quantity::FAdKm => "adhesion force F̄_ad·P0 [(K_m/R)(2r₀)²]",
+            Quantity::PF => "fluid pressure p̄_f [p_f0]",
+            Quantity::PC => "contact pressure p̄_c [p_f0]",
+            Quantity::PM => "membrane tension p̄_m = σ̄",
+            Quantity::Height => "cell height h̄_T",
+            Quantity::UC => "contact radius ū_c [2r₀]",
+            Quantity::PhiC => "contact front φ_c [rad]",
+            Quantity::PhiS => "shielding front φ_s [rad]",
+            Quantity::RhoB => "receptor density on the contact ρ̄_B",
+            Quantity::RhoT => "receptor density at the top ρ̄_T",
+            Quantity::LambdaB => "stretch at the bottom pole λ_B",
+            Quantity::LambdaT => "stretch at the top pole λ_T",
+            Quantity::Residual => "residual ‖r‖∞",
+            Quantity::ForceBalanceError => "force balance error",
+            Quantity::VolumeError => "volume error |V̄/(π/6) − 1|",
+            Quantity::ReceptorError => "receptor number error |N − 1|",
+            Quantity::TensionSpread => "tension spread max |σ̄ − σ̄_B|",
+        }
+    }
+
+    /// Its value in `o`.
+    pub fn of(self, o: &Observables) -> f64 {
+        match self {
+            Quantity::FAd => o.f_ad,
+            Quantity::FAdKm => o.f_ad_km,
+            Quantity::PF => o.p_f,
+            Quantity::PC => o.p_c,
+            Quantity::PM => o.p_m,
+            Quantity::Height => o.height,
+            Quantity::UC => o.u_c,
+            Quantity::PhiC => o.phi_c,
+            Quantity::PhiS => o.phi_s,
+            Quantity::RhoB => o.rho_b,
+            Quantity::RhoT => o.rho_t,
+            Quantity::LambdaB => o.lambda_b,
+            Quantity::LambdaT => o.lambda_t,
+            Quantity::Residual => o.residual,
+            Quantity::ForceBalanceError => o.force_balance_error,
+            Quantity::VolumeError => o.volume_error,
+            Quantity::ReceptorError => o.receptor_error,
+            Quantity::TensionSpread => o.tension_spread,
+        }
+    }
+
+    /// The quantity called `name`.
+    pub fn parse(name: &str) -> Option<Quantity> {
+        Quantity::ALL.into_iter().find(|q| q.name() == name)
+    }
+}
+
+impl std::fmt::Display for Quantity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Serialises a name as a string and parses it back, with the allowed names listed in
+/// the error.
+macro_rules! named_serde {
+    ($t:ty, $all:expr) => {
+        impl Serialize for $t {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                s.serialize_str(self.name())
+            }
+        }
+        impl<'de> Deserialize<'de> for $t {
+            fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                let name = String::deserialize(d)?;
+                Self::parse(&name).ok_or_else(|| {
+                    let allowed: Vec<&str> = $all.iter().map(|q| q.name()).collect();
+                    serde::de::Error::custom(format!(
+                        "{name:?}: allowed are {}",
+                        allowed.join(", ")
+                    ))
+                })
+            }
+        }
+    };
+}
+
+named_serde!(Quantity, Quantity::ALL);
+
+/// What a response curve or a map shows: a quantity of the solution, or the ligand
+/// density (which a tracked kink leaves free: there it is ρ̄_l*).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Curve {
+    /// A quantity of the solution.
+    Of(Quantity),
+    /// ρ̄_l.
+    LigandDensity,
+}
+
+impl Curve {
+    /// Every curve, in the order of [`Quantity::ALL`] and then ρ̄_l.
+    pub const ALL: [Curve; 19] = {
+        let mut all = [Curve::LigandDensity; 19];
+        let mut k = 0;
+        while k < 18 {
+            all[k] = Curve::Of(Quantity::ALL[k]);
+            k += 1;
+        }
+        all
+    };
+
+    /// The name in scenes and file names.
+    pub fn name(self) -> &'static str {
+        match self {
+            Curve::Of(q) => q.name(),
+            Curve::LigandDensity => ParamName::RhoL.as_str(),
+        }
+    }
+
+    /// Axis title.
+    pub fn title(self) -> &'static str {
+        match self {
+            Curve::Of(q) => q.title(),
+            Curve::LigandDensity => "ligand density ρ̄_l (at a tracked kink: ρ̄_l*)",
+        }
+    }
+
+    /// The curve called `name`.
+    pub fn parse(name: &str) -> Option<Curve> {
+        Curve::ALL.into_iter().find(|c| c.name() == name)
+    }
+
+    /// Its value at a solution.
+    pub fn of(self, params: &Params, o: &Observables) -> f64 {
+        match self {
+            Curve::Of(q) => q.of(o),
+            Curve::LigandDensity => params.rho_l,
+        }
+    }
+}
+
+impl std::fmt::Display for Curve {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+named_serde!(Curve, Curve::ALL);
+
+/// A quantity along the membrane, drawn at the marks of a branch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Profile {
+    /// The cell's shape: h̄ against ±ū, at equal scale.
+    Shape,
+    /// Receptor density ρ̄.
+    Rho,
+    /// Binding force density f̄_b.
+    FB,
+    /// Areal dilation J.
+    J,
+    /// Spontaneous dilation J_sp.
+    JSp,
+}
+
+impl Profile {
+    /// All, in the order scenes list them in the documentation.
+    pub const ALL: [Profile; 5] = [
+        Profile::Shape,
+        Profile::Rho,
+        Profile::FB,
+        Profile::J,
+        Profile::JSp,
+    ];
+
+    /// The name in scenes and file names.
+    pub fn name(self) -> &'static str {
+        match self {
+            Profile::Shape => "shape",
+            Profile::Rho => "rho",
+            Profile::FB => "f_b",
+            Profile::J => "J",
+            Profile::JSp => "J_sp",
+        }
+    }
+
+    /// Axis title.
+    pub fn title(self) -> &'static str {
+        match self {
+            Profile::Shape => "cell shape",
+            Profile::Rho => "receptor density ρ̄",
+            Profile::FB => "binding force f̄_b",
+            Profile::J => "areal dilation J",
+            Profile::JSp => "spontaneous dilation J_sp",
+        }
+    }
+
+    /// The profile called `name`.
+    pub fn parse(name: &str) -> Option<Profile> {
+        Profile::ALL.into_iter().find(|c| c.name() == name)
+    }
+
+    /// Its value in a profile row (the shape has none: it is the row's position).
+    pub fn of(self, r: &ProfileRow) -> Option<f64> {
+        match self {
+            Profile::Shape => None,
+            Profile::Rho => Some(r.rho),
+            Profile::FB => Some(r.f_b),
+            Profile::J => Some(r.j),
+            Profile::JSp => Some(r.j_sp),
+        }
+    }
+}
+
+impl std::fmt::Display for Profile {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+named_serde!(Profile, Profile::ALL);
+
+impl Serialize for Observables {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = s.serialize_map(Some(Quantity::ALL.len()))?;
+        for q in Quantity::ALL {
+            map.serialize_entry(q.name(), &q.of(self))?;
+        }
+        map.end()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip_and_are_unique() {
+        for q in Quantity::ALL {
+            assert_eq!(Quantity::parse(q.name()), Some(q));
+        }
+        for c in Curve::ALL {
+            assert_eq!(Curve::parse(c.name()), Some(c));
+        }
+        for p in Profile::ALL {
+            assert_eq!(Profile::parse(p.name()), Some(p));
+        }
+        let mut names: Vec<&str> = Curve::ALL.iter().map(|c| c.name()).collect();
+        names.sort();
+        names.dedup();
+        assert_eq!(names.len(), Curve::ALL.len());
+        assert_eq!(Quantity::OBSERVABLES.len() + Quantity::CHECKS.len(), 18);
+        assert!(!Quantity::TABULATED.contains(&Quantity::TensionSpread));
+    }
+
+    #[test]
+    fn an_unknown_name_lists_the_allowed_ones() {
+        let e = serde_json::from_str::<Curve>("\"F_adh\"").unwrap_err();
+        assert!(e.to_string().contains("allowed are F_ad, F_ad_km"), "{e}");
+    }
+}

@@ -1,0 +1,73 @@
+//! The command-line front end, part of the binary only: turns arguments into library
+//! calls, results into printed lines and files, and errors into exit codes (0 success,
+//! 1 a computation that did not succeed, 2 bad input).
+
+mod commands;
+mod progress;
+
+pub use commands::{accuracy_command, solve_command, sweep_command};
+
+use cellad::cell::Method;
+use cellad::model::{ParamName, Params};
+
+/// An error with its exit code class.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// Bad input: exit code 2.
+    #[error("{0}")]
+    Input(String),
+    /// A computation that did not succeed: exit code 1.
+    #[error("{0}")]
+    Failed(String),
+}
+
+impl CliError {
+    /// The process exit code.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CliError::Input(_) => 2,
+            CliError::Failed(_) => 1,
+        }
+    }
+}
+
+/// Apply `NAME=VALUE` assignments to the defaults and validate.
+pub fn params_from_sets(sets: &[String]) -> Result<Params, CliError> {
+    let mut p = Params::default();
+    for set in sets {
+        let (name, value) = set
+            .split_once('=')
+            .ok_or_else(|| CliError::Input(format!("--set {set}: expected NAME=VALUE")))?;
+        let param = ParamName::parse(name.trim()).ok_or_else(|| {
+            CliError::Input(format!(
+                "--set {set}: unknown parameter '{name}' (allowed: {})",
+                ParamName::ALL.map(|p| p.as_str()).join(", ")
+            ))
+        })?;
+        let v: f64 = value
+            .trim()
+            .parse()
+            .map_err(|_| CliError::Input(format!("--set {set}: '{value}' is not a number")))?;
+        p.set(param, v);
+    }
+    p.validate()
+        .map_err(|e| CliError::Input(format!("--set: {e}")))?;
+    Ok(p)
+}
+
+/// The integration method from `--method`, `--steps`, `--tol`.
+pub fn method_from_args(
+    method: &str,
+    steps: Option<usize>,
+    tol: Option<f64>,
+) -> Result<Method, CliError> {
+    match (method, steps, tol) {
+        ("rk4", _, Some(_)) => Err(CliError::Input(
+            "--tol applies to --method adaptive, not rk4".into(),
+        )),
+        ("adaptive", Some(_), _) => Err(CliError::Input(
+            "--steps applies to --method rk4, not adaptive".into(),
+        )),
+        _ => Method::parse(method, steps, tol).map_err(|e| CliError::Input(format!("--{e}"))),
+    }
+}

@@ -1,0 +1,214 @@
+//! Parameter maps as heat maps with a colour bar.
+
+use super::{caption, draw_caption, draw_err, linear_ticks, tick, Svg, SIZE};
+use crate::model::ParamName;
+use crate::results::{MapResult, SceneResult};
+use plotters::prelude::*;
+
+/// A perceptually uniform colour map (viridis, sampled) at t ∈ [0, 1].
+fn viridis(t: f64) -> RGBColor {
+    const STOPS: [(f64, f64, f64); 9] = [
+        (68.0, 1.0, 84.0),
+        (71.0, 44.0, 122.0),
+        (59.0, 81.0, 139.0),
+        (44.0, 113.0, 142.0),
+        (33.0, 144.0, 141.0),
+        (39.0, 173.0, 129.0),
+        (92.0, 200.0, 99.0),
+        (170.0, 220.0, 50.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let t = t.clamp(0.0, 1.0) * (STOPS.len() - 1) as f64;
+    let k = (t.floor() as usize).min(STOPS.len() - 2);
+    let f = t - k as f64;
+    let (a, b) = (STOPS[k], STOPS[k + 1]);
+    let mix = |p: f64, q: f64| (p + f * (q - p)).round() as u8;
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// Cell edges of a grid axis in its plotting coordinate (log10 for log axes): midpoints,
+/// the end cells extended by half a spacing.
+fn cell_edges(values: &[f64], log: bool) -> Vec<f64> {
+    let c: Vec<f64> = values
+        .iter()
+        .map(|v| if log { v.log10() } else { *v })
+        .collect();
+    let mut edges = vec![c[0] - 0.5 * (c[1] - c[0])];
+    edges.extend(c.windows(2).map(|w| 0.5 * (w[0] + w[1])));
+    edges.push(c[c.len() - 1] + 0.5 * (c[c.len() - 1] - c[c.len() - 2]));
+    edges
+}
+
+/// How map values become colours: linear, or by their logarithm where they span more
+/// than two decades.
+struct ColourScale {
+    lo: f64,
+    hi: f64,
+    log: bool,
+}
+
+impl ColourScale {
+    fn of(values: &[Vec<Option<f64>>]) -> Self {
+        let known: Vec<f64> = values
+            .iter()
+            .flatten()
+            .flatten()
+            .copied()
+            .filter(|v| v.is_finite())
+            .collect();
+        let (lo, hi) = known
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(*v), b.max(*v))
+            });
+        let log = !known.is_empty() && lo > 0.0 && hi / lo > 100.0;
+        let scaled = |v: f64| if log { v.log10() } else { v };
+        let (lo, hi) = if known.is_empty() {
+            (0.0, 1.0)
+        } else if hi > lo {
+            (scaled(lo), scaled(hi))
+        } else {
+            (lo - 0.5, hi + 0.5)
+        };
+        ColourScale { lo, hi, log }
+    }
+
+    /// A value in the scale's coordinate (log10 for a log scale).
+    fn scaled(&self, v: f64) -> f64 {
+        if self.log {
+            v.log10()
+        } else {
+            v
+        }
+    }
+
+    /// The colour of a cell; grey where there is no value.
+    fn colour(&self, v: Option<f64>) -> RGBColor {
+        match v {
+            Some(v) if v.is_finite() => viridis((self.scaled(v) - self.lo) / (self.hi - self.lo)),
+            _ => RGBColor(200, 200, 200),
+        }
+    }
+}
+
+/// Tick labels of a map axis in its plotting coordinate (log10 for log axes).
+fn axis_label(log: bool) -> impl Fn(&f64) -> String {
+    move |v: &f64| {
+        if log {
+            format!("{:.0e}", 10f64.powf(*v))
+        } else {
+            tick(*v)
+        }
+    }
+}
+
+/// A parameter map as a heat map with a colour bar; cells without a value are grey.
+pub fn map_chart(result: &SceneResult, m: &MapResult) -> Result<String, String> {
+    let map = &m.map;
+    let scale = ColourScale::of(&m.values);
+    let what = if map.of_kink {
+        "at the saturation kink"
+    } else {
+        "of the solution"
+    };
+    let title = format!("{}: {} {what}", result.scene.name, map.quantity.title());
+    let mut moved = vec![map.x.param, map.y.param];
+    if map.of_kink {
+        moved.push(ParamName::RhoL);
+    }
+    let caption = caption(&result.scene.params, &moved, &[]);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err)?;
+        let (upper, lower) = root.split_vertically(SIZE.1 - 30);
+        let (plot, bar) = upper.split_horizontally(SIZE.0 - 130);
+        draw_heat_cells(&plot, m, &scale, &title)?;
+        draw_colour_bar(&bar, &scale)?;
+        draw_caption(&lower, caption, 18, 14)?;
+        root.present().map_err(draw_err)?;
+    }
+    Ok(svg)
+}
+
+/// The grid of coloured cells with the map's axes.
+fn draw_heat_cells(
+    plot: &Svg<'_>,
+    m: &MapResult,
+    scale: &ColourScale,
+    title: &str,
+) -> Result<(), String> {
+    let map = &m.map;
+    let xe = cell_edges(&map.x.values, map.x.log);
+    let ye = cell_edges(&map.y.values, map.y.log);
+    let mut chart = ChartBuilder::on(plot)
+        .caption(title, ("sans-serif", 19))
+        .margin(14)
+        .x_label_area_size(48)
+        .y_label_area_size(78)
+        .build_cartesian_2d(xe[0]..xe[xe.len() - 1], ye[0]..ye[ye.len() - 1])
+        .map_err(draw_err)?;
+    let (xl, yl) = (axis_label(map.x.log), axis_label(map.y.log));
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(map.x.param.description())
+        .y_desc(map.y.param.description())
+        .x_label_formatter(&xl)
+        .y_label_formatter(&yl)
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 17))
+        .draw()
+        .map_err(draw_err)?;
+    let mut cells = Vec::new();
+    for (r, row) in m.values.iter().enumerate() {
+        for (c, v) in row.iter().enumerate() {
+            cells.push(Rectangle::new(
+                [(xe[c], ye[r]), (xe[c + 1], ye[r + 1])],
+                scale.colour(*v).filled(),
+            ));
+        }
+    }
+    chart.draw_series(cells).map_err(draw_err)?;
+    Ok(())
+}
+
+/// The colour bar: a vertical gradient with the value axis.
+fn draw_colour_bar(bar: &Svg<'_>, scale: &ColourScale) -> Result<(), String> {
+    let (lo, hi) = (scale.lo, scale.hi);
+    let mut chart = ChartBuilder::on(bar)
+        .margin_top(54)
+        .margin_bottom(62)
+        .margin_right(14)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..1.0, lo..hi)
+        .map_err(draw_err)?;
+    let linear = linear_ticks(&(lo..hi));
+    let bar_ticks = |v: &f64| {
+        if scale.log {
+            format!("{:.0e}", 10f64.powf(*v))
+        } else {
+            linear(v)
+        }
+    };
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_desc(if scale.log { "log scale" } else { "" })
+        .y_label_formatter(&bar_ticks)
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(draw_err)?;
+    let steps = 64;
+    chart
+        .draw_series((0..steps).map(|k| {
+            let (a, b) = (k as f64 / steps as f64, (k + 1) as f64 / steps as f64);
+            Rectangle::new(
+                [(0.0, lo + a * (hi - lo)), (1.0, lo + b * (hi - lo))],
+                viridis(0.5 * (a + b)).filled(),
+            )
+        }))
+        .map_err(draw_err)?;
+    Ok(())
+}

@@ -1,0 +1,134 @@
+//! Data files of a scene run: summary.json, timing.json, one CSV per branch and map, one
+//! profile CSV per mark. Column names and keys come from the result types.
+
+use super::profile_file;
+use crate::cell::{ProfileRow, Quantity};
+use crate::model::ParamName;
+use crate::results::{BranchResult, MapResult, SceneResult, SolutionRecord};
+use crate::scene::Axis;
+use serde::Serialize;
+use serde_json::{json, Value};
+use std::fmt::Write as _;
+
+/// A value as pretty JSON with a final newline.
+fn pretty(v: &impl Serialize) -> String {
+    let mut s = serde_json::to_string_pretty(v).expect("results serialise to JSON");
+    s.push('\n');
+    s
+}
+
+/// A branch's JSON, with each mark naming its profile file.
+fn branch_json(b: &BranchResult) -> Value {
+    let mut v = serde_json::to_value(b).expect("results serialise to JSON");
+    if let Some(marks) = v["marks"].as_array_mut() {
+        for (k, m) in marks.iter_mut().enumerate() {
+            m["profile_file"] = profile_file(&b.name, k).into();
+        }
+    }
+    v
+}
+
+fn map_json(m: &MapResult) -> Value {
+    let axis = |a: &Axis| json!({"param": a.param, "log": a.log, "values": a.values});
+    json!({
+        "name": m.map.name,
+        "of": if m.map.of_kink { "kink" } else { "solution" },
+        "quantity": m.map.quantity,
+        "x": axis(&m.map.x),
+        "y": axis(&m.map.y),
+        "values": m.values,
+        "rows": m.rows.iter().map(|r| &r.outcome).collect::<Vec<_>>(),
+    })
+}
+
+/// summary.json: the scene, its branches with points, events and marks, and its maps.
+pub fn summary_json(result: &SceneResult) -> String {
+    let branches: Vec<Value> = result.branches.iter().map(branch_json).collect();
+    let mut summary = json!({
+        "scene": result.scene.name,
+        "description": result.scene.description,
+        "branches": branches,
+    });
+    if !result.maps.is_empty() {
+        summary["maps"] = result.maps.iter().map(map_json).collect::<Vec<_>>().into();
+    }
+    pretty(&summary)
+}
+
+/// timing.json: work and wall time of every branch and map row (these vary run to run,
+/// so they are kept apart from the data).
+pub fn timing_json(result: &SceneResult) -> String {
+    let all = result
+        .branches
+        .iter()
+        .chain(result.maps.iter().flat_map(|m| m.rows.iter()));
+    pretty(&json!({
+        "scene": result.scene.name,
+        "branches": all.map(|b| json!({
+            "name": b.name,
+            "points": b.points.len(),
+            "wall_s": b.timing.wall_s,
+            "newton_iterations": b.timing.newton_iterations,
+            "shooting_integrations": b.timing.shooting_integrations,
+            "integrations_per_point": b.timing.shooting_integrations as f64 / b.points.len().max(1) as f64,
+            "rejected_steps": b.timing.rejected_steps,
+        })).collect::<Vec<_>>(),
+    }))
+}
+
+/// A branch's points: the groups, the tabulated quantities and validity.
+pub fn branch_csv(b: &BranchResult) -> String {
+    let mut s = String::new();
+    let header: Vec<&str> = ParamName::ALL
+        .iter()
+        .map(|p| p.as_str())
+        .chain(Quantity::TABULATED.iter().map(|q| q.name()))
+        .chain(["valid"])
+        .collect();
+    let _ = writeln!(s, "{}", header.join(","));
+    for r in &b.points {
+        write_record(&mut s, r);
+    }
+    s
+}
+
+fn write_record(s: &mut String, r: &SolutionRecord) {
+    let cells: Vec<String> = ParamName::ALL
+        .iter()
+        .map(|p| r.params.get(*p).to_string())
+        .chain(
+            Quantity::TABULATED
+                .iter()
+                .map(|q| q.of(&r.observables).to_string()),
+        )
+        .chain([r.valid.to_string()])
+        .collect();
+    let _ = writeln!(s, "{}", cells.join(","));
+}
+
+/// A map as (x, y, value) rows; the value is empty where the row's branch did not reach x.
+pub fn map_csv(m: &MapResult) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "{},{},{}", m.map.x.param, m.map.y.param, m.map.quantity);
+    for (r, y) in m.map.y.values.iter().enumerate() {
+        for (c, x) in m.map.x.values.iter().enumerate() {
+            let v = m.values[r][c].map_or(String::new(), |v| v.to_string());
+            let _ = writeln!(s, "{x},{y},{v}");
+        }
+    }
+    s
+}
+
+/// A profile along φ.
+pub fn profile_csv(rows: &[ProfileRow]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "{}", ProfileRow::HEADER);
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            r.phi, r.u, r.h, r.lambda, r.mu, r.tau, r.rho, r.f_b, r.j, r.j_sp, r.j_e
+        );
+    }
+    s
+}

@@ -1,4 +1,0 @@
-//! Everything users read: solution tables and JSON, data files, charts.
-
-pub mod charts;
-pub mod solution;

@@ -1,0 +1,48 @@
+//! The `accuracy` report: error against run time of both integration methods.
+
+use super::SolutionRecord;
+use serde::Serialize;
+
+/// One run of one method.
+#[derive(Debug, Clone, Serialize)]
+pub struct AccuracyRun {
+    /// RK4 steps (bottom segment).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub steps: Option<usize>,
+    /// Adaptive tolerance.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tol: Option<f64>,
+    /// Median wall time of a solve from the free-sphere guess, in seconds.
+    pub wall_s: f64,
+    /// Accepted integration steps of the converged shot.
+    pub integration_steps: usize,
+    /// |F̄_ad − reference|.
+    #[serde(rename = "error_F_ad")]
+    pub error_f_ad: f64,
+    /// |h̄_T − reference|.
+    pub error_height: f64,
+    /// |p̄_f − reference|.
+    pub error_p_f: f64,
+}
+
+/// One method's runs.
+#[derive(Debug, Clone, Serialize)]
+pub struct AccuracyMethod {
+    /// "rk4" or "adaptive".
+    pub method: &'static str,
+    /// −d log(error of h̄_T) / d log(steps), fitted over the runs with at least 16 steps and
+    /// errors above the rounding floor: the convergence order in the number of steps (4 for
+    /// RK4, 5 for Dormand–Prince 5(4)).
+    pub observed_order: f64,
+    /// The runs.
+    pub runs: Vec<AccuracyRun>,
+}
+
+/// The whole report.
+#[derive(Debug, Clone, Serialize)]
+pub struct AccuracyReport {
+    /// The reference solution (adaptive, tol 1e-14, Newton to 1e-12).
+    pub reference: SolutionRecord,
+    /// The methods.
+    pub methods: Vec<AccuracyMethod>,
+}

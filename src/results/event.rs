@@ -1,0 +1,109 @@
+//! Located events of a branch.
+
+use super::SolutionRecord;
+use crate::cell::observables::Violation;
+use crate::model::ParamName;
+use serde::Serialize;
+use std::fmt;
+
+/// What happened at an event.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EventKind {
+    /// The saturation kink ρ̄_B = ρ̄_l, with the one-sided slopes of F̄_ad there.
+    Kink {
+        /// dF̄_ad/d(value) just below the kink.
+        slope_below: f64,
+        /// dF̄_ad/d(value) just above the kink.
+        slope_above: f64,
+    },
+    /// A fold (turning point) in the swept group.
+    Fold,
+    /// A validity boundary of MODEL.md §7.
+    Invalid {
+        /// The condition that fails beyond it.
+        condition: Violation,
+    },
+    /// The contact shrinks to a point the residual no longer resolves.
+    ContactVanished,
+}
+
+impl EventKind {
+    /// The name in files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            EventKind::Kink { .. } => "kink",
+            EventKind::Fold => "fold",
+            EventKind::Invalid { .. } => "invalid",
+            EventKind::ContactVanished => "contact_vanished",
+        }
+    }
+}
+
+impl fmt::Display for EventKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            EventKind::Kink { .. } => f.write_str("saturation kink"),
+            EventKind::Fold => f.write_str("fold"),
+            EventKind::Invalid { condition } => write!(f, "validity boundary ({condition})"),
+            EventKind::ContactVanished => f.write_str("vanishing contact"),
+        }
+    }
+}
+
+/// A located event with the solution there.
+#[derive(Debug, Clone)]
+pub struct Event {
+    /// What happened.
+    pub kind: EventKind,
+    /// The swept group.
+    pub param: ParamName,
+    /// Its value at the event.
+    pub value: f64,
+    /// The solution there.
+    pub solution: SolutionRecord,
+}
+
+impl fmt::Display for Event {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} at {} = {}", self.kind, self.param, self.value)
+    }
+}
+
+/// The JSON form: kind, place, the kind's own fields, then the solution.
+#[derive(Serialize)]
+struct EventJson<'a> {
+    kind: &'static str,
+    param: ParamName,
+    value: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    condition: Option<Violation>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    slope_below: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    slope_above: Option<f64>,
+    #[serde(flatten)]
+    solution: &'a SolutionRecord,
+}
+
+impl Serialize for Event {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let (condition, slopes) = match self.kind {
+            EventKind::Invalid { condition } => (Some(condition), None),
+            EventKind::Kink {
+                slope_below,
+                slope_above,
+            } => (None, Some((slope_below, slope_above))),
+            EventKind::Fold | EventKind::ContactVanished => (None, None),
+        };
+        EventJson {
+            kind: self.kind.name(),
+            param: self.param,
+            value: self.value,
+            condition,
+            slope_below: slopes.map(|s| s.0),
+            slope_above: slopes.map(|s| s.1),
+            solution: &self.solution,
+        }
+        .serialize(s)
+    }
+}

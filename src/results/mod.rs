@@ -1,0 +1,136 @@
+//! What a run produces, as plain typed data: solutions, events, outcomes, branches, maps
+//! and scenes. Everything here is `Serialize` (the JSON of summary.json) and the types a
+//! person reads are `Display`. Nothing here computes; `output` only reads it.
+
+mod accuracy;
+mod event;
+mod outcome;
+mod solution;
+
+pub use accuracy::{AccuracyMethod, AccuracyReport, AccuracyRun};
+pub use event::{Event, EventKind};
+pub use outcome::{At, Boundary, Failure, Outcome};
+pub use solution::SolutionRecord;
+
+use crate::cell::problem::Companion;
+use crate::cell::ProfileRow;
+use crate::model::ParamName;
+use crate::scene::{Map, Scene};
+use serde::Serialize;
+
+/// Estimated error of a mark's observables: their difference to a re-solve with the
+/// method tightened (adaptive: tol/100; RK4: twice the steps) and Newton converged to
+/// 1e-12, which bounds both the discretisation and the Newton stopping error.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct ErrorEstimate {
+    /// Estimated |error| of F̄_ad.
+    #[serde(rename = "F_ad")]
+    pub f_ad: f64,
+    /// Estimated |error| of h̄_T.
+    pub height: f64,
+    /// Estimated |error| of p̄_f.
+    pub p_f: f64,
+}
+
+/// A mark with its observables and profile.
+#[derive(Debug, Clone, Serialize)]
+pub struct MarkRecord {
+    /// The mark value.
+    pub value: f64,
+    /// Estimated error of the observables.
+    pub error_estimate: ErrorEstimate,
+    /// The solution there.
+    #[serde(flatten)]
+    pub solution: SolutionRecord,
+    /// The profile along φ (written as CSV, not in JSON).
+    #[serde(skip)]
+    pub profile: Vec<ProfileRow>,
+}
+
+/// Work and time of one branch (kept apart from the data: timings vary run to run).
+#[derive(Debug, Clone, Copy, Serialize, Default)]
+pub struct BranchTiming {
+    /// Wall time in seconds.
+    pub wall_s: f64,
+    /// Newton iterations (corrector, landing, event location, prelude).
+    pub newton_iterations: u64,
+    /// Shooting integrations.
+    pub shooting_integrations: u64,
+    /// Rejected continuation steps.
+    pub rejected_steps: u64,
+}
+
+/// What a branch follows when it is not a solution branch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Tracked {
+    /// The saturation kink, with ρ̄_l free.
+    Kink,
+    /// A fold, with its fold group free.
+    Fold,
+}
+
+/// A computed branch.
+#[derive(Debug, Clone, Serialize)]
+pub struct BranchResult {
+    /// The companion group, if any.
+    #[serde(skip)]
+    pub companion: Option<Companion>,
+    /// The free group of a tracked event (ρ̄_l for a kink, the fold's group for a fold).
+    #[serde(skip)]
+    pub free: Option<ParamName>,
+    /// Name.
+    pub name: String,
+    /// Swept parameter.
+    pub param: ParamName,
+    /// Logarithmic.
+    pub log: bool,
+    /// For a tracked event, which (points are then the event's points, with the free group
+    /// at its value there); absent for a solution branch.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub track: Option<Tracked>,
+    /// Points in order of arclength.
+    pub points: Vec<SolutionRecord>,
+    /// Events in order.
+    pub events: Vec<Event>,
+    /// Marks in the order given.
+    pub marks: Vec<MarkRecord>,
+    /// How the branch ended.
+    #[serde(rename = "stop")]
+    pub outcome: Outcome,
+    /// Timing.
+    #[serde(skip)]
+    pub timing: BranchTiming,
+}
+
+impl BranchResult {
+    /// The saturation kinks found on the branch.
+    pub fn kinks(&self) -> impl Iterator<Item = &Event> {
+        self.events
+            .iter()
+            .filter(|e| matches!(e.kind, EventKind::Kink { .. }))
+    }
+}
+
+/// A computed parameter map.
+#[derive(Debug, Clone)]
+pub struct MapResult {
+    /// The map.
+    pub map: Map,
+    /// values[row][column]: the quantity at (x[column], y[row]); `None` where the row's
+    /// branch did not reach that x.
+    pub values: Vec<Vec<Option<f64>>>,
+    /// The row branches (their outcomes and timings).
+    pub rows: Vec<BranchResult>,
+}
+
+/// A computed scene.
+#[derive(Debug, Clone)]
+pub struct SceneResult {
+    /// The scene.
+    pub scene: Scene,
+    /// Its branches in the scene's order.
+    pub branches: Vec<BranchResult>,
+    /// Its parameter maps in the scene's order.
+    pub maps: Vec<MapResult>,
+}

@@ -1,0 +1,119 @@
+//! How a branch ended.
+
+use crate::cell::observables::Violation;
+use crate::model::ParamName;
+use serde::Serialize;
+use std::fmt;
+
+/// A place on a branch: the swept group at a value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct At {
+    /// The swept group.
+    pub param: ParamName,
+    /// Its value.
+    pub value: f64,
+}
+
+impl fmt::Display for At {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} = {}", self.param, self.value)
+    }
+}
+
+/// A boundary of the admissible region at which a branch stops by design.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Boundary {
+    /// A validity condition of MODEL.md §7 fails beyond it.
+    Invalid(Violation),
+    /// The contact shrinks to a point the residual no longer resolves.
+    ContactVanished,
+}
+
+impl fmt::Display for Boundary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Boundary::Invalid(v) => write!(f, "{v} ({})", v.name()),
+            Boundary::ContactVanished => f.write_str(
+                "the contact vanishes: the residual no longer resolves the contact angle",
+            ),
+        }
+    }
+}
+
+/// Why a branch could not go on.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Failure {
+    /// The branch could not be started (its start solution, or the event it tracks, was
+    /// not found).
+    Start(String),
+    /// The arclength step fell below its minimum.
+    StepTooSmall {
+        /// The minimum step.
+        ds_min: f64,
+        /// Why the last corrector failed.
+        reason: String,
+    },
+    /// The point limit was reached.
+    MaxPoints(usize),
+    /// A solve past the last point failed (event location, landing, monitors).
+    Solve(String),
+}
+
+impl fmt::Display for Failure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Failure::Start(why) => write!(f, "the branch could not start: {why}"),
+            Failure::StepTooSmall { ds_min, reason } => {
+                write!(f, "the step fell below ds_min = {ds_min} ({reason})")
+            }
+            Failure::MaxPoints(n) => write!(f, "max_points = {n} reached"),
+            Failure::Solve(why) => write!(f, "a solve failed: {why}"),
+        }
+    }
+}
+
+/// How a branch ended. Serialised as its sentence.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// It reached its end value.
+    Reached,
+    /// It stopped at a boundary of the admissible region.
+    Stopped {
+        /// Where.
+        at: At,
+        /// Which boundary.
+        why: Boundary,
+    },
+    /// It failed for a numerical reason.
+    Failed {
+        /// The last place reached (none if it never started).
+        at: Option<At>,
+        /// Why.
+        why: Failure,
+    },
+}
+
+impl Outcome {
+    /// Whether the branch failed for a numerical reason (neither reached its end nor
+    /// stopped at a boundary).
+    pub fn is_failure(&self) -> bool {
+        matches!(self, Outcome::Failed { .. })
+    }
+}
+
+impl fmt::Display for Outcome {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Outcome::Reached => f.write_str("reached"),
+            Outcome::Stopped { at, why } => write!(f, "stopped at {at}: {why}"),
+            Outcome::Failed { at: Some(at), why } => write!(f, "failed after {at}: {why}"),
+            Outcome::Failed { at: None, why } => write!(f, "failed: {why}"),
+        }
+    }
+}
+
+impl Serialize for Outcome {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}

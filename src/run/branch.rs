@@ -1,0 +1,385 @@
+//! One branch, from its start to its records: the start (the free sphere, a solution
+//! reached from it, or a located kink or fold), the continuation, and the branch's points,
+//! events, marks and outcome as typed results.
+
+use super::events::{error_estimate, find_fold, find_kink, kink_slopes};
+use crate::cell::problem::{CellFamily, CellPlane, Monitor, Sweep};
+use crate::cell::shooting::UNKNOWNS;
+use crate::cell::solve::{effective_tol, Solution};
+use crate::cell::{Method, Unknowns};
+use crate::model::{ParamName, Params};
+use crate::numerics::continuation::{
+    self, BranchPoint, ContinuationSettings, ContinuationWork, SettingsError, Stop,
+};
+use crate::numerics::tracking::{FoldCurve, ZeroCurve};
+use crate::results::{
+    At, Boundary, BranchResult, BranchTiming, Event, EventKind, Failure, MarkRecord, Outcome,
+    SolutionRecord, Tracked,
+};
+use crate::scene::{Branch, Track};
+use nalgebra::DVector;
+use std::time::Instant;
+
+/// Default continuation settings with the corrector's Newton tolerance in force for
+/// `method` (see [`effective_tol`]).
+pub fn corrector_settings(
+    method: Method,
+    newton_tol: f64,
+) -> Result<ContinuationSettings, SettingsError> {
+    ContinuationSettings::builder()
+        .newton_tol(effective_tol(newton_tol, method))
+        .build()
+}
+
+/// The branch's own settings with `marks` (continuation coordinates) and fold detection.
+pub(super) fn settings_for(
+    branch: &Branch,
+    marks: Vec<f64>,
+    detect_folds: bool,
+) -> Result<ContinuationSettings, String> {
+    branch
+        .solver
+        .continuation
+        .to_builder()
+        .marks(marks)
+        .detect_folds(detect_folds)
+        .build()
+        .map_err(|e| format!("settings of branch {}: {e}", branch.name))
+}
+
+pub(super) fn add_work(t: &mut BranchTiming, w: &ContinuationWork) {
+    t.newton_iterations += w.newton_iterations;
+    t.rejected_steps += w.rejected_steps;
+}
+
+/// Continue ρ̄_l from the free sphere (ρ̄_l = 0) to `rho_l` at otherwise fixed `params`.
+pub(super) fn from_free_sphere(
+    params: &Params,
+    rho_l: f64,
+    branch: &Branch,
+    timing: &mut BranchTiming,
+) -> Result<Unknowns, String> {
+    let settings = settings_for(branch, Vec::new(), false)?;
+    let (x, work, shots) = walk_from_free_sphere(params, rho_l, branch.solver.method, &settings)?;
+    add_work(timing, &work);
+    timing.shooting_integrations += shots;
+    Ok(x)
+}
+
+/// The solution at ρ̄_l = `rho_l` (other groups from `params`), by continuation from the
+/// free sphere; with the work and the number of shooting integrations.
+pub fn walk_from_free_sphere(
+    params: &Params,
+    rho_l: f64,
+    method: Method,
+    settings: &ContinuationSettings,
+) -> Result<(Unknowns, ContinuationWork, u64), String> {
+    let base = params.with(ParamName::RhoL, 0.0);
+    let sphere = Unknowns::free_sphere(&base);
+    if rho_l == 0.0 {
+        return Ok((sphere, Default::default(), 0));
+    }
+    let mut sweep = Sweep::new(base, ParamName::RhoL, false);
+    sweep.pin(rho_l);
+    let mut family = CellFamily::new(sweep, method);
+    family.monitors.clear();
+    let (x, work) = walk(
+        &family,
+        sphere,
+        0.0,
+        rho_l,
+        Some(Unknowns::free_sphere_tangent()),
+        settings,
+    )
+    .map_err(|e| format!("continuing rho_l from the free sphere to {rho_l}: {e}"))?;
+    Ok((x, work, family.shots()))
+}
+
+/// Continue `family` from `x0` at `from` to `to` (values) and return the end solution.
+pub fn walk(
+    family: &CellFamily,
+    x0: Unknowns,
+    from: f64,
+    to: f64,
+    tangent0: Option<DVector<f64>>,
+    settings: &ContinuationSettings,
+) -> Result<(Unknowns, ContinuationWork), String> {
+    let b = continuation::continuation(
+        family,
+        x0.to_vector(),
+        family.coordinate(from),
+        family.coordinate(to),
+        tangent0,
+        settings,
+        &|_| {},
+    )?;
+    match (&b.stop, b.points.last()) {
+        (Stop::Reached, Some(end)) => Ok((Unknowns::from_slice(end.x.as_slice()), b.work)),
+        _ => Err(outcome(family, &b, settings).to_string()),
+    }
+}
+
+/// Run one branch.
+pub fn run_branch(params: &Params, branch: &Branch, on_value: &dyn Fn(f64)) -> BranchResult {
+    let start = Instant::now();
+    let mut timing = BranchTiming::default();
+    let mut result = BranchResult {
+        companion: branch.companion,
+        free: branch.track.map(|t| match t {
+            Track::Kink => ParamName::RhoL,
+            Track::Fold { param, .. } => param,
+        }),
+        name: branch.name.clone(),
+        param: branch.param,
+        log: branch.log,
+        track: branch.track.map(|t| match t {
+            Track::Kink => Tracked::Kink,
+            Track::Fold { .. } => Tracked::Fold,
+        }),
+        points: Vec::new(),
+        events: Vec::new(),
+        marks: Vec::new(),
+        outcome: Outcome::Reached,
+        timing,
+    };
+    if let Err(why) = compute_branch(params, branch, on_value, &mut timing, &mut result) {
+        let at = result.points.last().map(|p| At {
+            param: branch.param,
+            value: p.params.get(branch.param),
+        });
+        result.outcome = Outcome::Failed { at, why };
+    }
+    timing.wall_s = start.elapsed().as_secs_f64();
+    result.timing = timing;
+    result
+}
+
+/// The family a branch walks along, with its pinned values and the monitors it asks for.
+fn branch_family(params: &Params, branch: &Branch) -> CellFamily {
+    let mut sweep = Sweep::new(*params, branch.param, branch.log);
+    sweep.companion = branch.companion;
+    for v in [branch.from, branch.to].iter().chain(&branch.marks) {
+        sweep.pin(*v);
+    }
+    let mut family = CellFamily::new(sweep, branch.solver.method);
+    family.monitors.retain(|m| match m {
+        // On a tracked kink the kink is the curve itself, not an event.
+        Monitor::Kink => branch.events.kink && branch.track.is_none(),
+        Monitor::Validity(_) | Monitor::ContactVanishing => branch.events.invalid,
+    });
+    family
+}
+
+fn compute_branch(
+    params: &Params,
+    branch: &Branch,
+    on_value: &dyn Fn(f64),
+    timing: &mut BranchTiming,
+    result: &mut BranchResult,
+) -> Result<(), Failure> {
+    let family = branch_family(params, branch);
+    let p_from = family.coordinate(branch.from);
+    let p_to = family.coordinate(branch.to);
+    let at_from = family.params_at(p_from);
+    let marks: Vec<f64> = branch.marks.iter().map(|&m| family.coordinate(m)).collect();
+    let start = Failure::Start;
+    match branch.track {
+        None => {
+            let settings = settings_for(branch, marks, branch.events.fold).map_err(start)?;
+            let (x0, tangent0) = if branch.param == ParamName::RhoL && branch.from == 0.0 {
+                let sphere = Unknowns::free_sphere(&at_from);
+                (sphere, Some(Unknowns::free_sphere_tangent()))
+            } else {
+                let x = from_free_sphere(&at_from, at_from.rho_l, branch, timing).map_err(start)?;
+                (x, None)
+            };
+            let b = continuation::continuation(
+                &family,
+                x0.to_vector(),
+                p_from,
+                p_to,
+                tangent0,
+                &settings,
+                &|pt| on_value(family.value(pt.p)),
+            )
+            .map_err(start)?;
+            let solution_at = |pt: &BranchPoint| family.evaluate(&pt.x, pt.p);
+            record(&family, branch, &b, &settings, &solution_at, timing, result)
+        }
+        Some(Track::Kink) => {
+            let settings = settings_for(branch, marks, branch.events.fold).map_err(start)?;
+            let (x, rho_star) = find_kink(&at_from, branch, timing).map_err(start)?;
+            let plane = CellPlane {
+                family,
+                a: ParamName::RhoL,
+            };
+            // The kink: ρ̄_B − ρ̄_l = 0 with ρ̄_l free (MODEL.md §7).
+            let curve = ZeroCurve::new(&plane, |x: &DVector<f64>, a: f64, _b: f64| {
+                Unknowns::kink_test(x, a)
+            });
+            let z0 = x.to_vector().insert_row(UNKNOWNS, rho_star);
+            let b = continuation::continuation(&curve, z0, p_from, p_to, None, &settings, &|pt| {
+                on_value(plane.family.value(pt.p))
+            })
+            .map_err(start)?;
+            let solution_at = |pt: &BranchPoint| plane_solution(&plane, pt);
+            record(
+                &plane.family,
+                branch,
+                &b,
+                &settings,
+                &solution_at,
+                timing,
+                result,
+            )
+        }
+        Some(Track::Fold { param: a, to: a_to }) => {
+            let settings = settings_for(branch, marks, false).map_err(start)?;
+            let (x, a_star) = find_fold(&at_from, a, a_to, branch, timing).map_err(start)?;
+            let plane = CellPlane { family, a };
+            let curve = FoldCurve::new(&plane, &x.to_vector(), a_star, p_from).map_err(start)?;
+            let z0 = x.to_vector().insert_row(UNKNOWNS, a_star);
+            let b = continuation::continuation(&curve, z0, p_from, p_to, None, &settings, &|pt| {
+                on_value(plane.family.value(pt.p))
+            })
+            .map_err(start)?;
+            let solution_at = |pt: &BranchPoint| plane_solution(&plane, pt);
+            record(
+                &plane.family,
+                branch,
+                &b,
+                &settings,
+                &solution_at,
+                timing,
+                result,
+            )
+        }
+    }
+}
+
+/// The solution at a point (x, a; b) of a tracked curve.
+fn plane_solution(plane: &CellPlane, pt: &BranchPoint) -> Result<Solution, String> {
+    let x: DVector<f64> = pt.x.rows(0, UNKNOWNS).into();
+    plane
+        .family
+        .evaluate_at(&plane.params_at(pt.x[UNKNOWNS], pt.p), &x)
+}
+
+/// Turn a computed branch into records: points, events (with kink slopes on solution
+/// branches), marks with profiles and error estimates, and the outcome.
+fn record(
+    family: &CellFamily,
+    branch: &Branch,
+    b: &continuation::Branch,
+    settings: &ContinuationSettings,
+    solution_at: &dyn Fn(&BranchPoint) -> Result<Solution, String>,
+    timing: &mut BranchTiming,
+    result: &mut BranchResult,
+) -> Result<(), Failure> {
+    add_work(timing, &b.work);
+    let solution_at = |pt: &BranchPoint| -> Result<Solution, Failure> {
+        let mut s = solution_at(pt).map_err(Failure::Solve)?;
+        s.work.newton_iterations = pt.iterations;
+        Ok(s)
+    };
+    for pt in &b.points {
+        result.points.push(SolutionRecord::new(&solution_at(pt)?));
+    }
+    for e in &b.events {
+        let s = solution_at(&e.point)?;
+        let kind = event_kind(family, e, &s, timing).map_err(Failure::Solve)?;
+        result.events.push(Event {
+            kind,
+            param: branch.param,
+            value: family.value(e.point.p),
+            solution: SolutionRecord::new(&s),
+        });
+    }
+    for (i, pt) in &b.marks {
+        let s = solution_at(pt)?;
+        let (estimate, shots) = error_estimate(&s).map_err(Failure::Solve)?;
+        timing.shooting_integrations += shots;
+        result.marks.push(MarkRecord {
+            value: branch.marks[*i],
+            error_estimate: estimate,
+            profile: s.profile().map_err(|e| Failure::Solve(e.to_string()))?,
+            solution: SolutionRecord::new(&s),
+        });
+    }
+    timing.shooting_integrations += family.shots();
+    family.forget_evaluations();
+    result.outcome = outcome(family, b, settings);
+    Ok(())
+}
+
+/// What a located event of the continuation is on the cell (kinks with their slopes).
+fn event_kind(
+    family: &CellFamily,
+    e: &continuation::Event,
+    at: &Solution,
+    timing: &mut BranchTiming,
+) -> Result<EventKind, String> {
+    Ok(match e.kind {
+        continuation::EventKind::Fold => EventKind::Fold,
+        continuation::EventKind::Monitor(i) => match family.monitors[i] {
+            Monitor::Kink => {
+                let (slope_below, slope_above, shots) = kink_slopes(family, at, e.point.p)?;
+                timing.shooting_integrations += shots;
+                EventKind::Kink {
+                    slope_below,
+                    slope_above,
+                }
+            }
+            Monitor::Validity(condition) => EventKind::Invalid { condition },
+            Monitor::ContactVanishing => EventKind::ContactVanished,
+        },
+    })
+}
+
+/// How a continuation of `family` ended, in the model's terms.
+fn outcome(
+    family: &CellFamily,
+    b: &continuation::Branch,
+    settings: &ContinuationSettings,
+) -> Outcome {
+    let at = |p: f64| At {
+        param: family.param(),
+        value: family.value(p),
+    };
+    let last = b.points.last().map(|pt| at(pt.p));
+    match &b.stop {
+        Stop::Reached => Outcome::Reached,
+        Stop::Terminal(kind) => {
+            let boundary = match kind {
+                continuation::EventKind::Monitor(i) => match family.monitors[*i] {
+                    Monitor::Validity(v) => Some(Boundary::Invalid(v)),
+                    Monitor::ContactVanishing => Some(Boundary::ContactVanished),
+                    Monitor::Kink => None,
+                },
+                continuation::EventKind::Fold => None,
+            };
+            match (boundary, last) {
+                (Some(why), Some(at)) => Outcome::Stopped { at, why },
+                _ => Outcome::Failed {
+                    at: last,
+                    why: Failure::Solve(format!("{kind} ended the branch unexpectedly")),
+                },
+            }
+        }
+        Stop::StepTooSmall { p, reason } => Outcome::Failed {
+            at: Some(at(*p)),
+            why: Failure::StepTooSmall {
+                ds_min: settings.ds_min(),
+                reason: reason.clone(),
+            },
+        },
+        Stop::TooManyPoints => Outcome::Failed {
+            at: last,
+            why: Failure::MaxPoints(settings.max_points()),
+        },
+        Stop::Failed { p, reason } => Outcome::Failed {
+            at: Some(at(*p)),
+            why: Failure::Solve(reason.clone()),
+        },
+    }
+}

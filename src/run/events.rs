@@ -1,0 +1,162 @@
+//! Finding the event a tracked branch starts from (the saturation kink, a fold), the
+//! one-sided slopes of F̄_ad at a kink, and error estimates at marks.
+
+use super::branch::{add_work, from_free_sphere, settings_for};
+use crate::cell::problem::{CellFamily, Monitor, Sweep};
+use crate::cell::solve::Solution;
+use crate::cell::{solve, Method, SolverSettings, Unknowns};
+use crate::model::{ParamName, Params};
+use crate::numerics::continuation::{self, EventKind, Stop};
+use crate::numerics::newton::NewtonSettings;
+use crate::results::{BranchTiming, ErrorEstimate};
+use crate::scene::Branch;
+use nalgebra::DVector;
+
+/// The first event that `is_wanted` picks on the branch of `family` from `x0` at `from`
+/// to `to`: its unknowns and coordinate, or the branch's stop if there is none.
+#[allow(clippy::too_many_arguments)]
+fn first_event(
+    family: &CellFamily,
+    x0: Unknowns,
+    from: f64,
+    to: f64,
+    tangent0: Option<DVector<f64>>,
+    settings: &continuation::ContinuationSettings,
+    is_wanted: impl Fn(&EventKind) -> bool,
+    timing: &mut BranchTiming,
+) -> Result<Result<(Unknowns, f64), Stop>, String> {
+    let b = continuation::continuation(
+        family,
+        x0.to_vector(),
+        from,
+        to,
+        tangent0,
+        settings,
+        &|_| {},
+    )?;
+    add_work(timing, &b.work);
+    timing.shooting_integrations += family.shots();
+    Ok(match b.events.iter().find(|e| is_wanted(&e.kind)) {
+        Some(e) => Ok((Unknowns::from_slice(e.point.x.as_slice()), e.point.p)),
+        None => Err(b.stop),
+    })
+}
+
+/// The saturation kink on the ρ̄_l branch from the free sphere at `params`: (x, ρ̄_l*).
+pub(super) fn find_kink(
+    params: &Params,
+    branch: &Branch,
+    timing: &mut BranchTiming,
+) -> Result<(Unknowns, f64), String> {
+    const SEARCH_TO: f64 = 10.0;
+    let base = params.with(ParamName::RhoL, 0.0);
+    let mut family = CellFamily::new(
+        Sweep::new(base, ParamName::RhoL, false),
+        branch.solver.method,
+    );
+    family.monitors.retain(|m| matches!(m, Monitor::Kink));
+    let settings = settings_for(branch, Vec::new(), false)?;
+    first_event(
+        &family,
+        Unknowns::free_sphere(&base),
+        0.0,
+        SEARCH_TO,
+        Some(Unknowns::free_sphere_tangent()),
+        &settings,
+        |k| *k == EventKind::Monitor(0),
+        timing,
+    )?
+    .map_err(|_| format!("no saturation kink for rho_l in [0, {SEARCH_TO}] at {params}"))
+}
+
+/// A fold of the branch in `a` from its value in `params` to `a_to` (solution reached from
+/// the free sphere): (x, a*).
+pub(super) fn find_fold(
+    params: &Params,
+    a: ParamName,
+    a_to: f64,
+    branch: &Branch,
+    timing: &mut BranchTiming,
+) -> Result<(Unknowns, f64), String> {
+    let x0 = from_free_sphere(params, params.rho_l, branch, timing)?;
+    let mut sweep = Sweep::new(*params, a, false);
+    sweep.pin(a_to);
+    let mut family = CellFamily::new(sweep, branch.solver.method);
+    family.monitors.retain(|m| !matches!(m, Monitor::Kink));
+    let settings = settings_for(branch, Vec::new(), true)?;
+    let from = params.get(a);
+    first_event(
+        &family,
+        x0,
+        from,
+        a_to,
+        None,
+        &settings,
+        |k| *k == EventKind::Fold,
+        timing,
+    )?
+    .map_err(|stop| {
+        let how = match stop {
+            Stop::Reached => "reached its end without turning".to_string(),
+            other => format!("stopped: {other}"),
+        };
+        format!("no fold of the branch in {a} from {from} to {a_to} (it {how}); the model has none there")
+    })
+}
+
+/// Re-solve a solution with the method tightened and compare (and the integrations spent).
+pub(super) fn error_estimate(s: &Solution) -> Result<(ErrorEstimate, u64), String> {
+    let tighter = match s.method {
+        Method::Adaptive { tol } => Method::Adaptive {
+            tol: (tol / 100.0).max(1e-14),
+        },
+        Method::Rk4 { steps } => Method::Rk4 { steps: 2 * steps },
+    };
+    let settings = SolverSettings {
+        method: tighter,
+        newton: NewtonSettings {
+            // The floor an adaptive solve reaches: replayed and re-adapted grids agree to
+            // about 1e-13.
+            tol: 1e-12,
+            ..Default::default()
+        },
+    };
+    let tight = solve(&s.params, &s.unknowns, &settings)
+        .map_err(|e| format!("error estimate at {}: {e}", s.params))?;
+    let (o, t) = (&s.observables, &tight.observables);
+    Ok((
+        ErrorEstimate {
+            f_ad: (o.f_ad - t.f_ad).abs(),
+            height: (o.height - t.height).abs(),
+            p_f: (o.p_f - t.p_f).abs(),
+        },
+        tight.work.shooting_integrations,
+    ))
+}
+
+/// One-sided slopes dF_ad/d(value) at a kink at coordinate `p`: second-order one-sided
+/// differences from solves at two points on each side (and the integrations spent).
+pub(super) fn kink_slopes(
+    family: &CellFamily,
+    at: &Solution,
+    p: f64,
+) -> Result<(f64, f64, u64), String> {
+    let v = family.value(p);
+    let eps = 1e-4 * v.abs().max(1e-3);
+    let settings = SolverSettings {
+        method: family.method,
+        ..Default::default()
+    };
+    let mut shots = 0;
+    let mut f = |value: f64| -> Result<f64, String> {
+        let params = family.params_at(family.coordinate(value));
+        let s = solve(&params, &at.unknowns, &settings)
+            .map_err(|e| format!("kink slope at {} = {value}: {e}", family.param()))?;
+        shots += s.work.shooting_integrations;
+        Ok(s.observables.f_ad)
+    };
+    let f0 = at.observables.f_ad;
+    let below = (3.0 * f0 - 4.0 * f(v - eps)? + f(v - 2.0 * eps)?) / (2.0 * eps);
+    let above = (-3.0 * f0 + 4.0 * f(v + eps)? - f(v + 2.0 * eps)?) / (2.0 * eps);
+    Ok((below, above, shots))
+}
