@@ -50,7 +50,7 @@ enum Command {
     Sweep {
         /// Scene files (JSON).
         scenes: Vec<std::path::PathBuf>,
-        /// Output directory (default output/<scene name>; with several scenes, DIR/<scene name>).
+        /// Output directory (default output/SCENE-NAME; with several scenes, DIR/SCENE-NAME).
         #[arg(long)]
         out: Option<std::path::PathBuf>,
         /// No progress display.

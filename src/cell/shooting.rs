@@ -216,7 +216,7 @@ pub enum ShootError {
     #[error("unknowns out of domain: {0}")]
     Domain(&'static str),
     /// An integration failed.
-    #[error("{side:?} segment: {source}")]
+    #[error("{side} segment: {source}")]
     Integration {
         /// Which segment.
         side: Side,

@@ -50,6 +50,15 @@ pub enum Side {
     Bottom,
 }
 
+impl std::fmt::Display for Side {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Side::Top => "top",
+            Side::Bottom => "bottom",
+        })
+    }
+}
+
 impl Side {
     /// +1 on top, −1 at the bottom: the sign that maps the bottom's (ψ, θ) to (φ, τ).
     fn sign(self) -> f64 {

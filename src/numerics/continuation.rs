@@ -628,6 +628,167 @@ impl Walker<'_> {
     }
 }
 
+impl Walker<'_> {
+    /// The next point from `last` at arclength `ds`. A step that would reach or cross the
+    /// end value lands on it directly: the problem need not be defined beyond the end
+    /// (e.g. a parameter ending at 0).
+    fn step(&mut self, last: &BranchPoint, ds: f64, p_end: f64) -> Result<BranchPoint, String> {
+        let n = self.problem.dim();
+        let predicted_p = last.p + ds * last.tangent[n];
+        if (predicted_p - p_end) * (last.p - p_end) <= 0.0 && last.p != p_end {
+            let predicted = BranchPoint {
+                x: &last.x + last.tangent.rows(0, n) * ds,
+                p: predicted_p,
+                tangent: last.tangent.clone(),
+                iterations: 0,
+            };
+            if let Ok(end) = self.land(last, &predicted, p_end) {
+                return Ok(end);
+            }
+        }
+        self.correct(last, ds)
+    }
+
+    /// The events between `last` and `next` (monitors `g_last` and `g_next` there), located,
+    /// in order of arclength from `last`.
+    fn events_between(
+        &mut self,
+        last: &BranchPoint,
+        next: &BranchPoint,
+        g_last: &[f64],
+        g_next: &[f64],
+    ) -> Result<Vec<(f64, Event)>, String> {
+        let n = self.problem.dim();
+        let problem = self.problem;
+        let arclength =
+            |pt: &BranchPoint| (append(&pt.x, pt.p) - append(&last.x, last.p)).dot(&last.tangent);
+        let mut found: Vec<(f64, Event)> = Vec::new();
+        for (i, (&ga, &gb)) in g_last.iter().zip(g_next).enumerate() {
+            // Terminal monitors bound an admissible region (positive inside): only leaving
+            // it counts. Others count in either direction.
+            let terminal = problem.monitor_is_terminal(i);
+            let crossed = if terminal {
+                ga > 0.0 && gb <= 0.0
+            } else {
+                ga != 0.0 && (ga > 0.0) != (gb > 0.0)
+            };
+            if !crossed {
+                continue;
+            }
+            let g = move |pr: &dyn ContinuationProblem, pt: &BranchPoint| -> Result<f64, String> {
+                Ok(pr.monitors(&pt.x, pt.p)?[i])
+            };
+            let point = match self.locate(last, next, &g, ga, gb) {
+                Ok(point) => point,
+                // A boundary where the problem degenerates may not be locatable: the
+                // branch then ends at its last admissible point.
+                Err(_) if terminal => last.clone(),
+                Err(reason) => return Err(reason),
+            };
+            let kind = EventKind::Monitor(i);
+            found.push((
+                arclength(&point),
+                Event {
+                    kind,
+                    point,
+                    terminal,
+                },
+            ));
+        }
+        let (ta, tb) = (last.tangent[n], next.tangent[n]);
+        if self.settings.detect_folds && ta != 0.0 && (ta > 0.0) != (tb > 0.0) {
+            let g = |_: &dyn ContinuationProblem, pt: &BranchPoint| Ok(pt.tangent[n]);
+            let point = self.locate(last, next, &g, ta, tb)?;
+            let kind = EventKind::Fold;
+            found.push((
+                arclength(&point),
+                Event {
+                    kind,
+                    point,
+                    terminal: false,
+                },
+            ));
+        }
+        found.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Ok(found)
+    }
+}
+
+impl Walker<'_> {
+    /// Land on every mark the step passes that has no point yet.
+    fn land_marks(
+        &mut self,
+        passed: &Passed<'_>,
+        marks: &mut Vec<(usize, BranchPoint)>,
+    ) -> Result<(), String> {
+        for (i, &m) in self.settings.marks.iter().enumerate() {
+            let open = !marks.iter().any(|(k, _)| *k == i);
+            if m != passed.last.p && passed.contains(m) && open {
+                marks.push((i, self.land(passed.last, passed.next, m)?));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Step control: the factor on the next step after a point that took `iterations`
+/// corrector iterations, aiming at about four (chord iterations converge linearly, so a
+/// few more than Newton's).
+fn step_factor(iterations: u64) -> f64 {
+    match iterations {
+        0..=2 => 1.8,
+        3 => 1.4,
+        4 => 1.1,
+        5..=6 => 0.8,
+        _ => 0.5,
+    }
+}
+
+/// The parameter values one step passes: those between `last` and `next` (`next`
+/// included, `last` excluded), and not beyond arclength `limit` from `last` (a terminal
+/// event).
+struct Passed<'a> {
+    last: &'a BranchPoint,
+    next: &'a BranchPoint,
+    limit: f64,
+}
+
+impl Passed<'_> {
+    fn contains(&self, p: f64) -> bool {
+        let (last, next) = (self.last, self.next);
+        let crossing = (last.p - p) * (next.p - p) <= 0.0 && next.p != p || next.p == p;
+        // Arclength of a parameter value, linearly between the two points.
+        let w = if next.p != last.p {
+            (p - last.p) / (next.p - last.p)
+        } else {
+            0.0
+        };
+        let chord = (append(&next.x, next.p) - append(&last.x, last.p)).dot(&last.tangent);
+        crossing && w * chord <= self.limit
+    }
+}
+
+/// The initial unit tangent: `tangent0`, or the null vector of [F_x | F_p] oriented
+/// towards `p_end`.
+fn initial_tangent<P: ContinuationProblem>(
+    problem: &P,
+    x0: &DVector<f64>,
+    p0: f64,
+    p_end: f64,
+    tangent0: Option<DVector<f64>>,
+) -> Result<DVector<f64>, String> {
+    match tangent0 {
+        Some(t) => Ok(t.normalize()),
+        None => {
+            let n = problem.dim();
+            let (_, jac) = problem.jacobian(x0, p0)?;
+            let mut hint = DVector::zeros(n + 1);
+            hint[n] = (p_end - p0).signum();
+            Ok(tangent_from(&jac, &hint).ok_or("singular start: give the initial tangent")?)
+        }
+    }
+}
+
 /// Continue from the solution `x0` at `p0` towards `p_end`. `tangent0` is the initial
 /// tangent (x, p), or `None` to take the null vector of [F_x | F_p] oriented towards
 /// `p_end` (a singular start, such as a branch leaving a fold, needs it given).
@@ -641,17 +802,7 @@ pub fn continuation<P: ContinuationProblem>(
     settings: &ContinuationSettings,
     on_point: &dyn Fn(&BranchPoint),
 ) -> Result<Branch, String> {
-    let n = problem.dim();
-    let direction = (p_end - p0).signum();
-    let tangent = match tangent0 {
-        Some(t) => t.normalize(),
-        None => {
-            let (_, jac) = problem.jacobian(&x0, p0)?;
-            let mut hint = DVector::zeros(n + 1);
-            hint[n] = direction;
-            tangent_from(&jac, &hint).ok_or("singular start: give the initial tangent")?
-        }
-    };
+    let tangent = initial_tangent(problem, &x0, p0, p_end, tangent0)?;
     let mut walker = Walker {
         problem: problem as &dyn ContinuationProblem,
         settings,
@@ -665,40 +816,20 @@ pub fn continuation<P: ContinuationProblem>(
         iterations: 0,
     };
     let mut monitors_prev = problem.monitors(&start.x, start.p)?;
+    // Marks at the start value are the start point.
+    let mut marks: Vec<(usize, BranchPoint)> = (settings.marks.iter().enumerate())
+        .filter(|(_, &m)| m == p0)
+        .map(|(i, _)| (i, start.clone()))
+        .collect();
     let mut points = vec![start];
     let mut events = Vec::new();
-    let mut marks = Vec::new();
-    // Marks at the start value are the start point.
-    for (i, &m) in settings.marks.iter().enumerate() {
-        if m == p0 {
-            marks.push((i, points[0].clone()));
-        }
-    }
     let mut ds = settings.ds;
     let stop = 'walk: loop {
         if points.len() >= settings.max_points {
             break Stop::TooManyPoints;
         }
         let last = points.last().expect("branch has a start").clone();
-        // A step that would reach or cross the end value lands on it directly: the
-        // problem need not be defined beyond the end (e.g. a parameter ending at 0).
-        let predicted_p = last.p + ds * last.tangent[n];
-        let landed = if (predicted_p - p_end) * (last.p - p_end) <= 0.0 && last.p != p_end {
-            let predicted = BranchPoint {
-                x: &last.x + last.tangent.rows(0, n) * ds,
-                p: predicted_p,
-                tangent: last.tangent.clone(),
-                iterations: 0,
-            };
-            walker.land(&last, &predicted, p_end).ok()
-        } else {
-            None
-        };
-        let corrected = match landed {
-            Some(end) => Ok(end),
-            None => walker.correct(&last, ds),
-        };
-        let next = match corrected {
+        let next = match walker.step(&last, ds, p_end) {
             Ok(p) => p,
             Err(reason) => {
                 walker.work.rejected_steps += 1;
@@ -709,88 +840,23 @@ pub fn continuation<P: ContinuationProblem>(
                 continue;
             }
         };
-        // Step control: aim at about four corrector iterations (chord iterations converge
-        // linearly, so a few more than Newton's).
-        let iters = next.iterations;
-        let factor = match iters {
-            0..=2 => 1.8,
-            3 => 1.4,
-            4 => 1.1,
-            5..=6 => 0.8,
-            _ => 0.5,
-        };
-
-        // Events between last and next, in order of arclength.
-        let mut found: Vec<(f64, Event)> = Vec::new();
         let monitors_next = or_stop!('walk, problem.monitors(&next.x, next.p), last.p);
-        for (i, (&ga, &gb)) in monitors_prev.iter().zip(&monitors_next).enumerate() {
-            // Terminal monitors bound an admissible region (positive inside): only leaving
-            // it counts. Others count in either direction.
-            let crossed = if problem.monitor_is_terminal(i) {
-                ga > 0.0 && gb <= 0.0
-            } else {
-                ga != 0.0 && (ga > 0.0) != (gb > 0.0)
-            };
-            if crossed {
-                let g =
-                    move |pr: &dyn ContinuationProblem, pt: &BranchPoint| -> Result<f64, String> {
-                        Ok(pr.monitors(&pt.x, pt.p)?[i])
-                    };
-                let point = match walker.locate(&last, &next, &g, ga, gb) {
-                    Ok(point) => point,
-                    // A boundary where the problem degenerates may not be locatable: the
-                    // branch then ends at its last admissible point.
-                    Err(_) if problem.monitor_is_terminal(i) => last.clone(),
-                    Err(reason) => break 'walk Stop::Failed { p: last.p, reason },
-                };
-                let s = (append(&point.x, point.p) - append(&last.x, last.p)).dot(&last.tangent);
-                found.push((
-                    s,
-                    Event {
-                        kind: EventKind::Monitor(i),
-                        point,
-                        terminal: problem.monitor_is_terminal(i),
-                    },
-                ));
-            }
-        }
-        let (ta, tb) = (last.tangent[n], next.tangent[n]);
-        if settings.detect_folds && ta != 0.0 && (ta > 0.0) != (tb > 0.0) {
-            let g = |_: &dyn ContinuationProblem, pt: &BranchPoint| Ok(pt.tangent[n]);
-            let point = or_stop!('walk, walker.locate(&last, &next, &g, ta, tb), last.p);
-            let s = (append(&point.x, point.p) - append(&last.x, last.p)).dot(&last.tangent);
-            found.push((
-                s,
-                Event {
-                    kind: EventKind::Fold,
-                    point,
-                    terminal: false,
-                },
-            ));
-        }
-        found.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let found = or_stop!(
+            'walk,
+            walker.events_between(&last, &next, &monitors_prev, &monitors_next),
+            last.p
+        );
         let terminal = found.iter().position(|(_, e)| e.terminal);
-        let crossing = |p: f64| (last.p - p) * (next.p - p) <= 0.0 && next.p != p || next.p == p;
-        // End value and marks crossed before any terminal event.
-        let limit_s = terminal.map_or(f64::INFINITY, |k| found[k].0);
-        let within = |pt_p: f64| {
-            // Arclength of a parameter value, linearly between the two points.
-            let w = if next.p != last.p {
-                (pt_p - last.p) / (next.p - last.p)
-            } else {
-                0.0
-            };
-            w * (append(&next.x, next.p) - append(&last.x, last.p)).dot(&last.tangent) <= limit_s
+        // End value and marks passed before any terminal event.
+        let passed = Passed {
+            last: &last,
+            next: &next,
+            limit: terminal.map_or(f64::INFINITY, |k| found[k].0),
         };
-        for (i, &m) in settings.marks.iter().enumerate() {
-            if m != last.p && crossing(m) && within(m) && !marks.iter().any(|(k, _)| *k == i) {
-                marks.push((i, or_stop!('walk, walker.land(&last, &next, m), last.p)));
-            }
-        }
-        let reaches_end = crossing(p_end) && within(p_end);
-        for (_, e) in found.iter().take(terminal.map_or(found.len(), |k| k + 1)) {
-            events.push(e.clone());
-        }
+        or_stop!('walk, walker.land_marks(&passed, &mut marks), last.p);
+        let reaches_end = passed.contains(p_end);
+        let before_terminal = terminal.map_or(found.len(), |k| k + 1);
+        events.extend(found.iter().take(before_terminal).map(|(_, e)| e.clone()));
         if let Some(k) = terminal {
             let point = found[k].1.point.clone();
             if point != last {
@@ -809,8 +875,8 @@ pub fn continuation<P: ContinuationProblem>(
         }
         monitors_prev = monitors_next;
         on_point(&next);
+        ds = (ds * step_factor(next.iterations)).clamp(settings.ds_min, settings.ds_max);
         points.push(next);
-        ds = (ds * factor).clamp(settings.ds_min, settings.ds_max);
     };
     marks.sort_by_key(|(i, _)| *i);
     Ok(Branch {

@@ -117,7 +117,7 @@ impl BranchResult {
 pub struct MapResult {
     /// The map.
     pub map: Map,
-    /// values[row][column]: the quantity at (x[column], y[row]); `None` where the row's
+    /// `values[row][column]`: the quantity at (`x[column]`, `y[row]`); `None` where the row's
     /// branch did not reach that x.
     pub values: Vec<Vec<Option<f64>>>,
     /// The row branches (their outcomes and timings).
@@ -133,4 +133,87 @@ pub struct SceneResult {
     pub branches: Vec<BranchResult>,
     /// Its parameter maps in the scene's order.
     pub maps: Vec<MapResult>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cell::observables::Violation;
+    use crate::cell::solve::{solve, sphere_guess, SolverSettings};
+    use crate::model::Params;
+
+    fn record() -> SolutionRecord {
+        let p = Params::default().with(ParamName::RhoL, 0.5);
+        SolutionRecord::new(&solve(&p, &sphere_guess(&p), &SolverSettings::default()).unwrap())
+    }
+
+    #[test]
+    fn events_serialise_kind_place_and_their_own_fields_first() {
+        let kink = Event {
+            kind: EventKind::Kink {
+                slope_below: 0.5,
+                slope_above: 0.0,
+            },
+            param: ParamName::RhoL,
+            value: 0.98,
+            solution: record(),
+        };
+        let v = serde_json::to_value(&kink).unwrap();
+        let keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();
+        assert_eq!(
+            keys[..6],
+            [
+                "kind",
+                "param",
+                "value",
+                "slope_below",
+                "slope_above",
+                "params"
+            ]
+        );
+        assert_eq!(v["kind"], "kink");
+        let invalid = Event {
+            kind: EventKind::Invalid {
+                condition: Violation::TensionNotPositive,
+            },
+            ..kink
+        };
+        let v = serde_json::to_value(&invalid).unwrap();
+        assert_eq!(v["kind"], "invalid");
+        assert_eq!(v["condition"], "tension_not_positive");
+        assert!(v.get("slope_below").is_none());
+        assert_eq!(
+            invalid.to_string(),
+            "validity boundary (the membrane tension is no longer positive) at rho_l = 0.98"
+        );
+    }
+
+    #[test]
+    fn outcomes_serialise_as_their_sentences() {
+        let at = At {
+            param: ParamName::Kappa,
+            value: 38.9,
+        };
+        let stopped = Outcome::Stopped {
+            at,
+            why: Boundary::ContactVanished,
+        };
+        let failed = Outcome::Failed {
+            at: Some(at),
+            why: Failure::MaxPoints(2000),
+        };
+        assert_eq!(serde_json::to_value(Outcome::Reached).unwrap(), "reached");
+        assert_eq!(
+            serde_json::to_value(&stopped).unwrap(),
+            stopped.to_string().as_str()
+        );
+        assert!(stopped
+            .to_string()
+            .starts_with("stopped at kappa = 38.9: the contact vanishes"));
+        assert_eq!(
+            failed.to_string(),
+            "failed after kappa = 38.9: max_points = 2000 reached"
+        );
+        assert!(failed.is_failure() && !stopped.is_failure());
+    }
 }

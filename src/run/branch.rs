@@ -9,7 +9,8 @@ use crate::cell::solve::{effective_tol, Solution};
 use crate::cell::{Method, Unknowns};
 use crate::model::{ParamName, Params};
 use crate::numerics::continuation::{
-    self, BranchPoint, ContinuationSettings, ContinuationWork, SettingsError, Stop,
+    self, BranchPoint, ContinuationProblem, ContinuationSettings, ContinuationWork, SettingsError,
+    Stop,
 };
 use crate::numerics::tracking::{FoldCurve, ZeroCurve};
 use crate::results::{
@@ -177,83 +178,168 @@ fn compute_branch(
     timing: &mut BranchTiming,
     result: &mut BranchResult,
 ) -> Result<(), Failure> {
-    let family = branch_family(params, branch);
-    let p_from = family.coordinate(branch.from);
-    let p_to = family.coordinate(branch.to);
-    let at_from = family.params_at(p_from);
-    let marks: Vec<f64> = branch.marks.iter().map(|&m| family.coordinate(m)).collect();
-    let start = Failure::Start;
+    let walk = BranchWalk::new(params, branch);
     match branch.track {
-        None => {
-            let settings = settings_for(branch, marks, branch.events.fold).map_err(start)?;
-            let (x0, tangent0) = if branch.param == ParamName::RhoL && branch.from == 0.0 {
-                let sphere = Unknowns::free_sphere(&at_from);
-                (sphere, Some(Unknowns::free_sphere_tangent()))
-            } else {
-                let x = from_free_sphere(&at_from, at_from.rho_l, branch, timing).map_err(start)?;
-                (x, None)
-            };
-            let b = continuation::continuation(
-                &family,
-                x0.to_vector(),
-                p_from,
-                p_to,
-                tangent0,
-                &settings,
-                &|pt| on_value(family.value(pt.p)),
-            )
-            .map_err(start)?;
-            let solution_at = |pt: &BranchPoint| family.evaluate(&pt.x, pt.p);
-            record(&family, branch, &b, &settings, &solution_at, timing, result)
+        None => walk.solution_branch(on_value, timing, result),
+        Some(Track::Kink) => walk.kink_curve(on_value, timing, result),
+        Some(Track::Fold { param, to }) => walk.fold_curve(param, to, on_value, timing, result),
+    }
+}
+
+/// A branch about to be walked: its family and where it starts and ends.
+struct BranchWalk<'a> {
+    branch: &'a Branch,
+    family: CellFamily,
+    /// Start and end coordinates.
+    p_from: f64,
+    p_to: f64,
+    /// The groups at the start.
+    at_from: Params,
+    /// The marks' coordinates.
+    marks: Vec<f64>,
+}
+
+impl<'a> BranchWalk<'a> {
+    fn new(params: &Params, branch: &'a Branch) -> Self {
+        let family = branch_family(params, branch);
+        let p_from = family.coordinate(branch.from);
+        BranchWalk {
+            branch,
+            p_to: family.coordinate(branch.to),
+            at_from: family.params_at(p_from),
+            marks: branch.marks.iter().map(|&m| family.coordinate(m)).collect(),
+            p_from,
+            family,
         }
-        Some(Track::Kink) => {
-            let settings = settings_for(branch, marks, branch.events.fold).map_err(start)?;
-            let (x, rho_star) = find_kink(&at_from, branch, timing).map_err(start)?;
-            let plane = CellPlane {
-                family,
-                a: ParamName::RhoL,
-            };
-            // The kink: ρ̄_B − ρ̄_l = 0 with ρ̄_l free (MODEL.md §7).
-            let curve = ZeroCurve::new(&plane, |x: &DVector<f64>, a: f64, _b: f64| {
-                Unknowns::kink_test(x, a)
-            });
-            let z0 = x.to_vector().insert_row(UNKNOWNS, rho_star);
-            let b = continuation::continuation(&curve, z0, p_from, p_to, None, &settings, &|pt| {
+    }
+
+    fn tracking(&self) -> TrackWalk<'a> {
+        TrackWalk {
+            branch: self.branch,
+            p_from: self.p_from,
+            p_to: self.p_to,
+        }
+    }
+
+    fn settings(&self, detect_folds: bool) -> Result<ContinuationSettings, Failure> {
+        settings_for(self.branch, self.marks.clone(), detect_folds).map_err(Failure::Start)
+    }
+
+    /// A solution branch: from the free sphere itself (a ρ̄_l branch from 0), or from the
+    /// solution reached from it at the start values.
+    fn solution_branch(
+        self,
+        on_value: &dyn Fn(f64),
+        timing: &mut BranchTiming,
+        result: &mut BranchResult,
+    ) -> Result<(), Failure> {
+        let (branch, family) = (self.branch, &self.family);
+        let settings = self.settings(branch.events.fold)?;
+        let (x0, tangent0) = if branch.param == ParamName::RhoL && branch.from == 0.0 {
+            let sphere = Unknowns::free_sphere(&self.at_from);
+            (sphere, Some(Unknowns::free_sphere_tangent()))
+        } else {
+            let x = from_free_sphere(&self.at_from, self.at_from.rho_l, branch, timing)
+                .map_err(Failure::Start)?;
+            (x, None)
+        };
+        let b = continuation::continuation(
+            family,
+            x0.to_vector(),
+            self.p_from,
+            self.p_to,
+            tangent0,
+            &settings,
+            &|pt| on_value(family.value(pt.p)),
+        )
+        .map_err(Failure::Start)?;
+        let solution_at = |pt: &BranchPoint| family.evaluate(&pt.x, pt.p);
+        record(family, branch, &b, &settings, &solution_at, timing, result)
+    }
+
+    /// The saturation kink ρ̄_B − ρ̄_l = 0 with ρ̄_l free (MODEL.md §7), from the kink of
+    /// the ρ̄_l branch at the start values.
+    fn kink_curve(
+        self,
+        on_value: &dyn Fn(f64),
+        timing: &mut BranchTiming,
+        result: &mut BranchResult,
+    ) -> Result<(), Failure> {
+        let settings = self.settings(self.branch.events.fold)?;
+        let (x, rho_star) =
+            find_kink(&self.at_from, self.branch, timing).map_err(Failure::Start)?;
+        let walk = self.tracking();
+        let plane = CellPlane {
+            family: self.family,
+            a: ParamName::RhoL,
+        };
+        let curve = ZeroCurve::new(&plane, |x: &DVector<f64>, a: f64, _b: f64| {
+            Unknowns::kink_test(x, a)
+        });
+        let z0 = x.to_vector().insert_row(UNKNOWNS, rho_star);
+        walk.track(&plane, &curve, z0, &settings, on_value, timing, result)
+    }
+
+    /// The fold in `a` (found on a branch from its start value to `a_to`) as a curve.
+    fn fold_curve(
+        self,
+        a: ParamName,
+        a_to: f64,
+        on_value: &dyn Fn(f64),
+        timing: &mut BranchTiming,
+        result: &mut BranchResult,
+    ) -> Result<(), Failure> {
+        let settings = self.settings(false)?;
+        let (x, a_star) =
+            find_fold(&self.at_from, a, a_to, self.branch, timing).map_err(Failure::Start)?;
+        let walk = self.tracking();
+        let plane = CellPlane {
+            family: self.family,
+            a,
+        };
+        let curve =
+            FoldCurve::new(&plane, &x.to_vector(), a_star, self.p_from).map_err(Failure::Start)?;
+        let z0 = x.to_vector().insert_row(UNKNOWNS, a_star);
+        walk.track(&plane, &curve, z0, &settings, on_value, timing, result)
+    }
+}
+
+/// The parts of a [`BranchWalk`] a tracked curve needs once its family has become the
+/// curve's plane.
+struct TrackWalk<'a> {
+    branch: &'a Branch,
+    p_from: f64,
+    p_to: f64,
+}
+
+impl TrackWalk<'_> {
+    /// Continue `curve`, a tracked curve on `plane`, from `z0` = (x, a) and record it.
+    #[allow(clippy::too_many_arguments)]
+    fn track(
+        &self,
+        plane: &CellPlane,
+        curve: &impl ContinuationProblem,
+        z0: DVector<f64>,
+        settings: &ContinuationSettings,
+        on_value: &dyn Fn(f64),
+        timing: &mut BranchTiming,
+        result: &mut BranchResult,
+    ) -> Result<(), Failure> {
+        let b =
+            continuation::continuation(curve, z0, self.p_from, self.p_to, None, settings, &|pt| {
                 on_value(plane.family.value(pt.p))
             })
-            .map_err(start)?;
-            let solution_at = |pt: &BranchPoint| plane_solution(&plane, pt);
-            record(
-                &plane.family,
-                branch,
-                &b,
-                &settings,
-                &solution_at,
-                timing,
-                result,
-            )
-        }
-        Some(Track::Fold { param: a, to: a_to }) => {
-            let settings = settings_for(branch, marks, false).map_err(start)?;
-            let (x, a_star) = find_fold(&at_from, a, a_to, branch, timing).map_err(start)?;
-            let plane = CellPlane { family, a };
-            let curve = FoldCurve::new(&plane, &x.to_vector(), a_star, p_from).map_err(start)?;
-            let z0 = x.to_vector().insert_row(UNKNOWNS, a_star);
-            let b = continuation::continuation(&curve, z0, p_from, p_to, None, &settings, &|pt| {
-                on_value(plane.family.value(pt.p))
-            })
-            .map_err(start)?;
-            let solution_at = |pt: &BranchPoint| plane_solution(&plane, pt);
-            record(
-                &plane.family,
-                branch,
-                &b,
-                &settings,
-                &solution_at,
-                timing,
-                result,
-            )
-        }
+            .map_err(Failure::Start)?;
+        let solution_at = |pt: &BranchPoint| plane_solution(plane, pt);
+        record(
+            &plane.family,
+            self.branch,
+            &b,
+            settings,
+            &solution_at,
+            timing,
+            result,
+        )
     }
 }
 
