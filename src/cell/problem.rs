@@ -231,10 +231,16 @@ impl CellFamily {
         x: &DVector<f64>,
         frozen: Option<&Frozen>,
     ) -> Result<DVector<f64>, String> {
-        if let Some(f) = frozen {
-            if f.params == *params && &f.x == x {
-                return Ok(f.residual.clone());
+        match frozen {
+            Some(f) if f.params == *params && &f.x == x => return Ok(f.residual.clone()),
+            // Off a frozen grid an adaptive residual is a corrector's final judgement,
+            // made where the monitors and the records look next: one evaluation serves
+            // all three.
+            None if matches!(self.method, Method::Adaptive { .. }) => {
+                let s = self.evaluate_at(params, x)?;
+                return Ok(DVector::from_column_slice(&s.residual));
             }
+            _ => {}
         }
         self.count(1);
         let r = self

@@ -38,6 +38,19 @@ pub fn effective_tol(newton_tol: f64, method: Method) -> f64 {
     }
 }
 
+/// The corrector settings of a continuation of the cell with `method`: the Newton
+/// tolerance in force for it, the continuation's iteration limits, and Broyden updates of
+/// the chord Jacobian (a shooting Jacobian costs nine integrations; a Broyden update none).
+pub fn corrector_newton(newton_tol: f64, method: Method) -> NewtonSettings {
+    NewtonSettings {
+        tol: effective_tol(newton_tol, method),
+        max_iters: 10,
+        max_trust_iters: 0,
+        broyden: true,
+        ..NewtonSettings::default()
+    }
+}
+
 /// Work of one solve.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct Work {
@@ -60,6 +73,8 @@ pub struct Solution {
     pub unknowns: Unknowns,
     /// Observables and identities.
     pub observables: Observables,
+    /// The residual of the shot (on the method's own discretisation).
+    pub residual: [f64; UNKNOWNS],
     /// Validity margins (positive: valid).
     pub margins: Margins,
     /// Violated validity conditions (empty: physical).
@@ -161,6 +176,8 @@ pub fn newton_frozen(
                 jacobian_evaluations: 0,
                 used_trust_region: false,
                 stop_reason: "converged at the initial guess".into(),
+                stagnated: false,
+                jacobian: None,
             };
         }
     }
@@ -231,6 +248,7 @@ pub fn evaluate(params: &Params, x: &Unknowns, method: Method) -> Result<Solutio
         params: *params,
         unknowns: *x,
         observables: observables::observables(params, x, &shot),
+        residual: shot.residual,
         violations: margins.violations(),
         margins,
         work: Work::default(),

@@ -1,13 +1,17 @@
 //! Pseudo-arclength continuation over a [`ContinuationProblem`], with step control,
-//! exact landing on marks and on the end value, and events: sign changes of the
-//! problem's monitor functions and folds (sign changes of the tangent's parameter
-//! component), each located on the branch.
+//! exact landing on marks (at every crossing) and on the end value, and events: sign
+//! changes of the problem's monitor functions and folds (sign changes of the tangent's
+//! parameter component), each located on the branch; folds are then refined on the
+//! minimally augmented system.
 //!
-//! The corrector solves the bordered system [F(x, p); tᵀ(z − z_pred)] = 0 with the
-//! argmin-based Newton of [`super::newton`].
+//! The corrector solves the bordered system [F(x, p); ⟨t, z − z_pred⟩_θ] = 0 with the
+//! argmin-based Newton of [`super::newton`], as a chord iteration on the Jacobian of an
+//! earlier point (Broyden-updated where [`NewtonSettings::broyden`] asks for it) that is
+//! refreshed only when the chord stalls or converges slowly. The tangent comes from the
+//! same bordered matrix, so a chord point costs one LU factorisation at most.
 
 use super::events::{self, Status};
-use super::newton::{self, NewtonSettings, Round, SquareSystem};
+use super::newton::{self, LuCache, NewtonSettings, Round, SquareSystem};
 use nalgebra::{DMatrix, DVector};
 
 /// A problem F(x, p) = 0 with n unknowns x and one parameter p.
@@ -16,8 +20,11 @@ pub trait ContinuationProblem {
     fn dim(&self) -> usize;
     /// F(x, p); `Err` where it cannot be evaluated.
     fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String>;
-    /// F and [F_x | F_p] (n × (n + 1)).
-    fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>), String>;
+    /// F and [F_x | F_p] (n × (n + 1)). The default takes forward differences of the
+    /// residual (step √ε max(|v|, 1) per component), so a problem needs only its residual.
+    fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        forward_differences(x, p, |x, p| self.residual(x, p))
+    }
     /// Monitored test functions at a solution point; an event is a sign change.
     fn monitors(&self, _x: &DVector<f64>, _p: f64) -> Result<Vec<f64>, String> {
         Ok(Vec::new())
@@ -35,6 +42,29 @@ pub trait ContinuationProblem {
     fn freeze(&self, _x: &DVector<f64>, _p: f64) -> Option<Box<dyn ContinuationProblem + '_>> {
         None
     }
+}
+
+/// F and [F_x | F_p] by forward differences of `residual` at (x, p).
+pub fn forward_differences(
+    x: &DVector<f64>,
+    p: f64,
+    residual: impl Fn(&DVector<f64>, f64) -> Result<DVector<f64>, String>,
+) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+    let f = residual(x, p)?;
+    let n = x.len();
+    let step = |v: f64| f64::EPSILON.sqrt() * v.abs().max(1.0);
+    let mut jac = DMatrix::zeros(f.len(), n + 1);
+    let mut moved = x.clone();
+    for k in 0..n {
+        let h = step(x[k]);
+        moved[k] = x[k] + h;
+        let column = (residual(&moved, p)? - &f) / h;
+        jac.set_column(k, &column);
+        moved[k] = x[k];
+    }
+    let h = step(p);
+    jac.set_column(n, &((residual(x, p + h)? - &f) / h));
+    Ok((f, jac))
 }
 
 /// A setting outside its allowed range.
@@ -61,6 +91,10 @@ pub struct ContinuationSettings {
     marks: Vec<f64>,
     detect_folds: bool,
     event_tol: f64,
+    theta: f64,
+    target_iterations: u64,
+    growth: f64,
+    shrink: f64,
 }
 
 impl Default for ContinuationSettings {
@@ -78,6 +112,10 @@ impl Default for ContinuationSettings {
             marks: Vec::new(),
             detect_folds: true,
             event_tol: 1e-10,
+            theta: 0.5,
+            target_iterations: 4,
+            growth: 1.8,
+            shrink: 0.5,
         }
     }
 }
@@ -122,6 +160,22 @@ impl ContinuationSettings {
     /// Events are located to |Δp| ≤ this.
     pub fn event_tol(&self) -> f64 {
         self.event_tol
+    }
+    /// Weight of the state in the arclength norm: ‖(x, p)‖² = θ ‖x‖²/n + (1 − θ) p².
+    pub fn theta(&self) -> f64 {
+        self.theta
+    }
+    /// Corrector iterations the step control aims at.
+    pub fn target_iterations(&self) -> u64 {
+        self.target_iterations
+    }
+    /// Largest factor by which a step grows after an easy point.
+    pub fn growth(&self) -> f64 {
+        self.growth
+    }
+    /// Smallest factor by which a step shrinks after a hard point (failed steps halve).
+    pub fn shrink(&self) -> f64 {
+        self.shrink
     }
 }
 
@@ -175,6 +229,26 @@ impl SettingsBuilder {
         self.0.event_tol = v;
         self
     }
+    /// Weight of the state in the arclength norm, in (0, 1).
+    pub fn theta(mut self, v: f64) -> Self {
+        self.0.theta = v;
+        self
+    }
+    /// Corrector iterations the step control aims at (≥ 1).
+    pub fn target_iterations(mut self, v: u64) -> Self {
+        self.0.target_iterations = v;
+        self
+    }
+    /// Largest step growth factor (≥ 1).
+    pub fn growth(mut self, v: f64) -> Self {
+        self.0.growth = v;
+        self
+    }
+    /// Smallest step shrink factor, in (0, 1].
+    pub fn shrink(mut self, v: f64) -> Self {
+        self.0.shrink = v;
+        self
+    }
     /// The settings, or the first value outside its range.
     pub fn build(self) -> Result<ContinuationSettings, SettingsError> {
         let s = self.0;
@@ -212,6 +286,21 @@ impl SettingsBuilder {
         }
         if let Some(m) = s.marks.iter().find(|m| !m.is_finite()) {
             return Err(out("marks", *m, "finite"));
+        }
+        if !(s.theta > 0.0 && s.theta < 1.0) {
+            return Err(out("theta", s.theta, "(0, 1)"));
+        }
+        if s.target_iterations == 0 {
+            return Err(out("target_iterations", 0.0, ">= 1"));
+        }
+        if !(s.growth >= 1.0 && s.growth.is_finite()) {
+            return Err(out("growth", s.growth, "finite, >= 1"));
+        }
+        if !(s.shrink > 0.0 && s.shrink <= 1.0) {
+            return Err(out("shrink", s.shrink, "(0, 1]"));
+        }
+        if !(s.newton.step_tol >= 0.0 && s.newton.step_tol.is_finite()) {
+            return Err(out("newton.step_tol", s.newton.step_tol, "finite, >= 0"));
         }
         Ok(s)
     }
@@ -257,6 +346,12 @@ pub struct Event {
     pub point: BranchPoint,
     /// Whether it ended the branch.
     pub terminal: bool,
+    /// Whether the location converged (the bracket shrank to the event tolerance, or a
+    /// fold's refinement met the Newton tolerance). A terminal event that could not be
+    /// located at all is reported at the last admissible point with `false`.
+    pub converged: bool,
+    /// The parameter values at the ends of the final bracket.
+    pub bracket: (f64, f64),
 }
 
 /// Why the branch ended.
@@ -275,6 +370,14 @@ pub enum Stop {
     },
     /// `max_points` reached.
     TooManyPoints,
+    /// The corrector cannot lower the residual below `residual`, above the tolerance,
+    /// and its increments are already of rounding size: the equations' rounding floor.
+    ResidualFloor {
+        /// Last parameter value reached.
+        p: f64,
+        /// The floor reached.
+        residual: f64,
+    },
     /// A solve past the last point failed (event location, landing, monitors).
     Failed {
         /// Last parameter value reached.
@@ -293,6 +396,10 @@ impl std::fmt::Display for Stop {
                 write!(f, "the step fell below ds_min at p = {p} ({reason})")
             }
             Stop::TooManyPoints => f.write_str("the point limit was reached"),
+            Stop::ResidualFloor { p, residual } => write!(
+                f,
+                "the residual cannot be lowered below {residual:.2e} at p = {p} (its rounding floor)"
+            ),
             Stop::Failed { p, reason } => write!(f, "a solve failed after p = {p}: {reason}"),
         }
     }
@@ -319,6 +426,8 @@ pub struct ContinuationWork {
     pub jacobian_evaluations: u64,
     /// Rejected steps.
     pub rejected_steps: u64,
+    /// LU factorisations of the corrector's bordered matrix.
+    pub factorisations: u64,
 }
 
 /// A computed branch.
@@ -339,9 +448,10 @@ pub struct Branch {
 /// What a corrector solves for besides F = 0.
 #[derive(Clone, Copy)]
 enum Constraint<'a> {
-    /// The pseudo-arclength condition tᵀ(z − anchor) = 0 in z = (x, p).
+    /// The pseudo-arclength condition ⟨t, z − anchor⟩_θ = rowᵀ(z − anchor) = 0 in
+    /// z = (x, p), with `row` the θ-weighted tangent.
     Arclength {
-        tangent: &'a DVector<f64>,
+        row: &'a DVector<f64>,
         anchor: &'a DVector<f64>,
     },
     /// A fixed parameter: F(·, p) = 0 in x alone (landing on a value).
@@ -376,11 +486,7 @@ impl Constraint<'_> {
     /// [F_x | F_p] made square: bordered by tᵀ, or F_x alone.
     fn square(&self, j: DMatrix<f64>, n: usize) -> DMatrix<f64> {
         match self {
-            Constraint::Arclength { tangent, .. } => {
-                let mut full = j.insert_row(n, 0.0);
-                full.row_mut(n).copy_from(&tangent.transpose());
-                full
-            }
+            Constraint::Arclength { row, .. } => bordered(j, row),
             Constraint::Parameter(_) => j.columns(0, n).into(),
         }
     }
@@ -390,9 +496,9 @@ impl SquareSystem for Corrector<'_> {
     fn residual(&self, z: &DVector<f64>) -> Result<DVector<f64>, String> {
         let n = self.problem.dim();
         match self.constraint {
-            Constraint::Arclength { tangent, anchor } => {
+            Constraint::Arclength { row, anchor } => {
                 let f = self.problem.residual(&z.rows(0, n).into(), z[n])?;
-                Ok(append(&f, tangent.dot(&(z - anchor))))
+                Ok(append(&f, row.dot(&(z - anchor))))
             }
             Constraint::Parameter(p) => self.problem.residual(z, p),
         }
@@ -400,12 +506,9 @@ impl SquareSystem for Corrector<'_> {
     fn jacobian(&self, z: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
         let n = self.problem.dim();
         match self.constraint {
-            Constraint::Arclength { tangent, anchor } => {
+            Constraint::Arclength { row, anchor } => {
                 let (f, j) = self.problem.jacobian(&z.rows(0, n).into(), z[n])?;
-                Ok((
-                    append(&f, tangent.dot(&(z - anchor))),
-                    self.constraint.square(j, n),
-                ))
+                Ok((append(&f, row.dot(&(z - anchor))), bordered(j, row)))
             }
             Constraint::Parameter(p) => {
                 let (f, j) = self.problem.jacobian(z, p)?;
@@ -424,25 +527,67 @@ pub(crate) fn append(v: &DVector<f64>, last: f64) -> DVector<f64> {
     v.clone().insert_row(n, last)
 }
 
-/// The tangent at (x, p): the null vector of [F_x | F_p], oriented along `previous`.
-fn tangent_from(jac: &DMatrix<f64>, previous: &DVector<f64>) -> Option<DVector<f64>> {
-    let n = jac.nrows();
-    let mut a = jac.clone().insert_row(n, 0.0);
-    a.row_mut(n).copy_from(&previous.transpose());
-    let mut rhs = DVector::zeros(n + 1);
-    rhs[n] = 1.0;
-    let t = a.lu().solve(&rhs)?;
-    let norm = t.norm();
-    (norm.is_finite() && norm > 0.0).then(|| t / norm)
+/// [J; rowᵀ]: [F_x | F_p] bordered by a row.
+fn bordered(j: DMatrix<f64>, row: &DVector<f64>) -> DMatrix<f64> {
+    let n = j.nrows();
+    let mut full = j.insert_row(n, 0.0);
+    full.row_mut(n).copy_from(&row.transpose());
+    full
+}
+
+/// The θ-weighted geometry of (x, p) space: ⟨a, b⟩ = θ aₓ·bₓ/n + (1 − θ) a_p b_p.
+#[derive(Debug, Clone, Copy)]
+struct Metric {
+    n: usize,
+    theta: f64,
+}
+
+impl Metric {
+    /// W a, so that ⟨a, b⟩ = (W a)·b.
+    fn weighted(&self, a: &DVector<f64>) -> DVector<f64> {
+        let mut w = a * (self.theta / self.n as f64);
+        w[self.n] = (1.0 - self.theta) * a[self.n];
+        w
+    }
+    fn dot(&self, a: &DVector<f64>, b: &DVector<f64>) -> f64 {
+        self.weighted(a).dot(b)
+    }
+    fn normalize(&self, a: DVector<f64>) -> Option<DVector<f64>> {
+        let norm = self.dot(&a, &a).sqrt();
+        (norm.is_finite() && norm > 0.0).then(|| a / norm)
+    }
 }
 
 /// Driver state for one branch.
 struct Walker<'a> {
     problem: &'a dyn ContinuationProblem,
     settings: &'a ContinuationSettings,
+    metric: Metric,
     work: ContinuationWork,
-    /// The last [F_x | F_p] computed, reused by chord iterations until they stall.
+    /// [F_x | F_p] of an earlier point: the next corrector's chord Jacobian
+    /// (Broyden-updated along the way where the settings ask for it).
     jacobian: Option<DMatrix<f64>>,
+    /// The factorisation of the last bordered matrix, shared by correctors and tangents.
+    lu: LuCache,
+    /// Set when the last corrector stopped at the residual's rounding floor.
+    floor: Option<f64>,
+    /// The branch's curvature vector dt/ds at the last accepted point (z, dt/ds), from
+    /// the tangents at its two ends: the predictor's second-order term.
+    bend: Option<(DVector<f64>, DVector<f64>)>,
+    /// Arclength of the last accepted point from the start.
+    arc: f64,
+    /// The last two freshly computed Jacobians with the arclength where they were taken:
+    /// between refreshes the chord Jacobian is their linear extrapolation, so its error
+    /// grows with the square of the distance instead of linearly.
+    anchors: Vec<(f64, DMatrix<f64>)>,
+}
+
+/// A located event: the point, whether the location converged, and the final bracket's
+/// parameter values.
+struct Located {
+    point: BranchPoint,
+    converged: bool,
+    bracket: (f64, f64),
 }
 
 impl Walker<'_> {
@@ -459,11 +604,54 @@ impl Walker<'_> {
         problem: &dyn ContinuationProblem,
         x: &DVector<f64>,
         p: f64,
+        arc: f64,
     ) -> Result<DMatrix<f64>, String> {
         let (_, jac) = problem.jacobian(x, p)?;
         self.work.jacobian_evaluations += 1;
         self.jacobian = Some(jac.clone());
+        if self.anchors.len() == 2 {
+            self.anchors.remove(0);
+        }
+        self.anchors.retain(|(a, _)| *a != arc);
+        self.anchors.push((arc, jac.clone()));
         Ok(jac)
+    }
+
+    /// The chord Jacobian expected at arclength `arc`: the linear extrapolation of the
+    /// last two fresh Jacobians (the last one alone while there is one).
+    fn expected_jacobian(&self, arc: f64) -> Option<DMatrix<f64>> {
+        match self.anchors.as_slice() {
+            [] => None,
+            [(_, j)] => Some(j.clone()),
+            [.., (sa, ja), (sb, jb)] => {
+                let w = (arc - sa) / (sb - sa);
+                Some(ja + (jb - ja) * w)
+            }
+        }
+    }
+
+    /// Take a corrector's Broyden-updated square matrix back as the chord Jacobian.
+    fn adopt(&mut self, square: DMatrix<f64>, constraint: Constraint<'_>) {
+        let n = self.problem.dim();
+        match constraint {
+            Constraint::Arclength { .. } => self.jacobian = Some(square.rows(0, n).into()),
+            Constraint::Parameter(_) => {
+                if let Some(j) = &mut self.jacobian {
+                    j.columns_mut(0, n).copy_from(&square);
+                }
+            }
+        }
+    }
+
+    /// The unit tangent at a point with Jacobian `jac`: the null vector of [F_x | F_p],
+    /// oriented along `previous`. The bordered matrix is the corrector's when the Jacobian
+    /// did not change, so its factorisation is reused.
+    fn tangent(&self, jac: &DMatrix<f64>, previous: &DVector<f64>) -> Option<DVector<f64>> {
+        let n = self.problem.dim();
+        let m = bordered(jac.clone(), &self.metric.weighted(previous));
+        let mut rhs = DVector::zeros(n + 1);
+        rhs[n] = 1.0;
+        self.metric.normalize(self.lu.solve(&m, &rhs)?)
     }
 
     /// Solve F = 0 with `constraint` from `start` in frozen-discretisation rounds (see
@@ -503,17 +691,20 @@ impl Walker<'_> {
                             Some(j) => Some(j),
                             None => continue,
                         },
-                        1 => Some(self.refresh(on, x, p)?),
+                        1 => Some(self.refresh(on, x, p, self.arc)?),
                         _ => None,
                     };
-                    let mut r =
-                        newton::solve(&Corrector::new(on, constraint, jac), z.clone(), &inner);
+                    let system = Corrector::new(on, constraint, jac);
+                    let mut r = newton::solve_with(&system, z.clone(), &inner, &self.lu);
                     if let Some(t) = &tried {
                         r.iterations += t.iterations;
                         r.residual_evaluations += t.residual_evaluations;
                         r.jacobian_evaluations += t.jacobian_evaluations;
                     }
                     let converged = r.converged;
+                    if let (true, Some(square)) = (converged, r.jacobian.take()) {
+                        self.adopt(square, constraint);
+                    }
                     tried = Some(r);
                     if converged {
                         break;
@@ -532,9 +723,13 @@ impl Walker<'_> {
             },
         );
         self.count(&report);
+        self.work.factorisations = self.lu.factorisations();
         if report.converged {
             Ok((report, failures))
         } else {
+            if report.stagnated {
+                self.floor = Some(report.residual_inf);
+            }
             Err(format!("corrector: {}", report.stop_reason))
         }
     }
@@ -544,23 +739,48 @@ impl Walker<'_> {
         let n = self.problem.dim();
         let z0 = append(&from.x, from.p);
         let anchor = &z0 + &from.tangent * s;
+        let row = self.metric.weighted(&from.tangent);
         let constraint = Constraint::Arclength {
-            tangent: &from.tangent,
+            row: &row,
             anchor: &anchor,
         };
-        let (report, failures) = self.chord_solve(&from.x, from.p, &anchor, constraint)?;
+        if let Some(j) = self.expected_jacobian(self.arc + s) {
+            self.jacobian = Some(j);
+        }
+        // Predict along the tangent, bent by the branch's curvature where it is known:
+        // the predictor's error falls from O(s²) to O(s³).
+        let start = match &self.bend {
+            Some((at, bend)) if *at == z0 => &anchor + bend * (0.5 * s * s),
+            _ => anchor.clone(),
+        };
+        let (report, failures) = self.chord_solve(&from.x, from.p, &start, constraint)?;
         let z = report.x;
         let x: DVector<f64> = z.rows(0, n).into();
         let p = z[n];
-        // The Jacobian here gives the tangent and is the next corrector's chord Jacobian.
-        let jac = self.refresh(self.problem, &x, p)?;
-        let tangent = tangent_from(&jac, &from.tangent).ok_or("singular tangent system")?;
+        // A stalled chord means the step outran the Jacobian: count it as hard work.
+        let iterations = report.iterations + 3 * failures;
+        // A slow corrector means the chord Jacobian is stale: refresh it here, where it
+        // also gives the exact tangent.
+        let jac = match self.jacobian.take() {
+            Some(j) if iterations <= self.settings.target_iterations => {
+                let j = if self.settings.newton.broyden {
+                    secant_update(j, &(&z - &z0))
+                } else {
+                    j
+                };
+                self.jacobian = Some(j.clone());
+                j
+            }
+            _ => self.refresh(self.problem, &x, p, self.arc + s)?,
+        };
+        let tangent = self
+            .tangent(&jac, &from.tangent)
+            .ok_or("singular tangent system")?;
         Ok(BranchPoint {
             x,
             p,
             tangent,
-            // A stalled chord means the step outran the Jacobian: count it as hard work.
-            iterations: report.iterations + 3 * failures,
+            iterations,
         })
     }
 
@@ -572,12 +792,25 @@ impl Walker<'_> {
             0.5
         };
         let guess = &a.x * (1.0 - w) + &b.x * w;
-        let (report, _) = self
+        let (report, failures) = self
             .chord_solve(&a.x, a.p, &guess, Constraint::Parameter(p))
             .map_err(|e| format!("landing at p = {p}: {e}"))?;
-        let jac = self.refresh(self.problem, &report.x, p)?;
+        let jac = match &self.jacobian {
+            Some(j) if report.iterations + 3 * failures <= self.settings.target_iterations => {
+                j.clone()
+            }
+            _ => {
+                let arc = self.arc
+                    + w * self
+                        .metric
+                        .dot(&(append(&b.x, b.p) - append(&a.x, a.p)), &a.tangent);
+                self.refresh(self.problem, &report.x, p, arc)?
+            }
+        };
         let previous = (&a.tangent * (1.0 - w) + &b.tangent * w).normalize();
-        let tangent = tangent_from(&jac, &previous).ok_or("singular tangent system")?;
+        let tangent = self
+            .tangent(&jac, &previous)
+            .ok_or("singular tangent system")?;
         Ok(BranchPoint {
             x: report.x,
             p,
@@ -596,8 +829,10 @@ impl Walker<'_> {
         g: &dyn Fn(&dyn ContinuationProblem, &BranchPoint) -> Result<f64, String>,
         ga: f64,
         gb: f64,
-    ) -> Result<BranchPoint, String> {
-        let total = (append(&b.x, b.p) - append(&a.x, a.p)).dot(&a.tangent);
+    ) -> Result<Located, String> {
+        let total = self
+            .metric
+            .dot(&(append(&b.x, b.p) - append(&a.x, a.p)), &a.tangent);
         let event_tol = self.settings.event_tol;
         // p of the iterate before the latest (b's to begin with).
         let mut previous_p = b.p;
@@ -619,11 +854,49 @@ impl Walker<'_> {
                 }
             },
         );
+        let ends = (
+            bracket.a_data.as_ref().map_or(a.p, |pt| pt.p),
+            bracket.b_data.as_ref().map_or(b.p, |pt| pt.p),
+        );
         match status {
             Status::Failed(e) => Err(e),
-            Status::Converged | Status::IterationLimit => {
-                Ok(bracket.latest.map_or_else(|| b.clone(), |l| l.data))
-            }
+            Status::Converged | Status::IterationLimit => Ok(Located {
+                point: bracket.latest.map_or_else(|| b.clone(), |l| l.data),
+                converged: status == Status::Converged,
+                bracket: (ends.0.min(ends.1), ends.0.max(ends.1)),
+            }),
+        }
+    }
+
+    /// A fold located by the tangent's sign change, refined on the minimally augmented
+    /// system so that its state, not only its parameter, meets the Newton tolerance.
+    fn refine_fold(&mut self, located: Located) -> Located {
+        let point = &located.point;
+        let refined =
+            super::tracking::refine_fold(self.problem, &point.x, point.p, &self.settings.newton)
+                .and_then(|(x, p)| {
+                    let (_, jac) = self.problem.jacobian(&x, p)?;
+                    self.work.jacobian_evaluations += 1;
+                    let tangent = self
+                        .tangent(&jac, &point.tangent)
+                        .ok_or("singular tangent system at the fold")?;
+                    Ok(BranchPoint {
+                        x,
+                        p,
+                        tangent,
+                        iterations: point.iterations,
+                    })
+                });
+        match refined {
+            Ok(point) => Located {
+                point,
+                converged: true,
+                bracket: located.bracket,
+            },
+            Err(_) => Located {
+                converged: false,
+                ..located
+            },
         }
     }
 }
@@ -660,8 +933,20 @@ impl Walker<'_> {
     ) -> Result<Vec<(f64, Event)>, String> {
         let n = self.problem.dim();
         let problem = self.problem;
-        let arclength =
-            |pt: &BranchPoint| (append(&pt.x, pt.p) - append(&last.x, last.p)).dot(&last.tangent);
+        let metric = self.metric;
+        let arclength = |pt: &BranchPoint| {
+            metric.dot(
+                &(append(&pt.x, pt.p) - append(&last.x, last.p)),
+                &last.tangent,
+            )
+        };
+        let event = |kind, located: Located, terminal| Event {
+            kind,
+            point: located.point,
+            terminal,
+            converged: located.converged,
+            bracket: located.bracket,
+        };
         let mut found: Vec<(f64, Event)> = Vec::new();
         for (i, (&ga, &gb)) in g_last.iter().zip(g_next).enumerate() {
             // Terminal monitors bound an admissible region (positive inside): only leaving
@@ -678,52 +963,40 @@ impl Walker<'_> {
             let g = move |pr: &dyn ContinuationProblem, pt: &BranchPoint| -> Result<f64, String> {
                 Ok(pr.monitors(&pt.x, pt.p)?[i])
             };
-            let point = match self.locate(last, next, &g, ga, gb) {
-                Ok(point) => point,
+            let located = match self.locate(last, next, &g, ga, gb) {
+                Ok(located) => located,
                 // A boundary where the problem degenerates may not be locatable: the
-                // branch then ends at its last admissible point.
-                Err(_) if terminal => last.clone(),
+                // branch then ends at its last admissible point, flagged unconverged.
+                Err(_) if terminal => Located {
+                    point: last.clone(),
+                    converged: false,
+                    bracket: (last.p.min(next.p), last.p.max(next.p)),
+                },
                 Err(reason) => return Err(reason),
             };
-            let kind = EventKind::Monitor(i);
-            found.push((
-                arclength(&point),
-                Event {
-                    kind,
-                    point,
-                    terminal,
-                },
-            ));
+            let s = arclength(&located.point);
+            found.push((s, event(EventKind::Monitor(i), located, terminal)));
         }
         let (ta, tb) = (last.tangent[n], next.tangent[n]);
         if self.settings.detect_folds && ta != 0.0 && (ta > 0.0) != (tb > 0.0) {
             let g = |_: &dyn ContinuationProblem, pt: &BranchPoint| Ok(pt.tangent[n]);
-            let point = self.locate(last, next, &g, ta, tb)?;
-            let kind = EventKind::Fold;
-            found.push((
-                arclength(&point),
-                Event {
-                    kind,
-                    point,
-                    terminal: false,
-                },
-            ));
+            let located = self.locate(last, next, &g, ta, tb)?;
+            let located = self.refine_fold(located);
+            let s = arclength(&located.point);
+            found.push((s, event(EventKind::Fold, located, false)));
         }
         found.sort_by(|a, b| a.0.total_cmp(&b.0));
         Ok(found)
     }
-}
 
-impl Walker<'_> {
-    /// Land on every mark the step passes that has no point yet.
+    /// Land on every mark the step passes (at every crossing).
     fn land_marks(
         &mut self,
         passed: &Passed<'_>,
         marks: &mut Vec<(usize, BranchPoint)>,
     ) -> Result<(), String> {
         for (i, &m) in self.settings.marks.iter().enumerate() {
-            let open = !marks.iter().any(|(k, _)| *k == i);
-            if m != passed.last.p && passed.contains(m) && open {
+            if m != passed.last.p && passed.contains(m) {
                 marks.push((i, self.land(passed.last, passed.next, m)?));
             }
         }
@@ -731,17 +1004,24 @@ impl Walker<'_> {
     }
 }
 
-/// Step control: the factor on the next step after a point that took `iterations`
-/// corrector iterations, aiming at about four (chord iterations converge linearly, so a
-/// few more than Newton's).
-fn step_factor(iterations: u64) -> f64 {
-    match iterations {
-        0..=2 => 1.8,
-        3 => 1.4,
-        4 => 1.1,
-        5..=6 => 0.8,
-        _ => 0.5,
+/// The Broyden update of [F_x | F_p] along the step `dz` between two branch points, where
+/// F vanishes at both ends: J += (0 − J dz) dzᵀ / dzᵀdz. Corrector steps are orthogonal to
+/// the tangent, so without it the Jacobian would never learn the branch's direction, and
+/// its null vector, the tangent, would go stale.
+fn secant_update(mut j: DMatrix<f64>, dz: &DVector<f64>) -> DMatrix<f64> {
+    let norm2 = dz.norm_squared();
+    if norm2 > 0.0 {
+        let update = -(&j * dz) / norm2;
+        j += update * dz.transpose();
     }
+    j
+}
+
+/// Step control: the factor on the next step after a point that took `iterations`
+/// corrector iterations: target / iterations, within [shrink, growth].
+fn step_factor(iterations: u64, settings: &ContinuationSettings) -> f64 {
+    let ratio = settings.target_iterations as f64 / iterations.max(1) as f64;
+    ratio.clamp(settings.shrink, settings.growth)
 }
 
 /// The parameter values one step passes: those between `last` and `next` (`next`
@@ -751,6 +1031,7 @@ struct Passed<'a> {
     last: &'a BranchPoint,
     next: &'a BranchPoint,
     limit: f64,
+    metric: Metric,
 }
 
 impl Passed<'_> {
@@ -763,28 +1044,36 @@ impl Passed<'_> {
         } else {
             0.0
         };
-        let chord = (append(&next.x, next.p) - append(&last.x, last.p)).dot(&last.tangent);
+        let chord = self.metric.dot(
+            &(append(&next.x, next.p) - append(&last.x, last.p)),
+            &last.tangent,
+        );
         crossing && w * chord <= self.limit
     }
 }
 
 /// The initial unit tangent: `tangent0`, or the null vector of [F_x | F_p] oriented
 /// towards `p_end`.
-fn initial_tangent<P: ContinuationProblem>(
-    problem: &P,
+fn initial_tangent(
+    walker: &mut Walker<'_>,
     x0: &DVector<f64>,
     p0: f64,
     p_end: f64,
     tangent0: Option<DVector<f64>>,
 ) -> Result<DVector<f64>, String> {
+    let n = walker.problem.dim();
     match tangent0 {
-        Some(t) => Ok(t.normalize()),
+        Some(t) => walker
+            .metric
+            .normalize(t)
+            .ok_or_else(|| "the initial tangent is zero".to_string()),
         None => {
-            let n = problem.dim();
-            let (_, jac) = problem.jacobian(x0, p0)?;
+            let jac = walker.refresh(walker.problem, x0, p0, 0.0)?;
             let mut hint = DVector::zeros(n + 1);
             hint[n] = (p_end - p0).signum();
-            Ok(tangent_from(&jac, &hint).ok_or("singular start: give the initial tangent")?)
+            Ok(walker
+                .tangent(&jac, &hint)
+                .ok_or("singular start: give the initial tangent")?)
         }
     }
 }
@@ -802,13 +1091,23 @@ pub fn continuation<P: ContinuationProblem>(
     settings: &ContinuationSettings,
     on_point: &dyn Fn(&BranchPoint),
 ) -> Result<Branch, String> {
-    let tangent = initial_tangent(problem, &x0, p0, p_end, tangent0)?;
+    let metric = Metric {
+        n: problem.dim(),
+        theta: settings.theta,
+    };
     let mut walker = Walker {
         problem: problem as &dyn ContinuationProblem,
         settings,
+        metric,
         work: ContinuationWork::default(),
         jacobian: None,
+        lu: LuCache::default(),
+        floor: None,
+        bend: None,
+        arc: 0.0,
+        anchors: Vec::new(),
     };
+    let tangent = initial_tangent(&mut walker, &x0, p0, p_end, tangent0)?;
     let start = BranchPoint {
         x: x0,
         p: p0,
@@ -832,6 +1131,13 @@ pub fn continuation<P: ContinuationProblem>(
         let next = match walker.step(&last, ds, p_end) {
             Ok(p) => p,
             Err(reason) => {
+                // A floor does not move with the step: say so instead of shrinking.
+                if let Some(residual) = walker.floor.take() {
+                    break Stop::ResidualFloor {
+                        p: last.p,
+                        residual,
+                    };
+                }
                 walker.work.rejected_steps += 1;
                 ds *= 0.5;
                 if ds < settings.ds_min {
@@ -852,6 +1158,7 @@ pub fn continuation<P: ContinuationProblem>(
             last: &last,
             next: &next,
             limit: terminal.map_or(f64::INFINITY, |k| found[k].0),
+            metric,
         };
         or_stop!('walk, walker.land_marks(&passed, &mut marks), last.p);
         let reaches_end = passed.contains(p_end);
@@ -874,8 +1181,17 @@ pub fn continuation<P: ContinuationProblem>(
             break Stop::Reached;
         }
         monitors_prev = monitors_next;
+        let step = metric.dot(
+            &(append(&next.x, next.p) - append(&last.x, last.p)),
+            &last.tangent,
+        );
+        walker.arc += step;
+        walker.bend = (step > 0.0).then(|| {
+            let bend = (&next.tangent - &last.tangent) / step;
+            (append(&next.x, next.p), bend)
+        });
         on_point(&next);
-        ds = (ds * step_factor(next.iterations)).clamp(settings.ds_min, settings.ds_max);
+        ds = (ds * step_factor(next.iterations, settings)).clamp(settings.ds_min, settings.ds_max);
         points.push(next);
     };
     marks.sort_by_key(|(i, _)| *i);
@@ -947,7 +1263,14 @@ mod tests {
             "fold at p = {}",
             fold.point.p
         );
-        assert!(fold.point.x[0].abs() < 1e-4);
+        // Refined on the minimally augmented system: the state at the fold is exact too
+        // (x0 = 0), not only its parameter.
+        assert!(fold.converged);
+        assert!(
+            fold.point.x[0].abs() < 1e-9,
+            "x0 at the fold = {}",
+            fold.point.x[0]
+        );
         // After the fold the branch continues on the other side (x > 0).
         assert!(b.points.iter().any(|pt| pt.x[0] > 0.5));
         let monitor = b
@@ -956,13 +1279,14 @@ mod tests {
             .find(|e| e.kind == EventKind::Monitor(0))
             .unwrap();
         assert!((monitor.point.p - 0.75).abs() < 1e-9, "{}", monitor.point.p);
-        // Marks before the fold are landed exactly, on the x < 0 side.
+        // Marks are landed exactly at every crossing: before the fold (x < 0) and after
+        // it (x > 0), in the order of the marks, each in order of arclength.
+        let sides: Vec<(usize, bool)> = b.marks.iter().map(|(i, pt)| (*i, pt.x[0] > 0.0)).collect();
+        assert_eq!(sides, [(0, false), (0, true), (1, false), (1, true)]);
         for (i, pt) in &b.marks {
             assert_eq!(pt.p, [0.5, 0.9][*i]);
-            assert!(pt.x[0] < 0.0);
             assert!((pt.x[0] * pt.x[0] + pt.p - 1.0).abs() < 1e-10);
         }
-        assert_eq!(b.marks.len(), 2);
     }
 
     /// The parabola with a terminal monitor: the branch must stop exactly where x0 = -0.5

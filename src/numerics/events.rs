@@ -16,6 +16,8 @@ pub struct Bracket<T> {
     pub b: (f64, f64),
     /// Data of the latest evaluation inside the bracket (none before the first).
     pub latest: Option<Evaluated<T>>,
+    /// Data at the current `a` endpoint, if it was evaluated (not the initial `a`).
+    pub a_data: Option<T>,
     /// Data at the current `b` endpoint, if it was evaluated (not the initial `b`).
     pub b_data: Option<T>,
     /// Evaluations made.
@@ -65,6 +67,7 @@ pub fn illinois<T: Clone, E>(
         a,
         b,
         latest: None,
+        a_data: None,
         b_data: None,
         iterations: 0,
     };
@@ -104,6 +107,7 @@ pub fn illinois<T: Clone, E>(
             side = -1;
         } else {
             bracket.a = (s, g);
+            bracket.a_data = Some(data.clone());
             if side == 1 {
                 bracket.b.1 *= 0.5;
             }

@@ -1,21 +1,22 @@
 //! Newton solves of square nonlinear systems through argmin.
 //!
-//! A [`SquareSystem`] is implemented once (residual and Jacobian); [`solve`] runs argmin's
-//! Gauss–Newton with a backtracking (Armijo) line search, and when that stalls, argmin's
-//! trust-region method (dogleg subproblem) on ½‖r‖² with the JᵀJ model, followed by a
-//! Gauss–Newton polish. Convergence is judged on ‖r‖∞.
+//! A [`SquareSystem`] is implemented once (residual and Jacobian). [`solve`] runs
+//! [`NewtonLu`], an argmin [`Solver`]: the Newton step from an LU factorisation of the
+//! Jacobian (a minimum-norm step by SVD where it is singular), damped by Armijo
+//! backtracking on ½‖F‖². A constant (chord) Jacobian can be given instead, optionally
+//! kept current by Broyden updates. Where Newton stalls, argmin's trust-region method
+//! (dogleg on the JᵀJ model) is the fallback, followed by a Newton polish. A solve
+//! converges when ‖F‖∞ ≤ tol, or when the Newton increment falls below `step_tol`
+//! relative to the unknowns (the test AUTO and BifurcationKit make), so that equations
+//! whose rounding floor lies above `tol` still converge.
 
 use argmin::core::{
-    CostFunction, Error as ArgminError, Executor, Gradient, Hessian, Jacobian, Operator, State,
-    TerminationReason, TerminationStatus,
+    CostFunction, Error as ArgminError, Executor, Gradient, Hessian, IterState, Jacobian, Operator,
+    Problem, Solver, State, TerminationReason, TerminationStatus, KV,
 };
-use argmin::solver::gaussnewton::GaussNewtonLS;
-use argmin::solver::linesearch::condition::ArmijoCondition;
-use argmin::solver::linesearch::BacktrackingLineSearch;
 use argmin::solver::trustregion::{Dogleg, TrustRegion};
 use nalgebra::{DMatrix, DVector};
-use std::cell::Cell;
-use std::sync::Mutex;
+use std::cell::{Cell, RefCell};
 
 /// A square system F(x) = 0.
 pub trait SquareSystem {
@@ -35,18 +36,26 @@ pub trait SquareSystem {
 pub struct NewtonSettings {
     /// Converged when ‖F‖∞ ≤ tol.
     pub tol: f64,
-    /// Iteration limit of each Gauss–Newton phase.
+    /// Also converged when a Newton increment ‖Δx‖∞ ≤ step_tol (1 + ‖x‖∞), contracting;
+    /// 0 switches the test off.
+    pub step_tol: f64,
+    /// Iteration limit of each Newton phase.
     pub max_iters: u64,
     /// Iteration limit of the trust-region fallback.
     pub max_trust_iters: u64,
+    /// Keep a chord Jacobian current by Broyden updates (secant corrections from the
+    /// residuals the iteration evaluates anyway).
+    pub broyden: bool,
 }
 
 impl Default for NewtonSettings {
     fn default() -> Self {
         NewtonSettings {
             tol: 1e-10,
+            step_tol: 1e-12,
             max_iters: 25,
             max_trust_iters: 60,
+            broyden: false,
         }
     }
 }
@@ -58,7 +67,7 @@ pub struct NewtonReport {
     pub x: DVector<f64>,
     /// ‖F(x)‖∞ there.
     pub residual_inf: f64,
-    /// Whether ‖F‖∞ ≤ tol.
+    /// Whether ‖F‖∞ ≤ tol, or the increment test was met.
     pub converged: bool,
     /// Iterations over all phases.
     pub iterations: u64,
@@ -68,38 +77,59 @@ pub struct NewtonReport {
     pub jacobian_evaluations: u64,
     /// Whether the trust-region fallback ran.
     pub used_trust_region: bool,
-    /// Why the last phase stopped.
+    /// Why the last phase stopped, in words.
     pub stop_reason: String,
+    /// The residual no longer decreased along the Newton direction with the increments
+    /// already at rounding size: ‖F‖∞ is at its floor.
+    pub stagnated: bool,
+    /// The last chord Jacobian, Broyden-updated to `x` (with [`NewtonSettings::broyden`]).
+    pub jacobian: Option<DMatrix<f64>>,
 }
+
+/// A Broyden chord Jacobian with the point and residual it was last updated at.
+type Secant = (DVector<f64>, DVector<f64>, DMatrix<f64>);
+
+/// A matrix and its LU factorisation.
+type Factorised = (
+    DMatrix<f64>,
+    nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+);
 
 /// Residual returned where F cannot be evaluated: large, so that line searches back off.
 const UNEVALUABLE: f64 = 1e8;
 
 /// argmin adapter: caches the last residual and Jacobian (argmin asks for both at the same
-/// point) and counts evaluations.
+/// point), counts evaluations, and keeps the Broyden-updated chord Jacobian.
 struct Adapter<'a, S: SquareSystem + ?Sized> {
     system: &'a S,
     dim: usize,
-    last_residual: Mutex<Option<(DVector<f64>, DVector<f64>)>>,
-    last_jacobian: Mutex<Option<(DVector<f64>, DMatrix<f64>)>>,
+    broyden: bool,
+    lu: &'a LuCache,
+    last_residual: RefCell<Option<(DVector<f64>, DVector<f64>)>>,
+    last_jacobian: RefCell<Option<(DVector<f64>, DMatrix<f64>)>>,
+    /// The chord Jacobian and the point and residual it was last updated at.
+    secant: RefCell<Option<Secant>>,
     residuals: Cell<u64>,
     jacobians: Cell<u64>,
 }
 
 impl<'a, S: SquareSystem + ?Sized> Adapter<'a, S> {
-    fn new(system: &'a S, dim: usize) -> Self {
+    fn new(system: &'a S, dim: usize, broyden: bool, lu: &'a LuCache) -> Self {
         Adapter {
             system,
             dim,
-            last_residual: Mutex::new(None),
-            last_jacobian: Mutex::new(None),
+            broyden,
+            lu,
+            last_residual: RefCell::new(None),
+            last_jacobian: RefCell::new(None),
+            secant: RefCell::new(None),
             residuals: Cell::new(0),
             jacobians: Cell::new(0),
         }
     }
 
     fn residual(&self, x: &DVector<f64>) -> DVector<f64> {
-        if let Some((at, r)) = &*self.last_residual.lock().unwrap() {
+        if let Some((at, r)) = &*self.last_residual.borrow() {
             if at == x {
                 return r.clone();
             }
@@ -109,15 +139,42 @@ impl<'a, S: SquareSystem + ?Sized> Adapter<'a, S> {
             Ok(r) if r.iter().all(|v| v.is_finite()) => r,
             _ => DVector::from_element(self.dim, UNEVALUABLE),
         };
-        *self.last_residual.lock().unwrap() = Some((x.clone(), r.clone()));
+        *self.last_residual.borrow_mut() = Some((x.clone(), r.clone()));
         r
+    }
+
+    /// The chord Jacobian at `x`: the system's constant one, Broyden-updated along the
+    /// iterates when asked.
+    fn chord(&self, frozen: &DMatrix<f64>, x: &DVector<f64>) -> DMatrix<f64> {
+        if !self.broyden {
+            return frozen.clone();
+        }
+        let r = self.residual(x);
+        let mut secant = self.secant.borrow_mut();
+        let j = match secant.take() {
+            None => frozen.clone(),
+            Some((at, _, j)) if &at == x => j,
+            Some((at, r_at, mut j)) => {
+                // Good Broyden: J += (ΔF − J Δx) Δxᵀ / ΔxᵀΔx.
+                let dx = x - &at;
+                let norm2 = dx.norm_squared();
+                let evaluable = r.iter().chain(r_at.iter()).all(|v| v.abs() < UNEVALUABLE);
+                if norm2 > 0.0 && evaluable {
+                    let update = (&r - &r_at - &j * &dx) / norm2;
+                    j += update * dx.transpose();
+                }
+                j
+            }
+        };
+        *secant = Some((x.clone(), r, j.clone()));
+        j
     }
 
     fn jacobian(&self, x: &DVector<f64>) -> Result<DMatrix<f64>, ArgminError> {
         if let Some(j) = self.system.frozen_jacobian() {
-            return Ok(j.clone());
+            return Ok(self.chord(j, x));
         }
-        if let Some((at, j)) = &*self.last_jacobian.lock().unwrap() {
+        if let Some((at, j)) = &*self.last_jacobian.borrow() {
             if at == x {
                 return Ok(j.clone());
             }
@@ -130,9 +187,15 @@ impl<'a, S: SquareSystem + ?Sized> Adapter<'a, S> {
         if !j.iter().all(|v| v.is_finite()) {
             return Err(ArgminError::msg("Jacobian is not finite"));
         }
-        *self.last_residual.lock().unwrap() = Some((x.clone(), r));
-        *self.last_jacobian.lock().unwrap() = Some((x.clone(), j.clone()));
+        *self.last_residual.borrow_mut() = Some((x.clone(), r));
+        *self.last_jacobian.borrow_mut() = Some((x.clone(), j.clone()));
         Ok(j)
+    }
+
+    /// The Broyden-updated chord Jacobian at the solution `x`, if there is one.
+    fn final_chord(&self, x: &DVector<f64>) -> Option<DMatrix<f64>> {
+        let frozen = self.system.frozen_jacobian()?;
+        self.broyden.then(|| self.chord(frozen, x))
     }
 }
 
@@ -178,28 +241,245 @@ impl<S: SquareSystem + ?Sized> Hessian for Adapter<'_, S> {
     }
 }
 
+/// The LU factorisation of the last matrix solved with, reused while the matrix stays the
+/// same: a chord iteration, and the tangent that follows it, factor once.
+#[derive(Debug, Default)]
+pub struct LuCache {
+    last: RefCell<Option<Factorised>>,
+    factorisations: Cell<u64>,
+}
+
+impl LuCache {
+    /// x with m x = rhs (`None` where m is singular or the result is not finite).
+    pub fn solve(&self, m: &DMatrix<f64>, rhs: &DVector<f64>) -> Option<DVector<f64>> {
+        let mut last = self.last.borrow_mut();
+        if !matches!(&*last, Some((cached, _)) if cached == m) {
+            self.factorisations.set(self.factorisations.get() + 1);
+            *last = Some((m.clone(), m.clone().lu()));
+        }
+        let (_, lu) = last.as_ref().expect("factorised above");
+        lu.solve(rhs).filter(|v| v.iter().all(|x| x.is_finite()))
+    }
+
+    /// LU factorisations made.
+    pub fn factorisations(&self) -> u64 {
+        self.factorisations.get()
+    }
+}
+
+/// The Newton step −J⁻¹F by LU with partial pivoting (through `cache`); where J is singular (or the LU
+/// step is not finite), the minimum-norm least-squares step by SVD.
+pub fn newton_step(j: &DMatrix<f64>, r: &DVector<f64>, cache: &LuCache) -> Option<DVector<f64>> {
+    if let Some(step) = cache.solve(j, r) {
+        return Some(-step);
+    }
+    let svd = j.clone().svd(true, true);
+    let largest = svd.singular_values.max();
+    let step = svd.solve(r, 1e-14 * largest).ok()?;
+    step.iter().all(|v| v.is_finite()).then(|| -step)
+}
+
+/// What [`NewtonLu`] needs of a problem besides its residual: the Newton step at a point
+/// (the problem chooses the Jacobian, fresh, chord or Broyden, and the linear solve).
+pub trait NewtonStep {
+    /// −J(x)⁻¹ r at x, where r = F(x).
+    fn newton_step(&self, x: &DVector<f64>, r: &DVector<f64>) -> Result<DVector<f64>, ArgminError>;
+}
+
+impl<S: SquareSystem + ?Sized> NewtonStep for AdapterRef<'_, '_, S> {
+    fn newton_step(&self, x: &DVector<f64>, r: &DVector<f64>) -> Result<DVector<f64>, ArgminError> {
+        let j = Adapter::jacobian(self.0, x)?;
+        newton_step(&j, r, self.0.lu).ok_or_else(|| ArgminError::msg("no Newton step"))
+    }
+}
+
+/// Newton's method as an argmin solver: LU step, Armijo backtracking on ½‖F‖², and the
+/// increment test. Its cost is ‖F‖∞.
+#[derive(Debug, Clone)]
+pub struct NewtonLu {
+    /// Armijo constant of the sufficient-decrease test.
+    armijo: f64,
+    /// Smallest damping factor tried.
+    min_damping: f64,
+    /// Relative increment below which the iteration has converged (0: off).
+    step_tol: f64,
+    /// ‖Δx‖∞ of the last two steps taken.
+    increments: (f64, f64),
+    /// The line search found no decrease at increments of rounding size, after the
+    /// residual had already fallen far below its starting value.
+    stagnated: bool,
+    /// The line search found no decrease at all: the iteration stops.
+    stuck: bool,
+    /// ‖F‖∞ at the start.
+    initial: f64,
+    /// The increment test was met.
+    small_increment: bool,
+}
+
+impl NewtonLu {
+    /// A solver with the increment test at `step_tol` (relative to 1 + ‖x‖∞).
+    pub fn new(step_tol: f64) -> Self {
+        NewtonLu {
+            armijo: 1e-4,
+            min_damping: 1.0 / 1024.0,
+            step_tol,
+            increments: (f64::INFINITY, f64::INFINITY),
+            stagnated: false,
+            stuck: false,
+            initial: f64::INFINITY,
+            small_increment: false,
+        }
+    }
+}
+
+type NewtonState = IterState<DVector<f64>, (), DMatrix<f64>, (), DVector<f64>, f64>;
+
+impl<O> Solver<O, NewtonState> for NewtonLu
+where
+    O: Operator<Param = DVector<f64>, Output = DVector<f64>> + NewtonStep,
+{
+    fn name(&self) -> &str {
+        "Newton (LU, Armijo)"
+    }
+
+    fn init(
+        &mut self,
+        problem: &mut Problem<O>,
+        state: NewtonState,
+    ) -> Result<(NewtonState, Option<KV>), ArgminError> {
+        let x = state
+            .get_param()
+            .ok_or_else(|| ArgminError::msg("Newton: no initial point"))?
+            .clone();
+        let r = problem.apply(&x)?;
+        let cost = r.amax();
+        self.initial = cost;
+        Ok((state.residuals(r).cost(cost), None))
+    }
+
+    fn next_iter(
+        &mut self,
+        problem: &mut Problem<O>,
+        mut state: NewtonState,
+    ) -> Result<(NewtonState, Option<KV>), ArgminError> {
+        let x = state
+            .take_param()
+            .ok_or_else(|| ArgminError::msg("Newton: no point"))?;
+        let r = match state.get_residuals() {
+            Some(r) => r.clone(),
+            None => problem.apply(&x)?,
+        };
+        let step = problem.problem("Newton step", |p| p.newton_step(&x, &r))?;
+        let f0 = r.norm_squared();
+        let mut damping = 1.0;
+        loop {
+            let trial = &x + &step * damping;
+            let rt = problem.apply(&trial)?;
+            if rt.norm_squared() <= (1.0 - 2.0 * self.armijo * damping) * f0 {
+                let increment = (&step * damping).amax();
+                let previous = self.increments.1;
+                self.increments = (previous, increment);
+                let scale = 1.0 + trial.amax();
+                self.small_increment = damping == 1.0
+                    && increment <= self.step_tol * scale
+                    && increment <= 0.5 * previous.min(f64::MAX);
+                let cost = rt.amax();
+                return Ok((state.param(trial).residuals(rt).cost(cost), None));
+            }
+            damping *= 0.5;
+            if damping < self.min_damping {
+                // No decrease along the Newton direction. A rounding floor if the step is
+                // of rounding size and Newton had already brought the residual far down;
+                // otherwise a poor direction (a stale chord, a singular Jacobian).
+                self.stuck = true;
+                self.stagnated =
+                    step.amax() <= 1e-8 * (1.0 + x.amax()) && r.amax() <= 1e-4 * self.initial;
+                return Ok((state.param(x).residuals(r), None));
+            }
+        }
+    }
+
+    fn terminate(&mut self, _state: &NewtonState) -> TerminationStatus {
+        if self.small_increment {
+            return TerminationStatus::Terminated(TerminationReason::SolverExit(
+                "the Newton increment fell below step_tol".into(),
+            ));
+        }
+        if self.stuck {
+            return TerminationStatus::Terminated(TerminationReason::SolverExit(
+                "no decrease of the residual along the Newton direction".into(),
+            ));
+        }
+        TerminationStatus::NotTerminated
+    }
+}
+
+/// One Newton phase: (best point, iterations, reason, increment test met, stagnated).
+fn newton_phase<S: SquareSystem + ?Sized>(
+    adapter: &Adapter<'_, S>,
+    x0: DVector<f64>,
+    settings: &NewtonSettings,
+) -> (DVector<f64>, u64, String, bool, bool) {
+    let run = Executor::new(AdapterRef(adapter), NewtonLu::new(settings.step_tol))
+        .configure(|s| {
+            s.param(x0.clone())
+                .max_iters(settings.max_iters)
+                .target_cost(settings.tol)
+        })
+        .run();
+    match run {
+        Ok(result) => {
+            let solver = &result.solver;
+            let (small, stagnated) = (solver.small_increment, solver.stagnated);
+            let (x, iters, reason) = outcome(Ok(result.state), x0, "Newton");
+            let reason = if stagnated {
+                "no decrease of the residual along the Newton direction".to_string()
+            } else {
+                reason
+            };
+            (x, iters, reason, small, stagnated)
+        }
+        Err(e) => (x0, 0, format!("Newton failed: {e}"), false, false),
+    }
+}
+
 /// Solve F(x) = 0 from `x0`.
 pub fn solve<S: SquareSystem + ?Sized>(
     system: &S,
     x0: DVector<f64>,
     settings: &NewtonSettings,
 ) -> NewtonReport {
-    let adapter = Adapter::new(system, x0.len());
+    solve_with(system, x0, settings, &LuCache::default())
+}
+
+/// [`solve`], factorising through `lu` (which keeps the last factorisation for the
+/// caller's next solve with the same matrix).
+pub fn solve_with<S: SquareSystem + ?Sized>(
+    system: &S,
+    x0: DVector<f64>,
+    settings: &NewtonSettings,
+    lu: &LuCache,
+) -> NewtonReport {
+    let adapter = Adapter::new(system, x0.len(), settings.broyden, lu);
     let inf = |x: &DVector<f64>| adapter.residual(x).amax();
     let mut best = x0;
     let mut iterations = 0;
     let mut used_trust_region = false;
+    let mut small_increment = false;
+    let mut stagnated = false;
     let mut stop_reason = String::from("converged at the initial guess");
 
     if inf(&best) > settings.tol {
-        let (x, iters, reason) = gauss_newton(&adapter, best.clone(), settings);
+        let (x, iters, reason, small, stuck) = newton_phase(&adapter, best.clone(), settings);
         iterations += iters;
         stop_reason = reason;
-        if inf(&x) < inf(&best) {
+        (small_increment, stagnated) = (small, stuck);
+        if inf(&x) <= inf(&best) {
             best = x;
         }
     }
-    if inf(&best) > settings.tol && settings.max_trust_iters > 0 {
+    let done = |best: &DVector<f64>, small: bool| small || inf(best) <= settings.tol;
+    if !done(&best, small_increment) && !stagnated && settings.max_trust_iters > 0 {
         used_trust_region = true;
         let (x, iters, reason) = trust_region(&adapter, best.clone(), settings);
         iterations += iters;
@@ -207,17 +487,19 @@ pub fn solve<S: SquareSystem + ?Sized>(
         if inf(&x) < inf(&best) {
             best = x;
         }
-        // Polish: near a root Gauss–Newton converges quadratically.
-        let (x, iters, reason) = gauss_newton(&adapter, best.clone(), settings);
+        // Polish: near a root Newton converges quadratically.
+        let (x, iters, reason, small, stuck) = newton_phase(&adapter, best.clone(), settings);
         iterations += iters;
-        if inf(&x) < inf(&best) {
+        if inf(&x) <= inf(&best) {
             best = x;
             stop_reason = format!("polish: {reason}");
+            (small_increment, stagnated) = (small, stuck);
         }
     }
     let residual_inf = inf(&best);
     NewtonReport {
-        converged: residual_inf <= settings.tol,
+        converged: residual_inf <= settings.tol || small_increment,
+        jacobian: adapter.final_chord(&best),
         x: best,
         residual_inf,
         iterations,
@@ -225,30 +507,8 @@ pub fn solve<S: SquareSystem + ?Sized>(
         jacobian_evaluations: adapter.jacobians.get(),
         used_trust_region,
         stop_reason,
+        stagnated: stagnated && residual_inf > settings.tol,
     }
-}
-
-fn gauss_newton<S: SquareSystem + ?Sized>(
-    adapter: &Adapter<'_, S>,
-    x0: DVector<f64>,
-    settings: &NewtonSettings,
-) -> (DVector<f64>, u64, String) {
-    let armijo = ArmijoCondition::new(1e-4).expect("valid Armijo constant");
-    let line_search = BacktrackingLineSearch::new(armijo)
-        .rho(0.5)
-        .expect("valid backtracking factor");
-    let solver = GaussNewtonLS::new(line_search)
-        .with_tolerance(f64::MIN_POSITIVE)
-        .expect("positive tolerance");
-    // GaussNewtonLS measures cost as ‖F‖₂, which bounds ‖F‖∞ from above.
-    let run = Executor::new(AdapterRef(adapter), solver)
-        .configure(|s| {
-            s.param(x0.clone())
-                .max_iters(settings.max_iters)
-                .target_cost(settings.tol)
-        })
-        .run();
-    outcome(run.map(|r| r.state), x0, "Gauss-Newton")
 }
 
 /// Best point, iterations and stop reason of an argmin run (the start point if it failed),
@@ -323,6 +583,8 @@ pub fn solve_in_rounds(
         jacobian_evaluations: 0,
         used_trust_region: false,
         stop_reason: "no round was run".into(),
+        stagnated: false,
+        jacobian: None,
     };
     for _ in 0..FROZEN_ROUNDS {
         let Round { report, frozen } = match round(&total.x) {
@@ -344,10 +606,14 @@ pub fn solve_in_rounds(
             }
         };
         if residual.is_finite() {
-            total.x = report.x;
+            total.x = report.x.clone();
             total.residual_inf = residual;
         }
-        if residual <= tol {
+        total.stagnated = report.stagnated;
+        total.jacobian = report.jacobian;
+        // Without a frozen discretisation the round solved the problem itself, so its
+        // own convergence (residual or increment) stands.
+        if residual <= tol || report.converged && !frozen {
             total.converged = true;
             total.stop_reason = report.stop_reason;
             break;

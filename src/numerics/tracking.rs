@@ -6,6 +6,7 @@
 //! step control, marks and events serve unchanged.
 
 use super::continuation::{append, ContinuationProblem};
+use super::newton::{self, NewtonSettings, SquareSystem};
 use nalgebra::{DMatrix, DVector};
 
 /// F(x; a, b) = 0 with n unknowns and two parameters.
@@ -313,25 +314,109 @@ impl<'a> FoldCurve<'a> {
         let n = problem.dim();
         let (_, j) = problem.jacobian(x, a, b)?;
         let fx: DMatrix<f64> = j.columns(0, n).into();
-        let svd = fx.svd(true, true);
-        let k = svd
-            .singular_values
-            .iter()
-            .enumerate()
-            .min_by(|p, q| p.1.total_cmp(q.1))
-            .map(|(i, _)| i)
-            .ok_or("empty Jacobian")?;
-        let u = svd.u.ok_or("SVD failed")?;
-        let vt = svd.v_t.ok_or("SVD failed")?;
+        let (beta, gamma) = null_vectors(&fx)?;
         Ok(Augmented {
             problem,
             equation: FoldCondition {
-                beta: u.column(k).into(),
-                gamma: vt.row(k).transpose(),
+                beta,
+                gamma,
                 epsilon: 1e-6,
             },
         })
     }
+}
+
+/// Approximate left and right null vectors of a (nearly) singular square matrix: one step
+/// of inverse iteration each from the LU factorisation (an SVD where the matrix is exactly
+/// singular). One factorisation instead of an SVD matters for large systems.
+fn null_vectors(fx: &DMatrix<f64>) -> Result<(DVector<f64>, DVector<f64>), String> {
+    let n = fx.nrows();
+    // A start with no special direction.
+    let start = DVector::from_fn(n, |k, _| 1.0 + 0.1 * ((k * 7 % 11) as f64));
+    let lu = fx.clone().lu();
+    let right = lu.solve(&start);
+    let left = fx.transpose().lu().solve(&start);
+    let finite = |v: &DVector<f64>| v.iter().all(|x| x.is_finite()) && v.norm() > 0.0;
+    match (left, right) {
+        (Some(l), Some(r)) if finite(&l) && finite(&r) => Ok((l.normalize(), r.normalize())),
+        _ => {
+            let svd = fx.clone().svd(true, true);
+            let k = svd.singular_values.imin();
+            let u = svd.u.ok_or("SVD failed")?;
+            let vt = svd.v_t.ok_or("SVD failed")?;
+            Ok((u.column(k).into(), vt.row(k).transpose()))
+        }
+    }
+}
+
+/// A one-parameter problem seen as a two-parameter one whose second parameter does
+/// nothing: the form in which a fold of a branch is refined.
+pub struct OneParameter<'a>(pub &'a dyn ContinuationProblem);
+
+impl TwoParameterProblem for OneParameter<'_> {
+    fn dim(&self) -> usize {
+        self.0.dim()
+    }
+    fn residual(&self, x: &DVector<f64>, a: f64, _b: f64) -> Result<DVector<f64>, String> {
+        self.0.residual(x, a)
+    }
+    fn jacobian(
+        &self,
+        x: &DVector<f64>,
+        a: f64,
+        _b: f64,
+    ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        let (f, j) = self.0.jacobian(x, a)?;
+        let n = j.ncols();
+        Ok((f, j.insert_column(n, 0.0)))
+    }
+}
+
+/// The augmented problem at a fixed b as a square system in (x, a).
+struct AtFixed<'a, E> {
+    curve: &'a Augmented<'a, E>,
+    b: f64,
+}
+
+impl<E: AugmentingEquation> SquareSystem for AtFixed<'_, E> {
+    fn residual(&self, z: &DVector<f64>) -> Result<DVector<f64>, String> {
+        self.curve.residual(z, self.b)
+    }
+    fn jacobian(&self, z: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        let (f, j) = self.curve.jacobian(z, self.b)?;
+        let n = j.nrows();
+        Ok((f, j.columns(0, n).into()))
+    }
+}
+
+/// Refine an approximate fold (x, p) of a one-parameter problem on the minimally
+/// augmented system F = 0, g = 0, by Newton to the settings' tolerance: the state at the
+/// fold, not only the parameter, is then as accurate as any other branch point.
+pub fn refine_fold(
+    problem: &dyn ContinuationProblem,
+    x: &DVector<f64>,
+    p: f64,
+    settings: &NewtonSettings,
+) -> Result<(DVector<f64>, f64), String> {
+    let n = problem.dim();
+    let plane = OneParameter(problem);
+    let curve = FoldCurve::new(&plane, x, p, 0.0)?;
+    let system = AtFixed {
+        curve: &curve,
+        b: 0.0,
+    };
+    let newton = NewtonSettings {
+        max_trust_iters: 0,
+        ..*settings
+    };
+    let r = newton::solve(&system, append(x, p), &newton);
+    if !r.converged {
+        return Err(format!(
+            "the fold did not refine: residual {:.2e} ({})",
+            r.residual_inf, r.stop_reason
+        ));
+    }
+    Ok((r.x.rows(0, n).into(), r.x[n]))
 }
 
 #[cfg(test)]

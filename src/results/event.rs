@@ -59,6 +59,11 @@ pub struct Event {
     pub param: ParamName,
     /// Its value at the event.
     pub value: f64,
+    /// Whether the location converged (a terminal event that could not be located is
+    /// reported at the last admissible point, unconverged).
+    pub converged: bool,
+    /// The swept group's values at the ends of the final bracket (ordered as values).
+    pub bracket: [f64; 2],
     /// The solution there.
     pub solution: SolutionRecord,
 }
@@ -75,6 +80,8 @@ struct EventJson<'a> {
     kind: &'static str,
     param: ParamName,
     value: f64,
+    converged: bool,
+    bracket: [f64; 2],
     #[serde(skip_serializing_if = "Option::is_none")]
     condition: Option<Violation>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -99,6 +106,8 @@ impl Serialize for Event {
             kind: self.kind.name(),
             param: self.param,
             value: self.value,
+            converged: self.converged,
+            bracket: self.bracket,
             condition,
             slope_below: slopes.map(|s| s.0),
             slope_above: slopes.map(|s| s.1),

@@ -156,16 +156,20 @@ mod tests {
             },
             param: ParamName::RhoL,
             value: 0.98,
+            converged: true,
+            bracket: [0.98, 0.98],
             solution: record(),
         };
         let v = serde_json::to_value(&kink).unwrap();
         let keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();
         assert_eq!(
-            keys[..6],
+            keys[..8],
             [
                 "kind",
                 "param",
                 "value",
+                "converged",
+                "bracket",
                 "slope_below",
                 "slope_above",
                 "params"

@@ -55,6 +55,13 @@ pub enum Failure {
     },
     /// The point limit was reached.
     MaxPoints(usize),
+    /// The residual cannot be lowered to the tolerance: its rounding floor lies above it.
+    ResidualFloor {
+        /// The floor reached.
+        residual: f64,
+        /// The tolerance asked for.
+        tol: f64,
+    },
     /// A solve past the last point failed (event location, landing, monitors).
     Solve(String),
 }
@@ -67,6 +74,11 @@ impl fmt::Display for Failure {
                 write!(f, "the step fell below ds_min = {ds_min} ({reason})")
             }
             Failure::MaxPoints(n) => write!(f, "max_points = {n} reached"),
+            Failure::ResidualFloor { residual, tol } => write!(
+                f,
+                "the residual cannot be lowered below {residual:.2e}, above the tolerance {tol:.0e}: \
+                 that is its rounding floor (loosen the tolerance)"
+            ),
             Failure::Solve(why) => write!(f, "a solve failed: {why}"),
         }
     }

@@ -5,7 +5,7 @@
 use super::events::{error_estimate, find_fold, find_kink, kink_slopes};
 use crate::cell::problem::{CellFamily, CellPlane, Monitor, Sweep};
 use crate::cell::shooting::UNKNOWNS;
-use crate::cell::solve::{effective_tol, Solution};
+use crate::cell::solve::{corrector_newton, Solution};
 use crate::cell::{Method, Unknowns};
 use crate::model::{ParamName, Params};
 use crate::numerics::continuation::{
@@ -22,13 +22,13 @@ use nalgebra::DVector;
 use std::time::Instant;
 
 /// Default continuation settings with the corrector's Newton tolerance in force for
-/// `method` (see [`effective_tol`]).
+/// `method` (see [`corrector_newton`]).
 pub fn corrector_settings(
     method: Method,
     newton_tol: f64,
 ) -> Result<ContinuationSettings, SettingsError> {
     ContinuationSettings::builder()
-        .newton_tol(effective_tol(newton_tol, method))
+        .newton(corrector_newton(newton_tol, method))
         .build()
 }
 
@@ -378,6 +378,8 @@ fn record(
             kind,
             param: branch.param,
             value: family.value(e.point.p),
+            converged: e.converged,
+            bracket: [family.value(e.bracket.0), family.value(e.bracket.1)],
             solution: SolutionRecord::new(&s),
         });
     }
@@ -462,6 +464,13 @@ fn outcome(
         Stop::TooManyPoints => Outcome::Failed {
             at: last,
             why: Failure::MaxPoints(settings.max_points()),
+        },
+        Stop::ResidualFloor { p, residual } => Outcome::Failed {
+            at: Some(at(*p)),
+            why: Failure::ResidualFloor {
+                residual: *residual,
+                tol: settings.newton().tol,
+            },
         },
         Stop::Failed { p, reason } => Outcome::Failed {
             at: Some(at(*p)),

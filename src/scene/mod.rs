@@ -617,8 +617,8 @@ fn merge_solver(scene: &SolverFile, branch: Option<&SolverFile>) -> Result<Branc
         .ds_min(ds_min)
         .ds_max(ds_max)
         .max_points(max_points)
-        .newton_tol(crate::cell::solve::effective_tol(
-            defaults.newton().tol,
+        .newton(crate::cell::solve::corrector_newton(
+            crate::numerics::newton::NewtonSettings::default().tol,
             method,
         ))
         .build()
