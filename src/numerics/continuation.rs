@@ -576,6 +576,9 @@ struct Walker<'a> {
     bend: Option<(DVector<f64>, DVector<f64>)>,
     /// Arclength of the last accepted point from the start.
     arc: f64,
+    /// Compute every tangent from a fresh Jacobian (while a fold is located: its test
+    /// function is the tangent itself).
+    exact_tangents: bool,
     /// The last two freshly computed Jacobians with the arclength where they were taken:
     /// between refreshes the chord Jacobian is their linear extrapolation, so its error
     /// grows with the square of the distance instead of linearly.
@@ -667,8 +670,10 @@ impl Walker<'_> {
     ) -> Result<(newton::NewtonReport, u64), String> {
         let n = self.problem.dim();
         let tol = self.settings.newton.tol;
-        let inner = NewtonSettings {
-            tol: 0.5 * tol,
+        // On a frozen discretisation Newton goes to tol/2, leaving room for the thawed
+        // judgement; without one the judgement is the solve itself.
+        let inner = |frozen: bool| NewtonSettings {
+            tol: if frozen { 0.5 * tol } else { tol },
             ..self.settings.newton
         };
         let problem = self.problem;
@@ -695,7 +700,8 @@ impl Walker<'_> {
                         _ => None,
                     };
                     let system = Corrector::new(on, constraint, jac);
-                    let mut r = newton::solve_with(&system, z.clone(), &inner, &self.lu);
+                    let settings = inner(frozen.is_some());
+                    let mut r = newton::solve_with(&system, z.clone(), &settings, &self.lu);
                     if let Some(t) = &tried {
                         r.iterations += t.iterations;
                         r.residual_evaluations += t.residual_evaluations;
@@ -762,7 +768,7 @@ impl Walker<'_> {
         // A slow corrector means the chord Jacobian is stale: refresh it here, where it
         // also gives the exact tangent.
         let jac = match self.jacobian.take() {
-            Some(j) if iterations <= self.settings.target_iterations => {
+            Some(j) if iterations <= self.settings.target_iterations && !self.exact_tangents => {
                 let j = if self.settings.newton.broyden {
                     secant_update(j, &(&z - &z0))
                 } else {
@@ -820,8 +826,9 @@ impl Walker<'_> {
     }
 
     /// Locate the zero of `g` between `a` (g_a) and `b` (g_b) by Illinois iteration on the
-    /// arclength from `a` (which works through folds, where p is not monotone). Stops when
-    /// successive iterates agree in p to `event_tol`.
+    /// arclength from `a` (which works through folds, where p is not monotone). Converged
+    /// when the bracket is narrower than `event_tol` in arclength (at a fold p is
+    /// stationary, so a test on p alone would leave the state loose), or g vanishes.
     fn locate(
         &mut self,
         a: &BranchPoint,
@@ -834,8 +841,6 @@ impl Walker<'_> {
             .metric
             .dot(&(append(&b.x, b.p) - append(&a.x, a.p)), &a.tangent);
         let event_tol = self.settings.event_tol;
-        // p of the iterate before the latest (b's to begin with).
-        let mut previous_p = b.p;
         let (bracket, status) = events::illinois(
             (0.0, ga),
             (total, gb),
@@ -845,13 +850,8 @@ impl Walker<'_> {
                 let gs = g(self.problem, &point)?;
                 Ok((gs, point))
             },
-            |bracket| match &bracket.latest {
-                None => false,
-                Some(latest) => {
-                    let dp = (latest.data.p - previous_p).abs();
-                    previous_p = latest.data.p;
-                    latest.g == 0.0 || dp <= event_tol && bracket.iterations > 1
-                }
+            |bracket| {
+                bracket.width() <= event_tol || bracket.latest.as_ref().is_some_and(|l| l.g == 0.0)
             },
         );
         let ends = (
@@ -866,6 +866,47 @@ impl Walker<'_> {
                 bracket: (ends.0.min(ends.1), ends.0.max(ends.1)),
             }),
         }
+    }
+
+    /// The tangent at a branch point from a fresh Jacobian, oriented along `direction`.
+    fn exact_tangent(
+        &mut self,
+        point: &BranchPoint,
+        direction: &DVector<f64>,
+    ) -> Result<DVector<f64>, String> {
+        let (_, jac) = self.problem.jacobian(&point.x, point.p)?;
+        self.work.jacobian_evaluations += 1;
+        self.tangent(&jac, direction)
+            .ok_or_else(|| "singular tangent system".to_string())
+    }
+
+    /// Where the chord tangents of `last` and `next`, or the step between them, suggest a
+    /// fold (dp/ds changes sign), replace both tangents by exact ones oriented along the
+    /// step: a chord tangent may flip early, late or not at all, and both the fold test
+    /// and the branch's orientation must rest on exact ones.
+    fn confirm_tangents(
+        &mut self,
+        last: &mut BranchPoint,
+        next: &mut BranchPoint,
+    ) -> Result<(), String> {
+        let n = self.problem.dim();
+        let (ta, tb, dp) = (last.tangent[n], next.tangent[n], next.p - last.p);
+        // Suspect a fold where the tangents disagree in dp/ds, or where the step itself
+        // moved p against either of them.
+        let differ = |a: f64, b: f64| a != 0.0 && b != 0.0 && (a > 0.0) != (b > 0.0);
+        let suspect = differ(ta, tb) || differ(ta, dp) || differ(tb, dp);
+        // Near a fold dp/ds is small, and a chord tangent's error can have flipped its
+        // sign: there the tangent is computed exactly.
+        let near_fold = tb.abs() * (1.0 - self.settings.theta).sqrt() < NEAR_FOLD;
+        if !self.settings.detect_folds || !(suspect || near_fold) {
+            return Ok(());
+        }
+        let step = append(&next.x, next.p) - append(&last.x, last.p);
+        if suspect {
+            last.tangent = self.exact_tangent(last, &step)?;
+        }
+        next.tangent = self.exact_tangent(next, &step)?;
+        Ok(())
     }
 
     /// A fold located by the tangent's sign change, refined on the minimally augmented
@@ -887,16 +928,15 @@ impl Walker<'_> {
                         iterations: point.iterations,
                     })
                 });
+        // Where the refinement does not converge (its fold condition may have a noise
+        // floor from differenced Jacobians) the located point stands, as located.
         match refined {
             Ok(point) => Located {
                 point,
                 converged: true,
                 bracket: located.bracket,
             },
-            Err(_) => Located {
-                converged: false,
-                ..located
-            },
+            Err(_) => located,
         }
     }
 }
@@ -979,9 +1019,11 @@ impl Walker<'_> {
         }
         let (ta, tb) = (last.tangent[n], next.tangent[n]);
         if self.settings.detect_folds && ta != 0.0 && (ta > 0.0) != (tb > 0.0) {
+            self.exact_tangents = true;
             let g = |_: &dyn ContinuationProblem, pt: &BranchPoint| Ok(pt.tangent[n]);
-            let located = self.locate(last, next, &g, ta, tb)?;
-            let located = self.refine_fold(located);
+            let located = self.locate(last, next, &g, ta, tb);
+            self.exact_tangents = false;
+            let located = self.refine_fold(located?);
             let s = arclength(&located.point);
             found.push((s, event(EventKind::Fold, located, false)));
         }
@@ -1016,6 +1058,10 @@ fn secant_update(mut j: DMatrix<f64>, dz: &DVector<f64>) -> DMatrix<f64> {
     }
     j
 }
+
+/// The p-part of the unit tangent below which a branch is near a fold and its tangents
+/// are computed from fresh Jacobians.
+const NEAR_FOLD: f64 = 0.1;
 
 /// Step control: the factor on the next step after a point that took `iterations`
 /// corrector iterations: target / iterations, within [shrink, growth].
@@ -1105,6 +1151,7 @@ pub fn continuation<P: ContinuationProblem>(
         floor: None,
         bend: None,
         arc: 0.0,
+        exact_tangents: false,
         anchors: Vec::new(),
     };
     let tangent = initial_tangent(&mut walker, &x0, p0, p_end, tangent0)?;
@@ -1146,6 +1193,8 @@ pub fn continuation<P: ContinuationProblem>(
                 continue;
             }
         };
+        let (mut last, mut next) = (last, next);
+        or_stop!('walk, walker.confirm_tangents(&mut last, &mut next), last.p);
         let monitors_next = or_stop!('walk, problem.monitors(&next.x, next.p), last.p);
         let found = or_stop!(
             'walk,

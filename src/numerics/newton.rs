@@ -370,19 +370,30 @@ where
             None => problem.apply(&x)?,
         };
         let step = problem.problem("Newton step", |p| p.newton_step(&x, &r))?;
+        let scale = 1.0 + x.amax();
+        if step.amax() <= self.step_tol * scale {
+            // The increment test is on the step itself, before any decrease is asked
+            // for: at a residual's rounding floor no step decreases it, yet the point is
+            // determined to the step's size.
+            let trial = &x + &step;
+            self.increments = (self.increments.1, step.amax());
+            self.small_increment = true;
+            let rt = problem.apply(&trial)?;
+            let (x, r) = if rt.amax() <= r.amax() {
+                (trial, rt)
+            } else {
+                (x, r)
+            };
+            let cost = r.amax();
+            return Ok((state.param(x).residuals(r).cost(cost), None));
+        }
         let f0 = r.norm_squared();
         let mut damping = 1.0;
         loop {
             let trial = &x + &step * damping;
             let rt = problem.apply(&trial)?;
             if rt.norm_squared() <= (1.0 - 2.0 * self.armijo * damping) * f0 {
-                let increment = (&step * damping).amax();
-                let previous = self.increments.1;
-                self.increments = (previous, increment);
-                let scale = 1.0 + trial.amax();
-                self.small_increment = damping == 1.0
-                    && increment <= self.step_tol * scale
-                    && increment <= 0.5 * previous.min(f64::MAX);
+                self.increments = (self.increments.1, (&step * damping).amax());
                 let cost = rt.amax();
                 return Ok((state.param(trial).residuals(rt).cost(cost), None));
             }

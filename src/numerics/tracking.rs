@@ -372,20 +372,28 @@ impl TwoParameterProblem for OneParameter<'_> {
     }
 }
 
-/// The augmented problem at a fixed b as a square system in (x, a).
+/// The augmented problem at a fixed b as a square system in (x, a), its last equation
+/// divided by `scale`.
 struct AtFixed<'a, E> {
     curve: &'a Augmented<'a, E>,
     b: f64,
+    scale: f64,
 }
 
 impl<E: AugmentingEquation> SquareSystem for AtFixed<'_, E> {
     fn residual(&self, z: &DVector<f64>) -> Result<DVector<f64>, String> {
-        self.curve.residual(z, self.b)
+        let mut r = self.curve.residual(z, self.b)?;
+        let last = r.len() - 1;
+        r[last] /= self.scale;
+        Ok(r)
     }
     fn jacobian(&self, z: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-        let (f, j) = self.curve.jacobian(z, self.b)?;
+        let (mut f, j) = self.curve.jacobian(z, self.b)?;
         let n = j.nrows();
-        Ok((f, j.columns(0, n).into()))
+        let mut j: DMatrix<f64> = j.columns(0, n).into();
+        f[n - 1] /= self.scale;
+        j.row_mut(n - 1).scale_mut(1.0 / self.scale);
+        Ok((f, j))
     }
 }
 
@@ -400,10 +408,21 @@ pub fn refine_fold(
 ) -> Result<(DVector<f64>, f64), String> {
     let n = problem.dim();
     let plane = OneParameter(problem);
-    let curve = FoldCurve::new(&plane, x, p, 0.0)?;
+    let mut curve = FoldCurve::new(&plane, x, p, 0.0)?;
+    // The gradient of g differences the Jacobian along v. Where the Jacobian itself comes
+    // from differences (relative error ~1e-8) a step of ~1e-4 balances the two errors.
+    curve.equation.epsilon = 1e-4 * (1.0 + x.amax());
+    // g measured in the units of the state: divided by its gradient's size, its residual
+    // is a distance to the fold, so the tolerance means the same for it as for F.
+    let (_, j) = curve.jacobian(&append(x, p), 0.0)?;
+    let scale = j.row(n).amax();
+    if !(scale.is_finite() && scale > 0.0) {
+        return Err("the fold condition has no gradient here".into());
+    }
     let system = AtFixed {
         curve: &curve,
         b: 0.0,
+        scale,
     };
     let newton = NewtonSettings {
         max_trust_iters: 0,

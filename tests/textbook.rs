@@ -1,0 +1,168 @@
+//! The generic engine on textbook problems (shared with `examples/`): Bratu's problem by
+//! finite differences and by shooting, and the cusp's fold curve through the cusp. Each
+//! problem gives only its residual; the Jacobian is the engine's finite-difference
+//! default.
+
+#[path = "../examples/problems/mod.rs"]
+mod problems;
+
+use cellad::numerics::continuation::{
+    continuation, Branch, ContinuationProblem, ContinuationSettings, EventKind, Stop,
+};
+use cellad::numerics::newton::NewtonSettings;
+use cellad::numerics::tracking::FoldCurve;
+use nalgebra::DVector;
+use problems::{BratuFd, BratuShooting, Cusp, LAMBDA_C};
+
+fn from_zero(problem: &impl ContinuationProblem, settings: &ContinuationSettings) -> Branch {
+    continuation(
+        problem,
+        DVector::zeros(problem.dim()),
+        0.0,
+        10.0,
+        None,
+        settings,
+        &|_| {},
+    )
+    .unwrap()
+}
+
+/// The fold of a branch: (λ*, the state there, the points up to it).
+fn fold(b: &Branch) -> (f64, DVector<f64>, usize) {
+    let fold = b
+        .events
+        .iter()
+        .find(|e| e.kind == EventKind::Fold)
+        .expect("a fold");
+    assert!(fold.converged, "fold located and refined");
+    let before = b.points.windows(2).position(|w| w[1].p < w[0].p).unwrap() + 1;
+    (fold.point.p, fold.point.x.clone(), before)
+}
+
+#[test]
+fn bratu_by_differences_with_1000_points_goes_round_its_fold_with_default_settings() {
+    let problem = BratuFd {
+        n: 1000,
+        u_max: 1.5,
+    };
+    let b = from_zero(&problem, &ContinuationSettings::default());
+    // It goes round the fold and stops on the upper branch at max u = 1.5.
+    assert_eq!(b.stop, Stop::Terminal(EventKind::Monitor(0)), "{}", b.stop);
+    let (lambda, u, before) = fold(&b);
+    assert!(before <= 150, "{before} points up to the fold");
+    // The fold of the N = 1000 discretisation is within O(h²) of the continuous one.
+    assert!((lambda - LAMBDA_C).abs() < 3e-6, "λ* = {lambda}");
+    // Its state solves the equations: the default tolerance, or the residual's rounding
+    // floor (|F| ~ ε |u| / h² ≈ 1e-10 here), which the increment test accepts.
+    let r = problem.residual(&u, lambda).unwrap().amax();
+    assert!(r < 5e-10, "residual at the fold {r:e}");
+    for pt in &b.points {
+        assert!(problem.residual(&pt.x, pt.p).unwrap().amax() < 5e-10);
+    }
+}
+
+#[test]
+fn bratu_folds_converge_to_the_continuous_fold_at_second_order_in_1_over_n() {
+    let errors: Vec<f64> = [25, 50, 100, 200]
+        .iter()
+        .map(|&n| {
+            let b = from_zero(&BratuFd { n, u_max: 1.5 }, &ContinuationSettings::default());
+            (fold(&b).0 - LAMBDA_C).abs()
+        })
+        .collect();
+    for w in errors.windows(2) {
+        let order = (w[0] / w[1]).log2();
+        assert!(
+            (order - 2.0).abs() < 0.1,
+            "order {order:.3} from {errors:?}"
+        );
+    }
+}
+
+#[test]
+fn the_residual_floor_stops_a_branch_and_is_named() {
+    // At tol 1e-13 without the increment test, N = 1000 cannot be solved: |F| rounds to
+    // about 1e-10. The branch must stop at once and say so, not crawl.
+    let settings = ContinuationSettings::builder()
+        .newton(NewtonSettings {
+            tol: 1e-13,
+            step_tol: 0.0,
+            ..*ContinuationSettings::default().newton()
+        })
+        .build()
+        .unwrap();
+    let b = from_zero(
+        &BratuFd {
+            n: 1000,
+            u_max: 1.5,
+        },
+        &settings,
+    );
+    match b.stop {
+        Stop::ResidualFloor { residual, .. } => assert!(residual > 1e-13 && residual < 1e-8),
+        other => panic!("stopped with {other}"),
+    }
+    assert!(b.points.len() < 5, "{} points", b.points.len());
+    assert_eq!(b.work.rejected_steps, 0);
+}
+
+#[test]
+fn bratu_by_shooting_finds_the_fold_at_fourth_order_in_the_rk4_steps() {
+    let errors: Vec<f64> = [25, 50, 100]
+        .iter()
+        .map(|&steps| {
+            let b = from_zero(
+                &BratuShooting { steps, s_max: 8.0 },
+                &ContinuationSettings::default(),
+            );
+            (fold(&b).0 - LAMBDA_C).abs()
+        })
+        .collect();
+    for w in errors.windows(2) {
+        let order = (w[0] / w[1]).log2();
+        assert!(
+            (order - 4.0).abs() < 0.2,
+            "order {order:.3} from {errors:?}"
+        );
+    }
+}
+
+#[test]
+fn the_cusps_fold_curve_is_tracked_through_the_cusp() {
+    let cusp = Cusp { x_min: -1.0 };
+    // The fold at x = 1: b = 3x² = 3, a = −2x³ = −2; tracked towards smaller b.
+    let curve = FoldCurve::new(&cusp, &DVector::from_element(1, 1.0), -2.0, 3.0).unwrap();
+    let b = continuation(
+        &curve,
+        DVector::from_vec(vec![1.0, -2.0]),
+        3.0,
+        -1.0,
+        None,
+        &ContinuationSettings::default(),
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!(b.stop, Stop::Terminal(EventKind::Monitor(0)), "{}", b.stop);
+    for pt in &b.points {
+        let (x, a, b) = (pt.x[0], pt.x[1], pt.p);
+        assert!(
+            (4.0 * b.powi(3) - 27.0 * a * a).abs() < 1e-9,
+            "off the curve at {pt:?}"
+        );
+        assert!((b - 3.0 * x * x).abs() < 1e-9);
+    }
+    // Through the cusp: b turns at 0 (a fold of the fold curve), x changes sign, and the
+    // curve ends at the mirror image (x, a, b) = (−1, 2, 3).
+    let turn = b
+        .events
+        .iter()
+        .find(|e| e.kind == EventKind::Fold)
+        .expect("the cusp");
+    assert!(
+        turn.point.p.abs() < 1e-12 && turn.point.x[0].abs() < 1e-6,
+        "{turn:?}"
+    );
+    let end = b.points.last().unwrap();
+    assert!((end.x[0] + 1.0).abs() < 1e-9 && (end.x[1] - 2.0).abs() < 1e-8);
+    assert!((end.p - 3.0).abs() < 1e-8);
+}
