@@ -1,21 +1,38 @@
-//! Speed of one solve and of the ligand figure job (branch 0 → 2 with the kink located).
-//! `cargo bench` runs them; the README quotes the results.
+//! Speed of one solve, of the ligand figure job (branch 0 → 2 with the kink located), of
+//! the 40 × 40 maps of issue 10, and of Bratu's problem by differences.
+//! `cargo bench` runs them; the README quotes the results. Each prints the work it
+//! measures (points, shooting integrations) once before timing.
+
+#[path = "../examples/problems/mod.rs"]
+mod problems;
 
 use cellad::cell::solve::sphere_guess;
 use cellad::cell::{solve, SolverSettings};
 use cellad::model::{ParamName, Params};
-use cellad::run::run_branch;
+use cellad::numerics::continuation::{continuation, ContinuationSettings};
+use cellad::run::{run_branch, run_scenes, Silent};
 use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::DVector;
 use std::hint::black_box;
 use std::path::Path;
 
-fn benches(c: &mut Criterion) {
+fn single_solve(c: &mut Criterion) {
     let p = Params::default().with(ParamName::Gamma, 2.0 * std::f64::consts::PI * 1e-4);
     c.bench_function(
         "solve from the free-sphere guess (original state, gamma = 2 pi 1e-4)",
         |b| b.iter(|| solve(black_box(&p), &sphere_guess(&p), &SolverSettings::default()).unwrap()),
     );
+}
+
+fn ligand_branch(c: &mut Criterion) {
     let scene = cellad::scene::load(Path::new("sweeps/ligand.json")).unwrap();
+    let once = run_branch(&scene.params, &scene.branches[0], &|_| {});
+    println!(
+        "ligand branch: {} points, {} shooting integrations ({:.2} per point)",
+        once.points.len(),
+        once.timing.shooting_integrations,
+        once.timing.shooting_integrations as f64 / once.points.len() as f64
+    );
     let mut group = c.benchmark_group("ligand figure job");
     group.sample_size(20);
     group.bench_function("rho_l 0 -> 2 with the kink, marks and profiles", |b| {
@@ -28,5 +45,39 @@ fn benches(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(solver, benches);
+fn maps(c: &mut Criterion) {
+    let mut group = c.benchmark_group("40 x 40 maps, in-process");
+    group.sample_size(10);
+    for name in ["map-solution-40", "map-kink-40"] {
+        let path = format!("sweeps/bench/{name}.json");
+        let scene = cellad::scene::load(Path::new(&path)).unwrap();
+        group.bench_function(name, |b| {
+            b.iter(|| run_scenes(std::slice::from_ref(&scene), &Silent))
+        });
+    }
+    group.finish();
+}
+
+fn bratu(c: &mut Criterion) {
+    let mut group = c.benchmark_group("Bratu by differences");
+    group.sample_size(10);
+    let problem = problems::BratuFd { n: 200, u_max: 1.5 };
+    group.bench_function("N = 200, from lambda = 0 round the fold", |b| {
+        b.iter(|| {
+            continuation(
+                &problem,
+                DVector::zeros(200),
+                0.0,
+                10.0,
+                None,
+                &ContinuationSettings::default(),
+                &|_| {},
+            )
+            .unwrap()
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(solver, single_solve, ligand_branch, maps, bratu);
 criterion_main!(solver);

@@ -1,19 +1,42 @@
-//! Planning: scenes → jobs. A job is one unit of parallel work: a branch of a scene, or
-//! one row of a parameter map (a branch along the map's x axis at one y value, with marks
-//! at the grid's x values). Jobs come in a fixed order, so results are independent of how
-//! they are scheduled.
+//! Planning: scenes → jobs. A job is one unit of parallel work: a branch of a scene, the
+//! column of a parameter map (a branch along the map's y axis at its first x, with marks
+//! at the grid's y values), or one row of a map (a branch along x at one y value, with
+//! marks at the grid's x values, warm-started from its column's mark). Maps of a scene
+//! with the same axes, kind and solver share their column and rows. Jobs come in a fixed
+//! order, so results are independent of how they are scheduled.
 
 use crate::format::number;
 use crate::model::Params;
-use crate::scene::{Branch, EventsFile, Scene, Track};
+use crate::scene::{Branch, EventsFile, Map, Scene, Track};
+
+/// What a job is for.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Role {
+    /// A branch of its scene.
+    Branch,
+    /// The column of these maps (indices in the scene): the rows' starting points.
+    Column {
+        /// The maps sharing it.
+        maps: Vec<usize>,
+    },
+    /// Row `row` of these maps, started from mark `row` of job `column`.
+    Row {
+        /// The maps sharing it.
+        maps: Vec<usize>,
+        /// The row's index.
+        row: usize,
+        /// Index of the column job in the run.
+        column: usize,
+    },
+}
 
 /// One unit of parallel work.
 #[derive(Debug, Clone)]
 pub struct Job {
     /// Index of the scene.
     pub scene: usize,
-    /// For a map row: (map index, row index).
-    pub map_row: Option<(usize, usize)>,
+    /// What it is for.
+    pub role: Role,
     /// Label for progress display.
     pub label: String,
     /// The groups the branch starts from.
@@ -22,46 +45,92 @@ pub struct Job {
     pub branch: Branch,
 }
 
-/// All jobs of some scenes, in a fixed order: each scene's branches, then its map rows.
+/// Whether two maps compute the same rows.
+fn same_rows(a: &Map, b: &Map) -> bool {
+    a.x == b.x && a.y == b.y && a.of_kink == b.of_kink && a.solver == b.solver
+}
+
+/// A branch along one map axis with marks at its grid values (events a map needs only:
+/// folds and validity bounds).
+fn axis_branch(map: &Map, name: String, along: &crate::scene::Axis) -> Option<Branch> {
+    let (&from, &to) = (along.values.first()?, along.values.last()?);
+    Some(Branch {
+        name,
+        param: along.param,
+        from,
+        to,
+        log: along.log,
+        marks: along.values.clone(),
+        companion: None,
+        solver: map.solver.clone(),
+        events: EventsFile {
+            kink: false,
+            fold: true,
+            invalid: true,
+        },
+        track: map.of_kink.then_some(Track::Kink),
+        full_marks: false,
+        start: None,
+    })
+}
+
+/// All jobs of some scenes, in a fixed order: each scene's branches, then for each set
+/// of maps sharing their rows the column, then the rows.
 pub fn jobs(scenes: &[Scene]) -> Vec<Job> {
     let mut jobs = Vec::new();
     for (k, s) in scenes.iter().enumerate() {
         for b in &s.branches {
             jobs.push(Job {
                 scene: k,
-                map_row: None,
+                role: Role::Branch,
                 label: format!("{}/{} ({})", s.name, b.name, b.param),
                 params: s.params,
                 branch: b.clone(),
             });
         }
+        let mut planned: Vec<usize> = Vec::new();
         for (m, map) in s.maps.iter().enumerate() {
+            if planned.iter().any(|&p| same_rows(&s.maps[p], map)) {
+                continue;
+            }
+            planned.push(m);
+            let maps: Vec<usize> = (m..s.maps.len())
+                .filter(|&o| same_rows(&s.maps[o], map))
+                .collect();
+            let Some(&x0) = map.x.values.first() else {
+                continue;
+            };
+            let Some(column) = axis_branch(map, format!("{}-column", map.name), &map.y) else {
+                continue;
+            };
+            let column_index = jobs.len();
+            jobs.push(Job {
+                scene: k,
+                role: Role::Column { maps: maps.clone() },
+                label: format!(
+                    "{}/{} column at {} = {}",
+                    s.name,
+                    map.name,
+                    map.x.param,
+                    number(x0)
+                ),
+                params: s.params.with(map.x.param, x0),
+                branch: column,
+            });
             for (r, &y) in map.y.values.iter().enumerate() {
-                let x = &map.x;
-                let (Some(&from), Some(&to)) = (x.values.first(), x.values.last()) else {
+                let Some(row) = axis_branch(map, format!("{}-row{r}", map.name), &map.x) else {
                     continue;
                 };
                 jobs.push(Job {
                     scene: k,
-                    map_row: Some((m, r)),
+                    role: Role::Row {
+                        maps: maps.clone(),
+                        row: r,
+                        column: column_index,
+                    },
                     label: format!("{}/{} {} = {}", s.name, map.name, map.y.param, number(y)),
                     params: s.params.with(map.y.param, y),
-                    branch: Branch {
-                        name: format!("{}-row{r}", map.name),
-                        param: x.param,
-                        from,
-                        to,
-                        log: x.log,
-                        marks: x.values.clone(),
-                        companion: None,
-                        solver: map.solver.clone(),
-                        events: EventsFile {
-                            kink: false,
-                            fold: true,
-                            invalid: true,
-                        },
-                        track: map.of_kink.then_some(Track::Kink),
-                    },
+                    branch: row,
                 });
             }
         }

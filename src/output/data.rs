@@ -58,10 +58,18 @@ pub fn summary_json(result: &SceneResult) -> String {
 /// timing.json: work and wall time of every branch and map row (these vary run to run,
 /// so they are kept apart from the data).
 pub fn timing_json(result: &SceneResult) -> String {
-    let all = result
-        .branches
-        .iter()
-        .chain(result.maps.iter().flat_map(|m| m.rows.iter()));
+    // Each map's column, then its rows; maps sharing their rows list them once.
+    let mut seen: Vec<&str> = Vec::new();
+    let mut map_jobs = Vec::new();
+    for m in &result.maps {
+        for b in m.column.iter().chain(&m.rows) {
+            if !seen.contains(&b.name.as_str()) {
+                seen.push(&b.name);
+                map_jobs.push(b);
+            }
+        }
+    }
+    let all = result.branches.iter().chain(map_jobs);
     pretty(&json!({
         "scene": result.scene.name,
         "branches": all.map(|b| json!({

@@ -37,14 +37,18 @@ pub struct ErrorEstimate {
 pub struct MarkRecord {
     /// The mark value.
     pub value: f64,
-    /// Estimated error of the observables.
-    pub error_estimate: ErrorEstimate,
+    /// Estimated error of the observables (not made for map rows).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error_estimate: Option<ErrorEstimate>,
     /// The solution there.
     #[serde(flatten)]
     pub solution: SolutionRecord,
-    /// The profile along φ (written as CSV, not in JSON).
+    /// The profile along φ (written as CSV, not in JSON; empty for map rows).
     #[serde(skip)]
     pub profile: Vec<ProfileRow>,
+    /// The unknowns there (a warm start for other branches).
+    #[serde(skip)]
+    pub unknowns: crate::cell::Unknowns,
 }
 
 /// Work and time of one branch (kept apart from the data: timings vary run to run).
@@ -122,6 +126,9 @@ pub struct MapResult {
     pub values: Vec<Vec<Option<f64>>>,
     /// The row branches (their outcomes and timings).
     pub rows: Vec<BranchResult>,
+    /// The column branch along y at the first x that the rows started from, if the map
+    /// had one (shared with the maps that share its rows).
+    pub column: Option<BranchResult>,
 }
 
 /// A computed scene.

@@ -235,7 +235,9 @@ impl<'a> BranchWalk<'a> {
     ) -> Result<(), Failure> {
         let (branch, family) = (self.branch, &self.family);
         let settings = self.settings(branch.events.fold)?;
-        let (x0, tangent0) = if branch.param == ParamName::RhoL && branch.from == 0.0 {
+        let (x0, tangent0) = if let Some(start) = &branch.start {
+            (start.unknowns, None)
+        } else if branch.param == ParamName::RhoL && branch.from == 0.0 {
             let sphere = Unknowns::free_sphere(&self.at_from);
             (sphere, Some(Unknowns::free_sphere_tangent()))
         } else {
@@ -266,8 +268,10 @@ impl<'a> BranchWalk<'a> {
         result: &mut BranchResult,
     ) -> Result<(), Failure> {
         let settings = self.settings(self.branch.events.fold)?;
-        let (x, rho_star) =
-            find_kink(&self.at_from, self.branch, timing).map_err(Failure::Start)?;
+        let (x, rho_star) = match &self.branch.start {
+            Some(start) => (start.unknowns, start.rho_l),
+            None => find_kink(&self.at_from, self.branch, timing).map_err(Failure::Start)?,
+        };
         let walk = self.tracking();
         let plane = CellPlane {
             family: self.family,
@@ -385,12 +389,19 @@ fn record(
     }
     for (i, pt) in &b.marks {
         let s = solution_at(pt)?;
-        let (estimate, shots) = error_estimate(&s).map_err(Failure::Solve)?;
-        timing.shooting_integrations += shots;
+        let (error_estimate, profile) = if branch.full_marks {
+            let (estimate, shots) = error_estimate(&s).map_err(Failure::Solve)?;
+            timing.shooting_integrations += shots + 1;
+            let profile = s.profile().map_err(|e| Failure::Solve(e.to_string()))?;
+            (Some(estimate), profile)
+        } else {
+            (None, Vec::new())
+        };
         result.marks.push(MarkRecord {
             value: branch.marks[*i],
-            error_estimate: estimate,
-            profile: s.profile().map_err(|e| Failure::Solve(e.to_string()))?,
+            error_estimate,
+            profile,
+            unknowns: s.unknowns,
             solution: SolutionRecord::new(&s),
         });
     }

@@ -1,5 +1,6 @@
-//! Running jobs: every branch and map row of some scenes in parallel with rayon, each
-//! computed sequentially and in isolation, so results do not depend on the thread count.
+//! Running jobs: every branch, map column and map row of some scenes in parallel with
+//! rayon, each computed sequentially and in isolation, so results do not depend on the
+//! thread count. Map rows run after their columns, which give their starting points.
 
 pub mod accuracy;
 mod branch;
@@ -8,9 +9,9 @@ pub mod reach;
 
 pub use branch::{corrector_settings, run_branch, walk, walk_from_free_sphere};
 
-use crate::plan::{jobs, Job};
+use crate::plan::{jobs, Job, Role};
 use crate::results::{BranchResult, MapResult, SceneResult};
-use crate::scene::Scene;
+use crate::scene::{Branch, Scene, Start};
 use rayon::prelude::*;
 
 /// Progress reporting for a run: told of each new point and each finished job.
@@ -28,19 +29,51 @@ impl Progress for Silent {
     fn finish(&self, _: usize) {}
 }
 
-/// Run scenes: all branches and map rows of all scenes in parallel.
+/// Run scenes: branches and map columns in parallel, then map rows in parallel.
 pub fn run_scenes(scenes: &[Scene], progress: &dyn Progress) -> Vec<SceneResult> {
     let jobs = jobs(scenes);
-    let results: Vec<BranchResult> = jobs
+    let run = |i: usize, job: &Job, branch: &Branch| {
+        let r = run_branch(&job.params, branch, &|v| progress.point(i, v));
+        progress.finish(i);
+        r
+    };
+    let mut results: Vec<Option<BranchResult>> = jobs
         .par_iter()
         .enumerate()
-        .map(|(i, job)| {
-            let r = run_branch(&job.params, &job.branch, &|v| progress.point(i, v));
-            progress.finish(i);
-            r
+        .map(|(i, job)| match job.role {
+            Role::Row { .. } => None,
+            _ => Some(run(i, job, &job.branch)),
         })
         .collect();
+    let rows: Vec<(usize, BranchResult)> = jobs
+        .par_iter()
+        .enumerate()
+        .filter_map(|(i, job)| match &job.role {
+            Role::Row { row, column, .. } => {
+                let mut branch = job.branch.clone();
+                branch.start = results[*column].as_ref().and_then(|c| start_of(c, *row));
+                Some((i, run(i, job, &branch)))
+            }
+            _ => None,
+        })
+        .collect();
+    for (i, r) in rows {
+        results[i] = Some(r);
+    }
+    let results = results
+        .into_iter()
+        .map(|r| r.expect("every job ran"))
+        .collect();
     assemble(scenes, &jobs, results)
+}
+
+/// A row's start from mark `row` of its column, where the column reached it.
+fn start_of(column: &BranchResult, row: usize) -> Option<Start> {
+    let mark = column.marks.get(row)?;
+    Some(Start {
+        unknowns: mark.unknowns,
+        rho_l: mark.solution.params.rho_l,
+    })
 }
 
 /// Results of jobs, in the order of [`jobs`], back into their scenes and maps.
@@ -57,22 +90,30 @@ fn assemble(scenes: &[Scene], jobs: &[Job], results: Vec<BranchResult>) -> Vec<S
                     map: m.clone(),
                     values: vec![vec![None; m.x.values.len()]; m.y.values.len()],
                     rows: Vec::new(),
+                    column: None,
                 })
                 .collect(),
         })
         .collect();
     for (job, result) in jobs.iter().zip(results) {
         let scene = &mut out[job.scene];
-        match job.map_row {
-            None => scene.branches.push(result),
-            Some((m, r)) => {
-                let map = &mut scene.maps[m];
-                for mark in &result.marks {
-                    if let Some(c) = map.map.x.values.iter().position(|v| *v == mark.value) {
-                        map.values[r][c] = Some(mark.solution.value(map.map.quantity));
-                    }
+        match &job.role {
+            Role::Branch => scene.branches.push(result),
+            Role::Column { maps } => {
+                for &m in maps {
+                    scene.maps[m].column = Some(result.clone());
                 }
-                map.rows.push(result);
+            }
+            Role::Row { maps, row, .. } => {
+                for &m in maps {
+                    let map = &mut scene.maps[m];
+                    for mark in &result.marks {
+                        if let Some(c) = map.map.x.values.iter().position(|v| *v == mark.value) {
+                            map.values[*row][c] = Some(mark.solution.value(map.map.quantity));
+                        }
+                    }
+                    map.rows.push(result.clone());
+                }
             }
         }
     }

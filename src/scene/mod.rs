@@ -252,6 +252,21 @@ pub struct Branch {
     pub events: EventsFile,
     /// A tracked event instead of a solution branch.
     pub track: Option<Track>,
+    /// Whether marks carry their profiles and error estimates (map rows need only the
+    /// values).
+    pub full_marks: bool,
+    /// A solution to start from instead of reaching the start from the free sphere (a map
+    /// row warm-started from its column).
+    pub start: Option<Start>,
+}
+
+/// A known solution at a branch's start values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Start {
+    /// The unknowns there.
+    pub unknowns: crate::cell::Unknowns,
+    /// ρ̄_l there (for a tracked kink: ρ̄_l*, which the branch leaves free).
+    pub rho_l: f64,
 }
 
 /// A validated scene.
@@ -443,6 +458,8 @@ fn validate_branch(
         solver,
         events: b.events,
         track,
+        full_marks: true,
+        start: None,
     })
 }
 
