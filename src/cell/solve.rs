@@ -134,6 +134,8 @@ pub enum SolveError {
 struct OnGrid<'g> {
     shooting: Shooting,
     grid: Option<&'g [f64]>,
+    /// A Jacobian to iterate with instead of differentiating (a chord).
+    chord: Option<&'g DMatrix<f64>>,
 }
 
 impl SquareSystem for OnGrid<'_> {
@@ -149,6 +151,9 @@ impl SquareSystem for OnGrid<'_> {
             .map(|(shot, j)| (DVector::from_column_slice(&shot.residual), j))
             .map_err(|e| e.to_string())
     }
+    fn frozen_jacobian(&self) -> Option<&DMatrix<f64>> {
+        self.chord
+    }
 }
 
 /// ‖r‖∞ of the shooting map on its own (adaptive) discretisation.
@@ -159,11 +164,14 @@ fn adaptive_residual(shooting: &Shooting, x: &Unknowns) -> Result<f64, String> {
         .map_err(|e| e.to_string())
 }
 
-/// Newton on the shooting map in frozen-grid rounds ([`newton::solve_in_rounds`]).
+/// Newton on the shooting map in frozen-grid rounds ([`newton::solve_in_rounds`]), as a
+/// Broyden-updated chord iteration from `chord` where one is given (falling back to
+/// Newton if the chord does not converge).
 pub fn newton_frozen(
     shooting: &Shooting,
     guess: &Unknowns,
     settings: &NewtonSettings,
+    chord: Option<&DMatrix<f64>>,
 ) -> newton::NewtonReport {
     if let Ok(r) = adaptive_residual(shooting, guess) {
         if r <= settings.tol {
@@ -181,26 +189,41 @@ pub fn newton_frozen(
             };
         }
     }
-    let inner = NewtonSettings {
-        tol: 0.5 * settings.tol,
-        ..*settings
+    let rounds = |chord: Option<&DMatrix<f64>>| {
+        let inner = NewtonSettings {
+            tol: 0.5 * settings.tol,
+            broyden: chord.is_some(),
+            ..*settings
+        };
+        newton::solve_in_rounds(
+            guess.to_vector(),
+            settings.tol,
+            |x| {
+                let grid = shooting.grid_at(&Unknowns::from_slice(x.as_slice()));
+                let system = OnGrid {
+                    shooting: *shooting,
+                    grid: grid.as_deref(),
+                    chord,
+                };
+                Ok(newton::Round {
+                    report: newton::solve(&system, x.clone(), &inner),
+                    frozen: grid.is_some(),
+                })
+            },
+            |x| adaptive_residual(shooting, &Unknowns::from_slice(x.as_slice())),
+        )
     };
-    newton::solve_in_rounds(
-        guess.to_vector(),
-        settings.tol,
-        |x| {
-            let grid = shooting.grid_at(&Unknowns::from_slice(x.as_slice()));
-            let system = OnGrid {
-                shooting: *shooting,
-                grid: grid.as_deref(),
-            };
-            Ok(newton::Round {
-                report: newton::solve(&system, x.clone(), &inner),
-                frozen: grid.is_some(),
-            })
-        },
-        |x| adaptive_residual(shooting, &Unknowns::from_slice(x.as_slice())),
-    )
+    match chord.map(|j| rounds(Some(j))) {
+        Some(r) if r.converged => r,
+        Some(failed) => {
+            let mut r = rounds(None);
+            r.iterations += failed.iterations;
+            r.residual_evaluations += failed.residual_evaluations;
+            r.jacobian_evaluations += failed.jacobian_evaluations;
+            r
+        }
+        None => rounds(None),
+    }
 }
 
 /// Solve at `params` from `guess`.
@@ -209,12 +232,24 @@ pub fn solve(
     guess: &Unknowns,
     settings: &SolverSettings,
 ) -> Result<Solution, SolveError> {
+    solve_near(params, guess, settings, None)
+}
+
+/// Solve at `params` from `guess`, iterating with `jacobian` (dr/dx at or near the guess,
+/// e.g. a continuation's at the branch point the guess comes from) instead of
+/// differentiating, where it is given and suffices.
+pub fn solve_near(
+    params: &Params,
+    guess: &Unknowns,
+    settings: &SolverSettings,
+    jacobian: Option<&DMatrix<f64>>,
+) -> Result<Solution, SolveError> {
     let start = Instant::now();
     let shooting = Shooting {
         params: *params,
         method: settings.method,
     };
-    let report = newton_frozen(&shooting, guess, &settings.effective_newton());
+    let report = newton_frozen(&shooting, guess, &settings.effective_newton(), jacobian);
     if !report.converged {
         return Err(SolveError::NotConverged {
             best_residual: report.residual_inf,

@@ -317,6 +317,9 @@ pub struct BranchPoint {
     pub tangent: DVector<f64>,
     /// Corrector iterations spent on it.
     pub iterations: u64,
+    /// The engine's [F_x | F_p] there, for points that leave the walk (marks, events):
+    /// a later solve at or near them can start from it instead of differentiating.
+    pub jacobian: Option<DMatrix<f64>>,
 }
 
 /// What happened at an event.
@@ -787,6 +790,7 @@ impl Walker<'_> {
             p,
             tangent,
             iterations,
+            jacobian: None,
         })
     }
 
@@ -822,6 +826,7 @@ impl Walker<'_> {
             p,
             tangent,
             iterations: report.iterations,
+            jacobian: Some(jac),
         })
     }
 
@@ -926,6 +931,7 @@ impl Walker<'_> {
                         p,
                         tangent,
                         iterations: point.iterations,
+                        jacobian: Some(jac),
                     })
                 });
         // Where the refinement does not converge (its fold condition may have a noise
@@ -954,6 +960,7 @@ impl Walker<'_> {
                 p: predicted_p,
                 tangent: last.tangent.clone(),
                 iterations: 0,
+                jacobian: None,
             };
             if let Ok(end) = self.land(last, &predicted, p_end) {
                 return Ok(end);
@@ -1014,6 +1021,8 @@ impl Walker<'_> {
                 },
                 Err(reason) => return Err(reason),
             };
+            let mut located = located;
+            located.point.jacobian = self.jacobian.clone();
             let s = arclength(&located.point);
             found.push((s, event(EventKind::Monitor(i), located, terminal)));
         }
@@ -1160,6 +1169,7 @@ pub fn continuation<P: ContinuationProblem>(
         p: p0,
         tangent,
         iterations: 0,
+        jacobian: None,
     };
     let mut monitors_prev = problem.monitors(&start.x, start.p)?;
     // Marks at the start value are the start point.

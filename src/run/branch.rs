@@ -390,7 +390,8 @@ fn record(
     for (i, pt) in &b.marks {
         let s = solution_at(pt)?;
         let (error_estimate, profile) = if branch.full_marks {
-            let (estimate, shots) = error_estimate(&s).map_err(Failure::Solve)?;
+            let (estimate, shots) =
+                error_estimate(&s, state_jacobian(pt).as_ref()).map_err(Failure::Solve)?;
             timing.shooting_integrations += shots + 1;
             let profile = s.profile().map_err(|e| Failure::Solve(e.to_string()))?;
             (Some(estimate), profile)
@@ -411,6 +412,14 @@ fn record(
     Ok(())
 }
 
+/// dr/dx of the cell's eight unknowns from a branch point's Jacobian (the top-left block:
+/// a tracked curve's has a row and a column more).
+fn state_jacobian(pt: &BranchPoint) -> Option<nalgebra::DMatrix<f64>> {
+    let j = pt.jacobian.as_ref()?;
+    (j.nrows() >= UNKNOWNS && j.ncols() > UNKNOWNS)
+        .then(|| j.view((0, 0), (UNKNOWNS, UNKNOWNS)).into())
+}
+
 /// What a located event of the continuation is on the cell (kinks with their slopes).
 fn event_kind(
     family: &CellFamily,
@@ -422,7 +431,9 @@ fn event_kind(
         continuation::EventKind::Fold => EventKind::Fold,
         continuation::EventKind::Monitor(i) => match family.monitors[i] {
             Monitor::Kink => {
-                let (slope_below, slope_above, shots) = kink_slopes(family, at, e.point.p)?;
+                let jacobian = state_jacobian(&e.point);
+                let (slope_below, slope_above, shots) =
+                    kink_slopes(family, at, e.point.p, jacobian.as_ref())?;
                 timing.shooting_integrations += shots;
                 EventKind::Kink {
                     slope_below,

@@ -3,14 +3,15 @@
 
 use super::branch::{add_work, from_free_sphere, settings_for};
 use crate::cell::problem::{CellFamily, Monitor, Sweep};
+use crate::cell::solve::solve_near;
 use crate::cell::solve::Solution;
-use crate::cell::{solve, Method, SolverSettings, Unknowns};
+use crate::cell::{Method, SolverSettings, Unknowns};
 use crate::model::{ParamName, Params};
 use crate::numerics::continuation::{self, EventKind, Stop};
 use crate::numerics::newton::NewtonSettings;
 use crate::results::{BranchTiming, ErrorEstimate};
 use crate::scene::Branch;
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
 
 /// The first event that `is_wanted` picks on the branch of `family` from `x0` at `from`
 /// to `to`: its unknowns and coordinate, or the branch's stop if there is none.
@@ -105,7 +106,10 @@ pub(super) fn find_fold(
 }
 
 /// Re-solve a solution with the method tightened and compare (and the integrations spent).
-pub(super) fn error_estimate(s: &Solution) -> Result<(ErrorEstimate, u64), String> {
+pub(super) fn error_estimate(
+    s: &Solution,
+    jacobian: Option<&DMatrix<f64>>,
+) -> Result<(ErrorEstimate, u64), String> {
     let tighter = match s.method {
         Method::Adaptive { tol } => Method::Adaptive {
             tol: (tol / 100.0).max(1e-14),
@@ -121,7 +125,7 @@ pub(super) fn error_estimate(s: &Solution) -> Result<(ErrorEstimate, u64), Strin
             ..Default::default()
         },
     };
-    let tight = solve(&s.params, &s.unknowns, &settings)
+    let tight = solve_near(&s.params, &s.unknowns, &settings, jacobian)
         .map_err(|e| format!("error estimate at {}: {e}", s.params))?;
     let (o, t) = (&s.observables, &tight.observables);
     Ok((
@@ -140,6 +144,7 @@ pub(super) fn kink_slopes(
     family: &CellFamily,
     at: &Solution,
     p: f64,
+    jacobian: Option<&DMatrix<f64>>,
 ) -> Result<(f64, f64, u64), String> {
     let v = family.value(p);
     let eps = 1e-4 * v.abs().max(1e-3);
@@ -150,7 +155,7 @@ pub(super) fn kink_slopes(
     let mut shots = 0;
     let mut f = |value: f64| -> Result<f64, String> {
         let params = family.params_at(family.coordinate(value));
-        let s = solve(&params, &at.unknowns, &settings)
+        let s = solve_near(&params, &at.unknowns, &settings, jacobian)
             .map_err(|e| format!("kink slope at {} = {value}: {e}", family.param()))?;
         shots += s.work.shooting_integrations;
         Ok(s.observables.f_ad)
