@@ -190,6 +190,22 @@ fn bad_scenes_are_rejected_without_output() {
             "name",
         ),
         (r#"{"name": "x", "branches": []}"#, "branches"),
+        (
+            r#"{"name": "x", "solver": {"ds_min": 0.5, "ds_max": 0.1, "ds": 0.2}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,
+            "solver.ds_min = 0.5: allowed range is <= ds_max = 0.1",
+        ),
+        (
+            r#"{"name": "x", "solver": {"theta": 1.5}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,
+            "solver.theta = 1.5: allowed range is (0, 1)",
+        ),
+        (
+            r#"{"name": "x", "solver": {"target_iterations": 0}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,
+            "solver.target_iterations = 0",
+        ),
+        (
+            r#"{"name": "x", "solver": {"growth": 0.5}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,
+            "solver.growth = 0.5",
+        ),
     ];
     for (text, expect) in cases {
         common::assert_rejected(text, expect);

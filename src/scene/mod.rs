@@ -28,6 +28,14 @@ pub struct SolverFile {
     pub ds_max: Option<f64>,
     /// Most points on a branch.
     pub max_points: Option<usize>,
+    /// Weight of the state in the arclength norm, in (0, 1).
+    pub theta: Option<f64>,
+    /// Corrector iterations the step control aims at.
+    pub target_iterations: Option<u64>,
+    /// Largest step growth factor after an easy point.
+    pub growth: Option<f64>,
+    /// Smallest step shrink factor after a hard point.
+    pub shrink: Option<f64>,
 }
 
 /// Which events a branch searches for.
@@ -629,11 +637,24 @@ fn merge_solver(scene: &SolverFile, branch: Option<&SolverFile>) -> Result<Branc
             "max_points = {max_points}: allowed range is [2, 100000]"
         ));
     }
-    let continuation = ContinuationSettings::builder()
+    let mut builder = ContinuationSettings::builder()
         .ds(ds)
         .ds_min(ds_min)
         .ds_max(ds_max)
-        .max_points(max_points)
+        .max_points(max_points);
+    if let Some(v) = b.theta.or(scene.theta) {
+        builder = builder.theta(v);
+    }
+    if let Some(v) = b.target_iterations.or(scene.target_iterations) {
+        builder = builder.target_iterations(v);
+    }
+    if let Some(v) = b.growth.or(scene.growth) {
+        builder = builder.growth(v);
+    }
+    if let Some(v) = b.shrink.or(scene.shrink) {
+        builder = builder.shrink(v);
+    }
+    let continuation = builder
         .newton(crate::cell::solve::corrector_newton(
             crate::numerics::newton::NewtonSettings::default().tol,
             method,
