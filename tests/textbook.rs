@@ -39,6 +39,17 @@ fn fold(b: &Branch) -> (f64, DVector<f64>, usize) {
     (fold.point.p, fold.point.x.clone(), before)
 }
 
+/// Errors at resolutions doubling from one to the next fall at `order` (± `within`).
+fn assert_order(errors: &[f64], order: f64, within: f64) {
+    for w in errors.windows(2) {
+        let observed = (w[0] / w[1]).log2();
+        assert!(
+            (observed - order).abs() < within,
+            "order {observed:.3} from {errors:?}"
+        );
+    }
+}
+
 #[test]
 fn bratu_by_differences_with_1000_points_goes_round_its_fold_with_default_settings() {
     let problem = BratuFd {
@@ -70,13 +81,7 @@ fn bratu_folds_converge_to_the_continuous_fold_at_second_order_in_1_over_n() {
             (fold(&b).0 - LAMBDA_C).abs()
         })
         .collect();
-    for w in errors.windows(2) {
-        let order = (w[0] / w[1]).log2();
-        assert!(
-            (order - 2.0).abs() < 0.1,
-            "order {order:.3} from {errors:?}"
-        );
-    }
+    assert_order(&errors, 2.0, 0.1);
 }
 
 #[test]
@@ -118,13 +123,7 @@ fn bratu_by_shooting_finds_the_fold_at_fourth_order_in_the_rk4_steps() {
             (fold(&b).0 - LAMBDA_C).abs()
         })
         .collect();
-    for w in errors.windows(2) {
-        let order = (w[0] / w[1]).log2();
-        assert!(
-            (order - 4.0).abs() < 0.2,
-            "order {order:.3} from {errors:?}"
-        );
-    }
+    assert_order(&errors, 4.0, 0.2);
 }
 
 #[test]
