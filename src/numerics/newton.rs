@@ -36,8 +36,8 @@ pub trait SquareSystem {
 pub struct NewtonSettings {
     /// Converged when ‖F‖∞ ≤ tol.
     pub tol: f64,
-    /// Also converged when a Newton increment ‖Δx‖∞ ≤ step_tol (1 + ‖x‖∞), contracting;
-    /// 0 switches the test off.
+    /// Also converged when a Newton step ‖Δx‖∞ ≤ step_tol (1 + ‖x‖∞): the unknowns are
+    /// then determined to that size whatever the residual's scale; 0 switches it off.
     pub step_tol: f64,
     /// Iteration limit of each Newton phase.
     pub max_iters: u64,
@@ -303,8 +303,6 @@ pub struct NewtonLu {
     min_damping: f64,
     /// Relative increment below which the iteration has converged (0: off).
     step_tol: f64,
-    /// ‖Δx‖∞ of the last two steps taken.
-    increments: (f64, f64),
     /// The line search found no decrease at increments of rounding size, after the
     /// residual had already fallen far below its starting value.
     stagnated: bool,
@@ -323,7 +321,6 @@ impl NewtonLu {
             armijo: 1e-4,
             min_damping: 1.0 / 1024.0,
             step_tol,
-            increments: (f64::INFINITY, f64::INFINITY),
             stagnated: false,
             stuck: false,
             initial: f64::INFINITY,
@@ -376,7 +373,6 @@ where
             // for: at a residual's rounding floor no step decreases it, yet the point is
             // determined to the step's size.
             let trial = &x + &step;
-            self.increments = (self.increments.1, step.amax());
             self.small_increment = true;
             let rt = problem.apply(&trial)?;
             let (x, r) = if rt.amax() <= r.amax() {
@@ -393,7 +389,6 @@ where
             let trial = &x + &step * damping;
             let rt = problem.apply(&trial)?;
             if rt.norm_squared() <= (1.0 - 2.0 * self.armijo * damping) * f0 {
-                self.increments = (self.increments.1, (&step * damping).amax());
                 let cost = rt.amax();
                 return Ok((state.param(trial).residuals(rt).cost(cost), None));
             }
