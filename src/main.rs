@@ -4,6 +4,7 @@ mod cli;
 
 use clap::{Parser, Subcommand};
 use cli::CliError;
+use std::io::Write as _;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -92,13 +93,25 @@ fn main() -> ExitCode {
         }
     };
     match run(args) {
-        Ok(out) => {
-            println!("{}", out.trim_end());
-            ExitCode::SUCCESS
-        }
+        Ok(out) => print_result(out.trim_end()),
         Err(e) => {
-            eprintln!("error: {e}");
+            // Nothing more can be said if stderr itself is gone.
+            let _ = writeln!(std::io::stderr(), "error: {e}");
             ExitCode::from(e.exit_code())
+        }
+    }
+}
+
+/// Print the result. A reader that went away (`| head`, `| true`) is not an error: the
+/// data are on disk. A stdout that cannot take the text (a full disk) is one, exit 1.
+fn print_result(text: &str) -> ExitCode {
+    let mut stdout = std::io::stdout().lock();
+    match writeln!(stdout, "{text}").and_then(|_| stdout.flush()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+        Err(e) => {
+            let _ = writeln!(std::io::stderr(), "error: writing to stdout: {e}");
+            ExitCode::from(1)
         }
     }
 }

@@ -24,6 +24,10 @@ fn malformed_overflowing_and_nonfinite_input_is_rejected_with_position() {
         (r#"{"name": 5, "branches": []}"#, "name"),
         ("", "EOF"),
         ("[]", "expected struct"),
+        (
+            r#"{"name": "x", "branches": [{"param": "rho_l", "from": 0, "to": 1}]} {"name": "y"}"#,
+            "text after the scene: trailing characters at line 1 column 69",
+        ),
     ];
     for (text, expect) in cases {
         common::assert_rejected(text, expect);
@@ -45,7 +49,7 @@ fn unreadable_files_and_unwritable_output_are_rejected() {
     };
     let (code, err) = run(&["sweep", "--quiet", dir.path().to_str().unwrap()]);
     assert_eq!(code, Some(2), "{err}");
-    assert!(err.contains("cannot read"));
+    assert!(err.contains("not a regular file"), "{err}");
     let (code, err) = run(&["sweep", "--quiet", "missing.json"]);
     assert_eq!(code, Some(2));
     assert!(err.contains("missing.json"));
@@ -165,4 +169,65 @@ proptest! {
             prop_assert!(o.residual <= 1e-10);
         }
     }
+}
+
+#[test]
+fn scene_paths_that_are_not_small_regular_files_are_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let big = dir.path().join("big.json");
+    std::fs::write(&big, vec![b' '; 2 << 20]).unwrap();
+    let cases = [
+        ("/dev/urandom".to_string(), "not a regular file"),
+        (dir.path().display().to_string(), "not a regular file"),
+        (
+            big.display().to_string(),
+            "a scene file may have at most 1048576",
+        ),
+    ];
+    for (path, expect) in cases {
+        let out = dir.path().join("out");
+        let o = Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
+            .args(["sweep", "--quiet", &path, "--out", out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{path}: {stderr}");
+        assert!(stderr.contains(expect), "{path}: {stderr}");
+        assert!(!out.exists());
+    }
+}
+
+#[test]
+fn a_closed_or_full_stdout_never_panics() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = |stdout: std::process::Stdio| {
+        Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
+            .args(["sweep", "--quiet", "sweeps/ligand.json", "--out"])
+            .arg(dir.path().join("out"))
+            .stdout(stdout)
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    // A reader that went away: the data are written, the exit is clean.
+    let mut closed = sweep(std::process::Stdio::piped());
+    drop(closed.stdout.take());
+    let o = closed.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(dir.path().join("out/summary.json").exists());
+    // A full device: one line and exit code 1.
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let o = sweep(full.into()).wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("writing to stdout") && !stderr.contains("panicked"),
+        "{stderr}"
+    );
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
 }

@@ -309,12 +309,28 @@ pub struct SceneError {
 /// Read and validate a scene file.
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
+    let err = |message: String| SceneError {
         file: file.clone(),
-        message: format!("cannot read: {e}"),
-    })?;
+        message,
+    };
+    // Only a regular file of sane size is read: a device such as /dev/urandom would be
+    // read forever.
+    let meta = std::fs::metadata(path).map_err(|e| err(format!("cannot read: {e}")))?;
+    if !meta.is_file() {
+        return Err(err("not a regular file".into()));
+    }
+    if meta.len() > MAX_SCENE_BYTES {
+        return Err(err(format!(
+            "{} bytes: a scene file may have at most {MAX_SCENE_BYTES}",
+            meta.len()
+        )));
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| err(format!("cannot read: {e}")))?;
     parse(&text, &file)
 }
+
+/// The largest scene file read (1 MiB: scenes are a few hundred bytes).
+pub const MAX_SCENE_BYTES: u64 = 1 << 20;
 
 /// Parse and validate scene text; `file` names it in errors.
 pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
@@ -322,8 +338,8 @@ pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
         file: file.to_string(),
         message,
     };
-    let de = &mut serde_json::Deserializer::from_str(text);
-    let raw: SceneFile = serde_path_to_error::deserialize(de).map_err(|e| {
+    let mut de = serde_json::Deserializer::from_str(text);
+    let raw: SceneFile = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
         if path.is_empty() || path == "." {
@@ -332,6 +348,9 @@ pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
             err(format!("{path}: {inner}"))
         }
     })?;
+    // One JSON value and nothing after it.
+    de.end()
+        .map_err(|e| err(format!("text after the scene: {e}")))?;
     validate(raw).map_err(err)
 }
 
