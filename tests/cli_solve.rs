@@ -89,3 +89,16 @@ fn bad_input_exits_2_with_one_line_and_no_stdout() {
     );
     assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
 }
+
+#[test]
+fn an_uninflated_sphere_names_both_groups_and_their_bounds() {
+    let (code, _, stderr) = run(&["solve", "--set", "r0=2.8284271"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("r0 = 2.8284271 with zeta = 0.5")
+            && stderr.contains("r0 must exceed 2.828427124")
+            && stderr.contains("zeta must be below 0.4999999"),
+        "{stderr}"
+    );
+    assert_eq!(stderr.trim().lines().count(), 1);
+}

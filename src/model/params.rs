@@ -83,16 +83,37 @@ impl fmt::Display for ParamName {
     }
 }
 
-/// A rejected parameter set: which group, its value and the allowed range.
+/// A rejected parameter set.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("parameter {name} = {value}: allowed range is {allowed}")]
-pub struct ParamsError {
-    /// The offending group.
-    pub name: ParamName,
-    /// Its value.
-    pub value: f64,
-    /// The allowed range in words.
-    pub allowed: &'static str,
+pub enum ParamsError {
+    /// One group outside its own range.
+    #[error("parameter {name} = {value}: allowed range is {allowed}")]
+    OutOfRange {
+        /// The offending group.
+        name: ParamName,
+        /// Its value.
+        value: f64,
+        /// The allowed range in words.
+        allowed: &'static str,
+    },
+    /// r̄₀ and ζ̄ together leave the sphere uninflated (P0 ≤ 0): both are named, with the
+    /// bound each would have to meet at the other's value.
+    #[error(
+        "r0 = {r0} with zeta = {zeta} gives P0 = {p0:.3e}, allowed is P0 > 0, that is \
+         r0^2 (1 - zeta) > 4: at zeta = {zeta} r0 must exceed {r0_min}{zeta_bound}"
+    )]
+    NotInflated {
+        /// r̄₀.
+        r0: f64,
+        /// ζ̄.
+        zeta: f64,
+        /// P0 there.
+        p0: f64,
+        /// The smallest r̄₀ at this ζ̄.
+        r0_min: f64,
+        /// ", and at r0 = … zeta must be below …", where some ζ̄ ≥ 0 works at this r̄₀.
+        zeta_bound: String,
+    },
 }
 
 /// The seven dimensionless groups of MODEL.md §1.
@@ -192,24 +213,35 @@ impl Params {
                     _ => value >= 0.0,
                 };
             if !ok {
-                return Err(ParamsError {
+                return Err(ParamsError::OutOfRange {
                     name,
                     value,
                     allowed: name.allowed(),
                 });
             }
         }
+        if self.zeta >= 1.0 {
+            return Err(ParamsError::OutOfRange {
+                name: ParamName::Zeta,
+                value: self.zeta,
+                allowed: "finite, >= 0 and < 1 (and < 1 - 4/r0^2 so that P0 > 0)",
+            });
+        }
         if self.p0() <= 0.0 {
-            // Blame zeta unless zeta is zero (then r0 alone is too small).
-            let name = if self.zeta > 0.0 {
-                ParamName::Zeta
-            } else {
-                ParamName::R0
-            };
-            return Err(ParamsError {
-                name,
-                value: self.get(name),
-                allowed: name.allowed(),
+            let zeta_max = 1.0 - 4.0 / (self.r0 * self.r0);
+            return Err(ParamsError::NotInflated {
+                r0: self.r0,
+                zeta: self.zeta,
+                p0: self.p0(),
+                r0_min: 2.0 / (1.0 - self.zeta).sqrt(),
+                zeta_bound: if zeta_max > 0.0 {
+                    format!(", and at r0 = {} zeta must be below {zeta_max}", self.r0)
+                } else {
+                    format!(
+                        " (no zeta >= 0 inflates a sphere with r0 = {} <= 2)",
+                        self.r0
+                    )
+                },
             });
         }
         Ok(())
@@ -235,14 +267,26 @@ mod tests {
     }
 
     #[test]
-    fn wrinkling_edge_is_rejected() {
+    fn wrinkling_edge_is_rejected_naming_both_groups_and_their_bounds() {
         let p = Params::default().with(ParamName::Zeta, 5.0 / 9.0);
-        let err = p.validate().unwrap_err();
-        assert_eq!(err.name, ParamName::Zeta);
+        match p.validate().unwrap_err() {
+            ParamsError::NotInflated {
+                r0, zeta, r0_min, ..
+            } => {
+                assert_eq!((r0, zeta), (3.0, 5.0 / 9.0));
+                // r0² (1 − ζ) = 4 exactly at the edge: r0_min = 3.
+                assert!((r0_min - 3.0).abs() < 1e-12);
+            }
+            other => panic!("{other}"),
+        }
         let p = Params::default()
             .with(ParamName::Zeta, 0.0)
             .with(ParamName::R0, 2.0);
-        assert_eq!(p.validate().unwrap_err().name, ParamName::R0);
+        let e = p.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("r0 = 2 with zeta = 0") && e.contains("no zeta >= 0"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -250,7 +294,10 @@ mod tests {
         for name in ParamName::ALL {
             for bad in [f64::NAN, f64::INFINITY, -1.0] {
                 let err = Params::default().with(name, bad).validate().unwrap_err();
-                assert_eq!(err.name, name);
+                assert!(
+                    matches!(err, ParamsError::OutOfRange { name: n, .. } if n == name),
+                    "{err}"
+                );
             }
         }
         assert!(Params::default()

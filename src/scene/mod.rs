@@ -5,7 +5,7 @@
 
 use crate::cell::problem::Companion;
 use crate::cell::{Curve, Method, Profile};
-use crate::model::{ParamName, Params};
+use crate::model::{ParamName, Params, ParamsError};
 use crate::numerics::continuation::ContinuationSettings;
 use serde::Deserialize;
 use std::path::Path;
@@ -356,11 +356,13 @@ pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
 
 fn validate(raw: SceneFile) -> Result<Scene, String> {
     check_name("name", &raw.name, true)?;
-    raw.params.validate().map_err(|e| {
-        format!(
-            "params.{} = {}: allowed range is {}",
-            e.name, e.value, e.allowed
-        )
+    raw.params.validate().map_err(|e| match e {
+        ParamsError::OutOfRange {
+            name,
+            value,
+            allowed,
+        } => format!("params.{name} = {value}: allowed range is {allowed}"),
+        e => format!("params: {e}"),
     })?;
     if raw.branches.is_empty() && raw.maps.is_empty() {
         return Err("branches: at least one branch (or map) is required".into());
