@@ -102,3 +102,16 @@ fn an_uninflated_sphere_names_both_groups_and_their_bounds() {
     );
     assert_eq!(stderr.trim().lines().count(), 1);
 }
+
+#[test]
+fn a_solve_that_continues_internally_reports_all_its_work() {
+    // h0 = 0.1 is not reached from the free-sphere guess: the route is a continuation, and
+    // its iterations and time are part of the report (more than one solve can spend:
+    // 25 + 60 + 25 iterations).
+    let (code, stdout, stderr) = run(&["solve", "--set", "h0=0.1", "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert!(v["route"].as_str().unwrap().contains("continuation"), "{v}");
+    assert!(v["newton_iterations"].as_u64().unwrap() > 110, "{v}");
+    assert!(v["wall_ms"].as_f64().unwrap() > 1.0, "{v}");
+}

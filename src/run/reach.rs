@@ -6,8 +6,10 @@
 use super::{corrector_settings, walk, walk_from_free_sphere};
 use crate::cell::problem::{CellFamily, Monitor, Sweep};
 use crate::cell::solve::sphere_guess;
-use crate::cell::{solve, Solution, SolverSettings};
+use crate::cell::{solve, Solution, SolveError, SolverSettings, Unknowns};
 use crate::model::{ParamName, Params};
+use crate::numerics::continuation::ContinuationWork;
+use std::time::Instant;
 
 /// How a solution was reached.
 #[derive(Debug, Clone, PartialEq)]
@@ -50,25 +52,75 @@ const ORDER: [ParamName; 7] = [
     ParamName::R0,
 ];
 
-/// Solve at `target`.
+/// The work of every stage of a solve that continues internally, so that the
+/// solution's report covers all of it.
+#[derive(Default)]
+struct Spent {
+    iterations: u64,
+    shots: u64,
+}
+
+impl Spent {
+    fn failed(&mut self, e: &SolveError) {
+        if let SolveError::NotConverged { iterations, .. } = e {
+            self.iterations += iterations;
+        }
+    }
+    fn solved(&mut self, s: &Solution) {
+        self.iterations += s.work.newton_iterations;
+        self.shots += s.work.shooting_integrations;
+    }
+    fn walked(&mut self, work: &ContinuationWork, shots: u64) {
+        self.iterations += work.newton_iterations;
+        self.shots += shots;
+    }
+}
+
+/// Solve at `target`. The solution's work (wall time, Newton iterations, shooting
+/// integrations) covers every stage, the continuation included.
 pub fn solve_reaching(
     target: &Params,
     settings: &SolverSettings,
 ) -> Result<(Solution, Route), String> {
-    if let Ok(s) = solve(target, &sphere_guess(target), settings) {
+    let start = Instant::now();
+    let mut spent = Spent::default();
+    let (mut s, route) = reach(target, settings, &mut spent)?;
+    s.work.newton_iterations = spent.iterations;
+    s.work.shooting_integrations = spent.shots;
+    s.work.wall_ms = start.elapsed().as_secs_f64() * 1e3;
+    Ok((s, route))
+}
+
+fn reach(
+    target: &Params,
+    settings: &SolverSettings,
+    spent: &mut Spent,
+) -> Result<(Solution, Route), String> {
+    let solve_counted = |params: &Params, guess: &Unknowns, spent: &mut Spent| {
+        let r = solve(params, guess, settings);
+        match &r {
+            Ok(s) => spent.solved(s),
+            Err(e) => spent.failed(e),
+        }
+        r
+    };
+    if let Ok(s) = solve_counted(target, &sphere_guess(target), spent) {
         return Ok((s, Route::Direct));
     }
     let continuation = corrector_settings(settings.method, settings.newton.tol)
         .and_then(|c| c.to_builder().detect_folds(false).build())
         .map_err(|e| e.to_string())?;
     let first = walk_from_free_sphere(target, target.rho_l, settings.method, &continuation)
-        .and_then(|(x, _, _)| solve(target, &x, settings).map_err(|e| e.to_string()));
+        .and_then(|(x, work, shots)| {
+            spent.walked(&work, shots);
+            solve_counted(target, &x, spent).map_err(|e| e.to_string())
+        });
     let first_error = match first {
         Ok(s) => return Ok((s, Route::FromFreeSphere)),
         Err(e) => e,
     };
     let mut current = Params::default();
-    let mut x = solve(&current, &sphere_guess(&current), settings)
+    let mut x = solve_counted(&current, &sphere_guess(&current), spent)
         .map_err(|e| format!("original state: {e}"))?
         .unknowns;
     let mut route = Vec::new();
@@ -83,12 +135,14 @@ pub fn solve_reaching(
         sweep.pin(to);
         let mut family = CellFamily::new(sweep, settings.method);
         family.monitors.retain(|m| !matches!(m, Monitor::Kink));
-        x = walk(&family, x, from, to, None, &continuation)
-            .map_err(|e| format!("{first_error}; from the original state: {e}"))?
-            .0;
+        let walked = walk(&family, x, from, to, None, &continuation);
+        let (reached, work) =
+            walked.map_err(|e| format!("{first_error}; from the original state: {e}"))?;
+        spent.walked(&work, family.shots());
+        x = reached;
         current.set(name, to);
         route.push(name);
     }
-    let s = solve(target, &x, settings).map_err(|e| e.to_string())?;
+    let s = solve_counted(target, &x, spent).map_err(|e| e.to_string())?;
     Ok((s, Route::FromOriginalState(route)))
 }
