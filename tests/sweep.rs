@@ -223,3 +223,28 @@ fn shipped_ligand_scene_is_the_main_job() {
     assert!(readme.contains("cargo run --release -- sweep sweeps/ligand.json"));
     assert!(cellad::scene::load(Path::new("sweeps/ligand.json")).is_ok());
 }
+
+#[test]
+fn summaries_record_the_program_and_each_branchs_settings_in_force() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("s.json");
+    std::fs::write(
+        &scene,
+        r#"{"name": "s", "solver": {"ds_max": 0.05, "theta": 0.4},
+            "branches": [{"param": "rho_l", "from": 0, "to": 0.2, "solver": {"method": "rk4", "steps": 200}}]}"#,
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = common::sweep(&scene, &out).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(v["program"], concat!("cellad-cont ", env!("CARGO_PKG_VERSION")));
+    let s = &v["branches"][0]["settings"];
+    assert_eq!(s["method"], "rk4");
+    assert_eq!(s["steps"], 200);
+    assert_eq!(s["ds_max"], 0.05);
+    assert_eq!(s["theta"], 0.4);
+    assert_eq!(s["newton_tol"], 1e-10);
+    assert_eq!(s["target_iterations"], 4);
+}

@@ -45,6 +45,7 @@ fn map_json(m: &MapResult) -> Value {
 pub fn summary_json(result: &SceneResult) -> String {
     let branches: Vec<Value> = result.branches.iter().map(branch_json).collect();
     let mut summary = json!({
+        "program": concat!("cellad-cont ", env!("CARGO_PKG_VERSION")),
         "scene": result.scene.name,
         "description": result.scene.description,
         "branches": branches,

@@ -64,6 +64,54 @@ pub struct BranchTiming {
     pub rejected_steps: u64,
 }
 
+/// The solver settings a branch was computed with, in force (defaults filled in).
+#[derive(Debug, Clone, Serialize)]
+pub struct SettingsRecord {
+    /// Integration method with its tolerance or steps.
+    #[serde(flatten)]
+    pub method: crate::cell::Method,
+    /// The corrector's tolerance on ‖r‖∞.
+    pub newton_tol: f64,
+    /// The Newton increment test (relative).
+    pub step_tol: f64,
+    /// First, smallest and largest arclength steps.
+    pub ds: f64,
+    /// Smallest step.
+    pub ds_min: f64,
+    /// Largest step.
+    pub ds_max: f64,
+    /// Point limit.
+    pub max_points: usize,
+    /// Weight of the state in the arclength norm.
+    pub theta: f64,
+    /// Corrector iterations aimed at.
+    pub target_iterations: u64,
+    /// Largest step growth.
+    pub growth: f64,
+    /// Smallest step shrink.
+    pub shrink: f64,
+}
+
+impl SettingsRecord {
+    /// The record of a branch's settings.
+    pub fn of(solver: &crate::scene::BranchSolver) -> Self {
+        let c = &solver.continuation;
+        SettingsRecord {
+            method: solver.method,
+            newton_tol: c.newton().tol,
+            step_tol: c.newton().step_tol,
+            ds: c.ds(),
+            ds_min: c.ds_min(),
+            ds_max: c.ds_max(),
+            max_points: c.max_points(),
+            theta: c.theta(),
+            target_iterations: c.target_iterations(),
+            growth: c.growth(),
+            shrink: c.shrink(),
+        }
+    }
+}
+
 /// What a branch follows when it is not a solution branch.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -102,6 +150,8 @@ pub struct BranchResult {
     /// How the branch ended.
     #[serde(rename = "stop")]
     pub outcome: Outcome,
+    /// The solver settings in force.
+    pub settings: SettingsRecord,
     /// Timing.
     #[serde(skip)]
     pub timing: BranchTiming,

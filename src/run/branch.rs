@@ -15,7 +15,7 @@ use crate::numerics::continuation::{
 use crate::numerics::tracking::{FoldCurve, ZeroCurve};
 use crate::results::{
     At, Boundary, BranchResult, BranchTiming, Event, EventKind, Failure, MarkRecord, Outcome,
-    SolutionRecord, Tracked,
+    SettingsRecord, SolutionRecord, Tracked,
 };
 use crate::scene::{Branch, Track};
 use nalgebra::DVector;
@@ -141,6 +141,7 @@ pub fn run_branch(params: &Params, branch: &Branch, on_value: &dyn Fn(f64)) -> B
         events: Vec::new(),
         marks: Vec::new(),
         outcome: Outcome::Reached,
+        settings: SettingsRecord::of(&branch.solver),
         timing,
     };
     if let Err(why) = compute_branch(params, branch, on_value, &mut timing, &mut result) {
