@@ -208,3 +208,30 @@ fn fold_and_invalid_events_are_drawn_and_labelled() {
     assert!(svg.contains("fold: ρ̄_l* = 0.5") && svg.contains("invalid (membrane_below_substrate)"));
     assert!(svg.contains("kink: ρ̄_l* = 0.98866"));
 }
+
+/// The README's main command writes `output/ligand/`: a fresh run must reproduce every
+/// committed file there byte for byte (timing.json is not committed), so running it
+/// leaves the repository as it is.
+#[test]
+fn the_main_command_reproduces_the_committed_gallery_byte_for_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("ligand");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
+        .args(["sweep", "--quiet", "sweeps/ligand.json", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut compared = 0;
+    for entry in std::fs::read_dir("output/ligand").unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_str().unwrap().to_string();
+        if name == "timing.json" {
+            continue;
+        }
+        let fresh = std::fs::read(out.join(&name)).unwrap_or_default();
+        assert!(fresh == std::fs::read(&path).unwrap(), "{name} differs from the gallery");
+        compared += 1;
+    }
+    assert!(compared >= 10, "{compared} files compared");
+}
