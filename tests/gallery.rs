@@ -230,7 +230,10 @@ fn the_main_command_reproduces_the_committed_gallery_byte_for_byte() {
             continue;
         }
         let fresh = std::fs::read(out.join(&name)).unwrap_or_default();
-        assert!(fresh == std::fs::read(&path).unwrap(), "{name} differs from the gallery");
+        assert!(
+            fresh == std::fs::read(&path).unwrap(),
+            "{name} differs from the gallery"
+        );
         compared += 1;
     }
     assert!(compared >= 10, "{compared} files compared");

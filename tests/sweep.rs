@@ -195,6 +195,19 @@ fn bad_scenes_are_rejected_without_output() {
             "solver.ds_min = 0.5: allowed range is <= ds_max = 0.1",
         ),
         (
+            r#"{"name": "x", "branches": [{"name": "b", "param": "rho_l", "from": 0, "to": 1, "marks": [0.5]}, {"name": "b-mark0", "param": "rho_l", "from": 0, "to": 1}]}"#,
+            "branch b-mark0 and mark 0 of branch b would both be written to b-mark0.csv",
+        ),
+        (
+            r#"{"name": "x", "branches": [{"name": "m", "param": "kappa", "from": 0.1, "to": 1}],
+                "maps": [{"name": "m", "of": "solution", "quantity": "F_ad", "x": {"param": "rho_l", "from": 0.1, "to": 1, "n": 2}, "y": {"param": "zeta", "from": 0, "to": 0.5, "n": 2}}]}"#,
+            "map m and branch m would both be written to m.csv",
+        ),
+        (
+            r#"{"name": "x", "branches": [{"name": "nnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnn", "param": "rho_l", "from": 0, "to": 1}]}"#,
+            "a file name of 304 bytes (at most 255)",
+        ),
+        (
             r#"{"name": "x", "solver": {"theta": 1.5}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,
             "solver.theta = 1.5: allowed range is (0, 1)",
         ),
@@ -239,7 +252,10 @@ fn summaries_record_the_program_and_each_branchs_settings_in_force() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(v["program"], concat!("cellad-cont ", env!("CARGO_PKG_VERSION")));
+    assert_eq!(
+        v["program"],
+        concat!("cellad-cont ", env!("CARGO_PKG_VERSION"))
+    );
     let s = &v["branches"][0]["settings"];
     assert_eq!(s["method"], "rk4");
     assert_eq!(s["steps"], 200);

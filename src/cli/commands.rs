@@ -65,7 +65,12 @@ fn load_scenes(paths: &[PathBuf]) -> Result<Vec<Scene>, CliError> {
     }
     paths
         .iter()
-        .map(|p| cellad::scene::load(p).map_err(|e| CliError::Input(e.to_string())))
+        .map(|p| {
+            let scene = cellad::scene::load(p).map_err(|e| CliError::Input(e.to_string()))?;
+            output::check_file_names(&scene)
+                .map_err(|e| CliError::Input(format!("{}: {e}", p.display())))?;
+            Ok(scene)
+        })
         .collect()
 }
 

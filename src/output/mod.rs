@@ -8,12 +8,105 @@ pub mod table;
 
 pub use data::{branch_csv, map_csv, profile_csv, summary_json, timing_json};
 
+use crate::cell::{Curve, Profile};
+use crate::model::ParamName;
 use crate::results::SceneResult;
+use crate::scene::Scene;
 use std::path::{Path, PathBuf};
 
 /// File name of the profile CSV of mark `k` of a branch.
 pub fn profile_file(branch: &str, k: usize) -> String {
     format!("{branch}-mark{k}.csv")
+}
+
+/// File name of a branch's or a map's CSV.
+pub fn csv_file(name: &str) -> String {
+    format!("{name}.csv")
+}
+
+/// File name of a map's chart.
+pub fn map_chart_file(map: &str) -> String {
+    format!("{map}.svg")
+}
+
+/// File name of a response curve's chart: `<curve>.svg`, or `<curve>-<param>.svg` where
+/// the scene's branches sweep several groups (or kinds of axis).
+pub fn curve_file(curve: Curve, param: ParamName, single: bool) -> String {
+    if single {
+        format!("{curve}.svg")
+    } else {
+        format!("{curve}-{param}.svg")
+    }
+}
+
+/// File name of a profile chart of a branch.
+pub fn profile_chart_file(branch: &str, profile: Profile) -> String {
+    format!("{branch}-{profile}.svg")
+}
+
+/// The longest file name written (most file systems allow 255 bytes).
+pub const MAX_FILE_NAME: usize = 255;
+
+/// The files a scene will write, each with what it is for, from the scene alone: every
+/// branch is assumed to reach its marks. Two entries with one name, or a name too long
+/// for the file system, are reported before anything is computed.
+pub fn check_file_names(scene: &Scene) -> Result<(), String> {
+    let mut planned: Vec<(String, String)> = vec![
+        ("summary.json".into(), "the summary".into()),
+        ("timing.json".into(), "the timings".into()),
+    ];
+    for b in &scene.branches {
+        planned.push((csv_file(&b.name), format!("branch {}", b.name)));
+        for k in 0..b.marks.len() {
+            planned.push((
+                profile_file(&b.name, k),
+                format!("mark {k} of branch {}", b.name),
+            ));
+        }
+        if !b.marks.is_empty() {
+            for p in &scene.profiles {
+                planned.push((
+                    profile_chart_file(&b.name, *p),
+                    format!("the {p} chart of branch {}", b.name),
+                ));
+            }
+        }
+    }
+    let mut groups: Vec<(ParamName, bool)> = Vec::new();
+    for b in &scene.branches {
+        if !groups.contains(&(b.param, b.log)) {
+            groups.push((b.param, b.log));
+        }
+    }
+    for c in &scene.curves {
+        for (param, _) in &groups {
+            planned.push((
+                curve_file(*c, *param, groups.len() == 1),
+                format!("the {c} chart"),
+            ));
+        }
+    }
+    for m in &scene.maps {
+        planned.push((csv_file(&m.name), format!("map {}", m.name)));
+        planned.push((
+            map_chart_file(&m.name),
+            format!("the chart of map {}", m.name),
+        ));
+    }
+    for (i, (name, what)) in planned.iter().enumerate() {
+        if name.len() > MAX_FILE_NAME {
+            return Err(format!(
+                "{what} would be written to a file name of {} bytes (at most {MAX_FILE_NAME}): shorten the name",
+                name.len()
+            ));
+        }
+        if let Some((_, first)) = planned[..i].iter().find(|(other, _)| other == name) {
+            return Err(format!(
+                "{what} and {first} would both be written to {name}: rename one"
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The files of a scene result, as (name, contents), in a fixed order: data, then the
@@ -24,13 +117,13 @@ pub fn files(result: &SceneResult) -> Result<Vec<(String, String)>, String> {
         ("timing.json".to_string(), timing_json(result)),
     ];
     for b in &result.branches {
-        files.push((format!("{}.csv", b.name), branch_csv(b)));
+        files.push((csv_file(&b.name), branch_csv(b)));
         for (k, m) in b.marks.iter().enumerate() {
             files.push((profile_file(&b.name, k), profile_csv(&m.profile)));
         }
     }
     for m in &result.maps {
-        files.push((format!("{}.csv", m.map.name), map_csv(m)));
+        files.push((csv_file(&m.map.name), map_csv(m)));
     }
     files.extend(charts::scene_charts(result)?);
     Ok(files)

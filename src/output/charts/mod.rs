@@ -203,11 +203,7 @@ pub fn scene_charts(result: &SceneResult) -> Result<Vec<(String, String)>, Strin
     let single = groups.len() == 1;
     for curve in &result.scene.curves {
         for ((param, _), branches) in &groups {
-            let name = if single {
-                format!("{curve}.svg")
-            } else {
-                format!("{curve}-{param}.svg")
-            };
+            let name = super::curve_file(*curve, *param, single);
             files.push((name, response_chart(result, branches, *curve)?));
         }
     }
@@ -217,11 +213,11 @@ pub fn scene_charts(result: &SceneResult) -> Result<Vec<(String, String)>, Strin
                 Profile::Shape => shape_chart(result, b)?,
                 _ => profile_chart(result, b, *profile)?,
             };
-            files.push((format!("{}-{profile}.svg", b.name), svg));
+            files.push((super::profile_chart_file(&b.name, *profile), svg));
         }
     }
     for m in &result.maps {
-        files.push((format!("{}.svg", m.map.name), map_chart(result, m)?));
+        files.push((super::map_chart_file(&m.map.name), map_chart(result, m)?));
     }
     Ok(files)
 }
