@@ -30,30 +30,147 @@ pub fn solve_command(params: &Params, method: Method, json: bool) -> Result<Stri
     })
 }
 
-/// Create (and test writing to) every output directory; on a failure remove the ones this
-/// call created, so that bad input leaves nothing behind.
-fn prepare_dirs(dirs: &[PathBuf]) -> Result<(), CliError> {
-    let mut created = Vec::new();
-    for d in dirs {
-        let existed = d.exists();
-        let ok = std::fs::create_dir_all(d)
-            .map_err(|e| format!("cannot create output directory {}: {e}", d.display()))
-            .and_then(|_| {
-                if !existed {
-                    created.push(d.clone());
+/// An output directory taken for one run: created if needed, locked against a second
+/// run, and released (lock removed) when dropped.
+pub struct OutputDir {
+    dir: PathBuf,
+    lock: PathBuf,
+    created: bool,
+    /// Whether it held an earlier run's output.
+    earlier: bool,
+}
+
+/// The lock file of an output directory.
+const LOCK: &str = ".cellad-cont.lock";
+
+impl OutputDir {
+    /// Take `dir` for this run.
+    fn take(dir: &Path) -> Result<OutputDir, String> {
+        let shown = dir.display();
+        if dir.canonicalize().is_ok_and(|c| c.parent().is_none()) {
+            return Err(format!(
+                "refusing to write into {shown}: choose a directory of its own with --out"
+            ));
+        }
+        let existed = dir.exists();
+        let earlier = existed && holds_earlier_output(dir)?;
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create output directory {shown}: {e}"))?;
+        let taken = OutputDir {
+            dir: dir.to_path_buf(),
+            lock: dir.join(LOCK),
+            created: !existed,
+            earlier,
+        };
+        taken.lock()?;
+        Ok(taken)
+    }
+
+    /// Create the lock file (which also proves the directory writable). A lock left by a
+    /// process that no longer runs (killed) is taken over.
+    fn lock(&self) -> Result<(), String> {
+        let shown = self.dir.display();
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&self.lock)
+            {
+                Ok(mut f) => {
+                    use std::io::Write as _;
+                    return write!(f, "{}", std::process::id())
+                        .map_err(|e| format!("output directory {shown} is not writable: {e}"));
                 }
-                output::write_atomic(d, ".write-test", b"")
-                    .and_then(std::fs::remove_file)
-                    .map_err(|e| format!("output directory {} is not writable: {e}", d.display()))
-            });
-        if let Err(message) = ok {
-            for c in created.iter().rev() {
-                let _ = std::fs::remove_dir(c);
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let owner = std::fs::read_to_string(&self.lock).unwrap_or_default();
+                    let alive = owner
+                        .trim()
+                        .parse::<u32>()
+                        .is_ok_and(|pid| Path::new(&format!("/proc/{pid}")).exists());
+                    if alive {
+                        return Err(format!(
+                            "another run (process {}) is writing to {shown}; wait for it or choose another --out",
+                            owner.trim()
+                        ));
+                    }
+                    let _ = std::fs::remove_file(&self.lock);
+                }
+                Err(e) => return Err(format!("output directory {shown} is not writable: {e}")),
             }
-            return Err(CliError::Input(message));
+        }
+        Err(format!("cannot lock output directory {shown}"))
+    }
+
+    /// Remove what an earlier run left that this one did not write (and temporary files
+    /// of an interrupted write).
+    fn remove_stale(&self, written: &[String]) {
+        let Ok(entries) = std::fs::read_dir(&self.dir) else {
+            return;
+        };
+        for entry in entries.flatten() {
+            let name = entry.file_name().to_string_lossy().into_owned();
+            let temporary = name.starts_with('.') && name.contains(".tmp-");
+            let output = [".csv", ".svg", ".json"].iter().any(|e| name.ends_with(e));
+            if temporary || self.earlier && output && !written.contains(&name) {
+                let _ = std::fs::remove_file(entry.path());
+            }
         }
     }
-    Ok(())
+}
+
+impl Drop for OutputDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.lock);
+    }
+}
+
+/// Whether a non-empty `dir` holds an earlier output (an error where it holds something
+/// else: the run would mix its files into someone else's).
+fn holds_earlier_output(dir: &Path) -> Result<bool, String> {
+    let shown = dir.display();
+    let mut entries = std::fs::read_dir(dir)
+        .map_err(|e| format!("cannot read output directory {shown}: {e}"))?
+        .flatten()
+        .filter(|e| e.file_name() != LOCK);
+    if entries.next().is_none() {
+        return Ok(false);
+    }
+    // A sweep's summary or an accuracy report.
+    let json = |name: &str| {
+        let text = std::fs::read_to_string(dir.join(name)).unwrap_or_default();
+        serde_json::from_str::<serde_json::Value>(&text).ok()
+    };
+    let ours = json("summary.json").is_some_and(|v| v.get("scene").is_some())
+        || json("accuracy.json").is_some_and(|v| v.get("methods").is_some());
+    if ours {
+        Ok(true)
+    } else {
+        Err(format!(
+            "output directory {shown} is not empty and holds no earlier cellad-cont output (summary.json or accuracy.json): choose another --out"
+        ))
+    }
+}
+
+/// Take every output directory; on a failure release the ones taken and remove the ones
+/// this call created, so that bad input leaves nothing behind.
+fn prepare_dirs(dirs: &[PathBuf]) -> Result<Vec<OutputDir>, CliError> {
+    let mut taken: Vec<OutputDir> = Vec::new();
+    for d in dirs {
+        match OutputDir::take(d) {
+            Ok(t) => taken.push(t),
+            Err(message) => {
+                for t in taken.into_iter().rev() {
+                    let (dir, created) = (t.dir.clone(), t.created);
+                    drop(t);
+                    if created {
+                        let _ = std::fs::remove_dir(dir);
+                    }
+                }
+                return Err(CliError::Input(message));
+            }
+        }
+    }
+    Ok(taken)
 }
 
 /// Load and validate every scene before anything is computed or written.
@@ -130,15 +247,17 @@ pub fn sweep_command(
 ) -> Result<String, CliError> {
     let scenes = load_scenes(paths)?;
     let dirs = output_dirs(paths, &scenes, out)?;
-    prepare_dirs(&dirs)?;
+    let taken = prepare_dirs(&dirs)?;
     let progress = Bars::new(&cellad::plan::jobs(&scenes), quiet);
     let results = run_scenes(&scenes, &progress);
     let mut lines = Vec::new();
     let mut failed = Vec::new();
-    for (result, dir) in results.iter().zip(&dirs) {
+    for ((result, dir), out) in results.iter().zip(&dirs).zip(&taken) {
         let files = output::files(result).map_err(CliError::Failed)?;
         output::write_scene(dir, &files)
             .map_err(|e| CliError::Failed(format!("writing {}: {e}", dir.display())))?;
+        let written: Vec<String> = files.iter().map(|(name, _)| name.clone()).collect();
+        out.remove_stale(&written);
         for b in &result.branches {
             let line = branch_line(result, b);
             if b.outcome.is_failure() {
@@ -161,7 +280,7 @@ pub fn sweep_command(
 /// `cellad-cont accuracy`: error against run time at one parameter set; writes
 /// DIR/accuracy.json and DIR/accuracy.svg and returns the table.
 pub fn accuracy_command(params: &Params, out: &Path) -> Result<String, CliError> {
-    prepare_dirs(&[out.to_path_buf()])?;
+    let _taken = prepare_dirs(&[out.to_path_buf()])?;
     let report = accuracy::accuracy(params).map_err(CliError::Failed)?;
     let json = serde_json::to_string_pretty(&report).expect("report serialises") + "\n";
     let svg = output::charts::accuracy_chart(&report).map_err(CliError::Failed)?;
