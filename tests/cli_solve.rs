@@ -74,6 +74,8 @@ fn bad_input_exits_2_with_one_line_and_no_stdout() {
         &["solve", "--method", "adaptive", "--steps", "10"],
         &["solve", "--tol", "0"],
         &["solve", "--method", "rk4", "--steps", "0"],
+        &["solve", "--method", "rk4", "--steps", "5"],
+        &["solve", "--tol", "1e-2"],
         &["solve", "--bogus"],
     ];
     for args in cases {

@@ -208,6 +208,18 @@ fn bad_scenes_are_rejected_without_output() {
             "a file name of 304 bytes (at most 255)",
         ),
         (
+            r#"{"name": "x", "branches": [{"param": "zeta", "from": 0.5, "to": 0.51, "solver": {"ds": 0.05}}]}"#,
+            "branches[0].solver.ds = 0.05: longer than branches[0]",
+        ),
+        (
+            r#"{"name": "x", "solver": {"tol": 1e-2}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,
+            "solver.tol = 0.01: allowed range is [1e-15, 1e-3]",
+        ),
+        (
+            r#"{"name": "x", "solver": {"method": "rk4", "steps": 1000000}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,
+            "solver.steps = 1000000: allowed range is [10, 200000]",
+        ),
+        (
             r#"{"name": "x", "solver": {"theta": 1.5}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,
             "solver.theta = 1.5: allowed range is (0, 1)",
         ),

@@ -172,10 +172,10 @@ pub enum MethodError {
     #[error("method = {0:?}: allowed are \"adaptive\", \"rk4\"")]
     Unknown(String),
     /// Adaptive tolerance out of range.
-    #[error("tol = {0}: allowed range is [1e-15, 1e-2]")]
+    #[error("tol = {0}: allowed range is [1e-15, 1e-3]")]
     Tol(f64),
     /// RK4 steps out of range.
-    #[error("steps = {0}: allowed range is [4, 1000000]")]
+    #[error("steps = {0}: allowed range is [10, 200000] (the integrator's own limit)")]
     Steps(usize),
 }
 
@@ -192,14 +192,15 @@ impl Method {
         match name {
             "adaptive" => {
                 let tol = tol.unwrap_or(Method::DEFAULT_TOL);
-                if !(tol.is_finite() && (1e-15..=1e-2).contains(&tol)) {
+                // Above 1e-3 the shooting map is too coarse for Newton to mean anything.
+                if !(tol.is_finite() && (1e-15..=1e-3).contains(&tol)) {
                     return Err(MethodError::Tol(tol));
                 }
                 Ok(Method::Adaptive { tol })
             }
             "rk4" => {
                 let steps = steps.unwrap_or(Method::DEFAULT_RK4_STEPS);
-                if !(4..=1_000_000).contains(&steps) {
+                if !(10..=crate::numerics::ode::MAX_STEPS).contains(&steps) {
                     return Err(MethodError::Steps(steps));
                 }
                 Ok(Method::Rk4 { steps })

@@ -470,6 +470,7 @@ fn validate_branch(
         };
         format!("{prefix}.{e}")
     })?;
+    let solver = fit_first_step(solver, b, scene_solver, at)?;
     let track = validate_track(params, b, companion, at)?;
     let name = b
         .name
@@ -489,6 +490,49 @@ fn validate_branch(
         track,
         full_marks: true,
         start: None,
+    })
+}
+
+/// The first step against the branch's length in its continuation coordinate: a `ds`
+/// given longer than the branch is an error; the default is shortened to fit.
+fn fit_first_step(
+    solver: BranchSolver,
+    b: &BranchFile,
+    scene_solver: &SolverFile,
+    at: &str,
+) -> Result<BranchSolver, String> {
+    let coordinate = |v: f64| if b.log { v.ln() } else { v };
+    let length = (coordinate(b.to) - coordinate(b.from)).abs();
+    let c = &solver.continuation;
+    if c.ds() <= length {
+        return Ok(solver);
+    }
+    let key = if b.solver.as_ref().and_then(|s| s.ds).is_some() {
+        Some(format!("{at}.solver.ds"))
+    } else {
+        scene_solver.ds.map(|_| "solver.ds".to_string())
+    };
+    if let Some(key) = key {
+        let unit = if b.log {
+            format!("ln {}", b.param)
+        } else {
+            b.param.to_string()
+        };
+        return Err(format!(
+            "{key} = {}: longer than {at} ({length} in {unit}); allowed range is (0, {length}]",
+            c.ds()
+        ));
+    }
+    let ds = length.max(c.ds_min());
+    let continuation = c
+        .to_builder()
+        .ds(ds)
+        .ds_max(c.ds_max().max(ds))
+        .build()
+        .map_err(|e| format!("{at}.solver.{e}"))?;
+    Ok(BranchSolver {
+        continuation,
+        ..solver
     })
 }
 
