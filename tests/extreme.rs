@@ -57,6 +57,13 @@ fn every_stress_case_converges_or_stops_with_a_named_diagnostic() {
         let last = b.points.last().unwrap().params.get(spec.param);
         match &b.outcome {
             Outcome::Reached => assert_eq!(last, spec.to, "{}", r.scene.name),
+            Outcome::Stopped {
+                at,
+                why: Boundary::Runaway { .. },
+            } => {
+                // A runaway is seen over the last points, not located as an event.
+                assert_eq!((at.param, at.value), (spec.param, last), "{}", r.scene.name);
+            }
             Outcome::Stopped { at, why } => {
                 // A named stop: the event that ended the branch is in the record, at the
                 // place the branch stopped.
@@ -73,5 +80,31 @@ fn every_stress_case_converges_or_stops_with_a_named_diagnostic() {
             }
             Outcome::Failed { .. } => unreachable!("checked above"),
         }
+    }
+}
+
+/// The README's example scene is shipped verbatim, and its runaway is caught within a
+/// bounded number of points, naming the unknown and the value the parameter approaches.
+#[test]
+fn the_readme_example_is_the_shipped_scene_and_stops_at_its_runaway() {
+    let readme = std::fs::read_to_string("README.md").unwrap();
+    let shipped = std::fs::read_to_string("sweeps/extreme/readme-example.json").unwrap();
+    assert!(
+        readme.contains(&format!("```json\n{shipped}```")),
+        "README and scene differ"
+    );
+    let scene = cellad::scene::parse(&shipped, "readme-example").unwrap();
+    let b = run_scenes(&[scene], &Silent).remove(0).branches.remove(0);
+    assert!(b.points.len() < 300, "{} points", b.points.len());
+    match &b.outcome {
+        Outcome::Stopped {
+            at,
+            why: Boundary::Runaway { unknown, from, to },
+        } => {
+            assert!(unknown.contains("λ_B"), "{unknown}");
+            assert!(to > from && *to > 10.0, "{from} -> {to}");
+            assert!((0.32..0.331).contains(&at.value), "{at}");
+        }
+        other => panic!("{other}"),
     }
 }

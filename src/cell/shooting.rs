@@ -59,6 +59,18 @@ impl Unknowns {
     /// Index of φ_s.
     pub const SHIELDING_FRONT: usize = 7;
 
+    /// The unknowns' names with their symbols, in the order of their indices.
+    pub const NAMES: [&'static str; UNKNOWNS] = [
+        "the stretch at the bottom pole λ_B",
+        "the receptor density on the contact ρ̄_B",
+        "the height h̄_T",
+        "the stretch at the top pole λ_T",
+        "the receptor density at the top ρ̄_T",
+        "the contact angle δ",
+        "the pressure P0 p̄_f",
+        "the shielding front φ_s",
+    ];
+
     /// The free inflated sphere: λ ≡ r̄₀/2, ρ̄ ≡ 1, p̄_f = 1, h̄_T = 1, φ_c = π, φ_s = π/2.
     pub fn free_sphere(p: &Params) -> Self {
         Unknowns {

@@ -381,6 +381,27 @@ pub enum Stop {
         /// The floor reached.
         residual: f64,
     },
+    /// The parameter stalled while unknown `unknown` ran off: over the last points p moved
+    /// by a negligible part of the arclength while the unknown grew from `from` to `to`.
+    Runaway {
+        /// Last parameter value reached (the value p approaches).
+        p: f64,
+        /// Index of the unknown that runs off.
+        unknown: usize,
+        /// Its value at the start of the window.
+        from: f64,
+        /// Its value at the end.
+        to: f64,
+    },
+    /// No progress: over the last `points` points p moved by only `moved`.
+    Stalled {
+        /// Last parameter value reached.
+        p: f64,
+        /// How far p moved over the window.
+        moved: f64,
+        /// The window's points.
+        points: usize,
+    },
     /// A solve past the last point failed (event location, landing, monitors).
     Failed {
         /// Last parameter value reached.
@@ -402,6 +423,19 @@ impl std::fmt::Display for Stop {
             Stop::ResidualFloor { p, residual } => write!(
                 f,
                 "the residual cannot be lowered below {residual:.2e} at p = {p} (its rounding floor)"
+            ),
+            Stop::Runaway {
+                p,
+                unknown,
+                from,
+                to,
+            } => write!(
+                f,
+                "unknown {unknown} runs off (from {from:.3e} to {to:.3e}) while p approaches {p}"
+            ),
+            Stop::Stalled { p, moved, points } => write!(
+                f,
+                "no progress: p moved by {moved:.2e} over the last {points} points, at p = {p}"
             ),
             Stop::Failed { p, reason } => write!(f, "a solve failed after p = {p}: {reason}"),
         }
@@ -1068,6 +1102,45 @@ fn secant_update(mut j: DMatrix<f64>, dz: &DVector<f64>) -> DMatrix<f64> {
     j
 }
 
+/// Points over which a branch's progress is judged for runaways and stalls.
+const STALL_WINDOW: usize = 50;
+
+/// A runaway or a stall at the end of `points`: over the last [`STALL_WINDOW`] points
+/// (with arclengths `arcs`), p moved by less than 1e-3 of the arclength while the unknown
+/// that moved most grew in size at every point (the state runs off at a limit of p), or
+/// p moved by less than 1e-9 of the branch's span (a crawl).
+fn progress_check(points: &[BranchPoint], arcs: &[f64], span: f64) -> Option<Stop> {
+    let k = points.len().checked_sub(STALL_WINDOW + 1)?;
+    let (old, new) = (&points[k], points.last()?);
+    let moved = (new.p - old.p).abs();
+    let arc = arcs.last()? - arcs[k];
+    if moved <= 1e-9 * span.max(1e-300) {
+        return Some(Stop::Stalled {
+            p: new.p,
+            moved,
+            points: STALL_WINDOW,
+        });
+    }
+    if moved <= 1e-3 * arc {
+        // The unknown that moved most, if it grew in size at every point of the window:
+        // the branch climbs an asymptote in p.
+        let change = |i: usize| (new.x[i] - old.x[i]).abs();
+        let unknown = (0..new.x.len()).max_by(|&a, &b| change(a).total_cmp(&change(b)))?;
+        let growing = points[k..]
+            .windows(2)
+            .all(|w| w[1].x[unknown].abs() > w[0].x[unknown].abs());
+        if growing {
+            return Some(Stop::Runaway {
+                p: new.p,
+                unknown,
+                from: old.x[unknown],
+                to: new.x[unknown],
+            });
+        }
+    }
+    None
+}
+
 /// The p-part of the unit tangent below which a branch is near a fold and its tangents
 /// are computed from fresh Jacobians.
 const NEAR_FOLD: f64 = 0.1;
@@ -1178,6 +1251,8 @@ pub fn continuation<P: ContinuationProblem>(
         .map(|(i, _)| (i, start.clone()))
         .collect();
     let mut points = vec![start];
+    // Arclength from the start at each point.
+    let mut arcs = vec![0.0];
     let mut events = Vec::new();
     let mut ds = settings.ds;
     let stop = 'walk: loop {
@@ -1252,6 +1327,10 @@ pub fn continuation<P: ContinuationProblem>(
         on_point(&next);
         ds = (ds * step_factor(next.iterations, settings)).clamp(settings.ds_min, settings.ds_max);
         points.push(next);
+        arcs.push(walker.arc);
+        if let Some(stop) = progress_check(&points, &arcs, (p_end - p0).abs()) {
+            break stop;
+        }
     };
     marks.sort_by_key(|(i, _)| *i);
     Ok(Branch {
@@ -1412,6 +1491,45 @@ mod tests {
         assert_eq!((s.ds(), s.ds_max()), (0.05, 0.5));
         // A rebuilt copy is checked again.
         assert!(s.to_builder().ds_min(1.0).build().is_err());
+    }
+
+    /// x (1 − p) = 1: x = 1/(1 − p) runs off as p → 1.
+    struct Asymptote;
+    impl ContinuationProblem for Asymptote {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
+            Ok(DVector::from_element(1, x[0] * (1.0 - p) - 1.0))
+        }
+    }
+
+    #[test]
+    fn a_branch_climbing_an_asymptote_stops_as_a_runaway_within_bounded_points() {
+        let b = continuation(
+            &Asymptote,
+            DVector::from_element(1, 1.0),
+            0.0,
+            2.0,
+            None,
+            &ContinuationSettings::default(),
+            &|_| {},
+        )
+        .unwrap();
+        match b.stop {
+            Stop::Runaway {
+                p,
+                unknown,
+                from,
+                to,
+            } => {
+                assert_eq!(unknown, 0);
+                assert!(p < 1.0 && p > 0.95, "p = {p}");
+                assert!(to > from && to > 20.0, "{from} -> {to}");
+            }
+            other => panic!("{other}"),
+        }
+        assert!(b.points.len() < 500, "{} points", b.points.len());
     }
 
     #[test]

@@ -27,6 +27,16 @@ pub enum Boundary {
     Invalid(Violation),
     /// The contact shrinks to a point the residual no longer resolves.
     ContactVanished,
+    /// The swept group approaches a limit while an unknown of the solution grows without
+    /// bound.
+    Runaway {
+        /// The unknown, in words.
+        unknown: &'static str,
+        /// Its value when the runaway was first seen (50 points earlier).
+        from: f64,
+        /// Its value where the branch stopped.
+        to: f64,
+    },
 }
 
 impl fmt::Display for Boundary {
@@ -35,6 +45,11 @@ impl fmt::Display for Boundary {
             Boundary::Invalid(v) => write!(f, "{v} ({})", v.name()),
             Boundary::ContactVanished => f.write_str(
                 "the contact vanishes: the residual no longer resolves the contact angle",
+            ),
+            Boundary::Runaway { unknown, from, to } => write!(
+                f,
+                "the solution runs off: {unknown} went from {from:.4} to {to:.4} over the last \
+                 50 points while the parameter hardly moved (it approaches the value above)"
             ),
         }
     }
@@ -55,6 +70,14 @@ pub enum Failure {
     },
     /// The point limit was reached.
     MaxPoints(usize),
+    /// The branch made no progress: over the last `points` points the swept group moved
+    /// by only `moved`.
+    Stalled {
+        /// How far it moved.
+        moved: f64,
+        /// Over this many points.
+        points: usize,
+    },
     /// The residual cannot be lowered to the tolerance: its rounding floor lies above it.
     ResidualFloor {
         /// The floor reached.
@@ -74,6 +97,10 @@ impl fmt::Display for Failure {
                 write!(f, "the step fell below ds_min = {ds_min} ({reason})")
             }
             Failure::MaxPoints(n) => write!(f, "max_points = {n} reached"),
+            Failure::Stalled { moved, points } => write!(
+                f,
+                "no progress: the swept group moved by {moved:.2e} over the last {points} points"
+            ),
             Failure::ResidualFloor { residual, tol } => write!(
                 f,
                 "the residual cannot be lowered below {residual:.2e}, above the tolerance {tol:.0e}: \

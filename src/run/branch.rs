@@ -488,6 +488,29 @@ fn outcome(
             at: last,
             why: Failure::MaxPoints(settings.max_points()),
         },
+        Stop::Runaway {
+            p,
+            unknown,
+            from,
+            to,
+        } => Outcome::Stopped {
+            at: at(*p),
+            why: Boundary::Runaway {
+                unknown: Unknowns::NAMES
+                    .get(*unknown)
+                    .copied()
+                    .unwrap_or("an unknown"),
+                from: *from,
+                to: *to,
+            },
+        },
+        Stop::Stalled { p, moved, points } => Outcome::Failed {
+            at: Some(at(*p)),
+            why: Failure::Stalled {
+                moved: family.value(*p) - family.value(*p - *moved),
+                points: *points,
+            },
+        },
         Stop::ResidualFloor { p, residual } => Outcome::Failed {
             at: Some(at(*p)),
             why: Failure::ResidualFloor {
