@@ -95,6 +95,9 @@ fn main() -> ExitCode {
     match run(args) {
         Ok(out) => print_result(out.trim_end()),
         Err(e) => {
+            if let CliError::Invalid { output, .. } = &e {
+                print_result(output.trim_end());
+            }
             // Nothing more can be said if stderr itself is gone.
             let _ = writeln!(std::io::stderr(), "error: {e}");
             ExitCode::from(e.exit_code())

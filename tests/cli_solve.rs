@@ -117,3 +117,32 @@ fn a_solve_that_continues_internally_reports_all_its_work() {
     assert!(v["newton_iterations"].as_u64().unwrap() > 110, "{v}");
     assert!(v["wall_ms"].as_f64().unwrap() > 1.0, "{v}");
 }
+
+#[test]
+fn an_unresolved_adhesion_force_is_printed_as_invalid_and_exits_1() {
+    // At rho_l = 1e-8 F_ad is about 3e-9, within 2% of the force balance's own error.
+    let (code, stdout, stderr) = run(&[
+        "solve",
+        "--set",
+        "rho_l=1e-8",
+        "--set",
+        "gamma=6.283185307179586e-4",
+        "--json",
+    ]);
+    assert_eq!(code, 1, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["valid"], false);
+    assert_eq!(
+        v["violations"],
+        serde_json::json!(["force_balance_unresolved"])
+    );
+    assert!(
+        stderr.contains("the adhesion force is not resolved"),
+        "{stderr}"
+    );
+    // Three orders of magnitude above, it is resolved.
+    let (code, stdout, _) = run(&["solve", "--set", "rho_l=1e-5", "--json"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["valid"], true);
+}

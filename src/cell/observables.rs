@@ -68,6 +68,10 @@ pub enum Violation {
     ShieldingFrontBelowContact,
     /// φ_c > π.
     ContactBeyondPole,
+    /// The force balance error exceeds 1% of F̄_ad: the adhesion force is not resolved
+    /// (weak adhesion, where F̄_ad falls towards the residual's own size). Reported on a
+    /// solution; not a boundary that stops a branch.
+    ForceBalanceUnresolved,
 }
 
 impl std::fmt::Display for Violation {
@@ -82,6 +86,9 @@ impl std::fmt::Display for Violation {
             }
             Violation::ShieldingFrontBelowContact => "the shielding front passes the contact front",
             Violation::ContactBeyondPole => "the contact front passes the bottom pole",
+            Violation::ForceBalanceUnresolved => {
+                "the adhesion force is not resolved: its force balance error exceeds 1% of it"
+            }
         })
     }
 }
@@ -96,10 +103,15 @@ impl Violation {
             Violation::ReceptorDilationSaturated => "receptor_dilation_saturated",
             Violation::ShieldingFrontBelowContact => "shielding_front_below_contact",
             Violation::ContactBeyondPole => "contact_beyond_pole",
+            Violation::ForceBalanceUnresolved => "force_balance_unresolved",
         }
     }
 
-    /// All conditions, in the order of [`Margins::values`].
+    /// The relative force balance error above which F̄_ad counts as unresolved.
+    pub const UNRESOLVED_FORCE: f64 = 1e-2;
+
+    /// The validity conditions of MODEL.md §7, in the order of [`Margins::values`] (the
+    /// boundaries a branch stops at; [`Violation::ForceBalanceUnresolved`] is not one).
     pub const ALL: [Violation; 6] = [
         Violation::TensionNotPositive,
         Violation::MembraneBelowSubstrate,

@@ -279,12 +279,17 @@ pub fn evaluate(params: &Params, x: &Unknowns, method: Method) -> Result<Solutio
     };
     let shot = shooting.shoot(x, true)?;
     let margins = observables::margins(params, x, &shot);
+    let observables = observables::observables(params, x, &shot);
+    let mut violations = margins.violations();
+    if observables.force_balance_error > Violation::UNRESOLVED_FORCE * observables.f_ad.abs() {
+        violations.push(Violation::ForceBalanceUnresolved);
+    }
     Ok(Solution {
         params: *params,
         unknowns: *x,
-        observables: observables::observables(params, x, &shot),
+        observables,
         residual: shot.residual,
-        violations: margins.violations(),
+        violations,
         margins,
         work: Work::default(),
         method,

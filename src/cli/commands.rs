@@ -21,12 +21,24 @@ pub fn solve_command(params: &Params, method: Method, json: bool) -> Result<Stri
             "{e} (neither from the free-sphere guess nor by continuation)"
         ))
     })?;
-    Ok(if json {
+    let output = if json {
         let mut v = table::solve_json(&solution);
         v["route"] = route.to_string().into();
         v.to_string()
     } else {
         format!("{}  reached {route}\n", table::solve_table(&solution))
+    };
+    if solution.is_valid() {
+        return Ok(output);
+    }
+    let why: Vec<String> = solution
+        .violations
+        .iter()
+        .map(|v| format!("{v} ({})", v.name()))
+        .collect();
+    Err(CliError::Invalid {
+        output,
+        why: format!("the solution is not valid: {}", why.join("; ")),
     })
 }
 

@@ -19,6 +19,14 @@ pub enum CliError {
     /// A computation that did not succeed: exit code 1.
     #[error("{0}")]
     Failed(String),
+    /// A result that is printed but not valid: exit code 1.
+    #[error("{why}")]
+    Invalid {
+        /// The result, printed on stdout all the same.
+        output: String,
+        /// Why it is not valid.
+        why: String,
+    },
 }
 
 impl CliError {
@@ -26,7 +34,7 @@ impl CliError {
     pub fn exit_code(&self) -> u8 {
         match self {
             CliError::Input(_) => 2,
-            CliError::Failed(_) => 1,
+            CliError::Failed(_) | CliError::Invalid { .. } => 1,
         }
     }
 }
