@@ -54,3 +54,44 @@ fn warm_started_rows_give_the_values_of_cells_computed_alone() {
         }
     }
 }
+
+#[test]
+fn a_map_reaching_outside_the_models_domain_stops_those_rows_and_says_so() {
+    // At r0 = 2.9 the sphere is uninflated beyond zeta = 0.5244 (r0² (1 − zeta) = 4).
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("m.json");
+    std::fs::write(
+        &scene,
+        r#"{"name": "m", "params": {"gamma": 6.283185307179586e-4}, "branches": [],
+            "maps": [{"name": "f", "of": "solution", "quantity": "F_ad",
+              "x": {"param": "zeta", "from": 0.0, "to": 0.55, "n": 6},
+              "y": {"param": "r0", "from": 2.9, "to": 3.2, "n": 2}}]}"#,
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
+        .args(["sweep", "--quiet"])
+        .arg(&scene)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("1 of 2 rows stopped") && stderr.contains("r0 = 2.9: stopped at zeta = 0.524"),
+        "{stderr}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let map = &v["maps"][0];
+    assert_eq!(map["rows_cut_short"][0]["y"], 2.9);
+    assert!(map["rows_cut_short"][0]["stop"].as_str().unwrap().contains("model's domain"));
+    // No value beyond the edge; every value there is a positive force.
+    assert!(map["values"][0][5].is_null());
+    for row in map["values"].as_array().unwrap() {
+        for v in row.as_array().unwrap().iter().filter_map(|v| v.as_f64()) {
+            assert!(v > 0.0, "{v}");
+        }
+    }
+}

@@ -270,6 +270,24 @@ pub fn sweep_command(
             .map_err(|e| CliError::Failed(format!("writing {}: {e}", dir.display())))?;
         let written: Vec<String> = files.iter().map(|(name, _)| name.clone()).collect();
         out.remove_stale(&written);
+        for m in &result.maps {
+            let cut: Vec<String> = output::cut_rows(m)
+                .map(|(y, outcome)| format!("{} = {y}: {outcome}", m.map.y.param))
+                .collect();
+            if !cut.is_empty() {
+                use std::io::Write as _;
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "warning: {}/{}: {} of {} rows stopped before the end of {} (summary.json, rows_cut_short): {}",
+                    result.scene.name,
+                    m.map.name,
+                    cut.len(),
+                    m.rows.len(),
+                    m.map.x.param,
+                    cut.join("; ")
+                );
+            }
+        }
         for b in &result.branches {
             let line = branch_line(result, b);
             if b.outcome.is_failure() {

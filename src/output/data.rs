@@ -38,7 +38,21 @@ fn map_json(m: &MapResult) -> Value {
         "y": axis(&m.map.y),
         "values": m.values,
         "rows": m.rows.iter().map(|r| &r.outcome).collect::<Vec<_>>(),
+        "rows_cut_short": cut_rows(m)
+            .map(|(y, outcome)| json!({"y": y, "stop": outcome}))
+            .collect::<Vec<_>>(),
     })
+}
+
+/// The rows of a map that stopped before the end of x: (y, their outcome).
+pub fn cut_rows(m: &MapResult) -> impl Iterator<Item = (f64, &crate::results::Outcome)> {
+    m.map
+        .y
+        .values
+        .iter()
+        .zip(&m.rows)
+        .filter(|(_, r)| r.outcome != crate::results::Outcome::Reached)
+        .map(|(y, r)| (*y, &r.outcome))
 }
 
 /// summary.json: the scene, its branches with points, events and marks, and its maps.

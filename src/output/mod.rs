@@ -6,7 +6,7 @@ pub mod charts;
 mod data;
 pub mod table;
 
-pub use data::{branch_csv, map_csv, profile_csv, summary_json, timing_json};
+pub use data::{branch_csv, cut_rows, map_csv, profile_csv, summary_json, timing_json};
 
 use crate::cell::{Curve, Profile};
 use crate::model::ParamName;

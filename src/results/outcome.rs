@@ -27,6 +27,8 @@ pub enum Boundary {
     Invalid(Violation),
     /// The contact shrinks to a point the residual no longer resolves.
     ContactVanished,
+    /// The groups leave the model's domain: P0 reaches 0.
+    OutsideDomain,
     /// The swept group approaches a limit while an unknown of the solution grows without
     /// bound.
     Runaway {
@@ -45,6 +47,10 @@ impl fmt::Display for Boundary {
             Boundary::Invalid(v) => write!(f, "{v} ({})", v.name()),
             Boundary::ContactVanished => f.write_str(
                 "the contact vanishes: the residual no longer resolves the contact angle",
+            ),
+            Boundary::OutsideDomain => f.write_str(
+                "the groups leave the model's domain: P0 reaches 0 (r0^2 (1 - zeta) = 4), \
+                 where the sphere is no longer inflated",
             ),
             Boundary::Runaway { unknown, from, to } => write!(
                 f,

@@ -167,7 +167,7 @@ fn branch_family(params: &Params, branch: &Branch) -> CellFamily {
     family.monitors.retain(|m| match m {
         // On a tracked kink the kink is the curve itself, not an event.
         Monitor::Kink => branch.events.kink && branch.track.is_none(),
-        Monitor::Validity(_) | Monitor::ContactVanishing => branch.events.invalid,
+        Monitor::Validity(_) | Monitor::ContactVanishing | Monitor::Domain => branch.events.invalid,
     });
     family
 }
@@ -443,8 +443,24 @@ fn event_kind(
             }
             Monitor::Validity(condition) => EventKind::Invalid { condition },
             Monitor::ContactVanishing => EventKind::ContactVanished,
+            Monitor::Domain => EventKind::OutsideDomain,
         },
     })
+}
+
+/// Whether the groups a hair beyond a branch's last point, in its direction, leave the
+/// model's domain (P0 ≤ 0): steps that crowd against that edge until they are too small
+/// have found it.
+fn leaves_domain(family: &CellFamily, b: &continuation::Branch) -> bool {
+    let Some(last) = b.points.last() else {
+        return false;
+    };
+    let direction = last.tangent[last.tangent.len() - 1].signum();
+    let beyond = last.p + direction * 1e-6 * last.p.abs().max(1.0);
+    matches!(
+        family.params_at(beyond).validate(),
+        Err(crate::model::ParamsError::NotInflated { .. })
+    )
 }
 
 /// How a continuation of `family` ended, in the model's terms.
@@ -465,6 +481,7 @@ fn outcome(
                 continuation::EventKind::Monitor(i) => match family.monitors[*i] {
                     Monitor::Validity(v) => Some(Boundary::Invalid(v)),
                     Monitor::ContactVanishing => Some(Boundary::ContactVanished),
+                    Monitor::Domain => Some(Boundary::OutsideDomain),
                     Monitor::Kink => None,
                 },
                 continuation::EventKind::Fold => None,
@@ -477,6 +494,10 @@ fn outcome(
                 },
             }
         }
+        Stop::StepTooSmall { p, .. } if leaves_domain(family, b) => Outcome::Stopped {
+            at: at(*p),
+            why: Boundary::OutsideDomain,
+        },
         Stop::StepTooSmall { p, reason } => Outcome::Failed {
             at: Some(at(*p)),
             why: Failure::StepTooSmall {
