@@ -79,14 +79,18 @@ fn a_map_reaching_outside_the_models_domain_stops_those_rows_and_says_so() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{stderr}");
     assert!(
-        stderr.contains("1 of 2 rows stopped") && stderr.contains("r0 = 2.9: stopped at zeta = 0.524"),
+        stderr.contains("1 of 2 rows stopped")
+            && stderr.contains("r0 = 2.9: stopped at zeta = 0.524"),
         "{stderr}"
     );
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let map = &v["maps"][0];
     assert_eq!(map["rows_cut_short"][0]["y"], 2.9);
-    assert!(map["rows_cut_short"][0]["stop"].as_str().unwrap().contains("model's domain"));
+    assert!(map["rows_cut_short"][0]["stop"]
+        .as_str()
+        .unwrap()
+        .contains("model's domain"));
     // No value beyond the edge; every value there is a positive force.
     assert!(map["values"][0][5].is_null());
     for row in map["values"].as_array().unwrap() {

@@ -1,21 +1,35 @@
-//! Progress bars, one per job, on stderr (hidden when asked or when not a terminal).
+//! Progress on stderr: bars, one per job, on a terminal; on anything else (a log, a
+//! pipe) a plain line every few seconds. Nothing when asked for quiet.
 
 use cellad::format::number;
 use cellad::model::ParamName;
 use cellad::plan::Job;
+use std::io::{IsTerminal, Write as _};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
-/// One spinner per job with its point count and the swept group's latest value.
+/// How often a plain progress line is written.
+const EVERY: Duration = Duration::from_secs(5);
+
+/// One spinner per job with its point count and the swept group's latest value, or plain
+/// lines where stderr is not a terminal.
 pub struct Bars {
     bars: Vec<indicatif::ProgressBar>,
     /// The swept group of each bar's branch.
     params: Vec<ParamName>,
     _multi: indicatif::MultiProgress,
+    /// For plain lines: when the last one was written (none: bars or quiet).
+    plain: Option<Mutex<Instant>>,
+    points: AtomicU64,
+    finished: AtomicUsize,
 }
 
 impl Bars {
     /// Bars for `jobs`.
     pub fn new(jobs: &[Job], quiet: bool) -> Self {
-        let target = if quiet {
+        let terminal = std::io::stderr().is_terminal();
+        let target = if quiet || !terminal {
             indicatif::ProgressDrawTarget::hidden()
         } else {
             indicatif::ProgressDrawTarget::stderr()
@@ -38,7 +52,29 @@ impl Bars {
             bars,
             params: jobs.iter().map(|j| j.branch.param).collect(),
             _multi: multi,
+            plain: (!quiet && !terminal).then(|| Mutex::new(Instant::now())),
+            points: AtomicU64::new(0),
+            finished: AtomicUsize::new(0),
         }
+    }
+
+    /// A plain line, if one is due.
+    fn plain_line(&self) {
+        let Some(last) = &self.plain else { return };
+        let Ok(mut last) = last.try_lock() else {
+            return;
+        };
+        if last.elapsed() < EVERY {
+            return;
+        }
+        *last = Instant::now();
+        let _ = writeln!(
+            std::io::stderr(),
+            "progress: {} of {} jobs finished, {} points",
+            self.finished.load(Ordering::Relaxed),
+            self.bars.len(),
+            self.points.load(Ordering::Relaxed)
+        );
     }
 }
 
@@ -47,8 +83,12 @@ impl cellad::run::Progress for Bars {
         let bar = &self.bars[index];
         bar.set_message(format!("{} = {}", self.params[index], number(value)));
         bar.inc(1);
+        self.points.fetch_add(1, Ordering::Relaxed);
+        self.plain_line();
     }
     fn finish(&self, index: usize) {
         self.bars[index].finish();
+        self.finished.fetch_add(1, Ordering::Relaxed);
+        self.plain_line();
     }
 }
