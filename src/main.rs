@@ -18,6 +18,33 @@ struct Args {
     command: Command,
 }
 
+/// Start from a point of an earlier sweep: its groups (then `--set` on top) and its
+/// solution as the first guess.
+#[derive(clap::Args)]
+struct FromPoint {
+    /// The summary.json of an earlier sweep.
+    #[arg(long, value_name = "SUMMARY", requires_all = ["branch", "point"])]
+    from: Option<std::path::PathBuf>,
+    /// The branch in it.
+    #[arg(long, requires = "from")]
+    branch: Option<String>,
+    /// The point's index on the branch (0 is its start).
+    #[arg(long, requires = "from")]
+    point: Option<usize>,
+}
+
+impl FromPoint {
+    /// The saved point's groups and unknowns, if one is named.
+    fn load(&self) -> Result<Option<cli::Saved>, CliError> {
+        match (&self.from, &self.branch, self.point) {
+            (Some(file), Some(branch), Some(point)) => {
+                cli::load_saved(file, branch, point).map(Some)
+            }
+            _ => Ok(None),
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Solve the eight-unknown shooting problem at one parameter set.
@@ -37,6 +64,8 @@ enum Command {
         /// Print one JSON object instead of a table.
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        from: FromPoint,
     },
     /// Error against run time of RK4 and the adaptive method at one parameter set.
     Accuracy {
@@ -46,6 +75,8 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "output/accuracy")]
         out: std::path::PathBuf,
+        #[command(flatten)]
+        from: FromPoint,
     },
     /// Continue solution branches of one or more scene files and write their data.
     Sweep {
@@ -68,16 +99,25 @@ fn run(args: Args) -> Result<String, CliError> {
             steps,
             tol,
             json,
+            from,
         } => {
-            let params = cli::params_from_sets(&sets)?;
+            let saved = from.load()?;
+            let base = saved.as_ref().map_or_else(Default::default, |s| s.params);
+            let params = cli::apply_sets(base, &sets)?;
             let method = cli::method_from_args(&method, steps, tol)?;
-            cli::solve_command(&params, method, json)
+            cli::solve_command(&params, method, json, saved.as_ref())
         }
-        Command::Accuracy { sets, out } => {
-            let mut all = vec![format!("gamma={}", 2.0 * std::f64::consts::PI * 1e-4)];
-            all.extend(sets);
-            let params = cli::params_from_sets(&all)?;
-            cli::accuracy_command(&params, &out)
+        Command::Accuracy { sets, out, from } => {
+            let saved = from.load()?;
+            let params = match &saved {
+                Some(s) => cli::apply_sets(s.params, &sets)?,
+                None => {
+                    let mut all = vec![format!("gamma={}", 2.0 * std::f64::consts::PI * 1e-4)];
+                    all.extend(sets);
+                    cli::params_from_sets(&all)?
+                }
+            };
+            cli::accuracy_command(&params, &out, saved.as_ref())
         }
         Command::Sweep { scenes, out, quiet } => cli::sweep_command(&scenes, out.as_deref(), quiet),
     }

@@ -146,3 +146,73 @@ fn an_unresolved_adhesion_force_is_printed_as_invalid_and_exits_1() {
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(v["valid"], true);
 }
+
+/// A sweep to h0 = 0.05, whose points later commands start from: (its summary, the index
+/// of its last point).
+fn h0_sweep(dir: &std::path::Path) -> (std::path::PathBuf, usize) {
+    let out = dir.join("h0");
+    let (code, _, stderr) = run(&[
+        "sweep",
+        "--quiet",
+        "sweeps/extreme/h0.json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let summary = out.join("summary.json");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    let last = v["branches"][0]["points"].as_array().unwrap().len() - 1;
+    (summary, last)
+}
+
+#[test]
+fn solve_and_accuracy_start_from_a_point_of_an_earlier_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    let (summary, last) = h0_sweep(dir.path());
+    let (file, point) = (summary.to_str().unwrap(), last.to_string());
+    // The saved point's unknowns solve it as they are.
+    let (code, stdout, stderr) = run(&[
+        "solve", "--from", file, "--branch", "h0", "--point", &point, "--json",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["params"]["h0"], 0.05);
+    assert!(v["route"].as_str().unwrap().contains("point"), "{v}");
+    assert!(v["newton_iterations"].as_u64().unwrap() <= 2, "{v}");
+    // `--set` moves it on from there.
+    let (code, stdout, stderr) = run(&[
+        "solve", "--from", file, "--branch", "h0", "--point", &point, "--set", "h0=0.051", "--json",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["params"]["h0"], 0.051);
+    // The accuracy study at h0 = 0.05, out of reach from the free-sphere guess.
+    let out = dir.path().join("accuracy");
+    let (code, _, stderr) = run(&[
+        "accuracy",
+        "--from",
+        file,
+        "--branch",
+        "h0",
+        "--point",
+        &point,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("accuracy.json")).unwrap()).unwrap();
+    assert_eq!(report["reference"]["params"]["h0"], 0.05);
+    // Wrong references: one line, exit 2.
+    for (branch, point, expect) in [
+        ("nope", "1", "no branch \"nope\""),
+        ("h0", "9999", "is not one of 0 ..="),
+    ] {
+        let (code, _, stderr) = run(&[
+            "solve", "--from", file, "--branch", branch, "--point", point,
+        ]);
+        assert_eq!(code, 2, "{stderr}");
+        assert!(stderr.contains(expect), "{stderr}");
+    }
+}

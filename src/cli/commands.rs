@@ -10,17 +10,33 @@ use cellad::run::{accuracy, reach, run_scenes};
 use cellad::scene::Scene;
 use std::path::{Path, PathBuf};
 
-/// `cellad-cont solve`: one solution; prints JSON or a table.
-pub fn solve_command(params: &Params, method: Method, json: bool) -> Result<String, CliError> {
+/// `cellad-cont solve`: one solution, from a saved point where one is given (else, or
+/// where that fails, as [`reach::solve_reaching`] finds it); prints JSON or a table.
+pub fn solve_command(
+    params: &Params,
+    method: Method,
+    json: bool,
+    saved: Option<&super::Saved>,
+) -> Result<String, CliError> {
     let settings = SolverSettings {
         method,
         ..Default::default()
     };
-    let (solution, route) = reach::solve_reaching(params, &settings).map_err(|e| {
-        CliError::Failed(format!(
-            "{e} (neither from the free-sphere guess nor by continuation)"
-        ))
-    })?;
+    let from_saved = saved.and_then(|s| {
+        cellad::cell::solve(params, &s.unknowns, &settings)
+            .ok()
+            .map(|solution| (solution, format!("from {}", s.label)))
+    });
+    let (solution, route) = match from_saved {
+        Some(found) => found,
+        None => reach::solve_reaching(params, &settings)
+            .map(|(s, route)| (s, route.to_string()))
+            .map_err(|e| {
+                CliError::Failed(format!(
+                    "{e} (neither from the free-sphere guess nor by continuation)"
+                ))
+            })?,
+    };
     let output = if json {
         let mut v = table::solve_json(&solution);
         v["route"] = route.to_string().into();
@@ -307,11 +323,17 @@ pub fn sweep_command(
     Ok(lines.join("\n"))
 }
 
-/// `cellad-cont accuracy`: error against run time at one parameter set; writes
-/// DIR/accuracy.json and DIR/accuracy.svg and returns the table.
-pub fn accuracy_command(params: &Params, out: &Path) -> Result<String, CliError> {
+/// `cellad-cont accuracy`: error against run time at one parameter set (its reference
+/// solved from a saved point where one is given); writes DIR/accuracy.json and
+/// DIR/accuracy.svg and returns the table.
+pub fn accuracy_command(
+    params: &Params,
+    out: &Path,
+    saved: Option<&super::Saved>,
+) -> Result<String, CliError> {
     let _taken = prepare_dirs(&[out.to_path_buf()])?;
-    let report = accuracy::accuracy(params).map_err(CliError::Failed)?;
+    let report =
+        accuracy::accuracy(params, saved.map(|s| &s.unknowns)).map_err(CliError::Failed)?;
     let json = serde_json::to_string_pretty(&report).expect("report serialises") + "\n";
     let svg = output::charts::accuracy_chart(&report).map_err(CliError::Failed)?;
     output::write_atomic(out, "accuracy.json", json.as_bytes())

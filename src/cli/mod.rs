@@ -39,9 +39,35 @@ impl CliError {
     }
 }
 
+/// A point of an earlier sweep to start from.
+pub struct Saved {
+    /// Its groups.
+    pub params: Params,
+    /// Its unknowns.
+    pub unknowns: cellad::cell::Unknowns,
+    /// Where it is, in words.
+    pub label: String,
+}
+
+/// Point `point` of branch `branch` in the summary.json `file`.
+pub fn load_saved(file: &std::path::Path, branch: &str, point: usize) -> Result<Saved, CliError> {
+    let (params, unknowns) =
+        cellad::scene::saved::load_point(file, branch, point).map_err(CliError::Input)?;
+    Ok(Saved {
+        params,
+        unknowns,
+        label: format!("point {point} of branch {branch} in {}", file.display()),
+    })
+}
+
 /// Apply `NAME=VALUE` assignments to the defaults and validate.
 pub fn params_from_sets(sets: &[String]) -> Result<Params, CliError> {
-    let mut p = Params::default();
+    apply_sets(Params::default(), sets)
+}
+
+/// Apply `NAME=VALUE` assignments to `base` and validate.
+pub fn apply_sets(base: Params, sets: &[String]) -> Result<Params, CliError> {
+    let mut p = base;
     for set in sets {
         let (name, value) = set
             .split_once('=')

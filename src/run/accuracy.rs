@@ -3,7 +3,7 @@
 //! more tightly, with the median wall time per solve.
 
 use crate::cell::solve::sphere_guess;
-use crate::cell::{solve, Method, Observables, Solution, SolverSettings};
+use crate::cell::{solve, Method, Observables, Solution, SolverSettings, Unknowns};
 use crate::model::Params;
 use crate::numerics::newton::NewtonSettings;
 use crate::results::{AccuracyMethod, AccuracyReport, AccuracyRun, SolutionRecord};
@@ -91,11 +91,17 @@ fn run(p: &Params, method: Method, reference: &Solution) -> Result<AccuracyRun, 
 }
 
 /// Measure both methods at `p`.
-pub fn accuracy(p: &Params) -> Result<AccuracyReport, String> {
+pub fn accuracy(p: &Params, guess: Option<&Unknowns>) -> Result<AccuracyReport, String> {
     let reference_method = Method::Adaptive { tol: 1e-14 };
-    let reference = solve(p, &sphere_guess(p), &settings(reference_method, 1e-10))
+    let start = guess.copied().unwrap_or_else(|| sphere_guess(p));
+    let reference = solve(p, &start, &settings(reference_method, 1e-10))
         .and_then(|s| solve(p, &s.unknowns, &settings(reference_method, 1e-12)))
-        .map_err(|e| format!("reference solve: {e} (reach these parameters by a sweep first)"))?;
+        .map_err(|e| {
+            format!(
+                "reference solve: {e} (reach these parameters by a sweep first and start from \
+                 one of its points: --from SUMMARY --branch NAME --point K)"
+            )
+        })?;
     let rk4 = (0..8)
         .map(|k| run(p, Method::Rk4 { steps: 25 << k }, &reference))
         .collect::<Result<Vec<_>, _>>()?;

@@ -10,6 +10,8 @@ use crate::numerics::continuation::ContinuationSettings;
 use serde::Deserialize;
 use std::path::Path;
 
+pub mod saved;
+
 /// Solver settings a scene or branch may give.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
