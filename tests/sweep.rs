@@ -276,3 +276,46 @@ fn summaries_record_the_program_and_each_branchs_settings_in_force() {
     assert_eq!(s["newton_tol"], 1e-10);
     assert_eq!(s["target_iterations"], 4);
 }
+
+#[test]
+fn a_branch_starts_from_a_point_of_an_earlier_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    let earlier = dir.path().join("h0");
+    let o = common::sweep(Path::new("sweeps/extreme/h0.json"), &earlier)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let summary = earlier.join("summary.json");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    let points = v["branches"][0]["points"].as_array().unwrap();
+    let (last, saved) = (points.len() - 1, points.last().unwrap());
+    let scene = |h0: f64| {
+        format!(
+            r#"{{"name": "s", "params": {{"gamma": 6.283185307179586e-4, "h0": {h0}}},
+                "branches": [{{"param": "rho_l", "from": 1.0, "to": 1.1,
+                  "start": {{"from": {:?}, "branch": "h0", "point": {last}}}}}]}}"#,
+            summary.to_str().unwrap()
+        )
+    };
+    let r = run_scenes(&[cellad::scene::parse(&scene(0.05), "s").unwrap()], &Silent).remove(0);
+    let b = &r.branches[0];
+    assert_eq!(b.outcome, Outcome::Reached);
+    // Its first point is the saved solution, solved again.
+    let first = &b.points[0];
+    assert_eq!(first.params.h0, 0.05);
+    let f = saved["F_ad"].as_f64().unwrap();
+    assert!(
+        (first.observables.f_ad - f).abs() <= 1e-9 * f.abs(),
+        "{} vs {f}",
+        first.observables.f_ad
+    );
+    // A saved point at other groups than the branch's start is an error naming both.
+    let err = cellad::scene::parse(&scene(0.06), "s")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("has h0 = 0.05, but the branch starts at h0 = 0.06"),
+        "{err}"
+    );
+}

@@ -104,6 +104,21 @@ pub struct BranchFile {
     pub fold_param: Option<ParamName>,
     /// For "fold": where the search branch in `fold_param` ends.
     pub fold_to: Option<f64>,
+    /// Start from a point of an earlier sweep instead of reaching the start from the free
+    /// sphere.
+    pub start: Option<StartFile>,
+}
+
+/// A saved point to start a branch from.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartFile {
+    /// The summary.json of the earlier sweep (relative to the working directory).
+    pub from: std::path::PathBuf,
+    /// The branch in it.
+    pub branch: String,
+    /// The point's index on that branch.
+    pub point: usize,
 }
 
 /// What a branch may track.
@@ -474,6 +489,10 @@ fn validate_branch(
     })?;
     let solver = fit_first_step(solver, b, scene_solver, at)?;
     let track = validate_track(params, b, companion, at)?;
+    let start = match &b.start {
+        None => None,
+        Some(file) => Some(saved_start(params, b, companion, track, file, at)?),
+    };
     let name = b
         .name
         .clone()
@@ -491,7 +510,45 @@ fn validate_branch(
         events: b.events,
         track,
         full_marks: true,
-        start: None,
+        start,
+    })
+}
+
+/// A branch's saved start: the point's groups must be the branch's groups at its start
+/// (the group a tracked event leaves free excepted).
+fn saved_start(
+    params: &Params,
+    b: &BranchFile,
+    companion: Option<Companion>,
+    track: Option<Track>,
+    file: &StartFile,
+    at: &str,
+) -> Result<Start, String> {
+    let (saved, unknowns) = saved::load_point(&file.from, &file.branch, file.point)
+        .map_err(|e| format!("{at}.start: {e}"))?;
+    let mut expected = params.with(b.param, b.from);
+    if let Some(c) = companion {
+        expected.set(c.param, c.ratio * b.from);
+    }
+    let free = match track {
+        Some(Track::Kink) => Some(ParamName::RhoL),
+        Some(Track::Fold { param, .. }) => Some(param),
+        None => None,
+    };
+    for name in ParamName::ALL.into_iter().filter(|n| Some(*n) != free) {
+        let (a, e) = (saved.get(name), expected.get(name));
+        if (a - e).abs() > 1e-12 * e.abs().max(1e-300) {
+            return Err(format!(
+                "{at}.start: point {} of branch {} in {} has {name} = {a}, but the branch starts at {name} = {e}",
+                file.point,
+                file.branch,
+                file.from.display()
+            ));
+        }
+    }
+    Ok(Start {
+        unknowns,
+        rho_l: saved.rho_l,
     })
 }
 
