@@ -981,6 +981,55 @@ impl Walker<'_> {
     }
 }
 
+impl<'a> Walker<'a> {
+    fn new<P: ContinuationProblem>(problem: &'a P, settings: &'a ContinuationSettings) -> Self {
+        Walker {
+            problem: problem as &dyn ContinuationProblem,
+            settings,
+            metric: Metric {
+                n: problem.dim(),
+                theta: settings.theta,
+            },
+            work: ContinuationWork::default(),
+            jacobian: None,
+            lu: LuCache::default(),
+            floor: None,
+            bend: None,
+            arc: 0.0,
+            exact_tangents: false,
+            anchors: Vec::new(),
+        }
+    }
+
+    /// A step from `last_p` failed: halve it, or say why the branch ends (a residual
+    /// floor does not move with the step; a step below ds_min ends the branch).
+    fn reject(&mut self, ds: &mut f64, last_p: f64, reason: String) -> Option<Stop> {
+        if let Some(residual) = self.floor.take() {
+            return Some(Stop::ResidualFloor {
+                p: last_p,
+                residual,
+            });
+        }
+        self.work.rejected_steps += 1;
+        *ds *= 0.5;
+        (*ds < self.settings.ds_min).then_some(Stop::StepTooSmall { p: last_p, reason })
+    }
+
+    /// `next` is accepted after `last`: the arclength walked, and the curvature the next
+    /// predictor bends by.
+    fn accept(&mut self, last: &BranchPoint, next: &BranchPoint) {
+        let step = self.metric.dot(
+            &(append(&next.x, next.p) - append(&last.x, last.p)),
+            &last.tangent,
+        );
+        self.arc += step;
+        self.bend = (step > 0.0).then(|| {
+            let bend = (&next.tangent - &last.tangent) / step;
+            (append(&next.x, next.p), bend)
+        });
+    }
+}
+
 impl Walker<'_> {
     /// The next point from `last` at arclength `ds`. A step that would reach or cross the
     /// end value lands on it directly: the problem need not be defined beyond the end
@@ -1180,6 +1229,17 @@ impl Passed<'_> {
     }
 }
 
+/// Marks at the start value: the start point itself.
+fn marks_at_start(
+    settings: &ContinuationSettings,
+    start: &BranchPoint,
+) -> Vec<(usize, BranchPoint)> {
+    (settings.marks.iter().enumerate())
+        .filter(|(_, &m)| m == start.p)
+        .map(|(i, _)| (i, start.clone()))
+        .collect()
+}
+
 /// The initial unit tangent: `tangent0`, or the null vector of [F_x | F_p] oriented
 /// towards `p_end`.
 fn initial_tangent(
@@ -1219,23 +1279,8 @@ pub fn continuation<P: ContinuationProblem>(
     settings: &ContinuationSettings,
     on_point: &dyn Fn(&BranchPoint),
 ) -> Result<Branch, String> {
-    let metric = Metric {
-        n: problem.dim(),
-        theta: settings.theta,
-    };
-    let mut walker = Walker {
-        problem: problem as &dyn ContinuationProblem,
-        settings,
-        metric,
-        work: ContinuationWork::default(),
-        jacobian: None,
-        lu: LuCache::default(),
-        floor: None,
-        bend: None,
-        arc: 0.0,
-        exact_tangents: false,
-        anchors: Vec::new(),
-    };
+    let mut walker = Walker::new(problem, settings);
+    let metric = walker.metric;
     let tangent = initial_tangent(&mut walker, &x0, p0, p_end, tangent0)?;
     let start = BranchPoint {
         x: x0,
@@ -1245,11 +1290,7 @@ pub fn continuation<P: ContinuationProblem>(
         jacobian: None,
     };
     let mut monitors_prev = problem.monitors(&start.x, start.p)?;
-    // Marks at the start value are the start point.
-    let mut marks: Vec<(usize, BranchPoint)> = (settings.marks.iter().enumerate())
-        .filter(|(_, &m)| m == p0)
-        .map(|(i, _)| (i, start.clone()))
-        .collect();
+    let mut marks = marks_at_start(settings, &start);
     let mut points = vec![start];
     // Arclength from the start at each point.
     let mut arcs = vec![0.0];
@@ -1262,21 +1303,10 @@ pub fn continuation<P: ContinuationProblem>(
         let last = points.last().expect("branch has a start").clone();
         let next = match walker.step(&last, ds, p_end) {
             Ok(p) => p,
-            Err(reason) => {
-                // A floor does not move with the step: say so instead of shrinking.
-                if let Some(residual) = walker.floor.take() {
-                    break Stop::ResidualFloor {
-                        p: last.p,
-                        residual,
-                    };
-                }
-                walker.work.rejected_steps += 1;
-                ds *= 0.5;
-                if ds < settings.ds_min {
-                    break Stop::StepTooSmall { p: last.p, reason };
-                }
-                continue;
-            }
+            Err(reason) => match walker.reject(&mut ds, last.p, reason) {
+                Some(stop) => break stop,
+                None => continue,
+            },
         };
         let (mut last, mut next) = (last, next);
         or_stop!('walk, walker.confirm_tangents(&mut last, &mut next), last.p);
@@ -1315,15 +1345,7 @@ pub fn continuation<P: ContinuationProblem>(
             break Stop::Reached;
         }
         monitors_prev = monitors_next;
-        let step = metric.dot(
-            &(append(&next.x, next.p) - append(&last.x, last.p)),
-            &last.tangent,
-        );
-        walker.arc += step;
-        walker.bend = (step > 0.0).then(|| {
-            let bend = (&next.tangent - &last.tangent) / step;
-            (append(&next.x, next.p), bend)
-        });
+        walker.accept(&last, &next);
         on_point(&next);
         ds = (ds * step_factor(next.iterations, settings)).clamp(settings.ds_min, settings.ds_max);
         points.push(next);
