@@ -43,12 +43,6 @@ fn main() {
         .position(|w| w[1].p < w[0].p)
         .map_or(branch.points.len(), |k| k + 1);
     println!("{to_fold} points up to the fold");
-    if std::env::var_os("SHOW").is_some() {
-        for pt in &branch.points {
-            print!("{:.4}/{:.3} ", pt.p, pt.x.max());
-        }
-        println!();
-    }
     for e in branch.events.iter().filter(|e| e.kind == EventKind::Fold) {
         println!(
             "fold at lambda = {:.12} (continuous {LAMBDA_C:.12}, difference {:.3e}), max u = {:.6}, converged: {}",

@@ -34,8 +34,6 @@ pub enum Monitor {
     /// O(δ²), the Jacobian turns singular (the free sphere's fold-like point contact), and
     /// below this bound δ is no longer determined by the equations.
     ContactVanishing,
-    /// P0: the groups leave the model's domain (an uninflated sphere) where it reaches 0.
-    Domain,
 }
 
 /// A frozen grid and the point (with its residual) it was adapted at.
@@ -150,7 +148,6 @@ impl CellFamily {
         let mut monitors = vec![Monitor::Kink];
         monitors.extend(Violation::ALL.map(Monitor::Validity));
         monitors.push(Monitor::ContactVanishing);
-        monitors.push(Monitor::Domain);
         CellFamily {
             sweep,
             method,
@@ -319,7 +316,6 @@ impl CellFamily {
             .map(|m| match m {
                 Monitor::Kink => unknowns.density_bottom - params.rho_l,
                 Monitor::ContactVanishing => self.contact_resolution(params, &unknowns),
-                Monitor::Domain => params.p0(),
                 Monitor::Validity(v) => {
                     let k = Violation::ALL.iter().position(|w| w == v).expect("listed");
                     let value = margins.expect("computed above").values()[k];
@@ -339,7 +335,7 @@ impl CellFamily {
     pub fn is_terminal(&self, index: usize) -> bool {
         matches!(
             self.monitors[index],
-            Monitor::Validity(_) | Monitor::ContactVanishing | Monitor::Domain
+            Monitor::Validity(_) | Monitor::ContactVanishing
         )
     }
 

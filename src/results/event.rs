@@ -25,9 +25,6 @@ pub enum EventKind {
     },
     /// The contact shrinks to a point the residual no longer resolves.
     ContactVanished,
-    /// The groups leave the model's domain: P0 reaches 0 (the sphere is no longer
-    /// inflated).
-    OutsideDomain,
 }
 
 impl EventKind {
@@ -38,7 +35,6 @@ impl EventKind {
             EventKind::Fold => "fold",
             EventKind::Invalid { .. } => "invalid",
             EventKind::ContactVanished => "contact_vanished",
-            EventKind::OutsideDomain => "outside_domain",
         }
     }
 }
@@ -50,7 +46,6 @@ impl fmt::Display for EventKind {
             EventKind::Fold => f.write_str("fold"),
             EventKind::Invalid { condition } => write!(f, "validity boundary ({condition})"),
             EventKind::ContactVanished => f.write_str("vanishing contact"),
-            EventKind::OutsideDomain => f.write_str("edge of the model's domain (P0 = 0)"),
         }
     }
 }
@@ -105,7 +100,7 @@ impl Serialize for Event {
                 slope_below,
                 slope_above,
             } => (None, Some((slope_below, slope_above))),
-            EventKind::Fold | EventKind::ContactVanished | EventKind::OutsideDomain => (None, None),
+            EventKind::Fold | EventKind::ContactVanished => (None, None),
         };
         EventJson {
             kind: self.kind.name(),

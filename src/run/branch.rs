@@ -167,7 +167,7 @@ fn branch_family(params: &Params, branch: &Branch) -> CellFamily {
     family.monitors.retain(|m| match m {
         // On a tracked kink the kink is the curve itself, not an event.
         Monitor::Kink => branch.events.kink && branch.track.is_none(),
-        Monitor::Validity(_) | Monitor::ContactVanishing | Monitor::Domain => branch.events.invalid,
+        Monitor::Validity(_) | Monitor::ContactVanishing => branch.events.invalid,
     });
     family
 }
@@ -443,7 +443,6 @@ fn event_kind(
             }
             Monitor::Validity(condition) => EventKind::Invalid { condition },
             Monitor::ContactVanishing => EventKind::ContactVanished,
-            Monitor::Domain => EventKind::OutsideDomain,
         },
     })
 }
@@ -481,7 +480,6 @@ fn outcome(
                 continuation::EventKind::Monitor(i) => match family.monitors[*i] {
                     Monitor::Validity(v) => Some(Boundary::Invalid(v)),
                     Monitor::ContactVanishing => Some(Boundary::ContactVanished),
-                    Monitor::Domain => Some(Boundary::OutsideDomain),
                     Monitor::Kink => None,
                 },
                 continuation::EventKind::Fold => None,

@@ -24,7 +24,6 @@ fn event_label(e: &Event, curve: Curve) -> String {
         EventKind::Kink { .. } => format!("kink: {at}"),
         EventKind::Fold => format!("fold: {at}"),
         EventKind::ContactVanished => format!("contact vanished: {at}"),
-        EventKind::OutsideDomain => format!("P0 = 0: {at}"),
         EventKind::Invalid { condition } => format!("invalid ({}): {at}", condition.name()),
     }
 }
@@ -145,9 +144,7 @@ where
                 EventKind::Fold => {
                     vec![TriangleMarker::new(at, 7, RGBColor(120, 0, 0).filled()).into_dyn()]
                 }
-                EventKind::Invalid { .. }
-                | EventKind::ContactVanished
-                | EventKind::OutsideDomain => {
+                EventKind::Invalid { .. } | EventKind::ContactVanished => {
                     vec![Cross::new(at, 7, RED.stroke_width(3)).into_dyn()]
                 }
             };
