@@ -88,6 +88,10 @@ enum Command {
         /// No progress display.
         #[arg(long)]
         quiet: bool,
+        /// Continue an interrupted sweep from what it left in its output directory (the
+        /// data files come out as if it had never been interrupted).
+        #[arg(long)]
+        resume: bool,
     },
 }
 
@@ -119,7 +123,12 @@ fn run(args: Args) -> Result<String, CliError> {
             };
             cli::accuracy_command(&params, &out, saved.as_ref())
         }
-        Command::Sweep { scenes, out, quiet } => cli::sweep_command(&scenes, out.as_deref(), quiet),
+        Command::Sweep {
+            scenes,
+            out,
+            quiet,
+            resume,
+        } => cli::sweep_command(&scenes, out.as_deref(), quiet, resume),
     }
 }
 

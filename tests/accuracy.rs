@@ -57,3 +57,43 @@ fn accuracy_report_has_the_schema_and_the_orders() {
         .count();
     assert_eq!(lines, 2, "one line per method");
 }
+
+#[test]
+fn accuracy_reaches_an_edge_state_by_itself_and_measures_real_errors() {
+    // At h0 = 0.05 Newton does not converge from the free sphere: the reference is reached
+    // by continuation, and each method is solved from near it (not from it: that would
+    // measure nothing).
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
+        .args(["accuracy", "--set", "h0=0.05", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("accuracy.json")).unwrap()).unwrap();
+    assert_eq!(v["reference"]["params"]["h0"], 0.05);
+    for m in v["methods"].as_array().unwrap() {
+        let errors: Vec<f64> = m["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r["error_height"].as_f64().unwrap())
+            .collect();
+        assert!(
+            errors[0] > 1e-9,
+            "{}: no error measured: {errors:?}",
+            m["method"]
+        );
+        assert!(
+            errors.last().unwrap() < &(1e-4 * errors[0]),
+            "{}: {errors:?}",
+            m["method"]
+        );
+        assert!(
+            m["observed_order"].as_f64().unwrap() > 3.5,
+            "{}",
+            m["method"]
+        );
+    }
+}

@@ -12,7 +12,7 @@ use std::f64::consts::PI;
 
 /// Observables and identities of one solution (serialised by [`super::quantity::Quantity`]
 /// names).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Observables {
     /// F̄_ad, adhesion force in units of p_f0 (2r₀)².
     pub f_ad: f64,
@@ -53,7 +53,7 @@ pub struct Observables {
 }
 
 /// A violated validity condition of MODEL.md §7.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Violation {
     /// σ̄ ≤ 0: the membrane would be in compression.
@@ -168,7 +168,7 @@ impl Margins {
 }
 
 /// One row of a profile along φ.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct ProfileRow {
     /// φ.
     pub phi: f64,

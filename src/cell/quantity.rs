@@ -129,25 +129,31 @@ impl Quantity {
 
     /// Its value in `o`.
     pub fn of(self, o: &Observables) -> f64 {
+        let mut o = *o;
+        *self.slot(&mut o)
+    }
+
+    /// Its field in `o`.
+    fn slot(self, o: &mut Observables) -> &mut f64 {
         match self {
-            Quantity::FAd => o.f_ad,
-            Quantity::FAdKm => o.f_ad_km,
-            Quantity::PF => o.p_f,
-            Quantity::PC => o.p_c,
-            Quantity::PM => o.p_m,
-            Quantity::Height => o.height,
-            Quantity::UC => o.u_c,
-            Quantity::PhiC => o.phi_c,
-            Quantity::PhiS => o.phi_s,
-            Quantity::RhoB => o.rho_b,
-            Quantity::RhoT => o.rho_t,
-            Quantity::LambdaB => o.lambda_b,
-            Quantity::LambdaT => o.lambda_t,
-            Quantity::Residual => o.residual,
-            Quantity::ForceBalanceError => o.force_balance_error,
-            Quantity::VolumeError => o.volume_error,
-            Quantity::ReceptorError => o.receptor_error,
-            Quantity::TensionSpread => o.tension_spread,
+            Quantity::FAd => &mut o.f_ad,
+            Quantity::FAdKm => &mut o.f_ad_km,
+            Quantity::PF => &mut o.p_f,
+            Quantity::PC => &mut o.p_c,
+            Quantity::PM => &mut o.p_m,
+            Quantity::Height => &mut o.height,
+            Quantity::UC => &mut o.u_c,
+            Quantity::PhiC => &mut o.phi_c,
+            Quantity::PhiS => &mut o.phi_s,
+            Quantity::RhoB => &mut o.rho_b,
+            Quantity::RhoT => &mut o.rho_t,
+            Quantity::LambdaB => &mut o.lambda_b,
+            Quantity::LambdaT => &mut o.lambda_t,
+            Quantity::Residual => &mut o.residual,
+            Quantity::ForceBalanceError => &mut o.force_balance_error,
+            Quantity::VolumeError => &mut o.volume_error,
+            Quantity::ReceptorError => &mut o.receptor_error,
+            Quantity::TensionSpread => &mut o.tension_spread,
         }
     }
 
@@ -329,6 +335,43 @@ impl Serialize for Observables {
             map.serialize_entry(q.name(), &q.of(self))?;
         }
         map.end()
+    }
+}
+
+/// Read back from the names [`Quantity`] gives: every quantity must be present (other keys,
+/// as where the observables are flattened into a record, are left to the caller).
+impl<'de> Deserialize<'de> for Observables {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = Observables;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a map of the observables by name")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> Result<Observables, A::Error> {
+                let mut o = Observables::default();
+                let mut seen = [false; Quantity::ALL.len()];
+                while let Some(key) = map.next_key::<String>()? {
+                    match Quantity::ALL.iter().position(|q| q.name() == key) {
+                        Some(i) => {
+                            *Quantity::ALL[i].slot(&mut o) = map.next_value()?;
+                            seen[i] = true;
+                        }
+                        None => {
+                            map.next_value::<serde::de::IgnoredAny>()?;
+                        }
+                    }
+                }
+                match seen.iter().position(|s| !s) {
+                    Some(i) => Err(serde::de::Error::missing_field(Quantity::ALL[i].name())),
+                    None => Ok(o),
+                }
+            }
+        }
+        d.deserialize_map(Visitor)
     }
 }
 

@@ -3,9 +3,12 @@
 //! 1 a computation that did not succeed, 2 bad input).
 
 mod commands;
+mod outdir;
 mod progress;
+mod sweep;
 
-pub use commands::{accuracy_command, solve_command, sweep_command};
+pub use commands::{accuracy_command, solve_command};
+pub use sweep::sweep_command;
 
 use cellad::cell::Method;
 use cellad::model::{ParamName, Params};

@@ -86,9 +86,68 @@ impl cellad::run::Progress for Bars {
         self.points.fetch_add(1, Ordering::Relaxed);
         self.plain_line();
     }
-    fn finish(&self, index: usize) {
+    fn finish(&self, index: usize, _: &cellad::results::BranchResult) {
         self.bars[index].finish();
         self.finished.fetch_add(1, Ordering::Relaxed);
         self.plain_line();
+    }
+}
+
+/// Progress of a `solve` that continues internally: a spinner on a terminal (cleared when
+/// done), else a plain line every few seconds, so that a long solve is seen to work.
+pub struct Spinner {
+    bar: indicatif::ProgressBar,
+    /// For plain lines: when the last one was written (none: a spinner).
+    plain: Option<Mutex<Instant>>,
+    points: AtomicU64,
+}
+
+impl Spinner {
+    /// A spinner for a solve's continuation.
+    pub fn new() -> Self {
+        let terminal = std::io::stderr().is_terminal();
+        let bar = if terminal {
+            let bar = indicatif::ProgressBar::new_spinner();
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("{spinner} continuing {msg}")
+                    .expect("valid template"),
+            );
+            bar
+        } else {
+            indicatif::ProgressBar::hidden()
+        };
+        Spinner {
+            bar,
+            plain: (!terminal).then(|| Mutex::new(Instant::now())),
+            points: AtomicU64::new(0),
+        }
+    }
+
+    /// A new point of the continuation, at `param` = `value`.
+    pub fn point(&self, param: ParamName, value: f64) {
+        let n = self.points.fetch_add(1, Ordering::Relaxed) + 1;
+        let at = format!("{param} = {} ({n} points)", number(value));
+        match &self.plain {
+            None => {
+                self.bar.set_message(at);
+                self.bar.tick();
+            }
+            Some(last) => {
+                let mut last = last.lock().unwrap_or_else(|e| e.into_inner());
+                if last.elapsed() >= EVERY {
+                    *last = Instant::now();
+                    let _ = writeln!(
+                        std::io::stderr(),
+                        "progress: solve continues internally, at {at}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+impl Drop for Spinner {
+    fn drop(&mut self) {
+        self.bar.finish_and_clear();
     }
 }

@@ -37,7 +37,7 @@ fn map_json(m: &MapResult) -> Value {
         "x": axis(&m.map.x),
         "y": axis(&m.map.y),
         "values": m.values,
-        "rows": m.rows.iter().map(|r| &r.outcome).collect::<Vec<_>>(),
+        "rows": m.rows.iter().map(|r| r.as_ref().map(|r| &r.outcome)).collect::<Vec<_>>(),
         "rows_cut_short": cut_rows(m)
             .map(|(y, outcome)| json!({"y": y, "stop": outcome}))
             .collect::<Vec<_>>(),
@@ -51,8 +51,8 @@ pub fn cut_rows(m: &MapResult) -> impl Iterator<Item = (f64, &crate::results::Ou
         .values
         .iter()
         .zip(&m.rows)
-        .filter(|(_, r)| r.outcome != crate::results::Outcome::Reached)
-        .map(|(y, r)| (*y, &r.outcome))
+        .filter_map(|(y, r)| Some((*y, &r.as_ref()?.outcome)))
+        .filter(|(_, outcome)| **outcome != crate::results::Outcome::Reached)
 }
 
 /// summary.json: the scene, its branches with points, events and marks, and its maps.
@@ -67,6 +67,11 @@ pub fn summary_json(result: &SceneResult) -> String {
     if !result.maps.is_empty() {
         summary["maps"] = result.maps.iter().map(map_json).collect::<Vec<_>>().into();
     }
+    if !result.pending.is_empty() {
+        // An interrupted run: what is here is final, the rest is still to come.
+        summary["complete"] = false.into();
+        summary["pending"] = result.pending.clone().into();
+    }
     pretty(&summary)
 }
 
@@ -77,7 +82,7 @@ pub fn timing_json(result: &SceneResult) -> String {
     let mut seen: Vec<&str> = Vec::new();
     let mut map_jobs = Vec::new();
     for m in &result.maps {
-        for b in m.column.iter().chain(&m.rows) {
+        for b in m.column.iter().chain(m.rows.iter().flatten()) {
             if !seen.contains(&b.name.as_str()) {
                 seen.push(&b.name);
                 map_jobs.push(b);

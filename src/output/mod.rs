@@ -4,6 +4,7 @@
 
 pub mod charts;
 mod data;
+pub mod journal;
 pub mod table;
 
 pub use data::{branch_csv, cut_rows, map_csv, profile_csv, summary_json, timing_json};
@@ -109,9 +110,20 @@ pub fn check_file_names(scene: &Scene) -> Result<(), String> {
     Ok(())
 }
 
-/// The files of a scene result, as (name, contents), in a fixed order: data, then the
-/// charts the scene asks for.
-pub fn files(result: &SceneResult) -> Result<Vec<(String, String)>, String> {
+/// Write `contents` to `dir/name` through a temporary file and a rename.
+pub fn write_atomic(dir: &Path, name: &str, contents: &[u8]) -> std::io::Result<PathBuf> {
+    let path = dir.join(name);
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    std::fs::write(&tmp, contents)
+        .and_then(|_| std::fs::rename(&tmp, &path))
+        .inspect_err(|_| {
+            let _ = std::fs::remove_file(&tmp);
+        })?;
+    Ok(path)
+}
+
+/// The data files of a scene result (no charts): what an interrupted run keeps on disk.
+pub fn data_files(result: &SceneResult) -> Vec<(String, String)> {
     let mut files = vec![
         ("summary.json".to_string(), summary_json(result)),
         ("timing.json".to_string(), timing_json(result)),
@@ -125,25 +137,24 @@ pub fn files(result: &SceneResult) -> Result<Vec<(String, String)>, String> {
     for m in &result.maps {
         files.push((csv_file(&m.map.name), map_csv(m)));
     }
+    files
+}
+
+/// The files of a scene result, as (name, contents), in a fixed order: data, then the
+/// charts the scene asks for.
+pub fn files(result: &SceneResult) -> Result<Vec<(String, String)>, String> {
+    let mut files = data_files(result);
     files.extend(charts::scene_charts(result)?);
     Ok(files)
 }
 
-/// Write `contents` to `dir/name` through a temporary file and a rename.
-pub fn write_atomic(dir: &Path, name: &str, contents: &[u8]) -> std::io::Result<PathBuf> {
-    let path = dir.join(name);
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    std::fs::write(&tmp, contents)?;
-    std::fs::rename(&tmp, &path).inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
-    })?;
-    Ok(path)
-}
-
-/// Write all files of a scene result into `dir` (created if missing).
+/// Write files of a scene result into `dir` (created if missing), summary.json last, so
+/// that every file the summary names is in place before it.
 pub fn write_scene(dir: &Path, files: &[(String, String)]) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    for (name, contents) in files {
+    let (summary, others): (Vec<_>, Vec<_>) =
+        files.iter().partition(|(name, _)| name == "summary.json");
+    for (name, contents) in others.into_iter().chain(summary) {
         write_atomic(dir, name, contents.as_bytes())?;
     }
     Ok(())

@@ -3,11 +3,11 @@
 use super::SolutionRecord;
 use crate::cell::observables::Violation;
 use crate::model::ParamName;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// What happened at an event.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum EventKind {
     /// The saturation kink ρ̄_B = ρ̄_l, with the one-sided slopes of F̄_ad there.
     Kink {

@@ -16,12 +16,12 @@ use crate::cell::problem::Companion;
 use crate::cell::ProfileRow;
 use crate::model::ParamName;
 use crate::scene::{Map, Scene};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Estimated error of a mark's observables: their difference to a re-solve with the
 /// method tightened (adaptive: tol/100; RK4: twice the steps) and Newton converged to
 /// 1e-12, which bounds both the discretisation and the Newton stopping error.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 pub struct ErrorEstimate {
     /// Estimated |error| of F̄_ad.
     #[serde(rename = "F_ad")]
@@ -52,7 +52,7 @@ pub struct MarkRecord {
 }
 
 /// Work and time of one branch (kept apart from the data: timings vary run to run).
-#[derive(Debug, Clone, Copy, Serialize, Default)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, Default)]
 pub struct BranchTiming {
     /// Wall time in seconds.
     pub wall_s: f64,
@@ -65,7 +65,7 @@ pub struct BranchTiming {
 }
 
 /// The solver settings a branch was computed with, in force (defaults filled in).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SettingsRecord {
     /// Integration method with its tolerance or steps.
     #[serde(flatten)]
@@ -113,7 +113,7 @@ impl SettingsRecord {
 }
 
 /// What a branch follows when it is not a solution branch.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Tracked {
     /// The saturation kink, with ρ̄_l free.
@@ -174,8 +174,9 @@ pub struct MapResult {
     /// `values[row][column]`: the quantity at (`x[column]`, `y[row]`); `None` where the row's
     /// branch did not reach that x.
     pub values: Vec<Vec<Option<f64>>>,
-    /// The row branches (their outcomes and timings).
-    pub rows: Vec<BranchResult>,
+    /// The row branches (their outcomes and timings), one per y value; `None` for a row
+    /// not yet computed (an interrupted run).
+    pub rows: Vec<Option<BranchResult>>,
     /// The column branch along y at the first x that the rows started from, if the map
     /// had one (shared with the maps that share its rows).
     pub column: Option<BranchResult>,
@@ -190,6 +191,9 @@ pub struct SceneResult {
     pub branches: Vec<BranchResult>,
     /// Its parameter maps in the scene's order.
     pub maps: Vec<MapResult>,
+    /// Jobs not yet computed, by their labels (empty for a complete result; else the
+    /// result of an interrupted run, with their branches and rows left out).
+    pub pending: Vec<String>,
 }
 
 #[cfg(test)]

@@ -2,11 +2,11 @@
 
 use crate::cell::observables::Violation;
 use crate::model::ParamName;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// A place on a branch: the swept group at a value.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct At {
     /// The swept group.
     pub param: ParamName,
@@ -62,7 +62,7 @@ impl fmt::Display for Boundary {
 }
 
 /// Why a branch could not go on.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Failure {
     /// The branch could not be started (its start solution, or the event it tracks, was
     /// not found).

@@ -3,10 +3,10 @@
 use crate::cell::observables::Violation;
 use crate::cell::{Curve, Observables, Solution};
 use crate::model::Params;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The observables of a solution with its validity, as written in JSON.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SolutionRecord {
     /// The seven groups.
     pub params: Params,

@@ -43,12 +43,28 @@ fn tight_solve(
     let mut last = None;
     for _ in 0..5 {
         let start = Instant::now();
-        let r = solve(p, &sphere_guess(p), &s).or_else(|_| solve(p, &reference.unknowns, &s));
+        // Where Newton does not converge from the free sphere: from the reference (RK4's
+        // Newton tolerance lies far below its error), or for the adaptive method from a
+        // guess 1 % of the way from the reference towards the free sphere. Not the
+        // reference itself: the adaptive Newton tolerance (no tighter than the method's
+        // own) would accept it unchanged, and no error at all would be measured.
+        let fallback = match method {
+            Method::Rk4 { .. } => reference.unknowns,
+            Method::Adaptive { .. } => near(reference),
+        };
+        let r = solve(p, &sphere_guess(p), &s).or_else(|_| solve(p, &fallback, &s));
         times.push(start.elapsed().as_secs_f64());
         last = Some(r.map_err(|e| format!("{method}: {e}"))?);
     }
     times.sort_by(f64::total_cmp);
     Ok((last.expect("five runs"), times[times.len() / 2]))
+}
+
+/// A guess near the reference: 1 % of the way from it towards the free sphere.
+fn near(reference: &Solution) -> Unknowns {
+    let x = reference.unknowns.to_vector();
+    let sphere = sphere_guess(&reference.params).to_vector();
+    Unknowns::from_slice((&x + (sphere - &x) * 0.01).as_slice())
 }
 
 fn fit_order(runs: &[AccuracyRun]) -> f64 {
@@ -93,15 +109,26 @@ fn run(p: &Params, method: Method, reference: &Solution) -> Result<AccuracyRun, 
 /// Measure both methods at `p`.
 pub fn accuracy(p: &Params, guess: Option<&Unknowns>) -> Result<AccuracyReport, String> {
     let reference_method = Method::Adaptive { tol: 1e-14 };
-    let start = guess.copied().unwrap_or_else(|| sphere_guess(p));
-    let reference = solve(p, &start, &settings(reference_method, 1e-10))
-        .and_then(|s| solve(p, &s.unknowns, &settings(reference_method, 1e-12)))
-        .map_err(|e| {
-            format!(
-                "reference solve: {e} (reach these parameters by a sweep first and start from \
-                 one of its points: --from SUMMARY --branch NAME --point K)"
-            )
-        })?;
+    let tight = |start: &Unknowns| {
+        solve(p, start, &settings(reference_method, 1e-10))
+            .and_then(|s| solve(p, &s.unknowns, &settings(reference_method, 1e-12)))
+    };
+    // From the guess given, else the free sphere, else as `solve` reaches it (by
+    // continuation, where Newton does not converge from the free sphere).
+    let reference = match guess {
+        Some(g) => tight(g).map_err(|e| e.to_string()),
+        None => tight(&sphere_guess(p)).or_else(|direct| {
+            super::reach::solve_reaching(p, &SolverSettings::default())
+                .map_err(|e| format!("{direct}; by continuation: {e}"))
+                .and_then(|(s, _)| tight(&s.unknowns).map_err(|e| e.to_string()))
+        }),
+    }
+    .map_err(|e| {
+        format!(
+            "reference solve: {e} (reach these parameters by a sweep first and start from \
+             one of its points: --from SUMMARY --branch NAME --point K)"
+        )
+    })?;
     let rk4 = (0..8)
         .map(|k| run(p, Method::Rk4 { steps: 25 << k }, &reference))
         .collect::<Result<Vec<_>, _>>()?;

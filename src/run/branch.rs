@@ -61,7 +61,8 @@ pub(super) fn from_free_sphere(
     timing: &mut BranchTiming,
 ) -> Result<Unknowns, String> {
     let settings = settings_for(branch, Vec::new(), false)?;
-    let (x, work, shots) = walk_from_free_sphere(params, rho_l, branch.solver.method, &settings)?;
+    let (x, work, shots) =
+        walk_from_free_sphere(params, rho_l, branch.solver.method, &settings, &|_| {})?;
     add_work(timing, &work);
     timing.shooting_integrations += shots;
     Ok(x)
@@ -74,6 +75,7 @@ pub fn walk_from_free_sphere(
     rho_l: f64,
     method: Method,
     settings: &ContinuationSettings,
+    on_value: &dyn Fn(f64),
 ) -> Result<(Unknowns, ContinuationWork, u64), String> {
     let base = params.with(ParamName::RhoL, 0.0);
     let sphere = Unknowns::free_sphere(&base);
@@ -91,12 +93,14 @@ pub fn walk_from_free_sphere(
         rho_l,
         Some(Unknowns::free_sphere_tangent()),
         settings,
+        on_value,
     )
     .map_err(|e| format!("continuing rho_l from the free sphere to {rho_l}: {e}"))?;
     Ok((x, work, family.shots()))
 }
 
-/// Continue `family` from `x0` at `from` to `to` (values) and return the end solution.
+/// Continue `family` from `x0` at `from` to `to` (values) and return the end solution;
+/// `on_value` sees the swept group's value at each point.
 pub fn walk(
     family: &CellFamily,
     x0: Unknowns,
@@ -104,6 +108,7 @@ pub fn walk(
     to: f64,
     tangent0: Option<DVector<f64>>,
     settings: &ContinuationSettings,
+    on_value: &dyn Fn(f64),
 ) -> Result<(Unknowns, ContinuationWork), String> {
     let b = continuation::continuation(
         family,
@@ -112,7 +117,7 @@ pub fn walk(
         family.coordinate(to),
         tangent0,
         settings,
-        &|_| {},
+        &|pt| on_value(family.value(pt.p)),
     )?;
     match (&b.stop, b.points.last()) {
         (Stop::Reached, Some(end)) => Ok((Unknowns::from_slice(end.x.as_slice()), b.work)),

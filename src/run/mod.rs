@@ -14,57 +14,74 @@ use crate::results::{BranchResult, MapResult, SceneResult};
 use crate::scene::{Branch, Scene, Start};
 use rayon::prelude::*;
 
-/// Progress reporting for a run: told of each new point and each finished job.
+/// Observes a run: told of each new point and of each finished job with its result (to
+/// show progress, or to record results as they come).
 pub trait Progress: Sync {
     /// A new point at `value` on job `index` of the run.
     fn point(&self, index: usize, value: f64);
-    /// Job `index` finished.
-    fn finish(&self, index: usize);
+    /// Job `index` finished with `result`.
+    fn finish(&self, index: usize, result: &BranchResult);
 }
 
 /// No progress display.
 pub struct Silent;
 impl Progress for Silent {
     fn point(&self, _: usize, _: f64) {}
-    fn finish(&self, _: usize) {}
+    fn finish(&self, _: usize, _: &BranchResult) {}
 }
 
 /// Run scenes: branches and map columns in parallel, then map rows in parallel.
 pub fn run_scenes(scenes: &[Scene], progress: &dyn Progress) -> Vec<SceneResult> {
+    let results: Vec<Option<BranchResult>> = run_jobs(scenes, Vec::new(), progress)
+        .into_iter()
+        .map(Some)
+        .collect();
+    assemble(scenes, &results)
+}
+
+/// Run the jobs of `scenes` (in the order of [`jobs`]) that `done` does not already hold
+/// (an empty `done` holds none): branches and map columns in parallel, then map rows in
+/// parallel. Returns every job's result.
+pub fn run_jobs(
+    scenes: &[Scene],
+    mut done: Vec<Option<BranchResult>>,
+    progress: &dyn Progress,
+) -> Vec<BranchResult> {
     let jobs = jobs(scenes);
+    done.resize(jobs.len(), None);
     let run = |i: usize, job: &Job, branch: &Branch| {
         let r = run_branch(&job.params, branch, &|v| progress.point(i, v));
-        progress.finish(i);
+        progress.finish(i, &r);
         r
     };
-    let mut results: Vec<Option<BranchResult>> = jobs
+    let first: Vec<(usize, BranchResult)> = jobs
         .par_iter()
         .enumerate()
-        .map(|(i, job)| match job.role {
-            Role::Row { .. } => None,
-            _ => Some(run(i, job, &job.branch)),
-        })
+        .filter(|(i, job)| done[*i].is_none() && !matches!(job.role, Role::Row { .. }))
+        .map(|(i, job)| (i, run(i, job, &job.branch)))
         .collect();
+    for (i, r) in first {
+        done[i] = Some(r);
+    }
     let rows: Vec<(usize, BranchResult)> = jobs
         .par_iter()
         .enumerate()
+        .filter(|(i, _)| done[*i].is_none())
         .filter_map(|(i, job)| match &job.role {
             Role::Row { row, column, .. } => {
                 let mut branch = job.branch.clone();
-                branch.start = results[*column].as_ref().and_then(|c| start_of(c, *row));
+                branch.start = done[*column].as_ref().and_then(|c| start_of(c, *row));
                 Some((i, run(i, job, &branch)))
             }
             _ => None,
         })
         .collect();
     for (i, r) in rows {
-        results[i] = Some(r);
+        done[i] = Some(r);
     }
-    let results = results
-        .into_iter()
+    done.into_iter()
         .map(|r| r.expect("every job ran"))
-        .collect();
-    assemble(scenes, &jobs, results)
+        .collect()
 }
 
 /// A row's start from mark `row` of its column, where the column reached it.
@@ -76,8 +93,11 @@ fn start_of(column: &BranchResult, row: usize) -> Option<Start> {
     })
 }
 
-/// Results of jobs, in the order of [`jobs`], back into their scenes and maps.
-fn assemble(scenes: &[Scene], jobs: &[Job], results: Vec<BranchResult>) -> Vec<SceneResult> {
+/// Results of jobs, in the order of [`jobs`], back into their scenes and maps. Jobs not
+/// finished (`None`) are listed as the scene's pending jobs, and leave their branches out
+/// and their map rows empty.
+pub fn assemble(scenes: &[Scene], results: &[Option<BranchResult>]) -> Vec<SceneResult> {
+    let jobs = jobs(scenes);
     let mut out: Vec<SceneResult> = scenes
         .iter()
         .map(|s| SceneResult {
@@ -89,16 +109,21 @@ fn assemble(scenes: &[Scene], jobs: &[Job], results: Vec<BranchResult>) -> Vec<S
                 .map(|m| MapResult {
                     map: m.clone(),
                     values: vec![vec![None; m.x.values.len()]; m.y.values.len()],
-                    rows: Vec::new(),
+                    rows: vec![None; m.y.values.len()],
                     column: None,
                 })
                 .collect(),
+            pending: Vec::new(),
         })
         .collect();
     for (job, result) in jobs.iter().zip(results) {
         let scene = &mut out[job.scene];
+        let Some(result) = result else {
+            scene.pending.push(job.label.clone());
+            continue;
+        };
         match &job.role {
-            Role::Branch => scene.branches.push(result),
+            Role::Branch => scene.branches.push(result.clone()),
             Role::Column { maps } => {
                 for &m in maps {
                     scene.maps[m].column = Some(result.clone());
@@ -112,7 +137,7 @@ fn assemble(scenes: &[Scene], jobs: &[Job], results: Vec<BranchResult>) -> Vec<S
                             map.values[*row][c] = Some(mark.solution.value(map.map.quantity));
                         }
                     }
-                    map.rows.push(result.clone());
+                    map.rows[*row] = Some(result.clone());
                 }
             }
         }

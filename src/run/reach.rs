@@ -82,9 +82,19 @@ pub fn solve_reaching(
     target: &Params,
     settings: &SolverSettings,
 ) -> Result<(Solution, Route), String> {
+    solve_reaching_with(target, settings, &|_, _| {})
+}
+
+/// [`solve_reaching`], telling `on_value` of each point of its internal continuation (the
+/// group continued and its value), for a progress display.
+pub fn solve_reaching_with(
+    target: &Params,
+    settings: &SolverSettings,
+    on_value: &dyn Fn(ParamName, f64),
+) -> Result<(Solution, Route), String> {
     let start = Instant::now();
     let mut spent = Spent::default();
-    let (mut s, route) = reach(target, settings, &mut spent)?;
+    let (mut s, route) = reach(target, settings, &mut spent, on_value)?;
     s.work.newton_iterations = spent.iterations;
     s.work.shooting_integrations = spent.shots;
     s.work.wall_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -95,6 +105,7 @@ fn reach(
     target: &Params,
     settings: &SolverSettings,
     spent: &mut Spent,
+    on_value: &dyn Fn(ParamName, f64),
 ) -> Result<(Solution, Route), String> {
     let solve_counted = |params: &Params, guess: &Unknowns, spent: &mut Spent| {
         let r = solve(params, guess, settings);
@@ -110,11 +121,18 @@ fn reach(
     let continuation = corrector_settings(settings.method, settings.newton.tol)
         .and_then(|c| c.to_builder().detect_folds(false).build())
         .map_err(|e| e.to_string())?;
-    let first = walk_from_free_sphere(target, target.rho_l, settings.method, &continuation)
-        .and_then(|(x, work, shots)| {
-            spent.walked(&work, shots);
-            solve_counted(target, &x, spent).map_err(|e| e.to_string())
-        });
+    let on_rho_l = |v: f64| on_value(ParamName::RhoL, v);
+    let first = walk_from_free_sphere(
+        target,
+        target.rho_l,
+        settings.method,
+        &continuation,
+        &on_rho_l,
+    )
+    .and_then(|(x, work, shots)| {
+        spent.walked(&work, shots);
+        solve_counted(target, &x, spent).map_err(|e| e.to_string())
+    });
     let first_error = match first {
         Ok(s) => return Ok((s, Route::FromFreeSphere)),
         Err(e) => e,
@@ -135,7 +153,9 @@ fn reach(
         sweep.pin(to);
         let mut family = CellFamily::new(sweep, settings.method);
         family.monitors.retain(|m| !matches!(m, Monitor::Kink));
-        let walked = walk(&family, x, from, to, None, &continuation);
+        let walked = walk(&family, x, from, to, None, &continuation, &|v| {
+            on_value(name, v)
+        });
         let (reached, work) =
             walked.map_err(|e| format!("{first_error}; from the original state: {e}"))?;
         spent.walked(&work, family.shots());

@@ -1,0 +1,412 @@
+//! `cellad-cont sweep`: run scenes durably. Each finished job is journaled and its data
+//! files written as it finishes, so an interrupted sweep leaves a consistent directory and
+//! can be resumed to the same bytes.
+
+use super::outdir::{prepare_dirs, remove_temporaries, OutputDir};
+use super::progress::Bars;
+use super::CliError;
+use cellad::output;
+use cellad::output::journal::{Found, Journal};
+use cellad::results::{BranchResult, SceneResult};
+use cellad::run::Progress as _;
+use cellad::run::{assemble, run_jobs};
+use cellad::scene::Scene;
+use std::collections::HashMap;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+/// Load and validate every scene before anything is computed or written.
+fn load_scenes(paths: &[PathBuf]) -> Result<Vec<Scene>, CliError> {
+    if paths.is_empty() {
+        return Err(CliError::Input(
+            "sweep: give at least one scene file".into(),
+        ));
+    }
+    paths
+        .iter()
+        .map(|p| {
+            let scene = cellad::scene::load(p).map_err(|e| CliError::Input(e.to_string()))?;
+            output::check_file_names(&scene)
+                .map_err(|e| CliError::Input(format!("{}: {e}", p.display())))?;
+            Ok(scene)
+        })
+        .collect()
+}
+
+/// The output directory of each scene, distinct.
+fn output_dirs(
+    paths: &[PathBuf],
+    scenes: &[Scene],
+    out: Option<&Path>,
+) -> Result<Vec<PathBuf>, CliError> {
+    let dirs: Vec<PathBuf> = scenes
+        .iter()
+        .map(|s| match out {
+            Some(d) if scenes.len() == 1 => d.to_path_buf(),
+            Some(d) => d.join(&s.name),
+            None => Path::new("output").join(&s.name),
+        })
+        .collect();
+    for (i, d) in dirs.iter().enumerate() {
+        if dirs[..i].contains(d) {
+            return Err(CliError::Input(format!(
+                "{}: two scenes would write to the same directory {}",
+                paths[i].display(),
+                d.display()
+            )));
+        }
+    }
+    Ok(dirs)
+}
+
+/// The summary line of a branch.
+fn branch_line(scene: &SceneResult, b: &BranchResult) -> String {
+    let kinks: Vec<String> = b
+        .kinks()
+        .map(|e| {
+            format!(
+                "; kink at {} = {:.10} (F_ad = {:.8})",
+                b.param, e.value, e.solution.observables.f_ad
+            )
+        })
+        .collect();
+    format!(
+        "{}/{}: {} points, {}{} [{:.2} s]",
+        scene.scene.name,
+        b.name,
+        b.points.len(),
+        b.outcome,
+        kinks.concat(),
+        b.timing.wall_s
+    )
+}
+
+/// A scene's output directory during a run.
+struct SceneOut {
+    dir: PathBuf,
+    lock: PathBuf,
+    journal: Option<Journal>,
+    /// Contents last written, by file name: a flush rewrites only what changed.
+    written: HashMap<String, String>,
+}
+
+/// What the workers and the signal handler share. Every write happens under its lock, so
+/// a signal never cuts one short.
+struct Shared {
+    /// The scenes that run (not those a resume found complete).
+    scenes: Vec<Scene>,
+    /// For each job of the run: its scene, and its index among that scene's jobs.
+    place: Vec<(usize, usize)>,
+    results: Vec<Option<BranchResult>>,
+    outs: Vec<SceneOut>,
+    /// Whether a failed partial write has been reported (once is enough).
+    warned: bool,
+}
+
+impl Shared {
+    /// Job `i` finished: journal it and bring its scene's data files up to date.
+    fn finished(&mut self, i: usize, result: &BranchResult) {
+        self.results[i] = Some(result.clone());
+        let (s, local) = self.place[i];
+        let journaled = match &self.outs[s].journal {
+            Some(j) => j.record(local, result),
+            None => Ok(()),
+        };
+        let written = journaled.and_then(|_| {
+            let partial = self.scene_result(s);
+            self.write(s, output::data_files(&partial))
+        });
+        if let Err(e) = written {
+            if !self.warned {
+                self.warned = true;
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "warning: cannot record finished jobs in {}: {e}; the run goes on, but an interruption would lose them",
+                    self.outs[s].dir.display()
+                );
+            }
+        }
+    }
+
+    /// Scene `s` as far as it has been computed.
+    fn scene_result(&self, s: usize) -> SceneResult {
+        let results: Vec<Option<BranchResult>> = self
+            .place
+            .iter()
+            .zip(&self.results)
+            .filter(|((scene, _), _)| *scene == s)
+            .map(|(_, r)| r.clone())
+            .collect();
+        assemble(std::slice::from_ref(&self.scenes[s]), &results).remove(0)
+    }
+
+    /// Write those of `files` that changed into scene `s`'s directory, summary.json last.
+    fn write(&mut self, s: usize, files: Vec<(String, String)>) -> std::io::Result<()> {
+        let out = &mut self.outs[s];
+        let changed: Vec<(String, String)> = files
+            .into_iter()
+            .filter(|(name, text)| out.written.get(name) != Some(text))
+            .collect();
+        output::write_scene(&out.dir, &changed)?;
+        out.written.extend(changed);
+        Ok(())
+    }
+
+    /// On a signal: leave no temporary file and no lock behind.
+    fn abandon(&self) {
+        let pid = std::process::id();
+        for out in &self.outs {
+            remove_temporaries(&out.dir, Some(pid));
+            remove_temporaries(&Journal::dir_of(&out.dir), Some(pid));
+            let _ = std::fs::remove_file(&out.lock);
+        }
+    }
+}
+
+/// Records each finished job (under the shared lock) besides showing progress.
+struct Recorder<'a> {
+    bars: &'a Bars,
+    shared: &'a Mutex<Shared>,
+}
+
+impl cellad::run::Progress for Recorder<'_> {
+    fn point(&self, index: usize, value: f64) {
+        self.bars.point(index, value);
+    }
+    fn finish(&self, index: usize, result: &BranchResult) {
+        self.bars.finish(index, result);
+        lock(self.shared).finished(index, result);
+    }
+}
+
+/// The shared state, even where a worker panicked while holding it.
+fn lock(shared: &Mutex<Shared>) -> std::sync::MutexGuard<'_, Shared> {
+    shared.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// On SIGINT or SIGTERM: wait for any write in progress, remove temporaries and locks,
+/// say how to resume, and exit with 128 + the signal. What finished is already on disk.
+fn watch_signals(shared: Arc<Mutex<Shared>>, resume: String) -> Result<(), CliError> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])
+        .map_err(|e| CliError::Failed(format!("cannot watch for interrupts: {e}")))?;
+    std::thread::spawn(move || {
+        if let Some(signal) = signals.forever().next() {
+            let shared = lock(&shared);
+            shared.abandon();
+            let done = shared.results.iter().filter(|r| r.is_some()).count();
+            let _ = writeln!(
+                std::io::stderr(),
+                "\ninterrupted: {done} of {} jobs had finished and are on disk; continue with: {resume}",
+                shared.results.len()
+            );
+            std::process::exit(128 + signal);
+        }
+    });
+    Ok(())
+}
+
+/// Whether `dir` holds a complete sweep output (a summary not marked incomplete).
+fn holds_complete_run(dir: &Path) -> bool {
+    std::fs::read_to_string(dir.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .is_some_and(|v| v.get("scene").is_some() && v.get("complete").is_none())
+}
+
+/// What a scene's run starts from.
+enum Begin {
+    /// Nothing: a fresh journal.
+    Fresh(Journal),
+    /// An interrupted run's finished jobs.
+    Resumed(Journal, Vec<(usize, BranchResult)>),
+    /// Nothing to do: the directory holds the complete run.
+    Complete,
+}
+
+/// Prepare scene `scene`'s directory: a fresh run clears an earlier output; a resume
+/// reads the journal.
+fn begin(scene: &Scene, out: &OutputDir, resume: bool) -> Result<Begin, CliError> {
+    let shown = out.dir.display();
+    let fresh = || {
+        out.remove_stale(&[]);
+        Journal::start(&out.dir, scene)
+            .map(Begin::Fresh)
+            .map_err(|e| CliError::Failed(format!("cannot start the journal in {shown}: {e}")))
+    };
+    if !resume {
+        return fresh();
+    }
+    // Temporaries only: the finished files stay and are brought up to date.
+    remove_temporaries(&out.dir, None);
+    remove_temporaries(&Journal::dir_of(&out.dir), None);
+    match Journal::open(&out.dir, scene) {
+        Found::Resumable(journal, entries) => Ok(Begin::Resumed(journal, entries)),
+        Found::Other => Err(CliError::Input(format!(
+            "{shown} holds an interrupted run of another scene or program version: run without --resume to start again"
+        ))),
+        Found::None if holds_complete_run(&out.dir) => Ok(Begin::Complete),
+        Found::None if out.held_earlier() => Err(CliError::Input(format!(
+            "nothing to resume in {shown}: it holds an output of scene {} that is neither complete nor journaled; run without --resume",
+            scene.name
+        ))),
+        // Interrupted before anything was recorded (or never run): start from nothing.
+        Found::None => {
+            let _ = writeln!(
+                std::io::stderr(),
+                "note: {shown} holds no interrupted run of scene {}: starting it afresh",
+                scene.name
+            );
+            fresh()
+        }
+    }
+}
+
+/// `cellad-cont sweep`: run scenes, writing each job's data as it finishes; return a
+/// summary line per branch. With `resume`, continue interrupted runs from their journals.
+pub fn sweep_command(
+    paths: &[PathBuf],
+    out: Option<&Path>,
+    quiet: bool,
+    resume: bool,
+) -> Result<String, CliError> {
+    let scenes = load_scenes(paths)?;
+    let dirs = output_dirs(paths, &scenes, out)?;
+    let taken = prepare_dirs(&dirs)?;
+    let mut lines = Vec::new();
+    let mut active: Vec<(Scene, &OutputDir, Begin)> = Vec::new();
+    for (scene, dir) in scenes.iter().zip(&taken) {
+        match begin(scene, dir, resume)? {
+            Begin::Complete => lines.push(format!(
+                "{}: complete in {}, nothing to resume",
+                scene.name,
+                dir.dir.display()
+            )),
+            b => active.push((scene.clone(), dir, b)),
+        }
+    }
+    if active.is_empty() {
+        return Ok(lines.join("\n"));
+    }
+    let run_scenes: Vec<Scene> = active.iter().map(|(s, _, _)| s.clone()).collect();
+    let jobs = cellad::plan::jobs(&run_scenes);
+    let mut place = Vec::with_capacity(jobs.len());
+    for job in &jobs {
+        let local = place.iter().filter(|(s, _)| *s == job.scene).count();
+        place.push((job.scene, local));
+    }
+    let mut done: Vec<Option<BranchResult>> = vec![None; jobs.len()];
+    let mut outs = Vec::new();
+    for (s, (scene, dir, b)) in active.into_iter().enumerate() {
+        let journal = match b {
+            Begin::Fresh(j) => j,
+            Begin::Resumed(j, entries) => {
+                let n = entries.len();
+                for (local, result) in entries {
+                    if let Some(i) = place.iter().position(|p| *p == (s, local)) {
+                        done[i] = Some(result);
+                    }
+                }
+                lines.push(format!(
+                    "{}: resumed with {n} of {} jobs from {}",
+                    scene.name,
+                    place.iter().filter(|(p, _)| *p == s).count(),
+                    dir.dir.display()
+                ));
+                j
+            }
+            Begin::Complete => unreachable!("complete scenes do not run"),
+        };
+        outs.push(SceneOut {
+            dir: dir.dir.clone(),
+            lock: dir.lock.clone(),
+            journal: Some(journal),
+            written: HashMap::new(),
+        });
+    }
+    let shared = Arc::new(Mutex::new(Shared {
+        scenes: run_scenes.clone(),
+        place,
+        results: done.clone(),
+        outs,
+        warned: false,
+    }));
+    watch_signals(Arc::clone(&shared), resume_command(paths, out))?;
+    let bars = Bars::new(&jobs, quiet);
+    for (i, r) in done.iter().enumerate() {
+        if let Some(r) = r {
+            bars.finish(i, r);
+        }
+    }
+    let recorder = Recorder {
+        bars: &bars,
+        shared: &shared,
+    };
+    let results = run_jobs(&run_scenes, done, &recorder);
+    let results: Vec<Option<BranchResult>> = results.into_iter().map(Some).collect();
+    let mut shared = lock(&shared);
+    let mut failed = Vec::new();
+    for (s, result) in assemble(&run_scenes, &results).iter().enumerate() {
+        let files = output::files(result).map_err(CliError::Failed)?;
+        let dir = shared.outs[s].dir.clone();
+        shared
+            .write(s, files.clone())
+            .map_err(|e| CliError::Failed(format!("writing {}: {e}", dir.display())))?;
+        let written: Vec<String> = files.iter().map(|(name, _)| name.clone()).collect();
+        let taken_dir = taken.iter().find(|t| t.dir == dir).expect("taken");
+        taken_dir.remove_stale(&written);
+        if let Some(journal) = shared.outs[s].journal.take() {
+            let _ = journal.remove();
+        }
+        warn_cut_rows(result);
+        for b in &result.branches {
+            let line = branch_line(result, b);
+            if b.outcome.is_failure() {
+                failed.push(line.clone());
+            }
+            lines.push(line);
+        }
+        lines.push(format!("wrote {}", dir.display()));
+    }
+    if !failed.is_empty() {
+        return Err(CliError::Failed(format!(
+            "{} branch(es) did not reach their end (data written):\n{}",
+            failed.len(),
+            failed.join("\n")
+        )));
+    }
+    Ok(lines.join("\n"))
+}
+
+/// The command that resumes this sweep.
+fn resume_command(paths: &[PathBuf], out: Option<&Path>) -> String {
+    let mut words = vec!["cellad-cont sweep".to_string()];
+    words.extend(paths.iter().map(|p| p.display().to_string()));
+    if let Some(out) = out {
+        words.push(format!("--out {}", out.display()));
+    }
+    words.push("--resume".into());
+    words.join(" ")
+}
+
+/// Say on stderr which map rows stopped before the end of their axis.
+fn warn_cut_rows(result: &SceneResult) {
+    for m in &result.maps {
+        let cut: Vec<String> = output::cut_rows(m)
+            .map(|(y, outcome)| format!("{} = {y}: {outcome}", m.map.y.param))
+            .collect();
+        if !cut.is_empty() {
+            let _ = writeln!(
+                std::io::stderr(),
+                "warning: {}/{}: {} of {} rows stopped before the end of {} (summary.json, rows_cut_short): {}",
+                result.scene.name,
+                m.map.name,
+                cut.len(),
+                m.rows.len(),
+                m.map.x.param,
+                cut.join("; ")
+            );
+        }
+    }
+}
