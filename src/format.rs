@@ -30,9 +30,63 @@ pub fn significant(v: f64, digits: usize, small: f64) -> String {
     }
 }
 
+/// The engineering prefix for values of size `magnitude` in `unit`: (the factor to
+/// divide by, the prefixed unit). Forces are always in nN and densities in m⁻² always
+/// per µm², as adhesion forces and ligand densities are quoted; units that take no prefix
+/// stay as they are.
+pub fn prefixed(unit: &str, magnitude: f64) -> (f64, String) {
+    match unit {
+        "m⁻²" => return (1e12, "µm⁻²".into()),
+        "N" => return (1e-9, "nN".into()),
+        _ => {}
+    }
+    let prefixable = matches!(unit, "N" | "Pa" | "m" | "N/m" | "N/m²");
+    if !(prefixable && magnitude.is_finite() && magnitude > 0.0) {
+        return (1.0, unit.into());
+    }
+    const PREFIXES: [(i32, &str); 9] = [
+        (-15, "f"),
+        (-12, "p"),
+        (-9, "n"),
+        (-6, "µ"),
+        (-3, "m"),
+        (0, ""),
+        (3, "k"),
+        (6, "M"),
+        (9, "G"),
+    ];
+    // Lengths are quoted in m, µm or nm, never km.
+    let top = if unit == "m" { 0 } else { 9 };
+    let exponent = ((magnitude.log10() / 3.0).floor() as i32 * 3).clamp(-15, top);
+    let prefix = PREFIXES
+        .iter()
+        .find(|(e, _)| *e == exponent)
+        .map_or("", |(_, p)| p);
+    (10f64.powi(exponent), format!("{prefix}{unit}"))
+}
+
+/// `value` in `unit` with its engineering prefix: "0.118021 nN", "1.88 MPa".
+pub fn with_unit(value: f64, unit: &str) -> String {
+    let (factor, unit) = prefixed(unit, value.abs());
+    format!("{} {unit}", number(value / factor))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn engineering_prefixes() {
+        assert_eq!(with_unit(1.18e-10, "N"), "0.118 nN");
+        assert_eq!(with_unit(6.5e-11, "N"), "0.065 nN");
+        assert_eq!(with_unit(1.88e6, "Pa"), "1.88 MPa");
+        assert_eq!(with_unit(2.5e-8, "m"), "25 nm");
+        assert_eq!(with_unit(1e17, "m⁻²"), "1e5 µm⁻²");
+        assert_eq!(with_unit(0.1, "N/m"), "100 mN/m");
+        assert_eq!(with_unit(1.17e-52, "N m⁵"), "1.17e-52 N m⁵");
+        assert_eq!(with_unit(3.0, "m"), "3 m");
+        assert_eq!(with_unit(3000.0, "m"), "3000 m");
+    }
 
     #[test]
     fn trims_and_switches_to_scientific() {

@@ -52,6 +52,11 @@ enum Command {
         /// Set a parameter: NAME=VALUE with NAME one of r0 zeta kappa gamma gamma3 h0 rho_l.
         #[arg(long = "set", value_name = "NAME=VALUE")]
         sets: Vec<String>,
+        /// Set an SI input instead (MODEL.md §10; the rest keep the thesis' physical
+        /// state): NAME=VALUE with NAME one of R r0 h0 K_m C rho_r0 receptor_area
+        /// debye_length D M rho_l, in SI units. Results are then also given in SI.
+        #[arg(long = "si", value_name = "NAME=VALUE", conflicts_with_all = ["sets", "from"])]
+        si: Vec<String>,
         /// Integration method: rk4 (fixed steps) or adaptive (Dormand-Prince 5(4)).
         #[arg(long, default_value = "adaptive")]
         method: String,
@@ -67,11 +72,23 @@ enum Command {
         #[command(flatten)]
         from: FromPoint,
     },
+    /// The groups and scales of SI inputs (MODEL.md §10), without solving.
+    Groups {
+        /// Set an SI input: NAME=VALUE (the rest keep the thesis' physical state).
+        #[arg(long = "si", value_name = "NAME=VALUE")]
+        si: Vec<String>,
+        /// Print one JSON object instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Error against run time of RK4 and the adaptive method at one parameter set.
     Accuracy {
         /// Set a parameter (default: the original state with gamma = 2 pi 1e-4, rho_l = 1).
         #[arg(long = "set", value_name = "NAME=VALUE")]
         sets: Vec<String>,
+        /// Or set SI inputs (MODEL.md §10; the rest keep the thesis' physical state).
+        #[arg(long = "si", value_name = "NAME=VALUE", conflicts_with_all = ["sets", "from"])]
+        si: Vec<String>,
         /// Output directory.
         #[arg(long, default_value = "output/accuracy")]
         out: std::path::PathBuf,
@@ -99,19 +116,37 @@ fn run(args: Args) -> Result<String, CliError> {
     match args.command {
         Command::Solve {
             sets,
+            si,
             method,
             steps,
             tol,
             json,
             from,
         } => {
+            let method = cli::method_from_args(&method, steps, tol)?;
+            if !si.is_empty() {
+                let (si, params) = cli::si_from_sets(&si)?;
+                return cli::solve_command(&params, Some(&si), method, json, None);
+            }
             let saved = from.load()?;
             let base = saved.as_ref().map_or_else(Default::default, |s| s.params);
             let params = cli::apply_sets(base, &sets)?;
-            let method = cli::method_from_args(&method, steps, tol)?;
-            cli::solve_command(&params, method, json, saved.as_ref())
+            cli::solve_command(&params, None, method, json, saved.as_ref())
         }
-        Command::Accuracy { sets, out, from } => {
+        Command::Groups { si, json } => {
+            let (si, groups) = cli::si_from_sets(&si)?;
+            Ok(cli::groups_command(&si, &groups, json))
+        }
+        Command::Accuracy {
+            sets,
+            si,
+            out,
+            from,
+        } => {
+            if !si.is_empty() {
+                let (_, params) = cli::si_from_sets(&si)?;
+                return cli::accuracy_command(&params, &out, None);
+            }
             let saved = from.load()?;
             let params = match &saved {
                 Some(s) => cli::apply_sets(s.params, &sets)?,

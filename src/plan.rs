@@ -57,6 +57,7 @@ fn axis_branch(map: &Map, name: String, along: &crate::scene::Axis) -> Option<Br
     Some(Branch {
         name,
         param: along.param,
+        si: None,
         from,
         to,
         log: along.log,

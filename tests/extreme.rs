@@ -74,7 +74,12 @@ fn every_stress_case_converges_or_stops_with_a_named_diagnostic() {
                 why: Boundary::Runaway { .. },
             } => {
                 // A runaway is seen over the last points, not located as an event.
-                assert_eq!((at.param, at.value), (spec.param, last), "{}", r.scene.name);
+                assert_eq!(
+                    (at.param, at.value),
+                    (spec.swept(), last),
+                    "{}",
+                    r.scene.name
+                );
             }
             Outcome::Stopped { at, why } => {
                 // A named stop: the event that ended the branch is in the record, at the
@@ -88,7 +93,12 @@ fn every_stress_case_converges_or_stops_with_a_named_diagnostic() {
                     (Boundary::ContactVanished, EventKind::ContactVanished)
                 );
                 assert!(same, "{}: {} after {}", r.scene.name, b.outcome, event);
-                assert_eq!((at.param, at.value), (spec.param, last), "{}", r.scene.name);
+                assert_eq!(
+                    (at.param, at.value),
+                    (spec.swept(), last),
+                    "{}",
+                    r.scene.name
+                );
             }
             Outcome::Failed { .. } => unreachable!("checked above"),
         }

@@ -2,7 +2,7 @@
 //! label and scene keyword for an observable comes from here, and nowhere else.
 
 use super::observables::{Observables, ProfileRow};
-use crate::model::{ParamName, Params};
+use crate::model::{ParamName, Params, SiParams};
 use serde::{Deserialize, Serialize};
 
 /// An observable or identity check of one solution (MODEL.md §7–§8).
@@ -125,6 +125,49 @@ impl Quantity {
             Quantity::ReceptorError => "receptor number error |N − 1|",
             Quantity::TensionSpread => "tension spread max |σ̄ − σ̄_B|",
         }
+    }
+
+    /// The quantities with an SI value (MODEL.md §10), in the order of `solve --json`'s
+    /// `"si"` object.
+    pub const SI: [Quantity; 8] = [
+        Quantity::FAd,
+        Quantity::PF,
+        Quantity::PC,
+        Quantity::PM,
+        Quantity::Height,
+        Quantity::UC,
+        Quantity::RhoB,
+        Quantity::RhoT,
+    ];
+
+    /// Its SI unit, for those in [`Quantity::SI`].
+    pub fn si_unit(self) -> Option<&'static str> {
+        Some(match self {
+            Quantity::FAd => "N",
+            Quantity::PF | Quantity::PC => "Pa",
+            Quantity::PM => "N/m",
+            Quantity::Height | Quantity::UC => "m",
+            Quantity::RhoB | Quantity::RhoT => "m⁻²",
+            _ => return None,
+        })
+    }
+
+    /// The factor from its dimensionless value to SI at inputs `si` (MODEL.md §10).
+    pub fn si_scale(self, si: &SiParams) -> Option<f64> {
+        let scales = si.scales();
+        Some(match self {
+            Quantity::FAd => scales.force,
+            Quantity::PF | Quantity::PC => scales.pressure,
+            Quantity::PM => si.k_m,
+            Quantity::Height | Quantity::UC => scales.length,
+            Quantity::RhoB | Quantity::RhoT => si.rho_r0,
+            _ => return None,
+        })
+    }
+
+    /// Its SI value in `o` at inputs `si`.
+    pub fn si_of(self, o: &Observables, si: &SiParams) -> Option<f64> {
+        Some(self.of(o) * self.si_scale(si)?)
     }
 
     /// Its value in `o`.
@@ -402,5 +445,77 @@ mod tests {
     fn an_unknown_name_lists_the_allowed_ones() {
         let e = serde_json::from_str::<Curve>("\"F_adh\"").unwrap_err();
         assert!(e.to_string().contains("allowed are F_ad, F_ad_km"), "{e}");
+    }
+}
+
+/// The SI values of a solution's observables ([`Quantity::SI`]), written as an object
+/// keyed by their names.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SiValues(pub Vec<(Quantity, f64)>);
+
+impl Serialize for SiValues {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = s.serialize_map(Some(self.0.len()))?;
+        for (q, v) in &self.0 {
+            map.serialize_entry(q.name(), v)?;
+        }
+        map.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for SiValues {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        // In the order written (the order of Quantity::SI).
+        let entries: Vec<(Quantity, f64)> = serde_json_order::Ordered::deserialize(d)?.0;
+        Ok(SiValues(entries))
+    }
+}
+
+/// Reading a map's entries in their order.
+mod serde_json_order {
+    use super::Quantity;
+    use serde::Deserialize;
+
+    pub struct Ordered(pub Vec<(Quantity, f64)>);
+
+    impl<'de> Deserialize<'de> for Ordered {
+        fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            struct Visitor;
+            impl<'de> serde::de::Visitor<'de> for Visitor {
+                type Value = Ordered;
+                fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                    f.write_str("a map of SI values by quantity name")
+                }
+                fn visit_map<A: serde::de::MapAccess<'de>>(
+                    self,
+                    mut map: A,
+                ) -> Result<Ordered, A::Error> {
+                    let mut out = Vec::new();
+                    while let Some(entry) = map.next_entry::<Quantity, f64>()? {
+                        out.push(entry);
+                    }
+                    Ok(Ordered(out))
+                }
+            }
+            d.deserialize_map(Visitor)
+        }
+    }
+}
+
+impl SiValues {
+    /// The SI values of `o` at inputs `si`.
+    pub fn of(o: &Observables, si: &SiParams) -> SiValues {
+        SiValues(
+            Quantity::SI
+                .iter()
+                .filter_map(|q| Some((*q, q.si_of(o, si)?)))
+                .collect(),
+        )
+    }
+
+    /// The value of `q`, if it has one.
+    pub fn get(&self, q: Quantity) -> Option<f64> {
+        self.0.iter().find(|(k, _)| *k == q).map(|(_, v)| *v)
     }
 }

@@ -3,7 +3,7 @@
 use super::outdir::prepare_dirs;
 use super::CliError;
 use cellad::cell::{Method, SolverSettings};
-use cellad::model::Params;
+use cellad::model::{Params, SiParams};
 use cellad::output::{self, table};
 use cellad::run::{accuracy, reach};
 use std::path::Path;
@@ -12,6 +12,7 @@ use std::path::Path;
 /// where that fails, as [`reach::solve_reaching`] finds it); prints JSON or a table.
 pub fn solve_command(
     params: &Params,
+    si: Option<&SiParams>,
     method: Method,
     json: bool,
     saved: Option<&super::Saved>,
@@ -40,11 +41,11 @@ pub fn solve_command(
     };
     drop(spinner);
     let output = if json {
-        let mut v = table::solve_json(&solution);
+        let mut v = table::solve_json(&solution, si);
         v["route"] = route.to_string().into();
         v.to_string()
     } else {
-        format!("{}  reached {route}\n", table::solve_table(&solution))
+        format!("{}  reached {route}\n", table::solve_table(&solution, si))
     };
     if solution.is_valid() {
         return Ok(output);

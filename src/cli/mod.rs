@@ -8,10 +8,11 @@ mod progress;
 mod sweep;
 
 pub use commands::{accuracy_command, solve_command};
+
 pub use sweep::sweep_command;
 
 use cellad::cell::Method;
-use cellad::model::{ParamName, Params};
+use cellad::model::{ParamName, Params, SiName, SiParams};
 
 /// An error with its exit code class.
 #[derive(Debug, thiserror::Error)]
@@ -68,28 +69,68 @@ pub fn params_from_sets(sets: &[String]) -> Result<Params, CliError> {
     apply_sets(Params::default(), sets)
 }
 
+/// One `--FLAG NAME=VALUE` assignment: the name parsed by `parse` (whose allowed names,
+/// `allowed`, an unknown one is told), and the value.
+fn assignment<T>(
+    flag: &str,
+    set: &str,
+    what: &str,
+    parse: impl Fn(&str) -> Option<T>,
+    allowed: &[&str],
+) -> Result<(T, f64), CliError> {
+    let (name, value) = set
+        .split_once('=')
+        .ok_or_else(|| CliError::Input(format!("--{flag} {set}: expected NAME=VALUE")))?;
+    let named = parse(name.trim()).ok_or_else(|| {
+        CliError::Input(format!(
+            "--{flag} {set}: unknown {what} '{name}' (allowed: {})",
+            allowed.join(", ")
+        ))
+    })?;
+    let v: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| CliError::Input(format!("--{flag} {set}: '{value}' is not a number")))?;
+    Ok((named, v))
+}
+
 /// Apply `NAME=VALUE` assignments to `base` and validate.
 pub fn apply_sets(base: Params, sets: &[String]) -> Result<Params, CliError> {
     let mut p = base;
+    let allowed = ParamName::ALL.map(|p| p.as_str());
     for set in sets {
-        let (name, value) = set
-            .split_once('=')
-            .ok_or_else(|| CliError::Input(format!("--set {set}: expected NAME=VALUE")))?;
-        let param = ParamName::parse(name.trim()).ok_or_else(|| {
-            CliError::Input(format!(
-                "--set {set}: unknown parameter '{name}' (allowed: {})",
-                ParamName::ALL.map(|p| p.as_str()).join(", ")
-            ))
-        })?;
-        let v: f64 = value
-            .trim()
-            .parse()
-            .map_err(|_| CliError::Input(format!("--set {set}: '{value}' is not a number")))?;
+        let (param, v) = assignment("set", set, "parameter", ParamName::parse, &allowed)?;
         p.set(param, v);
     }
     p.validate()
         .map_err(|e| CliError::Input(format!("--set: {e}")))?;
     Ok(p)
+}
+
+/// The SI inputs from `--si NAME=VALUE` assignments on the thesis' physical state,
+/// checked (with their groups).
+pub fn si_from_sets(sets: &[String]) -> Result<(SiParams, Params), CliError> {
+    let mut si = SiParams::default();
+    let allowed = SiName::ALL.map(|n| n.as_str());
+    for set in sets {
+        let (input, v) = assignment("si", set, "SI input", SiName::parse, &allowed)?;
+        si.set(input, v);
+    }
+    let groups = si
+        .checked_groups()
+        .map_err(|e| CliError::Input(format!("--si: {e}")))?;
+    Ok((si, groups))
+}
+
+/// `cellad-cont groups`: the groups and scales of SI inputs, without solving.
+pub fn groups_command(si: &SiParams, groups: &Params, json: bool) -> String {
+    if json {
+        let mut v = serde_json::json!({});
+        cellad::output::table::add_si(&mut v, si, None);
+        v["inputs"] = serde_json::to_value(si).expect("SI inputs serialise");
+        return v.to_string();
+    }
+    cellad::output::table::groups_table(si, groups)
 }
 
 /// The integration method from `--method`, `--steps`, `--tol`.

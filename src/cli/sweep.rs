@@ -5,6 +5,9 @@
 use super::outdir::{prepare_dirs, remove_temporaries, OutputDir};
 use super::progress::Bars;
 use super::CliError;
+use cellad::cell::Quantity;
+use cellad::format::with_unit;
+use cellad::model::Swept;
 use cellad::output;
 use cellad::output::journal::{Found, Journal};
 use cellad::results::{BranchResult, SceneResult};
@@ -60,15 +63,23 @@ fn output_dirs(
     Ok(dirs)
 }
 
-/// The summary line of a branch.
+/// The summary line of a branch (in SI where the branch is).
 fn branch_line(scene: &SceneResult, b: &BranchResult) -> String {
     let kinks: Vec<String> = b
         .kinks()
-        .map(|e| {
-            format!(
+        .map(|e| match (&e.solution.si, b.param) {
+            (Some(si), Swept::Si(n)) => format!(
+                "; kink at {} = {} (F_ad = {})",
+                b.param,
+                with_unit(e.value, n.unit()),
+                si.values
+                    .get(Quantity::FAd)
+                    .map_or("?".into(), |f| with_unit(f, "N"))
+            ),
+            _ => format!(
                 "; kink at {} = {:.10} (F_ad = {:.8})",
                 b.param, e.value, e.solution.observables.f_ad
-            )
+            ),
         })
         .collect();
     format!(

@@ -3,7 +3,7 @@
 
 use super::profile_file;
 use crate::cell::{ProfileRow, Quantity};
-use crate::model::ParamName;
+use crate::model::{ParamName, Swept};
 use crate::results::{BranchResult, MapResult, SceneResult, SolutionRecord};
 use crate::scene::Axis;
 use serde::Serialize;
@@ -104,24 +104,37 @@ pub fn timing_json(result: &SceneResult) -> String {
     }))
 }
 
-/// A branch's points: the groups, the tabulated quantities and validity.
+/// A branch's points: the groups, the tabulated quantities and validity; for a branch
+/// in SI, then the swept SI input and the SI observables, each with its unit in the
+/// header (`F_ad [N]`).
 pub fn branch_csv(b: &BranchResult) -> String {
     let mut s = String::new();
-    let header: Vec<&str> = ParamName::ALL
+    let si = b.points.iter().any(|r| r.si.is_some());
+    let mut header: Vec<String> = ParamName::ALL
         .iter()
-        .map(|p| p.as_str())
-        .chain(Quantity::TABULATED.iter().map(|q| q.name()))
-        .chain(["valid"])
+        .map(|p| p.as_str().to_string())
+        .chain(Quantity::TABULATED.iter().map(|q| q.name().to_string()))
+        .chain(["valid".to_string()])
         .collect();
+    if si {
+        if let Swept::Si(n) = b.param {
+            header.push(format!("{n} [{}]", n.unit()));
+        }
+        header.extend(
+            Quantity::SI
+                .iter()
+                .filter_map(|q| Some(format!("{} [{}]", q.name(), q.si_unit()?))),
+        );
+    }
     let _ = writeln!(s, "{}", header.join(","));
     for r in &b.points {
-        write_record(&mut s, r);
+        write_record(&mut s, r, si.then_some(b.param));
     }
     s
 }
 
-fn write_record(s: &mut String, r: &SolutionRecord) {
-    let cells: Vec<String> = ParamName::ALL
+fn write_record(s: &mut String, r: &SolutionRecord, si: Option<Swept>) {
+    let mut cells: Vec<String> = ParamName::ALL
         .iter()
         .map(|p| r.params.get(*p).to_string())
         .chain(
@@ -131,6 +144,16 @@ fn write_record(s: &mut String, r: &SolutionRecord) {
         )
         .chain([r.valid.to_string()])
         .collect();
+    if let Some(swept) = si {
+        if let Swept::Si(_) = swept {
+            cells.push(r.swept_value(swept).to_string());
+        }
+        cells.extend(Quantity::SI.iter().map(|q| {
+            r.si.as_ref()
+                .and_then(|s| s.values.get(*q))
+                .map_or(String::new(), |v| v.to_string())
+        }));
+    }
     let _ = writeln!(s, "{}", cells.join(","));
 }
 

@@ -11,7 +11,7 @@ use super::write_atomic;
 use crate::cell::observables::Violation;
 use crate::cell::problem::Companion;
 use crate::cell::{ProfileRow, Unknowns};
-use crate::model::ParamName;
+use crate::model::{ParamName, Swept};
 use crate::results::{
     At, Boundary, BranchResult, BranchTiming, ErrorEstimate, Event, EventKind, Failure, MarkRecord,
     Outcome, SettingsRecord, SolutionRecord, Tracked,
@@ -137,7 +137,7 @@ struct MarkEntry {
 #[derive(Serialize, Deserialize)]
 struct EventEntry {
     kind: EventKind,
-    param: ParamName,
+    param: Swept,
     value: f64,
     converged: bool,
     bracket: [f64; 2],
@@ -167,7 +167,7 @@ struct JobRecord {
     companion: Option<Companion>,
     free: Option<ParamName>,
     name: String,
-    param: ParamName,
+    param: Swept,
     log: bool,
     track: Option<Tracked>,
     points: Vec<SolutionRecord>,
@@ -293,5 +293,38 @@ impl JobRecord {
             settings: self.settings,
             timing: self.timing,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every result comes back to the bit, SI values, events and marks included.
+    #[test]
+    fn entries_read_back_exactly() {
+        let text = r#"{"name": "j", "si": {},
+            "branches": [{"name": "b", "param": "rho_l", "from": 0, "to": 2e17, "marks": [5e16]},
+                         {"name": "k", "param": "debye_length", "from": 1e-6, "to": 1e-8, "log": true}]}"#;
+        let scene = crate::scene::parse(text, "j.json").unwrap();
+        let results = crate::run::run_scenes(std::slice::from_ref(&scene), &crate::run::Silent);
+        let dir = tempfile::tempdir().unwrap();
+        let journal = Journal::start(dir.path(), &scene).unwrap();
+        for (i, b) in results[0].branches.iter().enumerate() {
+            journal.record(i, b).unwrap();
+        }
+        let Found::Resumable(_, entries) = Journal::open(dir.path(), &scene) else {
+            panic!("the journal of this scene");
+        };
+        assert_eq!(entries.len(), 2);
+        let branches = &results[0].branches;
+        assert!(!branches[0].events.is_empty() && !branches[0].marks.is_empty());
+        for ((_, back), original) in entries.iter().zip(&results[0].branches) {
+            assert!(original.points.iter().all(|p| p.si.is_some()));
+            assert_eq!(format!("{back:?}"), format!("{original:?}"));
+        }
+        // Another scene does not take this journal.
+        let other = crate::scene::parse(&text.replace("2e17", "1e17"), "j.json").unwrap();
+        assert!(matches!(Journal::open(dir.path(), &other), Found::Other));
     }
 }

@@ -10,7 +10,7 @@ pub mod table;
 pub use data::{branch_csv, cut_rows, map_csv, profile_csv, summary_json, timing_json};
 
 use crate::cell::{Curve, Profile};
-use crate::model::ParamName;
+use crate::model::Swept;
 use crate::results::SceneResult;
 use crate::scene::Scene;
 use std::path::{Path, PathBuf};
@@ -32,7 +32,7 @@ pub fn map_chart_file(map: &str) -> String {
 
 /// File name of a response curve's chart: `<curve>.svg`, or `<curve>-<param>.svg` where
 /// the scene's branches sweep several groups (or kinds of axis).
-pub fn curve_file(curve: Curve, param: ParamName, single: bool) -> String {
+pub fn curve_file(curve: Curve, param: Swept, single: bool) -> String {
     if single {
         format!("{curve}.svg")
     } else {
@@ -73,10 +73,10 @@ pub fn check_file_names(scene: &Scene) -> Result<(), String> {
             }
         }
     }
-    let mut groups: Vec<(ParamName, bool)> = Vec::new();
+    let mut groups: Vec<(Swept, bool)> = Vec::new();
     for b in &scene.branches {
-        if !groups.contains(&(b.param, b.log)) {
-            groups.push((b.param, b.log));
+        if !groups.contains(&(b.swept(), b.log)) {
+            groups.push((b.swept(), b.log));
         }
     }
     for c in &scene.curves {

@@ -1,20 +1,95 @@
 //! Tables and JSON that `solve` and `accuracy` print.
 
-use crate::cell::{Quantity, Solution};
-use crate::model::ParamName;
+use crate::cell::{Observables, Quantity, Solution};
+use crate::format::with_unit;
+use crate::model::{ParamName, Params, SiName, SiParams};
 use crate::results::{AccuracyReport, SolutionRecord};
+use serde_json::json;
 
-/// `solve --json` output: the record plus wall time.
-pub fn solve_json(s: &Solution) -> serde_json::Value {
+/// `solve --json` output: the record plus wall time; with SI inputs also `groups`,
+/// `scales` and `si` (MODEL.md §10).
+pub fn solve_json(s: &Solution, si: Option<&SiParams>) -> serde_json::Value {
     let mut v = serde_json::to_value(SolutionRecord::new(s)).expect("records serialise");
-    v["wall_ms"] = serde_json::json!(s.work.wall_ms);
+    v["wall_ms"] = json!(s.work.wall_ms);
+    if let Some(si) = si {
+        add_si(&mut v, si, Some(&s.observables));
+    }
     v
 }
 
-/// A readable table of parameters, observables and identities.
-pub fn solve_table(s: &Solution) -> String {
+/// Add `groups` (the seven groups), `scales` (length (m), pressure (Pa), force (N)) and,
+/// with observables, `si` (their SI values) to a JSON object.
+pub fn add_si(v: &mut serde_json::Value, si: &SiParams, observables: Option<&Observables>) {
+    let groups = si.groups();
+    let scales = si.scales();
+    v["groups"] = json!({
+        "r0": groups.r0, "zeta": groups.zeta, "kappa": groups.kappa, "gamma": groups.gamma,
+        "gamma3": groups.gamma3, "h0": groups.h0, "rho_l": groups.rho_l,
+    });
+    v["scales"] = json!({
+        "length": scales.length,
+        "pressure": scales.pressure,
+        "force": scales.force,
+    });
+    if let Some(o) = observables {
+        let values: serde_json::Map<String, serde_json::Value> = Quantity::SI
+            .iter()
+            .filter_map(|q| Some((q.name().to_string(), json!(q.si_of(o, si)?))))
+            .collect();
+        v["si"] = values.into();
+    }
+}
+
+/// The SI inputs, the groups they give and the scales back to SI (`groups`).
+pub fn groups_table(si: &SiParams, groups: &Params) -> String {
+    let mut out = String::from("SI inputs\n");
+    for n in SiName::ALL {
+        out.push_str(&format!(
+            "  {:<14} {:>14.6e} {:<8}  {}\n",
+            n.as_str(),
+            si.get(n),
+            n.unit(),
+            n.description()
+        ));
+    }
+    out.push_str("groups\n");
+    for name in ParamName::ALL {
+        out.push_str(&format!(
+            "  {:<8} {:>14.6e}   {}\n",
+            name.as_str(),
+            groups.get(name),
+            name.description()
+        ));
+    }
+    let scales = si.scales();
+    out.push_str(&format!(
+        "scales\n  length   {:>14.6e} m    (2 r0 = {})\n  pressure {:>14.6e} Pa   (p_f0 = {})\n  force    {:>14.6e} N    (p_f0 (2 r0)^2 = {})\n",
+        scales.length,
+        with_unit(scales.length, "m"),
+        scales.pressure,
+        with_unit(scales.pressure, "Pa"),
+        scales.force,
+        with_unit(scales.force, "N"),
+    ));
+    out
+}
+
+/// A readable table of parameters, observables and identities; with SI inputs, the SI
+/// values with engineering prefixes beside the dimensionless ones.
+pub fn solve_table(s: &Solution, si: Option<&SiParams>) -> String {
     let o = &s.observables;
-    let mut out = String::from("parameters\n");
+    let mut out = String::new();
+    if let Some(si) = si {
+        out.push_str("SI inputs\n");
+        for n in SiName::ALL {
+            out.push_str(&format!(
+                "  {:<14} {}\n",
+                n.as_str(),
+                with_unit(si.get(n), n.unit())
+            ));
+        }
+    }
+    out.push_str("parameters\n");
     for name in ParamName::ALL {
         out.push_str(&format!(
             "  {:<8} {:>14.6e}   {}\n",
@@ -25,8 +100,15 @@ pub fn solve_table(s: &Solution) -> String {
     }
     out.push_str("solution\n");
     for q in Quantity::OBSERVABLES {
+        // With SI inputs, a column of SI values (blank for the dimensionless ones).
+        let in_si = si.map(|si| {
+            q.si_of(o, si)
+                .zip(q.si_unit())
+                .map_or(String::new(), |(v, unit)| with_unit(v, unit))
+        });
+        let in_si = in_si.map_or(String::new(), |v| format!(" {v:>16}"));
         out.push_str(&format!(
-            "  {:<10} {:>18.12}   {}\n",
+            "  {:<10} {:>18.12}{in_si}   {}\n",
             q.name(),
             q.of(o),
             q.title()
@@ -75,6 +157,9 @@ pub fn accuracy_table(r: &AccuracyReport) -> String {
                 run.error_height,
                 run.error_p_f
             ));
+        }
+        for f in &m.failed {
+            out.push_str(&format!("  {}: no solution ({})\n", f.setting, f.why));
         }
     }
     out

@@ -36,6 +36,18 @@ pub struct AccuracyMethod {
     pub observed_order: f64,
     /// The runs.
     pub runs: Vec<AccuracyRun>,
+    /// Settings at which Newton found no solution (too coarse), with why.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub failed: Vec<FailedRun>,
+}
+
+/// A setting of a method at which no solution was found.
+#[derive(Debug, Clone, Serialize)]
+pub struct FailedRun {
+    /// The method and its setting.
+    pub setting: String,
+    /// Why.
+    pub why: String,
 }
 
 /// The whole report.

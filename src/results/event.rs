@@ -2,7 +2,7 @@
 
 use super::SolutionRecord;
 use crate::cell::observables::Violation;
-use crate::model::ParamName;
+use crate::model::Swept;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -55,8 +55,8 @@ impl fmt::Display for EventKind {
 pub struct Event {
     /// What happened.
     pub kind: EventKind,
-    /// The swept group.
-    pub param: ParamName,
+    /// What is swept.
+    pub param: Swept,
     /// Its value at the event.
     pub value: f64,
     /// Whether the location converged (a terminal event that could not be located is
@@ -78,7 +78,8 @@ impl fmt::Display for Event {
 #[derive(Serialize)]
 struct EventJson<'a> {
     kind: &'static str,
-    param: ParamName,
+    #[serde(serialize_with = "Swept::serialize_name")]
+    param: Swept,
     value: f64,
     converged: bool,
     bracket: [f64; 2],

@@ -7,14 +7,14 @@ mod event;
 mod outcome;
 mod solution;
 
-pub use accuracy::{AccuracyMethod, AccuracyReport, AccuracyRun};
+pub use accuracy::{AccuracyMethod, AccuracyReport, AccuracyRun, FailedRun};
 pub use event::{Event, EventKind};
 pub use outcome::{At, Boundary, Failure, Outcome};
-pub use solution::SolutionRecord;
+pub use solution::{SiRecord, SolutionRecord};
 
 use crate::cell::problem::Companion;
 use crate::cell::ProfileRow;
-use crate::model::ParamName;
+use crate::model::{ParamName, Swept};
 use crate::scene::{Map, Scene};
 use serde::{Deserialize, Serialize};
 
@@ -133,8 +133,9 @@ pub struct BranchResult {
     pub free: Option<ParamName>,
     /// Name.
     pub name: String,
-    /// Swept parameter.
-    pub param: ParamName,
+    /// What is swept (written as its name).
+    #[serde(serialize_with = "Swept::serialize_name")]
+    pub param: Swept,
     /// Logarithmic.
     pub log: bool,
     /// For a tracked event, which (points are then the event's points, with the free group
@@ -215,7 +216,7 @@ mod tests {
                 slope_below: 0.5,
                 slope_above: 0.0,
             },
-            param: ParamName::RhoL,
+            param: Swept::Group(ParamName::RhoL),
             value: 0.98,
             converged: true,
             bracket: [0.98, 0.98],
@@ -256,7 +257,7 @@ mod tests {
     #[test]
     fn outcomes_serialise_as_their_sentences() {
         let at = At {
-            param: ParamName::Kappa,
+            param: Swept::Group(ParamName::Kappa),
             value: 38.9,
         };
         let stopped = Outcome::Stopped {

@@ -1,15 +1,15 @@
 //! How a branch ended.
 
 use crate::cell::observables::Violation;
-use crate::model::ParamName;
+use crate::model::Swept;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// A place on a branch: the swept group at a value.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct At {
-    /// The swept group.
-    pub param: ParamName,
+    /// What is swept.
+    pub param: Swept,
     /// Its value.
     pub value: f64,
 }

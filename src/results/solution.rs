@@ -1,8 +1,9 @@
 //! One solution as a record: the `solve --json` schema, reused by sweep points.
 
 use crate::cell::observables::Violation;
+use crate::cell::quantity::SiValues;
 use crate::cell::{Curve, Observables, Solution};
-use crate::model::Params;
+use crate::model::{Params, SiParams, Swept};
 use serde::{Deserialize, Serialize};
 
 /// The observables of a solution with its validity, as written in JSON.
@@ -21,6 +22,20 @@ pub struct SolutionRecord {
     pub observables: Observables,
     /// Newton iterations.
     pub newton_iterations: u64,
+    /// The observables in SI units, where the solution's SI inputs are known (an SI
+    /// scene or `solve --si`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub si: Option<SiRecord>,
+}
+
+/// A solution in SI: the inputs it was solved at, and its observables in SI units.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SiRecord {
+    /// The SI inputs.
+    pub inputs: SiParams,
+    /// The observables with SI values.
+    #[serde(flatten)]
+    pub values: SiValues,
 }
 
 impl SolutionRecord {
@@ -33,6 +48,25 @@ impl SolutionRecord {
             violations: s.violations.clone(),
             observables: s.observables,
             newton_iterations: s.work.newton_iterations,
+            si: None,
+        }
+    }
+
+    /// The record with its SI values at inputs `si`, if given.
+    pub fn with_si(mut self, si: Option<&SiParams>) -> Self {
+        self.si = si.map(|si| SiRecord {
+            inputs: *si,
+            values: SiValues::of(&self.observables, si),
+        });
+        self
+    }
+
+    /// The value of what a branch sweeps here (an SI input: from the SI inputs, NaN where
+    /// the record has none).
+    pub fn swept_value(&self, swept: Swept) -> f64 {
+        match swept {
+            Swept::Group(p) => self.params.get(p),
+            Swept::Si(n) => self.si.as_ref().map_or(f64::NAN, |s| s.inputs.get(n)),
         }
     }
 

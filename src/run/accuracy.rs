@@ -6,7 +6,7 @@ use crate::cell::solve::sphere_guess;
 use crate::cell::{solve, Method, Observables, Solution, SolverSettings, Unknowns};
 use crate::model::Params;
 use crate::numerics::newton::NewtonSettings;
-use crate::results::{AccuracyMethod, AccuracyReport, AccuracyRun, SolutionRecord};
+use crate::results::{AccuracyMethod, AccuracyReport, AccuracyRun, FailedRun, SolutionRecord};
 use std::time::Instant;
 
 /// Errors below this are rounding, not discretisation, and are left out of order fits.
@@ -106,6 +106,36 @@ fn run(p: &Params, method: Method, reference: &Solution) -> Result<AccuracyRun, 
     })
 }
 
+/// Run each of `methods`: the runs that converged, and those that did not (a setting too
+/// coarse to have a solution near this one), each with why. An error where none did.
+fn measure(
+    p: &Params,
+    methods: impl Iterator<Item = Method>,
+    reference: &Solution,
+) -> Result<(Vec<AccuracyRun>, Vec<FailedRun>), String> {
+    let (mut runs, mut failed) = (Vec::new(), Vec::new());
+    for method in methods {
+        match run(p, method, reference) {
+            Ok(r) => runs.push(r),
+            Err(why) => {
+                let setting = method.to_string();
+                let why = why
+                    .strip_prefix(&format!("{setting}: "))
+                    .map_or(why.clone(), str::to_string);
+                failed.push(FailedRun { setting, why })
+            }
+        }
+    }
+    if runs.is_empty() {
+        return Err(failed
+            .into_iter()
+            .map(|f| f.why)
+            .collect::<Vec<_>>()
+            .join("; "));
+    }
+    Ok((runs, failed))
+}
+
 /// Measure both methods at `p`.
 pub fn accuracy(p: &Params, guess: Option<&Unknowns>) -> Result<AccuracyReport, String> {
     let reference_method = Method::Adaptive { tol: 1e-14 };
@@ -129,32 +159,32 @@ pub fn accuracy(p: &Params, guess: Option<&Unknowns>) -> Result<AccuracyReport, 
              one of its points: --from SUMMARY --branch NAME --point K)"
         )
     })?;
-    let rk4 = (0..8)
-        .map(|k| run(p, Method::Rk4 { steps: 25 << k }, &reference))
-        .collect::<Result<Vec<_>, _>>()?;
-    let adaptive = (3..=12)
-        .map(|k| {
-            run(
-                p,
-                Method::Adaptive {
-                    tol: 10f64.powi(-k),
-                },
-                &reference,
-            )
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let rk4 = measure(
+        p,
+        (0..8).map(|k| Method::Rk4 { steps: 25 << k }),
+        &reference,
+    )?;
+    let adaptive = measure(
+        p,
+        (3..=12).map(|k| Method::Adaptive {
+            tol: 10f64.powi(-k),
+        }),
+        &reference,
+    )?;
     Ok(AccuracyReport {
         reference: SolutionRecord::new(&reference),
         methods: vec![
             AccuracyMethod {
                 method: "rk4",
-                observed_order: fit_order(&rk4),
-                runs: rk4,
+                observed_order: fit_order(&rk4.0),
+                runs: rk4.0,
+                failed: rk4.1,
             },
             AccuracyMethod {
                 method: "adaptive",
-                observed_order: fit_order(&adaptive),
-                runs: adaptive,
+                observed_order: fit_order(&adaptive.0),
+                runs: adaptive.0,
+                failed: adaptive.1,
             },
         ],
     })

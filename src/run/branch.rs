@@ -136,7 +136,7 @@ pub fn run_branch(params: &Params, branch: &Branch, on_value: &dyn Fn(f64)) -> B
             Track::Fold { param, .. } => param,
         }),
         name: branch.name.clone(),
-        param: branch.param,
+        param: branch.swept(),
         log: branch.log,
         track: branch.track.map(|t| match t {
             Track::Kink => Tracked::Kink,
@@ -151,8 +151,8 @@ pub fn run_branch(params: &Params, branch: &Branch, on_value: &dyn Fn(f64)) -> B
     };
     if let Err(why) = compute_branch(params, branch, on_value, &mut timing, &mut result) {
         let at = result.points.last().map(|p| At {
-            param: branch.param,
-            value: p.params.get(branch.param),
+            param: branch.swept(),
+            value: p.swept_value(branch.swept()),
         });
         result.outcome = Outcome::Failed { at, why };
     }
@@ -163,7 +163,10 @@ pub fn run_branch(params: &Params, branch: &Branch, on_value: &dyn Fn(f64)) -> B
 
 /// The family a branch walks along, with its pinned values and the monitors it asks for.
 fn branch_family(params: &Params, branch: &Branch) -> CellFamily {
-    let mut sweep = Sweep::new(*params, branch.param, branch.log);
+    let mut sweep = match branch.si {
+        Some(axis) => Sweep::si(axis, branch.log),
+        None => Sweep::new(*params, branch.param, branch.log),
+    };
     sweep.companion = branch.companion;
     for v in [branch.from, branch.to].iter().chain(&branch.marks) {
         sweep.pin(*v);
@@ -378,19 +381,28 @@ fn record(
         s.work.newton_iterations = pt.iterations;
         Ok(s)
     };
+    // In SI where the branch sweeps an SI input: its inputs at each point (ρ_l from the
+    // point's ρ̄_l, which a tracked kink leaves free).
+    let record_of = |s: &Solution, p: f64| {
+        let si = family.sweep.si_at(p).map(|mut si| {
+            si.rho_l = s.params.rho_l * si.rho_r0;
+            si
+        });
+        SolutionRecord::new(s).with_si(si.as_ref())
+    };
     for pt in &b.points {
-        result.points.push(SolutionRecord::new(&solution_at(pt)?));
+        result.points.push(record_of(&solution_at(pt)?, pt.p));
     }
     for e in &b.events {
         let s = solution_at(&e.point)?;
         let kind = event_kind(family, e, &s, timing).map_err(Failure::Solve)?;
         result.events.push(Event {
             kind,
-            param: branch.param,
+            param: branch.swept(),
             value: family.value(e.point.p),
             converged: e.converged,
             bracket: [family.value(e.bracket.0), family.value(e.bracket.1)],
-            solution: SolutionRecord::new(&s),
+            solution: record_of(&s, e.point.p),
         });
     }
     for (i, pt) in &b.marks {
@@ -409,7 +421,7 @@ fn record(
             error_estimate,
             profile,
             unknowns: s.unknowns,
-            solution: SolutionRecord::new(&s),
+            solution: record_of(&s, pt.p),
         });
     }
     timing.shooting_integrations += family.shots();
@@ -474,7 +486,7 @@ fn outcome(
     settings: &ContinuationSettings,
 ) -> Outcome {
     let at = |p: f64| At {
-        param: family.param(),
+        param: family.sweep.swept(),
         value: family.value(p),
     };
     let last = b.points.last().map(|pt| at(pt.p));

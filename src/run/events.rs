@@ -147,7 +147,9 @@ pub(super) fn kink_slopes(
     jacobian: Option<&DMatrix<f64>>,
 ) -> Result<(f64, f64, u64), String> {
     let v = family.value(p);
-    let eps = 1e-4 * v.abs().max(1e-3);
+    // Relative to the value, with a floor near 0 in the sweep's own units (1 for a group,
+    // the base value of an SI input).
+    let eps = 1e-4 * v.abs().max(1e-3 * family.sweep.unit_value());
     let settings = SolverSettings {
         method: family.method,
         ..Default::default()

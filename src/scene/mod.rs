@@ -5,7 +5,7 @@
 
 use crate::cell::problem::Companion;
 use crate::cell::{Curve, Method, Profile};
-use crate::model::{ParamName, Params, ParamsError};
+use crate::model::{ParamName, Params, ParamsError, SiAxis, SiName, SiParams, Swept};
 use crate::numerics::continuation::ContinuationSettings;
 use serde::Deserialize;
 use std::path::Path;
@@ -78,8 +78,8 @@ pub struct CompanionFile {
 pub struct BranchFile {
     /// Name (default: the swept parameter).
     pub name: Option<String>,
-    /// The swept group.
-    pub param: ParamName,
+    /// The swept group (in an SI scene: the swept SI input).
+    pub param: String,
     /// Start value.
     pub from: f64,
     /// End value.
@@ -155,8 +155,10 @@ pub struct SceneFile {
     #[serde(default)]
     pub description: String,
     /// Groups that differ from the original state.
-    #[serde(default)]
-    pub params: Params,
+    pub params: Option<Params>,
+    /// Or: the cell's physical properties in SI units (MODEL.md §10) that differ from the
+    /// thesis' physical state; branches then sweep SI inputs.
+    pub si: Option<SiParams>,
     /// Solver settings for all branches.
     pub solver: Option<SolverFile>,
     /// The branches.
@@ -259,8 +261,11 @@ pub struct BranchSolver {
 pub struct Branch {
     /// Unique name within the scene.
     pub name: String,
-    /// Swept group.
+    /// Swept group (for an SI branch: the first group its SI input enters).
     pub param: ParamName,
+    /// The swept SI input and the others, for a branch of an SI scene (values, marks and
+    /// results are then in SI units).
+    pub si: Option<SiAxis>,
     /// Start value.
     pub from: f64,
     /// End value.
@@ -301,8 +306,10 @@ pub struct Scene {
     pub name: String,
     /// Description.
     pub description: String,
-    /// Base parameters.
+    /// Base parameters (of an SI scene: its SI inputs' groups).
     pub params: Params,
+    /// The SI inputs of an SI scene.
+    pub si: Option<SiParams>,
     /// Branches.
     pub branches: Vec<Branch>,
     /// Curves to draw.
@@ -373,7 +380,19 @@ pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
 
 fn validate(raw: SceneFile) -> Result<Scene, String> {
     check_name("name", &raw.name, true)?;
-    raw.params.validate().map_err(|e| match e {
+    let (params, si) = match (raw.params, raw.si) {
+        (Some(_), Some(_)) => {
+            return Err(
+                "params and si: give the groups (params) or the SI inputs (si), not both".into(),
+            )
+        }
+        (params, None) => (params.unwrap_or_default(), None),
+        (None, Some(si)) => {
+            let groups = si.checked_groups().map_err(|e| format!("si: {e}"))?;
+            (groups, Some(si))
+        }
+    };
+    params.validate().map_err(|e| match e {
         ParamsError::OutOfRange {
             name,
             value,
@@ -381,13 +400,22 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
         } => format!("params.{name} = {value}: allowed range is {allowed}"),
         e => format!("params: {e}"),
     })?;
+    if si.is_some() && !raw.maps.is_empty() {
+        return Err(
+            "maps: parameter maps are not available in an SI scene yet; give the groups under \"params\" for a map".into(),
+        );
+    }
     if raw.branches.is_empty() && raw.maps.is_empty() {
         return Err("branches: at least one branch (or map) is required".into());
     }
     let scene_solver = raw.solver.clone().unwrap_or_default();
     let mut branches: Vec<Branch> = Vec::new();
     for (i, b) in raw.branches.iter().enumerate() {
-        let branch = validate_branch(&raw.params, &scene_solver, b, &format!("branches[{i}]"))?;
+        let at = format!("branches[{i}]");
+        let branch = match &si {
+            None => validate_branch(&params, None, &scene_solver, b, &at)?,
+            Some(si) => validate_branch(&params, Some(si), &scene_solver, b, &at)?,
+        };
         if branches.iter().any(|x| x.name == branch.name) {
             return Err(format!(
                 "branches[{i}].name = {:?}: branch names must be unique",
@@ -405,12 +433,13 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
                 m.name
             ));
         }
-        maps.push(validate_map(&raw.params, &scene_solver, m, &at)?);
+        maps.push(validate_map(&params, &scene_solver, m, &at)?);
     }
     Ok(Scene {
         name: raw.name,
         description: raw.description,
-        params: raw.params,
+        params,
+        si,
         branches,
         curves: raw.curves,
         profiles: raw.profiles,
@@ -435,11 +464,13 @@ fn check_name(key: &str, name: &str, dots: bool) -> Result<(), String> {
 /// One branch, checked; `at` is its key path.
 fn validate_branch(
     params: &Params,
+    si: Option<&SiParams>,
     scene_solver: &SolverFile,
     b: &BranchFile,
     at: &str,
 ) -> Result<Branch, String> {
     let key = |k: &str| format!("{at}.{k}");
+    let (param, si) = swept(si, b, at)?;
     for (k, v) in [("from", b.from), ("to", b.to)] {
         if !v.is_finite() {
             return Err(format!("{} = {v}: must be finite", key(k)));
@@ -461,14 +492,28 @@ fn validate_branch(
             b.to
         ));
     }
-    let companion = validate_companion(b, at)?;
-    for (k, v) in [("from", b.from), ("to", b.to)] {
-        let mut p = params.with(b.param, v);
-        if let Some(c) = companion {
-            p.set(c.param, c.ratio * v);
+    let companion = validate_companion(b, param, si.is_some(), at)?;
+    let groups_at = |v: f64| match &si {
+        Some(axis) => axis.groups_at(v),
+        None => {
+            let mut p = params.with(param, v);
+            if let Some(c) = companion {
+                p.set(c.param, c.ratio * v);
+            }
+            p
         }
-        p.validate()
-            .map_err(|e| format!("{} = {v}: gives {e}", key(k)))?;
+    };
+    for (k, v) in [("from", b.from), ("to", b.to)] {
+        match &si {
+            Some(axis) => axis
+                .inputs_at(v)
+                .checked_groups()
+                .map(|_| ())
+                .map_err(|e| format!("{} = {v}: gives {e}", key(k)))?,
+            None => groups_at(v)
+                .validate()
+                .map_err(|e| format!("{} = {v}: gives {e}", key(k)))?,
+        }
     }
     let (lo, hi) = (b.from.min(b.to), b.from.max(b.to));
     for (k, &m) in b.marks.iter().enumerate() {
@@ -487,20 +532,31 @@ fn validate_branch(
         };
         format!("{prefix}.{e}")
     })?;
-    let solver = fit_first_step(solver, b, scene_solver, at)?;
-    let track = validate_track(params, b, companion, at)?;
+    let coordinate = |v: f64| match (&si, b.log) {
+        (_, true) => v.ln(),
+        (Some(axis), false) => v / axis.unit_value(),
+        (None, false) => v,
+    };
+    let unit = match (&si, b.log) {
+        (_, true) => format!("ln {}", b.param),
+        (Some(axis), false) => {
+            format!("{} / {:e} {}", b.param, axis.unit_value(), axis.name.unit())
+        }
+        (None, false) => b.param.clone(),
+    };
+    let length = (coordinate(b.to) - coordinate(b.from)).abs();
+    let solver = fit_first_step(solver, b, scene_solver, at, length, &unit)?;
+    let track = validate_track(params, b, param, companion, si.is_some(), at)?;
     let start = match &b.start {
         None => None,
-        Some(file) => Some(saved_start(params, b, companion, track, file, at)?),
+        Some(file) => Some(saved_start(&groups_at(b.from), track, file, at)?),
     };
-    let name = b
-        .name
-        .clone()
-        .unwrap_or_else(|| b.param.as_str().to_string());
+    let name = b.name.clone().unwrap_or_else(|| b.param.clone());
     check_name(&key("name"), &name, false)?;
     Ok(Branch {
         name,
-        param: b.param,
+        param,
+        si,
         from: b.from,
         to: b.to,
         log: b.log,
@@ -514,22 +570,62 @@ fn validate_branch(
     })
 }
 
+/// What a branch sweeps: its group, or (in an SI scene) its SI input with the scene's
+/// other inputs; the group is then the first one the input enters.
+fn swept(
+    si: Option<&SiParams>,
+    b: &BranchFile,
+    at: &str,
+) -> Result<(ParamName, Option<SiAxis>), String> {
+    let name = &b.param;
+    match si {
+        None => ParamName::parse(name).map(|p| (p, None)).ok_or_else(|| {
+            let allowed: Vec<&str> = ParamName::ALL.iter().map(|p| p.as_str()).collect();
+            format!(
+                "{at}.param = {name:?}: allowed are {} (or give \"si\" and sweep an SI input)",
+                allowed.join(", ")
+            )
+        }),
+        Some(base) => SiName::parse(name)
+            .map(|n| {
+                (
+                    n.groups()[0],
+                    Some(SiAxis {
+                        name: n,
+                        base: *base,
+                    }),
+                )
+            })
+            .ok_or_else(|| {
+                let allowed: Vec<&str> = SiName::ALL.iter().map(|n| n.as_str()).collect();
+                format!(
+                    "{at}.param = {name:?}: in an SI scene a branch sweeps an SI input: allowed are {}",
+                    allowed.join(", ")
+                )
+            }),
+    }
+}
+
+impl Branch {
+    /// What it sweeps.
+    pub fn swept(&self) -> Swept {
+        match &self.si {
+            Some(axis) => Swept::Si(axis.name),
+            None => Swept::Group(self.param),
+        }
+    }
+}
+
 /// A branch's saved start: the point's groups must be the branch's groups at its start
 /// (the group a tracked event leaves free excepted).
 fn saved_start(
-    params: &Params,
-    b: &BranchFile,
-    companion: Option<Companion>,
+    expected: &Params,
     track: Option<Track>,
     file: &StartFile,
     at: &str,
 ) -> Result<Start, String> {
     let (saved, unknowns) = saved::load_point(&file.from, &file.branch, file.point)
         .map_err(|e| format!("{at}.start: {e}"))?;
-    let mut expected = params.with(b.param, b.from);
-    if let Some(c) = companion {
-        expected.set(c.param, c.ratio * b.from);
-    }
     let free = match track {
         Some(Track::Kink) => Some(ParamName::RhoL),
         Some(Track::Fold { param, .. }) => Some(param),
@@ -559,9 +655,9 @@ fn fit_first_step(
     b: &BranchFile,
     scene_solver: &SolverFile,
     at: &str,
+    length: f64,
+    unit: &str,
 ) -> Result<BranchSolver, String> {
-    let coordinate = |v: f64| if b.log { v.ln() } else { v };
-    let length = (coordinate(b.to) - coordinate(b.from)).abs();
     let c = &solver.continuation;
     if c.ds() <= length {
         return Ok(solver);
@@ -572,11 +668,6 @@ fn fit_first_step(
         scene_solver.ds.map(|_| "solver.ds".to_string())
     };
     if let Some(key) = key {
-        let unit = if b.log {
-            format!("ln {}", b.param)
-        } else {
-            b.param.to_string()
-        };
         return Err(format!(
             "{key} = {}: longer than {at} ({length} in {unit}); allowed range is (0, {length}]",
             c.ds()
@@ -595,11 +686,21 @@ fn fit_first_step(
     })
 }
 
-fn validate_companion(b: &BranchFile, at: &str) -> Result<Option<Companion>, String> {
+fn validate_companion(
+    b: &BranchFile,
+    param: ParamName,
+    si: bool,
+    at: &str,
+) -> Result<Option<Companion>, String> {
     let Some(c) = &b.companion else {
         return Ok(None);
     };
-    if c.param == b.param {
+    if si {
+        return Err(format!(
+            "{at}.companion: not available in an SI scene (an SI input moves every group it enters by itself)"
+        ));
+    }
+    if c.param == param {
         return Err(format!(
             "{at}.companion.param = {}: must differ from the swept param",
             c.param
@@ -620,7 +721,9 @@ fn validate_companion(b: &BranchFile, at: &str) -> Result<Option<Companion>, Str
 fn validate_track(
     params: &Params,
     b: &BranchFile,
+    param: ParamName,
     companion: Option<Companion>,
+    si: bool,
     at: &str,
 ) -> Result<Option<Track>, String> {
     let fold_keys =
@@ -629,7 +732,7 @@ fn validate_track(
         (None, None, None) => Ok(None),
         (None, _, _) => Err(fold_keys("fold_param")),
         (Some(TrackFile::Kink), None, None) => {
-            if b.param == ParamName::RhoL || companion.is_some_and(|c| c.param == ParamName::RhoL) {
+            if param == ParamName::RhoL || companion.is_some_and(|c| c.param == ParamName::RhoL) {
                 return Err(format!(
                     "{at}.param = rho_l: a tracked kink has rho_l free; sweep another group"
                 ));
@@ -637,8 +740,11 @@ fn validate_track(
             Ok(Some(Track::Kink))
         }
         (Some(TrackFile::Kink), _, _) => Err(fold_keys("track")),
+        (Some(TrackFile::Fold), Some(_), Some(_)) if si => Err(format!(
+            "{at}.track: a tracked fold is not available in an SI scene yet (its fold_param is a group)"
+        )),
         (Some(TrackFile::Fold), Some(fp), Some(to)) => {
-            if fp == b.param || companion.is_some_and(|c| c.param == fp) {
+            if fp == param || companion.is_some_and(|c| c.param == fp) {
                 return Err(format!(
                     "{at}.fold_param = {fp}: must differ from the swept groups"
                 ));

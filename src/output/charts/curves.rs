@@ -2,24 +2,28 @@
 //! branch's events marked and labelled.
 
 use super::{
-    caption, draw_caption, draw_err, draw_legend, draw_line, draw_mesh, linear_ticks, padded,
-    symbol, tick, Svg, PALETTE, SIZE,
+    caption, caption_height, draw_caption, draw_err, draw_legend, draw_line, draw_mesh,
+    linear_ticks, padded, swept_symbol, swept_value, tick, Reading, Svg, SweptAxis, PALETTE, SIZE,
 };
 use crate::cell::problem::Companion;
 use crate::cell::{Curve, Quantity};
-use crate::format::number;
-use crate::model::ParamName;
+use crate::model::Swept;
 use crate::results::{BranchResult, Event, EventKind, SceneResult};
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;
 use std::ops::Range;
 
-fn event_label(e: &Event, curve: Curve) -> String {
-    let at = format!("{}* = {}", symbol(e.param), number(e.value));
+fn event_label(e: &Event, reading: &Reading) -> String {
+    let at = format!(
+        "{}* = {}",
+        swept_symbol(e.param),
+        swept_value(e.param, e.value)
+    );
     match e.kind {
-        EventKind::Kink { .. } if curve == Curve::Of(Quantity::FAd) => format!(
-            "kink: {at}, F̄_ad* = {}",
-            number(e.solution.observables.f_ad)
+        EventKind::Kink { .. } if reading.curve == Curve::Of(Quantity::FAd) => format!(
+            "kink: {at}, {}* = {}",
+            if reading.si { "F_ad" } else { "F̄_ad" },
+            reading.label(&e.solution)
         ),
         EventKind::Kink { .. } => format!("kink: {at}"),
         EventKind::Fold => format!("fold: {at}"),
@@ -36,27 +40,34 @@ pub fn response_chart(
 ) -> Result<String, String> {
     let param = branches[0].param;
     let log = branches[0].log;
-    let xs = branches
-        .iter()
-        .flat_map(|b| b.points.iter().map(|p| p.params.get(param)));
-    let (xlo, xhi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    });
-    let ys = branches
-        .iter()
-        .flat_map(|b| b.points.iter().map(|p| p.value(obs)));
-    let (ylo, yhi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    });
+    let records = || branches.iter().flat_map(|b| b.points.iter());
+    let axis = SweptAxis::of(param, records().map(|p| p.swept_value(param)));
+    let reading = Reading::of(obs, result.scene.si.is_some(), records());
+    let (xlo, xhi) = records()
+        .map(|p| axis.at(p))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    let (ylo, yhi) = records()
+        .map(|p| reading.value(p))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
     let mut moved = vec![param];
-    let companions: Vec<(ParamName, Companion)> = branches
+    let companions: Vec<(Swept, Companion)> = branches
         .iter()
         .filter_map(|b| b.companion.map(|c| (b.param, c)))
         .collect();
-    moved.extend(companions.iter().map(|(_, c)| c.param));
-    moved.extend(branches.iter().filter_map(|b| b.free));
-    let caption = caption(&result.scene.params, &moved, &companions);
-    let title = format!("{}: {}", result.scene.name, obs.title());
+    moved.extend(companions.iter().map(|(_, c)| Swept::Group(c.param)));
+    moved.extend(branches.iter().filter_map(|b| b.free.map(Swept::Group)));
+    let caption = caption(&result.scene, &moved, &companions);
+    let title = format!("{}: {}", result.scene.name, reading.title());
+    let view = View {
+        axis: &axis,
+        reading: &reading,
+        title: &title,
+        caption: &caption,
+    };
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
@@ -64,40 +75,36 @@ pub fn response_chart(
         let y = padded(ylo, yhi);
         if log {
             let x = (xlo..xhi).log_scale();
-            curves_on(&root, x, y, branches, obs, &title, &caption, param)?;
+            curves_on(&root, x, y, branches, &view)?;
         } else {
-            curves_on(
-                &root,
-                padded(xlo, xhi),
-                y,
-                branches,
-                obs,
-                &title,
-                &caption,
-                param,
-            )?;
+            curves_on(&root, padded(xlo, xhi), y, branches, &view)?;
         }
         root.present().map_err(draw_err)?;
     }
     Ok(svg)
 }
 
-#[allow(clippy::too_many_arguments)]
+/// What a response chart shows: its axes' readings, title and caption.
+struct View<'a> {
+    axis: &'a SweptAxis,
+    reading: &'a Reading,
+    title: &'a str,
+    caption: &'a str,
+}
+
 fn curves_on<X>(
     root: &Svg<'_>,
     x: X,
     y: Range<f64>,
     branches: &[&BranchResult],
-    obs: Curve,
-    title: &str,
-    caption: &str,
-    param: ParamName,
+    view: &View<'_>,
 ) -> Result<(), String>
 where
     X: AsRangedCoord<Value = f64>,
     X::CoordDescType: ValueFormatter<f64>,
 {
-    let (upper, lower) = root.split_vertically(SIZE.1 - 30);
+    let (title, caption, reading, axis) = (view.title, view.caption, view.reading, view.axis);
+    let (upper, lower) = root.split_vertically(SIZE.1 - caption_height(caption, 14, SIZE.0));
     let mut chart = ChartBuilder::on(&upper)
         .caption(title, ("sans-serif", 22))
         .margin(14)
@@ -106,22 +113,26 @@ where
         .build_cartesian_2d(x, y.clone())
         .map_err(draw_err)?;
     let y_ticks = linear_ticks(&y);
-    let x_title = param.description().to_string();
-    let y_title = obs.title();
-    draw_mesh(&mut chart, x_title, y_title, &|v| tick(*v), &y_ticks)?;
+    draw_mesh(
+        &mut chart,
+        axis.title.clone(),
+        reading.title(),
+        &|v| tick(*v),
+        &y_ticks,
+    )?;
     for (k, b) in branches.iter().enumerate() {
         let colour = PALETTE[k % PALETTE.len()];
         let pts: Vec<(f64, f64)> = b
             .points
             .iter()
-            .map(|p| (p.params.get(param), p.value(obs)))
+            .map(|p| (axis.at(p), reading.value(p)))
             .collect();
         draw_line(&mut chart, pts, colour, b.name.clone())?;
     }
     for b in branches {
         for e in &b.events {
-            let at = (e.value, e.solution.value(obs));
-            let label = event_label(e, obs);
+            let at = (e.value / axis.factor, reading.value(&e.solution));
+            let label = event_label(e, reading);
             let font = ("sans-serif", 14).into_font().color(&BLACK);
             // Keep the label inside the plot: left of markers in the right part, above
             // markers in the lower part.

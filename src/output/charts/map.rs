@@ -1,7 +1,7 @@
 //! Parameter maps as heat maps with a colour bar.
 
 use super::{caption, draw_caption, draw_err, linear_ticks, tick, Svg, SIZE};
-use crate::model::ParamName;
+use crate::model::{ParamName, Swept};
 use crate::results::{MapResult, SceneResult};
 use plotters::prelude::*;
 
@@ -112,11 +112,11 @@ pub fn map_chart(result: &SceneResult, m: &MapResult) -> Result<String, String> 
         "of the solution"
     };
     let title = format!("{}: {} {what}", result.scene.name, map.quantity.title());
-    let mut moved = vec![map.x.param, map.y.param];
+    let mut moved = vec![Swept::Group(map.x.param), Swept::Group(map.y.param)];
     if map.of_kink {
-        moved.push(ParamName::RhoL);
+        moved.push(Swept::Group(ParamName::RhoL));
     }
-    let caption = caption(&result.scene.params, &moved, &[]);
+    let caption = caption(&result.scene, &moved, &[]);
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();

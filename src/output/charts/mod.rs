@@ -15,9 +15,12 @@ pub use profiles::{profile_chart, shape_chart};
 
 use crate::cell::problem::Companion;
 use crate::cell::Profile;
+use crate::cell::{Curve, Quantity};
 use crate::format::{number, significant};
-use crate::model::{ParamName, Params};
-use crate::results::{BranchResult, SceneResult};
+use crate::format::{prefixed, with_unit};
+use crate::model::{ParamName, SiName, Swept};
+use crate::results::{BranchResult, SceneResult, SolutionRecord};
+use crate::scene::Scene;
 use plotters::coord::ranged1d::ValueFormatter;
 use plotters::prelude::*;
 use std::ops::Range;
@@ -49,33 +52,238 @@ fn symbol(p: ParamName) -> &'static str {
     }
 }
 
-/// "fixed: r̄₀ = 3, ζ̄ = 0.5, …" naming every group not moved by the branches, and how a
-/// companion moves.
-fn caption(params: &Params, moved: &[ParamName], companions: &[(ParamName, Companion)]) -> String {
-    let fixed: Vec<String> = ParamName::ALL
-        .iter()
-        .filter(|p| !moved.contains(p))
-        .map(|p| format!("{} = {}", symbol(*p), number(params.get(*p))))
-        .collect();
+/// Short symbol of an SI input for labels.
+fn si_symbol(n: SiName) -> &'static str {
+    match n {
+        SiName::R => "R",
+        SiName::R0 => "r₀",
+        SiName::H0 => "h₀",
+        SiName::KM => "K_m",
+        SiName::C => "C",
+        SiName::RhoR0 => "ρ_r0",
+        SiName::ReceptorArea => "ζ",
+        SiName::DebyeLength => "1/K",
+        SiName::D => "D",
+        SiName::M => "M",
+        SiName::RhoL => "ρ_l",
+    }
+}
+
+/// Short symbol of what a branch sweeps.
+fn swept_symbol(s: Swept) -> &'static str {
+    match s {
+        Swept::Group(p) => symbol(p),
+        Swept::Si(n) => si_symbol(n),
+    }
+}
+
+/// A swept value for labels: the group's number, or the SI value with its unit.
+fn swept_value(s: Swept, v: f64) -> String {
+    match s {
+        Swept::Group(_) => number(v),
+        Swept::Si(n) => with_unit(v, n.unit()),
+    }
+}
+
+/// "fixed: r̄₀ = 3, ζ̄ = 0.5, …" naming every group (in an SI scene: every SI input) not
+/// moved by the branches, and how a companion moves.
+fn caption(scene: &Scene, moved: &[Swept], companions: &[(Swept, Companion)]) -> String {
+    let fixed: Vec<String> = match &scene.si {
+        Some(si) => SiName::ALL
+            .iter()
+            .filter(|n| !moved.contains(&Swept::Si(**n)))
+            // ρ_l is ρ̄_l in SI: free where a tracked kink leaves ρ̄_l free.
+            .filter(|n| !(**n == SiName::RhoL && moved.contains(&Swept::Group(ParamName::RhoL))))
+            .map(|n| format!("{} = {}", si_symbol(*n), with_unit(si.get(*n), n.unit())))
+            .collect(),
+        None => ParamName::ALL
+            .iter()
+            .filter(|p| !moved.contains(&Swept::Group(**p)))
+            .map(|p| format!("{} = {}", symbol(*p), number(scene.params.get(*p))))
+            .collect(),
+    };
     let mut text = format!("fixed: {}", fixed.join(",  "));
     for (swept, c) in companions {
         text.push_str(&format!(
             ";  moving: {} = {} {}",
             symbol(c.param),
             number(c.ratio),
-            symbol(*swept)
+            swept_symbol(*swept)
         ));
     }
     text
 }
 
-fn branch_caption(params: &Params, b: &BranchResult) -> String {
+fn branch_caption(scene: &Scene, b: &BranchResult) -> String {
     let mut moved = vec![b.param];
-    moved.extend(b.free);
-    let companions: Vec<(ParamName, Companion)> =
+    moved.extend(b.free.map(Swept::Group));
+    let companions: Vec<(Swept, Companion)> =
         b.companion.map(|c| (b.param, c)).into_iter().collect();
-    moved.extend(companions.iter().map(|(_, c)| c.param));
-    caption(params, &moved, &companions)
+    moved.extend(companions.iter().map(|(_, c)| Swept::Group(c.param)));
+    caption(scene, &moved, &companions)
+}
+
+/// How a chart reads a curve: the dimensionless value, or in an SI scene the SI value
+/// (for quantities that have one), with a unit prefixed for the values shown.
+#[derive(Debug, Clone)]
+struct Reading {
+    curve: Curve,
+    si: bool,
+    factor: f64,
+    unit: Option<String>,
+}
+
+impl Reading {
+    /// The reading of `curve` over `records` (SI where `si` and the curve has a unit).
+    fn of<'a>(curve: Curve, si: bool, records: impl Iterator<Item = &'a SolutionRecord>) -> Self {
+        let unit = si.then(|| si_unit(curve)).flatten();
+        let mut reading = Reading {
+            curve,
+            si: unit.is_some(),
+            factor: 1.0,
+            unit: None,
+        };
+        if let Some(unit) = unit {
+            let magnitude = records
+                .map(|r| reading.raw(r).abs())
+                .filter(|v| v.is_finite())
+                .fold(0.0, f64::max);
+            let (factor, label) = prefixed(unit, magnitude);
+            reading.factor = factor;
+            reading.unit = Some(label);
+        }
+        reading
+    }
+
+    /// The value in SI (or dimensionless) before the prefix.
+    fn raw(&self, r: &SolutionRecord) -> f64 {
+        if !self.si {
+            return r.value(self.curve);
+        }
+        let si = r.si.as_ref();
+        match self.curve {
+            Curve::Of(q) => si.and_then(|s| s.values.get(q)).unwrap_or(f64::NAN),
+            Curve::LigandDensity => si.map_or(f64::NAN, |s| r.params.rho_l * s.inputs.rho_r0),
+        }
+    }
+
+    /// The value as plotted.
+    fn value(&self, r: &SolutionRecord) -> f64 {
+        self.raw(r) / self.factor
+    }
+
+    /// The axis title.
+    fn title(&self) -> String {
+        match &self.unit {
+            Some(unit) => format!("{} [{unit}]", si_title(self.curve)),
+            None => self.curve.title().to_string(),
+        }
+    }
+
+    /// A value with its unit, for labels.
+    fn label(&self, r: &SolutionRecord) -> String {
+        match &self.unit {
+            Some(unit) => format!("{} {unit}", number(self.value(r))),
+            None => number(self.value(r)),
+        }
+    }
+}
+
+/// The SI unit of a curve, if it has one.
+fn si_unit(curve: Curve) -> Option<&'static str> {
+    match curve {
+        Curve::Of(q) => q.si_unit(),
+        Curve::LigandDensity => Some("m⁻²"),
+    }
+}
+
+/// What a curve is in SI, without its unit.
+fn si_title(curve: Curve) -> &'static str {
+    match curve {
+        Curve::Of(Quantity::FAd) => "adhesion force F_ad",
+        Curve::Of(Quantity::PF) => "fluid pressure p_f",
+        Curve::Of(Quantity::PC) => "contact pressure p_c",
+        Curve::Of(Quantity::PM) => "membrane tension p_m",
+        Curve::Of(Quantity::Height) => "cell height h_T",
+        Curve::Of(Quantity::UC) => "contact radius u_c",
+        Curve::Of(Quantity::RhoB) => "receptor density on the contact ρ_B",
+        Curve::Of(Quantity::RhoT) => "receptor density at the top ρ_T",
+        Curve::LigandDensity => "ligand density ρ_l",
+        Curve::Of(_) => "",
+    }
+}
+
+/// The swept axis of a chart: its values (SI ones prefixed) and title.
+struct SweptAxis {
+    swept: Swept,
+    factor: f64,
+    title: String,
+}
+
+impl SweptAxis {
+    fn of(swept: Swept, values: impl Iterator<Item = f64>) -> Self {
+        match swept {
+            Swept::Group(p) => SweptAxis {
+                swept,
+                factor: 1.0,
+                title: p.description().to_string(),
+            },
+            Swept::Si(n) => {
+                let magnitude = values
+                    .map(f64::abs)
+                    .filter(|v| v.is_finite())
+                    .fold(0.0, f64::max);
+                let (factor, unit) = prefixed(n.unit(), magnitude);
+                SweptAxis {
+                    swept,
+                    factor,
+                    title: format!("{} [{unit}]", n.description()),
+                }
+            }
+        }
+    }
+
+    /// A record's position on the axis.
+    fn at(&self, r: &SolutionRecord) -> f64 {
+        r.swept_value(self.swept) / self.factor
+    }
+}
+
+/// The height of the caption area under a chart: one line, or two where the caption is
+/// too long for the width.
+fn caption_height(text: &str, font_size: u32, width: u32) -> u32 {
+    if caption_lines(text, font_size, width).len() > 1 {
+        30 + font_size + 4
+    } else {
+        30
+    }
+}
+
+/// A caption broken at its separators into lines that fit `width` (estimated at 0.55
+/// of the font size per character).
+fn caption_lines(text: &str, font_size: u32, width: u32) -> Vec<String> {
+    let fits =
+        |s: &str| (s.chars().count() as f64) * 0.55 * font_size as f64 <= width as f64 - 30.0;
+    if fits(text) {
+        return vec![text.to_string()];
+    }
+    let parts: Vec<&str> = text.split(",  ").collect();
+    let mut lines: Vec<String> = vec![String::new()];
+    for part in parts {
+        let line = lines.last_mut().expect("one line");
+        let candidate = if line.is_empty() {
+            part.to_string()
+        } else {
+            format!("{line},  {part}")
+        };
+        if fits(&candidate) || line.is_empty() {
+            *line = candidate;
+        } else {
+            line.push(',');
+            lines.push(part.to_string());
+        }
+    }
+    lines
 }
 
 /// Tick labels: rounding noise at zero shows as 0.
@@ -180,16 +388,23 @@ where
     Ok(())
 }
 
-/// The caption line under a chart (the fixed parameters).
+/// The caption under a chart (the fixed parameters), on two lines where it is long.
 fn draw_caption(area: &Svg<'_>, text: String, left: i32, font_size: u32) -> Result<(), String> {
-    area.draw(&Text::new(
-        text,
-        (left, 6),
-        ("sans-serif", font_size)
-            .into_font()
-            .color(&RGBColor(60, 60, 60)),
-    ))
-    .map_err(draw_err)
+    let width = area.dim_in_pixel().0;
+    for (k, line) in caption_lines(&text, font_size, width)
+        .into_iter()
+        .enumerate()
+    {
+        area.draw(&Text::new(
+            line,
+            (left, 6 + k as i32 * (font_size as i32 + 4)),
+            ("sans-serif", font_size)
+                .into_font()
+                .color(&RGBColor(60, 60, 60)),
+        ))
+        .map_err(draw_err)?;
+    }
+    Ok(())
 }
 
 fn draw_err<E: std::fmt::Display>(e: E) -> String {
@@ -224,7 +439,7 @@ pub fn scene_charts(result: &SceneResult) -> Result<Vec<(String, String)>, Strin
 
 /// Branches with points, grouped by swept parameter and axis kind, in scene order: each
 /// group shares one response chart.
-type BranchGroup<'a> = ((ParamName, bool), Vec<&'a BranchResult>);
+type BranchGroup<'a> = ((Swept, bool), Vec<&'a BranchResult>);
 
 fn branch_groups(result: &SceneResult) -> Vec<BranchGroup<'_>> {
     let mut groups: Vec<BranchGroup<'_>> = Vec::new();
