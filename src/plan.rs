@@ -19,6 +19,12 @@ pub enum Role {
         /// The maps sharing it.
         maps: Vec<usize>,
     },
+    /// The saturation line of these solution maps over ρ̄_l: the tracked kink ρ̄_l*
+    /// along their y axis, drawn over them.
+    Saturation {
+        /// The maps sharing it.
+        maps: Vec<usize>,
+    },
     /// Row `row` of these maps, started from mark `row` of job `column`.
     Row {
         /// The maps sharing it.
@@ -75,6 +81,19 @@ fn axis_branch(map: &Map, name: String, along: &crate::scene::Axis) -> Option<Br
     })
 }
 
+/// For a solution map over ρ̄_l: the tracked kink ρ̄_l* along the map's y axis, where
+/// the map's adhesion saturates.
+fn saturation_branch(map: &Map) -> Option<Branch> {
+    if map.of_kink || map.x.param != crate::model::ParamName::RhoL {
+        return None;
+    }
+    let mut line = axis_branch(map, format!("{}-saturation", map.name), &map.y)?;
+    line.track = Some(Track::Kink);
+    line.marks = Vec::new();
+    line.events.fold = false;
+    Some(line)
+}
+
 /// All jobs of some scenes, in a fixed order: each scene's branches, then for each set
 /// of maps sharing their rows the column, then the rows.
 pub fn jobs(scenes: &[Scene]) -> Vec<Job> {
@@ -118,6 +137,15 @@ pub fn jobs(scenes: &[Scene]) -> Vec<Job> {
                 params: s.params.with(map.x.param, x0),
                 branch: column,
             });
+            if let Some(line) = saturation_branch(map) {
+                jobs.push(Job {
+                    scene: k,
+                    role: Role::Saturation { maps: maps.clone() },
+                    label: format!("{}/{} saturation line", s.name, map.name),
+                    params: s.params,
+                    branch: line,
+                });
+            }
             for (r, &y) in map.y.values.iter().enumerate() {
                 let Some(row) = axis_branch(map, format!("{}-row{r}", map.name), &map.x) else {
                     continue;

@@ -46,7 +46,7 @@ fn accuracy_report_has_the_schema_and_the_orders() {
     let doc = roxmltree::Document::parse(&svg).unwrap();
     let lines = doc
         .descendants()
-        .filter(|n| n.tag_name().name() == "polyline" && n.attribute("stroke-width") == Some("2"))
+        .filter(|n| n.tag_name().name() == "polyline" && n.attribute("class") == Some("series"))
         .filter(|n| {
             n.attribute("points")
                 .unwrap_or("")

@@ -37,21 +37,21 @@ fn count(svg: &str) -> Counts {
         invalid: 0,
     };
     for n in doc.descendants() {
-        match n.tag_name().name() {
-            // Data series: width-2 polylines with more than the legend sample's two points.
-            "polyline"
-                if n.attribute("stroke-width") == Some("2")
-                    && n.attribute("points")
-                        .unwrap_or("")
-                        .split_whitespace()
-                        .count()
-                        > 2 =>
+        let class = n.attribute("class").unwrap_or("");
+        match (n.tag_name().name(), class) {
+            // Data series: polylines with more than two points.
+            ("polyline", "series")
+                if n.attribute("points")
+                    .unwrap_or("")
+                    .split_whitespace()
+                    .count()
+                    > 2 =>
             {
                 c.series += 1
             }
-            "circle" if n.attribute("r") == Some("6") => c.kinks += 1,
-            "polygon" => c.folds += 1,
-            "line" | "polyline" if n.attribute("stroke") == Some("#FF0000") => c.invalid += 1,
+            ("circle", "marker") if n.attribute("r") == Some("6") => c.kinks += 1,
+            ("polygon", "marker") => c.folds += 1,
+            ("line", "marker") if n.attribute("stroke") == Some("#FF0000") => c.invalid += 1,
             _ => {}
         }
     }

@@ -30,7 +30,7 @@ fn branch_json(b: &BranchResult) -> Value {
 
 fn map_json(m: &MapResult) -> Value {
     let axis = |a: &Axis| json!({"param": a.param, "log": a.log, "values": a.values});
-    json!({
+    let mut v = json!({
         "name": m.map.name,
         "of": if m.map.of_kink { "kink" } else { "solution" },
         "quantity": m.map.quantity,
@@ -41,7 +41,15 @@ fn map_json(m: &MapResult) -> Value {
         "rows_cut_short": cut_rows(m)
             .map(|(y, outcome)| json!({"y": y, "stop": outcome}))
             .collect::<Vec<_>>(),
-    })
+    });
+    if let Some(line) = &m.saturation {
+        // ρ̄_l*(y): where the map's adhesion saturates.
+        v["saturation"] = json!({
+            "stop": line.outcome,
+            "points": line.points.iter().map(|p| [p.params.get(m.map.y.param), p.params.rho_l]).collect::<Vec<_>>(),
+        });
+    }
+    v
 }
 
 /// The rows of a map that stopped before the end of x: (y, their outcome).
@@ -82,7 +90,12 @@ pub fn timing_json(result: &SceneResult) -> String {
     let mut seen: Vec<&str> = Vec::new();
     let mut map_jobs = Vec::new();
     for m in &result.maps {
-        for b in m.column.iter().chain(m.rows.iter().flatten()) {
+        for b in m
+            .column
+            .iter()
+            .chain(&m.saturation)
+            .chain(m.rows.iter().flatten())
+        {
             if !seen.contains(&b.name.as_str()) {
                 seen.push(&b.name);
                 map_jobs.push(b);

@@ -181,6 +181,9 @@ pub struct MapResult {
     /// The column branch along y at the first x that the rows started from, if the map
     /// had one (shared with the maps that share its rows).
     pub column: Option<BranchResult>,
+    /// For a solution map over ρ̄_l: the tracked kink along y (its points give ρ̄_l*(y),
+    /// the saturation line).
+    pub saturation: Option<BranchResult>,
 }
 
 /// A computed scene.

@@ -111,6 +111,7 @@ pub fn assemble(scenes: &[Scene], results: &[Option<BranchResult>]) -> Vec<Scene
                     values: vec![vec![None; m.x.values.len()]; m.y.values.len()],
                     rows: vec![None; m.y.values.len()],
                     column: None,
+                    saturation: None,
                 })
                 .collect(),
             pending: Vec::new(),
@@ -127,6 +128,11 @@ pub fn assemble(scenes: &[Scene], results: &[Option<BranchResult>]) -> Vec<Scene
             Role::Column { maps } => {
                 for &m in maps {
                     scene.maps[m].column = Some(result.clone());
+                }
+            }
+            Role::Saturation { maps } => {
+                for &m in maps {
+                    scene.maps[m].saturation = Some(result.clone());
                 }
             }
             Role::Row { maps, row, .. } => {

@@ -109,6 +109,46 @@ pub struct BranchFile {
     pub start: Option<StartFile>,
 }
 
+/// A value printed in the source, to draw on a response curve: points, a level, or the
+/// percentage change of the curve over the branch.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceFile {
+    /// The curve it belongs to (one of the scene's `curves`).
+    pub curve: Curve,
+    /// Printed points (swept value, curve value).
+    #[serde(default)]
+    pub points: Vec<[f64; 2]>,
+    /// A printed level of the curve (a dashed line).
+    pub level: Option<f64>,
+    /// A printed percentage change of the curve over the branch: (max − min)/max × 100.
+    pub change_percent: Option<f64>,
+    /// Where the value is printed, in words.
+    pub source: String,
+}
+
+/// A printed value to compare with, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reference {
+    /// The curve.
+    pub curve: Curve,
+    /// What was printed.
+    pub printed: Printed,
+    /// Where.
+    pub source: String,
+}
+
+/// What a reference gives.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Printed {
+    /// Points (swept value, curve value).
+    Points(Vec<(f64, f64)>),
+    /// A level of the curve.
+    Level(f64),
+    /// The percentage change of the curve over the branch.
+    ChangePercent(f64),
+}
+
 /// A saved point to start a branch from.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -172,6 +212,10 @@ pub struct SceneFile {
     /// Parameter maps.
     #[serde(default)]
     pub maps: Vec<MapFile>,
+    /// Values printed in the source (the thesis), drawn on the response curves for
+    /// comparison.
+    #[serde(default)]
+    pub references: Vec<ReferenceFile>,
 }
 
 /// One axis of a parameter map in a scene file.
@@ -318,6 +362,8 @@ pub struct Scene {
     pub profiles: Vec<Profile>,
     /// Parameter maps.
     pub maps: Vec<Map>,
+    /// Printed values to compare with.
+    pub references: Vec<Reference>,
 }
 
 /// A rejected scene: one line naming the file, the key path and the problem.
@@ -435,6 +481,12 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
         }
         maps.push(validate_map(&params, &scene_solver, m, &at)?);
     }
+    let references = raw
+        .references
+        .iter()
+        .enumerate()
+        .map(|(i, r)| validate_reference(r, &raw.curves, &format!("references[{i}]")))
+        .collect::<Result<Vec<_>, _>>()?;
     Ok(Scene {
         name: raw.name,
         description: raw.description,
@@ -444,6 +496,55 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
         curves: raw.curves,
         profiles: raw.profiles,
         maps,
+        references,
+    })
+}
+
+/// A printed value, checked: one of points, level or change_percent, finite, on a curve
+/// the scene draws.
+fn validate_reference(r: &ReferenceFile, curves: &[Curve], at: &str) -> Result<Reference, String> {
+    if !curves.contains(&r.curve) {
+        return Err(format!(
+            "{at}.curve = {}: not one of the scene's curves",
+            r.curve
+        ));
+    }
+    let given = usize::from(!r.points.is_empty())
+        + usize::from(r.level.is_some())
+        + usize::from(r.change_percent.is_some());
+    if given != 1 {
+        return Err(format!(
+            "{at}: give exactly one of points, level and change_percent"
+        ));
+    }
+    let finite = |v: f64, key: &str| {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(format!("{at}.{key} = {v}: must be finite"))
+        }
+    };
+    let printed = if let Some(v) = r.level {
+        Printed::Level(finite(v, "level")?)
+    } else if let Some(v) = r.change_percent {
+        Printed::ChangePercent(finite(v, "change_percent")?)
+    } else {
+        let mut points = Vec::new();
+        for (k, p) in r.points.iter().enumerate() {
+            points.push((
+                finite(p[0], &format!("points[{k}][0]"))?,
+                finite(p[1], &format!("points[{k}][1]"))?,
+            ));
+        }
+        Printed::Points(points)
+    };
+    if r.source.trim().is_empty() {
+        return Err(format!("{at}.source: say where the value is printed"));
+    }
+    Ok(Reference {
+        curve: r.curve,
+        printed,
+        source: r.source.clone(),
     })
 }
 

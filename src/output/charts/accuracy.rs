@@ -1,6 +1,7 @@
 //! The accuracy report's chart: error against run time per solve.
 
-use super::{draw_err, draw_legend, draw_line, draw_mesh, PALETTE, SIZE};
+use super::overlay::{Frame, LegendEntry, Overlay};
+use super::{draw_err, draw_mesh, PALETTE, SIZE};
 use crate::results::{AccuracyMethod, AccuracyReport};
 use plotters::prelude::*;
 
@@ -20,44 +21,58 @@ pub fn accuracy_chart(r: &AccuracyReport) -> Result<String, String> {
     let (elo, ehi) = all.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
         (a.min(p.1), b.max(p.1))
     });
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
-        root.fill(&WHITE).map_err(draw_err)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                "error of F̄_ad against run time per solve",
-                ("sans-serif", 22),
-            )
-            .margin(14)
-            .x_label_area_size(48)
-            .y_label_area_size(78)
-            .build_cartesian_2d(
-                (tlo * 0.8..thi * 1.25).log_scale(),
-                (elo * 0.3..ehi * 3.0).log_scale(),
-            )
-            .map_err(draw_err)?;
-        draw_mesh(
-            &mut chart,
-            "wall time per solve [s]",
-            "|F̄_ad − F̄_ad(reference)|",
-            &|v| format!("{v:.0e}"),
-            &|v| format!("{v:.0e}"),
-        )?;
-        for (k, m) in r.methods.iter().enumerate() {
-            let colour = PALETTE[k % PALETTE.len()];
-            let label = format!("{} (order {:.2})", m.method, m.observed_order);
-            draw_line(&mut chart, pts(m), colour, label)?;
-            chart
-                .draw_series(
-                    pts(m)
-                        .into_iter()
-                        .map(|p| Circle::new(p, 4, colour.filled())),
+    // Where the legend finds no free corner, the error axis grows headroom for it.
+    for headroom in [3.0, 30.0, 300.0, 3000.0] {
+        let mut svg = String::new();
+        let overlay = {
+            let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+            root.fill(&WHITE).map_err(draw_err)?;
+            let (x, y) = ((tlo * 0.8, thi * 1.25), (elo * 0.3, ehi * headroom));
+            let mut chart = ChartBuilder::on(&root)
+                .caption(
+                    "error of F̄_ad against run time per solve",
+                    ("sans-serif", 22),
                 )
+                .margin(14)
+                .x_label_area_size(48)
+                .y_label_area_size(78)
+                .build_cartesian_2d((x.0..x.1).log_scale(), (y.0..y.1).log_scale())
                 .map_err(draw_err)?;
+            draw_mesh(
+                &mut chart,
+                "wall time per solve [s]",
+                "|F̄_ad − F̄_ad(reference)|",
+                &|v| format!("{v:.0e}"),
+                &|v| format!("{v:.0e}"),
+            )?;
+            let frame = Frame::new(
+                chart.plotting_area().get_pixel_range(),
+                (x.0, x.1, true),
+                (y.0, y.1, true),
+            );
+            let mut overlay = Overlay::new(SIZE);
+            let mut legend: Vec<LegendEntry> = Vec::new();
+            for (k, m) in r.methods.iter().enumerate() {
+                let colour = PALETTE[k % PALETTE.len()];
+                let points: Vec<(f64, f64)> = pts(m).into_iter().map(|p| frame.px(p)).collect();
+                overlay.series(&points, colour);
+                for p in points {
+                    overlay.dot(p, colour);
+                }
+                legend.push((
+                    format!("{} (order {:.2})", m.method, m.observed_order),
+                    colour,
+                ));
+            }
+            root.present().map_err(draw_err)?;
+            overlay
+                .legend(&legend, 15.0, &frame.area)
+                .then_some(overlay)
+        };
+        if let Some(overlay) = overlay {
+            overlay.finish(&mut svg);
+            return Ok(svg);
         }
-        draw_legend(&mut chart, 15)?;
-        root.present().map_err(draw_err)?;
     }
-    Ok(svg)
+    Err("the accuracy chart: no room for the legend".into())
 }

@@ -1,14 +1,17 @@
 //! Response curves: a quantity against the swept group, one line per branch, with the
 //! branch's events marked and labelled.
 
+use super::overlay::{Frame, LegendEntry, Overlay};
 use super::{
-    caption, caption_height, draw_caption, draw_err, draw_legend, draw_line, draw_mesh,
-    linear_ticks, padded, swept_symbol, swept_value, tick, Reading, Svg, SweptAxis, PALETTE, SIZE,
+    caption, caption_height, draw_caption, draw_err, draw_mesh, linear_ticks, padded, swept_symbol,
+    swept_value, tick, title_font, Reading, Svg, SweptAxis, PALETTE, SIZE,
 };
 use crate::cell::problem::Companion;
 use crate::cell::{Curve, Quantity};
+use crate::format::number;
 use crate::model::Swept;
-use crate::results::{BranchResult, Event, EventKind, SceneResult};
+use crate::results::{BranchResult, Event, EventKind, SceneResult, SolutionRecord};
+use crate::scene::{Printed, Reference};
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;
 use std::ops::Range;
@@ -43,6 +46,18 @@ pub fn response_chart(
     let records = || branches.iter().flat_map(|b| b.points.iter());
     let axis = SweptAxis::of(param, records().map(|p| p.swept_value(param)));
     let reading = Reading::of(obs, result.scene.si.is_some(), records());
+    let references: Vec<&Reference> = result
+        .scene
+        .references
+        .iter()
+        .filter(|r| r.curve == obs)
+        .collect();
+    // The printed values are plotted in the scene's own (dimensionless) units.
+    let printed = references.iter().flat_map(|r| match &r.printed {
+        Printed::Points(p) => p.clone(),
+        Printed::Level(v) => vec![(f64::NAN, *v)],
+        Printed::ChangePercent(_) => Vec::new(),
+    });
     let (xlo, xhi) = records()
         .map(|p| axis.at(p))
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
@@ -50,6 +65,7 @@ pub fn response_chart(
         });
     let (ylo, yhi) = records()
         .map(|p| reading.value(p))
+        .chain(printed.map(|p| p.1))
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
             (a.min(v), b.max(v))
         });
@@ -67,38 +83,61 @@ pub fn response_chart(
         reading: &reading,
         title: &title,
         caption: &caption,
+        references: &references,
     };
+    // Where the legend finds no free corner, the y axis grows headroom for it.
     let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
-        root.fill(&WHITE).map_err(draw_err)?;
+    for headroom in [0.0, 0.3, 0.7, 1.2] {
+        svg.clear();
         let y = padded(ylo, yhi);
-        if log {
-            let x = (xlo..xhi).log_scale();
-            curves_on(&root, x, y, branches, &view)?;
-        } else {
-            curves_on(&root, padded(xlo, xhi), y, branches, &view)?;
+        let y = y.start..y.end + headroom * (y.end - y.start);
+        let overlay = {
+            let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+            root.fill(&WHITE).map_err(draw_err)?;
+            let overlay = if log {
+                let x = (xlo..xhi).log_scale();
+                curves_on(&root, x, (xlo, xhi, true), y, branches, &view)?
+            } else {
+                let x = padded(xlo, xhi);
+                curves_on(
+                    &root,
+                    x.clone(),
+                    (x.start, x.end, false),
+                    y,
+                    branches,
+                    &view,
+                )?
+            };
+            root.present().map_err(draw_err)?;
+            overlay
+        };
+        if let Some(overlay) = overlay {
+            overlay.finish(&mut svg);
+            return Ok(svg);
         }
-        root.present().map_err(draw_err)?;
     }
-    Ok(svg)
+    Err(format!("{title}: no room for the legend"))
 }
 
-/// What a response chart shows: its axes' readings, title and caption.
+/// What a response chart shows: its axes' readings, title, caption and printed values.
 struct View<'a> {
     axis: &'a SweptAxis,
     reading: &'a Reading,
     title: &'a str,
     caption: &'a str,
+    references: &'a [&'a Reference],
 }
 
+/// Draw the frame with plotters and the data on an overlay; none where the legend
+/// found no free place.
 fn curves_on<X>(
     root: &Svg<'_>,
     x: X,
+    x_range: (f64, f64, bool),
     y: Range<f64>,
     branches: &[&BranchResult],
     view: &View<'_>,
-) -> Result<(), String>
+) -> Result<Option<Overlay>, String>
 where
     X: AsRangedCoord<Value = f64>,
     X::CoordDescType: ValueFormatter<f64>,
@@ -106,7 +145,7 @@ where
     let (title, caption, reading, axis) = (view.title, view.caption, view.reading, view.axis);
     let (upper, lower) = root.split_vertically(SIZE.1 - caption_height(caption, 14, SIZE.0));
     let mut chart = ChartBuilder::on(&upper)
-        .caption(title, ("sans-serif", 22))
+        .caption(title, ("sans-serif", title_font(title, 22, SIZE.0)))
         .margin(14)
         .x_label_area_size(48)
         .y_label_area_size(78)
@@ -120,56 +159,125 @@ where
         &|v| tick(*v),
         &y_ticks,
     )?;
+    draw_caption(&lower, caption.to_string(), 18, 14)?;
+    let frame = Frame::new(
+        chart.plotting_area().get_pixel_range(),
+        x_range,
+        (y.start, y.end, false),
+    );
+    let mut overlay = Overlay::new(SIZE);
+    let mut legend: Vec<LegendEntry> = Vec::new();
     for (k, b) in branches.iter().enumerate() {
         let colour = PALETTE[k % PALETTE.len()];
-        let pts: Vec<(f64, f64)> = b
-            .points
-            .iter()
-            .map(|p| (axis.at(p), reading.value(p)))
+        let pts: Vec<(f64, f64)> = through_events(b, axis)
+            .into_iter()
+            .map(|p| frame.px((axis.at(p), reading.value(p))))
             .collect();
-        draw_line(&mut chart, pts, colour, b.name.clone())?;
+        overlay.series(&pts, colour);
+        legend.push((b.name.clone(), colour));
     }
+    let mut notes: Vec<(f64, f64, String)> = Vec::new();
+    for r in view.references {
+        notes.extend(draw_reference(
+            &mut overlay,
+            &frame,
+            r,
+            branches,
+            reading,
+            axis,
+        ));
+    }
+    let mut labels: Vec<((f64, f64), String)> = Vec::new();
     for b in branches {
         for e in &b.events {
-            let at = (e.value / axis.factor, reading.value(&e.solution));
-            let label = event_label(e, reading);
-            let font = ("sans-serif", 14).into_font().color(&BLACK);
-            // Keep the label inside the plot: left of markers in the right part, above
-            // markers in the lower part.
-            let (px, py) = chart.backend_coord(&at);
-            let (xr, yr) = chart.plotting_area().get_pixel_range();
-            let (right, top, bottom) = (xr.end, yr.start, yr.end);
-            let width = 8 * label.chars().count() as i32;
-            let dx = if px + 12 + width > right {
-                -(width + 12)
-            } else {
-                10
-            };
-            let dy = if py + 30 > bottom || py - top > 3 * (bottom - top) / 4 {
-                -24
-            } else {
-                8
-            };
-            let marker: Vec<DynElement<_, _>> = match e.kind {
-                EventKind::Kink { .. } => vec![Circle::new(at, 6, BLACK.filled()).into_dyn()],
-                EventKind::Fold => {
-                    vec![TriangleMarker::new(at, 7, RGBColor(120, 0, 0).filled()).into_dyn()]
-                }
-                EventKind::Invalid { .. } | EventKind::ContactVanished => {
-                    vec![Cross::new(at, 7, RED.stroke_width(3)).into_dyn()]
-                }
-            };
-            chart.draw_series(marker).map_err(draw_err)?;
-            chart
-                .draw_series(std::iter::once(
-                    EmptyElement::at(at) + Text::new(label, (dx, dy), font),
-                ))
-                .map_err(draw_err)?;
+            let at = frame.px((e.value / axis.factor, reading.value(&e.solution)));
+            match e.kind {
+                EventKind::Kink { .. } => overlay.kink(at),
+                EventKind::Fold => overlay.fold(at),
+                EventKind::Invalid { .. } | EventKind::ContactVanished => overlay.cross(at),
+            }
+            labels.push((at, event_label(e, reading)));
         }
     }
-    if branches.len() > 1 {
-        draw_legend(&mut chart, 15)?;
+    if branches.len() > 1 && !overlay.legend(&legend, 14.0, &frame.area) {
+        return Ok(None);
     }
-    draw_caption(&lower, caption.to_string(), 18, 14)?;
-    Ok(())
+    for (at, text) in labels {
+        overlay.label(at, &text, 14.0, &frame.area);
+    }
+    for (x, y, text) in notes {
+        overlay.label((x, y), &text, 13.0, &frame.area);
+    }
+    Ok(Some(overlay))
+}
+
+/// A branch's points with its located events put in place, so that the line passes
+/// through a kink instead of cutting its corner between the points either side.
+fn through_events<'a>(b: &'a BranchResult, axis: &SweptAxis) -> Vec<&'a SolutionRecord> {
+    let mut out: Vec<&SolutionRecord> = b.points.iter().collect();
+    for e in &b.events {
+        let v = e.value / axis.factor;
+        let at = out.windows(2).position(|w| {
+            let (a, c) = (axis.at(w[0]), axis.at(w[1]));
+            a.min(c) < v && v < a.max(c)
+        });
+        if let Some(i) = at {
+            out.insert(i + 1, &e.solution);
+        }
+    }
+    out
+}
+
+/// Draw a printed value of the source; returns the note that names it, with the point it
+/// belongs to (pixels).
+fn draw_reference(
+    overlay: &mut Overlay,
+    frame: &Frame,
+    r: &Reference,
+    branches: &[&BranchResult],
+    reading: &Reading,
+    axis: &SweptAxis,
+) -> Option<(f64, f64, String)> {
+    let corner = (frame.area.x0 + 4.0, frame.area.y0 + 4.0);
+    match &r.printed {
+        Printed::Points(points) => {
+            for p in points {
+                overlay.reference(frame.px(*p));
+            }
+            let values: Vec<String> = points.iter().map(|p| number(p.1)).collect();
+            Some((
+                corner.0,
+                corner.1,
+                format!("◇ {}: {}", r.source, values.join(", ")),
+            ))
+        }
+        Printed::Level(v) => {
+            let (x0, x1) = (frame.area.x0, frame.area.x1);
+            let y = frame.px((f64::NAN, *v)).1;
+            overlay.guide(&[(x0, y), (x1, y)], PALETTE[1], "reference");
+            Some((x0 + 4.0, y, format!("– – {}: {}", r.source, number(*v))))
+        }
+        Printed::ChangePercent(printed) => {
+            // The curve's own change over the branch, beside the printed one.
+            let values: Vec<f64> = branches
+                .iter()
+                .flat_map(|b| b.points.iter().map(|p| reading.value(p)))
+                .collect();
+            let (lo, hi) = values
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                    (a.min(*v), b.max(*v))
+                });
+            let computed = (hi - lo) / hi.abs() * 100.0;
+            let _ = axis;
+            Some((
+                corner.0,
+                corner.1,
+                format!(
+                    "change over the range: {computed:.2}% here, {printed}% in {}",
+                    r.source
+                ),
+            ))
+        }
+    }
 }

@@ -1,6 +1,9 @@
 //! Parameter maps as heat maps with a colour bar.
 
-use super::{caption, draw_caption, draw_err, linear_ticks, tick, Svg, SIZE};
+use super::overlay::{Frame, Overlay, Rect};
+use super::{
+    caption, caption_height, draw_caption, draw_err, linear_ticks, tick, title_font, Svg, SIZE,
+};
 use crate::model::{ParamName, Swept};
 use crate::results::{MapResult, SceneResult};
 use plotters::prelude::*;
@@ -116,18 +119,27 @@ pub fn map_chart(result: &SceneResult, m: &MapResult) -> Result<String, String> 
     if map.of_kink {
         moved.push(Swept::Group(ParamName::RhoL));
     }
-    let caption = caption(&result.scene, &moved, &[]);
+    let mut caption = caption(&result.scene, &moved, &[]);
+    if m.saturation.is_some() {
+        caption.push_str(&format!(
+            ";  dashed: the saturation line ρ̄_l = ρ̄_l*({}) of the tracked kink",
+            super::symbol(map.y.param)
+        ));
+    }
     let mut svg = String::new();
-    {
+    let overlay = {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(draw_err)?;
-        let (upper, lower) = root.split_vertically(SIZE.1 - 30);
+        let (upper, lower) = root.split_vertically(SIZE.1 - caption_height(&caption, 14, SIZE.0));
         let (plot, bar) = upper.split_horizontally(SIZE.0 - 130);
-        draw_heat_cells(&plot, m, &scale, &title)?;
-        draw_colour_bar(&bar, &scale)?;
+        let mut overlay = Overlay::new(SIZE);
+        draw_heat_cells(&plot, m, &scale, &title, &mut overlay)?;
+        draw_colour_bar(&bar, &scale, &mut overlay)?;
         draw_caption(&lower, caption, 18, 14)?;
         root.present().map_err(draw_err)?;
-    }
+        overlay
+    };
+    overlay.finish(&mut svg);
     Ok(svg)
 }
 
@@ -137,12 +149,13 @@ fn draw_heat_cells(
     m: &MapResult,
     scale: &ColourScale,
     title: &str,
+    overlay: &mut Overlay,
 ) -> Result<(), String> {
     let map = &m.map;
     let xe = cell_edges(&map.x.values, map.x.log);
     let ye = cell_edges(&map.y.values, map.y.log);
     let mut chart = ChartBuilder::on(plot)
-        .caption(title, ("sans-serif", 19))
+        .caption(title, ("sans-serif", title_font(title, 19, SIZE.0 - 130)))
         .margin(14)
         .x_label_area_size(48)
         .y_label_area_size(78)
@@ -160,21 +173,71 @@ fn draw_heat_cells(
         .axis_desc_style(("sans-serif", 17))
         .draw()
         .map_err(draw_err)?;
-    let mut cells = Vec::new();
+    let (x_range, y_range) = (
+        (xe[0], xe[xe.len() - 1], false),
+        (ye[0], ye[ye.len() - 1], false),
+    );
+    let frame = Frame::new(chart.plotting_area().get_pixel_range(), x_range, y_range);
     for (r, row) in m.values.iter().enumerate() {
         for (c, v) in row.iter().enumerate() {
-            cells.push(Rectangle::new(
-                [(xe[c], ye[r]), (xe[c + 1], ye[r + 1])],
-                scale.colour(*v).filled(),
-            ));
+            let (a, b) = (frame.px((xe[c], ye[r])), frame.px((xe[c + 1], ye[r + 1])));
+            overlay.cell(seamless(a, b), scale.colour(*v), "heat");
         }
     }
-    chart.draw_series(cells).map_err(draw_err)?;
+    if let Some(line) = &m.saturation {
+        draw_saturation(overlay, &frame, m, line, (x_range, y_range));
+    }
     Ok(())
 }
 
+/// A cell between two corners (pixels), grown by half a pixel on each side: neighbours
+/// overlap instead of leaving a seam of background where the renderer antialiases
+/// their shared edge.
+fn seamless(a: (f64, f64), b: (f64, f64)) -> Rect {
+    Rect {
+        x0: a.0.min(b.0),
+        y0: a.1.min(b.1),
+        x1: a.0.max(b.0),
+        y1: a.1.max(b.1),
+    }
+    .grown(0.5)
+}
+
+/// The saturation line ρ̄_l*(y) of a solution map over ρ̄_l, where it lies on the map.
+fn draw_saturation(
+    overlay: &mut Overlay,
+    frame: &Frame,
+    m: &MapResult,
+    line: &crate::results::BranchResult,
+    (x, y): ((f64, f64, bool), (f64, f64, bool)),
+) {
+    let map = &m.map;
+    let on = |v: f64, log: bool| if log { v.log10() } else { v };
+    let points: Vec<(f64, f64)> = line
+        .points
+        .iter()
+        .map(|p| {
+            (
+                on(p.params.rho_l, map.x.log),
+                on(p.params.get(map.y.param), map.y.log),
+            )
+        })
+        .filter(|(a, b)| *a >= x.0 && *a <= x.1 && *b >= y.0 && *b <= y.1)
+        .map(|p| frame.px(p))
+        .collect();
+    if points.len() < 2 {
+        return;
+    }
+    // Named in the caption: no text may cover the heat cells.
+    overlay.guide(&points, RGBColor(255, 255, 255), "saturation");
+}
+
 /// The colour bar: a vertical gradient with the value axis.
-fn draw_colour_bar(bar: &Svg<'_>, scale: &ColourScale) -> Result<(), String> {
+fn draw_colour_bar(
+    bar: &Svg<'_>,
+    scale: &ColourScale,
+    overlay: &mut Overlay,
+) -> Result<(), String> {
     let (lo, hi) = (scale.lo, scale.hi);
     let mut chart = ChartBuilder::on(bar)
         .margin_top(54)
@@ -200,15 +263,19 @@ fn draw_colour_bar(bar: &Svg<'_>, scale: &ColourScale) -> Result<(), String> {
         .label_style(("sans-serif", 13))
         .draw()
         .map_err(draw_err)?;
-    let steps = 64;
-    chart
-        .draw_series((0..steps).map(|k| {
-            let (a, b) = (k as f64 / steps as f64, (k + 1) as f64 / steps as f64);
-            Rectangle::new(
-                [(0.0, lo + a * (hi - lo)), (1.0, lo + b * (hi - lo))],
-                viridis(0.5 * (a + b)).filled(),
-            )
-        }))
-        .map_err(draw_err)?;
+    let frame = Frame::new(
+        chart.plotting_area().get_pixel_range(),
+        (0.0, 1.0, false),
+        (lo, hi, false),
+    );
+    let steps = 128;
+    for k in 0..steps {
+        let (a, b) = (k as f64 / steps as f64, (k + 1) as f64 / steps as f64);
+        let (p, q) = (
+            frame.px((0.0, lo + a * (hi - lo))),
+            frame.px((1.0, lo + b * (hi - lo))),
+        );
+        overlay.cell(seamless(p, q), viridis(0.5 * (a + b)), "colorbar");
+    }
     Ok(())
 }

@@ -6,6 +6,7 @@
 mod accuracy;
 mod curves;
 mod map;
+pub mod overlay;
 mod profiles;
 
 pub use accuracy::accuracy_chart;
@@ -249,6 +250,15 @@ impl SweptAxis {
     }
 }
 
+/// The font size for a title of `text` over `width` pixels: `nominal`, or smaller where
+/// the title would not fit (estimated at 0.6 em per character; plotters draws a font
+/// of size n at 0.806 n pixels).
+fn title_font(text: &str, nominal: u32, width: u32) -> u32 {
+    let chars = text.chars().count().max(1) as f64;
+    let fits = (width as f64 - 20.0) / (0.6 * chars * 0.806);
+    (nominal as f64).min(fits).floor().max(8.0) as u32
+}
+
 /// The height of the caption area under a chart: one line, or two where the caption is
 /// too long for the width.
 fn caption_height(text: &str, font_size: u32, width: u32) -> u32 {
@@ -329,21 +339,6 @@ fn padded(lo: f64, hi: f64) -> Range<f64> {
 
 type Svg<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
 
-/// The legend box, top right.
-fn draw_legend<'a, CT: plotters::coord::CoordTranslate>(
-    chart: &mut ChartContext<'a, SVGBackend<'a>, CT>,
-    font_size: u32,
-) -> Result<(), String> {
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(160, 160, 160))
-        .label_font(("sans-serif", font_size))
-        .draw()
-        .map_err(draw_err)
-}
-
 /// Axes, titles, tick labels and the light grid, in the common style.
 fn draw_mesh<'a, X, Y>(
     chart: &mut ChartContext<'a, SVGBackend<'a>, Cartesian2d<X, Y>>,
@@ -367,25 +362,6 @@ where
         .light_line_style(RGBColor(235, 235, 235))
         .draw()
         .map_err(draw_err)
-}
-
-/// A data series (width 2, the test suite counts these) with its legend sample.
-fn draw_line<'a, X, Y>(
-    chart: &mut ChartContext<'a, SVGBackend<'a>, Cartesian2d<X, Y>>,
-    points: Vec<(f64, f64)>,
-    colour: RGBColor,
-    label: impl Into<String>,
-) -> Result<(), String>
-where
-    X: Ranged<ValueType = f64>,
-    Y: Ranged<ValueType = f64>,
-{
-    chart
-        .draw_series(LineSeries::new(points, colour.stroke_width(2)))
-        .map_err(draw_err)?
-        .label(label)
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(2)));
-    Ok(())
 }
 
 /// The caption under a chart (the fixed parameters), on two lines where it is long.

@@ -1,9 +1,10 @@
 //! Profiles at the marks of a branch: the cell's shape at equal scale, and quantities
 //! along the membrane against the height above the substrate.
 
+use super::overlay::{Frame, LegendEntry, Overlay};
 use super::{
-    branch_caption, caption_height, draw_caption, draw_err, draw_legend, draw_line, draw_mesh,
-    linear_ticks, padded, swept_symbol, swept_value, tick, PALETTE, SIZE,
+    branch_caption, caption_height, draw_caption, draw_err, draw_mesh, linear_ticks, padded,
+    swept_symbol, swept_value, tick, title_font, PALETTE, SIZE,
 };
 use crate::cell::Profile;
 use crate::format::prefixed;
@@ -59,12 +60,11 @@ pub fn shape_chart(result: &SceneResult, b: &BranchResult) -> Result<String, Str
     };
     let scale = |m: &MarkRecord| metres(m) / factor;
     let reference = if si { largest / factor } else { 1.0 };
-    let umax = b
+    let widest = b
         .marks
         .iter()
         .flat_map(|m| m.profile.iter().map(move |r| r.u * scale(m)))
-        .fold(0.5 * reference, f64::max)
-        * 1.45;
+        .fold(0.5 * reference, f64::max);
     let hmax = b
         .marks
         .iter()
@@ -72,6 +72,26 @@ pub fn shape_chart(result: &SceneResult, b: &BranchResult) -> Result<String, Str
         .fold(reference, f64::max)
         * 1.08;
     let hmin = -0.08 * reference;
+    // Wider, where the legend finds no free corner.
+    for widen in [1.45, 1.8, 2.3, 3.0] {
+        let umax = widest * widen;
+        if let Some(svg) = shape_at(result, b, umax, hmin, hmax, &scale, (si, &unit))? {
+            return Ok(svg);
+        }
+    }
+    Err(format!("{}: no room for the legend of the shapes", b.name))
+}
+
+/// The shape chart at half-width `umax`; none where the legend finds no free place.
+fn shape_at(
+    result: &SceneResult,
+    b: &BranchResult,
+    umax: f64,
+    hmin: f64,
+    hmax: f64,
+    scale: &dyn Fn(&MarkRecord) -> f64,
+    (si, unit): (bool, &str),
+) -> Result<Option<String>, String> {
     // Equal scaling: the plotting area's aspect ratio matches the data ranges.
     let plot_h = 460.0;
     let plot_w = plot_h * (2.0 * umax) / (hmax - hmin);
@@ -86,18 +106,17 @@ pub fn shape_chart(result: &SceneResult, b: &BranchResult) -> Result<String, Str
         ("radius ±ū".to_string(), "height h̄".to_string())
     };
     let mut svg = String::new();
-    {
+    let overlay = {
         let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
         root.fill(&WHITE).map_err(draw_err)?;
         let (upper, lower) = root.split_vertically(height - bottom as u32);
+        let title = format!(
+            "{}: cell shapes at the marks of {}",
+            result.scene.name, b.name
+        );
+        let font = title_font(&title, 20, width);
         let mut chart = ChartBuilder::on(&upper)
-            .caption(
-                format!(
-                    "{}: cell shapes at the marks of {}",
-                    result.scene.name, b.name
-                ),
-                ("sans-serif", 20),
-            )
+            .caption(title, ("sans-serif", font))
             .margin(margin as u32)
             .x_label_area_size(label_x as u32)
             .y_label_area_size(label_y as u32)
@@ -120,20 +139,41 @@ pub fn shape_chart(result: &SceneResult, b: &BranchResult) -> Result<String, Str
                 RGBColor(200, 200, 200).filled(),
             )))
             .map_err(draw_err)?;
+        draw_caption(&lower, caption, 14, 13)?;
+        let frame = Frame::new(
+            chart.plotting_area().get_pixel_range(),
+            (-umax, umax, false),
+            (hmin, hmax, false),
+        );
+        let mut overlay = Overlay::new((width, height));
+        let mut legend: Vec<LegendEntry> = Vec::new();
         for (k, m) in b.marks.iter().enumerate() {
             let colour = PALETTE[k % PALETTE.len()];
             // The meridian from the top pole down to the bottom pole, then mirrored.
             let k = scale(m);
-            let mut outline: Vec<(f64, f64)> =
-                m.profile.iter().map(|r| (r.u * k, r.h * k)).collect();
-            outline.extend(m.profile.iter().rev().map(|r| (-r.u * k, r.h * k)));
-            draw_line(&mut chart, outline, colour, mark_label(b, m.value))?;
+            let mut outline: Vec<(f64, f64)> = m
+                .profile
+                .iter()
+                .map(|r| frame.px((r.u * k, r.h * k)))
+                .collect();
+            outline.extend(
+                m.profile
+                    .iter()
+                    .rev()
+                    .map(|r| frame.px((-r.u * k, r.h * k))),
+            );
+            overlay.series(&outline, colour);
+            legend.push((mark_label(b, m.value), colour));
         }
-        draw_legend(&mut chart, 14)?;
-        draw_caption(&lower, caption, 14, 13)?;
         root.present().map_err(draw_err)?;
-    }
-    Ok(svg)
+        overlay
+            .legend(&legend, 14.0, &frame.area)
+            .then_some(overlay)
+    };
+    Ok(overlay.map(|o| {
+        o.finish(&mut svg);
+        svg
+    }))
 }
 
 /// Profile `quantity` (rho, f_b, J, J_sp) against h̄ at every mark of a branch.
@@ -219,41 +259,92 @@ pub fn profile_chart(
             (a.min(p.1), c.max(p.1))
         });
     let caption = branch_caption(&result.scene, b);
+    let title = format!(
+        "{}: {} along the membrane at the marks of {}",
+        result.scene.name,
+        quantity.title(),
+        b.name
+    );
+    // Where the legend finds no free corner, the y axis grows headroom for it.
+    for headroom in [0.0, 0.3, 0.7, 1.2] {
+        let y = padded(ylo, yhi);
+        let y = y.start..y.end + headroom * (y.end - y.start);
+        let lines: Vec<(String, Vec<(f64, f64)>)> = b
+            .marks
+            .iter()
+            .map(|m| (mark_label(b, m.value), rows(m)))
+            .collect();
+        let text = ProfileText {
+            title: &title,
+            caption: &caption,
+            x_title: &x_title,
+            y_title: &y_title,
+        };
+        if let Some(svg) = profile_at(padded(xlo, xhi), y, &lines, &text)? {
+            return Ok(svg);
+        }
+    }
+    Err(format!("{title}: no room for the legend"))
+}
+
+/// The texts of a profile chart.
+struct ProfileText<'a> {
+    title: &'a str,
+    caption: &'a str,
+    x_title: &'a str,
+    y_title: &'a str,
+}
+
+/// A profile chart over `x` × `y` with one line per mark; none where the legend finds no
+/// free place.
+fn profile_at(
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+    lines: &[(String, Vec<(f64, f64)>)],
+    text: &ProfileText<'_>,
+) -> Result<Option<String>, String> {
     let mut svg = String::new();
-    {
+    let overlay = {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(draw_err)?;
-        let (upper, lower) = root.split_vertically(SIZE.1 - caption_height(&caption, 14, SIZE.0));
+        let (upper, lower) =
+            root.split_vertically(SIZE.1 - caption_height(text.caption, 14, SIZE.0));
         let mut chart = ChartBuilder::on(&upper)
             .caption(
-                format!(
-                    "{}: {} along the membrane at the marks of {}",
-                    result.scene.name,
-                    quantity.title(),
-                    b.name
-                ),
-                ("sans-serif", 19),
+                text.title,
+                ("sans-serif", title_font(text.title, 19, SIZE.0)),
             )
             .margin(14)
             .x_label_area_size(48)
             .y_label_area_size(78)
             .build_cartesian_2d::<RangedCoordf64, RangedCoordf64>(
-                padded(xlo, xhi).into(),
-                padded(ylo, yhi).into(),
+                x.clone().into(),
+                y.clone().into(),
             )
             .map_err(draw_err)?;
-        let (x_ticks, y_ticks) = (
-            linear_ticks(&padded(xlo, xhi)),
-            linear_ticks(&padded(ylo, yhi)),
+        let (x_ticks, y_ticks) = (linear_ticks(&x), linear_ticks(&y));
+        draw_mesh(&mut chart, text.x_title, text.y_title, &x_ticks, &y_ticks)?;
+        draw_caption(&lower, text.caption.to_string(), 18, 14)?;
+        let frame = Frame::new(
+            chart.plotting_area().get_pixel_range(),
+            (x.start, x.end, false),
+            (y.start, y.end, false),
         );
-        draw_mesh(&mut chart, x_title, y_title, &x_ticks, &y_ticks)?;
-        for (k, m) in b.marks.iter().enumerate() {
+        let mut overlay = Overlay::new(SIZE);
+        let mut legend: Vec<LegendEntry> = Vec::new();
+        for (k, (label, points)) in lines.iter().enumerate() {
             let colour = PALETTE[k % PALETTE.len()];
-            draw_line(&mut chart, rows(m), colour, mark_label(b, m.value))?;
+            let pts: Vec<(f64, f64)> = points.iter().map(|p| frame.px(*p)).collect();
+            overlay.series(&pts, colour);
+            legend.push((label.clone(), colour));
         }
-        draw_legend(&mut chart, 15)?;
-        draw_caption(&lower, caption, 18, 14)?;
         root.present().map_err(draw_err)?;
-    }
-    Ok(svg)
+        overlay
+            .legend(&legend, 15.0, &frame.area)
+            .then_some(overlay)
+    };
+    Ok(overlay.map(|o| {
+        o.finish(&mut svg);
+        svg
+    }))
 }

@@ -1,0 +1,305 @@
+//! Charts at publication quality, checked on the SVG itself for every chart of every
+//! shipped scene (and the accuracy chart): series keep sub-pixel precision, no series
+//! vertex lies inside a legend box, and no text's estimated extent overlaps a data
+//! series, the colour bar or the heat cells, or leaves the canvas.
+
+use cellad::output::charts::overlay::{text_box, Anchor, Rect};
+use cellad::run::{run_scenes, Silent};
+use roxmltree::{Document, Node};
+
+/// Every chart, computed once for all the tests here.
+fn shipped_charts() -> &'static [(String, String)] {
+    static CHARTS: std::sync::OnceLock<Vec<(String, String)>> = std::sync::OnceLock::new();
+    CHARTS.get_or_init(compute_charts)
+}
+
+fn compute_charts() -> Vec<(String, String)> {
+    let mut paths: Vec<_> = std::fs::read_dir("sweeps")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    paths.sort();
+    let scenes: Vec<_> = paths
+        .iter()
+        .map(|p| cellad::scene::load(p).unwrap())
+        .collect();
+    let mut charts = Vec::new();
+    for r in run_scenes(&scenes, &Silent) {
+        for (name, svg) in cellad::output::charts::scene_charts(&r).unwrap() {
+            charts.push((format!("{}/{name}", r.scene.name), svg));
+        }
+    }
+    // And the committed accuracy chart.
+    let accuracy = std::fs::read_to_string("output/accuracy/accuracy.svg").unwrap();
+    charts.push(("accuracy/accuracy.svg".into(), accuracy));
+    charts
+}
+
+fn class<'a>(n: &Node<'a, 'a>) -> &'a str {
+    n.attribute("class").unwrap_or("")
+}
+
+fn num(n: &Node, key: &str) -> f64 {
+    n.attribute(key)
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("{key} of {n:?}"))
+}
+
+fn points(n: &Node) -> Vec<(f64, f64)> {
+    n.attribute("points")
+        .unwrap_or("")
+        .split_whitespace()
+        .map(|p| {
+            let (x, y) = p.split_once(',').unwrap();
+            (x.parse().unwrap(), y.parse().unwrap())
+        })
+        .collect()
+}
+
+fn rect(n: &Node) -> Rect {
+    let (x, y) = (num(n, "x"), num(n, "y"));
+    Rect {
+        x0: x,
+        y0: y,
+        x1: x + num(n, "width"),
+        y1: y + num(n, "height"),
+    }
+}
+
+/// The estimated extent of a text element as plotters or the overlay wrote it: its
+/// anchor, its baseline shift (`dy`) and a rotation by ±90° about its anchor point.
+fn text_extent(n: &Node) -> Option<Rect> {
+    let text: String = n
+        .descendants()
+        .filter(|d| d.is_text())
+        .filter_map(|d| d.text())
+        .collect();
+    let chars = text.trim().chars().count();
+    if chars == 0 {
+        return None;
+    }
+    let (x, y, size) = (num(n, "x"), num(n, "y"), num(n, "font-size"));
+    let shift = match n.attribute("dy") {
+        Some("0.5ex") => 0.25 * size,
+        Some("-0.5ex") => -0.25 * size,
+        Some("0.76em") => 0.76 * size,
+        Some("1em") => size,
+        None => 0.0,
+        Some(other) => panic!("unknown dy {other}"),
+    };
+    let anchor = match n.attribute("text-anchor") {
+        Some("middle") => Anchor::Middle,
+        Some("end") => Anchor::End,
+        _ => Anchor::Start,
+    };
+    let b = text_box(x, y + shift, size, chars, anchor);
+    if let Some(t) = n.attribute("transform").filter(|t| t.starts_with("rotate")) {
+        // rotate(angle, cx, cy) about the anchor: turn the box's corners with it.
+        let angle: f64 = t
+            .trim_start_matches("rotate(")
+            .split([',', ' ', ')'])
+            .next()
+            .and_then(|a| a.trim().parse().ok())
+            .unwrap();
+        let (sin, cos) = angle.to_radians().sin_cos();
+        let turn = |px: f64, py: f64| {
+            let (dx, dy) = (px - x, py - y);
+            (x + dx * cos - dy * sin, y + dx * sin + dy * cos)
+        };
+        let corners = [
+            turn(b.x0, b.y0),
+            turn(b.x1, b.y0),
+            turn(b.x0, b.y1),
+            turn(b.x1, b.y1),
+        ];
+        let xs = corners.iter().map(|c| c.0);
+        let ys = corners.iter().map(|c| c.1);
+        return Some(Rect {
+            x0: xs.clone().fold(f64::INFINITY, f64::min),
+            y0: ys.clone().fold(f64::INFINITY, f64::min),
+            x1: xs.fold(f64::NEG_INFINITY, f64::max),
+            y1: ys.fold(f64::NEG_INFINITY, f64::max),
+        });
+    }
+    Some(b)
+}
+
+struct Parsed {
+    size: (f64, f64),
+    series: Vec<Vec<(f64, f64)>>,
+    legends: Vec<Rect>,
+    texts: Vec<(String, Rect)>,
+    cells: Vec<Rect>,
+    bars: Vec<Rect>,
+}
+
+fn parse(svg: &str) -> Parsed {
+    let doc = Document::parse(svg).expect("well-formed SVG");
+    let root = doc.root_element();
+    let mut p = Parsed {
+        size: (num(&root, "width"), num(&root, "height")),
+        series: Vec::new(),
+        legends: Vec::new(),
+        texts: Vec::new(),
+        cells: Vec::new(),
+        bars: Vec::new(),
+    };
+    for n in doc.descendants() {
+        match (n.tag_name().name(), class(&n)) {
+            ("polyline", "series") => p.series.push(points(&n)),
+            ("rect", "legend") => p.legends.push(rect(&n)),
+            ("rect", "heat") => p.cells.push(rect(&n)),
+            ("rect", "colorbar") => p.bars.push(rect(&n)),
+            ("text", _) => {
+                if let Some(b) = text_extent(&n) {
+                    let text: String = n
+                        .descendants()
+                        .filter(|d| d.is_text())
+                        .filter_map(|d| d.text())
+                        .collect();
+                    p.texts.push((text, b));
+                }
+            }
+            _ => {}
+        }
+    }
+    p
+}
+
+#[test]
+fn series_keep_sub_pixel_precision() {
+    let mut checked = 0;
+    for (name, svg) in shipped_charts() {
+        let p = parse(svg);
+        // plotters' own series would be whole pixels: none may be left.
+        let doc = Document::parse(svg).unwrap();
+        let plotters_series = doc
+            .descendants()
+            .filter(|n| {
+                n.tag_name().name() == "polyline"
+                    && class(n).is_empty()
+                    && n.attribute("stroke-width") == Some("2")
+            })
+            .count();
+        assert_eq!(plotters_series, 0, "{name}: a series drawn at whole pixels");
+        for s in p.series.iter().filter(|s| s.len() > 10) {
+            let coords: Vec<f64> = s.iter().flat_map(|q| [q.0, q.1]).collect();
+            let fractional = coords.iter().filter(|v| v.fract() != 0.0).count();
+            assert!(
+                fractional * 2 > coords.len(),
+                "{name}: only {fractional} of {} coordinates below a pixel",
+                coords.len()
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 50, "only {checked} series checked");
+}
+
+#[test]
+fn no_series_vertex_lies_inside_a_legend_box() {
+    let mut legends = 0;
+    for (name, svg) in shipped_charts() {
+        let p = parse(svg);
+        for l in &p.legends {
+            legends += 1;
+            for s in &p.series {
+                for w in s.windows(2) {
+                    assert!(
+                        !l.contains(w[0]) && !l.hits_segment(w[0], w[1]),
+                        "{name}: the legend {l:?} covers the series at {:?}",
+                        w[0]
+                    );
+                }
+            }
+        }
+    }
+    assert!(legends > 10, "only {legends} legends");
+}
+
+#[test]
+fn no_text_covers_data_the_colour_bar_or_the_heat_cells_or_leaves_the_canvas() {
+    let mut texts = 0;
+    for (name, svg) in shipped_charts() {
+        let p = parse(svg);
+        let canvas = Rect {
+            x0: 0.0,
+            y0: 0.0,
+            x1: p.size.0,
+            y1: p.size.1,
+        };
+        for (text, b) in &p.texts {
+            texts += 1;
+            assert!(
+                canvas.encloses(b),
+                "{name}: {text:?} {b:?} leaves the canvas"
+            );
+            for s in &p.series {
+                for w in s.windows(2) {
+                    assert!(
+                        !b.hits_segment(w[0], w[1]),
+                        "{name}: {text:?} {b:?} lies on a series at {:?}",
+                        w[0]
+                    );
+                }
+            }
+            for c in p.cells.iter().chain(&p.bars) {
+                // The cells overlap their neighbours by half a pixel: judge the cell.
+                let c = c.grown(-0.5);
+                assert!(!b.intersects(&c), "{name}: {text:?} covers {c:?}");
+            }
+        }
+    }
+    assert!(texts > 500, "only {texts} texts");
+}
+
+#[test]
+fn maps_are_smooth_and_solution_maps_over_rho_l_show_the_saturation_line() {
+    let charts = shipped_charts();
+    let mut saturation = 0;
+    for (name, svg) in charts {
+        let p = parse(svg);
+        if p.cells.is_empty() {
+            continue;
+        }
+        assert!(p.cells.len() >= 41 * 41, "{name}: {} cells", p.cells.len());
+        assert!(p.bars.len() >= 64, "{name}: a coarse colour bar");
+        if svg.contains("class=\"saturation\"") {
+            saturation += 1;
+            assert!(
+                svg.contains("saturation line"),
+                "{name}: the line is not named"
+            );
+        }
+    }
+    assert!(saturation >= 1, "no solution map shows its saturation line");
+}
+
+#[test]
+fn printed_values_are_drawn_with_their_source() {
+    let charts = shipped_charts();
+    let find = |name: &str| {
+        &charts
+            .iter()
+            .find(|(n, _)| n == name)
+            .unwrap_or_else(|| panic!("no {name}"))
+            .1
+    };
+    let height = find("ligand/height.svg");
+    assert_eq!(height.matches("class=\"reference\"").count(), 4);
+    assert!(height.contains("heights printed in the thesis: 1, 0.97, 0.91, 0.87"));
+    let force = find("ligand/F_ad.svg");
+    assert!(force.contains("saturated F̄_ad printed in the thesis: 0.72"));
+    for (scene, printed) in [
+        ("dilation", "11.6%"),
+        ("debye", "13%"),
+        ("binding", "12.9%"),
+    ] {
+        let svg = find(&format!("{scene}/height.svg"));
+        assert!(
+            svg.contains(&format!("here, {printed} in the thesis")),
+            "{scene}: no printed change"
+        );
+    }
+}
