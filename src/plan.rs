@@ -6,7 +6,7 @@
 //! order, so results are independent of how they are scheduled.
 
 use crate::format::number;
-use crate::model::Params;
+use crate::model::{Params, SiAxis, SiParams};
 use crate::scene::{Branch, EventsFile, Map, Scene, Track};
 
 /// What a job is for.
@@ -58,12 +58,17 @@ fn same_rows(a: &Map, b: &Map) -> bool {
 
 /// A branch along one map axis with marks at its grid values (events a map needs only:
 /// folds and validity bounds).
-fn axis_branch(map: &Map, name: String, along: &crate::scene::Axis) -> Option<Branch> {
+fn axis_branch(
+    map: &Map,
+    name: String,
+    along: &crate::scene::Axis,
+    base: Option<SiParams>,
+) -> Option<Branch> {
     let (&from, &to) = (along.values.first()?, along.values.last()?);
     Some(Branch {
         name,
         param: along.param,
-        si: None,
+        si: along.si.zip(base).map(|(name, base)| SiAxis { name, base }),
         from,
         to,
         log: along.log,
@@ -87,11 +92,25 @@ fn saturation_branch(map: &Map) -> Option<Branch> {
     if map.of_kink || map.x.param != crate::model::ParamName::RhoL {
         return None;
     }
-    let mut line = axis_branch(map, format!("{}-saturation", map.name), &map.y)?;
+    let mut line = axis_branch(map, format!("{}-saturation", map.name), &map.y, map.si)?;
     line.track = Some(Track::Kink);
     line.marks = Vec::new();
     line.events.fold = false;
     Some(line)
+}
+
+/// SI inputs with a map axis's input at `value`.
+trait WithAxis {
+    fn with_axis(self, axis: &crate::scene::Axis, value: f64) -> Self;
+}
+
+impl WithAxis for SiParams {
+    fn with_axis(self, axis: &crate::scene::Axis, value: f64) -> SiParams {
+        match axis.si {
+            Some(name) => self.with(name, value),
+            None => self,
+        }
+    }
 }
 
 /// All jobs of some scenes, in a fixed order: each scene's branches, then for each set
@@ -120,7 +139,10 @@ pub fn jobs(scenes: &[Scene]) -> Vec<Job> {
             let Some(&x0) = map.x.values.first() else {
                 continue;
             };
-            let Some(column) = axis_branch(map, format!("{}-column", map.name), &map.y) else {
+            // In an SI scene each branch's SI inputs hold the other axis's value.
+            let at_x0 = map.si.map(|si| si.with_axis(&map.x, x0));
+            let Some(column) = axis_branch(map, format!("{}-column", map.name), &map.y, at_x0)
+            else {
                 continue;
             };
             let column_index = jobs.len();
@@ -131,10 +153,10 @@ pub fn jobs(scenes: &[Scene]) -> Vec<Job> {
                     "{}/{} column at {} = {}",
                     s.name,
                     map.name,
-                    map.x.param,
+                    map.x.swept(),
                     number(x0)
                 ),
-                params: s.params.with(map.x.param, x0),
+                params: at_x0.map_or(s.params.with(map.x.param, x0), |si| si.groups()),
                 branch: column,
             });
             if let Some(line) = saturation_branch(map) {
@@ -147,7 +169,9 @@ pub fn jobs(scenes: &[Scene]) -> Vec<Job> {
                 });
             }
             for (r, &y) in map.y.values.iter().enumerate() {
-                let Some(row) = axis_branch(map, format!("{}-row{r}", map.name), &map.x) else {
+                let at_y = map.si.map(|si| si.with_axis(&map.y, y));
+                let Some(row) = axis_branch(map, format!("{}-row{r}", map.name), &map.x, at_y)
+                else {
                     continue;
                 };
                 jobs.push(Job {
@@ -157,8 +181,8 @@ pub fn jobs(scenes: &[Scene]) -> Vec<Job> {
                         row: r,
                         column: column_index,
                     },
-                    label: format!("{}/{} {} = {}", s.name, map.name, map.y.param, number(y)),
-                    params: s.params.with(map.y.param, y),
+                    label: format!("{}/{} {} = {}", s.name, map.name, map.y.swept(), number(y)),
+                    params: at_y.map_or(s.params.with(map.y.param, y), |si| si.groups()),
                     branch: row,
                 });
             }

@@ -310,3 +310,69 @@ fn si_scenes_are_validated_in_si_terms() {
         }
     }
 }
+
+#[test]
+fn an_si_map_is_the_group_map_in_si_units() {
+    // rho_l (SI) x debye_length (SI, log) against rho_l x kappa = 2 r0 / debye_length.
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, body: &str| {
+        let path = dir.path().join(format!("{name}.json"));
+        std::fs::write(&path, body).unwrap();
+        path
+    };
+    let si = write(
+        "si",
+        r#"{"name": "si", "si": {"C": 7.351326809400116e-52}, "branches": [],
+            "maps": [{"name": "m", "of": "solution", "quantity": "F_ad",
+              "x": {"param": "rho_l", "from": 5e15, "to": 2e17, "n": 4},
+              "y": {"param": "debye_length", "from": 1e-6, "to": 1e-9, "n": 3, "log": true}}]}"#,
+    );
+    let groups = write(
+        "groups",
+        r#"{"name": "groups", "params": {"gamma": 6.273132210688101e-4, "gamma3": 6.273132210688102e-5, "h0": 0.36},
+            "branches": [],
+            "maps": [{"name": "m", "of": "solution", "quantity": "F_ad",
+              "x": {"param": "rho_l", "from": 0.05, "to": 2, "n": 4},
+              "y": {"param": "kappa", "from": 0.025, "to": 25, "n": 3, "log": true}}]}"#,
+    );
+    let values = |path: &std::path::Path| -> Value {
+        let out = dir.path().join(path.file_stem().unwrap());
+        let (code, _, err) = sweep(path, &out);
+        assert_eq!(code, Some(0), "{err}");
+        let s: Value =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+        s["maps"][0].clone()
+    };
+    let (a, b) = (values(&si), values(&groups));
+    assert_eq!(a["x"]["param"], "rho_l");
+    assert_eq!(a["y"]["param"], "debye_length");
+    assert_eq!(a["y"]["unit"], "m");
+    let force = 0.1 / (12.5e-9 / 1.5) * (8.0 / 3.0 * (9.0 / 8.5 - 1.0)) * 25e-9 * 25e-9;
+    let mut compared = 0;
+    for (ra, rb) in a["values"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(b["values"].as_array().unwrap())
+    {
+        for (va, vb) in ra.as_array().unwrap().iter().zip(rb.as_array().unwrap()) {
+            let (va, vb) = (va.as_f64().unwrap(), vb.as_f64().unwrap());
+            // To the solver's accuracy: relative where the force is large, absolute (the
+            // residual's scale) where screening makes it tiny.
+            assert!(
+                (va / force - vb).abs() <= 1e-8 * vb.abs() + 1e-11,
+                "{va} N vs {vb}"
+            );
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, 12);
+    // Its saturation line in SI: rho_l* [m^-2] against the Debye length [m].
+    let line = a["saturation"]["points"].as_array().unwrap();
+    let line_b = b["saturation"]["points"].as_array().unwrap();
+    let first = (line[0][0].as_f64().unwrap(), line[0][1].as_f64().unwrap());
+    assert!(rel(first.0, 1e-6) < 1e-12);
+    assert!(rel(first.1 / 1e17, line_b[0][1].as_f64().unwrap()) < 1e-8);
+    let svg = std::fs::read_to_string(dir.path().join("si/m.svg")).unwrap();
+    assert!(svg.contains("ligand density ρ_l [µm⁻²]") && svg.contains("[nN]"));
+}

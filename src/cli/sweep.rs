@@ -405,7 +405,7 @@ fn resume_command(paths: &[PathBuf], out: Option<&Path>) -> String {
 fn warn_cut_rows(result: &SceneResult) {
     for m in &result.maps {
         let cut: Vec<String> = output::cut_rows(m)
-            .map(|(y, outcome)| format!("{} = {y}: {outcome}", m.map.y.param))
+            .map(|(y, outcome)| format!("{} = {y}: {outcome}", m.map.y.swept()))
             .collect();
         if !cut.is_empty() {
             let _ = writeln!(
@@ -415,7 +415,7 @@ fn warn_cut_rows(result: &SceneResult) {
                 m.map.name,
                 cut.len(),
                 m.rows.len(),
-                m.map.x.param,
+                m.map.x.swept(),
                 cut.join("; ")
             );
         }

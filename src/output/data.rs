@@ -29,7 +29,13 @@ fn branch_json(b: &BranchResult) -> Value {
 }
 
 fn map_json(m: &MapResult) -> Value {
-    let axis = |a: &Axis| json!({"param": a.param, "log": a.log, "values": a.values});
+    let axis = |a: &Axis| {
+        let mut v = json!({"param": a.swept().as_str(), "log": a.log, "values": a.values});
+        if let Some(n) = a.si {
+            v["unit"] = n.unit().into();
+        }
+        v
+    };
     let mut v = json!({
         "name": m.map.name,
         "of": if m.map.of_kink { "kink" } else { "solution" },
@@ -46,7 +52,13 @@ fn map_json(m: &MapResult) -> Value {
         // ρ̄_l*(y): where the map's adhesion saturates.
         v["saturation"] = json!({
             "stop": line.outcome,
-            "points": line.points.iter().map(|p| [p.params.get(m.map.y.param), p.params.rho_l]).collect::<Vec<_>>(),
+            "points": line.points.iter().map(|p| {
+                let rho_l = match &p.si {
+                    Some(si) if m.map.si.is_some() => si.inputs.rho_l,
+                    _ => p.params.rho_l,
+                };
+                [p.swept_value(m.map.y.swept()), rho_l]
+            }).collect::<Vec<_>>(),
         });
     }
     v
@@ -173,7 +185,13 @@ fn write_record(s: &mut String, r: &SolutionRecord, si: Option<Swept>) {
 /// A map as (x, y, value) rows; the value is empty where the row's branch did not reach x.
 pub fn map_csv(m: &MapResult) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "{},{},{}", m.map.x.param, m.map.y.param, m.map.quantity);
+    let _ = writeln!(
+        s,
+        "{},{},{}",
+        column_name(&m.map.x),
+        column_name(&m.map.y),
+        map_quantity_name(m)
+    );
     for (r, y) in m.map.y.values.iter().enumerate() {
         for (c, x) in m.map.x.values.iter().enumerate() {
             let v = m.values[r][c].map_or(String::new(), |v| v.to_string());
@@ -181,6 +199,26 @@ pub fn map_csv(m: &MapResult) -> String {
         }
     }
     s
+}
+
+/// A map axis's CSV column: its group, or its SI input with the unit.
+fn column_name(a: &Axis) -> String {
+    match a.si {
+        Some(n) => format!("{n} [{}]", n.unit()),
+        None => a.param.to_string(),
+    }
+}
+
+/// A map's value column: in an SI scene with the quantity's SI unit, where it has one.
+fn map_quantity_name(m: &MapResult) -> String {
+    let unit = match m.map.quantity {
+        crate::cell::Curve::Of(q) => q.si_unit(),
+        crate::cell::Curve::LigandDensity => Some("m⁻²"),
+    };
+    match (m.map.si.is_some(), unit) {
+        (true, Some(unit)) => format!("{} [{unit}]", m.map.quantity),
+        _ => m.map.quantity.to_string(),
+    }
 }
 
 /// A profile along φ.

@@ -140,7 +140,7 @@ pub fn assemble(scenes: &[Scene], results: &[Option<BranchResult>]) -> Vec<Scene
                     let map = &mut scene.maps[m];
                     for mark in &result.marks {
                         if let Some(c) = map.map.x.values.iter().position(|v| *v == mark.value) {
-                            map.values[*row][c] = Some(mark.solution.value(map.map.quantity));
+                            map.values[*row][c] = Some(map_value(&map.map, &mark.solution));
                         }
                     }
                     map.rows[*row] = Some(result.clone());
@@ -149,4 +149,18 @@ pub fn assemble(scenes: &[Scene], results: &[Option<BranchResult>]) -> Vec<Scene
         }
     }
     out
+}
+
+/// A map's value at a solution: in an SI scene the SI value of its quantity, where it
+/// has one (else, as in a group scene, the dimensionless value).
+fn map_value(map: &crate::scene::Map, r: &crate::results::SolutionRecord) -> f64 {
+    use crate::cell::Curve;
+    let si = match (map.si.is_some(), &r.si) {
+        (true, Some(si)) => match map.quantity {
+            Curve::Of(q) => si.values.get(q),
+            Curve::LigandDensity => Some(r.params.rho_l * si.inputs.rho_r0),
+        },
+        _ => None,
+    };
+    si.unwrap_or_else(|| r.value(map.quantity))
 }

@@ -222,8 +222,8 @@ pub struct SceneFile {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AxisFile {
-    /// The group on this axis.
-    pub param: ParamName,
+    /// The group on this axis (in an SI scene: the SI input).
+    pub param: String,
     /// First grid value.
     pub from: f64,
     /// Last grid value.
@@ -265,8 +265,10 @@ pub enum TrackFileOrSolution {
 /// A validated map axis.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Axis {
-    /// The group.
+    /// The group (for an SI axis: the first group its input enters).
     pub param: ParamName,
+    /// The SI input on this axis, in an SI scene (its values are then in SI).
+    pub si: Option<SiName>,
     /// Grid values in order.
     pub values: Vec<f64>,
     /// Log axis.
@@ -288,6 +290,18 @@ pub struct Map {
     pub y: Axis,
     /// Solver settings of the row branches (the scene's).
     pub solver: BranchSolver,
+    /// The SI inputs of an SI scene, whose axes are SI inputs.
+    pub si: Option<SiParams>,
+}
+
+impl Axis {
+    /// What the axis sweeps.
+    pub fn swept(&self) -> Swept {
+        match self.si {
+            Some(n) => Swept::Si(n),
+            None => Swept::Group(self.param),
+        }
+    }
 }
 
 /// Continuation and solver settings of a branch, validated.
@@ -446,11 +460,6 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
         } => format!("params.{name} = {value}: allowed range is {allowed}"),
         e => format!("params: {e}"),
     })?;
-    if si.is_some() && !raw.maps.is_empty() {
-        return Err(
-            "maps: parameter maps are not available in an SI scene yet; give the groups under \"params\" for a map".into(),
-        );
-    }
     if raw.branches.is_empty() && raw.maps.is_empty() {
         return Err("branches: at least one branch (or map) is required".into());
     }
@@ -479,7 +488,7 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
                 m.name
             ));
         }
-        maps.push(validate_map(&params, &scene_solver, m, &at)?);
+        maps.push(validate_map(&params, si.as_ref(), &scene_solver, m, &at)?);
     }
     let references = raw
         .references
@@ -871,6 +880,7 @@ fn validate_track(
 /// One map, checked; `at` is its key path.
 fn validate_map(
     params: &Params,
+    si: Option<&SiParams>,
     scene_solver: &SolverFile,
     m: &MapFile,
     at: &str,
@@ -888,8 +898,8 @@ fn validate_map(
             m.y.param
         ));
     }
-    let x = validate_axis(params, &m.x, of_kink, &format!("{at}.x"))?;
-    let y = validate_axis(params, &m.y, of_kink, &format!("{at}.y"))?;
+    let x = validate_axis(params, si, &m.x, of_kink, &format!("{at}.x"))?;
+    let y = validate_axis(params, si, &m.y, of_kink, &format!("{at}.y"))?;
     Ok(Map {
         name: m.name.clone(),
         of_kink,
@@ -897,12 +907,39 @@ fn validate_map(
         x,
         y,
         solver: merge_solver(scene_solver, None).map_err(|e| format!("solver.{e}"))?,
+        si: si.copied(),
     })
 }
 
-fn validate_axis(params: &Params, a: &AxisFile, of_kink: bool, at: &str) -> Result<Axis, String> {
-    if of_kink && a.param == ParamName::RhoL {
-        return Err(format!("{at}.param = rho_l: a kink map has rho_l free"));
+fn validate_axis(
+    params: &Params,
+    si: Option<&SiParams>,
+    a: &AxisFile,
+    of_kink: bool,
+    at: &str,
+) -> Result<Axis, String> {
+    // The axis's quantity, as a branch's is named (group, or SI input in an SI scene).
+    let named = BranchFile {
+        name: None,
+        param: a.param.clone(),
+        from: a.from,
+        to: a.to,
+        log: a.log,
+        marks: Vec::new(),
+        companion: None,
+        solver: None,
+        events: EventsFile::default(),
+        track: None,
+        fold_param: None,
+        fold_to: None,
+        start: None,
+    };
+    let (param, axis) = swept(si, &named, at)?;
+    if of_kink && param == ParamName::RhoL {
+        return Err(format!(
+            "{at}.param = {}: a kink map has rho_l free",
+            a.param
+        ));
     }
     if !(2..=64).contains(&a.n) {
         return Err(format!("{at}.n = {}: allowed range is [2, 64]", a.n));
@@ -917,10 +954,17 @@ fn validate_axis(params: &Params, a: &AxisFile, of_kink: bool, at: &str) -> Resu
         return Err(format!("{at}.log: needs from > 0 and to > 0"));
     }
     for v in [a.from, a.to] {
-        params
-            .with(a.param, v)
-            .validate()
-            .map_err(|e| format!("{at} = {v}: gives {e}"))?;
+        match &axis {
+            Some(axis) => axis
+                .inputs_at(v)
+                .checked_groups()
+                .map(|_| ())
+                .map_err(|e| format!("{at} = {v}: gives {e}"))?,
+            None => params
+                .with(param, v)
+                .validate()
+                .map_err(|e| format!("{at} = {v}: gives {e}"))?,
+        }
     }
     let values: Vec<f64> = (0..a.n)
         .map(|k| {
@@ -937,7 +981,8 @@ fn validate_axis(params: &Params, a: &AxisFile, of_kink: bool, at: &str) -> Resu
         })
         .collect();
     Ok(Axis {
-        param: a.param,
+        param,
+        si: axis.map(|a| a.name),
         values,
         log: a.log,
     })

@@ -4,6 +4,7 @@ use super::overlay::{Frame, Overlay, Rect};
 use super::{
     caption, caption_height, draw_caption, draw_err, linear_ticks, tick, title_font, Svg, SIZE,
 };
+use crate::format::prefixed;
 use crate::model::{ParamName, Swept};
 use crate::results::{MapResult, SceneResult};
 use plotters::prelude::*;
@@ -108,22 +109,46 @@ fn axis_label(log: bool) -> impl Fn(&f64) -> String {
 /// A parameter map as a heat map with a colour bar; cells without a value are grey.
 pub fn map_chart(result: &SceneResult, m: &MapResult) -> Result<String, String> {
     let map = &m.map;
-    let scale = ColourScale::of(&m.values);
+    // In an SI scene the values are SI, shown with a prefix chosen for their size.
+    let unit = map.si.and(super::si_unit(map.quantity));
+    let (factor, quantity_title) = match unit {
+        Some(unit) => {
+            let largest = m
+                .values
+                .iter()
+                .flatten()
+                .flatten()
+                .fold(0.0f64, |a, v| a.max(v.abs()));
+            let (factor, prefixed) = prefixed(unit, largest);
+            (
+                factor,
+                format!("{} [{prefixed}]", super::si_title(map.quantity)),
+            )
+        }
+        None => (1.0, map.quantity.title().to_string()),
+    };
+    let shown: Vec<Vec<Option<f64>>> = m
+        .values
+        .iter()
+        .map(|row| row.iter().map(|v| v.map(|v| v / factor)).collect())
+        .collect();
+    let scale = ColourScale::of(&shown);
     let what = if map.of_kink {
         "at the saturation kink"
     } else {
         "of the solution"
     };
-    let title = format!("{}: {} {what}", result.scene.name, map.quantity.title());
-    let mut moved = vec![Swept::Group(map.x.param), Swept::Group(map.y.param)];
+    let title = format!("{}: {quantity_title} {what}", result.scene.name);
+    let mut moved = vec![map.x.swept(), map.y.swept()];
     if map.of_kink {
         moved.push(Swept::Group(ParamName::RhoL));
     }
     let mut caption = caption(&result.scene, &moved, &[]);
     if m.saturation.is_some() {
+        let rho = if map.si.is_some() { "ρ_l" } else { "ρ̄_l" };
         caption.push_str(&format!(
-            ";  dashed: the saturation line ρ̄_l = ρ̄_l*({}) of the tracked kink",
-            super::symbol(map.y.param)
+            ";  dashed: the saturation line {rho} = {rho}*({}) of the tracked kink",
+            super::swept_symbol(map.y.swept())
         ));
     }
     let mut svg = String::new();
@@ -133,7 +158,7 @@ pub fn map_chart(result: &SceneResult, m: &MapResult) -> Result<String, String> 
         let (upper, lower) = root.split_vertically(SIZE.1 - caption_height(&caption, 14, SIZE.0));
         let (plot, bar) = upper.split_horizontally(SIZE.0 - 130);
         let mut overlay = Overlay::new(SIZE);
-        draw_heat_cells(&plot, m, &scale, &title, &mut overlay)?;
+        draw_heat_cells(&plot, m, &shown, &scale, &title, &mut overlay)?;
         draw_colour_bar(&bar, &scale, &mut overlay)?;
         draw_caption(&lower, caption, 18, 14)?;
         root.present().map_err(draw_err)?;
@@ -147,13 +172,17 @@ pub fn map_chart(result: &SceneResult, m: &MapResult) -> Result<String, String> 
 fn draw_heat_cells(
     plot: &Svg<'_>,
     m: &MapResult,
+    values: &[Vec<Option<f64>>],
     scale: &ColourScale,
     title: &str,
     overlay: &mut Overlay,
 ) -> Result<(), String> {
     let map = &m.map;
-    let xe = cell_edges(&map.x.values, map.x.log);
-    let ye = cell_edges(&map.y.values, map.y.log);
+    let (xa, ya) = (MapAxis::of(&map.x), MapAxis::of(&map.y));
+    let scaled =
+        |a: &crate::scene::Axis, k: f64| -> Vec<f64> { a.values.iter().map(|v| v / k).collect() };
+    let xe = cell_edges(&scaled(&map.x, xa.factor), map.x.log);
+    let ye = cell_edges(&scaled(&map.y, ya.factor), map.y.log);
     let mut chart = ChartBuilder::on(plot)
         .caption(title, ("sans-serif", title_font(title, 19, SIZE.0 - 130)))
         .margin(14)
@@ -165,8 +194,8 @@ fn draw_heat_cells(
     chart
         .configure_mesh()
         .disable_mesh()
-        .x_desc(map.x.param.description())
-        .y_desc(map.y.param.description())
+        .x_desc(xa.title.clone())
+        .y_desc(ya.title.clone())
         .x_label_formatter(&xl)
         .y_label_formatter(&yl)
         .label_style(("sans-serif", 15))
@@ -178,16 +207,46 @@ fn draw_heat_cells(
         (ye[0], ye[ye.len() - 1], false),
     );
     let frame = Frame::new(chart.plotting_area().get_pixel_range(), x_range, y_range);
-    for (r, row) in m.values.iter().enumerate() {
+    for (r, row) in values.iter().enumerate() {
         for (c, v) in row.iter().enumerate() {
             let (a, b) = (frame.px((xe[c], ye[r])), frame.px((xe[c + 1], ye[r + 1])));
             overlay.cell(seamless(a, b), scale.colour(*v), "heat");
         }
     }
     if let Some(line) = &m.saturation {
-        draw_saturation(overlay, &frame, m, line, (x_range, y_range));
+        draw_saturation(overlay, &frame, m, line, (x_range, y_range), (&xa, &ya));
     }
     Ok(())
+}
+
+/// Whether `v` lies on an axis over (lo, hi) given in either order.
+fn within(v: f64, (a, b, _): (f64, f64, bool)) -> bool {
+    v >= a.min(b) && v <= a.max(b)
+}
+
+/// A map axis as drawn: its values divided by `factor` (an SI prefix) and its title.
+struct MapAxis {
+    factor: f64,
+    title: String,
+}
+
+impl MapAxis {
+    fn of(a: &crate::scene::Axis) -> MapAxis {
+        match a.si {
+            Some(n) => {
+                let largest = a.values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let (factor, unit) = prefixed(n.unit(), largest);
+                MapAxis {
+                    factor,
+                    title: format!("{} [{unit}]", n.description()),
+                }
+            }
+            None => MapAxis {
+                factor: 1.0,
+                title: a.param.description().to_string(),
+            },
+        }
+    }
 }
 
 /// A cell between two corners (pixels), grown by half a pixel on each side: neighbours
@@ -210,6 +269,7 @@ fn draw_saturation(
     m: &MapResult,
     line: &crate::results::BranchResult,
     (x, y): ((f64, f64, bool), (f64, f64, bool)),
+    (xa, ya): (&MapAxis, &MapAxis),
 ) {
     let map = &m.map;
     let on = |v: f64, log: bool| if log { v.log10() } else { v };
@@ -217,12 +277,17 @@ fn draw_saturation(
         .points
         .iter()
         .map(|p| {
+            // ρ̄_l*, or in an SI scene ρ_l* (ρ̄_l* ρ_r0).
+            let rho_l = match (&p.si, map.si) {
+                (Some(si), Some(_)) => si.inputs.rho_l,
+                _ => p.params.rho_l,
+            };
             (
-                on(p.params.rho_l, map.x.log),
-                on(p.params.get(map.y.param), map.y.log),
+                on(rho_l / xa.factor, map.x.log),
+                on(p.swept_value(map.y.swept()) / ya.factor, map.y.log),
             )
         })
-        .filter(|(a, b)| *a >= x.0 && *a <= x.1 && *b >= y.0 && *b <= y.1)
+        .filter(|(a, b)| within(*a, x) && within(*b, y))
         .map(|p| frame.px(p))
         .collect();
     if points.len() < 2 {

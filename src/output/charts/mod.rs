@@ -259,14 +259,11 @@ fn title_font(text: &str, nominal: u32, width: u32) -> u32 {
     (nominal as f64).min(fits).floor().max(8.0) as u32
 }
 
-/// The height of the caption area under a chart: one line, or two where the caption is
-/// too long for the width.
+/// The height of the caption area under a chart: one line, and a line more for each
+/// that a long caption wraps onto.
 fn caption_height(text: &str, font_size: u32, width: u32) -> u32 {
-    if caption_lines(text, font_size, width).len() > 1 {
-        30 + font_size + 4
-    } else {
-        30
-    }
+    let lines = caption_lines(text, font_size, width).len() as u32;
+    30 + (lines.max(1) - 1) * (font_size + 4)
 }
 
 /// A caption broken at its separators into lines that fit `width` (estimated at 0.55
