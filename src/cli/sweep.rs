@@ -18,6 +18,7 @@ use std::collections::HashMap;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 /// Load and validate every scene before anything is computed or written.
 fn load_scenes(paths: &[PathBuf]) -> Result<Vec<Scene>, CliError> {
@@ -100,7 +101,17 @@ struct SceneOut {
     journal: Option<Journal>,
     /// Contents last written, by file name: a flush rewrites only what changed.
     written: HashMap<String, String>,
+    /// When the data files were last brought up to date (none: not yet).
+    flushed: Option<Instant>,
+    /// Whether jobs finished since (their journal entries are written; the data files
+    /// follow at the next flush, or on an interrupt).
+    dirty: bool,
 }
+
+/// The data files of a running scene are brought up to date at most this often: each
+/// finished job is journaled at once, so nothing is lost in between, and a map with
+/// fast rows does not spend its time rewriting its summary.
+const FLUSH_EVERY: Duration = Duration::from_millis(200);
 
 /// What the workers and the signal handler share. Every write happens under its lock, so
 /// a signal never cuts one short.
@@ -124,10 +135,11 @@ impl Shared {
             Some(j) => j.record(local, result),
             None => Ok(()),
         };
-        let written = journaled.and_then(|_| {
-            let partial = self.scene_result(s);
-            self.write(s, output::data_files(&partial))
-        });
+        let due = self.outs[s]
+            .flushed
+            .is_none_or(|t| t.elapsed() >= FLUSH_EVERY);
+        self.outs[s].dirty = true;
+        let written = journaled.and_then(|_| if due { self.flush(s) } else { Ok(()) });
         if let Err(e) = written {
             if !self.warned {
                 self.warned = true;
@@ -138,6 +150,15 @@ impl Shared {
                 );
             }
         }
+    }
+
+    /// Bring scene `s`'s data files up to date with the jobs finished so far.
+    fn flush(&mut self, s: usize) -> std::io::Result<()> {
+        let partial = self.scene_result(s);
+        self.write(s, output::data_files(&partial))?;
+        self.outs[s].flushed = Some(Instant::now());
+        self.outs[s].dirty = false;
+        Ok(())
     }
 
     /// Scene `s` as far as it has been computed.
@@ -164,8 +185,14 @@ impl Shared {
         Ok(())
     }
 
-    /// On a signal: leave no temporary file and no lock behind.
-    fn abandon(&self) {
+    /// On a signal: write what finished since the last flush, and leave no temporary
+    /// file and no lock behind.
+    fn abandon(&mut self) {
+        for s in 0..self.outs.len() {
+            if self.outs[s].dirty {
+                let _ = self.flush(s);
+            }
+        }
         let pid = std::process::id();
         for out in &self.outs {
             remove_temporaries(&out.dir, Some(pid));
@@ -204,7 +231,7 @@ fn watch_signals(shared: Arc<Mutex<Shared>>, resume: String) -> Result<(), CliEr
         .map_err(|e| CliError::Failed(format!("cannot watch for interrupts: {e}")))?;
     std::thread::spawn(move || {
         if let Some(signal) = signals.forever().next() {
-            let shared = lock(&shared);
+            let mut shared = lock(&shared);
             shared.abandon();
             let done = shared.results.iter().filter(|r| r.is_some()).count();
             let _ = writeln!(
@@ -334,6 +361,8 @@ pub fn sweep_command(
             lock: dir.lock.clone(),
             journal: Some(journal),
             written: HashMap::new(),
+            flushed: None,
+            dirty: false,
         });
     }
     let shared = Arc::new(Mutex::new(Shared {

@@ -96,8 +96,12 @@ pub struct Local {
 impl FreeMembrane {
     /// Local quantities at pole distance `q` on the given side of the min() switch.
     pub fn local(&self, supply: Supply, q: f64, y: &[f64; STATE_DIM]) -> Local {
+        self.local_at(supply, q.sin(), y)
+    }
+
+    /// [`FreeMembrane::local`] with sin q given (the right-hand side has it already).
+    fn local_at(&self, supply: Supply, sin_q: f64, y: &[f64; STATE_DIM]) -> Local {
         let p = &self.params;
-        let sin_q = q.sin();
         let stretch = y[idx::STRETCH];
         let hoop = if sin_q < POLE_EPS {
             stretch // μ → λ at a pole
@@ -126,13 +130,13 @@ impl FreeMembrane {
     pub fn rhs(&self, supply: Supply, q: f64, y: &[f64; STATE_DIM]) -> [f64; STATE_DIM] {
         let p = &self.params;
         let s = self.side.sign();
+        let (sin_q, cos_q) = q.sin_cos();
         let Local {
             hoop,
             dilation,
             tension,
             binding,
-        } = self.local(supply, q, y);
-        let (sin_q, cos_q) = q.sin_cos();
+        } = self.local_at(supply, sin_q, y);
         let (sin_t, cos_t) = y[idx::ANGLE].sin_cos();
         let radius = y[idx::RADIUS];
         let stretch = y[idx::STRETCH];

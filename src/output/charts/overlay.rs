@@ -417,26 +417,28 @@ impl Overlay {
             (at.0 - 0.5 * w, at.1 - 12.0),
             (at.0 - 0.5 * w, at.1 + 12.0 + 0.8 * size),
         ];
-        let mut ring: Vec<(f64, f64)> = Vec::new();
-        let step = 6.0;
-        let (nx, ny) = (
-            ((within.x1 - within.x0) / step) as i32,
-            ((within.y1 - within.y0) / step) as i32,
-        );
-        for i in 0..=nx {
-            for j in 0..=ny {
-                ring.push((within.x0 + i as f64 * step, within.y0 + j as f64 * step));
+        let fits =
+            |(x, y): &(f64, f64)| self.free(&text_box(*x, *y, size, chars, Anchor::Start), within);
+        // Only where none of those is free: every place on a 6 px grid, nearest first.
+        let found = candidates.iter().position(fits).or_else(|| {
+            let step = 6.0;
+            let (nx, ny) = (
+                ((within.x1 - within.x0) / step) as i32,
+                ((within.y1 - within.y0) / step) as i32,
+            );
+            let mut ring: Vec<(f64, (f64, f64))> = Vec::new();
+            for i in 0..=nx {
+                for j in 0..=ny {
+                    let p = (within.x0 + i as f64 * step, within.y0 + j as f64 * step);
+                    let centre = (p.0 + 0.5 * w - at.0, p.1 - 0.3 * size - at.1);
+                    ring.push((centre.0 * centre.0 + centre.1 * centre.1, p));
+                }
             }
-        }
-        let distance = |p: &(f64, f64)| {
-            let centre = (p.0 + 0.5 * w, p.1 - 0.3 * size);
-            (centre.0 - at.0).hypot(centre.1 - at.1)
-        };
-        ring.sort_by(|a, b| distance(a).total_cmp(&distance(b)));
-        candidates.extend(ring);
-        let found = candidates
-            .iter()
-            .position(|(x, y)| self.free(&text_box(*x, *y, size, chars, Anchor::Start), within));
+            ring.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let k = ring.iter().position(|(_, p)| fits(p))?;
+            candidates.push(ring[k].1);
+            Some(candidates.len() - 1)
+        });
         let (x, y, placed) = match found {
             Some(k) => (candidates[k].0, candidates[k].1, true),
             None => (candidates[0].0, candidates[0].1, false),
