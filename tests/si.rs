@@ -205,6 +205,17 @@ fn an_si_scene_writes_si_values_columns_and_charts() {
     ] {
         assert!(header.contains(&col), "no {col} in {header:?}");
     }
+    // The profiles at the marks in SI too: lengths in m from 2 r0 = 25 nm.
+    let profile = std::fs::read_to_string(dir.path().join("rho_l-mark3.csv")).unwrap();
+    let mut lines = profile.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(&header[11..], ["u [m]", "h [m]", "rho [m⁻²]", "f_b [N/m²]"]);
+    for line in lines {
+        let v: Vec<f64> = line.split(',').map(|c| c.parse().unwrap()).collect();
+        assert!((v[11] - v[1] * 25e-9).abs() <= 1e-22);
+        assert!((v[12] - v[2] * 25e-9).abs() <= 1e-22);
+        assert!(rel(v[13], v[6] * 1e17) < 1e-14);
+    }
     let svg = std::fs::read_to_string(dir.path().join("F_ad.svg")).unwrap();
     assert!(svg.contains("adhesion force F_ad [nN]"), "F_ad chart in nN");
     assert!(svg.contains("ligand density ρ_l [µm⁻²]"));

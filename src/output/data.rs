@@ -221,16 +221,39 @@ fn map_quantity_name(m: &MapResult) -> String {
     }
 }
 
-/// A profile along φ.
-pub fn profile_csv(rows: &[ProfileRow]) -> String {
+/// A profile along φ; at a mark in SI (an SI scene), also u, h [m], ρ [m⁻²] and
+/// f_b [N/m²] (MODEL.md §10: lengths × 2r₀, densities × ρ_r0, f̄_b × C ρ_r0 / (2r₀)⁵).
+pub fn profile_csv(rows: &[ProfileRow], si: Option<&crate::model::SiParams>) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "{}", ProfileRow::HEADER);
+    let scales = si.map(|si| {
+        let d = si.diameter();
+        (d, si.rho_r0, si.c * si.rho_r0 / (d * d * d * d * d))
+    });
+    match scales {
+        Some(_) => {
+            let _ = writeln!(s, "{},u [m],h [m],rho [m⁻²],f_b [N/m²]", ProfileRow::HEADER);
+        }
+        None => {
+            let _ = writeln!(s, "{}", ProfileRow::HEADER);
+        }
+    }
     for r in rows {
-        let _ = writeln!(
+        let _ = write!(
             s,
             "{},{},{},{},{},{},{},{},{},{},{}",
             r.phi, r.u, r.h, r.lambda, r.mu, r.tau, r.rho, r.f_b, r.j, r.j_sp, r.j_e
         );
+        if let Some((length, density, binding)) = scales {
+            let _ = write!(
+                s,
+                ",{},{},{},{}",
+                r.u * length,
+                r.h * length,
+                r.rho * density,
+                r.f_b * binding
+            );
+        }
+        s.push('\n');
     }
     s
 }

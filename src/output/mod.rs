@@ -131,7 +131,10 @@ pub fn data_files(result: &SceneResult) -> Vec<(String, String)> {
     for b in &result.branches {
         files.push((csv_file(&b.name), branch_csv(b)));
         for (k, m) in b.marks.iter().enumerate() {
-            files.push((profile_file(&b.name, k), profile_csv(&m.profile)));
+            files.push((
+                profile_file(&b.name, k),
+                profile_csv(&m.profile, m.solution.si.as_ref().map(|s| &s.inputs)),
+            ));
         }
     }
     for m in &result.maps {
