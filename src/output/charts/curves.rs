@@ -206,7 +206,7 @@ where
         overlay.label(at, &text, 14.0, &frame.area);
     }
     for (x, y, text) in notes {
-        overlay.label((x, y), &text, 13.0, &frame.area);
+        overlay.note((x, y), &text, 13.0, &frame.area);
     }
     Ok(Some(overlay))
 }

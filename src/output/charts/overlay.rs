@@ -406,6 +406,23 @@ impl Overlay {
     /// is room, else at the nearest free place with a thin leader line. Returns whether
     /// it found a free place (it is drawn next to the point regardless).
     pub fn label(&mut self, at: (f64, f64), text: &str, size: f64, within: &Rect) -> bool {
+        self.place(at, text, size, within, true)
+    }
+
+    /// A note (no point of its own): placed as near `at` as there is room, without a
+    /// leader line.
+    pub fn note(&mut self, at: (f64, f64), text: &str, size: f64, within: &Rect) -> bool {
+        self.place(at, text, size, within, false)
+    }
+
+    fn place(
+        &mut self,
+        at: (f64, f64),
+        text: &str,
+        size: f64,
+        within: &Rect,
+        leader: bool,
+    ) -> bool {
         let chars = text.chars().count();
         let w = 0.6 * size * chars as f64;
         // Candidate baselines: around the point first, then ever farther away.
@@ -444,7 +461,7 @@ impl Overlay {
             None => (candidates[0].0, candidates[0].1, false),
         };
         let b = text_box(x, y, size, chars, Anchor::Start);
-        if found.is_some_and(|k| k >= 6) {
+        if leader && found.is_some_and(|k| k >= 6) {
             // Far from its point: a leader line from the point to the label's nearer edge.
             let end = (
                 at.0.clamp(b.x0, b.x1),
