@@ -313,8 +313,46 @@ pub fn sweep_command(
     let dirs = output_dirs(paths, &scenes, out)?;
     let taken = prepare_dirs(&dirs)?;
     let mut lines = Vec::new();
+    let Some((shared, jobs)) = prepare_run(&scenes, &taken, resume, &mut lines)? else {
+        return Ok(lines.join("\n"));
+    };
+    let run_scenes = shared.scenes.clone();
+    let done = shared.results.clone();
+    let shared = Arc::new(Mutex::new(shared));
+    watch_signals(Arc::clone(&shared), resume_command(paths, out))?;
+    let bars = Bars::new(&jobs, quiet);
+    for (i, r) in done.iter().enumerate() {
+        if let Some(r) = r {
+            bars.finish(i, r);
+        }
+    }
+    let recorder = Recorder {
+        bars: &bars,
+        shared: &shared,
+    };
+    let results = run_jobs(&run_scenes, done, &recorder);
+    let failed = finish_run(&mut lock(&shared), results, &taken, &mut lines)?;
+    if !failed.is_empty() {
+        return Err(CliError::Failed(format!(
+            "{} branch(es) did not reach their end (data written):\n{}",
+            failed.len(),
+            failed.join("\n")
+        )));
+    }
+    Ok(lines.join("\n"))
+}
+
+/// What a sweep starts from: for each scene that has work to do, its journal and the jobs
+/// a resume found finished; none where every scene is complete. Says what it resumed in
+/// `lines`.
+fn prepare_run(
+    scenes: &[Scene],
+    taken: &[OutputDir],
+    resume: bool,
+    lines: &mut Vec<String>,
+) -> Result<Option<(Shared, Vec<cellad::plan::Job>)>, CliError> {
     let mut active: Vec<(Scene, &OutputDir, Begin)> = Vec::new();
-    for (scene, dir) in scenes.iter().zip(&taken) {
+    for (scene, dir) in scenes.iter().zip(taken) {
         match begin(scene, dir, resume)? {
             Begin::Complete => lines.push(format!(
                 "{}: complete in {}, nothing to resume",
@@ -325,7 +363,7 @@ pub fn sweep_command(
         }
     }
     if active.is_empty() {
-        return Ok(lines.join("\n"));
+        return Ok(None);
     }
     let run_scenes: Vec<Scene> = active.iter().map(|(s, _, _)| s.clone()).collect();
     let jobs = cellad::plan::jobs(&run_scenes);
@@ -365,37 +403,41 @@ pub fn sweep_command(
             dirty: false,
         });
     }
-    let shared = Arc::new(Mutex::new(Shared {
-        scenes: run_scenes.clone(),
+    let shared = Shared {
+        scenes: run_scenes,
         place,
-        results: done.clone(),
+        results: done,
         outs,
         warned: false,
-    }));
-    watch_signals(Arc::clone(&shared), resume_command(paths, out))?;
-    let bars = Bars::new(&jobs, quiet);
-    for (i, r) in done.iter().enumerate() {
-        if let Some(r) = r {
-            bars.finish(i, r);
-        }
-    }
-    let recorder = Recorder {
-        bars: &bars,
-        shared: &shared,
     };
-    let results = run_jobs(&run_scenes, done, &recorder);
+    Ok(Some((shared, jobs)))
+}
+
+/// Write every scene's files (charts too), remove what an earlier run left and the
+/// journal; add a line per branch and directory to `lines`, and return those of the
+/// branches that failed.
+fn finish_run(
+    shared: &mut Shared,
+    results: Vec<BranchResult>,
+    taken: &[OutputDir],
+    lines: &mut Vec<String>,
+) -> Result<Vec<String>, CliError> {
     let results: Vec<Option<BranchResult>> = results.into_iter().map(Some).collect();
-    let mut shared = lock(&shared);
     let mut failed = Vec::new();
-    for (s, result) in assemble(&run_scenes, &results).iter().enumerate() {
+    for (s, result) in assemble(&shared.scenes.clone(), &results)
+        .iter()
+        .enumerate()
+    {
         let files = output::files(result).map_err(CliError::Failed)?;
         let dir = shared.outs[s].dir.clone();
         shared
             .write(s, files.clone())
             .map_err(|e| CliError::Failed(format!("writing {}: {e}", dir.display())))?;
+        shared.outs[s].dirty = false;
         let written: Vec<String> = files.iter().map(|(name, _)| name.clone()).collect();
-        let taken_dir = taken.iter().find(|t| t.dir == dir).expect("taken");
-        taken_dir.remove_stale(&written);
+        if let Some(t) = taken.iter().find(|t| t.dir == dir) {
+            t.remove_stale(&written);
+        }
         if let Some(journal) = shared.outs[s].journal.take() {
             let _ = journal.remove();
         }
@@ -409,14 +451,7 @@ pub fn sweep_command(
         }
         lines.push(format!("wrote {}", dir.display()));
     }
-    if !failed.is_empty() {
-        return Err(CliError::Failed(format!(
-            "{} branch(es) did not reach their end (data written):\n{}",
-            failed.len(),
-            failed.join("\n")
-        )));
-    }
-    Ok(lines.join("\n"))
+    Ok(failed)
 }
 
 /// The command that resumes this sweep.
