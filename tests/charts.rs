@@ -303,3 +303,18 @@ fn printed_values_are_drawn_with_their_source() {
         );
     }
 }
+
+#[test]
+fn no_two_texts_overlap() {
+    for (name, svg) in shipped_charts() {
+        let p = parse(svg);
+        for (i, (a, ba)) in p.texts.iter().enumerate() {
+            for (b, bb) in &p.texts[i + 1..] {
+                assert!(
+                    !ba.intersects(bb),
+                    "{name}: {a:?} {ba:?} overlaps {b:?} {bb:?}"
+                );
+            }
+        }
+    }
+}

@@ -4,7 +4,7 @@
 use super::overlay::{Frame, LegendEntry, Overlay};
 use super::{
     caption, caption_height, draw_caption, draw_err, draw_mesh, linear_ticks, padded, swept_symbol,
-    swept_value, tick, title_font, Reading, Svg, SweptAxis, PALETTE, SIZE,
+    swept_value, tick, title_font, y_label_width, Reading, Svg, SweptAxis, PALETTE, SIZE,
 };
 use crate::cell::problem::Companion;
 use crate::cell::{Curve, Quantity};
@@ -144,14 +144,14 @@ where
 {
     let (title, caption, reading, axis) = (view.title, view.caption, view.reading, view.axis);
     let (upper, lower) = root.split_vertically(SIZE.1 - caption_height(caption, 14, SIZE.0));
+    let y_ticks = linear_ticks(&y);
     let mut chart = ChartBuilder::on(&upper)
         .caption(title, ("sans-serif", title_font(title, 22, SIZE.0)))
         .margin(14)
         .x_label_area_size(48)
-        .y_label_area_size(78)
+        .y_label_area_size(y_label_width(&y, &y_ticks))
         .build_cartesian_2d(x, y.clone())
         .map_err(draw_err)?;
-    let y_ticks = linear_ticks(&y);
     draw_mesh(
         &mut chart,
         axis.title.clone(),

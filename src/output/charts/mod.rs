@@ -259,6 +259,20 @@ fn title_font(text: &str, nominal: u32, width: u32) -> u32 {
     (nominal as f64).min(fits).floor().max(8.0) as u32
 }
 
+/// The width of a y label area whose ticks `ticks` labels over `range`: room for the
+/// longest of them (judged at the ends, the middle and ten steps between) and the axis
+/// title, never less than the usual 78 pixels.
+fn y_label_width(range: &Range<f64>, ticks: &dyn Fn(&f64) -> String) -> u32 {
+    let longest = (0..=10)
+        .map(|k| range.start + (range.end - range.start) * k as f64 / 10.0)
+        .map(|v| ticks(&v).chars().count())
+        .max()
+        .unwrap_or(0);
+    // Tick labels at 15 px (drawn at 0.806 of that), the title's line and the gaps.
+    let needed = (0.6 * 15.0 * 0.806 * longest as f64 + 40.0).ceil() as u32;
+    needed.max(78)
+}
+
 /// The height of the caption area under a chart: one line, and a line more for each
 /// that a long caption wraps onto.
 fn caption_height(text: &str, font_size: u32, width: u32) -> u32 {

@@ -4,7 +4,7 @@
 use super::overlay::{Frame, LegendEntry, Overlay};
 use super::{
     branch_caption, caption_height, draw_caption, draw_err, draw_mesh, linear_ticks, padded,
-    swept_symbol, swept_value, tick, title_font, PALETTE, SIZE,
+    swept_symbol, swept_value, tick, title_font, y_label_width, PALETTE, SIZE,
 };
 use crate::cell::Profile;
 use crate::format::prefixed;
@@ -316,7 +316,7 @@ fn profile_at(
             )
             .margin(14)
             .x_label_area_size(48)
-            .y_label_area_size(78)
+            .y_label_area_size(y_label_width(&y, &linear_ticks(&y)))
             .build_cartesian_2d::<RangedCoordf64, RangedCoordf64>(
                 x.clone().into(),
                 y.clone().into(),
