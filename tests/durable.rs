@@ -199,6 +199,23 @@ fn resume_says_what_it_cannot_do() {
     assert!(o.status.success());
     assert_eq!(data_files(&out), before);
 
+    // A complete run of another scene is not taken for this one's.
+    let other = tmp.path().join("other.json");
+    std::fs::write(
+        &other,
+        r#"{"name": "map-kink-40", "branches": [{"name": "b", "param": "rho_l", "from": 0, "to": 0.5}]}"#,
+    )
+    .unwrap();
+    let o = Command::new(BIN)
+        .args(["sweep", "--quiet", "--resume"])
+        .arg(&other)
+        .arg("--out")
+        .arg(out.join("map-kink-40"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("complete run of another scene"));
+
     // An interrupted run of a changed scene is not resumed.
     let scene = tmp.path().join("scene.json");
     let write = |to: f64| {

@@ -245,12 +245,28 @@ fn watch_signals(shared: Arc<Mutex<Shared>>, resume: String) -> Result<(), CliEr
     Ok(())
 }
 
-/// Whether `dir` holds a complete sweep output (a summary not marked incomplete).
-fn holds_complete_run(dir: &Path) -> bool {
-    std::fs::read_to_string(dir.join("summary.json"))
+/// What `dir`'s summary says of a complete run: none where there is no complete summary;
+/// else whether it is of `scene` (its name, and its branches' and maps' names, in order).
+fn complete_run_of(dir: &Path, scene: &Scene) -> Option<bool> {
+    let v = std::fs::read_to_string(dir.join("summary.json"))
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .is_some_and(|v| v.get("scene").is_some() && v.get("complete").is_none())
+        .filter(|v| v.get("scene").is_some() && v.get("complete").is_none())?;
+    let names = |key: &str| -> Vec<String> {
+        v[key]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .filter_map(|b| b["name"].as_str().map(String::from))
+                    .collect()
+            })
+            .unwrap_or_default()
+    };
+    let branches: Vec<String> = scene.branches.iter().map(|b| b.name.clone()).collect();
+    let maps: Vec<String> = scene.maps.iter().map(|m| m.name.clone()).collect();
+    Some(
+        v["scene"] == scene.name.as_str() && names("branches") == branches && names("maps") == maps,
+    )
 }
 
 /// What a scene's run starts from.
@@ -284,20 +300,25 @@ fn begin(scene: &Scene, out: &OutputDir, resume: bool) -> Result<Begin, CliError
         Found::Other => Err(CliError::Input(format!(
             "{shown} holds an interrupted run of another scene or program version: run without --resume to start again"
         ))),
-        Found::None if holds_complete_run(&out.dir) => Ok(Begin::Complete),
-        Found::None if out.held_earlier() => Err(CliError::Input(format!(
-            "nothing to resume in {shown}: it holds an output of scene {} that is neither complete nor journaled; run without --resume",
-            scene.name
-        ))),
-        // Interrupted before anything was recorded (or never run): start from nothing.
-        Found::None => {
-            let _ = writeln!(
-                std::io::stderr(),
-                "note: {shown} holds no interrupted run of scene {}: starting it afresh",
+        Found::None => match complete_run_of(&out.dir, scene) {
+            Some(true) => Ok(Begin::Complete),
+            Some(false) => Err(CliError::Input(format!(
+                "{shown} holds a complete run of another scene: run without --resume to replace it"
+            ))),
+            None if out.held_earlier() => Err(CliError::Input(format!(
+                "nothing to resume in {shown}: it holds an output of scene {} that is neither complete nor journaled; run without --resume",
                 scene.name
-            );
-            fresh()
-        }
+            ))),
+            // Interrupted before anything was recorded (or never run): start from nothing.
+            None => {
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "note: {shown} holds no interrupted run of scene {}: starting it afresh",
+                    scene.name
+                );
+                fresh()
+            }
+        },
     }
 }
 
