@@ -346,7 +346,6 @@ mod tests {
     fn sanity_value() {
         let p = Params::default().with(ParamName::RhoL, 0.5);
         let s = solve(&p, &sphere_guess(&p), &SolverSettings::default()).unwrap();
-        eprintln!("{:?}\n{:?}", s.observables, s.work);
         assert!((s.observables.height - 0.9762).abs() < 5e-5);
     }
 }

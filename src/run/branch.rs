@@ -19,6 +19,7 @@ use crate::results::{
 };
 use crate::scene::{Branch, Track};
 use nalgebra::DVector;
+use rayon::prelude::*;
 use std::time::Instant;
 
 /// Default continuation settings with the corrector's Newton tolerance in force for
@@ -405,19 +406,29 @@ fn record(
             solution: record_of(&s, e.point.p),
         });
     }
-    for (i, pt) in &b.marks {
-        let s = solution_at(pt)?;
-        let (error_estimate, profile) = if branch.full_marks {
+    // The solutions at the marks (which need the family), then their error estimates and
+    // profiles, each a computation of its own: those run in parallel.
+    let at_marks = b
+        .marks
+        .iter()
+        .map(|(i, pt)| Ok((*i, pt, solution_at(pt)?)))
+        .collect::<Result<Vec<_>, Failure>>()?;
+    let extras = at_marks
+        .par_iter()
+        .map(|(_, pt, s)| {
+            if !branch.full_marks {
+                return Ok((None, Vec::new(), 0));
+            }
             let (estimate, shots) =
-                error_estimate(&s, state_jacobian(pt).as_ref()).map_err(Failure::Solve)?;
-            timing.shooting_integrations += shots + 1;
+                error_estimate(s, state_jacobian(pt).as_ref()).map_err(Failure::Solve)?;
             let profile = s.profile().map_err(|e| Failure::Solve(e.to_string()))?;
-            (Some(estimate), profile)
-        } else {
-            (None, Vec::new())
-        };
+            Ok((Some(estimate), profile, shots + 1))
+        })
+        .collect::<Result<Vec<_>, Failure>>()?;
+    for ((i, pt, s), (error_estimate, profile, shots)) in at_marks.into_iter().zip(extras) {
+        timing.shooting_integrations += shots;
         result.marks.push(MarkRecord {
-            value: branch.marks[*i],
+            value: branch.marks[i],
             error_estimate,
             profile,
             unknowns: s.unknowns,

@@ -12,6 +12,7 @@ use crate::numerics::newton::NewtonSettings;
 use crate::results::{BranchTiming, ErrorEstimate};
 use crate::scene::Branch;
 use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
 
 /// The first event that `is_wanted` picks on the branch of `family` from `x0` at `from`
 /// to `to`: its unknowns and coordinate, or the branch's stop if there is none.
@@ -154,16 +155,24 @@ pub(super) fn kink_slopes(
         method: family.method,
         ..Default::default()
     };
-    let mut shots = 0;
-    let mut f = |value: f64| -> Result<f64, String> {
-        let params = family.params_at(family.coordinate(value));
+    // The four solves are independent: they run in parallel (the sweep, unlike the
+    // family with its caches, is shared freely).
+    let sweep = &family.sweep;
+    let f = |value: f64| -> Result<(f64, u64), String> {
+        let params = sweep.params_at(sweep.coordinate(value));
         let s = solve_near(&params, &at.unknowns, &settings, jacobian)
-            .map_err(|e| format!("kink slope at {} = {value}: {e}", family.param()))?;
-        shots += s.work.shooting_integrations;
-        Ok(s.observables.f_ad)
+            .map_err(|e| format!("kink slope at {} = {value}: {e}", sweep.param))?;
+        Ok((s.observables.f_ad, s.work.shooting_integrations))
     };
+    let offsets = [-eps, -2.0 * eps, eps, 2.0 * eps];
+    let solved = offsets
+        .par_iter()
+        .map(|d| f(v + d))
+        .collect::<Result<Vec<_>, String>>()?;
+    let shots = solved.iter().map(|(_, n)| n).sum();
+    let [b1, b2, a1, a2] = [solved[0].0, solved[1].0, solved[2].0, solved[3].0];
     let f0 = at.observables.f_ad;
-    let below = (3.0 * f0 - 4.0 * f(v - eps)? + f(v - 2.0 * eps)?) / (2.0 * eps);
-    let above = (-3.0 * f0 + 4.0 * f(v + eps)? - f(v + 2.0 * eps)?) / (2.0 * eps);
+    let below = (3.0 * f0 - 4.0 * b1 + b2) / (2.0 * eps);
+    let above = (-3.0 * f0 + 4.0 * a1 - a2) / (2.0 * eps);
     Ok((below, above, shots))
 }
