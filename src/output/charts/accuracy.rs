@@ -70,8 +70,7 @@ pub fn accuracy_chart(r: &AccuracyReport) -> Result<String, String> {
                 .then_some(overlay)
         };
         if let Some(overlay) = overlay {
-            overlay.finish(&mut svg);
-            return Ok(svg);
+            return Ok(overlay.finish(svg));
         }
     }
     Err("the accuracy chart: no room for the legend".into())

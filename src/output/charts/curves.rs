@@ -112,8 +112,7 @@ pub fn response_chart(
             overlay
         };
         if let Some(overlay) = overlay {
-            overlay.finish(&mut svg);
-            return Ok(svg);
+            return Ok(overlay.finish(svg));
         }
     }
     Err(format!("{title}: no room for the legend"))

@@ -164,8 +164,7 @@ pub fn map_chart(result: &SceneResult, m: &MapResult) -> Result<String, String> 
         root.present().map_err(draw_err)?;
         overlay
     };
-    overlay.finish(&mut svg);
-    Ok(svg)
+    Ok(overlay.finish(svg))
 }
 
 /// The grid of coloured cells with the map's axes.

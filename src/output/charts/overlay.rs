@@ -71,6 +71,16 @@ impl Rect {
         true
     }
 
+    /// The square of half-width `r` about `p`.
+    pub fn around(p: (f64, f64), r: f64) -> Rect {
+        Rect {
+            x0: p.0 - r,
+            y0: p.1 - r,
+            x1: p.0 + r,
+            y1: p.1 + r,
+        }
+    }
+
     /// The box grown by `d` on every side.
     pub fn grown(&self, d: f64) -> Rect {
         Rect {
@@ -297,12 +307,7 @@ impl Overlay {
 
     /// The marker of a saturation kink (a filled circle of radius 6).
     pub fn kink(&mut self, p: (f64, f64)) {
-        self.taken.push(Rect {
-            x0: p.0 - 6.0,
-            y0: p.1 - 6.0,
-            x1: p.0 + 6.0,
-            y1: p.1 + 6.0,
-        });
+        self.taken.push(Rect::around(p, 6.0));
         let _ = writeln!(
             self.svg,
             r##"<circle class="marker" cx="{}" cy="{}" r="6" fill="#000000" stroke="none"/>"##,
@@ -313,12 +318,7 @@ impl Overlay {
 
     /// A data point of a series (a small filled circle).
     pub fn dot(&mut self, p: (f64, f64), colour: RGBColor) {
-        self.taken.push(Rect {
-            x0: p.0 - 4.0,
-            y0: p.1 - 4.0,
-            x1: p.0 + 4.0,
-            y1: p.1 + 4.0,
-        });
+        self.taken.push(Rect::around(p, 4.0));
         let _ = writeln!(
             self.svg,
             r#"<circle class="point" cx="{}" cy="{}" r="4" fill="{}" stroke="none"/>"#,
@@ -331,12 +331,7 @@ impl Overlay {
     /// The marker of a fold (a filled triangle).
     pub fn fold(&mut self, p: (f64, f64)) {
         let r = 7.0;
-        self.taken.push(Rect {
-            x0: p.0 - r,
-            y0: p.1 - r,
-            x1: p.0 + r,
-            y1: p.1 + r,
-        });
+        self.taken.push(Rect::around(p, r));
         let _ = writeln!(
             self.svg,
             r##"<polygon class="marker" points="{},{} {},{} {},{}" fill="#780000" stroke="none"/>"##,
@@ -352,12 +347,7 @@ impl Overlay {
     /// The marker of a validity boundary or a vanishing contact (a red cross).
     pub fn cross(&mut self, p: (f64, f64)) {
         let r = 6.0;
-        self.taken.push(Rect {
-            x0: p.0 - r,
-            y0: p.1 - r,
-            x1: p.0 + r,
-            y1: p.1 + r,
-        });
+        self.taken.push(Rect::around(p, r));
         for (a, b) in [((-r, -r), (r, r)), ((-r, r), (r, -r))] {
             let _ = writeln!(
                 self.svg,
@@ -373,12 +363,7 @@ impl Overlay {
     /// A reference marker (an open diamond): a value printed in the source.
     pub fn reference(&mut self, p: (f64, f64)) {
         let r = 6.5;
-        self.taken.push(Rect {
-            x0: p.0 - r,
-            y0: p.1 - r,
-            x1: p.0 + r,
-            y1: p.1 + r,
-        });
+        self.taken.push(Rect::around(p, r));
         let _ = writeln!(
             self.svg,
             r##"<polygon class="reference" points="{},{} {},{} {},{} {},{}" fill="none" stroke="#D55E00" stroke-width="2"/>"##,
@@ -526,25 +511,16 @@ impl Overlay {
             (r, cy),
             (l, cy),
         ];
-        let Some(&(x, y)) = spots.iter().find(|(x, y)| {
-            self.free(
-                &Rect {
-                    x0: *x,
-                    y0: *y,
-                    x1: x + w,
-                    y1: y + h,
-                },
-                within,
-            )
-        }) else {
-            return false;
-        };
-        let frame = Rect {
+        let box_at = |(x, y): (f64, f64)| Rect {
             x0: x,
             y0: y,
             x1: x + w,
             y1: y + h,
         };
+        let Some(frame) = spots.into_iter().map(box_at).find(|b| self.free(b, within)) else {
+            return false;
+        };
+        let (x, y) = (frame.x0, frame.y0);
         self.taken.push(frame);
         let _ = writeln!(
             self.svg,
@@ -578,11 +554,12 @@ impl Overlay {
         true
     }
 
-    /// Add the elements to the SVG document `svg`, on top of what plotters drew.
-    pub fn finish(self, svg: &mut String) {
+    /// The SVG document `svg` with the elements on top of what plotters drew.
+    pub fn finish(self, mut svg: String) -> String {
         if let Some(end) = svg.rfind("</svg>") {
             svg.insert_str(end, &self.svg);
         }
+        svg
     }
 }
 

@@ -170,10 +170,7 @@ fn shape_at(
             .legend(&legend, 14.0, &frame.area)
             .then_some(overlay)
     };
-    Ok(overlay.map(|o| {
-        o.finish(&mut svg);
-        svg
-    }))
+    Ok(overlay.map(|o| o.finish(svg)))
 }
 
 /// Profile `quantity` (rho, f_b, J, J_sp) against h̄ at every mark of a branch.
@@ -247,7 +244,12 @@ pub fn profile_chart(
             .map(|r| (r.h * kx, quantity.of(r).map_or(f64::NAN, |v| v * ky)))
             .collect()
     };
-    let all: Vec<(f64, f64)> = b.marks.iter().flat_map(rows).collect();
+    let lines: Vec<(String, Vec<(f64, f64)>)> = b
+        .marks
+        .iter()
+        .map(|m| (mark_label(b, m.value), rows(m)))
+        .collect();
+    let all: Vec<(f64, f64)> = lines.iter().flat_map(|(_, l)| l.iter().copied()).collect();
     let (xlo, xhi) = all
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), p| {
@@ -265,21 +267,16 @@ pub fn profile_chart(
         quantity.title(),
         b.name
     );
+    let text = ProfileText {
+        title: &title,
+        caption: &caption,
+        x_title: &x_title,
+        y_title: &y_title,
+    };
     // Where the legend finds no free corner, the y axis grows headroom for it.
     for headroom in [0.0, 0.3, 0.7, 1.2] {
         let y = padded(ylo, yhi);
         let y = y.start..y.end + headroom * (y.end - y.start);
-        let lines: Vec<(String, Vec<(f64, f64)>)> = b
-            .marks
-            .iter()
-            .map(|m| (mark_label(b, m.value), rows(m)))
-            .collect();
-        let text = ProfileText {
-            title: &title,
-            caption: &caption,
-            x_title: &x_title,
-            y_title: &y_title,
-        };
         if let Some(svg) = profile_at(padded(xlo, xhi), y, &lines, &text)? {
             return Ok(svg);
         }
@@ -343,8 +340,5 @@ fn profile_at(
             .legend(&legend, 15.0, &frame.area)
             .then_some(overlay)
     };
-    Ok(overlay.map(|o| {
-        o.finish(&mut svg);
-        svg
-    }))
+    Ok(overlay.map(|o| o.finish(svg)))
 }
