@@ -580,7 +580,7 @@ fn validate_branch(
     at: &str,
 ) -> Result<Branch, String> {
     let key = |k: &str| format!("{at}.{k}");
-    let (param, si) = swept(si, b, at)?;
+    let (param, si) = swept(si, &b.param, at)?;
     for (k, v) in [("from", b.from), ("to", b.to)] {
         if !v.is_finite() {
             return Err(format!("{} = {v}: must be finite", key(k)));
@@ -614,16 +614,8 @@ fn validate_branch(
         }
     };
     for (k, v) in [("from", b.from), ("to", b.to)] {
-        match &si {
-            Some(axis) => axis
-                .inputs_at(v)
-                .checked_groups()
-                .map(|_| ())
-                .map_err(|e| format!("{} = {v}: gives {e}", key(k)))?,
-            None => groups_at(v)
-                .validate()
-                .map_err(|e| format!("{} = {v}: gives {e}", key(k)))?,
-        }
+        admissible(si.as_ref(), || groups_at(v), v)
+            .map_err(|e| format!("{} = {v}: gives {e}", key(k)))?;
     }
     let (lo, hi) = (b.from.min(b.to), b.from.max(b.to));
     for (k, &m) in b.marks.iter().enumerate() {
@@ -680,14 +672,13 @@ fn validate_branch(
     })
 }
 
-/// What a branch sweeps: its group, or (in an SI scene) its SI input with the scene's
-/// other inputs; the group is then the first one the input enters.
+/// What a branch or map axis named `name` sweeps: its group, or (in an SI scene) its SI
+/// input with the scene's other inputs; the group is then the first one the input enters.
 fn swept(
     si: Option<&SiParams>,
-    b: &BranchFile,
+    name: &str,
     at: &str,
 ) -> Result<(ParamName, Option<SiAxis>), String> {
-    let name = &b.param;
     match si {
         None => ParamName::parse(name).map(|p| (p, None)).ok_or_else(|| {
             let allowed: Vec<&str> = ParamName::ALL.iter().map(|p| p.as_str()).collect();
@@ -713,6 +704,23 @@ fn swept(
                     allowed.join(", ")
                 )
             }),
+    }
+}
+
+/// Whether the model takes the swept value `v`: an SI axis judges its SI inputs there
+/// (so that a rejection names them), else the groups at `v` (from `groups`) are judged.
+fn admissible(
+    axis: Option<&SiAxis>,
+    groups: impl FnOnce() -> Params,
+    v: f64,
+) -> Result<(), String> {
+    match axis {
+        Some(axis) => axis
+            .inputs_at(v)
+            .checked_groups()
+            .map(|_| ())
+            .map_err(|e| e.to_string()),
+        None => groups().validate().map_err(|e| e.to_string()),
     }
 }
 
@@ -918,23 +926,7 @@ fn validate_axis(
     of_kink: bool,
     at: &str,
 ) -> Result<Axis, String> {
-    // The axis's quantity, as a branch's is named (group, or SI input in an SI scene).
-    let named = BranchFile {
-        name: None,
-        param: a.param.clone(),
-        from: a.from,
-        to: a.to,
-        log: a.log,
-        marks: Vec::new(),
-        companion: None,
-        solver: None,
-        events: EventsFile::default(),
-        track: None,
-        fold_param: None,
-        fold_to: None,
-        start: None,
-    };
-    let (param, axis) = swept(si, &named, at)?;
+    let (param, axis) = swept(si, &a.param, at)?;
     if of_kink && param == ParamName::RhoL {
         return Err(format!(
             "{at}.param = {}: a kink map has rho_l free",
@@ -954,17 +946,8 @@ fn validate_axis(
         return Err(format!("{at}.log: needs from > 0 and to > 0"));
     }
     for v in [a.from, a.to] {
-        match &axis {
-            Some(axis) => axis
-                .inputs_at(v)
-                .checked_groups()
-                .map(|_| ())
-                .map_err(|e| format!("{at} = {v}: gives {e}"))?,
-            None => params
-                .with(param, v)
-                .validate()
-                .map_err(|e| format!("{at} = {v}: gives {e}"))?,
-        }
+        admissible(axis.as_ref(), || params.with(param, v), v)
+            .map_err(|e| format!("{at} = {v}: gives {e}"))?;
     }
     let values: Vec<f64> = (0..a.n)
         .map(|k| {
