@@ -1,18 +1,21 @@
 //! Physical units in and out (MODEL.md §10): `solve --si`, `groups`, SI scenes and their
 //! data files and charts.
 
+mod common;
+
 use serde_json::Value;
-use std::process::Command;
 
-const BIN: &str = env!("CARGO_BIN_EXE_cellad-cont");
-
-fn run(args: &[&str]) -> (Option<i32>, String, String) {
-    let o = Command::new(BIN).args(args).output().unwrap();
+/// Exit code, stdout and stderr of a finished command.
+fn outcome(o: std::process::Output) -> (Option<i32>, String, String) {
     (
         o.status.code(),
         String::from_utf8_lossy(&o.stdout).into_owned(),
         String::from_utf8_lossy(&o.stderr).into_owned(),
     )
+}
+
+fn run(args: &[&str]) -> (Option<i32>, String, String) {
+    outcome(common::bin().args(args).output().unwrap())
 }
 
 fn json(args: &[&str]) -> Value {
@@ -23,13 +26,7 @@ fn json(args: &[&str]) -> Value {
 
 /// `sweep --quiet SCENE --out OUT`.
 fn sweep(scene: &std::path::Path, out: &std::path::Path) -> (Option<i32>, String, String) {
-    run(&[
-        "sweep",
-        "--quiet",
-        scene.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ])
+    outcome(common::sweep(scene, out).output().unwrap())
 }
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -283,7 +280,6 @@ fn sweeping_an_si_input_is_sweeping_the_groups_it_moves() {
 
 #[test]
 fn si_scenes_are_validated_in_si_terms() {
-    let dir = tempfile::tempdir().unwrap();
     for (body, words) in [
         (
             r#"{"name": "x", "params": {}, "si": {}, "branches": [{"param": "rho_l", "from": 0, "to": 1e17}]}"#,
@@ -310,14 +306,9 @@ fn si_scenes_are_validated_in_si_terms() {
             vec!["branches[0].to = -1", "rho_l"],
         ),
     ] {
-        let path = dir.path().join("scene.json");
-        std::fs::write(&path, body).unwrap();
-        let out = dir.path().join("out");
-        let (code, _, err) = sweep(&path, &out);
-        assert_eq!(code, Some(2), "{body}: {err}");
-        assert!(!out.exists(), "{body}: wrote something");
+        // Exit 2, one line naming the file and each word, nothing written.
         for w in words {
-            assert!(err.contains(w), "{body}: no {w:?} in {err}");
+            common::assert_rejected(body, w);
         }
     }
 }
