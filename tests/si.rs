@@ -378,3 +378,49 @@ fn an_si_map_is_the_group_map_in_si_units() {
     let svg = std::fs::read_to_string(dir.path().join("si/m.svg")).unwrap();
     assert!(svg.contains("ligand density ρ_l [µm⁻²]") && svg.contains("[nN]"));
 }
+
+#[test]
+fn printed_values_of_an_si_scene_are_drawn_in_its_units() {
+    // A reference at the kink, in SI, lands on the kink's marker (the chart is in nN and
+    // per µm²; the reference is given in N and m⁻²).
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("ref.json");
+    std::fs::write(
+        &scene,
+        r#"{"name": "si-ref", "si": {}, "branches": [{"name": "b", "param": "rho_l", "from": 0, "to": 2e17}],
+            "curves": ["F_ad"], "references": [{"curve": "F_ad", "points": [[1.00008e17, 6.49992e-11]], "source": "a test"}]}"#,
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let (code, _, err) = sweep(&scene, &out);
+    assert_eq!(code, Some(0), "{err}");
+    let svg = std::fs::read_to_string(out.join("F_ad.svg")).unwrap();
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    let kink = doc
+        .descendants()
+        .find(|n| n.tag_name().name() == "circle" && n.attribute("class") == Some("marker"))
+        .unwrap();
+    let (kx, ky): (f64, f64) = (
+        kink.attribute("cx").unwrap().parse().unwrap(),
+        kink.attribute("cy").unwrap().parse().unwrap(),
+    );
+    let diamond = doc
+        .descendants()
+        .find(|n| n.attribute("class") == Some("reference"))
+        .unwrap();
+    // The diamond's top and bottom vertices share its centre's x; their mean y is it.
+    let pts: Vec<(f64, f64)> = diamond
+        .attribute("points")
+        .unwrap()
+        .split_whitespace()
+        .map(|p| {
+            let (x, y) = p.split_once(',').unwrap();
+            (x.parse().unwrap(), y.parse().unwrap())
+        })
+        .collect();
+    let (cx, cy) = (pts[0].0, 0.5 * (pts[0].1 + pts[2].1));
+    assert!(
+        (cx - kx).abs() < 1.0 && (cy - ky).abs() < 1.0,
+        "{cx},{cy} vs {kx},{ky}"
+    );
+}

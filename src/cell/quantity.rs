@@ -381,8 +381,8 @@ impl Serialize for Observables {
     }
 }
 
-/// Read back from the names [`Quantity`] gives: every quantity must be present (other keys,
-/// as where the observables are flattened into a record, are left to the caller).
+/// Read back from the names [`Quantity`] gives: every quantity must be present; other keys
+/// are skipped.
 impl<'de> Deserialize<'de> for Observables {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         struct Visitor;
@@ -464,42 +464,27 @@ impl Serialize for SiValues {
     }
 }
 
+/// Read back in the order written (that of [`Quantity::SI`]).
 impl<'de> Deserialize<'de> for SiValues {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        // In the order written (the order of Quantity::SI).
-        let entries: Vec<(Quantity, f64)> = serde_json_order::Ordered::deserialize(d)?.0;
-        Ok(SiValues(entries))
-    }
-}
-
-/// Reading a map's entries in their order.
-mod serde_json_order {
-    use super::Quantity;
-    use serde::Deserialize;
-
-    pub struct Ordered(pub Vec<(Quantity, f64)>);
-
-    impl<'de> Deserialize<'de> for Ordered {
-        fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-            struct Visitor;
-            impl<'de> serde::de::Visitor<'de> for Visitor {
-                type Value = Ordered;
-                fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                    f.write_str("a map of SI values by quantity name")
-                }
-                fn visit_map<A: serde::de::MapAccess<'de>>(
-                    self,
-                    mut map: A,
-                ) -> Result<Ordered, A::Error> {
-                    let mut out = Vec::new();
-                    while let Some(entry) = map.next_entry::<Quantity, f64>()? {
-                        out.push(entry);
-                    }
-                    Ok(Ordered(out))
-                }
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = SiValues;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a map of SI values by quantity name")
             }
-            d.deserialize_map(Visitor)
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> Result<SiValues, A::Error> {
+                let mut out = Vec::new();
+                while let Some(entry) = map.next_entry::<Quantity, f64>()? {
+                    out.push(entry);
+                }
+                Ok(SiValues(out))
+            }
         }
+        d.deserialize_map(Visitor)
     }
 }
 

@@ -52,10 +52,11 @@ pub fn response_chart(
         .iter()
         .filter(|r| r.curve == obs)
         .collect();
-    // The printed values are plotted in the scene's own (dimensionless) units.
+    // Printed values are in the scene's units (SI in an SI scene), drawn as the chart
+    // draws its own (with its prefixes).
     let printed = references.iter().flat_map(|r| match &r.printed {
-        Printed::Points(p) => p.clone(),
-        Printed::Level(v) => vec![(f64::NAN, *v)],
+        Printed::Points(p) => p.iter().map(|q| shown(*q, &axis, &reading)).collect(),
+        Printed::Level(v) => vec![shown((f64::NAN, *v), &axis, &reading)],
         Printed::ChangePercent(_) => Vec::new(),
     });
     let (xlo, xhi) = records()
@@ -229,6 +230,11 @@ fn through_events<'a>(b: &'a BranchResult, axis: &SweptAxis) -> Vec<&'a Solution
 
 /// Draw a printed value of the source; returns the note that names it, with the point it
 /// belongs to (pixels).
+/// A printed point (swept value, curve value) in the scene's units, as the chart plots it.
+fn shown(p: (f64, f64), axis: &SweptAxis, reading: &Reading) -> (f64, f64) {
+    (p.0 / axis.factor, p.1 / reading.factor)
+}
+
 fn draw_reference(
     overlay: &mut Overlay,
     frame: &Frame,
@@ -241,7 +247,7 @@ fn draw_reference(
     match &r.printed {
         Printed::Points(points) => {
             for p in points {
-                overlay.reference(frame.px(*p));
+                overlay.reference(frame.px(shown(*p, axis, reading)));
             }
             let values: Vec<String> = points.iter().map(|p| number(p.1)).collect();
             Some((
@@ -252,7 +258,7 @@ fn draw_reference(
         }
         Printed::Level(v) => {
             let (x0, x1) = (frame.area.x0, frame.area.x1);
-            let y = frame.px((f64::NAN, *v)).1;
+            let y = frame.px(shown((f64::NAN, *v), axis, reading)).1;
             overlay.guide(&[(x0, y), (x1, y)], PALETTE[1], "reference");
             Some((x0 + 4.0, y, format!("– – {}: {}", r.source, number(*v))))
         }
@@ -268,7 +274,6 @@ fn draw_reference(
                     (a.min(*v), b.max(*v))
                 });
             let computed = (hi - lo) / hi.abs() * 100.0;
-            let _ = axis;
             Some((
                 corner.0,
                 corner.1,
