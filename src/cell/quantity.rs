@@ -249,6 +249,14 @@ pub enum Curve {
 }
 
 impl Curve {
+    /// Its SI unit, if it has one (ρ̄_l: that of ρ_l).
+    pub fn si_unit(self) -> Option<&'static str> {
+        match self {
+            Curve::Of(q) => q.si_unit(),
+            Curve::LigandDensity => Some("m⁻²"),
+        }
+    }
+
     /// Every curve, in the order of [`Quantity::ALL`] and then ρ̄_l.
     pub const ALL: [Curve; 19] = {
         let mut all = [Curve::LigandDensity; 19];

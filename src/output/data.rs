@@ -53,10 +53,11 @@ fn map_json(m: &MapResult) -> Value {
         v["saturation"] = json!({
             "stop": line.outcome,
             "points": line.points.iter().map(|p| {
-                let rho_l = match &p.si {
-                    Some(si) if m.map.si.is_some() => si.inputs.rho_l,
-                    _ => p.params.rho_l,
-                };
+                let rho_l = m
+                    .map
+                    .si
+                    .and(p.si_value(crate::cell::Curve::LigandDensity))
+                    .unwrap_or(p.params.rho_l);
                 [p.swept_value(m.map.y.swept()), rho_l]
             }).collect::<Vec<_>>(),
         });
@@ -211,11 +212,7 @@ fn column_name(a: &Axis) -> String {
 
 /// A map's value column: in an SI scene with the quantity's SI unit, where it has one.
 fn map_quantity_name(m: &MapResult) -> String {
-    let unit = match m.map.quantity {
-        crate::cell::Curve::Of(q) => q.si_unit(),
-        crate::cell::Curve::LigandDensity => Some("m⁻²"),
-    };
-    match (m.map.si.is_some(), unit) {
+    match (m.map.si.is_some(), m.map.quantity.si_unit()) {
         (true, Some(unit)) => format!("{} [{unit}]", m.map.quantity),
         _ => m.map.quantity.to_string(),
     }

@@ -74,4 +74,14 @@ impl SolutionRecord {
     pub fn value(&self, curve: Curve) -> f64 {
         curve.of(&self.params, &self.observables)
     }
+
+    /// The SI value of a curve here, where the record has SI values and the curve an SI
+    /// unit (ρ̄_l: ρ_l = ρ̄_l ρ_r0).
+    pub fn si_value(&self, curve: Curve) -> Option<f64> {
+        let si = self.si.as_ref()?;
+        match curve {
+            Curve::Of(q) => si.values.get(q),
+            Curve::LigandDensity => Some(self.params.rho_l * si.inputs.rho_r0),
+        }
+    }
 }

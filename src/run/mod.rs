@@ -154,13 +154,7 @@ pub fn assemble(scenes: &[Scene], results: &[Option<BranchResult>]) -> Vec<Scene
 /// A map's value at a solution: in an SI scene the SI value of its quantity, where it
 /// has one (else, as in a group scene, the dimensionless value).
 fn map_value(map: &crate::scene::Map, r: &crate::results::SolutionRecord) -> f64 {
-    use crate::cell::Curve;
-    let si = match (map.si.is_some(), &r.si) {
-        (true, Some(si)) => match map.quantity {
-            Curve::Of(q) => si.values.get(q),
-            Curve::LigandDensity => Some(r.params.rho_l * si.inputs.rho_r0),
-        },
-        _ => None,
-    };
-    si.unwrap_or_else(|| r.value(map.quantity))
+    map.si
+        .and(r.si_value(map.quantity))
+        .unwrap_or_else(|| r.value(map.quantity))
 }

@@ -4,6 +4,7 @@ use super::overlay::{Frame, Overlay, Rect};
 use super::{
     caption, caption_height, draw_caption, draw_err, linear_ticks, tick, title_font, Svg, SIZE,
 };
+use crate::cell::Curve;
 use crate::format::prefixed;
 use crate::model::{ParamName, Swept};
 use crate::results::{MapResult, SceneResult};
@@ -110,7 +111,7 @@ fn axis_label(log: bool) -> impl Fn(&f64) -> String {
 pub fn map_chart(result: &SceneResult, m: &MapResult) -> Result<String, String> {
     let map = &m.map;
     // In an SI scene the values are SI, shown with a prefix chosen for their size.
-    let unit = map.si.and(super::si_unit(map.quantity));
+    let unit = map.si.and(map.quantity.si_unit());
     let (factor, quantity_title) = match unit {
         Some(unit) => {
             let largest = m
@@ -277,10 +278,10 @@ fn draw_saturation(
         .iter()
         .map(|p| {
             // ρ̄_l*, or in an SI scene ρ_l* (ρ̄_l* ρ_r0).
-            let rho_l = match (&p.si, map.si) {
-                (Some(si), Some(_)) => si.inputs.rho_l,
-                _ => p.params.rho_l,
-            };
+            let rho_l = map
+                .si
+                .and(p.si_value(Curve::LigandDensity))
+                .unwrap_or(p.params.rho_l);
             (
                 on(rho_l / xa.factor, map.x.log),
                 on(p.swept_value(map.y.swept()) / ya.factor, map.y.log),

@@ -137,7 +137,7 @@ struct Reading {
 impl Reading {
     /// The reading of `curve` over `records` (SI where `si` and the curve has a unit).
     fn of<'a>(curve: Curve, si: bool, records: impl Iterator<Item = &'a SolutionRecord>) -> Self {
-        let unit = si.then(|| si_unit(curve)).flatten();
+        let unit = si.then(|| curve.si_unit()).flatten();
         let mut reading = Reading {
             curve,
             si: unit.is_some(),
@@ -161,11 +161,7 @@ impl Reading {
         if !self.si {
             return r.value(self.curve);
         }
-        let si = r.si.as_ref();
-        match self.curve {
-            Curve::Of(q) => si.and_then(|s| s.values.get(q)).unwrap_or(f64::NAN),
-            Curve::LigandDensity => si.map_or(f64::NAN, |s| r.params.rho_l * s.inputs.rho_r0),
-        }
+        r.si_value(self.curve).unwrap_or(f64::NAN)
     }
 
     /// The value as plotted.
@@ -187,14 +183,6 @@ impl Reading {
             Some(unit) => format!("{} {unit}", number(self.value(r))),
             None => number(self.value(r)),
         }
-    }
-}
-
-/// The SI unit of a curve, if it has one.
-fn si_unit(curve: Curve) -> Option<&'static str> {
-    match curve {
-        Curve::Of(q) => q.si_unit(),
-        Curve::LigandDensity => Some("m⁻²"),
     }
 }
 
