@@ -246,6 +246,8 @@ pub struct Scales {
     pub pressure: f64,
     /// p_f0 d² (N).
     pub force: f64,
+    /// γ₂ = C ρ_r0 / d⁵ (N/m²): the scale of the binding force density f̄_b.
+    pub binding: f64,
 }
 
 /// d⁵ by multiplication: `powi` may round differently where it is folded at compile
@@ -387,6 +389,7 @@ impl SiParams {
             length: d,
             pressure,
             force: pressure * d * d,
+            binding: self.c * self.rho_r0 / fifth_power(d),
         }
     }
 }
@@ -537,6 +540,7 @@ mod tests {
         assert!(close(sc.length, d));
         assert!(close(sc.pressure, 0.3 / 7e-9 * g.p0()));
         assert!(close(sc.force, sc.pressure * d * d));
+        assert!(close(sc.binding, 2e-52 * 2e17 / d.powi(5)));
     }
 
     #[test]

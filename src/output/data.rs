@@ -223,8 +223,8 @@ fn map_quantity_name(m: &MapResult) -> String {
 pub fn profile_csv(rows: &[ProfileRow], si: Option<&crate::model::SiParams>) -> String {
     let mut s = String::new();
     let scales = si.map(|si| {
-        let d = si.diameter();
-        (d, si.rho_r0, si.c * si.rho_r0 / (d * d * d * d * d))
+        let scales = si.scales();
+        (scales.length, si.rho_r0, scales.binding)
     });
     match scales {
         Some(_) => {

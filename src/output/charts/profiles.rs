@@ -30,11 +30,11 @@ struct ProfileSi {
 
 fn profile_si(m: &MarkRecord) -> Option<ProfileSi> {
     let si = &m.solution.si.as_ref()?.inputs;
-    let d = si.diameter();
+    let scales = si.scales();
     Some(ProfileSi {
-        length: d,
+        length: scales.length,
         density: si.rho_r0,
-        binding: si.c * si.rho_r0 / (d * d * d * d * d),
+        binding: scales.binding,
     })
 }
 
