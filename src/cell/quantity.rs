@@ -2,7 +2,7 @@
 //! label and scene keyword for an observable comes from here, and nowhere else.
 
 use super::observables::{Observables, ProfileRow};
-use crate::model::{ParamName, Params, SiParams};
+use crate::model::{ParamName, Params, Scales, SiParams};
 use serde::{Deserialize, Serialize};
 
 /// An observable or identity check of one solution (MODEL.md §7–§8).
@@ -152,9 +152,9 @@ impl Quantity {
         })
     }
 
-    /// The factor from its dimensionless value to SI at inputs `si` (MODEL.md §10).
-    pub fn si_scale(self, si: &SiParams) -> Option<f64> {
-        let scales = si.scales();
+    /// The factor from its dimensionless value to SI at inputs `si`, whose scales are
+    /// `scales` (MODEL.md §10).
+    pub fn si_scale(self, si: &SiParams, scales: &Scales) -> Option<f64> {
         Some(match self {
             Quantity::FAd => scales.force,
             Quantity::PF | Quantity::PC => scales.pressure,
@@ -163,11 +163,6 @@ impl Quantity {
             Quantity::RhoB | Quantity::RhoT => si.rho_r0,
             _ => return None,
         })
-    }
-
-    /// Its SI value in `o` at inputs `si`.
-    pub fn si_of(self, o: &Observables, si: &SiParams) -> Option<f64> {
-        Some(self.of(o) * self.si_scale(si)?)
     }
 
     /// Its value in `o`.
@@ -499,10 +494,11 @@ impl<'de> Deserialize<'de> for SiValues {
 impl SiValues {
     /// The SI values of `o` at inputs `si`.
     pub fn of(o: &Observables, si: &SiParams) -> SiValues {
+        let scales = si.scales();
         SiValues(
             Quantity::SI
                 .iter()
-                .filter_map(|q| Some((*q, q.si_of(o, si)?)))
+                .filter_map(|q| Some((*q, q.of(o) * q.si_scale(si, &scales)?)))
                 .collect(),
         )
     }

@@ -1,5 +1,6 @@
 //! Tables and JSON that `solve` and `accuracy` print.
 
+use crate::cell::quantity::SiValues;
 use crate::cell::{Observables, Quantity, Solution};
 use crate::format::with_unit;
 use crate::model::{ParamName, Params, SiName, SiParams};
@@ -32,11 +33,7 @@ pub fn add_si(v: &mut serde_json::Value, si: &SiParams, observables: Option<&Obs
         "force": scales.force,
     });
     if let Some(o) = observables {
-        let values: serde_json::Map<String, serde_json::Value> = Quantity::SI
-            .iter()
-            .filter_map(|q| Some((q.name().to_string(), json!(q.si_of(o, si)?))))
-            .collect();
-        v["si"] = values.into();
+        v["si"] = serde_json::to_value(SiValues::of(o, si)).expect("SI values serialise");
     }
 }
 
@@ -99,10 +96,12 @@ pub fn solve_table(s: &Solution, si: Option<&SiParams>) -> String {
         ));
     }
     out.push_str("solution\n");
+    let in_si_units = si.map(|si| SiValues::of(o, si));
     for q in Quantity::OBSERVABLES {
         // With SI inputs, a column of SI values (blank for the dimensionless ones).
-        let in_si = si.map(|si| {
-            q.si_of(o, si)
+        let in_si = in_si_units.as_ref().map(|values| {
+            values
+                .get(*q)
                 .zip(q.si_unit())
                 .map_or(String::new(), |(v, unit)| with_unit(v, unit))
         });
