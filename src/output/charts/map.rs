@@ -2,7 +2,8 @@
 
 use super::overlay::{Frame, Overlay, Rect};
 use super::{
-    caption, caption_height, draw_caption, draw_err, linear_ticks, tick, title_font, Svg, SIZE,
+    caption, caption_height, draw_caption, draw_err, linear_ticks, tick, title_font, Svg,
+    SweptAxis, SIZE,
 };
 use crate::cell::Curve;
 use crate::format::prefixed;
@@ -178,7 +179,8 @@ fn draw_heat_cells(
     overlay: &mut Overlay,
 ) -> Result<(), String> {
     let map = &m.map;
-    let (xa, ya) = (MapAxis::of(&map.x), MapAxis::of(&map.y));
+    let axis = |a: &crate::scene::Axis| SweptAxis::of(a.swept(), a.values.iter().copied());
+    let (xa, ya) = (axis(&map.x), axis(&map.y));
     let scaled =
         |a: &crate::scene::Axis, k: f64| -> Vec<f64> { a.values.iter().map(|v| v / k).collect() };
     let xe = cell_edges(&scaled(&map.x, xa.factor), map.x.log);
@@ -224,31 +226,6 @@ fn within(v: f64, (a, b, _): (f64, f64, bool)) -> bool {
     v >= a.min(b) && v <= a.max(b)
 }
 
-/// A map axis as drawn: its values divided by `factor` (an SI prefix) and its title.
-struct MapAxis {
-    factor: f64,
-    title: String,
-}
-
-impl MapAxis {
-    fn of(a: &crate::scene::Axis) -> MapAxis {
-        match a.si {
-            Some(n) => {
-                let largest = a.values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                let (factor, unit) = prefixed(n.unit(), largest);
-                MapAxis {
-                    factor,
-                    title: format!("{} [{unit}]", n.description()),
-                }
-            }
-            None => MapAxis {
-                factor: 1.0,
-                title: a.param.description().to_string(),
-            },
-        }
-    }
-}
-
 /// A cell between two corners (pixels), grown by half a pixel on each side: neighbours
 /// overlap instead of leaving a seam of background where the renderer antialiases
 /// their shared edge.
@@ -269,7 +246,7 @@ fn draw_saturation(
     m: &MapResult,
     line: &crate::results::BranchResult,
     (x, y): ((f64, f64, bool), (f64, f64, bool)),
-    (xa, ya): (&MapAxis, &MapAxis),
+    (xa, ya): (&SweptAxis, &SweptAxis),
 ) {
     let map = &m.map;
     let on = |v: f64, log: bool| if log { v.log10() } else { v };
