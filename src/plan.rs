@@ -99,17 +99,11 @@ fn saturation_branch(map: &Map) -> Option<Branch> {
     Some(line)
 }
 
-/// SI inputs with a map axis's input at `value`.
-trait WithAxis {
-    fn with_axis(self, axis: &crate::scene::Axis, value: f64) -> Self;
-}
-
-impl WithAxis for SiParams {
-    fn with_axis(self, axis: &crate::scene::Axis, value: f64) -> SiParams {
-        match axis.si {
-            Some(name) => self.with(name, value),
-            None => self,
-        }
+/// SI inputs with a map axis's input at `value` (a group axis leaves them as they are).
+fn at_axis(si: SiParams, axis: &crate::scene::Axis, value: f64) -> SiParams {
+    match axis.si {
+        Some(name) => si.with(name, value),
+        None => si,
     }
 }
 
@@ -140,7 +134,7 @@ pub fn jobs(scenes: &[Scene]) -> Vec<Job> {
                 continue;
             };
             // In an SI scene each branch's SI inputs hold the other axis's value.
-            let at_x0 = map.si.map(|si| si.with_axis(&map.x, x0));
+            let at_x0 = map.si.map(|si| at_axis(si, &map.x, x0));
             let Some(column) = axis_branch(map, format!("{}-column", map.name), &map.y, at_x0)
             else {
                 continue;
@@ -169,7 +163,7 @@ pub fn jobs(scenes: &[Scene]) -> Vec<Job> {
                 });
             }
             for (r, &y) in map.y.values.iter().enumerate() {
-                let at_y = map.si.map(|si| si.with_axis(&map.y, y));
+                let at_y = map.si.map(|si| at_axis(si, &map.y, y));
                 let Some(row) = axis_branch(map, format!("{}-row{r}", map.name), &map.x, at_y)
                 else {
                     continue;
