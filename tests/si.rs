@@ -360,9 +360,10 @@ fn an_si_map_is_the_group_map_in_si_units() {
         for (va, vb) in ra.as_array().unwrap().iter().zip(rb.as_array().unwrap()) {
             let (va, vb) = (va.as_f64().unwrap(), vb.as_f64().unwrap());
             // To the solver's accuracy: relative where the force is large, absolute (the
-            // residual's scale) where screening makes it tiny.
+            // residual's scale, the Newton tolerance 1e-10) where screening makes it tiny:
+            // at K̄ = 25, F̄_ad ≈ 5e-7 is resolved only to about 5e-11.
             assert!(
-                (va / force - vb).abs() <= 1e-8 * vb.abs() + 1e-11,
+                (va / force - vb).abs() <= 1e-8 * vb.abs() + 1e-10,
                 "{va} N vs {vb}"
             );
             compared += 1;

@@ -4,7 +4,7 @@
 
 use super::observables::Violation;
 use super::shooting::{Discretisation, Method, ParamPath, Shooting, Unknowns, UNKNOWNS};
-use super::solve::{evaluate, Solution};
+use super::solve::{evaluate_shot, Solution};
 use crate::model::{ParamName, Params};
 use crate::model::{SiAxis, SiParams, Swept};
 use crate::numerics::continuation::ContinuationProblem;
@@ -44,6 +44,14 @@ struct Frozen {
     x: DVector<f64>,
     params: Params,
     residual: DVector<f64>,
+}
+
+/// An evaluated point: its solution, and the step grid adapted there (for a Jacobian at
+/// the point, whose base residual is then known).
+#[derive(Debug, Clone)]
+struct Judged {
+    solution: Solution,
+    grid: Vec<f64>,
 }
 
 /// Key of a point (x, parameters) for caches: the exact bits.
@@ -174,7 +182,7 @@ pub struct CellFamily {
     shots: Cell<u64>,
     /// Solutions evaluated for the monitors, by point: the branch's records reuse them,
     /// and [`CellFamily::forget_evaluations`] empties it once they are recorded.
-    evaluated: RefCell<HashMap<Vec<u64>, Solution>>,
+    evaluated: RefCell<HashMap<Vec<u64>, Judged>>,
     /// Newton tolerance the branch is solved to, max(1e-10, 2 tol) for the adaptive method
     /// (for the contact-resolution monitor).
     pub tol: f64,
@@ -252,17 +260,37 @@ impl CellFamily {
     /// the monitors and the branch's records share one evaluation per point.
     pub fn evaluate_at(&self, params: &Params, x: &DVector<f64>) -> Result<Solution, String> {
         let k = key(x, params);
-        if let Some(s) = self.evaluated.borrow().get(&k) {
-            return Ok(s.clone());
+        if let Some(j) = self.evaluated.borrow().get(&k) {
+            return Ok(j.solution.clone());
         }
         // Outside the model's domain nothing is evaluated (a chord corrector, which needs
         // no Jacobian, would otherwise converge there).
-        params.validate().map_err(|e| e.to_string())?;
+        let shooting = self.checked(params)?;
         self.count(1);
-        let s = evaluate(params, &Unknowns::from_slice(x.as_slice()), self.method)
-            .map_err(|e| e.to_string())?;
-        self.evaluated.borrow_mut().insert(k, s.clone());
-        Ok(s)
+        let unknowns = Unknowns::from_slice(x.as_slice());
+        let shot = shooting.shoot(&unknowns, true).map_err(|e| e.to_string())?;
+        let solution = evaluate_shot(params, &unknowns, self.method, &shot);
+        let judged = Judged {
+            solution: solution.clone(),
+            grid: shot.grid,
+        };
+        self.evaluated.borrow_mut().insert(k, judged);
+        Ok(solution)
+    }
+
+    /// The adaptive grid and residual at an evaluated point (adaptive method only).
+    fn adapted_at(&self, params: &Params, x: &DVector<f64>) -> Option<(Vec<f64>, DVector<f64>)> {
+        if !matches!(self.method, Method::Adaptive { .. }) {
+            return None;
+        }
+        let evaluated = self.evaluated.borrow();
+        let j = evaluated.get(&key(x, params))?;
+        (!j.grid.is_empty()).then(|| {
+            (
+                j.grid.clone(),
+                DVector::from_column_slice(&j.solution.residual),
+            )
+        })
     }
 
     /// The residual at `params` and `x`, on a frozen grid if given.
@@ -303,6 +331,23 @@ impl CellFamily {
         paths: &[ParamPath<'_>],
         frozen: Option<&Frozen>,
     ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        // Where the residual on a grid adapted at x is known (x is the frozen point, or
+        // was evaluated), the base shot is not repeated.
+        let known = match frozen {
+            Some(f) if f.params == *params && &f.x == x => {
+                Some((f.grid.clone(), f.residual.clone()))
+            }
+            _ => self.adapted_at(params, x),
+        };
+        if let Some((grid, residual)) = known {
+            self.count((UNKNOWNS + paths.len()) as u64);
+            let r: [f64; UNKNOWNS] = residual.as_slice().try_into().expect("eight residuals");
+            let jac = self
+                .checked(params)?
+                .jacobian_known(&Unknowns::from_slice(x.as_slice()), paths, &grid, &r)
+                .map_err(|e| e.to_string())?;
+            return Ok((residual, jac));
+        }
         self.count((UNKNOWNS + 1 + paths.len()) as u64);
         let (shot, jac) = self
             .checked(params)?
@@ -318,6 +363,15 @@ impl CellFamily {
     /// The step grid adapted at `params` and `x`, frozen (`None` for RK4, whose grid is
     /// fixed, and where `x` cannot be shot).
     fn frozen_at(&self, params: &Params, x: &DVector<f64>) -> Option<Frozen> {
+        // A point judged already (a corrector's round that must go on) has its grid.
+        if let Some((grid, residual)) = self.adapted_at(params, x) {
+            return Some(Frozen {
+                grid,
+                x: x.clone(),
+                params: *params,
+                residual,
+            });
+        }
         self.count(1);
         let shot = self
             .checked(params)

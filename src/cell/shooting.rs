@@ -462,6 +462,30 @@ impl Shooting {
             None => self.shoot_with(x, Discretisation::Integrated, false)?,
         };
         let grid = frozen.unwrap_or(base.grid.as_slice());
+        let jac = self.columns(x, paths, grid, &base.residual)?;
+        Ok((base, jac))
+    }
+
+    /// [`Shooting::jacobian_on`] where the residual on `grid` at `x` is known already (the
+    /// grid was adapted there): the columns alone, one integration fewer.
+    pub fn jacobian_known(
+        &self,
+        x: &Unknowns,
+        paths: &[ParamPath<'_>],
+        grid: &[f64],
+        residual: &[f64; UNKNOWNS],
+    ) -> Result<DMatrix<f64>, ShootError> {
+        self.columns(x, paths, grid, residual)
+    }
+
+    /// The forward-difference columns against the base residual `base` at `x`.
+    fn columns(
+        &self,
+        x: &Unknowns,
+        paths: &[ParamPath<'_>],
+        grid: &[f64],
+        base: &[f64; UNKNOWNS],
+    ) -> Result<DMatrix<f64>, ShootError> {
         let xa = x.to_array();
         let columns = UNKNOWNS + paths.len();
         let cols: Vec<Result<[f64; UNKNOWNS], ShootError>> = (0..columns)
@@ -488,7 +512,7 @@ impl Shooting {
                 let shot = shooting.shoot_with(&point, discretisation, false)?;
                 let mut col = [0.0; UNKNOWNS];
                 for i in 0..UNKNOWNS {
-                    col[i] = (shot.residual[i] - base.residual[i]) / step;
+                    col[i] = (shot.residual[i] - base[i]) / step;
                 }
                 Ok(col)
             })
@@ -500,7 +524,7 @@ impl Shooting {
                 jac[(i, j)] = col[i];
             }
         }
-        Ok((base, jac))
+        Ok(jac)
     }
 }
 
@@ -516,6 +540,11 @@ impl Shooting {
                 .map(|s| s.grid)
                 .filter(|g| !g.is_empty()),
         }
+    }
+
+    /// Whether this method replays frozen grids (the adaptive one; RK4's grid is fixed).
+    pub fn replays(&self) -> bool {
+        matches!(self.method, Method::Adaptive { .. })
     }
 
     /// A frozen grid this method can replay.

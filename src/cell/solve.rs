@@ -1,11 +1,12 @@
 //! One solve: a guess in, a converged and checked [`Solution`] out (or a reasoned failure).
 
 use super::observables::{self, Margins, Observables, ProfileRow, Violation};
-use super::shooting::{Method, ShootError, Shooting, Unknowns, UNKNOWNS};
+use super::shooting::{Method, ShootError, Shooting, Shot, Unknowns, UNKNOWNS};
 use crate::model::binding::binding_force;
 use crate::model::Params;
 use crate::numerics::newton::{self, NewtonSettings, SquareSystem};
 use nalgebra::{DMatrix, DVector};
+use std::cell::{Cell, RefCell};
 use std::f64::consts::PI;
 use std::time::Instant;
 
@@ -136,16 +137,27 @@ struct OnGrid<'g> {
     grid: Option<&'g [f64]>,
     /// A Jacobian to iterate with instead of differentiating (a chord).
     chord: Option<&'g DMatrix<f64>>,
+    /// The residual at the point the grid was adapted at (known without integrating).
+    known: Option<(&'g DVector<f64>, &'g [f64; UNKNOWNS])>,
+    /// Integrations made.
+    shots: &'g Cell<u64>,
 }
 
 impl SquareSystem for OnGrid<'_> {
     fn residual(&self, x: &DVector<f64>) -> Result<DVector<f64>, String> {
+        if let Some((at, r)) = self.known {
+            if at == x {
+                return Ok(DVector::from_column_slice(r));
+            }
+        }
+        self.shots.set(self.shots.get() + 1);
         self.shooting
             .residual_on(&Unknowns::from_slice(x.as_slice()), self.grid)
             .map(|r| DVector::from_column_slice(&r))
             .map_err(|e| e.to_string())
     }
     fn jacobian(&self, x: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        self.shots.set(self.shots.get() + UNKNOWNS as u64 + 1);
         self.shooting
             .jacobian_on(&Unknowns::from_slice(x.as_slice()), &[], self.grid)
             .map(|(shot, j)| (DVector::from_column_slice(&shot.residual), j))
@@ -156,27 +168,68 @@ impl SquareSystem for OnGrid<'_> {
     }
 }
 
-/// ‖r‖∞ of the shooting map on its own (adaptive) discretisation.
-fn adaptive_residual(shooting: &Shooting, x: &Unknowns) -> Result<f64, String> {
-    shooting
-        .shoot(x, false)
-        .map(|s| s.residual.iter().fold(0.0f64, |m, v| m.max(v.abs())))
-        .map_err(|e| e.to_string())
+/// The adaptive shot at a point, with its trajectories: the rounds' judgement, the next
+/// round's frozen grid and the solution's evaluation all come from it.
+struct Judged {
+    x: DVector<f64>,
+    shot: Shot,
+}
+
+/// A frozen-grid Newton solve of the shooting map, with the integrations it made and the
+/// adaptive shot at its result (if it was shot).
+pub struct FrozenSolve {
+    /// The Newton report (its evaluation counts are Newton's; `shots` counts integrations).
+    pub report: newton::NewtonReport,
+    /// Shooting integrations made, each counted once.
+    pub shots: u64,
+    /// The adaptive shot (with trajectories) at `report.x`, if one was made there.
+    pub shot: Option<Shot>,
 }
 
 /// Newton on the shooting map in frozen-grid rounds ([`newton::solve_in_rounds`]), as a
 /// Broyden-updated chord iteration from `chord` where one is given (falling back to
-/// Newton if the chord does not converge).
+/// Newton if the chord does not converge). Each adaptive shot serves three purposes at
+/// once: the judgement of one round, the frozen grid (and first residual) of the next,
+/// and the evaluation of the result.
 pub fn newton_frozen(
     shooting: &Shooting,
     guess: &Unknowns,
     settings: &NewtonSettings,
     chord: Option<&DMatrix<f64>>,
-) -> newton::NewtonReport {
-    if let Ok(r) = adaptive_residual(shooting, guess) {
+) -> FrozenSolve {
+    let shots = Cell::new(0u64);
+    let judged: RefCell<Option<Judged>> = RefCell::new(None);
+    let judge = |x: &DVector<f64>| -> Result<f64, String> {
+        if let Some(j) = &*judged.borrow() {
+            if &j.x == x {
+                return Ok(amax(&j.shot.residual));
+            }
+        }
+        shots.set(shots.get() + 1);
+        let shot = shooting
+            .shoot(&Unknowns::from_slice(x.as_slice()), true)
+            .map_err(|e| e.to_string())?;
+        let r = amax(&shot.residual);
+        *judged.borrow_mut() = Some(Judged { x: x.clone(), shot });
+        Ok(r)
+    };
+    let finish = |report: newton::NewtonReport| {
+        let shot = judged
+            .borrow_mut()
+            .take()
+            .filter(|j| j.x == report.x)
+            .map(|j| j.shot);
+        FrozenSolve {
+            report,
+            shots: shots.get(),
+            shot,
+        }
+    };
+    let start = guess.to_vector();
+    if let Ok(r) = judge(&start) {
         if r <= settings.tol {
-            return newton::NewtonReport {
-                x: guess.to_vector(),
+            return finish(newton::NewtonReport {
+                x: start,
                 residual_inf: r,
                 converged: true,
                 iterations: 0,
@@ -186,34 +239,52 @@ pub fn newton_frozen(
                 stop_reason: "converged at the initial guess".into(),
                 stagnated: false,
                 jacobian: None,
-            };
+                predicted: false,
+            });
         }
     }
     let rounds = |chord: Option<&DMatrix<f64>>| {
         let inner = NewtonSettings {
             tol: 0.5 * settings.tol,
             broyden: chord.is_some(),
+            judged: true,
             ..*settings
         };
         newton::solve_in_rounds(
-            guess.to_vector(),
+            start.clone(),
             settings.tol,
             |x| {
-                let grid = shooting.grid_at(&Unknowns::from_slice(x.as_slice()));
+                // The grid adapted at x: the judgement's where x was judged already.
+                let adapted = judged
+                    .borrow()
+                    .as_ref()
+                    .filter(|j| &j.x == x)
+                    .map(|j| (j.shot.grid.clone(), j.shot.residual));
+                let (grid, known) = match adapted {
+                    Some((grid, residual)) => (Some(grid), Some(residual)),
+                    None if !shooting.replays() => (None, None),
+                    None => {
+                        shots.set(shots.get() + 1);
+                        (shooting.grid_at(&Unknowns::from_slice(x.as_slice())), None)
+                    }
+                };
+                let grid = grid.filter(|g| !g.is_empty() && shooting.replays());
                 let system = OnGrid {
                     shooting: *shooting,
                     grid: grid.as_deref(),
                     chord,
+                    known: known.as_ref().filter(|_| grid.is_some()).map(|r| (x, r)),
+                    shots: &shots,
                 };
                 Ok(newton::Round {
                     report: newton::solve(&system, x.clone(), &inner),
                     frozen: grid.is_some(),
                 })
             },
-            |x| adaptive_residual(shooting, &Unknowns::from_slice(x.as_slice())),
+            judge,
         )
     };
-    match chord.map(|j| rounds(Some(j))) {
+    let report = match chord.map(|j| rounds(Some(j))) {
         Some(r) if r.converged => r,
         Some(failed) => {
             let mut r = rounds(None);
@@ -223,7 +294,12 @@ pub fn newton_frozen(
             r
         }
         None => rounds(None),
-    }
+    };
+    finish(report)
+}
+
+fn amax(r: &[f64; UNKNOWNS]) -> f64 {
+    r.iter().fold(0.0f64, |m, v| m.max(v.abs()))
 }
 
 /// Solve at `params` from `guess`.
@@ -249,7 +325,11 @@ pub fn solve_near(
         params: *params,
         method: settings.method,
     };
-    let report = newton_frozen(&shooting, guess, &settings.effective_newton(), jacobian);
+    let FrozenSolve {
+        report,
+        shots,
+        shot,
+    } = newton_frozen(&shooting, guess, &settings.effective_newton(), jacobian);
     if !report.converged {
         return Err(SolveError::NotConverged {
             best_residual: report.residual_inf,
@@ -259,12 +339,14 @@ pub fn solve_near(
         });
     }
     let unknowns = Unknowns::from_slice(report.x.as_slice());
-    let mut solution = evaluate(params, &unknowns, settings.method)?;
+    // The judgement's shot at the result is its evaluation (one more where there is none).
+    let (mut solution, evaluated) = match shot {
+        Some(shot) => (evaluate_shot(params, &unknowns, settings.method, &shot), 0),
+        None => (evaluate(params, &unknowns, settings.method)?, 1),
+    };
     solution.work = Work {
         newton_iterations: report.iterations,
-        shooting_integrations: report.residual_evaluations
-            + report.jacobian_evaluations * (UNKNOWNS as u64 + 1)
-            + 1,
+        shooting_integrations: shots + evaluated,
         used_trust_region: report.used_trust_region,
         wall_ms: start.elapsed().as_secs_f64() * 1e3,
     };
@@ -278,13 +360,18 @@ pub fn evaluate(params: &Params, x: &Unknowns, method: Method) -> Result<Solutio
         method,
     };
     let shot = shooting.shoot(x, true)?;
-    let margins = observables::margins(params, x, &shot);
-    let observables = observables::observables(params, x, &shot);
+    Ok(evaluate_shot(params, x, method, &shot))
+}
+
+/// [`evaluate`] from the shot (with trajectories) at `x`.
+pub fn evaluate_shot(params: &Params, x: &Unknowns, method: Method, shot: &Shot) -> Solution {
+    let margins = observables::margins(params, x, shot);
+    let observables = observables::observables(params, x, shot);
     let mut violations = margins.violations();
     if observables.force_balance_error > Violation::UNRESOLVED_FORCE * observables.f_ad.abs() {
         violations.push(Violation::ForceBalanceUnresolved);
     }
-    Ok(Solution {
+    Solution {
         params: *params,
         unknowns: *x,
         observables,
@@ -293,7 +380,7 @@ pub fn evaluate(params: &Params, x: &Unknowns, method: Method) -> Result<Solutio
         margins,
         work: Work::default(),
         method,
-    })
+    }
 }
 
 /// The free sphere with a contact estimated from linearised force balance: the binding
@@ -340,6 +427,28 @@ mod tests {
             "{o:?}"
         );
         assert!(o.f_ad == 0.0 && o.residual < 1e-12);
+    }
+
+    /// Integrations are counted where they happen, once each: a solve from its own
+    /// solution is one adaptive shot (its judgement is its evaluation); a solve from
+    /// afar counts at least its iterations, the shots judging them and the grids
+    /// frozen, and the same solution is found however the count goes.
+    #[test]
+    fn integrations_are_counted_once_each() {
+        let p = Params::default().with(ParamName::RhoL, 0.5);
+        let settings = SolverSettings::default();
+        let far = solve(&p, &sphere_guess(&p), &settings).unwrap();
+        let again = solve(&p, &far.unknowns, &settings).unwrap();
+        assert_eq!(again.work.newton_iterations, 0);
+        assert_eq!(again.work.shooting_integrations, 1);
+        assert_eq!(again.unknowns, far.unknowns);
+        // Per frozen round: a grid (or the last judgement's), the Newton residuals and
+        // Jacobians, one judgement.
+        assert!(
+            far.work.shooting_integrations >= far.work.newton_iterations + 2,
+            "{:?}",
+            far.work
+        );
     }
 
     #[test]

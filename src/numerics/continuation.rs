@@ -595,6 +595,9 @@ impl Metric {
     }
 }
 
+/// Accepted points the predictor extrapolates through: three, a quadratic in arclength.
+const HISTORY: usize = 3;
+
 /// Driver state for one branch.
 struct Walker<'a> {
     problem: &'a dyn ContinuationProblem,
@@ -611,6 +614,8 @@ struct Walker<'a> {
     /// The branch's curvature vector dt/ds at the last accepted point (z, dt/ds), from
     /// the tangents at its two ends: the predictor's second-order term.
     bend: Option<(DVector<f64>, DVector<f64>)>,
+    /// The last accepted points with their arclength from the start, oldest first.
+    history: Vec<(f64, DVector<f64>)>,
     /// Arclength of the last accepted point from the start.
     arc: f64,
     /// Compute every tangent from a fresh Jacobian (while a fold is located: its test
@@ -619,7 +624,14 @@ struct Walker<'a> {
     /// The last two freshly computed Jacobians with the arclength where they were taken:
     /// between refreshes the chord Jacobian is their linear extrapolation, so its error
     /// grows with the square of the distance instead of linearly.
-    anchors: Vec<(f64, DMatrix<f64>)>,
+    anchors: Vec<Anchor>,
+}
+
+/// A freshly computed Jacobian: the arclength and the point (x, p) it was taken at.
+struct Anchor {
+    arc: f64,
+    at: DVector<f64>,
+    jacobian: DMatrix<f64>,
 }
 
 /// A located event: the point, whether the location converged, and the final bracket's
@@ -652,8 +664,12 @@ impl Walker<'_> {
         if self.anchors.len() == 2 {
             self.anchors.remove(0);
         }
-        self.anchors.retain(|(a, _)| *a != arc);
-        self.anchors.push((arc, jac.clone()));
+        self.anchors.retain(|a| a.arc != arc);
+        self.anchors.push(Anchor {
+            arc,
+            at: append(x, p),
+            jacobian: jac.clone(),
+        });
         Ok(jac)
     }
 
@@ -662,12 +678,20 @@ impl Walker<'_> {
     fn expected_jacobian(&self, arc: f64) -> Option<DMatrix<f64>> {
         match self.anchors.as_slice() {
             [] => None,
-            [(_, j)] => Some(j.clone()),
-            [.., (sa, ja), (sb, jb)] => {
+            [a] => Some(a.jacobian.clone()),
+            [.., a, b] => {
+                let (sa, ja, sb, jb) = (&a.arc, &a.jacobian, &b.arc, &b.jacobian);
                 let w = (arc - sa) / (sb - sa);
                 Some(ja + (jb - ja) * w)
             }
         }
+    }
+
+    /// The polynomial through the last accepted points at arclength `arc`, where the
+    /// history is full and ends at `z0` (the point the step starts from).
+    fn extrapolate(&self, z0: &DVector<f64>, arc: f64) -> Option<DVector<f64>> {
+        let h = &self.history;
+        (h.len() == HISTORY && h.last().is_some_and(|(_, z)| z == z0)).then(|| lagrange(h, arc))
     }
 
     /// Take a corrector's Broyden-updated square matrix back as the chord Jacobian.
@@ -711,6 +735,7 @@ impl Walker<'_> {
         // judgement; without one the judgement is the solve itself.
         let inner = |frozen: bool| NewtonSettings {
             tol: if frozen { 0.5 * tol } else { tol },
+            judged: frozen,
             ..self.settings.newton
         };
         let problem = self.problem;
@@ -727,15 +752,27 @@ impl Walker<'_> {
                 let frozen = problem.freeze(&z.rows(0, n).into(), at_p);
                 let on: &dyn ContinuationProblem = frozen.as_deref().unwrap_or(problem);
                 let mut tried: Option<newton::NewtonReport> = None;
+                let mut chord: Option<DMatrix<f64>> = None;
                 for attempt in 0..3 {
                     let jac = match attempt {
                         0 => match self.jacobian.clone() {
                             Some(j) => Some(j),
                             None => continue,
                         },
-                        1 => Some(self.refresh(on, x, p, self.arc)?),
+                        // The Jacobian fresh at (x, p): the last anchor's where it was
+                        // taken there and the chord that failed was not it (an
+                        // extrapolation or a Broyden update of it).
+                        1 => match self.anchors.last() {
+                            Some(a)
+                                if a.at == append(x, p) && chord.as_ref() != Some(&a.jacobian) =>
+                            {
+                                Some(a.jacobian.clone())
+                            }
+                            _ => Some(self.refresh(on, x, p, self.arc)?),
+                        },
                         _ => None,
                     };
+                    chord.clone_from(&jac);
                     let system = Corrector::new(on, constraint, jac);
                     let settings = inner(frozen.is_some());
                     let mut r = newton::solve_with(&system, z.clone(), &settings, &self.lu);
@@ -790,10 +827,16 @@ impl Walker<'_> {
         if let Some(j) = self.expected_jacobian(self.arc + s) {
             self.jacobian = Some(j);
         }
-        // Predict along the tangent, bent by the branch's curvature where it is known:
-        // the predictor's error falls from O(s²) to O(s³).
-        let start = match &self.bend {
-            Some((at, bend)) if *at == z0 => &anchor + bend * (0.5 * s * s),
+        // Predict by the quadratic through the last three accepted points, moved onto the
+        // constraint's hyperplane (its error is O(s³) and, unlike the tangents', free of
+        // the chord Jacobian's error); until there are three, along the tangent bent by
+        // the curvature of the last step.
+        let start = match (self.extrapolate(&z0, self.arc + s), &self.bend) {
+            (Some(e), _) => {
+                let off = s - self.metric.dot(&(&e - &z0), &from.tangent);
+                e + &from.tangent * off
+            }
+            (None, Some((at, bend))) if *at == z0 => &anchor + bend * (0.5 * s * s),
             _ => anchor.clone(),
         };
         let (report, failures) = self.chord_solve(&from.x, from.p, &start, constraint)?;
@@ -995,6 +1038,7 @@ impl<'a> Walker<'a> {
             lu: LuCache::default(),
             floor: None,
             bend: None,
+            history: Vec::new(),
             arc: 0.0,
             exact_tangents: false,
             anchors: Vec::new(),
@@ -1022,7 +1066,16 @@ impl<'a> Walker<'a> {
             &(append(&next.x, next.p) - append(&last.x, last.p)),
             &last.tangent,
         );
+        let z_last = append(&last.x, last.p);
+        if self.history.last().map(|(_, z)| z) != Some(&z_last) {
+            self.history.clear();
+            self.history.push((self.arc, z_last));
+        }
         self.arc += step;
+        self.history.push((self.arc, append(&next.x, next.p)));
+        if self.history.len() > HISTORY {
+            self.history.remove(0);
+        }
         self.bend = (step > 0.0).then(|| {
             let bend = (&next.tangent - &last.tangent) / step;
             (append(&next.x, next.p), bend)
@@ -1136,6 +1189,21 @@ impl Walker<'_> {
         }
         Ok(())
     }
+}
+
+/// The Lagrange polynomial through `points` (arclength, z) at arclength `arc`.
+fn lagrange(points: &[(f64, DVector<f64>)], arc: f64) -> DVector<f64> {
+    let mut out = DVector::zeros(points[0].1.len());
+    for (i, (ai, zi)) in points.iter().enumerate() {
+        let w: f64 = points
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != i)
+            .map(|(_, (aj, _))| (arc - aj) / (ai - aj))
+            .product();
+        out += zi * w;
+    }
+    out
 }
 
 /// The Broyden update of [F_x | F_p] along the step `dz` between two branch points, where
@@ -1387,6 +1455,19 @@ mod tests {
         }
         fn monitors(&self, x: &DVector<f64>, _p: f64) -> Result<Vec<f64>, String> {
             Ok(vec![x[0] - 0.5]) // crosses at p = 0.75 after the fold
+        }
+    }
+
+    /// The predictor's polynomial: through three points it reproduces a quadratic
+    /// exactly, and between or beyond them it is the interpolant.
+    #[test]
+    fn the_predictor_extrapolates_a_quadratic_exactly() {
+        let curve = |a: f64| DVector::from_vec(vec![a * a - 1.0, 2.0 * a + 1.0, 3.0]);
+        let points: Vec<(f64, DVector<f64>)> =
+            [0.1, 0.25, 0.3].iter().map(|&a| (a, curve(a))).collect();
+        for a in [0.3, 0.35, 0.5, 1.0] {
+            let e = lagrange(&points, a);
+            assert!((e - curve(a)).amax() < 1e-12, "at {a}");
         }
     }
 

@@ -46,6 +46,10 @@ pub struct NewtonSettings {
     /// Keep a chord Jacobian current by Broyden updates (secant corrections from the
     /// residuals the iteration evaluates anyway).
     pub broyden: bool,
+    /// The result is judged by an evaluation of its own afterwards (a frozen round's
+    /// thawed residual): once the observed contraction predicts that the next iterate
+    /// meets `tol` with room to spare, it is taken without evaluating the residual there.
+    pub judged: bool,
 }
 
 impl Default for NewtonSettings {
@@ -56,6 +60,7 @@ impl Default for NewtonSettings {
             max_iters: 25,
             max_trust_iters: 60,
             broyden: false,
+            judged: false,
         }
     }
 }
@@ -82,8 +87,12 @@ pub struct NewtonReport {
     /// The residual no longer decreased along the Newton direction with the increments
     /// already at rounding size: ‖F‖∞ is at its floor.
     pub stagnated: bool,
-    /// The last chord Jacobian, Broyden-updated to `x` (with [`NewtonSettings::broyden`]).
+    /// The last chord Jacobian, Broyden-updated to `x` (with [`NewtonSettings::broyden`]),
+    /// or to the last evaluated iterate where `x` was predicted.
     pub jacobian: Option<DMatrix<f64>>,
+    /// `x` is the last step's prediction ([`NewtonSettings::judged`]): its residual was
+    /// not evaluated, and `residual_inf` is the contraction's estimate of it.
+    pub predicted: bool,
 }
 
 /// A Broyden chord Jacobian with the point and residual it was last updated at.
@@ -95,6 +104,9 @@ type Factorised = (
     nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
 );
 
+/// Residuals the adapter keeps, by point.
+const KEPT_RESIDUALS: usize = 8;
+
 /// Residual returned where F cannot be evaluated: large, so that line searches back off.
 const UNEVALUABLE: f64 = 1e8;
 
@@ -105,7 +117,7 @@ struct Adapter<'a, S: SquareSystem + ?Sized> {
     dim: usize,
     broyden: bool,
     lu: &'a LuCache,
-    last_residual: RefCell<Option<(DVector<f64>, DVector<f64>)>>,
+    last_residuals: RefCell<Vec<(DVector<f64>, DVector<f64>)>>,
     last_jacobian: RefCell<Option<(DVector<f64>, DMatrix<f64>)>>,
     /// The chord Jacobian and the point and residual it was last updated at.
     secant: RefCell<Option<Secant>>,
@@ -120,7 +132,7 @@ impl<'a, S: SquareSystem + ?Sized> Adapter<'a, S> {
             dim,
             broyden,
             lu,
-            last_residual: RefCell::new(None),
+            last_residuals: RefCell::new(Vec::with_capacity(KEPT_RESIDUALS)),
             last_jacobian: RefCell::new(None),
             secant: RefCell::new(None),
             residuals: Cell::new(0),
@@ -129,18 +141,26 @@ impl<'a, S: SquareSystem + ?Sized> Adapter<'a, S> {
     }
 
     fn residual(&self, x: &DVector<f64>) -> DVector<f64> {
-        if let Some((at, r)) = &*self.last_residual.borrow() {
-            if at == x {
-                return r.clone();
-            }
+        if let Some((_, r)) = self.last_residuals.borrow().iter().find(|(at, _)| at == x) {
+            return r.clone();
         }
         self.residuals.set(self.residuals.get() + 1);
         let r = match self.system.residual(x) {
             Ok(r) if r.iter().all(|v| v.is_finite()) => r,
             _ => DVector::from_element(self.dim, UNEVALUABLE),
         };
-        *self.last_residual.borrow_mut() = Some((x.clone(), r.clone()));
+        self.remember(x, &r);
         r
+    }
+
+    /// Keep (x, F(x)) among the last few residuals: the solve compares its start, its
+    /// best point and the last iterate, and none of them should be evaluated twice.
+    fn remember(&self, x: &DVector<f64>, r: &DVector<f64>) {
+        let mut kept = self.last_residuals.borrow_mut();
+        if kept.len() == KEPT_RESIDUALS {
+            kept.remove(0);
+        }
+        kept.push((x.clone(), r.clone()));
     }
 
     /// The chord Jacobian at `x`: the system's constant one, Broyden-updated along the
@@ -187,7 +207,7 @@ impl<'a, S: SquareSystem + ?Sized> Adapter<'a, S> {
         if !j.iter().all(|v| v.is_finite()) {
             return Err(ArgminError::msg("Jacobian is not finite"));
         }
-        *self.last_residual.borrow_mut() = Some((x.clone(), r));
+        self.remember(x, &r);
         *self.last_jacobian.borrow_mut() = Some((x.clone(), j.clone()));
         Ok(j)
     }
@@ -312,11 +332,44 @@ pub struct NewtonLu {
     initial: f64,
     /// The increment test was met.
     small_increment: bool,
+    /// Predict the last iterate from the contraction at this tolerance (0: off).
+    predict_below: f64,
+    /// The predicted iterate, its estimated ‖F‖∞, and the last evaluated iterate.
+    predicted: Option<Prediction>,
+    /// A chord iteration stops once a step contracts ‖F‖∞ by less than this (or needs
+    /// damping): its Jacobian is stale, and a fresh one is cheaper than more chord steps.
+    chord_contraction: f64,
+    /// The chord converged too slowly.
+    slow: bool,
 }
+
+/// The largest contraction Θ = ‖F_{k+1}‖∞/‖F_k‖∞ a chord step may have and go on.
+pub const CHORD_CONTRACTION: f64 = 0.5;
+
+/// An iterate taken without evaluating its residual: where the observed contraction
+/// Θ = ‖F_{k+1}‖/‖F_k‖ of a full step puts the next residual, Θ ‖F_{k+1}‖, below the
+/// tolerance with room to spare.
+#[derive(Debug, Clone)]
+struct Prediction {
+    x: DVector<f64>,
+    residual_inf: f64,
+    from: DVector<f64>,
+}
+
+/// Contraction at most this for a prediction (a chord iteration that converges well).
+const PREDICT_CONTRACTION: f64 = 0.25;
+/// The predicted residual must be this fraction of the tolerance at most.
+const PREDICT_ROOM: f64 = 1.0;
 
 impl NewtonLu {
     /// A solver with the increment test at `step_tol` (relative to 1 + ‖x‖∞).
     pub fn new(step_tol: f64) -> Self {
+        Self::predicting(step_tol, 0.0)
+    }
+
+    /// [`NewtonLu::new`], also taking the last iterate unevaluated once the contraction
+    /// predicts that it meets `tol` (see [`NewtonSettings::judged`]; 0 switches it off).
+    pub fn predicting(step_tol: f64, tol: f64) -> Self {
         NewtonLu {
             armijo: 1e-4,
             min_damping: 1.0 / 1024.0,
@@ -325,7 +378,17 @@ impl NewtonLu {
             stuck: false,
             initial: f64::INFINITY,
             small_increment: false,
+            predict_below: tol,
+            predicted: None,
+            chord_contraction: f64::INFINITY,
+            slow: false,
         }
+    }
+
+    /// Stop a chord iteration whose steps contract ‖F‖∞ by less than `contraction`.
+    pub fn with_chord_contraction(mut self, contraction: f64) -> Self {
+        self.chord_contraction = contraction;
+        self
     }
 }
 
@@ -390,7 +453,29 @@ where
             let rt = problem.apply(&trial)?;
             if rt.norm_squared() <= (1.0 - 2.0 * self.armijo * damping) * f0 {
                 let cost = rt.amax();
+                let contraction = cost / r.amax();
+                if cost > self.predict_below && contraction > self.chord_contraction {
+                    self.slow = true;
+                }
+                if damping == 1.0
+                    && cost > self.predict_below
+                    && contraction <= PREDICT_CONTRACTION
+                    && contraction * cost <= PREDICT_ROOM * self.predict_below
+                {
+                    let next = problem.problem("Newton step", |p| p.newton_step(&trial, &rt))?;
+                    self.predicted = Some(Prediction {
+                        x: &trial + next,
+                        residual_inf: contraction * cost,
+                        from: trial.clone(),
+                    });
+                }
                 return Ok((state.param(trial).residuals(rt).cost(cost), None));
+            }
+            if self.chord_contraction.is_finite() {
+                // A chord step that does not decrease the residual is stale, not short:
+                // backtracking along it would only spend evaluations.
+                self.slow = true;
+                return Ok((state.param(x).residuals(r), None));
             }
             damping *= 0.5;
             if damping < self.min_damping {
@@ -406,6 +491,16 @@ where
     }
 
     fn terminate(&mut self, _state: &NewtonState) -> TerminationStatus {
+        if self.slow {
+            return TerminationStatus::Terminated(TerminationReason::SolverExit(
+                "the chord Jacobian is stale: the residual contracts slowly".into(),
+            ));
+        }
+        if self.predicted.is_some() {
+            return TerminationStatus::Terminated(TerminationReason::SolverExit(
+                "the contraction predicts the last iterate below the tolerance".into(),
+            ));
+        }
         if self.small_increment {
             return TerminationStatus::Terminated(TerminationReason::SolverExit(
                 "the Newton increment fell below step_tol".into(),
@@ -420,13 +515,31 @@ where
     }
 }
 
-/// One Newton phase: (best point, iterations, reason, increment test met, stagnated).
+/// The outcome of one Newton phase.
+struct Phase {
+    /// Best point (the predicted one where there is a prediction).
+    x: DVector<f64>,
+    iterations: u64,
+    reason: String,
+    small_increment: bool,
+    stagnated: bool,
+    /// The chord Jacobian was found stale.
+    stale: bool,
+    prediction: Option<Prediction>,
+}
+
+/// One Newton phase from `x0`.
 fn newton_phase<S: SquareSystem + ?Sized>(
     adapter: &Adapter<'_, S>,
     x0: DVector<f64>,
     settings: &NewtonSettings,
-) -> (DVector<f64>, u64, String, bool, bool) {
-    let run = Executor::new(AdapterRef(adapter), NewtonLu::new(settings.step_tol))
+) -> Phase {
+    let predict_below = if settings.judged { settings.tol } else { 0.0 };
+    let mut solver = NewtonLu::predicting(settings.step_tol, predict_below);
+    if adapter.system.frozen_jacobian().is_some() {
+        solver = solver.with_chord_contraction(CHORD_CONTRACTION);
+    }
+    let run = Executor::new(AdapterRef(adapter), solver)
         .configure(|s| {
             s.param(x0.clone())
                 .max_iters(settings.max_iters)
@@ -434,18 +547,47 @@ fn newton_phase<S: SquareSystem + ?Sized>(
         })
         .run();
     match run {
-        Ok(result) => {
-            let solver = &result.solver;
-            let (small, stagnated) = (solver.small_increment, solver.stagnated);
+        Ok(mut result) => {
+            let solver = &mut result.solver;
+            let (small, stagnated, stale) = (solver.small_increment, solver.stagnated, solver.slow);
+            let prediction = solver.predicted.take();
             let (x, iters, reason) = outcome(Ok(result.state), x0, "Newton");
             let reason = if stagnated {
                 "no decrease of the residual along the Newton direction".to_string()
             } else {
                 reason
             };
-            (x, iters, reason, small, stagnated)
+            match prediction {
+                // The predicted step is an iteration of its own.
+                Some(p) => Phase {
+                    x: p.x.clone(),
+                    iterations: iters + 1,
+                    reason,
+                    small_increment: false,
+                    stagnated: false,
+                    stale: false,
+                    prediction: Some(p),
+                },
+                None => Phase {
+                    x,
+                    iterations: iters,
+                    reason,
+                    small_increment: small,
+                    stagnated,
+                    stale,
+                    prediction: None,
+                },
+            }
         }
-        Err(e) => (x0, 0, format!("Newton failed: {e}"), false, false),
+        Err(e) => Phase {
+            x: x0,
+            iterations: 0,
+            reason: format!("Newton failed: {e}"),
+            small_increment: false,
+            stagnated: false,
+            stale: false,
+            prediction: None,
+        },
     }
 }
 
@@ -468,6 +610,9 @@ pub fn solve_with<S: SquareSystem + ?Sized>(
 ) -> NewtonReport {
     let adapter = Adapter::new(system, x0.len(), settings.broyden, lu);
     let inf = |x: &DVector<f64>| adapter.residual(x).amax();
+    // The best point with its ‖F‖∞, kept here rather than re-read from the adapter's
+    // few cached residuals (a long solve would have dropped the start's).
+    let mut best_inf = inf(&x0);
     let mut best = x0;
     let mut iterations = 0;
     let mut used_trust_region = false;
@@ -475,34 +620,61 @@ pub fn solve_with<S: SquareSystem + ?Sized>(
     let mut stagnated = false;
     let mut stop_reason = String::from("converged at the initial guess");
 
-    if inf(&best) > settings.tol {
-        let (x, iters, reason, small, stuck) = newton_phase(&adapter, best.clone(), settings);
-        iterations += iters;
-        stop_reason = reason;
-        (small_increment, stagnated) = (small, stuck);
-        if inf(&x) <= inf(&best) {
-            best = x;
+    let mut stale = false;
+    if best_inf > settings.tol {
+        let phase = newton_phase(&adapter, best.clone(), settings);
+        stale = phase.stale;
+        iterations += phase.iterations;
+        stop_reason = phase.reason;
+        (small_increment, stagnated) = (phase.small_increment, phase.stagnated);
+        if let Some(p) = phase.prediction {
+            return NewtonReport {
+                converged: true,
+                jacobian: adapter.final_chord(&p.from),
+                x: p.x,
+                residual_inf: p.residual_inf,
+                iterations,
+                residual_evaluations: adapter.residuals.get(),
+                jacobian_evaluations: adapter.jacobians.get(),
+                used_trust_region: false,
+                stop_reason,
+                stagnated: false,
+                predicted: true,
+            };
+        }
+        let phase_inf = inf(&phase.x);
+        if phase_inf <= best_inf {
+            (best, best_inf) = (phase.x, phase_inf);
         }
     }
-    let done = |best: &DVector<f64>, small: bool| small || inf(best) <= settings.tol;
-    if !done(&best, small_increment) && !stagnated && settings.max_trust_iters > 0 {
+    // A stale chord is left to the caller, who has a fresh Jacobian to offer; a trust
+    // region on the stale one would only spend evaluations.
+    let done = small_increment || best_inf <= settings.tol;
+    if !done && !stagnated && !stale && settings.max_trust_iters > 0 {
         used_trust_region = true;
         let (x, iters, reason) = trust_region(&adapter, best.clone(), settings);
         iterations += iters;
         stop_reason = format!("trust region: {reason}");
-        if inf(&x) < inf(&best) {
-            best = x;
+        let x_inf = inf(&x);
+        if x_inf < best_inf {
+            (best, best_inf) = (x, x_inf);
         }
-        // Polish: near a root Newton converges quadratically.
-        let (x, iters, reason, small, stuck) = newton_phase(&adapter, best.clone(), settings);
-        iterations += iters;
-        if inf(&x) <= inf(&best) {
-            best = x;
-            stop_reason = format!("polish: {reason}");
-            (small_increment, stagnated) = (small, stuck);
+        // Polish: near a root Newton converges quadratically (no prediction: the
+        // point must be evaluated to be compared with the best so far).
+        let polish = NewtonSettings {
+            judged: false,
+            ..*settings
+        };
+        let phase = newton_phase(&adapter, best.clone(), &polish);
+        iterations += phase.iterations;
+        let phase_inf = inf(&phase.x);
+        if phase_inf <= best_inf {
+            (best, best_inf) = (phase.x, phase_inf);
+            stop_reason = format!("polish: {}", phase.reason);
+            (small_increment, stagnated) = (phase.small_increment, phase.stagnated);
         }
     }
-    let residual_inf = inf(&best);
+    let residual_inf = best_inf;
     NewtonReport {
         converged: residual_inf <= settings.tol || small_increment,
         jacobian: adapter.final_chord(&best),
@@ -514,6 +686,7 @@ pub fn solve_with<S: SquareSystem + ?Sized>(
         used_trust_region,
         stop_reason,
         stagnated: stagnated && residual_inf > settings.tol,
+        predicted: false,
     }
 }
 
@@ -591,6 +764,7 @@ pub fn solve_in_rounds(
         stop_reason: "no round was run".into(),
         stagnated: false,
         jacobian: None,
+        predicted: false,
     };
     for _ in 0..FROZEN_ROUNDS {
         let Round { report, frozen } = match round(&total.x) {
@@ -715,6 +889,124 @@ mod tests {
             let j = DMatrix::from_row_slice(2, 2, &[-1.0, 0.0, -20.0 * x[0], 10.0]);
             Ok((self.residual(x)?, j))
         }
+    }
+
+    /// x = (1, 2) by a chord: F(x) = (x0 − 1 + (x0 − 1)², x1 − 2 + (x1 − 2)²) with the
+    /// constant Jacobian `chord`; counts the residuals it evaluates and the points.
+    struct Chord {
+        chord: DMatrix<f64>,
+        points: RefCell<Vec<DVector<f64>>>,
+    }
+    impl Chord {
+        fn new(chord: DMatrix<f64>) -> Self {
+            Chord {
+                chord,
+                points: RefCell::new(Vec::new()),
+            }
+        }
+        fn exact(x: &DVector<f64>) -> DVector<f64> {
+            let (a, b) = (x[0] - 1.0, x[1] - 2.0);
+            DVector::from_vec(vec![a + a * a, b + b * b])
+        }
+    }
+    impl SquareSystem for Chord {
+        fn residual(&self, x: &DVector<f64>) -> Result<DVector<f64>, String> {
+            self.points.borrow_mut().push(x.clone());
+            Ok(Chord::exact(x))
+        }
+        fn jacobian(&self, _: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+            unreachable!("a chord solve asks for no Jacobian")
+        }
+        fn frozen_jacobian(&self) -> Option<&DMatrix<f64>> {
+            Some(&self.chord)
+        }
+    }
+
+    /// Every residual of a solve is evaluated once: the start, each iterate; never the
+    /// same point twice (the start, the best point and the last iterate are compared).
+    #[test]
+    fn no_point_is_evaluated_twice() {
+        let system = Chord::new(DMatrix::identity(2, 2));
+        let r = solve(
+            &system,
+            DVector::from_vec(vec![1.1, 2.1]),
+            &NewtonSettings::default(),
+        );
+        assert!(r.converged, "{r:?}");
+        let points = system.points.borrow();
+        for (i, a) in points.iter().enumerate() {
+            assert!(!points[..i].contains(a), "point {i} evaluated again: {a}");
+        }
+        assert_eq!(r.residual_evaluations as usize, points.len());
+        assert_eq!(points.len() as u64, r.iterations + 1);
+    }
+
+    /// A judged solve takes its last iterate on the observed contraction without
+    /// evaluating it; the prediction is honest (the residual there does meet the
+    /// tolerance) and it saves exactly that one evaluation.
+    #[test]
+    fn a_judged_solve_predicts_its_last_iterate_honestly() {
+        let start = DVector::from_vec(vec![1.01, 2.01]);
+        let plain_system = Chord::new(DMatrix::identity(2, 2));
+        let settings = NewtonSettings {
+            tol: 1e-10,
+            ..Default::default()
+        };
+        let plain = solve(&plain_system, start.clone(), &settings);
+        let judged_system = Chord::new(DMatrix::identity(2, 2));
+        let judged = solve(
+            &judged_system,
+            start,
+            &NewtonSettings {
+                judged: true,
+                ..settings
+            },
+        );
+        assert!(plain.converged && judged.converged);
+        assert!(judged.predicted && !plain.predicted);
+        assert_eq!(judged.residual_evaluations + 1, plain.residual_evaluations);
+        assert_eq!(judged.iterations, plain.iterations);
+        // The predicted point is the plain solve's last iterate, and it meets the
+        // tolerance where it is finally evaluated.
+        assert_eq!(judged.x, plain.x);
+        let actual = Chord::exact(&judged.x).amax();
+        assert!(
+            actual <= settings.tol,
+            "predicted point has ‖F‖ = {actual:e}"
+        );
+        assert!(
+            judged.residual_inf >= 0.1 * actual,
+            "estimate {} vs {actual}",
+            judged.residual_inf
+        );
+    }
+
+    /// A chord whose Jacobian is stale (here of the wrong sign) stops after one step
+    /// instead of backtracking along a useless direction.
+    #[test]
+    fn a_stale_chord_stops_at_once() {
+        let system = Chord::new(-DMatrix::identity(2, 2));
+        let r = solve(
+            &system,
+            DVector::from_vec(vec![1.1, 2.1]),
+            &NewtonSettings::default(),
+        );
+        assert!(!r.converged);
+        assert!(r.stop_reason.contains("stale"), "{}", r.stop_reason);
+        assert_eq!(r.residual_evaluations, 2, "the start and one trial step");
+        // A chord that contracts, but slowly (Θ ≈ 0.9), stops too.
+        let slow = Chord::new(DMatrix::identity(2, 2) * 10.0);
+        let r = solve(
+            &slow,
+            DVector::from_vec(vec![1.01, 2.01]),
+            &NewtonSettings::default(),
+        );
+        assert!(
+            !r.converged && r.stop_reason.contains("stale"),
+            "{}",
+            r.stop_reason
+        );
+        assert_eq!(r.residual_evaluations, 2);
     }
 
     #[test]
