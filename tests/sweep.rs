@@ -38,6 +38,7 @@ fn ligand_branch_from_the_free_sphere_saturates_at_the_kink() {
     let EventKind::Kink {
         slope_below,
         slope_above,
+        ..
     } = kink.kind
     else {
         panic!("not a kink: {kink}")
@@ -62,6 +63,55 @@ fn ligand_branch_from_the_free_sphere_saturates_at_the_kink() {
     let values: Vec<f64> = b.marks.iter().map(|m| m.solution.params.rho_l).collect();
     assert_eq!(values, vec![0.0, 0.1, 0.5, 1.0]);
     assert!(b.marks.iter().all(|m| !m.profile.is_empty()));
+}
+
+/// A kink's uncertainty is honest: the kink of much tighter solves lies within it, on
+/// the ligand branch (where it is tiny) and on the Debye branch, where ρ̄_B − ρ̄_l barely
+/// changes with K̄ (5e-6 per unit) and the place is determined far less well than the
+/// bracket's width says.
+#[test]
+fn a_kinks_uncertainty_contains_the_kink_of_tighter_solves() {
+    use cellad::cell::Method;
+    use cellad::numerics::newton::NewtonSettings;
+    let tight = SolverSettings {
+        method: Method::Adaptive { tol: 1e-13 },
+        newton: NewtonSettings {
+            tol: 1e-12,
+            ..Default::default()
+        },
+    };
+    for (path, param, bound) in [
+        ("sweeps/ligand.json", ParamName::RhoL, 1e-9),
+        ("sweeps/debye.json", ParamName::Kappa, 1e-4),
+    ] {
+        let scene = cellad::scene::load(Path::new(path)).unwrap();
+        let result = run_scenes(std::slice::from_ref(&scene), &Silent);
+        let kink = result[0].branches[0].kinks().next().expect("a kink");
+        let EventKind::Kink {
+            uncertainty: Some(u),
+            ..
+        } = kink.kind
+        else {
+            panic!("no uncertainty at {kink}")
+        };
+        assert!(u > 0.0 && u < bound, "{path}: ± {u}");
+        let guess = Unknowns::from_slice(&kink.solution.observables_unknowns());
+        let test = |value: f64| {
+            let p = kink.solution.params.with(param, value);
+            let s = solve(&p, &guess, &tight).unwrap();
+            s.observables.rho_b - s.params.rho_l
+        };
+        let (below, above) = (test(kink.value - 3.0 * u), test(kink.value + 3.0 * u));
+        assert!(
+            below * above < 0.0,
+            "{path}: the tight kink is not within {} ± 3·{u} (test {below:e}, {above:e})",
+            kink.value
+        );
+        if param == ParamName::Kappa {
+            let width = kink.bracket[1] - kink.bracket[0];
+            assert!(u > 100.0 * width, "± {u} against the bracket's {width}");
+        }
+    }
 }
 
 /// Unknowns from a record: the observables carry all eight.

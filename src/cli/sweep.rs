@@ -6,11 +6,11 @@ use super::outdir::{prepare_dirs, remove_temporaries, OutputDir};
 use super::progress::Bars;
 use super::CliError;
 use cellad::cell::Quantity;
-use cellad::format::with_unit;
+use cellad::format::{prefixed, with_unit};
 use cellad::model::Swept;
 use cellad::output;
 use cellad::output::journal::{Found, Journal};
-use cellad::results::{BranchResult, SceneResult};
+use cellad::results::{BranchResult, EventKind, SceneResult};
 use cellad::run::Progress as _;
 use cellad::run::{assemble, run_jobs};
 use cellad::scene::Scene;
@@ -68,19 +68,32 @@ fn output_dirs(
 fn branch_line(scene: &SceneResult, b: &BranchResult) -> String {
     let kinks: Vec<String> = b
         .kinks()
-        .map(|e| match (&e.solution.si, b.param) {
-            (Some(si), Swept::Si(n)) => format!(
-                "; kink at {} = {} (F_ad = {})",
-                b.param,
-                with_unit(e.value, n.unit()),
-                si.values
-                    .get(Quantity::FAd)
-                    .map_or("?".into(), |f| with_unit(f, "N"))
-            ),
-            _ => format!(
-                "; kink at {} = {:.10} (F_ad = {:.8})",
-                b.param, e.value, e.solution.observables.f_ad
-            ),
+        .map(|e| {
+            let uncertainty = match e.kind {
+                EventKind::Kink { uncertainty, .. } => uncertainty,
+                _ => None,
+            };
+            match (&e.solution.si, b.param) {
+                (Some(si), Swept::Si(n)) => format!(
+                    "; kink at {} = {}{} (F_ad = {})",
+                    b.param,
+                    with_unit(e.value, n.unit()),
+                    uncertainty.map_or(String::new(), |u| {
+                        let (factor, unit) = prefixed(n.unit(), u);
+                        format!(" ± {:.0e} {unit}", u / factor)
+                    }),
+                    si.values
+                        .get(Quantity::FAd)
+                        .map_or("?".into(), |f| with_unit(f, "N"))
+                ),
+                _ => format!(
+                    "; kink at {} = {:.10}{} (F_ad = {:.8})",
+                    b.param,
+                    e.value,
+                    uncertainty.map_or(String::new(), |u| format!(" ± {u:.0e}")),
+                    e.solution.observables.f_ad
+                ),
+            }
         })
         .collect();
     format!(

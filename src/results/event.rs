@@ -9,12 +9,19 @@ use std::fmt;
 /// What happened at an event.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum EventKind {
-    /// The saturation kink ρ̄_B = ρ̄_l, with the one-sided slopes of F̄_ad there.
+    /// The saturation kink ρ̄_B = ρ̄_l, with the one-sided slopes of F̄_ad there and how
+    /// well the solution's accuracy determines its place.
     Kink {
         /// dF̄_ad/d(value) just below the kink.
         slope_below: f64,
         /// dF̄_ad/d(value) just above the kink.
         slope_above: f64,
+        /// How far the kink may lie from the located value, in the value's units: the
+        /// error of the test function ρ̄_B − ρ̄_l there (its value plus its change under
+        /// a tighter integration) over its smaller one-sided slope. Where ρ̄_B − ρ̄_l
+        /// barely changes along the branch this is far wider than the bracket. `None`
+        /// where the slope vanishes or the tighter solve failed.
+        uncertainty: Option<f64>,
     },
     /// A fold (turning point) in the swept group.
     Fold,
@@ -89,19 +96,22 @@ struct EventJson<'a> {
     slope_below: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     slope_above: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    uncertainty: Option<f64>,
     #[serde(flatten)]
     solution: &'a SolutionRecord,
 }
 
 impl Serialize for Event {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        let (condition, slopes) = match self.kind {
-            EventKind::Invalid { condition } => (Some(condition), None),
+        let (condition, slopes, uncertainty) = match self.kind {
+            EventKind::Invalid { condition } => (Some(condition), None, None),
             EventKind::Kink {
                 slope_below,
                 slope_above,
-            } => (None, Some((slope_below, slope_above))),
-            EventKind::Fold | EventKind::ContactVanished => (None, None),
+                uncertainty,
+            } => (None, Some((slope_below, slope_above)), uncertainty),
+            EventKind::Fold | EventKind::ContactVanished => (None, None, None),
         };
         EventJson {
             kind: self.kind.name(),
@@ -112,6 +122,7 @@ impl Serialize for Event {
             condition,
             slope_below: slopes.map(|s| s.0),
             slope_above: slopes.map(|s| s.1),
+            uncertainty,
             solution: &self.solution,
         }
         .serialize(s)

@@ -218,6 +218,7 @@ mod tests {
             kind: EventKind::Kink {
                 slope_below: 0.5,
                 slope_above: 0.0,
+                uncertainty: Some(1e-11),
             },
             param: Swept::Group(ParamName::RhoL),
             value: 0.98,
@@ -228,7 +229,7 @@ mod tests {
         let v = serde_json::to_value(&kink).unwrap();
         let keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();
         assert_eq!(
-            keys[..8],
+            keys[..9],
             [
                 "kind",
                 "param",
@@ -237,6 +238,7 @@ mod tests {
                 "bracket",
                 "slope_below",
                 "slope_above",
+                "uncertainty",
                 "params"
             ]
         );

@@ -2,7 +2,7 @@
 //! reached from it, or a located kink or fold), the continuation, and the branch's points,
 //! events, marks and outcome as typed results.
 
-use super::events::{error_estimate, find_fold, find_kink, kink_slopes};
+use super::events::{error_estimate, find_fold, find_kink, kink_numbers};
 use crate::cell::problem::{CellFamily, CellPlane, Monitor, Sweep};
 use crate::cell::shooting::UNKNOWNS;
 use crate::cell::solve::{corrector_newton, Solution};
@@ -461,12 +461,12 @@ fn event_kind(
         continuation::EventKind::Monitor(i) => match family.monitors[i] {
             Monitor::Kink => {
                 let jacobian = state_jacobian(&e.point);
-                let (slope_below, slope_above, shots) =
-                    kink_slopes(family, at, e.point.p, jacobian.as_ref())?;
-                timing.shooting_integrations += shots;
+                let k = kink_numbers(family, at, e.point.p, jacobian.as_ref())?;
+                timing.shooting_integrations += k.shots;
                 EventKind::Kink {
-                    slope_below,
-                    slope_above,
+                    slope_below: k.slope_below,
+                    slope_above: k.slope_above,
+                    uncertainty: k.uncertainty,
                 }
             }
             Monitor::Validity(condition) => EventKind::Invalid { condition },

@@ -106,11 +106,9 @@ pub(super) fn find_fold(
     })
 }
 
-/// Re-solve a solution with the method tightened and compare (and the integrations spent).
-pub(super) fn error_estimate(
-    s: &Solution,
-    jacobian: Option<&DMatrix<f64>>,
-) -> Result<(ErrorEstimate, u64), String> {
+/// The solution re-solved with the method tightened (tol / 100, or twice the RK4 steps),
+/// with the integrations spent.
+fn tighter_solve(s: &Solution, jacobian: Option<&DMatrix<f64>>) -> Result<(Solution, u64), String> {
     let tighter = match s.method {
         Method::Adaptive { tol } => Method::Adaptive {
             tol: (tol / 100.0).max(1e-14),
@@ -128,6 +126,16 @@ pub(super) fn error_estimate(
     };
     let tight = solve_near(&s.params, &s.unknowns, &settings, jacobian)
         .map_err(|e| format!("error estimate at {}: {e}", s.params))?;
+    let shots = tight.work.shooting_integrations;
+    Ok((tight, shots))
+}
+
+/// Re-solve a solution with the method tightened and compare (and the integrations spent).
+pub(super) fn error_estimate(
+    s: &Solution,
+    jacobian: Option<&DMatrix<f64>>,
+) -> Result<(ErrorEstimate, u64), String> {
+    let (tight, shots) = tighter_solve(s, jacobian)?;
     let (o, t) = (&s.observables, &tight.observables);
     Ok((
         ErrorEstimate {
@@ -135,18 +143,33 @@ pub(super) fn error_estimate(
             height: (o.height - t.height).abs(),
             p_f: (o.p_f - t.p_f).abs(),
         },
-        tight.work.shooting_integrations,
+        shots,
     ))
 }
 
-/// One-sided slopes dF_ad/d(value) at a kink at coordinate `p`: second-order one-sided
-/// differences from solves at two points on each side (and the integrations spent).
-pub(super) fn kink_slopes(
+/// What is measured at a kink besides its place.
+pub(super) struct KinkNumbers {
+    /// dF̄_ad/d(value) just below.
+    pub slope_below: f64,
+    /// dF̄_ad/d(value) just above.
+    pub slope_above: f64,
+    /// How far the kink may lie from its located value (see
+    /// [`crate::results::EventKind::Kink`]).
+    pub uncertainty: Option<f64>,
+    /// Integrations spent.
+    pub shots: u64,
+}
+
+/// At a kink at coordinate `p`: the one-sided slopes of F_ad and of the test function
+/// g = ρ̄_B − ρ̄_l (second-order one-sided differences from solves at two points on each
+/// side), and the kink's uncertainty, g's error over its smaller slope. g's error is its
+/// value at the located point plus its change under a tighter integration.
+pub(super) fn kink_numbers(
     family: &CellFamily,
     at: &Solution,
     p: f64,
     jacobian: Option<&DMatrix<f64>>,
-) -> Result<(f64, f64, u64), String> {
+) -> Result<KinkNumbers, String> {
     let v = family.value(p);
     // Relative to the value, with a floor near 0 in the sweep's own units (1 for a group,
     // the base value of an SI input).
@@ -155,24 +178,49 @@ pub(super) fn kink_slopes(
         method: family.method,
         ..Default::default()
     };
-    // The four solves are independent: they run in parallel (the sweep, unlike the
+    let test = |s: &Solution| s.unknowns.density_bottom - s.params.rho_l;
+    // The five solves are independent: they run in parallel (the sweep, unlike the
     // family with its caches, is shared freely).
     let sweep = &family.sweep;
-    let f = |value: f64| -> Result<(f64, u64), String> {
+    let side = |value: f64| -> Result<(f64, f64, u64), String> {
         let params = sweep.params_at(sweep.coordinate(value));
         let s = solve_near(&params, &at.unknowns, &settings, jacobian)
             .map_err(|e| format!("kink slope at {} = {value}: {e}", sweep.param))?;
-        Ok((s.observables.f_ad, s.work.shooting_integrations))
+        Ok((s.observables.f_ad, test(&s), s.work.shooting_integrations))
     };
     let offsets = [-eps, -2.0 * eps, eps, 2.0 * eps];
-    let solved = offsets
-        .par_iter()
-        .map(|d| f(v + d))
-        .collect::<Result<Vec<_>, String>>()?;
-    let shots = solved.iter().map(|(_, n)| n).sum();
-    let [b1, b2, a1, a2] = [solved[0].0, solved[1].0, solved[2].0, solved[3].0];
-    let f0 = at.observables.f_ad;
-    let below = (3.0 * f0 - 4.0 * b1 + b2) / (2.0 * eps);
-    let above = (-3.0 * f0 + 4.0 * a1 - a2) / (2.0 * eps);
-    Ok((below, above, shots))
+    let (solved, tight) = rayon::join(
+        || {
+            offsets
+                .par_iter()
+                .map(|d| side(v + d))
+                .collect::<Result<Vec<_>, String>>()
+        },
+        || tighter_solve(at, jacobian),
+    );
+    let solved = solved?;
+    let mut shots: u64 = solved.iter().map(|(_, _, n)| n).sum();
+    let one_sided = |f0: f64, [b1, b2, a1, a2]: [f64; 4]| {
+        (
+            (3.0 * f0 - 4.0 * b1 + b2) / (2.0 * eps),
+            (-3.0 * f0 + 4.0 * a1 - a2) / (2.0 * eps),
+        )
+    };
+    let pick = |k: fn(&(f64, f64, u64)) -> f64| [0, 1, 2, 3].map(|i| k(&solved[i]));
+    let (slope_below, slope_above) = one_sided(at.observables.f_ad, pick(|s| s.0));
+    let g0 = test(at);
+    let (g_below, g_above) = one_sided(g0, pick(|s| s.1));
+    let uncertainty = tight.ok().and_then(|(t, n)| {
+        shots += n;
+        let error = g0.abs() + (test(&t) - g0).abs();
+        let slope = g_below.abs().min(g_above.abs());
+        let u = error / slope;
+        u.is_finite().then_some(u)
+    });
+    Ok(KinkNumbers {
+        slope_below,
+        slope_above,
+        uncertainty,
+        shots,
+    })
 }
