@@ -331,20 +331,14 @@ impl CellFamily {
         paths: &[ParamPath<'_>],
         frozen: Option<&Frozen>,
     ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-        // Where the residual on a grid adapted at x is known (x is the frozen point, or
-        // was evaluated), the base shot is not repeated.
-        let known = match frozen {
-            Some(f) if f.params == *params && &f.x == x => {
-                Some((f.grid.clone(), f.residual.clone()))
-            }
-            _ => self.adapted_at(params, x),
-        };
-        if let Some((grid, residual)) = known {
+        // Without a frozen grid the Jacobian starts from an adaptive shot at x: where x
+        // was judged already, that shot is at hand.
+        if let (None, Some((grid, residual))) = (frozen, self.adapted_at(params, x)) {
             self.count((UNKNOWNS + paths.len()) as u64);
-            let r: [f64; UNKNOWNS] = residual.as_slice().try_into().expect("eight residuals");
+            let base: [f64; UNKNOWNS] = residual.as_slice().try_into().expect("eight residuals");
             let jac = self
                 .checked(params)?
-                .jacobian_known(&Unknowns::from_slice(x.as_slice()), paths, &grid, &r)
+                .jacobian_adapted(&Unknowns::from_slice(x.as_slice()), paths, &grid, &base)
                 .map_err(|e| e.to_string())?;
             return Ok((residual, jac));
         }

@@ -462,24 +462,16 @@ impl Shooting {
             None => self.shoot_with(x, Discretisation::Integrated, false)?,
         };
         let grid = frozen.unwrap_or(base.grid.as_slice());
-        let jac = self.columns(x, paths, grid, &base.residual)?;
+        let jac = self.jacobian_adapted(x, paths, grid, &base.residual)?;
         Ok((base, jac))
     }
 
-    /// [`Shooting::jacobian_on`] where the residual on `grid` at `x` is known already (the
-    /// grid was adapted there): the columns alone, one integration fewer.
-    pub fn jacobian_known(
-        &self,
-        x: &Unknowns,
-        paths: &[ParamPath<'_>],
-        grid: &[f64],
-        residual: &[f64; UNKNOWNS],
-    ) -> Result<DMatrix<f64>, ShootError> {
-        self.columns(x, paths, grid, residual)
-    }
-
-    /// The forward-difference columns against the base residual `base` at `x`.
-    fn columns(
+    /// The Jacobian columns of [`Shooting::jacobian_on`] against the residual `base` at
+    /// `x`, on `grid` replayed. With the adaptive shot at `x` made already, its residual
+    /// and grid give exactly what `jacobian_on(x, paths, None)` computes, without
+    /// shooting again. (The adaptive residual is the base there as in `jacobian_on`:
+    /// replaying the grid reproduces it to about 1e-15, not to the bit.)
+    pub fn jacobian_adapted(
         &self,
         x: &Unknowns,
         paths: &[ParamPath<'_>],
@@ -643,6 +635,35 @@ fn check_domain(x: &Unknowns) -> Result<(), ShootError> {
 mod tests {
     use super::*;
     use crate::model::ParamName;
+
+    /// Replaying a shot's own adaptive grid reproduces its residual to rounding, so a
+    /// frozen problem may take the adaptive residual at its own point, and a Jacobian
+    /// without a frozen grid the adaptive shot's residual as its base.
+    #[test]
+    fn replaying_its_own_grid_reproduces_an_adaptive_shot() {
+        let p = Params::default().with(ParamName::Gamma, 2.0 * PI * 1e-4);
+        for rho_l in [0.3, 1.0, 2.0] {
+            let p = p.with(ParamName::RhoL, rho_l);
+            let s = crate::cell::solve(
+                &p,
+                &crate::cell::solve::sphere_guess(&p),
+                &Default::default(),
+            )
+            .unwrap();
+            let shooting = Shooting {
+                params: p,
+                method: Method::default(),
+            };
+            let adaptive = shooting.shoot(&s.unknowns, false).unwrap();
+            let replayed = shooting
+                .shoot_with(&s.unknowns, Discretisation::Replay(&adaptive.grid), false)
+                .unwrap();
+            for i in 0..UNKNOWNS {
+                let d = (adaptive.residual[i] - replayed.residual[i]).abs();
+                assert!(d < 1e-14, "rho_l = {rho_l}, residual {i} differs by {d:e}");
+            }
+        }
+    }
 
     /// The forward-difference Jacobian on the replayed grid against central differences
     /// with a larger step on independently adapted grids (tight tolerance): they agree to

@@ -336,9 +336,12 @@ pub struct NewtonLu {
     predict_below: f64,
     /// The predicted iterate, its estimated ‖F‖∞, and the last evaluated iterate.
     predicted: Option<Prediction>,
-    /// A chord iteration stops once a step contracts ‖F‖∞ by less than this (or needs
-    /// damping): its Jacobian is stale, and a fresh one is cheaper than more chord steps.
+    /// A chord iteration stops once a step above `chord_tol` contracts ‖F‖∞ by less than
+    /// this, or does not decrease it at all: its Jacobian is stale, and a fresh one is
+    /// cheaper than more chord steps.
     chord_contraction: f64,
+    /// The tolerance of the chord iteration (a step that meets it is never slow).
+    chord_tol: f64,
     /// The chord converged too slowly.
     slow: bool,
 }
@@ -381,13 +384,16 @@ impl NewtonLu {
             predict_below: tol,
             predicted: None,
             chord_contraction: f64::INFINITY,
+            chord_tol: 0.0,
             slow: false,
         }
     }
 
-    /// Stop a chord iteration whose steps contract ‖F‖∞ by less than `contraction`.
-    pub fn with_chord_contraction(mut self, contraction: f64) -> Self {
+    /// Stop a chord iteration to `tol` whose steps contract ‖F‖∞ by less than
+    /// `contraction`.
+    pub fn with_chord_contraction(mut self, contraction: f64, tol: f64) -> Self {
         self.chord_contraction = contraction;
+        self.chord_tol = tol;
         self
     }
 }
@@ -454,7 +460,7 @@ where
             if rt.norm_squared() <= (1.0 - 2.0 * self.armijo * damping) * f0 {
                 let cost = rt.amax();
                 let contraction = cost / r.amax();
-                if cost > self.predict_below && contraction > self.chord_contraction {
+                if cost > self.chord_tol && contraction > self.chord_contraction {
                     self.slow = true;
                 }
                 if damping == 1.0
@@ -537,7 +543,7 @@ fn newton_phase<S: SquareSystem + ?Sized>(
     let predict_below = if settings.judged { settings.tol } else { 0.0 };
     let mut solver = NewtonLu::predicting(settings.step_tol, predict_below);
     if adapter.system.frozen_jacobian().is_some() {
-        solver = solver.with_chord_contraction(CHORD_CONTRACTION);
+        solver = solver.with_chord_contraction(CHORD_CONTRACTION, settings.tol);
     }
     let run = Executor::new(AdapterRef(adapter), solver)
         .configure(|s| {
