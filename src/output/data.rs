@@ -218,8 +218,8 @@ fn map_quantity_name(m: &MapResult) -> String {
     }
 }
 
-/// A profile along φ; at a mark in SI (an SI scene), also u, h [m], ρ [m⁻²] and
-/// f_b [N/m²] (MODEL.md §10: lengths × 2r₀, densities × ρ_r0, f̄_b × C ρ_r0 / (2r₀)⁵).
+/// A profile along φ; at a mark in SI (an SI scene), also u, h \[m\], ρ \[m⁻²\] and
+/// f_b \[N/m²\] (MODEL.md §10: lengths × 2r₀, densities × ρ_r0, f̄_b × C ρ_r0 / (2r₀)⁵).
 pub fn profile_csv(rows: &[ProfileRow], si: Option<&crate::model::SiParams>) -> String {
     let mut s = String::new();
     let scales = si.map(|si| {
