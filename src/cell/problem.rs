@@ -280,7 +280,7 @@ impl CellFamily {
 
     /// The adaptive grid and residual at an evaluated point (adaptive method only).
     fn adapted_at(&self, params: &Params, x: &DVector<f64>) -> Option<(Vec<f64>, DVector<f64>)> {
-        if !matches!(self.method, Method::Adaptive { .. }) {
+        if !self.method.replays() {
             return None;
         }
         let evaluated = self.evaluated.borrow();
@@ -305,7 +305,7 @@ impl CellFamily {
             // Off a frozen grid an adaptive residual is a corrector's final judgement,
             // made where the monitors and the records look next: one evaluation serves
             // all three.
-            None if matches!(self.method, Method::Adaptive { .. }) => {
+            None if self.method.replays() => {
                 let s = self.evaluate_at(params, x)?;
                 return Ok(DVector::from_column_slice(&s.residual));
             }
@@ -376,7 +376,7 @@ impl CellFamily {
                 false,
             )
             .ok()?;
-        (matches!(self.method, Method::Adaptive { .. }) && !shot.grid.is_empty()).then(|| Frozen {
+        (self.method.replays() && !shot.grid.is_empty()).then(|| Frozen {
             grid: shot.grid,
             x: x.clone(),
             params: *params,

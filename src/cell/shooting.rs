@@ -192,6 +192,12 @@ pub enum MethodError {
 }
 
 impl Method {
+    /// Whether the method adapts its step grid, which a frozen discretisation then
+    /// replays (the adaptive one; RK4's grid is fixed).
+    pub fn replays(&self) -> bool {
+        matches!(self, Method::Adaptive { .. })
+    }
+
     /// Default adaptive tolerance (rtol = atol), chosen from the `accuracy` report.
     pub const DEFAULT_TOL: f64 = 1e-11;
     /// Default RK4 steps on the bottom segment.
@@ -534,17 +540,9 @@ impl Shooting {
         }
     }
 
-    /// Whether this method replays frozen grids (the adaptive one; RK4's grid is fixed).
-    pub fn replays(&self) -> bool {
-        matches!(self.method, Method::Adaptive { .. })
-    }
-
     /// A frozen grid this method can replay.
     fn replayable<'g>(&self, frozen: Option<&'g [f64]>) -> Option<&'g [f64]> {
-        match self.method {
-            Method::Adaptive { .. } => frozen.filter(|g| !g.is_empty()),
-            Method::Rk4 { .. } => None,
-        }
+        frozen.filter(|g| self.method.replays() && !g.is_empty())
     }
 
     /// Residual on a frozen grid (or the adaptive one where there is none).

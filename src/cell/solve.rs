@@ -262,13 +262,13 @@ pub fn newton_frozen(
                     .map(|j| (j.shot.grid.clone(), j.shot.residual));
                 let (grid, known) = match adapted {
                     Some((grid, residual)) => (Some(grid), Some(residual)),
-                    None if !shooting.replays() => (None, None),
+                    None if !shooting.method.replays() => (None, None),
                     None => {
                         shots.set(shots.get() + 1);
                         (shooting.grid_at(&Unknowns::from_slice(x.as_slice())), None)
                     }
                 };
-                let grid = grid.filter(|g| !g.is_empty() && shooting.replays());
+                let grid = grid.filter(|g| !g.is_empty() && shooting.method.replays());
                 let system = OnGrid {
                     shooting: *shooting,
                     grid: grid.as_deref(),

@@ -332,16 +332,16 @@ pub struct NewtonLu {
     initial: f64,
     /// The increment test was met.
     small_increment: bool,
-    /// Predict the last iterate from the contraction at this tolerance (0: off).
-    predict_below: f64,
+    /// The tolerance the iteration is run to.
+    tol: f64,
+    /// Take the last iterate on the contraction, unevaluated ([`NewtonSettings::judged`]).
+    predict: bool,
     /// The predicted iterate, its estimated ‖F‖∞, and the last evaluated iterate.
     predicted: Option<Prediction>,
-    /// A chord iteration stops once a step above `chord_tol` contracts ‖F‖∞ by less than
-    /// this, or does not decrease it at all: its Jacobian is stale, and a fresh one is
-    /// cheaper than more chord steps.
-    chord_contraction: f64,
-    /// The tolerance of the chord iteration (a step that meets it is never slow).
-    chord_tol: f64,
+    /// A chord iteration (constant Jacobian): it stops once a step above `tol` contracts
+    /// ‖F‖∞ by less than [`CHORD_CONTRACTION`], or does not decrease it at all, for its
+    /// Jacobian is then stale and a fresh one is cheaper than more chord steps.
+    chord: bool,
     /// The chord converged too slowly.
     slow: bool,
 }
@@ -361,18 +361,10 @@ struct Prediction {
 
 /// Contraction at most this for a prediction (a chord iteration that converges well).
 const PREDICT_CONTRACTION: f64 = 0.25;
-/// The predicted residual must be this fraction of the tolerance at most.
-const PREDICT_ROOM: f64 = 1.0;
 
 impl NewtonLu {
-    /// A solver with the increment test at `step_tol` (relative to 1 + ‖x‖∞).
-    pub fn new(step_tol: f64) -> Self {
-        Self::predicting(step_tol, 0.0)
-    }
-
-    /// [`NewtonLu::new`], also taking the last iterate unevaluated once the contraction
-    /// predicts that it meets `tol` (see [`NewtonSettings::judged`]; 0 switches it off).
-    pub fn predicting(step_tol: f64, tol: f64) -> Self {
+    /// A solver to `tol` with the increment test at `step_tol` (relative to 1 + ‖x‖∞).
+    pub fn new(step_tol: f64, tol: f64) -> Self {
         NewtonLu {
             armijo: 1e-4,
             min_damping: 1.0 / 1024.0,
@@ -381,19 +373,24 @@ impl NewtonLu {
             stuck: false,
             initial: f64::INFINITY,
             small_increment: false,
-            predict_below: tol,
+            tol,
+            predict: false,
             predicted: None,
-            chord_contraction: f64::INFINITY,
-            chord_tol: 0.0,
+            chord: false,
             slow: false,
         }
     }
 
-    /// Stop a chord iteration to `tol` whose steps contract ‖F‖∞ by less than
-    /// `contraction`.
-    pub fn with_chord_contraction(mut self, contraction: f64, tol: f64) -> Self {
-        self.chord_contraction = contraction;
-        self.chord_tol = tol;
+    /// Also take the last iterate unevaluated once the contraction predicts that it
+    /// meets the tolerance (see [`NewtonSettings::judged`]).
+    pub fn predicting(mut self) -> Self {
+        self.predict = true;
+        self
+    }
+
+    /// A chord iteration: stopped once it contracts slowly ([`CHORD_CONTRACTION`]).
+    pub fn as_chord(mut self) -> Self {
+        self.chord = true;
         self
     }
 }
@@ -460,13 +457,14 @@ where
             if rt.norm_squared() <= (1.0 - 2.0 * self.armijo * damping) * f0 {
                 let cost = rt.amax();
                 let contraction = cost / r.amax();
-                if cost > self.chord_tol && contraction > self.chord_contraction {
+                if self.chord && cost > self.tol && contraction > CHORD_CONTRACTION {
                     self.slow = true;
                 }
-                if damping == 1.0
-                    && cost > self.predict_below
+                if self.predict
+                    && damping == 1.0
+                    && cost > self.tol
                     && contraction <= PREDICT_CONTRACTION
-                    && contraction * cost <= PREDICT_ROOM * self.predict_below
+                    && contraction * cost <= self.tol
                 {
                     let next = problem.problem("Newton step", |p| p.newton_step(&trial, &rt))?;
                     self.predicted = Some(Prediction {
@@ -477,7 +475,7 @@ where
                 }
                 return Ok((state.param(trial).residuals(rt).cost(cost), None));
             }
-            if self.chord_contraction.is_finite() {
+            if self.chord {
                 // A chord step that does not decrease the residual is stale, not short:
                 // backtracking along it would only spend evaluations.
                 self.slow = true;
@@ -523,7 +521,7 @@ where
 
 /// The outcome of one Newton phase.
 struct Phase {
-    /// Best point (the predicted one where there is a prediction).
+    /// Best point evaluated.
     x: DVector<f64>,
     iterations: u64,
     reason: String,
@@ -540,10 +538,12 @@ fn newton_phase<S: SquareSystem + ?Sized>(
     x0: DVector<f64>,
     settings: &NewtonSettings,
 ) -> Phase {
-    let predict_below = if settings.judged { settings.tol } else { 0.0 };
-    let mut solver = NewtonLu::predicting(settings.step_tol, predict_below);
+    let mut solver = NewtonLu::new(settings.step_tol, settings.tol);
+    if settings.judged {
+        solver = solver.predicting();
+    }
     if adapter.system.frozen_jacobian().is_some() {
-        solver = solver.with_chord_contraction(CHORD_CONTRACTION, settings.tol);
+        solver = solver.as_chord();
     }
     let run = Executor::new(AdapterRef(adapter), solver)
         .configure(|s| {
@@ -563,26 +563,16 @@ fn newton_phase<S: SquareSystem + ?Sized>(
             } else {
                 reason
             };
-            match prediction {
-                // The predicted step is an iteration of its own.
-                Some(p) => Phase {
-                    x: p.x.clone(),
-                    iterations: iters + 1,
-                    reason,
-                    small_increment: false,
-                    stagnated: false,
-                    stale: false,
-                    prediction: Some(p),
-                },
-                None => Phase {
-                    x,
-                    iterations: iters,
-                    reason,
-                    small_increment: small,
-                    stagnated,
-                    stale,
-                    prediction: None,
-                },
+            // A prediction ends the phase at the step it is made (no other exit can have
+            // been taken), and the predicted step is an iteration of its own.
+            Phase {
+                x,
+                iterations: iters + u64::from(prediction.is_some()),
+                reason,
+                small_increment: small,
+                stagnated,
+                stale,
+                prediction,
             }
         }
         Err(e) => Phase {
@@ -627,30 +617,26 @@ pub fn solve_with<S: SquareSystem + ?Sized>(
     let mut stop_reason = String::from("converged at the initial guess");
 
     let mut stale = false;
+    // Where the last iterate was predicted: the iterate the prediction was made from,
+    // the last one evaluated (the chord Jacobian is current there).
+    let mut predicted_from = None;
     if best_inf > settings.tol {
         let phase = newton_phase(&adapter, best.clone(), settings);
         stale = phase.stale;
         iterations += phase.iterations;
         stop_reason = phase.reason;
         (small_increment, stagnated) = (phase.small_increment, phase.stagnated);
-        if let Some(p) = phase.prediction {
-            return NewtonReport {
-                converged: true,
-                jacobian: adapter.final_chord(&p.from),
-                x: p.x,
-                residual_inf: p.residual_inf,
-                iterations,
-                residual_evaluations: adapter.residuals.get(),
-                jacobian_evaluations: adapter.jacobians.get(),
-                used_trust_region: false,
-                stop_reason,
-                stagnated: false,
-                predicted: true,
-            };
-        }
-        let phase_inf = inf(&phase.x);
-        if phase_inf <= best_inf {
-            (best, best_inf) = (phase.x, phase_inf);
+        match phase.prediction {
+            Some(p) => {
+                (best, best_inf) = (p.x, p.residual_inf);
+                predicted_from = Some(p.from);
+            }
+            None => {
+                let phase_inf = inf(&phase.x);
+                if phase_inf <= best_inf {
+                    (best, best_inf) = (phase.x, phase_inf);
+                }
+            }
         }
     }
     // A stale chord is left to the caller, who has a fresh Jacobian to offer; a trust
@@ -683,7 +669,7 @@ pub fn solve_with<S: SquareSystem + ?Sized>(
     let residual_inf = best_inf;
     NewtonReport {
         converged: residual_inf <= settings.tol || small_increment,
-        jacobian: adapter.final_chord(&best),
+        jacobian: adapter.final_chord(predicted_from.as_ref().unwrap_or(&best)),
         x: best,
         residual_inf,
         iterations,
@@ -692,7 +678,7 @@ pub fn solve_with<S: SquareSystem + ?Sized>(
         used_trust_region,
         stop_reason,
         stagnated: stagnated && residual_inf > settings.tol,
-        predicted: false,
+        predicted: predicted_from.is_some(),
     }
 }
 
