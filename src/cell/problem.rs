@@ -3,7 +3,8 @@
 //! ρ̄_B − ρ̄_l as a monitor, and the validity margins of MODEL.md §7 as terminal monitors.
 
 use super::observables::Violation;
-use super::shooting::{Discretisation, Method, ParamPath, Shooting, Unknowns, UNKNOWNS};
+use super::shooting::{jacobian_integrations, Discretisation, Method, ParamPath, Shooting};
+use super::shooting::{ShotEnd, Unknowns, UNKNOWNS};
 use super::solve::{evaluate_shot, Solution};
 use crate::model::{ParamName, Params};
 use crate::model::{SiAxis, SiParams, Swept};
@@ -46,12 +47,13 @@ struct Frozen {
     residual: DVector<f64>,
 }
 
-/// An evaluated point: its solution, and the step grid adapted there (for a Jacobian at
-/// the point, whose base residual is then known).
+/// An evaluated point: its solution, and the step grid adapted there with the shot's end
+/// (for a Jacobian at the point, whose base shot is then known).
 #[derive(Debug, Clone)]
 struct Judged {
     solution: Solution,
     grid: Vec<f64>,
+    end: ShotEnd,
 }
 
 /// Key of a point (x, parameters) for caches: the exact bits.
@@ -272,25 +274,21 @@ impl CellFamily {
         let solution = evaluate_shot(params, &unknowns, self.method, &shot);
         let judged = Judged {
             solution: solution.clone(),
+            end: shot.end(),
             grid: shot.grid,
         };
         self.evaluated.borrow_mut().insert(k, judged);
         Ok(solution)
     }
 
-    /// The adaptive grid and residual at an evaluated point (adaptive method only).
-    fn adapted_at(&self, params: &Params, x: &DVector<f64>) -> Option<(Vec<f64>, DVector<f64>)> {
+    /// The adaptive grid and shot end at an evaluated point (adaptive method only).
+    fn adapted_at(&self, params: &Params, x: &DVector<f64>) -> Option<(Vec<f64>, ShotEnd)> {
         if !self.method.replays() {
             return None;
         }
         let evaluated = self.evaluated.borrow();
         let j = evaluated.get(&key(x, params))?;
-        (!j.grid.is_empty()).then(|| {
-            (
-                j.grid.clone(),
-                DVector::from_column_slice(&j.solution.residual),
-            )
-        })
+        (!j.grid.is_empty()).then(|| (j.grid.clone(), j.end))
     }
 
     /// The residual at `params` and `x`, on a frozen grid if given.
@@ -333,16 +331,15 @@ impl CellFamily {
     ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
         // Without a frozen grid the Jacobian starts from an adaptive shot at x: where x
         // was judged already, that shot is at hand.
-        if let (None, Some((grid, residual))) = (frozen, self.adapted_at(params, x)) {
-            self.count((UNKNOWNS + paths.len()) as u64);
-            let base: [f64; UNKNOWNS] = residual.as_slice().try_into().expect("eight residuals");
+        if let (None, Some((grid, base))) = (frozen, self.adapted_at(params, x)) {
+            self.count(jacobian_integrations(paths.len()));
             let jac = self
                 .checked(params)?
                 .jacobian_adapted(&Unknowns::from_slice(x.as_slice()), paths, &grid, &base)
                 .map_err(|e| e.to_string())?;
-            return Ok((residual, jac));
+            return Ok((DVector::from_column_slice(&base.residual), jac));
         }
-        self.count((UNKNOWNS + 1 + paths.len()) as u64);
+        self.count(1 + jacobian_integrations(paths.len()));
         let (shot, jac) = self
             .checked(params)?
             .jacobian_on(
@@ -358,12 +355,12 @@ impl CellFamily {
     /// fixed, and where `x` cannot be shot).
     fn frozen_at(&self, params: &Params, x: &DVector<f64>) -> Option<Frozen> {
         // A point judged already (a corrector's round that must go on) has its grid.
-        if let Some((grid, residual)) = self.adapted_at(params, x) {
+        if let Some((grid, end)) = self.adapted_at(params, x) {
             return Some(Frozen {
                 grid,
                 x: x.clone(),
                 params: *params,
-                residual,
+                residual: DVector::from_column_slice(&end.residual),
             });
         }
         self.count(1);

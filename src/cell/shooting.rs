@@ -292,12 +292,55 @@ pub struct Shot {
     pub top_end: [f64; STATE_DIM],
     /// Bottom segment end state at φ_s.
     pub bottom_end: [f64; STATE_DIM],
+    /// Supply mode in force at the bottom segment's end.
+    pub bottom_mode: Supply,
     /// Step grid of the bottom segment, for replay.
     pub grid: Vec<f64>,
     /// Trajectories (top cap sampled from φ = 0, bottom from ψ = δ), if kept.
     pub nodes: Option<(Vec<CellNode>, Vec<CellNode>)>,
     /// Integration work (the top cap is closed-form).
     pub stats: OdeStats,
+}
+
+impl Shot {
+    /// What Jacobian columns are differenced against.
+    pub fn end(&self) -> ShotEnd {
+        ShotEnd {
+            residual: self.residual,
+            bottom: self.bottom_end,
+            mode: self.bottom_mode,
+        }
+    }
+}
+
+/// A shot's residual and the bottom segment's end (state and supply mode): what a
+/// Jacobian's columns are differenced against. The columns of the unknowns the bottom
+/// segment does not depend on need nothing else.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShotEnd {
+    /// The eight residuals.
+    pub residual: [f64; UNKNOWNS],
+    /// Bottom segment end state at φ_s.
+    pub bottom: [f64; STATE_DIM],
+    /// Supply mode in force there.
+    pub mode: Supply,
+}
+
+/// The unknowns the bottom segment's integration depends on (its start and its
+/// equations): λ_B, ρ̄_B, δ and the pressure. The top cap is closed-form, and φ_s only
+/// moves the integration's end, where the state's rate is known; so a Jacobian integrates
+/// once per one of these and once per parameter path.
+pub const INTEGRATED_UNKNOWNS: [usize; 4] = [
+    Unknowns::STRETCH_BOTTOM,
+    Unknowns::DENSITY_BOTTOM,
+    Unknowns::CONTACT_ANGLE,
+    Unknowns::PRESSURE_KM,
+];
+
+/// Integrations of a Jacobian's columns with `paths` parameter paths (its base not
+/// included).
+pub fn jacobian_integrations(paths: usize) -> u64 {
+    (INTEGRATED_UNKNOWNS.len() + paths) as u64
 }
 
 /// The shooting map at fixed parameters.
@@ -398,6 +441,7 @@ impl Shooting {
             residual,
             top_end,
             bottom_end: bottom.end,
+            bottom_mode: bottom.mode,
             grid: bottom.grid,
             nodes,
             stats: bottom.stats,
@@ -438,6 +482,7 @@ impl Shooting {
             residual: matching_residual(&top_end, &bottom_end),
             top_end,
             bottom_end,
+            bottom_mode: Supply::ReceptorLimited,
             grid: Vec::new(),
             nodes,
             stats: OdeStats::default(),
@@ -468,53 +513,89 @@ impl Shooting {
             None => self.shoot_with(x, Discretisation::Integrated, false)?,
         };
         let grid = frozen.unwrap_or(base.grid.as_slice());
-        let jac = self.jacobian_adapted(x, paths, grid, &base.residual)?;
+        let jac = self.jacobian_adapted(x, paths, grid, &base.end())?;
         Ok((base, jac))
     }
 
-    /// The Jacobian columns of [`Shooting::jacobian_on`] against the residual `base` at
-    /// `x`, on `grid` replayed. With the adaptive shot at `x` made already, its residual
-    /// and grid give exactly what `jacobian_on(x, paths, None)` computes, without
-    /// shooting again. (The adaptive residual is the base there as in `jacobian_on`:
-    /// replaying the grid reproduces it to about 1e-15, not to the bit.)
+    /// The Jacobian columns of [`Shooting::jacobian_on`] against the shot `base` at `x`,
+    /// on `grid` replayed. With the adaptive shot at `x` made already, its residual and
+    /// grid give what `jacobian_on(x, paths, None)` computes, without shooting again.
+    /// (Replaying the grid reproduces the adaptive residual to about 1e-14, not to the
+    /// bit.)
+    ///
+    /// Only the columns of [`INTEGRATED_UNKNOWNS`] and of the paths integrate. The top
+    /// cap's unknowns move the closed-form cap alone, against the base's bottom end. φ_s
+    /// moves the cap's end and the integration's end t₁ = ln(π − φ_s), where the bottom
+    /// state moves at its rate dy/dt₁ (to the integration's accuracy, far inside the
+    /// forward difference's O(√ε)).
     pub fn jacobian_adapted(
         &self,
         x: &Unknowns,
         paths: &[ParamPath<'_>],
         grid: &[f64],
-        base: &[f64; UNKNOWNS],
+        base: &ShotEnd,
     ) -> Result<DMatrix<f64>, ShootError> {
         let xa = x.to_array();
         let columns = UNKNOWNS + paths.len();
-        let cols: Vec<Result<[f64; UNKNOWNS], ShootError>> = (0..columns)
-            .into_par_iter()
-            .map(|j| {
-                let (shooting, point, step) = if j < UNKNOWNS {
-                    let step = fd_step(xa[j]);
-                    let mut xp = xa;
-                    xp[j] += step;
-                    (*self, Unknowns::from_slice(&xp), step)
+        let cap = |u: &Unknowns| -> Result<[f64; STATE_DIM], ShootError> {
+            check_domain(u)?;
+            let cap = ShieldedCap::new(
+                &self.params,
+                u.height_top,
+                u.stretch_top,
+                u.density_top,
+                u.pressure_km,
+            )
+            .ok_or(ShootError::Domain(
+                "no shielded cap: tension or pressure not positive",
+            ))?;
+            cap.state(u.shielding_front).ok_or(ShootError::Domain(
+                "shielding front beyond the end of the cap",
+            ))
+        };
+        let column = |j: usize| -> Result<[f64; UNKNOWNS], ShootError> {
+            let (residual, step) = if j >= UNKNOWNS {
+                let (value, path) = &paths[j - UNKNOWNS];
+                let step = fd_step(*value);
+                let shooting = Shooting {
+                    params: path(value + step),
+                    method: self.method,
+                };
+                (shooting.integrated(x, grid)?, step)
+            } else {
+                let step = fd_step(xa[j]);
+                let mut moved = xa;
+                moved[j] += step;
+                let moved = Unknowns::from_slice(&moved);
+                let residual = if INTEGRATED_UNKNOWNS.contains(&j) {
+                    self.integrated(&moved, grid)?
+                } else if j == Unknowns::SHIELDING_FRONT {
+                    let psi_end = PI - x.shielding_front;
+                    let bottom_sys = SegmentSystem(FreeMembrane {
+                        params: self.params,
+                        pressure_km: x.pressure_km,
+                        side: Side::Bottom,
+                    });
+                    // dt₁/dφ_s = −1/ψ_end.
+                    let rate = bottom_sys.rhs(base.mode, psi_end.ln(), &base.bottom);
+                    let mut bottom = base.bottom;
+                    for (b, r) in bottom.iter_mut().zip(rate) {
+                        *b -= step * r / psi_end;
+                    }
+                    matching_residual(&cap(&moved)?, &bottom)
                 } else {
-                    let (value, path) = &paths[j - UNKNOWNS];
-                    let step = fd_step(*value);
-                    let shooting = Shooting {
-                        params: path(value + step),
-                        method: self.method,
-                    };
-                    (shooting, *x, step)
+                    matching_residual(&cap(&moved)?, &base.bottom)
                 };
-                let discretisation = match self.method {
-                    Method::Adaptive { .. } => Discretisation::Replay(grid),
-                    Method::Rk4 { .. } => Discretisation::Integrated,
-                };
-                let shot = shooting.shoot_with(&point, discretisation, false)?;
-                let mut col = [0.0; UNKNOWNS];
-                for i in 0..UNKNOWNS {
-                    col[i] = (shot.residual[i] - base[i]) / step;
-                }
-                Ok(col)
-            })
-            .collect();
+                (residual, step)
+            };
+            let mut col = [0.0; UNKNOWNS];
+            for i in 0..UNKNOWNS {
+                col[i] = (residual[i] - base.residual[i]) / step;
+            }
+            Ok(col)
+        };
+        let cols: Vec<Result<[f64; UNKNOWNS], ShootError>> =
+            (0..columns).into_par_iter().map(column).collect();
         let mut jac = DMatrix::zeros(UNKNOWNS, columns);
         for (j, col) in cols.into_iter().enumerate() {
             let col = col?;
@@ -523,6 +604,16 @@ impl Shooting {
             }
         }
         Ok(jac)
+    }
+
+    /// The residual of a Jacobian column's shot: on `grid` replayed for the adaptive
+    /// method, RK4's own steps otherwise.
+    fn integrated(&self, x: &Unknowns, grid: &[f64]) -> Result<[f64; UNKNOWNS], ShootError> {
+        let discretisation = match self.method {
+            Method::Adaptive { .. } => Discretisation::Replay(grid),
+            Method::Rk4 { .. } => Discretisation::Integrated,
+        };
+        Ok(self.shoot_with(x, discretisation, false)?.residual)
     }
 }
 
@@ -636,7 +727,9 @@ mod tests {
 
     /// Replaying a shot's own adaptive grid reproduces its residual to rounding, so a
     /// frozen problem may take the adaptive residual at its own point, and a Jacobian
-    /// without a frozen grid the adaptive shot's residual as its base.
+    /// without a frozen grid the adaptive shot's residual as its base. (The grid is kept
+    /// as fractions of the interval, so replayed nodes sit a few ulps off the adaptive
+    /// ones: residuals built from angles of order π agree to some tens of ulps.)
     #[test]
     fn replaying_its_own_grid_reproduces_an_adaptive_shot() {
         let p = Params::default().with(ParamName::Gamma, 2.0 * PI * 1e-4);
@@ -658,7 +751,57 @@ mod tests {
                 .unwrap();
             for i in 0..UNKNOWNS {
                 let d = (adaptive.residual[i] - replayed.residual[i]).abs();
-                assert!(d < 1e-14, "rho_l = {rho_l}, residual {i} differs by {d:e}");
+                assert!(d < 1e-13, "rho_l = {rho_l}, residual {i} differs by {d:e}");
+            }
+        }
+    }
+
+    /// The columns that integrate nothing (the cap's unknowns against the base's bottom
+    /// end, φ_s by the bottom state's rate at the end) against forward differences of
+    /// whole shots replaying the same grid: they agree to the differences' own rounding.
+    #[test]
+    fn the_columns_that_skip_the_integration_match_whole_shots() {
+        let p = Params::default()
+            .with(ParamName::Gamma, 2.0 * PI * 1e-4)
+            .with(ParamName::RhoL, 0.5);
+        let s = crate::cell::solve(
+            &p,
+            &crate::cell::solve::sphere_guess(&p),
+            &Default::default(),
+        )
+        .unwrap();
+        let shooting = Shooting {
+            params: p,
+            method: Method::default(),
+        };
+        let base = shooting
+            .shoot_with(&s.unknowns, Discretisation::Integrated, false)
+            .unwrap();
+        let jac = shooting
+            .jacobian_adapted(&s.unknowns, &[], &base.grid, &base.end())
+            .unwrap();
+        let xa = s.unknowns.to_array();
+        for j in (0..UNKNOWNS).filter(|j| !INTEGRATED_UNKNOWNS.contains(j)) {
+            let step = fd_step(xa[j]);
+            let mut moved = xa;
+            moved[j] += step;
+            let shot = shooting
+                .shoot_with(
+                    &Unknowns::from_slice(&moved),
+                    Discretisation::Replay(&base.grid),
+                    false,
+                )
+                .unwrap();
+            let scale = (0..UNKNOWNS)
+                .map(|i| jac[(i, j)].abs())
+                .fold(1e-3, f64::max);
+            for i in 0..UNKNOWNS {
+                let whole = (shot.residual[i] - base.residual[i]) / step;
+                assert!(
+                    (whole - jac[(i, j)]).abs() < 1e-6 * scale,
+                    "J[{i},{j}]: {} without integrating, {whole} from whole shots",
+                    jac[(i, j)]
+                );
             }
         }
     }

@@ -1,7 +1,8 @@
 //! One solve: a guess in, a converged and checked [`Solution`] out (or a reasoned failure).
 
 use super::observables::{self, Margins, Observables, ProfileRow, Violation};
-use super::shooting::{Method, ShootError, Shooting, Shot, Unknowns, UNKNOWNS};
+use super::shooting::UNKNOWNS;
+use super::shooting::{jacobian_integrations, Method, ShootError, Shooting, Shot, Unknowns};
 use crate::model::binding::binding_force;
 use crate::model::Params;
 use crate::numerics::newton::{self, NewtonSettings, SquareSystem};
@@ -41,7 +42,7 @@ pub fn effective_tol(newton_tol: f64, method: Method) -> f64 {
 
 /// The corrector settings of a continuation of the cell with `method`: the Newton
 /// tolerance in force for it, the continuation's iteration limits, and Broyden updates of
-/// the chord Jacobian (a shooting Jacobian costs nine integrations; a Broyden update none).
+/// the chord Jacobian (a shooting Jacobian costs five integrations; a Broyden update none).
 pub fn corrector_newton(newton_tol: f64, method: Method) -> NewtonSettings {
     NewtonSettings {
         tol: effective_tol(newton_tol, method),
@@ -157,7 +158,8 @@ impl SquareSystem for OnGrid<'_> {
             .map_err(|e| e.to_string())
     }
     fn jacobian(&self, x: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-        self.shots.set(self.shots.get() + UNKNOWNS as u64 + 1);
+        self.shots
+            .set(self.shots.get() + 1 + jacobian_integrations(0));
         self.shooting
             .jacobian_on(&Unknowns::from_slice(x.as_slice()), &[], self.grid)
             .map(|(shot, j)| (DVector::from_column_slice(&shot.residual), j))
