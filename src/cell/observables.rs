@@ -286,6 +286,9 @@ pub fn margins(p: &Params, x: &Unknowns, shot: &Shot) -> Margins {
     m
 }
 
+/// Samples of the contact region in a solution's profile.
+pub const PROFILE_CONTACT_SAMPLES: usize = 24;
+
 /// The profile along φ from the top pole to the bottom pole, contact included.
 pub fn profile(p: &Params, x: &Unknowns, shot: &Shot, contact_samples: usize) -> Vec<ProfileRow> {
     let mut rows = Vec::new();

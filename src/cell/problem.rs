@@ -2,16 +2,16 @@
 //! optionally with a companion group moving in proportion), the saturation kink
 //! ρ̄_B − ρ̄_l as a monitor, and the validity margins of MODEL.md §7 as terminal monitors.
 
-use super::observables::Violation;
+use super::observables::{profile, ProfileRow, Violation, PROFILE_CONTACT_SAMPLES};
 use super::shooting::{jacobian_integrations, Discretisation, Method, ParamPath, Shooting};
-use super::shooting::{ShotEnd, Unknowns, UNKNOWNS};
+use super::shooting::{Shot, ShotEnd, Unknowns, UNKNOWNS};
 use super::solve::{evaluate_shot, Solution};
 use crate::model::{ParamName, Params};
 use crate::model::{SiAxis, SiParams, Swept};
 use crate::numerics::continuation::ContinuationProblem;
 use crate::numerics::tracking::TwoParameterProblem;
 use nalgebra::{DMatrix, DVector};
-use std::cell::{Cell, RefCell};
+use std::cell::{Cell, OnceCell, RefCell};
 use std::collections::HashMap;
 
 /// A group that moves in proportion to the swept one (value = ratio × swept value).
@@ -47,13 +47,14 @@ struct Frozen {
     residual: DVector<f64>,
 }
 
-/// An evaluated point: its solution, and the step grid adapted there with the shot's end
-/// (for a Jacobian at the point, whose base shot is then known).
+/// An evaluated point: its solution and the adaptive shot there, with its trajectories
+/// (for a Jacobian at the point, whose base shot is then known, and for a profile).
 #[derive(Debug, Clone)]
 struct Judged {
-    solution: Solution,
-    grid: Vec<f64>,
-    end: ShotEnd,
+    shot: Shot,
+    /// Evaluated from the shot when first asked for (most shot points are iterates that
+    /// no record looks at).
+    solution: OnceCell<Solution>,
 }
 
 /// Key of a point (x, parameters) for caches: the exact bits.
@@ -261,24 +262,35 @@ impl CellFamily {
     /// The checked solution (observables, margins, validity) at `params` and `x`. Cached, so
     /// the monitors and the branch's records share one evaluation per point.
     pub fn evaluate_at(&self, params: &Params, x: &DVector<f64>) -> Result<Solution, String> {
+        self.shoot_at(params, x)?;
+        let evaluated = self.evaluated.borrow();
+        let j = evaluated.get(&key(x, params)).expect("shot above");
+        let unknowns = Unknowns::from_slice(x.as_slice());
+        let solution = j
+            .solution
+            .get_or_init(|| evaluate_shot(params, &unknowns, self.method, &j.shot));
+        Ok(solution.clone())
+    }
+
+    /// The adaptive shot (with trajectories) at `params` and `x`, made once and kept.
+    fn shoot_at(&self, params: &Params, x: &DVector<f64>) -> Result<(), String> {
         let k = key(x, params);
-        if let Some(j) = self.evaluated.borrow().get(&k) {
-            return Ok(j.solution.clone());
+        if self.evaluated.borrow().contains_key(&k) {
+            return Ok(());
         }
         // Outside the model's domain nothing is evaluated (a chord corrector, which needs
         // no Jacobian, would otherwise converge there).
         let shooting = self.checked(params)?;
         self.count(1);
-        let unknowns = Unknowns::from_slice(x.as_slice());
-        let shot = shooting.shoot(&unknowns, true).map_err(|e| e.to_string())?;
-        let solution = evaluate_shot(params, &unknowns, self.method, &shot);
+        let shot = shooting
+            .shoot(&Unknowns::from_slice(x.as_slice()), true)
+            .map_err(|e| e.to_string())?;
         let judged = Judged {
-            solution: solution.clone(),
-            end: shot.end(),
-            grid: shot.grid,
+            shot,
+            solution: OnceCell::new(),
         };
         self.evaluated.borrow_mut().insert(k, judged);
-        Ok(solution)
+        Ok(())
     }
 
     /// The adaptive grid and shot end at an evaluated point (adaptive method only).
@@ -288,7 +300,20 @@ impl CellFamily {
         }
         let evaluated = self.evaluated.borrow();
         let j = evaluated.get(&key(x, params))?;
-        (!j.grid.is_empty()).then(|| (j.grid.clone(), j.end))
+        (!j.shot.grid.is_empty()).then(|| (j.shot.grid.clone(), j.shot.end()))
+    }
+
+    /// The profile of an evaluated solution from the shot kept for it (`None` where the
+    /// solution was not evaluated here, or its records were dropped).
+    pub fn kept_profile(&self, s: &Solution) -> Option<Vec<ProfileRow>> {
+        let evaluated = self.evaluated.borrow();
+        let j = evaluated.get(&key(&s.unknowns.to_vector(), &s.params))?;
+        Some(profile(
+            &s.params,
+            &s.unknowns,
+            &j.shot,
+            PROFILE_CONTACT_SAMPLES,
+        ))
     }
 
     /// The residual at `params` and `x`, on a frozen grid if given.
@@ -300,6 +325,7 @@ impl CellFamily {
     ) -> Result<DVector<f64>, String> {
         match frozen {
             Some(f) if f.params == *params && &f.x == x => return Ok(f.residual.clone()),
+            Some(f) => return self.replayed(params, x, f),
             // Off a frozen grid an adaptive residual is a corrector's final judgement,
             // made where the monitors and the records look next: one evaluation serves
             // all three.
@@ -307,7 +333,7 @@ impl CellFamily {
                 let s = self.evaluate_at(params, x)?;
                 return Ok(DVector::from_column_slice(&s.residual));
             }
-            _ => {}
+            None => {}
         }
         self.count(1);
         let r = self
@@ -318,6 +344,35 @@ impl CellFamily {
             )
             .map_err(|e| e.to_string())?;
         Ok(DVector::from_column_slice(&r))
+    }
+
+    /// The residual at `params` and `x` on the frozen grid of `frozen`. Where every replayed
+    /// step passes the adaptive method's own error test, the grid is as fine as the
+    /// method would choose there, and the shot is the point's evaluation: a judgement at
+    /// the point (the corrector's, when this is its last iterate) finds it made.
+    fn replayed(
+        &self,
+        params: &Params,
+        x: &DVector<f64>,
+        frozen: &Frozen,
+    ) -> Result<DVector<f64>, String> {
+        let shooting = self.checked(params)?;
+        self.count(1);
+        let unknowns = Unknowns::from_slice(x.as_slice());
+        let shot = shooting
+            .shoot_with(&unknowns, Discretisation::Replay(&frozen.grid), true)
+            .map_err(|e| e.to_string())?;
+        let residual = DVector::from_column_slice(&shot.residual);
+        if shot.max_error <= 1.0 {
+            self.evaluated
+                .borrow_mut()
+                .entry(key(x, params))
+                .or_insert_with(|| Judged {
+                    shot,
+                    solution: OnceCell::new(),
+                });
+        }
+        Ok(residual)
     }
 
     /// Residual and [F_x | one column per path] at `params` and `x`, on a frozen grid if
@@ -352,32 +407,20 @@ impl CellFamily {
     }
 
     /// The step grid adapted at `params` and `x`, frozen (`None` for RK4, whose grid is
-    /// fixed, and where `x` cannot be shot).
+    /// fixed, and where `x` cannot be shot). The adaptive shot there is the point's
+    /// evaluation: where the corrector converges at its start (or a later round starts
+    /// there), the judgement and the records find it made.
     fn frozen_at(&self, params: &Params, x: &DVector<f64>) -> Option<Frozen> {
-        // A point judged already (a corrector's round that must go on) has its grid.
-        if let Some((grid, end)) = self.adapted_at(params, x) {
-            return Some(Frozen {
-                grid,
-                x: x.clone(),
-                params: *params,
-                residual: DVector::from_column_slice(&end.residual),
-            });
+        if !self.method.replays() {
+            return None;
         }
-        self.count(1);
-        let shot = self
-            .checked(params)
-            .ok()?
-            .shoot_with(
-                &Unknowns::from_slice(x.as_slice()),
-                Discretisation::Integrated,
-                false,
-            )
-            .ok()?;
-        (self.method.replays() && !shot.grid.is_empty()).then(|| Frozen {
-            grid: shot.grid,
+        self.shoot_at(params, x).ok()?;
+        let (grid, end) = self.adapted_at(params, x)?;
+        Some(Frozen {
+            grid,
             x: x.clone(),
             params: *params,
-            residual: DVector::from_column_slice(&shot.residual),
+            residual: DVector::from_column_slice(&end.residual),
         })
     }
 

@@ -300,6 +300,9 @@ pub struct Shot {
     pub nodes: Option<(Vec<CellNode>, Vec<CellNode>)>,
     /// Integration work (the top cap is closed-form).
     pub stats: OdeStats,
+    /// The bottom segment's largest scaled step error estimate ([`ode::Segment::max_error`]):
+    /// a replayed grid with at most 1 is as fine as the adaptive method would accept.
+    pub max_error: f64,
 }
 
 impl Shot {
@@ -377,7 +380,13 @@ impl Shooting {
         fn stepping(method: Method, grid: Option<&[f64]>) -> Stepping<'_> {
             match (grid, method) {
                 (_, Method::Rk4 { steps }) => Stepping::Rk4 { steps },
-                (Some(g), Method::Adaptive { .. }) => Stepping::Replay(g),
+                (Some(g), Method::Adaptive { tol }) => Stepping::Replay(
+                    g,
+                    Tolerances {
+                        rtol: tol,
+                        atol: tol,
+                    },
+                ),
                 (None, Method::Adaptive { tol }) => Stepping::Adaptive(Tolerances {
                     rtol: tol,
                     atol: tol,
@@ -445,6 +454,7 @@ impl Shooting {
             grid: bottom.grid,
             nodes,
             stats: bottom.stats,
+            max_error: bottom.max_error,
         })
     }
 
@@ -486,6 +496,7 @@ impl Shooting {
             grid: Vec::new(),
             nodes,
             stats: OdeStats::default(),
+            max_error: 0.0,
         })
     }
 

@@ -2,7 +2,8 @@
 
 use super::observables::{self, Margins, Observables, ProfileRow, Violation};
 use super::shooting::UNKNOWNS;
-use super::shooting::{jacobian_integrations, Method, ShootError, Shooting, Shot, Unknowns};
+use super::shooting::{jacobian_integrations, Discretisation, Method, ShootError, Shooting};
+use super::shooting::{Shot, Unknowns};
 use crate::model::binding::binding_force;
 use crate::model::Params;
 use crate::numerics::newton::{self, NewtonSettings, SquareSystem};
@@ -104,7 +105,7 @@ impl Solution {
             &self.params,
             &self.unknowns,
             &shot,
-            24,
+            observables::PROFILE_CONTACT_SAMPLES,
         ))
     }
 }
@@ -142,6 +143,9 @@ struct OnGrid<'g> {
     known: Option<(&'g DVector<f64>, &'g [f64; UNKNOWNS])>,
     /// Integrations made.
     shots: &'g Cell<u64>,
+    /// Where a replayed shot passes the adaptive method's error test it is kept here, as
+    /// the point's judgement (see [`Shot::max_error`]).
+    judged: &'g RefCell<Option<Judged>>,
 }
 
 impl SquareSystem for OnGrid<'_> {
@@ -152,10 +156,23 @@ impl SquareSystem for OnGrid<'_> {
             }
         }
         self.shots.set(self.shots.get() + 1);
-        self.shooting
-            .residual_on(&Unknowns::from_slice(x.as_slice()), self.grid)
-            .map(|r| DVector::from_column_slice(&r))
-            .map_err(|e| e.to_string())
+        let unknowns = Unknowns::from_slice(x.as_slice());
+        let Some(grid) = self.grid else {
+            return self
+                .shooting
+                .residual_on(&unknowns, None)
+                .map(|r| DVector::from_column_slice(&r))
+                .map_err(|e| e.to_string());
+        };
+        let shot = self
+            .shooting
+            .shoot_with(&unknowns, Discretisation::Replay(grid), true)
+            .map_err(|e| e.to_string())?;
+        let r = DVector::from_column_slice(&shot.residual);
+        if shot.max_error <= 1.0 {
+            *self.judged.borrow_mut() = Some(Judged { x: x.clone(), shot });
+        }
+        Ok(r)
     }
     fn jacobian(&self, x: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
         self.shots
@@ -230,19 +247,7 @@ pub fn newton_frozen(
     let start = guess.to_vector();
     if let Ok(r) = judge(&start) {
         if r <= settings.tol {
-            return finish(newton::NewtonReport {
-                x: start,
-                residual_inf: r,
-                converged: true,
-                iterations: 0,
-                residual_evaluations: 1,
-                jacobian_evaluations: 0,
-                used_trust_region: false,
-                stop_reason: "converged at the initial guess".into(),
-                stagnated: false,
-                jacobian: None,
-                predicted: false,
-            });
+            return finish(newton::NewtonReport::converged_at_start(start, r));
         }
     }
     let rounds = |chord: Option<&DMatrix<f64>>| {
@@ -277,6 +282,7 @@ pub fn newton_frozen(
                     chord,
                     known: known.as_ref().filter(|_| grid.is_some()).map(|r| (x, r)),
                     shots: &shots,
+                    judged: &judged,
                 };
                 Ok(newton::Round {
                     report: newton::solve(&system, x.clone(), &inner),

@@ -37,8 +37,9 @@ pub trait ContinuationProblem {
     /// The problem on the discretisation adapted at (x, p), frozen, as a value: a smooth
     /// map for the corrector's Newton iterations (e.g. an adaptive integrator's step grid
     /// replayed). A corrector accepts a point only once the residual of the problem itself
-    /// meets the tolerance. `None` (the default) where the discretisation does not depend
-    /// on the point.
+    /// meets the tolerance; it asks for that residual at the freezing point first, which
+    /// a problem should have at hand from freezing. `None` (the default) where the
+    /// discretisation does not depend on the point.
     fn freeze(&self, _x: &DVector<f64>, _p: f64) -> Option<Box<dyn ContinuationProblem + '_>> {
         None
     }
@@ -595,8 +596,10 @@ impl Metric {
     }
 }
 
-/// Accepted points the predictor extrapolates through: three, a quadratic in arclength.
-const HISTORY: usize = 3;
+/// Accepted points the predictor extrapolates through: four, a cubic in arclength (its
+/// error is O(s⁴); on the shipped scenes it takes 5 % fewer integrations than the
+/// quadratic through three).
+const HISTORY: usize = 4;
 
 /// Driver state for one branch.
 struct Walker<'a> {
@@ -616,6 +619,13 @@ struct Walker<'a> {
     bend: Option<(DVector<f64>, DVector<f64>)>,
     /// The last accepted points with their arclength from the start, oldest first.
     history: Vec<(f64, DVector<f64>)>,
+    /// Points solved beyond the last accepted one, with their arclength: the step's next
+    /// point and an event location's iterates. Landings and locations interpolate
+    /// between them and the history (cleared when a point is accepted).
+    probes: Vec<(f64, DVector<f64>)>,
+    /// Arclengths of the monitor events located on the current step: the branch may
+    /// have a kink there, and a landing interpolates on its own side of each.
+    breaks: Vec<f64>,
     /// Arclength of the last accepted point from the start.
     arc: f64,
     /// Compute every tangent from a fresh Jacobian (while a fold is located: its test
@@ -687,6 +697,68 @@ impl Walker<'_> {
         }
     }
 
+    /// The step from `last` to `next` was solved: `next` becomes a probe.
+    fn probe(&mut self, last: &BranchPoint, next: &BranchPoint) {
+        let z = append(&next.x, next.p);
+        let step = self
+            .metric
+            .dot(&(&z - append(&last.x, last.p)), &last.tangent);
+        self.probes.clear();
+        self.probes.push((self.arc + step, z));
+    }
+
+    /// The accepted points up to `last`, with their arclength from the start: the history
+    /// ending at `last`, or `last` alone.
+    fn accepted(&self, last: &BranchPoint) -> Vec<(f64, DVector<f64>)> {
+        let z_last = append(&last.x, last.p);
+        match self.history.last() {
+            Some((_, z)) if *z == z_last => self.history.clone(),
+            _ => vec![(self.arc, z_last)],
+        }
+    }
+
+    /// The solved points near the last accepted point `last`: the accepted ones, then the
+    /// probes.
+    fn known(&self, last: &BranchPoint) -> Vec<(f64, DVector<f64>)> {
+        let mut known = self.accepted(last);
+        known.extend(self.probes.iter().cloned());
+        known
+    }
+
+    /// The state where the polynomial through the solved points reaches parameter `p`,
+    /// by secant iteration on the arclength from `last` starting at `s`. Points beyond a
+    /// located event from the estimate `s` are left out (see [`Walker::breaks`]); those
+    /// located at it are kept.
+    fn at_parameter(&self, last: &BranchPoint, p: f64, s: f64) -> Option<DVector<f64>> {
+        let n = self.problem.dim();
+        let target = self.arc + s;
+        // Located iterates lie within the event tolerance of their event.
+        let scale = self.settings.event_tol.max(1e-8 * s.abs());
+        let known: Vec<(f64, DVector<f64>)> = self
+            .known(last)
+            .into_iter()
+            .filter(|(at, _)| {
+                self.breaks
+                    .iter()
+                    .all(|b| (at - b).abs() <= scale || (at - b) * (target - b) >= 0.0)
+            })
+            .collect();
+        let miss = |s: f64| interpolate_among(known.clone(), self.arc + s).map(|z| (z[n] - p, z));
+        let (mut s0, mut s1) = (s, s * (1.0 + 1e-3) + 1e-12);
+        let ((mut f0, _), (mut f1, mut z)) = (miss(s0)?, miss(s1)?);
+        for _ in 0..8 {
+            if f1 == 0.0 || f1 == f0 {
+                break;
+            }
+            let s2 = s1 - f1 * (s1 - s0) / (f1 - f0);
+            (s0, f0) = (s1, f1);
+            s1 = s2;
+            (f1, z) = miss(s1)?;
+        }
+        let x: DVector<f64> = z.rows(0, n).into();
+        (f1.abs() <= 1e-12 * (1.0 + p.abs()) && x.iter().all(|v| v.is_finite())).then_some(x)
+    }
+
     /// The polynomial through the last accepted points at arclength `arc`, where the
     /// history is full and ends at `z0` (the point the step starts from).
     fn extrapolate(&self, z0: &DVector<f64>, arc: f64) -> Option<DVector<f64>> {
@@ -750,6 +822,18 @@ impl Walker<'_> {
                     Constraint::Arclength { .. } => z[n],
                 };
                 let frozen = problem.freeze(&z.rows(0, n).into(), at_p);
+                if frozen.is_some() {
+                    // Frozen at z, the problem has its own residual there (the cell's is
+                    // the adaptive shot the grid came from): where it meets the frozen
+                    // solve's own target, tol/2, z is converged without a step.
+                    let own = Corrector::new(problem, constraint, None).residual(z);
+                    if let Some(r) = own.ok().map(|r| r.amax()).filter(|r| *r <= 0.5 * tol) {
+                        return Ok(Round {
+                            report: newton::NewtonReport::converged_at_start(z.clone(), r),
+                            frozen: true,
+                        });
+                    }
+                }
                 let on: &dyn ContinuationProblem = frozen.as_deref().unwrap_or(problem);
                 let mut tried: Option<newton::NewtonReport> = None;
                 let mut chord: Option<DMatrix<f64>> = None;
@@ -816,6 +900,17 @@ impl Walker<'_> {
 
     /// The branch point at arclength `s` from `from` along its direction.
     fn correct(&mut self, from: &BranchPoint, s: f64) -> Result<BranchPoint, String> {
+        self.correct_from(from, s, None)
+    }
+
+    /// [`Walker::correct`] from `guess` (moved onto the constraint's hyperplane) where one
+    /// is given.
+    fn correct_from(
+        &mut self,
+        from: &BranchPoint,
+        s: f64,
+        guess: Option<DVector<f64>>,
+    ) -> Result<BranchPoint, String> {
         let n = self.problem.dim();
         let z0 = append(&from.x, from.p);
         let anchor = &z0 + &from.tangent * s;
@@ -827,11 +922,14 @@ impl Walker<'_> {
         if let Some(j) = self.expected_jacobian(self.arc + s) {
             self.jacobian = Some(j);
         }
-        // Predict by the quadratic through the last three accepted points, moved onto the
-        // constraint's hyperplane (its error is O(s³) and, unlike the tangents', free of
-        // the chord Jacobian's error); until there are three, along the tangent bent by
-        // the curvature of the last step.
-        let start = match (self.extrapolate(&z0, self.arc + s), &self.bend) {
+        // Predict by the cubic through the last four accepted points (or from `guess`),
+        // moved onto the constraint's hyperplane (its error is O(s⁴) and, unlike the
+        // tangents', free of the chord Jacobian's error); until there are four, along the
+        // tangent bent by the curvature of the last step.
+        let start = match (
+            guess.or_else(|| self.extrapolate(&z0, self.arc + s)),
+            &self.bend,
+        ) {
             (Some(e), _) => {
                 let off = s - self.metric.dot(&(&e - &z0), &from.tangent);
                 e + &from.tangent * off
@@ -871,14 +969,21 @@ impl Walker<'_> {
         })
     }
 
-    /// The branch point at parameter `p`, from a guess between two neighbours.
+    /// The branch point at parameter `p`, from a guess between two neighbours (`a` the
+    /// last accepted point): where the polynomial through the nearest solved points
+    /// reaches `p`, or linear between `a` and `b`.
     fn land(&mut self, a: &BranchPoint, b: &BranchPoint, p: f64) -> Result<BranchPoint, String> {
         let w = if b.p != a.p {
             (p - a.p) / (b.p - a.p)
         } else {
             0.5
         };
-        let guess = &a.x * (1.0 - w) + &b.x * w;
+        let span = self
+            .metric
+            .dot(&(append(&b.x, b.p) - append(&a.x, a.p)), &a.tangent);
+        let guess = self
+            .at_parameter(a, p, w * span)
+            .unwrap_or_else(|| &a.x * (1.0 - w) + &b.x * w);
         let (report, failures) = self
             .chord_solve(&a.x, a.p, &guess, Constraint::Parameter(p))
             .map_err(|e| format!("landing at p = {p}: {e}"))?;
@@ -923,13 +1028,39 @@ impl Walker<'_> {
             .metric
             .dot(&(append(&b.x, b.p) - append(&a.x, a.p)), &a.tangent);
         let event_tol = self.settings.event_tol;
+        let mut iterates: Vec<(f64, DVector<f64>, bool)> = Vec::new();
         let (bracket, status) = events::illinois(
             (0.0, ga),
             (total, gb),
             60,
             |s| {
-                let point = self.correct(a, s)?;
+                // From the solved points nearest to s, on the side of g's sign of the
+                // nearest one: the branch may itself have a kink where g vanishes (the
+                // saturation kink does), and a polynomial across it would miss by the
+                // jump in slope. Where that side has one point only, from the history.
+                let arc = self.arc + s;
+                let mut known: Vec<(f64, DVector<f64>, bool)> = self
+                    .accepted(a)
+                    .into_iter()
+                    .map(|(at, z)| (at, z, ga > 0.0))
+                    .chain(iterates.iter().cloned())
+                    .collect();
+                known.push((self.arc + total, append(&b.x, b.p), gb > 0.0));
+                let side = known
+                    .iter()
+                    .min_by(|u, v| (u.0 - arc).abs().total_cmp(&(v.0 - arc).abs()))
+                    .map(|k| k.2);
+                let nodes = known
+                    .into_iter()
+                    .filter(|k| Some(k.2) == side)
+                    .map(|(at, z, _)| (at, z))
+                    .collect();
+                let guess = interpolate_among(nodes, arc);
+                let point = self.correct_from(a, s, guess)?;
                 let gs = g(self.problem, &point)?;
+                let z = append(&point.x, point.p);
+                self.probes.push((arc, z.clone()));
+                iterates.push((arc, z, gs > 0.0));
                 Ok((gs, point))
             },
             |bracket| {
@@ -1039,6 +1170,8 @@ impl<'a> Walker<'a> {
             floor: None,
             bend: None,
             history: Vec::new(),
+            probes: Vec::new(),
+            breaks: Vec::new(),
             arc: 0.0,
             exact_tangents: false,
             anchors: Vec::new(),
@@ -1071,6 +1204,8 @@ impl<'a> Walker<'a> {
             self.history.clear();
             self.history.push((self.arc, z_last));
         }
+        self.probes.clear();
+        self.breaks.clear();
         self.arc += step;
         self.history.push((self.arc, append(&next.x, next.p)));
         if self.history.len() > HISTORY {
@@ -1160,6 +1295,7 @@ impl Walker<'_> {
             let mut located = located;
             located.point.jacobian = self.jacobian.clone();
             let s = arclength(&located.point);
+            self.breaks.push(self.arc + s);
             found.push((s, event(EventKind::Monitor(i), located, terminal)));
         }
         let (ta, tb) = (last.tangent[n], next.tangent[n]);
@@ -1189,6 +1325,28 @@ impl Walker<'_> {
         }
         Ok(())
     }
+}
+
+/// The polynomial through the [`HISTORY`] points of `known` (arclength, z) nearest to
+/// `arc`, each kept only if it is not much closer to a point already taken than to `arc`
+/// (nearly coincident nodes would amplify the points' own solve error); `None` with fewer
+/// than two.
+fn interpolate_among(mut known: Vec<(f64, DVector<f64>)>, arc: f64) -> Option<DVector<f64>> {
+    known.sort_by(|a, b| (a.0 - arc).abs().total_cmp(&(b.0 - arc).abs()));
+    let mut nodes: Vec<(f64, DVector<f64>)> = Vec::with_capacity(HISTORY);
+    for (a, z) in known {
+        let distance = (a - arc).abs();
+        if nodes
+            .iter()
+            .all(|(b, _)| (a - b).abs() > 0.0 && (a - b).abs() >= 0.1 * distance)
+        {
+            nodes.push((a, z));
+            if nodes.len() == HISTORY {
+                break;
+            }
+        }
+    }
+    (nodes.len() >= 2).then(|| lagrange(&nodes, arc))
 }
 
 /// The Lagrange polynomial through `points` (arclength, z) at arclength `arc`.
@@ -1378,6 +1536,7 @@ pub fn continuation<P: ContinuationProblem>(
         };
         let (mut last, mut next) = (last, next);
         or_stop!('walk, walker.confirm_tangents(&mut last, &mut next), last.p);
+        walker.probe(&last, &next);
         let monitors_next = or_stop!('walk, problem.monitors(&next.x, next.p), last.p);
         let found = or_stop!(
             'walk,
@@ -1458,17 +1617,55 @@ mod tests {
         }
     }
 
-    /// The predictor's polynomial: through three points it reproduces a quadratic
-    /// exactly, and between or beyond them it is the interpolant.
+    /// The predictor's polynomial: through four points it reproduces a cubic exactly,
+    /// and between or beyond them it is the interpolant.
     #[test]
-    fn the_predictor_extrapolates_a_quadratic_exactly() {
-        let curve = |a: f64| DVector::from_vec(vec![a * a - 1.0, 2.0 * a + 1.0, 3.0]);
-        let points: Vec<(f64, DVector<f64>)> =
-            [0.1, 0.25, 0.3].iter().map(|&a| (a, curve(a))).collect();
+    fn the_predictor_extrapolates_a_cubic_exactly() {
+        let curve = |a: f64| DVector::from_vec(vec![a * a * a - 1.0, 2.0 * a + 1.0, a * a]);
+        let points: Vec<(f64, DVector<f64>)> = [0.1, 0.25, 0.3, 0.32]
+            .iter()
+            .map(|&a| (a, curve(a)))
+            .collect();
         for a in [0.3, 0.35, 0.5, 1.0] {
             let e = lagrange(&points, a);
-            assert!((e - curve(a)).amax() < 1e-12, "at {a}");
+            // Far beyond the nodes the weights grow (to ~1e3 at a = 1), and rounding with
+            // them.
+            assert!(
+                (&e - curve(a)).amax() < 1e-12 * 1e3,
+                "at {a}: {}",
+                (e - curve(a)).amax()
+            );
         }
+    }
+
+    /// Landings and event locations interpolate through the solved points nearest to
+    /// the target, but not through two nearly coincident ones: the points carry their
+    /// solves' errors, which such a pair would amplify.
+    #[test]
+    fn interpolation_takes_the_nearest_well_separated_points() {
+        let curve = |a: f64| DVector::from_vec(vec![a * a * a - a, 1.0 - a * a]);
+        let mut known: Vec<(f64, DVector<f64>)> = [0.0, 0.1, 0.2, 0.3, 0.5]
+            .iter()
+            .map(|&a| (a, curve(a)))
+            .collect();
+        // An event location's last iterate, 1e-10 from the point before it and solved to
+        // 1e-11.
+        known.push((0.3 + 1e-10, curve(0.3 + 1e-10).add_scalar(1e-11)));
+        let target = 0.31;
+        let z = interpolate_among(known.clone(), target).unwrap();
+        assert!(
+            (&z - curve(target)).amax() < 1e-10,
+            "{}",
+            (z - curve(target)).amax()
+        );
+        // Taking the pair as nodes would miss by far more.
+        let pair: Vec<_> = [&known[2], &known[3], &known[5], &known[4]]
+            .iter()
+            .map(|k| (*k).clone())
+            .collect();
+        assert!((lagrange(&pair, target) - curve(target)).amax() > 1e-6);
+        // Fewer than two points: nothing to interpolate.
+        assert!(interpolate_among(known[..1].to_vec(), target).is_none());
     }
 
     #[test]

@@ -95,6 +95,26 @@ pub struct NewtonReport {
     pub predicted: bool,
 }
 
+impl NewtonReport {
+    /// Converged at the start `x`, where ‖F‖∞ = `residual_inf`, without an iteration (one
+    /// residual evaluation).
+    pub fn converged_at_start(x: DVector<f64>, residual_inf: f64) -> Self {
+        NewtonReport {
+            x,
+            residual_inf,
+            converged: true,
+            iterations: 0,
+            residual_evaluations: 1,
+            jacobian_evaluations: 0,
+            used_trust_region: false,
+            stop_reason: "converged at the initial guess".into(),
+            stagnated: false,
+            jacobian: None,
+            predicted: false,
+        }
+    }
+}
+
 /// A Broyden chord Jacobian with the point and residual it was last updated at.
 type Secant = (DVector<f64>, DVector<f64>, DMatrix<f64>);
 

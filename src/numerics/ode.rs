@@ -52,8 +52,9 @@ pub enum Stepping<'a> {
     /// Dormand–Prince 5(4) with error control.
     Adaptive(Tolerances),
     /// Dormand–Prince 5 steps on a recorded grid (fractions of the interval, increasing,
-    /// ending at 1), without error control.
-    Replay(&'a [f64]),
+    /// ending at 1), without error control; each step's error estimate against these
+    /// tolerances is measured all the same ([`Segment::max_error`]).
+    Replay(&'a [f64], Tolerances),
 }
 
 /// One stored point of a trajectory.
@@ -93,6 +94,10 @@ pub struct Segment<const N: usize, M> {
     pub grid: Vec<f64>,
     /// Every accepted node, if requested.
     pub nodes: Option<Vec<Node<N, M>>>,
+    /// The largest scaled error estimate of a step (RMS of error / (atol + rtol |y|)):
+    /// at most 1 where every step would have passed the adaptive method's test (always,
+    /// for the adaptive method itself), 0 for RK4, which estimates none.
+    pub max_error: f64,
 }
 
 /// Why an integration failed.
@@ -138,9 +143,19 @@ pub fn integrate<const N: usize, S: OdeSystem<N>>(
         mode,
         stats: OdeStats::default(),
         grid: Vec::new(),
-        nodes: keep_nodes.then(|| vec![Node { t: t0, y: y0, mode }]),
+        nodes: keep_nodes.then(|| {
+            // A replay knows its steps (switches add a few).
+            let steps = match stepping {
+                Stepping::Replay(grid, _) => grid.len() + 4,
+                _ => 64,
+            };
+            let mut nodes = Vec::with_capacity(steps + 1);
+            nodes.push(Node { t: t0, y: y0, mode });
+            nodes
+        }),
         t0,
         span: t1 - t0,
+        max_error: 0.0,
     };
     if !(run.span > 0.0) {
         return Ok(run.finish());
@@ -158,17 +173,18 @@ pub fn integrate<const N: usize, S: OdeSystem<N>>(
                 run.fixed_step(target, rk4_step)?;
             }
         }
-        Stepping::Replay(grid) => {
+        Stepping::Replay(grid, tol) => {
+            let mut k1 = None;
             for &fraction in grid {
                 let target = if fraction >= 1.0 {
                     t1
                 } else {
                     t0 + run.span * fraction
                 };
-                run.fixed_step(target, dp5_step_no_error)?;
+                run.replay_step(target, tol, &mut k1)?;
             }
             if run.t < t1 {
-                run.fixed_step(t1, dp5_step_no_error)?;
+                run.replay_step(t1, tol, &mut k1)?;
             }
         }
         Stepping::Adaptive(tol) => run.adaptive(t1, tol)?,
@@ -186,6 +202,7 @@ struct Run<'s, const N: usize, S: OdeSystem<N>> {
     nodes: Option<Vec<Node<N, S::Mode>>>,
     t0: f64,
     span: f64,
+    max_error: f64,
 }
 
 type StepFn<const N: usize, S> =
@@ -199,6 +216,7 @@ impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
             stats: self.stats,
             grid: self.grid,
             nodes: self.nodes,
+            max_error: self.max_error,
         }
     }
 
@@ -235,6 +253,55 @@ impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
             );
             match self.locate_switch(&y1, h, step) {
                 None => return self.accept(target, y1),
+                Some((h_event, y_event)) => {
+                    self.accept(self.t + h_event, y_event)?;
+                    self.mode = self.sys.next_mode(self.mode);
+                    self.stats.switches += 1;
+                    if self.t >= target {
+                        return Ok(());
+                    }
+                }
+            }
+        }
+    }
+
+    /// One replayed DP5 step to `target` with its error estimate (`k1`: f at the step's
+    /// start where the last step ended there, first same as last), split at mode
+    /// switches as [`Run::fixed_step`] does.
+    fn replay_step(
+        &mut self,
+        target: f64,
+        tol: Tolerances,
+        k1: &mut Option<[f64; N]>,
+    ) -> Result<(), OdeError> {
+        loop {
+            let h = target - self.t;
+            let start = match k1.take() {
+                Some(k) => k,
+                None => {
+                    self.stats.evaluations += 1;
+                    self.sys.rhs(self.mode, self.t, &self.y)
+                }
+            };
+            let (y1, k7, err) = dp5_with_error(
+                self.sys,
+                self.mode,
+                self.t,
+                &self.y,
+                &start,
+                h,
+                tol,
+                &mut self.stats.evaluations,
+            );
+            // As in the adaptive method, a step split at a switch is judged whole.
+            self.max_error = self
+                .max_error
+                .max(if err.is_finite() { err } else { f64::INFINITY });
+            match self.locate_switch(&y1, h, dp5_step_no_error) {
+                None => {
+                    *k1 = Some(k7);
+                    return self.accept(target, y1);
+                }
                 Some((h_event, y_event)) => {
                     self.accept(self.t + h_event, y_event)?;
                     self.mode = self.sys.next_mode(self.mode);
@@ -606,11 +673,30 @@ mod tests {
                 0.0,
                 [1.0, 0.0],
                 2.0,
-                Stepping::Replay(&s.grid),
+                Stepping::Replay(&s.grid, tol),
                 false,
             )
             .unwrap();
             assert!((r.end[0] - s.end[0]).abs() < 1e-3 * rtol);
+            // Replayed, the adaptive grid passes its own error test, and fails a far
+            // tighter one.
+            assert!(r.max_error <= 1.0, "rtol {rtol}: {}", r.max_error);
+            let tighter = Tolerances {
+                rtol: 1e-3 * rtol,
+                atol: 1e-3 * rtol,
+            };
+            let t = integrate(
+                &Decay,
+                true,
+                0.0,
+                [1.0, 0.0],
+                2.0,
+                Stepping::Replay(&s.grid, tighter),
+                false,
+            )
+            .unwrap();
+            assert!(t.max_error > 1.0, "rtol {rtol}: {}", t.max_error);
+            assert_eq!(t.end, r.end);
         }
     }
 }

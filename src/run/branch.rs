@@ -413,16 +413,25 @@ fn record(
         .iter()
         .map(|(i, pt)| Ok((*i, pt, solution_at(pt)?)))
         .collect::<Result<Vec<_>, Failure>>()?;
+    // A mark's profile comes from the shot its evaluation kept, where there is one.
+    let kept: Vec<_> = at_marks
+        .iter()
+        .map(|(_, _, s)| family.kept_profile(s).filter(|_| branch.full_marks))
+        .collect();
     let extras = at_marks
         .par_iter()
-        .map(|(_, pt, s)| {
+        .zip(kept)
+        .map(|((_, pt, s), kept)| {
             if !branch.full_marks {
                 return Ok((None, Vec::new(), 0));
             }
             let (estimate, shots) =
                 error_estimate(s, state_jacobian(pt).as_ref()).map_err(Failure::Solve)?;
-            let profile = s.profile().map_err(|e| Failure::Solve(e.to_string()))?;
-            Ok((Some(estimate), profile, shots + 1))
+            let (profile, reshot) = match kept {
+                Some(profile) => (profile, 0),
+                None => (s.profile().map_err(|e| Failure::Solve(e.to_string()))?, 1),
+            };
+            Ok((Some(estimate), profile, shots + reshot))
         })
         .collect::<Result<Vec<_>, Failure>>()?;
     for ((i, pt, s), (error_estimate, profile, shots)) in at_marks.into_iter().zip(extras) {
