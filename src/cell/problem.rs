@@ -662,3 +662,45 @@ impl TwoParameterProblem for FrozenPlane<'_> {
         self.plane.monitor_is_terminal(index)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cell::solve::{solve, sphere_guess};
+    use std::f64::consts::PI;
+
+    /// A residual on a frozen grid whose every replayed step passes the adaptive method's
+    /// error test is the point's evaluation: evaluating there afterwards integrates
+    /// nothing more. A grid adapted to a far looser tolerance fails the test, and the
+    /// evaluation is an adaptive shot of its own.
+    #[test]
+    fn a_replay_that_passes_the_error_test_is_the_points_evaluation() {
+        let base = Params::default().with(ParamName::Gamma, 2.0 * PI * 1e-4);
+        let family = CellFamily::new(Sweep::new(base, ParamName::RhoL, false), Method::default());
+        let p = 0.5;
+        let params = family.params_at(p);
+        let s = solve(&params, &sphere_guess(&params), &Default::default()).unwrap();
+        let x = s.unknowns.to_vector();
+        let frozen = family.frozen_at(&params, &x).unwrap();
+        let mut moved = x.clone();
+        moved[Unknowns::DENSITY_BOTTOM] += 1e-7;
+        let before = family.shots();
+        let r = family.residual_on(&params, &moved, Some(&frozen)).unwrap();
+        let evaluated = family.evaluate(&moved, p).unwrap();
+        assert_eq!(family.shots(), before + 1);
+        assert_eq!(evaluated.residual.as_slice(), r.as_slice());
+
+        let loose = Shooting {
+            params,
+            method: Method::Adaptive { tol: 1e-6 },
+        };
+        let coarse = Frozen {
+            grid: loose.grid_at(&s.unknowns).unwrap(),
+            ..frozen
+        };
+        moved[Unknowns::DENSITY_BOTTOM] += 1e-7;
+        family.residual_on(&params, &moved, Some(&coarse)).unwrap();
+        family.evaluate(&moved, p).unwrap();
+        assert_eq!(family.shots(), before + 3);
+    }
+}

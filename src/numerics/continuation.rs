@@ -1668,6 +1668,46 @@ mod tests {
         assert!(interpolate_among(known[..1].to_vec(), target).is_none());
     }
 
+    /// A landing starts where the polynomial through the solved points around it
+    /// reaches the mark: on the parabola x0 = −√(1 − p), x1 = x0, far closer than the
+    /// straight line between the neighbours.
+    #[test]
+    fn a_landing_starts_from_the_interpolated_branch() {
+        let settings = ContinuationSettings::default();
+        let mut walker = Walker::new(&Parabola, &settings);
+        let point = |p: f64| {
+            let x = -(1.0 - p).sqrt();
+            DVector::from_vec(vec![x, x, p])
+        };
+        // Accepted points at p = 0, 0.1, 0.2, 0.3 (arclength: p, for the test's purpose)
+        // and the step's next point at p = 0.4.
+        walker.history = [0.0, 0.1, 0.2, 0.3].map(|p| (p, point(p))).to_vec();
+        walker.arc = 0.3;
+        walker.probes = vec![(0.4, point(0.4))];
+        let z = point(0.3);
+        let last = BranchPoint {
+            x: z.rows(0, 2).into(),
+            p: 0.3,
+            tangent: DVector::from_vec(vec![0.0, 0.0, 1.0]),
+            iterations: 0,
+            jacobian: None,
+        };
+        let mark = 0.37;
+        let guess = walker.at_parameter(&last, mark, 0.07).unwrap();
+        let exact = point(mark);
+        let error = (guess[0] - exact[0]).abs();
+        let linear = (0.3 * point(0.3)[0] + 0.7 * point(0.4)[0] - exact[0]).abs();
+        assert!(error < 0.05 * linear, "{error:e} (linear {linear:e})");
+        // A located event between the mark and the farther points leaves them out: the
+        // polynomial then runs through the points on the mark's side only.
+        walker.breaks = vec![0.35];
+        let guess = walker.at_parameter(&last, mark, 0.07);
+        assert!(
+            guess.is_none(),
+            "one point beyond the event: nothing to interpolate"
+        );
+    }
+
     #[test]
     fn follows_a_fold_locates_it_and_lands_on_marks() {
         let settings = ContinuationSettings {
