@@ -736,6 +736,21 @@ mod tests {
     use super::*;
     use crate::model::ParamName;
 
+    /// The solution at `p` from the sphere guess, and the shooting map there.
+    fn solved(p: Params) -> (Unknowns, Shooting) {
+        let s = crate::cell::solve(
+            &p,
+            &crate::cell::solve::sphere_guess(&p),
+            &Default::default(),
+        )
+        .unwrap();
+        let shooting = Shooting {
+            params: p,
+            method: Method::default(),
+        };
+        (s.unknowns, shooting)
+    }
+
     /// Replaying a shot's own adaptive grid reproduces its residual to rounding, so a
     /// frozen problem may take the adaptive residual at its own point, and a Jacobian
     /// without a frozen grid the adaptive shot's residual as its base. (The grid is kept
@@ -745,20 +760,10 @@ mod tests {
     fn replaying_its_own_grid_reproduces_an_adaptive_shot() {
         let p = Params::default().with(ParamName::Gamma, 2.0 * PI * 1e-4);
         for rho_l in [0.3, 1.0, 2.0] {
-            let p = p.with(ParamName::RhoL, rho_l);
-            let s = crate::cell::solve(
-                &p,
-                &crate::cell::solve::sphere_guess(&p),
-                &Default::default(),
-            )
-            .unwrap();
-            let shooting = Shooting {
-                params: p,
-                method: Method::default(),
-            };
-            let adaptive = shooting.shoot(&s.unknowns, false).unwrap();
+            let (x, shooting) = solved(p.with(ParamName::RhoL, rho_l));
+            let adaptive = shooting.shoot(&x, false).unwrap();
             let replayed = shooting
-                .shoot_with(&s.unknowns, Discretisation::Replay(&adaptive.grid), false)
+                .shoot_with(&x, Discretisation::Replay(&adaptive.grid), false)
                 .unwrap();
             for i in 0..UNKNOWNS {
                 let d = (adaptive.residual[i] - replayed.residual[i]).abs();
@@ -772,26 +777,18 @@ mod tests {
     /// whole shots replaying the same grid: they agree to the differences' own rounding.
     #[test]
     fn the_columns_that_skip_the_integration_match_whole_shots() {
-        let p = Params::default()
-            .with(ParamName::Gamma, 2.0 * PI * 1e-4)
-            .with(ParamName::RhoL, 0.5);
-        let s = crate::cell::solve(
-            &p,
-            &crate::cell::solve::sphere_guess(&p),
-            &Default::default(),
-        )
-        .unwrap();
-        let shooting = Shooting {
-            params: p,
-            method: Method::default(),
-        };
+        let (x, shooting) = solved(
+            Params::default()
+                .with(ParamName::Gamma, 2.0 * PI * 1e-4)
+                .with(ParamName::RhoL, 0.5),
+        );
         let base = shooting
-            .shoot_with(&s.unknowns, Discretisation::Integrated, false)
+            .shoot_with(&x, Discretisation::Integrated, false)
             .unwrap();
         let jac = shooting
-            .jacobian_adapted(&s.unknowns, &[], &base.grid, &base.end())
+            .jacobian_adapted(&x, &[], &base.grid, &base.end())
             .unwrap();
-        let xa = s.unknowns.to_array();
+        let xa = x.to_array();
         for j in (0..UNKNOWNS).filter(|j| !INTEGRATED_UNKNOWNS.contains(j)) {
             let step = fd_step(xa[j]);
             let mut moved = xa;

@@ -254,15 +254,22 @@ impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
             match self.locate_switch(&y1, h, step) {
                 None => return self.accept(target, y1),
                 Some((h_event, y_event)) => {
-                    self.accept(self.t + h_event, y_event)?;
-                    self.mode = self.sys.next_mode(self.mode);
-                    self.stats.switches += 1;
+                    self.switch_at(h_event, y_event)?;
                     if self.t >= target {
                         return Ok(());
                     }
                 }
             }
         }
+    }
+
+    /// Accept the located switch `h_event` into the step, at state `y_event`, and change
+    /// mode there.
+    fn switch_at(&mut self, h_event: f64, y_event: [f64; N]) -> Result<(), OdeError> {
+        self.accept(self.t + h_event, y_event)?;
+        self.mode = self.sys.next_mode(self.mode);
+        self.stats.switches += 1;
+        Ok(())
     }
 
     /// One replayed DP5 step to `target` with its error estimate (`k1`: f at the step's
@@ -303,9 +310,7 @@ impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
                     return self.accept(target, y1);
                 }
                 Some((h_event, y_event)) => {
-                    self.accept(self.t + h_event, y_event)?;
-                    self.mode = self.sys.next_mode(self.mode);
-                    self.stats.switches += 1;
+                    self.switch_at(h_event, y_event)?;
                     if self.t >= target {
                         return Ok(());
                     }
@@ -385,9 +390,7 @@ impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
                     k1 = k7;
                 }
                 Some((h_event, y_event)) => {
-                    self.accept(self.t + h_event, y_event)?;
-                    self.mode = self.sys.next_mode(self.mode);
-                    self.stats.switches += 1;
+                    self.switch_at(h_event, y_event)?;
                     k1 = self.sys.rhs(self.mode, self.t, &self.y);
                     self.stats.evaluations += 1;
                     if last && h_event >= h_try {
