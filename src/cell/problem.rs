@@ -562,6 +562,11 @@ impl ContinuationProblem for FrozenFamily<'_> {
     fn monitor_is_terminal(&self, index: usize) -> bool {
         self.family.is_terminal(index)
     }
+
+    fn residual_known_at_freeze(&self) -> bool {
+        // The frozen residual at its own point is the shot the grid came from.
+        true
+    }
 }
 
 /// The cell with a second free group `a` (linear) besides the family's swept group `b` (the
@@ -660,6 +665,9 @@ impl TwoParameterProblem for FrozenPlane<'_> {
     }
     fn monitor_is_terminal(&self, index: usize) -> bool {
         self.plane.monitor_is_terminal(index)
+    }
+    fn residual_known_at_freeze(&self) -> bool {
+        true
     }
 }
 

@@ -43,6 +43,13 @@ pub trait ContinuationProblem {
     fn freeze(&self, _x: &DVector<f64>, _p: f64) -> Option<Box<dyn ContinuationProblem + '_>> {
         None
     }
+    /// On a frozen problem: whether its residual at the point it was frozen at is the
+    /// problem's own there, and known without evaluating anything (the cell's is the
+    /// adaptive shot the grid came from). The corrector then accepts that point without a
+    /// step where it meets the frozen target, tol/2. `false` by default.
+    fn residual_known_at_freeze(&self) -> bool {
+        false
+    }
 }
 
 /// F and [F_x | F_p] by forward differences of `residual` at (x, p).
@@ -822,11 +829,10 @@ impl Walker<'_> {
                     Constraint::Arclength { .. } => z[n],
                 };
                 let frozen = problem.freeze(&z.rows(0, n).into(), at_p);
-                if frozen.is_some() {
-                    // Frozen at z, the problem has its own residual there (the cell's is
-                    // the adaptive shot the grid came from): where it meets the frozen
-                    // solve's own target, tol/2, z is converged without a step.
-                    let own = Corrector::new(problem, constraint, None).residual(z);
+                if let Some(at_z) = frozen.as_deref().filter(|f| f.residual_known_at_freeze()) {
+                    // Frozen at z, the problem has its own residual there: where it meets
+                    // the frozen solve's own target, tol/2, z is converged without a step.
+                    let own = Corrector::new(at_z, constraint, None).residual(z);
                     if let Some(r) = own.ok().map(|r| r.amax()).filter(|r| *r <= 0.5 * tol) {
                         return Ok(Round {
                             report: newton::NewtonReport::converged_at_start(z.clone(), r),

@@ -40,6 +40,10 @@ pub trait TwoParameterProblem {
     ) -> Option<Box<dyn TwoParameterProblem + '_>> {
         None
     }
+    /// See [`ContinuationProblem::residual_known_at_freeze`].
+    fn residual_known_at_freeze(&self) -> bool {
+        false
+    }
 }
 
 fn split(z: &DVector<f64>, n: usize) -> (DVector<f64>, f64) {
@@ -175,6 +179,10 @@ impl<E: AugmentingEquation> ContinuationProblem for FrozenAugmented<'_, E> {
     }
     fn monitor_is_terminal(&self, index: usize) -> bool {
         self.problem.monitor_is_terminal(index)
+    }
+    fn residual_known_at_freeze(&self) -> bool {
+        // An equation built on the Jacobian would have to compute one there.
+        !E::NEEDS_JACOBIAN && self.problem.residual_known_at_freeze()
     }
 }
 
@@ -469,6 +477,54 @@ mod tests {
             );
             Ok((self.residual(x, a, b)?, j))
         }
+    }
+
+    /// [`Quadratic`] with a frozen form whose residual at its own point is known.
+    struct Freezing;
+    impl TwoParameterProblem for Freezing {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>, String> {
+            Quadratic.residual(x, a, b)
+        }
+        fn jacobian(
+            &self,
+            x: &DVector<f64>,
+            a: f64,
+            b: f64,
+        ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+            Quadratic.jacobian(x, a, b)
+        }
+        fn freeze(
+            &self,
+            _: &DVector<f64>,
+            _: f64,
+            _: f64,
+        ) -> Option<Box<dyn TwoParameterProblem + '_>> {
+            Some(Box::new(Freezing))
+        }
+        fn residual_known_at_freeze(&self) -> bool {
+            true
+        }
+    }
+
+    /// A curve's frozen form knows its residual at its own point where the underlying
+    /// problem's does and the extra equation is cheap: a fold condition would need a
+    /// Jacobian there, so the corrector must not ask for it before it starts.
+    #[test]
+    fn only_cheap_equations_keep_the_frozen_residual_known() {
+        let (x, a, b) = (DVector::from_vec(vec![-1.0, -1.0]), -1.0, 2.0);
+        let z = append(&x, a);
+        let kink = ZeroCurve::new(&Freezing, |x: &DVector<f64>, _: f64, _: f64| x[0]);
+        assert!(kink.freeze(&z, b).unwrap().residual_known_at_freeze());
+        let fold = FoldCurve::new(&Freezing, &x, a, b).unwrap();
+        assert!(!fold.freeze(&z, b).unwrap().residual_known_at_freeze());
+        assert!(
+            !ZeroCurve::new(&Quadratic, |x: &DVector<f64>, _: f64, _: f64| x[0])
+                .freeze(&z, b)
+                .is_some_and(|f| f.residual_known_at_freeze())
+        );
     }
 
     /// The same family as a one-parameter problem in a at fixed b.
