@@ -416,7 +416,7 @@ fn record(
     // A mark's profile comes from the shot its evaluation kept, where there is one.
     let kept: Vec<_> = at_marks
         .iter()
-        .map(|(_, _, s)| family.kept_profile(s).filter(|_| branch.full_marks))
+        .map(|(_, _, s)| branch.full_marks.then(|| family.kept_profile(s)).flatten())
         .collect();
     let extras = at_marks
         .par_iter()
