@@ -478,8 +478,18 @@ impl CellFamily {
             params: *params,
             method: self.method,
         };
-        self.count(3);
-        let grid = shooting.grid_at(x);
+        // The grid the point was evaluated on, kept with its shot; adapted afresh only
+        // where there is none (RK4 has a fixed grid and needs none).
+        let vector = DVector::from_column_slice(&x.to_array());
+        let grid = match self.adapted_at(params, &vector) {
+            Some((grid, _)) => Some(grid),
+            None if self.method.replays() => {
+                self.count(1);
+                shooting.grid_at(x)
+            }
+            None => None,
+        };
+        self.count(2);
         let h = 1e-3 * delta;
         let mut moved = *x;
         moved.contact_angle += h;

@@ -261,20 +261,20 @@ pub fn newton_frozen(
             start.clone(),
             settings.tol,
             |x| {
-                // The grid adapted at x: the judgement's where x was judged already.
-                let adapted = judged
-                    .borrow()
-                    .as_ref()
-                    .filter(|j| &j.x == x)
-                    .map(|j| (j.shot.grid.clone(), j.shot.residual));
-                let (grid, known) = match adapted {
-                    Some((grid, residual)) => (Some(grid), Some(residual)),
-                    None if !shooting.method.replays() => (None, None),
-                    None => {
-                        shots.set(shots.get() + 1);
-                        (shooting.grid_at(&Unknowns::from_slice(x.as_slice())), None)
-                    }
+                // The grid adapted at x, from its judgement: made here where x was not
+                // judged already (its residual then starts the round as well).
+                let adapted = || {
+                    judged
+                        .borrow()
+                        .as_ref()
+                        .filter(|j| &j.x == x)
+                        .map(|j| (j.shot.grid.clone(), j.shot.residual))
                 };
+                if shooting.method.replays() && adapted().is_none() {
+                    // Unshootable: the round runs unfrozen and fails there.
+                    let _ = judge(x);
+                }
+                let (grid, known) = adapted().unzip();
                 let grid = grid.filter(|g| !g.is_empty() && shooting.method.replays());
                 let system = OnGrid {
                     shooting: *shooting,
