@@ -312,3 +312,76 @@ fn long_maps_are_written_row_by_row() {
     let filled = csv.lines().skip(1).filter(|l| !l.ends_with(',')).count();
     assert!(filled > 0, "the map CSV has no values yet");
 }
+
+/// A run with the ligand scene alone into `out` (it is quick), optionally resuming.
+fn ligand_sweep(out: &Path, resume: bool) -> std::process::Output {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/ligand.json");
+    let mut c = Command::new(BIN);
+    c.args(["sweep", "--quiet"])
+        .arg(scene)
+        .arg("--out")
+        .arg(out);
+    if resume {
+        c.arg("--resume");
+    }
+    c.output().unwrap()
+}
+
+#[test]
+fn what_a_kill_leaves_of_a_journal_is_cleared() {
+    // A SIGKILL while a finished scene's journal is being deleted, or while a fresh one is
+    // being made, leaves a directory that is not a journal; no later run takes it for one.
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("ligand");
+    assert!(ligand_sweep(&out, false).status.success());
+    let expected = data_files(&out);
+    let removed = out.join(".cellad-cont.journal.removed-4242");
+    std::fs::create_dir(&removed).unwrap();
+    std::fs::write(removed.join("job-3.json"), "{}").unwrap();
+    let o = ligand_sweep(&out, true);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("nothing to resume"));
+    assert!(hidden(&out).is_empty(), "{:?}", hidden(&out));
+    assert!(!removed.exists());
+    assert_eq!(data_files(&out), expected);
+
+    // A directory holding only a journal that was being made is no one else's output.
+    let started = tmp.path().join("started");
+    std::fs::create_dir_all(started.join(".cellad-cont.journal.new-4242")).unwrap();
+    let o = ligand_sweep(&started, false);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(hidden(&started).is_empty(), "{:?}", hidden(&started));
+    assert_eq!(data_files(&started), expected);
+}
+
+#[test]
+fn a_half_cleared_earlier_output_with_a_journal_is_resumed_from_nothing() {
+    // A fresh run over a complete output starts its journal before it removes the
+    // earlier files (`begin` in cli/sweep.rs), so a kill in between leaves this state:
+    // the new run's empty journal beside an earlier summary that says complete, with
+    // files missing. The resume computes the scene rather than trusting that summary.
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("ligand");
+    assert!(ligand_sweep(&out, false).status.success());
+    let expected = data_files(&out);
+    let scene =
+        cellad::scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/ligand.json"))
+            .unwrap();
+    // The state at the kill: the new run's empty journal, and some earlier files gone.
+    cellad::output::journal::Journal::start(&out, &scene).unwrap();
+    let csv = expected
+        .keys()
+        .find(|n| n.ends_with(".csv"))
+        .expect("a data file")
+        .clone();
+    std::fs::remove_file(out.join(&csv)).unwrap();
+    let o = ligand_sweep(&out, true);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        said.contains("resumed") && !said.contains("nothing to resume"),
+        "{said}"
+    );
+    assert!(hidden(&out).is_empty(), "{:?}", hidden(&out));
+    assert_eq!(data_files(&out), expected);
+}

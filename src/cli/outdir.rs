@@ -2,7 +2,7 @@
 //! holds something that is not an earlier output, and cleared of an earlier run's files.
 
 use super::CliError;
-use cellad::output::journal::JOURNAL;
+use cellad::output::journal::{Journal, JOURNAL};
 use std::path::{Path, PathBuf};
 
 /// An output directory taken for one run: created if needed, locked against a second
@@ -130,7 +130,10 @@ fn holds_earlier_output(dir: &Path) -> Result<bool, String> {
     let mut entries = std::fs::read_dir(dir)
         .map_err(|e| format!("cannot read output directory {shown}: {e}"))?
         .flatten()
-        .filter(|e| e.file_name() != LOCK);
+        // A stale lock, or what a killed run left of a journal (removed before the run).
+        .filter(|e| {
+            e.file_name() != LOCK && !Journal::is_leftover(&e.file_name().to_string_lossy())
+        });
     if entries.next().is_none() {
         return Ok(false);
     }

@@ -296,12 +296,15 @@ enum Begin {
 /// reads the journal.
 fn begin(scene: &Scene, out: &OutputDir, resume: bool) -> Result<Begin, CliError> {
     let shown = out.dir.display();
+    // The journal comes first: a run killed while clearing the earlier output is then
+    // resumed from nothing, not taken for the earlier run it partly removed.
     let fresh = || {
+        let journal = Journal::start(&out.dir, scene)
+            .map_err(|e| CliError::Failed(format!("cannot start the journal in {shown}: {e}")))?;
         out.remove_stale(&[]);
-        Journal::start(&out.dir, scene)
-            .map(Begin::Fresh)
-            .map_err(|e| CliError::Failed(format!("cannot start the journal in {shown}: {e}")))
+        Ok(Begin::Fresh(journal))
     };
+    Journal::remove_leftovers(&out.dir);
     if !resume {
         return fresh();
     }

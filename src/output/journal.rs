@@ -65,15 +65,43 @@ impl Journal {
         out.join(JOURNAL)
     }
 
-    /// Start an empty journal for `scene` in `out`, replacing any earlier one.
+    /// Start an empty journal for `scene` in `out`, replacing any earlier one. The new
+    /// journal is made whole under another name and renamed into place, so a journal is
+    /// never seen without its scene file.
     pub fn start(out: &Path, scene: &Scene) -> std::io::Result<Journal> {
         let dir = Self::dir_of(out);
         if dir.exists() {
-            std::fs::remove_dir_all(&dir)?;
+            discard(&dir)?;
         }
-        std::fs::create_dir_all(&dir)?;
-        write_atomic(&dir, SCENE_FILE, fingerprint(scene).as_bytes())?;
+        let new = out.join(format!("{JOURNAL}{NEW}{}", std::process::id()));
+        if new.exists() {
+            std::fs::remove_dir_all(&new)?;
+        }
+        std::fs::create_dir_all(&new)?;
+        write_atomic(&new, SCENE_FILE, fingerprint(scene).as_bytes())?;
+        std::fs::rename(&new, &dir)?;
         Ok(Journal { dir })
+    }
+
+    /// Remove what a killed process left of a journal it was starting or removing in
+    /// `out`: those directories are never a journal (see [`Journal::start`] and
+    /// [`Journal::remove`]).
+    pub fn remove_leftovers(out: &Path) {
+        let Ok(entries) = std::fs::read_dir(out) else {
+            return;
+        };
+        for entry in entries.flatten() {
+            if Self::is_leftover(&entry.file_name().to_string_lossy()) {
+                let _ = std::fs::remove_dir_all(entry.path());
+            }
+        }
+    }
+
+    /// Whether `name` (in an output directory) is what a killed process left of a
+    /// journal it was starting or removing.
+    pub fn is_leftover(name: &str) -> bool {
+        name.strip_prefix(JOURNAL)
+            .is_some_and(|rest| rest.starts_with(NEW) || rest.starts_with(REMOVED))
     }
 
     /// The journal of `scene` in `out`, if there is one. Entries that do not read (there
@@ -119,8 +147,24 @@ impl Journal {
 
     /// Remove the journal: the scene is complete.
     pub fn remove(self) -> std::io::Result<()> {
-        std::fs::remove_dir_all(&self.dir)
+        discard(&self.dir)
     }
+}
+
+/// The suffixes (before a process id) of a journal being made and of one being removed.
+const NEW: &str = ".new-";
+const REMOVED: &str = ".removed-";
+
+/// Remove journal directory `dir`: first renamed out of the way (at once), then deleted.
+/// A process killed while deleting leaves a leftover that no resume takes for a journal
+/// missing some of its entries or its scene file.
+fn discard(dir: &Path) -> std::io::Result<()> {
+    let doomed = dir.with_file_name(format!("{JOURNAL}{REMOVED}{}", std::process::id()));
+    if doomed.exists() {
+        std::fs::remove_dir_all(&doomed)?;
+    }
+    std::fs::rename(dir, &doomed)?;
+    std::fs::remove_dir_all(&doomed)
 }
 
 /// A mark with what summary.json leaves out.
