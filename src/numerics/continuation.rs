@@ -632,7 +632,7 @@ struct Walker<'a> {
     probes: Vec<(f64, DVector<f64>)>,
     /// Arclengths of the monitor events located on the current step: the branch may
     /// have a kink there, and a landing interpolates on its own side of each.
-    breaks: Vec<f64>,
+    breaks: Vec<(f64, DVector<f64>)>,
     /// Arclength of the last accepted point from the start.
     arc: f64,
     /// Compute every tangent from a fresh Jacobian (while a fold is located: its test
@@ -642,6 +642,8 @@ struct Walker<'a> {
     /// between refreshes the chord Jacobian is their linear extrapolation, so its error
     /// grows with the square of the distance instead of linearly.
     anchors: Vec<Anchor>,
+    /// Whether the chord Jacobian is the anchors' line (else the last anchor alone).
+    extrapolate_anchors: bool,
 }
 
 /// A freshly computed Jacobian: the arclength and the point (x, p) it was taken at.
@@ -677,6 +679,19 @@ impl Walker<'_> {
     ) -> Result<DMatrix<f64>, String> {
         let (_, jac) = problem.jacobian(x, p)?;
         self.work.jacobian_evaluations += 1;
+        // Whether the anchors' line predicts the next stretch: where it predicted this
+        // fresh Jacobian better than the last anchor alone did; with one anchor, where
+        // the Jacobian changed by less than its own size since (a change larger than
+        // that, as off a singular start, is no line's).
+        let size = jac.norm();
+        let error = |j: &DMatrix<f64>| (&jac - j).norm() / size;
+        self.extrapolate_anchors = match self.anchors.as_slice() {
+            [] => false,
+            [a] => error(&a.jacobian) < 1.0,
+            [.., b] => self
+                .anchor_line(arc)
+                .is_some_and(|line| error(&line) < error(&b.jacobian)),
+        };
         self.jacobian = Some(jac.clone());
         if self.anchors.len() == 2 {
             self.anchors.remove(0);
@@ -691,16 +706,25 @@ impl Walker<'_> {
     }
 
     /// The chord Jacobian expected at arclength `arc`: the linear extrapolation of the
-    /// last two fresh Jacobians (the last one alone while there is one).
+    /// last two fresh Jacobians where it has earned its place (see
+    /// [`Walker::extrapolate_anchors`]), else the last one alone.
     fn expected_jacobian(&self, arc: f64) -> Option<DMatrix<f64>> {
+        let last = self.anchors.last()?;
+        match self.anchor_line(arc) {
+            Some(line) if self.extrapolate_anchors => Some(line),
+            _ => Some(last.jacobian.clone()),
+        }
+    }
+
+    /// The line through the last two fresh Jacobians at arclength `arc`.
+    fn anchor_line(&self, arc: f64) -> Option<DMatrix<f64>> {
         match self.anchors.as_slice() {
-            [] => None,
-            [a] => Some(a.jacobian.clone()),
             [.., a, b] => {
                 let (sa, ja, sb, jb) = (&a.arc, &a.jacobian, &b.arc, &b.jacobian);
                 let w = (arc - sa) / (sb - sa);
                 Some(ja + (jb - ja) * w)
             }
+            _ => None,
         }
     }
 
@@ -747,7 +771,7 @@ impl Walker<'_> {
             .filter(|(at, _)| {
                 self.breaks
                     .iter()
-                    .all(|b| (at - b).abs() <= scale || (at - b) * (target - b) >= 0.0)
+                    .all(|(b, _)| (at - b).abs() <= scale || (at - b) * (target - b) >= 0.0)
             })
             .collect();
         let miss = |s: f64| interpolate_among(known.clone(), self.arc + s).map(|z| (z[n] - p, z));
@@ -1181,6 +1205,7 @@ impl<'a> Walker<'a> {
             arc: 0.0,
             exact_tangents: false,
             anchors: Vec::new(),
+            extrapolate_anchors: false,
         }
     }
 
@@ -1211,13 +1236,24 @@ impl<'a> Walker<'a> {
             self.history.push((self.arc, z_last));
         }
         self.probes.clear();
-        self.breaks.clear();
+        // An event located on the step may be a kink: the prediction then starts again
+        // from it, so that neither the polynomial nor the bend runs across the jump in
+        // slope (until the history is full again, along the tangent at `next`).
+        let restart = std::mem::take(&mut self.breaks)
+            .into_iter()
+            .max_by(|a, b| a.0.total_cmp(&b.0));
         self.arc += step;
+        if let Some(event) = restart {
+            // Nor does the chord Jacobian extrapolate from before it.
+            self.anchors.retain(|a| a.arc >= event.0);
+            self.history.clear();
+            self.history.push(event);
+        }
         self.history.push((self.arc, append(&next.x, next.p)));
         if self.history.len() > HISTORY {
             self.history.remove(0);
         }
-        self.bend = (step > 0.0).then(|| {
+        self.bend = (step > 0.0 && self.history.len() > 2).then(|| {
             let bend = (&next.tangent - &last.tangent) / step;
             (append(&next.x, next.p), bend)
         });
@@ -1301,7 +1337,8 @@ impl Walker<'_> {
             let mut located = located;
             located.point.jacobian = self.jacobian.clone();
             let s = arclength(&located.point);
-            self.breaks.push(self.arc + s);
+            let z = append(&located.point.x, located.point.p);
+            self.breaks.push((self.arc + s, z));
             found.push((s, event(EventKind::Monitor(i), located, terminal)));
         }
         let (ta, tb) = (last.tangent[n], next.tangent[n]);
@@ -1706,7 +1743,7 @@ mod tests {
         assert!(error < 0.05 * linear, "{error:e} (linear {linear:e})");
         // A located event between the mark and the farther points leaves them out: the
         // polynomial then runs through the points on the mark's side only.
-        walker.breaks = vec![0.35];
+        walker.breaks = vec![(0.35, point(0.35))];
         let guess = walker.at_parameter(&last, mark, 0.07);
         assert!(
             guess.is_none(),
@@ -1876,6 +1913,119 @@ mod tests {
             other => panic!("{other}"),
         }
         assert!(b.points.len() < 500, "{} points", b.points.len());
+    }
+
+    #[test]
+    fn after_a_kink_the_prediction_starts_again_from_it() {
+        // x0 = sin 2p up to the kink at p = 0.6, then a straight line: no polynomial or
+        // Jacobian from below the kink predicts above it, the kink point and the points
+        // beyond it do exactly.
+        struct Kinked;
+        impl ContinuationProblem for Kinked {
+            fn dim(&self) -> usize {
+                2
+            }
+            fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
+                let f = if p < 0.6 {
+                    (2.0 * p).sin()
+                } else {
+                    1.2f64.sin() + 0.3 * (p - 0.6)
+                };
+                Ok(DVector::from_vec(vec![x[0] - f, x[1] - 2.0 * x[0]]))
+            }
+            fn monitors(&self, _x: &DVector<f64>, p: f64) -> Result<Vec<f64>, String> {
+                Ok(vec![p - 0.6])
+            }
+        }
+        let settings = ContinuationSettings {
+            ds: 0.05,
+            ds_max: 0.1,
+            ..Default::default()
+        };
+        let b = continuation(
+            &Kinked,
+            DVector::from_vec(vec![0.0, 0.0]),
+            0.0,
+            1.5,
+            None,
+            &settings,
+            &|_| {},
+        )
+        .unwrap();
+        assert_eq!(b.stop, Stop::Reached);
+        assert!((b.events[0].point.p - 0.6).abs() < 1e-9);
+        let beyond: Vec<u64> = b
+            .points
+            .iter()
+            .filter(|pt| pt.p > 0.6)
+            .map(|pt| pt.iterations)
+            .collect();
+        // The first point beyond was predicted from below (its step found the kink);
+        // every later one is predicted from the kink's own side: from the kink point
+        // along the tangent, then from the points on the line (predicted across the
+        // kink, the second one took 5 iterations).
+        assert!(beyond.len() >= 4, "{beyond:?}");
+        assert!(
+            beyond[1..].iter().all(|&i| i <= 1),
+            "iterations beyond the kink: {beyond:?}"
+        );
+    }
+
+    /// The chord Jacobian extrapolates the last two fresh ones only where the line has
+    /// predicted a fresh Jacobian better than the last one alone: not off a start where
+    /// the Jacobian changed by more than its own size, nor after a miss.
+    #[test]
+    fn the_anchors_line_is_used_where_it_predicted_well() {
+        /// F = a(p) x: the Jacobian is [a(p) | 0] at x = 0.
+        struct Scaled(fn(f64) -> f64);
+        impl ContinuationProblem for Scaled {
+            fn dim(&self) -> usize {
+                1
+            }
+            fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
+                Ok(x * (self.0)(p))
+            }
+            fn jacobian(
+                &self,
+                x: &DVector<f64>,
+                p: f64,
+            ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+                let j = DMatrix::from_row_slice(1, 2, &[(self.0)(p), 0.0]);
+                Ok((self.residual(x, p)?, j))
+            }
+        }
+        let settings = ContinuationSettings::default();
+        let x = DVector::zeros(1);
+        let expected = |w: &Walker, arc: f64| w.expected_jacobian(arc).unwrap()[(0, 0)];
+
+        // Off a singular start: 1000 at p = 0, 1 beyond. The line would say −998 at 2.
+        let start = Scaled(|p| if p == 0.0 { 1000.0 } else { p });
+        let mut walker = Walker::new(&start, &settings);
+        walker.refresh(&start, &x, 0.0, 0.0).unwrap();
+        walker.refresh(&start, &x, 1.0, 1.0).unwrap();
+        assert_eq!(expected(&walker, 2.0), 1.0);
+        // At 2 the line through 0 and 1 missed by far more than 1 alone; at 3 the line
+        // through 1 and 2 predicted exactly, and is used from there on.
+        walker.refresh(&start, &x, 2.0, 2.0).unwrap();
+        assert_eq!(expected(&walker, 3.0), 2.0);
+        walker.refresh(&start, &x, 3.0, 3.0).unwrap();
+        assert_eq!(expected(&walker, 4.0), 4.0);
+
+        // Smooth from the start (a = 1 + p): the line from the second fresh Jacobian on.
+        let smooth = Scaled(|p| 1.0 + p);
+        let mut walker = Walker::new(&smooth, &settings);
+        walker.refresh(&smooth, &x, 0.0, 0.0).unwrap();
+        walker.refresh(&smooth, &x, 1.0, 1.0).unwrap();
+        assert_eq!(expected(&walker, 2.0), 3.0);
+
+        // A Jacobian that stops changing (a = min(1 + p, 3)): at 3 the line said 4 and
+        // the last one alone said 3, so the last one alone is used after.
+        let levels = Scaled(|p| (1.0 + p).min(3.0));
+        let mut walker = Walker::new(&levels, &settings);
+        for arc in [0.0, 1.0, 2.0, 3.0] {
+            walker.refresh(&levels, &x, arc, arc).unwrap();
+        }
+        assert_eq!(expected(&walker, 4.0), 3.0);
     }
 
     #[test]
