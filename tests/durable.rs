@@ -385,3 +385,39 @@ fn a_half_cleared_earlier_output_with_a_journal_is_resumed_from_nothing() {
     assert!(hidden(&out).is_empty(), "{:?}", hidden(&out));
     assert_eq!(data_files(&out), expected);
 }
+
+#[test]
+fn an_interrupt_leaves_no_lock_in_a_scene_found_complete() {
+    // A resume of two scenes, one complete (nothing to do) and one running: interrupted,
+    // it removes the complete scene's lock as well as the running one's.
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("two");
+    assert!(sweep(&out, false).status().unwrap().success());
+    let map = cellad::scene::load(&scenes()[1]).unwrap();
+    // The map's run as a fresh run leaves it just before its first job: a journal only.
+    cellad::output::journal::Journal::start(&out.join("map-kink-40"), &map).unwrap();
+    std::fs::remove_file(out.join("map-kink-40/summary.json")).unwrap();
+    let mut child = sweep(&out, true).spawn().unwrap();
+    // Until the running map's journal holds a finished job.
+    let journal = out.join("map-kink-40/.cellad-cont.journal");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while Instant::now() < deadline
+        && !std::fs::read_dir(&journal)
+            .map(|d| {
+                d.flatten()
+                    .any(|e| e.file_name().to_string_lossy().starts_with("job-"))
+            })
+            .unwrap_or(false)
+    {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    send(child.id(), libc_signal::TERM);
+    // Sent after the first of 41 jobs, the signal comes long before the end.
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(128 + libc_signal::TERM));
+    let left: Vec<String> = hidden(&out)
+        .into_iter()
+        .filter(|n| !n.contains(".cellad-cont.journal/"))
+        .collect();
+    assert!(left.is_empty(), "left {left:?}");
+}

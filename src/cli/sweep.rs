@@ -110,7 +110,6 @@ fn branch_line(scene: &SceneResult, b: &BranchResult) -> String {
 /// A scene's output directory during a run.
 struct SceneOut {
     dir: PathBuf,
-    lock: PathBuf,
     journal: Option<Journal>,
     /// Contents last written, by file name: a flush rewrites only what changed.
     written: HashMap<String, String>,
@@ -135,6 +134,9 @@ struct Shared {
     place: Vec<(usize, usize)>,
     results: Vec<Option<BranchResult>>,
     outs: Vec<SceneOut>,
+    /// The lock files of every output directory taken, those of scenes a resume found
+    /// complete included.
+    locks: Vec<PathBuf>,
     /// Whether a failed partial write has been reported (once is enough).
     warned: bool,
 }
@@ -210,7 +212,9 @@ impl Shared {
         for out in &self.outs {
             remove_temporaries(&out.dir, Some(pid));
             remove_temporaries(&Journal::dir_of(&out.dir), Some(pid));
-            let _ = std::fs::remove_file(&out.lock);
+        }
+        for lock in &self.locks {
+            let _ = std::fs::remove_file(lock);
         }
     }
 }
@@ -236,12 +240,21 @@ fn lock(shared: &Mutex<Shared>) -> std::sync::MutexGuard<'_, Shared> {
     shared.lock().unwrap_or_else(|e| e.into_inner())
 }
 
+/// SIGINT and SIGTERM caught from here on: one that arrives while the run is prepared
+/// waits for [`watch_signals`] instead of ending the process with its locks in place.
+fn catch_signals() -> Result<signal_hook::iterator::Signals, CliError> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    signal_hook::iterator::Signals::new([SIGINT, SIGTERM])
+        .map_err(|e| CliError::Failed(format!("cannot watch for interrupts: {e}")))
+}
+
 /// On SIGINT or SIGTERM: wait for any write in progress, remove temporaries and locks,
 /// say how to resume, and exit with 128 + the signal. What finished is already on disk.
-fn watch_signals(shared: Arc<Mutex<Shared>>, resume: String) -> Result<(), CliError> {
-    use signal_hook::consts::{SIGINT, SIGTERM};
-    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])
-        .map_err(|e| CliError::Failed(format!("cannot watch for interrupts: {e}")))?;
+fn watch_signals(
+    mut signals: signal_hook::iterator::Signals,
+    shared: Arc<Mutex<Shared>>,
+    resume: String,
+) {
     std::thread::spawn(move || {
         if let Some(signal) = signals.forever().next() {
             let mut shared = lock(&shared);
@@ -255,7 +268,6 @@ fn watch_signals(shared: Arc<Mutex<Shared>>, resume: String) -> Result<(), CliEr
             std::process::exit(128 + signal);
         }
     });
-    Ok(())
 }
 
 /// What `dir`'s summary says of a complete run: none where there is no complete summary;
@@ -346,6 +358,7 @@ pub fn sweep_command(
     quiet: bool,
     resume: bool,
 ) -> Result<String, CliError> {
+    let signals = catch_signals()?;
     let scenes = load_scenes(paths)?;
     let dirs = output_dirs(paths, &scenes, out)?;
     let taken = prepare_dirs(&dirs)?;
@@ -356,7 +369,7 @@ pub fn sweep_command(
     let run_scenes = shared.scenes.clone();
     let done = shared.results.clone();
     let shared = Arc::new(Mutex::new(shared));
-    watch_signals(Arc::clone(&shared), resume_command(paths, out))?;
+    watch_signals(signals, Arc::clone(&shared), resume_command(paths, out));
     let bars = Bars::new(&jobs, quiet);
     for (i, r) in done.iter().enumerate() {
         if let Some(r) = r {
@@ -433,7 +446,6 @@ fn prepare_run(
         };
         outs.push(SceneOut {
             dir: dir.dir.clone(),
-            lock: dir.lock.clone(),
             journal: Some(journal),
             written: HashMap::new(),
             flushed: None,
@@ -445,6 +457,7 @@ fn prepare_run(
         place,
         results: done,
         outs,
+        locks: taken.iter().map(|t| t.lock.clone()).collect(),
         warned: false,
     };
     Ok(Some((shared, jobs)))
