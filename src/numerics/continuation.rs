@@ -630,8 +630,9 @@ struct Walker<'a> {
     /// point and an event location's iterates. Landings and locations interpolate
     /// between them and the history (cleared when a point is accepted).
     probes: Vec<(f64, DVector<f64>)>,
-    /// Arclengths of the monitor events located on the current step: the branch may
-    /// have a kink there, and a landing interpolates on its own side of each.
+    /// The monitor events located on the current step, by arclength and point: the
+    /// branch may have a kink there, so a landing interpolates on its own side of each,
+    /// and the prediction after the step starts again from the last.
     breaks: Vec<(f64, DVector<f64>)>,
     /// Arclength of the last accepted point from the start.
     arc: f64,
@@ -1918,8 +1919,8 @@ mod tests {
     #[test]
     fn after_a_kink_the_prediction_starts_again_from_it() {
         // x0 = sin 2p up to the kink at p = 0.6, then a straight line: no polynomial or
-        // Jacobian from below the kink predicts above it, the kink point and the points
-        // beyond it do exactly.
+        // Jacobian from below the kink predicts above it; the kink point and the points
+        // beyond it do, exactly.
         struct Kinked;
         impl ContinuationProblem for Kinked {
             fn dim(&self) -> usize {
@@ -1998,7 +1999,8 @@ mod tests {
         let x = DVector::zeros(1);
         let expected = |w: &Walker, arc: f64| w.expected_jacobian(arc).unwrap()[(0, 0)];
 
-        // Off a singular start: 1000 at p = 0, 1 beyond. The line would say −998 at 2.
+        // Off a singular start: 1000 at p = 0, then a = p. The line through 0 and 1
+        // would say −998 at 2.
         let start = Scaled(|p| if p == 0.0 { 1000.0 } else { p });
         let mut walker = Walker::new(&start, &settings);
         walker.refresh(&start, &x, 0.0, 0.0).unwrap();
