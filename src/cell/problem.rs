@@ -231,6 +231,16 @@ impl CellFamily {
     }
 }
 
+/// At a point contact (δ = 0, the free sphere's) the residual moves with the contact
+/// angle as δ² log δ: its δ column is zero, and the continuation leaves along δ through
+/// its bordering row. A forward difference there would measure instead the change from
+/// the closed-form pole to an integrated contact front, about 1e-9 over a step of 1e-9.
+fn at_point_contact(x: &DVector<f64>, jac: &mut DMatrix<f64>) {
+    if x[Unknowns::CONTACT_ANGLE] == 0.0 {
+        jac.column_mut(Unknowns::CONTACT_ANGLE).fill(0.0);
+    }
+}
+
 impl CellFamily {
     fn count(&self, n: u64) {
         self.shots.set(self.shots.get() + n);
@@ -388,14 +398,15 @@ impl CellFamily {
         // was judged already, that shot is at hand.
         if let (None, Some((grid, base))) = (frozen, self.adapted_at(params, x)) {
             self.count(jacobian_integrations(paths.len()));
-            let jac = self
+            let mut jac = self
                 .checked(params)?
                 .jacobian_adapted(&Unknowns::from_slice(x.as_slice()), paths, &grid, &base)
                 .map_err(|e| e.to_string())?;
+            at_point_contact(x, &mut jac);
             return Ok((DVector::from_column_slice(&base.residual), jac));
         }
         self.count(1 + jacobian_integrations(paths.len()));
-        let (shot, jac) = self
+        let (shot, mut jac) = self
             .checked(params)?
             .jacobian_on(
                 &Unknowns::from_slice(x.as_slice()),
@@ -403,6 +414,7 @@ impl CellFamily {
                 frozen.map(|f| f.grid.as_slice()),
             )
             .map_err(|e| e.to_string())?;
+        at_point_contact(x, &mut jac);
         Ok((DVector::from_column_slice(&shot.residual), jac))
     }
 
@@ -720,5 +732,34 @@ mod tests {
         family.residual_on(&params, &moved, Some(&coarse)).unwrap();
         family.evaluate(&moved, p).unwrap();
         assert_eq!(family.shots(), before + 3);
+    }
+
+    /// At a point contact the residual moves as δ² (times a logarithm), here and with
+    /// binding (ρ̄_l > 0): its δ column is zero, and the Jacobian says so rather than
+    /// differencing the closed-form pole against an integrated contact front.
+    #[test]
+    fn the_contact_angle_column_vanishes_at_a_point_contact() {
+        let base = Params::default().with(ParamName::Gamma, 2.0 * PI * 1e-4);
+        let family = CellFamily::new(Sweep::new(base, ParamName::RhoL, false), Method::default());
+        for p in [0.0, 0.5] {
+            let x = Unknowns::free_sphere(&family.params_at(p)).to_vector();
+            let residual = |delta: f64| {
+                let mut moved = x.clone();
+                moved[Unknowns::CONTACT_ANGLE] = delta;
+                family.residual(&moved, p).unwrap()
+            };
+            let r0 = residual(0.0);
+            let change = |h: f64| (residual(h) - &r0).amax();
+            // Doubling δ multiplies the change by about 4 (3.6 with the logarithm): no
+            // linear term.
+            let ratio = change(2e-3) / change(1e-3);
+            assert!((3.2..4.2).contains(&ratio), "at rho_l = {p}: ratio {ratio}");
+            let (_, jac) = family.jacobian(&x, p).unwrap();
+            assert!(jac
+                .column(Unknowns::CONTACT_ANGLE)
+                .iter()
+                .all(|v| *v == 0.0));
+            assert!(jac.column(Unknowns::STRETCH_BOTTOM).amax() > 1.0);
+        }
     }
 }
