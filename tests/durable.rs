@@ -313,18 +313,26 @@ fn long_maps_are_written_row_by_row() {
     assert!(filled > 0, "the map CSV has no values yet");
 }
 
-/// A run with the ligand scene alone into `out` (it is quick), optionally resuming.
+/// A run with the ligand scene alone into `out` (it is quick), optionally resuming; it
+/// must succeed.
 fn ligand_sweep(out: &Path, resume: bool) -> std::process::Output {
-    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/ligand.json");
     let mut c = Command::new(BIN);
     c.args(["sweep", "--quiet"])
-        .arg(scene)
+        .arg(&scenes()[0])
         .arg("--out")
         .arg(out);
     if resume {
         c.arg("--resume");
     }
-    c.output().unwrap()
+    let o = c.output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    o
+}
+
+/// `dir` holds exactly the `expected` data files, and nothing hidden.
+fn clean_with(dir: &Path, expected: &BTreeMap<String, Vec<u8>>) {
+    assert!(hidden(dir).is_empty(), "{:?}", hidden(dir));
+    assert!(data_files(dir) == *expected, "{} differs", dir.display());
 }
 
 #[test]
@@ -333,25 +341,21 @@ fn what_a_kill_leaves_of_a_journal_is_cleared() {
     // being made, leaves a directory that is not a journal; no later run takes it for one.
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("ligand");
-    assert!(ligand_sweep(&out, false).status.success());
+    ligand_sweep(&out, false);
     let expected = data_files(&out);
     let removed = out.join(".cellad-cont.journal.removed-4242");
     std::fs::create_dir(&removed).unwrap();
     std::fs::write(removed.join("job-3.json"), "{}").unwrap();
     let o = ligand_sweep(&out, true);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("nothing to resume"));
-    assert!(hidden(&out).is_empty(), "{:?}", hidden(&out));
     assert!(!removed.exists());
-    assert_eq!(data_files(&out), expected);
+    clean_with(&out, &expected);
 
     // A directory holding only a journal that was being made is no one else's output.
     let started = tmp.path().join("started");
     std::fs::create_dir_all(started.join(".cellad-cont.journal.new-4242")).unwrap();
-    let o = ligand_sweep(&started, false);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(hidden(&started).is_empty(), "{:?}", hidden(&started));
-    assert_eq!(data_files(&started), expected);
+    ligand_sweep(&started, false);
+    clean_with(&started, &expected);
 }
 
 #[test]
@@ -362,11 +366,9 @@ fn a_half_cleared_earlier_output_with_a_journal_is_resumed_from_nothing() {
     // files missing. The resume computes the scene rather than trusting that summary.
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("ligand");
-    assert!(ligand_sweep(&out, false).status.success());
+    ligand_sweep(&out, false);
     let expected = data_files(&out);
-    let scene =
-        cellad::scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/ligand.json"))
-            .unwrap();
+    let scene = cellad::scene::load(&scenes()[0]).unwrap();
     // The state at the kill: the new run's empty journal, and some earlier files gone.
     cellad::output::journal::Journal::start(&out, &scene).unwrap();
     let csv = expected
@@ -376,14 +378,12 @@ fn a_half_cleared_earlier_output_with_a_journal_is_resumed_from_nothing() {
         .clone();
     std::fs::remove_file(out.join(&csv)).unwrap();
     let o = ligand_sweep(&out, true);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let said = String::from_utf8_lossy(&o.stdout);
     assert!(
         said.contains("resumed") && !said.contains("nothing to resume"),
         "{said}"
     );
-    assert!(hidden(&out).is_empty(), "{:?}", hidden(&out));
-    assert_eq!(data_files(&out), expected);
+    clean_with(&out, &expected);
 }
 
 #[test]
