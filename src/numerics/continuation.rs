@@ -643,8 +643,6 @@ struct Walker<'a> {
     /// between refreshes the chord Jacobian is their linear extrapolation, so its error
     /// grows with the square of the distance instead of linearly.
     anchors: Vec<Anchor>,
-    /// Whether the chord Jacobian is the anchors' line (else the last anchor alone).
-    extrapolate_anchors: bool,
 }
 
 /// A freshly computed Jacobian: the arclength and the point (x, p) it was taken at.
@@ -680,19 +678,6 @@ impl Walker<'_> {
     ) -> Result<DMatrix<f64>, String> {
         let (_, jac) = problem.jacobian(x, p)?;
         self.work.jacobian_evaluations += 1;
-        // Whether the anchors' line predicts the next stretch: where it predicted this
-        // fresh Jacobian better than the last anchor alone did; with one anchor, where
-        // the Jacobian changed by less than its own size since (a change larger than
-        // that, as off a singular start, is no line's).
-        let size = jac.norm();
-        let error = |j: &DMatrix<f64>| (&jac - j).norm() / size;
-        self.extrapolate_anchors = match self.anchors.as_slice() {
-            [] => false,
-            [a] => error(&a.jacobian) < 1.0,
-            [.., b] => self
-                .anchor_line(arc)
-                .is_some_and(|line| error(&line) < error(&b.jacobian)),
-        };
         self.jacobian = Some(jac.clone());
         if self.anchors.len() == 2 {
             self.anchors.remove(0);
@@ -707,25 +692,16 @@ impl Walker<'_> {
     }
 
     /// The chord Jacobian expected at arclength `arc`: the linear extrapolation of the
-    /// last two fresh Jacobians where it has earned its place (see
-    /// [`Walker::extrapolate_anchors`]), else the last one alone.
+    /// last two fresh Jacobians (the last one alone while there is one).
     fn expected_jacobian(&self, arc: f64) -> Option<DMatrix<f64>> {
-        let last = self.anchors.last()?;
-        match self.anchor_line(arc) {
-            Some(line) if self.extrapolate_anchors => Some(line),
-            _ => Some(last.jacobian.clone()),
-        }
-    }
-
-    /// The line through the last two fresh Jacobians at arclength `arc`.
-    fn anchor_line(&self, arc: f64) -> Option<DMatrix<f64>> {
         match self.anchors.as_slice() {
+            [] => None,
+            [a] => Some(a.jacobian.clone()),
             [.., a, b] => {
                 let (sa, ja, sb, jb) = (&a.arc, &a.jacobian, &b.arc, &b.jacobian);
                 let w = (arc - sa) / (sb - sa);
                 Some(ja + (jb - ja) * w)
             }
-            _ => None,
         }
     }
 
@@ -1206,7 +1182,6 @@ impl<'a> Walker<'a> {
             arc: 0.0,
             exact_tangents: false,
             anchors: Vec::new(),
-            extrapolate_anchors: false,
         }
     }
 
@@ -1970,64 +1945,6 @@ mod tests {
             beyond[1..].iter().all(|&i| i <= 1),
             "iterations beyond the kink: {beyond:?}"
         );
-    }
-
-    /// The chord Jacobian extrapolates the last two fresh ones only where the line has
-    /// predicted a fresh Jacobian better than the last one alone: not off a start where
-    /// the Jacobian changed by more than its own size, nor after a miss.
-    #[test]
-    fn the_anchors_line_is_used_where_it_predicted_well() {
-        /// F = a(p) x: the Jacobian is [a(p) | 0] at x = 0.
-        struct Scaled(fn(f64) -> f64);
-        impl ContinuationProblem for Scaled {
-            fn dim(&self) -> usize {
-                1
-            }
-            fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
-                Ok(x * (self.0)(p))
-            }
-            fn jacobian(
-                &self,
-                x: &DVector<f64>,
-                p: f64,
-            ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-                let j = DMatrix::from_row_slice(1, 2, &[(self.0)(p), 0.0]);
-                Ok((self.residual(x, p)?, j))
-            }
-        }
-        let settings = ContinuationSettings::default();
-        let x = DVector::zeros(1);
-        let expected = |w: &Walker, arc: f64| w.expected_jacobian(arc).unwrap()[(0, 0)];
-
-        // Off a singular start: 1000 at p = 0, then a = p. The line through 0 and 1
-        // would say −998 at 2.
-        let start = Scaled(|p| if p == 0.0 { 1000.0 } else { p });
-        let mut walker = Walker::new(&start, &settings);
-        walker.refresh(&start, &x, 0.0, 0.0).unwrap();
-        walker.refresh(&start, &x, 1.0, 1.0).unwrap();
-        assert_eq!(expected(&walker, 2.0), 1.0);
-        // At 2 the line through 0 and 1 missed by far more than 1 alone; at 3 the line
-        // through 1 and 2 predicted exactly, and is used from there on.
-        walker.refresh(&start, &x, 2.0, 2.0).unwrap();
-        assert_eq!(expected(&walker, 3.0), 2.0);
-        walker.refresh(&start, &x, 3.0, 3.0).unwrap();
-        assert_eq!(expected(&walker, 4.0), 4.0);
-
-        // Smooth from the start (a = 1 + p): the line from the second fresh Jacobian on.
-        let smooth = Scaled(|p| 1.0 + p);
-        let mut walker = Walker::new(&smooth, &settings);
-        walker.refresh(&smooth, &x, 0.0, 0.0).unwrap();
-        walker.refresh(&smooth, &x, 1.0, 1.0).unwrap();
-        assert_eq!(expected(&walker, 2.0), 3.0);
-
-        // A Jacobian that stops changing (a = min(1 + p, 3)): at 3 the line said 4 and
-        // the last one alone said 3, so the last one alone is used after.
-        let levels = Scaled(|p| (1.0 + p).min(3.0));
-        let mut walker = Walker::new(&levels, &settings);
-        for arc in [0.0, 1.0, 2.0, 3.0] {
-            walker.refresh(&levels, &x, arc, arc).unwrap();
-        }
-        assert_eq!(expected(&walker, 4.0), 3.0);
     }
 
     #[test]
