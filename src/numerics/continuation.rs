@@ -601,6 +601,13 @@ impl Metric {
         let norm = self.dot(&a, &a).sqrt();
         (norm.is_finite() && norm > 0.0).then(|| a / norm)
     }
+    /// The arclength of `to` from `from`, along `from`'s tangent.
+    fn along(&self, from: &BranchPoint, to: &BranchPoint) -> f64 {
+        self.dot(
+            &(append(&to.x, to.p) - append(&from.x, from.p)),
+            &from.tangent,
+        )
+    }
 }
 
 /// Accepted points the predictor extrapolates through: four, a cubic in arclength (its
@@ -707,12 +714,9 @@ impl Walker<'_> {
 
     /// The step from `last` to `next` was solved: `next` becomes a probe.
     fn probe(&mut self, last: &BranchPoint, next: &BranchPoint) {
-        let z = append(&next.x, next.p);
-        let step = self
-            .metric
-            .dot(&(&z - append(&last.x, last.p)), &last.tangent);
+        let step = self.metric.along(last, next);
         self.probes.clear();
-        self.probes.push((self.arc + step, z));
+        self.probes.push((self.arc + step, append(&next.x, next.p)));
     }
 
     /// The accepted points up to `last`, with their arclength from the start: the history
@@ -985,9 +989,7 @@ impl Walker<'_> {
         } else {
             0.5
         };
-        let span = self
-            .metric
-            .dot(&(append(&b.x, b.p) - append(&a.x, a.p)), &a.tangent);
+        let span = self.metric.along(a, b);
         let guess = self
             .at_parameter(a, p, w * span)
             .unwrap_or_else(|| &a.x * (1.0 - w) + &b.x * w);
@@ -998,13 +1000,7 @@ impl Walker<'_> {
             Some(j) if report.iterations + 3 * failures <= self.settings.target_iterations => {
                 j.clone()
             }
-            _ => {
-                let arc = self.arc
-                    + w * self
-                        .metric
-                        .dot(&(append(&b.x, b.p) - append(&a.x, a.p)), &a.tangent);
-                self.refresh(self.problem, &report.x, p, arc)?
-            }
+            _ => self.refresh(self.problem, &report.x, p, self.arc + w * span)?,
         };
         let previous = (&a.tangent * (1.0 - w) + &b.tangent * w).normalize();
         let tangent = self
@@ -1031,9 +1027,7 @@ impl Walker<'_> {
         ga: f64,
         gb: f64,
     ) -> Result<Located, String> {
-        let total = self
-            .metric
-            .dot(&(append(&b.x, b.p) - append(&a.x, a.p)), &a.tangent);
+        let total = self.metric.along(a, b);
         let event_tol = self.settings.event_tol;
         let mut iterates: Vec<(f64, DVector<f64>, bool)> = Vec::new();
         let (bracket, status) = events::illinois(
@@ -1202,10 +1196,7 @@ impl<'a> Walker<'a> {
     /// `next` is accepted after `last`: the arclength walked, and the curvature the next
     /// predictor bends by.
     fn accept(&mut self, last: &BranchPoint, next: &BranchPoint) {
-        let step = self.metric.dot(
-            &(append(&next.x, next.p) - append(&last.x, last.p)),
-            &last.tangent,
-        );
+        let step = self.metric.along(last, next);
         let z_last = append(&last.x, last.p);
         if self.history.last().map(|(_, z)| z) != Some(&z_last) {
             self.history.clear();
@@ -1270,12 +1261,7 @@ impl Walker<'_> {
         let n = self.problem.dim();
         let problem = self.problem;
         let metric = self.metric;
-        let arclength = |pt: &BranchPoint| {
-            metric.dot(
-                &(append(&pt.x, pt.p) - append(&last.x, last.p)),
-                &last.tangent,
-            )
-        };
+        let arclength = |pt: &BranchPoint| metric.along(last, pt);
         let event = |kind, located: Located, terminal| Event {
             kind,
             point: located.point,
@@ -1466,11 +1452,7 @@ impl Passed<'_> {
         } else {
             0.0
         };
-        let chord = self.metric.dot(
-            &(append(&next.x, next.p) - append(&last.x, last.p)),
-            &last.tangent,
-        );
-        crossing && w * chord <= self.limit
+        crossing && w * self.metric.along(last, next) <= self.limit
     }
 }
 
