@@ -241,22 +241,37 @@ impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
 
     /// Step to `target`, splitting the step at mode switches.
     fn fixed_step(&mut self, target: f64, step: StepFn<N, S>) -> Result<(), OdeError> {
+        self.split_step(target, step, |run, h| {
+            step(
+                run.sys,
+                run.mode,
+                run.t,
+                &run.y,
+                h,
+                &mut run.stats.evaluations,
+            )
+        })
+        .map(|_| ())
+    }
+
+    /// Step to `target`, splitting the step at mode switches: `advance` takes the state a
+    /// step `h` on from the current one, and `locate` steps within it to find a switch.
+    /// Returns whether the step ended at `target` by `advance` (not at a switch).
+    fn split_step(
+        &mut self,
+        target: f64,
+        locate: StepFn<N, S>,
+        mut advance: impl FnMut(&mut Self, f64) -> [f64; N],
+    ) -> Result<bool, OdeError> {
         loop {
             let h = target - self.t;
-            let y1 = step(
-                self.sys,
-                self.mode,
-                self.t,
-                &self.y,
-                h,
-                &mut self.stats.evaluations,
-            );
-            match self.locate_switch(&y1, h, step) {
-                None => return self.accept(target, y1),
+            let y1 = advance(self, h);
+            match self.locate_switch(&y1, h, locate) {
+                None => return self.accept(target, y1).map(|_| true),
                 Some((h_event, y_event)) => {
                     self.switch_at(h_event, y_event)?;
                     if self.t >= target {
-                        return Ok(());
+                        return Ok(false);
                     }
                 }
             }
@@ -281,42 +296,36 @@ impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
         tol: Tolerances,
         k1: &mut Option<[f64; N]>,
     ) -> Result<(), OdeError> {
-        loop {
-            let h = target - self.t;
+        let mut end_rate = None;
+        let whole = self.split_step(target, dp5_step_no_error, |run, h| {
             let start = match k1.take() {
                 Some(k) => k,
                 None => {
-                    self.stats.evaluations += 1;
-                    self.sys.rhs(self.mode, self.t, &self.y)
+                    run.stats.evaluations += 1;
+                    run.sys.rhs(run.mode, run.t, &run.y)
                 }
             };
             let (y1, k7, err) = dp5_with_error(
-                self.sys,
-                self.mode,
-                self.t,
-                &self.y,
+                run.sys,
+                run.mode,
+                run.t,
+                &run.y,
                 &start,
                 h,
                 tol,
-                &mut self.stats.evaluations,
+                &mut run.stats.evaluations,
             );
             // As in the adaptive method, a step split at a switch is judged whole.
-            self.max_error = self
+            run.max_error = run
                 .max_error
                 .max(if err.is_finite() { err } else { f64::INFINITY });
-            match self.locate_switch(&y1, h, dp5_step_no_error) {
-                None => {
-                    *k1 = Some(k7);
-                    return self.accept(target, y1);
-                }
-                Some((h_event, y_event)) => {
-                    self.switch_at(h_event, y_event)?;
-                    if self.t >= target {
-                        return Ok(());
-                    }
-                }
-            }
+            end_rate = Some(k7);
+            y1
+        })?;
+        if whole {
+            *k1 = end_rate;
         }
+        Ok(())
     }
 
     /// If the mode's switching function goes negative over the step of length `h` that
