@@ -231,16 +231,6 @@ impl CellFamily {
     }
 }
 
-/// At a point contact (δ = 0, the free sphere's) the residual moves with the contact
-/// angle as δ² log δ: its δ column is zero, and the continuation leaves along δ through
-/// its bordering row. A forward difference there would measure instead the change from
-/// the closed-form pole to an integrated contact front, about 1e-9 over a step of 1e-9.
-fn at_point_contact(x: &DVector<f64>, jac: &mut DMatrix<f64>) {
-    if x[Unknowns::CONTACT_ANGLE] == 0.0 {
-        jac.column_mut(Unknowns::CONTACT_ANGLE).fill(0.0);
-    }
-}
-
 impl CellFamily {
     fn count(&self, n: u64) {
         self.shots.set(self.shots.get() + n);
@@ -295,12 +285,19 @@ impl CellFamily {
         let shot = shooting
             .shoot(&Unknowns::from_slice(x.as_slice()), true)
             .map_err(|e| e.to_string())?;
-        let judged = Judged {
-            shot,
-            solution: OnceCell::new(),
-        };
-        self.evaluated.borrow_mut().insert(k, judged);
+        self.keep(k, shot);
         Ok(())
+    }
+
+    /// Keep `shot` as the evaluation of the point with key `k` (a point's first stands).
+    fn keep(&self, k: Vec<u64>, shot: Shot) {
+        self.evaluated
+            .borrow_mut()
+            .entry(k)
+            .or_insert_with(|| Judged {
+                shot,
+                solution: OnceCell::new(),
+            });
     }
 
     /// The adaptive grid and shot end at an evaluated point (adaptive method only).
@@ -373,14 +370,8 @@ impl CellFamily {
             .shoot_with(&unknowns, Discretisation::Replay(&frozen.grid), true)
             .map_err(|e| e.to_string())?;
         let residual = DVector::from_column_slice(&shot.residual);
-        if shot.max_error <= 1.0 {
-            self.evaluated
-                .borrow_mut()
-                .entry(key(x, params))
-                .or_insert_with(|| Judged {
-                    shot,
-                    solution: OnceCell::new(),
-                });
+        if shot.passes_error_test() {
+            self.keep(key(x, params), shot);
         }
         Ok(residual)
     }
@@ -398,15 +389,14 @@ impl CellFamily {
         // was judged already, that shot is at hand.
         if let (None, Some((grid, base))) = (frozen, self.adapted_at(params, x)) {
             self.count(jacobian_integrations(paths.len()));
-            let mut jac = self
+            let jac = self
                 .checked(params)?
                 .jacobian_adapted(&Unknowns::from_slice(x.as_slice()), paths, &grid, &base)
                 .map_err(|e| e.to_string())?;
-            at_point_contact(x, &mut jac);
             return Ok((DVector::from_column_slice(&base.residual), jac));
         }
         self.count(1 + jacobian_integrations(paths.len()));
-        let (shot, mut jac) = self
+        let (shot, jac) = self
             .checked(params)?
             .jacobian_on(
                 &Unknowns::from_slice(x.as_slice()),
@@ -414,7 +404,6 @@ impl CellFamily {
                 frozen.map(|f| f.grid.as_slice()),
             )
             .map_err(|e| e.to_string())?;
-        at_point_contact(x, &mut jac);
         Ok((DVector::from_column_slice(&shot.residual), jac))
     }
 
@@ -492,8 +481,7 @@ impl CellFamily {
         };
         // The grid the point was evaluated on, kept with its shot; adapted afresh only
         // where there is none (RK4 has a fixed grid and needs none).
-        let vector = DVector::from_column_slice(&x.to_array());
-        let grid = match self.adapted_at(params, &vector) {
+        let grid = match self.adapted_at(params, &x.to_vector()) {
             Some((grid, _)) => Some(grid),
             None if self.method.replays() => {
                 self.count(1);

@@ -306,6 +306,14 @@ pub struct Shot {
 }
 
 impl Shot {
+    /// Whether every step passed the adaptive method's own error test
+    /// ([`Shot::max_error`] at most 1): a replayed grid that does is as fine as the
+    /// adaptive method would choose at this point, so its shot may stand as the point's
+    /// evaluation.
+    pub fn passes_error_test(&self) -> bool {
+        self.max_error <= 1.0
+    }
+
     /// What Jacobian columns are differenced against.
     pub fn end(&self) -> ShotEnd {
         ShotEnd {
@@ -378,19 +386,16 @@ impl Shooting {
         });
         let method = self.method;
         fn stepping(method: Method, grid: Option<&[f64]>) -> Stepping<'_> {
-            match (grid, method) {
-                (_, Method::Rk4 { steps }) => Stepping::Rk4 { steps },
-                (Some(g), Method::Adaptive { tol }) => Stepping::Replay(
-                    g,
-                    Tolerances {
-                        rtol: tol,
-                        atol: tol,
-                    },
-                ),
-                (None, Method::Adaptive { tol }) => Stepping::Adaptive(Tolerances {
+            let tol = match method {
+                Method::Rk4 { steps } => return Stepping::Rk4 { steps },
+                Method::Adaptive { tol } => Tolerances {
                     rtol: tol,
                     atol: tol,
-                }),
+                },
+            };
+            match grid {
+                Some(g) => Stepping::Replay(g, tol),
+                None => Stepping::Adaptive(tol),
             }
         }
 
@@ -613,6 +618,14 @@ impl Shooting {
             for i in 0..UNKNOWNS {
                 jac[(i, j)] = col[i];
             }
+        }
+        if x.contact_angle == 0.0 {
+            // At a point contact (the free sphere's) the residual moves with the contact
+            // angle as δ² log δ, so its δ column is zero; a continuation leaves there
+            // along δ through its bordering row. The forward difference would measure
+            // instead the closed-form pole against an integrated contact front, about
+            // 1e-9 apart over a step of 1e-9.
+            jac.column_mut(Unknowns::CONTACT_ANGLE).fill(0.0);
         }
         Ok(jac)
     }

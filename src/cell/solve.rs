@@ -169,7 +169,7 @@ impl SquareSystem for OnGrid<'_> {
             .shoot_with(&unknowns, Discretisation::Replay(grid), true)
             .map_err(|e| e.to_string())?;
         let r = DVector::from_column_slice(&shot.residual);
-        if shot.max_error <= 1.0 {
+        if shot.passes_error_test() {
             *self.judged.borrow_mut() = Some(Judged { x: x.clone(), shot });
         }
         Ok(r)
