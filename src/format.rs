@@ -1,5 +1,19 @@
 //! Number formatting for people: labels, tick marks, progress and summary lines.
 
+/// A value as it reads back exactly (the shortest round-trip digits), in scientific
+/// notation where plain decimals would run long: 1e-52, not 0.000…0001. For messages that
+/// quote an input, or a value where something happened.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Exact(pub f64);
+
+impl std::fmt::Display for Exact {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // Debug is the round-trip form, scientific below 1e-4 and from 1e16 on.
+        let s = format!("{:?}", self.0);
+        f.write_str(s.strip_suffix(".0").unwrap_or(&s))
+    }
+}
+
 /// Compact number formatting for labels: six significant digits, trailing zeros trimmed.
 pub fn number(v: f64) -> String {
     significant(v, 6, 1e-3)
@@ -74,6 +88,27 @@ pub fn with_unit(value: f64, unit: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn exact_values_read_back_and_stay_short() {
+        for v in [
+            1e-52,
+            -1.3e-8,
+            3.0,
+            0.5,
+            24.999999999999996,
+            2e17,
+            1e-4,
+            123456.0,
+        ] {
+            let s = Exact(v).to_string();
+            assert_eq!(s.parse::<f64>().unwrap(), v, "{s}");
+            assert!(s.len() <= 18, "{s}");
+        }
+        assert_eq!(Exact(1e-52).to_string(), "1e-52");
+        assert_eq!(Exact(3.0).to_string(), "3");
+        assert_eq!(Exact(0.35).to_string(), "0.35");
+    }
 
     #[test]
     fn engineering_prefixes() {

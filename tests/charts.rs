@@ -318,3 +318,101 @@ fn no_two_texts_overlap() {
         }
     }
 }
+
+/// The numeric tick labels of each axis, as (pixel position along the axis, value):
+/// plotters writes a y axis's labels end-anchored at one x (dy 0.5ex), an x axis's
+/// centred at one y (dy 0.76em).
+fn axis_ticks(svg: &str) -> Vec<Vec<(f64, f64)>> {
+    let doc = Document::parse(svg).expect("well-formed SVG");
+    let mut axes: std::collections::BTreeMap<(bool, i64), Vec<(f64, f64)>> = Default::default();
+    for n in doc.descendants().filter(|n| n.tag_name().name() == "text") {
+        let text: String = n
+            .descendants()
+            .filter(|d| d.is_text())
+            .filter_map(|d| d.text())
+            .collect();
+        let Ok(value) = text.trim().parse::<f64>() else {
+            continue;
+        };
+        let (x, y) = (num(&n, "x"), num(&n, "y"));
+        match (n.attribute("text-anchor"), n.attribute("dy")) {
+            (Some("end"), Some("0.5ex")) => {
+                axes.entry((true, x as i64)).or_default().push((y, value))
+            }
+            (Some("middle"), Some("0.76em")) => {
+                axes.entry((false, y as i64)).or_default().push((x, value))
+            }
+            _ => {}
+        }
+    }
+    axes.into_values().filter(|t| t.len() >= 3).collect()
+}
+
+/// The largest distance in pixels of a tick from the straight line through all of them,
+/// with the values mapped by `f` (the identity, or log10).
+fn worst_tick_offset(ticks: &[(f64, f64)], f: impl Fn(f64) -> f64) -> f64 {
+    let pts: Vec<(f64, f64)> = ticks.iter().map(|&(px, v)| (f(v), px)).collect();
+    let n = pts.len() as f64;
+    let (mx, my) = pts
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let slope = sxy / sxx;
+    pts.iter()
+        .map(|p| (my + slope * (p.0 - mx) - p.1).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn every_tick_label_names_the_value_at_its_tick() {
+    // On a linear axis the labels' values are linear in their positions, on a log axis
+    // their logarithms are: within a pixel (plotters rounds positions to whole pixels).
+    let mut log_axes = 0;
+    for (name, svg) in shipped_charts() {
+        for ticks in axis_ticks(svg) {
+            let linear = worst_tick_offset(&ticks, |v| v);
+            let log = if ticks.iter().all(|t| t.1 > 0.0) {
+                worst_tick_offset(&ticks, f64::log10)
+            } else {
+                f64::INFINITY
+            };
+            if log < linear {
+                log_axes += 1;
+            }
+            assert!(
+                linear.min(log) <= 1.0,
+                "{name}: tick labels {:?} stray {:.1} px from their places",
+                ticks.iter().map(|t| t.1).collect::<Vec<_>>(),
+                linear.min(log)
+            );
+        }
+    }
+    assert!(log_axes >= 4, "only {log_axes} log axes checked");
+}
+
+#[test]
+fn a_log_axis_that_starts_on_a_decade_labels_it() {
+    // ln 0.001 / ln 10 rounds to −2.9999999999999996 in floating point, and plotters
+    // starts its decades at the ceiling of that.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("debye.json");
+    std::fs::write(
+        &path,
+        r#"{"name": "debye", "si": {"rho_l": 5e16}, "curves": ["F_ad"], "profiles": [],
+            "branches": [{"name": "d", "param": "debye_length", "from": 1e-6, "to": 1e-9, "log": true}]}"#,
+    )
+    .unwrap();
+    let scene = cellad::scene::load(&path).unwrap();
+    let result = run_scenes(&[scene], &Silent).remove(0);
+    let charts = cellad::output::charts::scene_charts(&result).unwrap();
+    let (_, svg) = charts.iter().find(|(n, _)| n == "F_ad.svg").unwrap();
+    let x_axis: Vec<f64> = axis_ticks(svg)
+        .into_iter()
+        .find(|t| t.iter().any(|v| v.1 == 0.01))
+        .expect("the Debye length axis in µm")
+        .into_iter()
+        .map(|t| t.1)
+        .collect();
+    assert_eq!(x_axis, [0.001, 0.01, 0.1, 1.0]);
+}

@@ -299,11 +299,20 @@ fn si_scenes_are_validated_in_si_terms() {
         ),
         (
             r#"{"name": "x", "si": {}, "branches": [{"param": "R", "from": 8e-9, "to": 1.3e-8}]}"#,
-            vec!["branches[0].to = 0.000000013", "not inflated"],
+            vec!["branches[0].to = 1.3e-8", "not inflated"],
         ),
         (
             r#"{"name": "x", "si": {}, "branches": [{"param": "rho_l", "from": 0, "to": -1}]}"#,
             vec!["branches[0].to = -1", "rho_l"],
+        ),
+        // Values quoted as they read back, and short: 1e-52, not 0.000…0001.
+        (
+            r#"{"name": "x", "si": {"C": -1e-52}, "branches": [{"param": "rho_l", "from": 0, "to": 1e17}]}"#,
+            vec!["C = -1e-52 [N m⁵]"],
+        ),
+        (
+            r#"{"name": "x", "si": {}, "branches": [{"param": "C", "from": 1e-52, "to": 1e-51, "marks": [3e-50]}]}"#,
+            vec!["marks[0] = 3e-50", "[1e-52, 1e-51]"],
         ),
     ] {
         // Exit 2, one line naming the file and each word, nothing written.

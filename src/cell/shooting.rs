@@ -8,6 +8,7 @@
 //! segment then contains the shielding discontinuity. The ligand/receptor switch of
 //! min() is a located mode change of the bottom segment.
 
+use crate::format::Exact;
 use crate::model::binding::Supply;
 use crate::model::equations::{idx, ContactRegion, FreeMembrane, ShieldedCap, Side, STATE_DIM};
 use crate::model::Params;
@@ -184,7 +185,7 @@ pub enum MethodError {
     #[error("method = {0:?}: allowed are \"adaptive\", \"rk4\"")]
     Unknown(String),
     /// Adaptive tolerance out of range.
-    #[error("tol = {0}: allowed range is [1e-15, 1e-3]")]
+    #[error("tol = {}: allowed range is [1e-15, 1e-3]", Exact(*.0))]
     Tol(f64),
     /// RK4 steps out of range.
     #[error("steps = {0}: allowed range is [10, 200000] (the integrator's own limit)")]

@@ -6,7 +6,7 @@ use super::outdir::{prepare_dirs, remove_temporaries, OutputDir};
 use super::progress::Bars;
 use super::CliError;
 use cellad::cell::Quantity;
-use cellad::format::{prefixed, with_unit};
+use cellad::format::{prefixed, significant, with_unit, Exact};
 use cellad::model::Swept;
 use cellad::output;
 use cellad::output::journal::{Found, Journal};
@@ -64,6 +64,16 @@ fn output_dirs(
     Ok(dirs)
 }
 
+/// `v` to the digits its uncertainty `u` leaves known (the last one at u's order), or to
+/// ten significant digits where it has none.
+fn known_digits(v: f64, u: Option<f64>) -> String {
+    let digits = match u.filter(|u| *u > 0.0 && v != 0.0) {
+        Some(u) => (v.abs().log10().floor() - u.log10().floor() + 1.0).clamp(3.0, 15.0) as usize,
+        None => 10,
+    };
+    significant(v, digits, 1e-3)
+}
+
 /// The summary line of a branch (in SI where the branch is).
 fn branch_line(scene: &SceneResult, b: &BranchResult) -> String {
     let kinks: Vec<String> = b
@@ -77,21 +87,27 @@ fn branch_line(scene: &SceneResult, b: &BranchResult) -> String {
                 (Some(si), Swept::Si(n)) => format!(
                     "; kink at {} = {}{} (F_ad = {})",
                     b.param,
-                    with_unit(e.value, n.unit()),
+                    {
+                        let (factor, unit) = prefixed(n.unit(), e.value);
+                        format!(
+                            "{} {unit}",
+                            known_digits(e.value / factor, uncertainty.map(|u| u / factor))
+                        )
+                    },
                     uncertainty.map_or(String::new(), |u| {
-                        let (factor, unit) = prefixed(n.unit(), u);
-                        format!(" ± {:.0e} {unit}", u / factor)
+                        let (factor, unit) = prefixed(n.unit(), e.value);
+                        format!(" ± {} {unit}", significant(u / factor, 1, 1e-3))
                     }),
                     si.values
                         .get(Quantity::FAd)
                         .map_or("?".into(), |f| with_unit(f, "N"))
                 ),
                 _ => format!(
-                    "; kink at {} = {:.10}{} (F_ad = {:.8})",
+                    "; kink at {} = {}{} (F_ad = {})",
                     b.param,
-                    e.value,
+                    known_digits(e.value, uncertainty),
                     uncertainty.map_or(String::new(), |u| format!(" ± {u:.0e}")),
-                    e.solution.observables.f_ad
+                    significant(e.solution.observables.f_ad, 8, 1e-3)
                 ),
             }
         })
@@ -519,7 +535,7 @@ fn resume_command(paths: &[PathBuf], out: Option<&Path>) -> String {
 fn warn_cut_rows(result: &SceneResult) {
     for m in &result.maps {
         let cut: Vec<String> = output::cut_rows(m)
-            .map(|(y, outcome)| format!("{} = {y}: {outcome}", m.map.y.swept()))
+            .map(|(y, outcome)| format!("{} = {}: {outcome}", m.map.y.swept(), Exact(y)))
             .collect();
         if !cut.is_empty() {
             let _ = writeln!(

@@ -1,5 +1,6 @@
 //! The seven dimensionless groups, their defaults ("original state"), validation and P0.
 
+use crate::format::Exact;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -87,7 +88,7 @@ impl fmt::Display for ParamName {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParamsError {
     /// One group outside its own range.
-    #[error("parameter {name} = {value}: allowed range is {allowed}")]
+    #[error("parameter {name} = {value}: allowed range is {allowed}", value = Exact(*value))]
     OutOfRange {
         /// The offending group.
         name: ParamName,
@@ -141,7 +142,7 @@ impl fmt::Display for Params {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         for (k, name) in ParamName::ALL.iter().enumerate() {
             let sep = if k == 0 { "" } else { ", " };
-            write!(f, "{sep}{name} = {}", self.get(*name))?;
+            write!(f, "{sep}{name} = {}", Exact(self.get(*name)))?;
         }
         Ok(())
     }
@@ -235,7 +236,10 @@ impl Params {
                 p0: self.p0(),
                 r0_min: 2.0 / (1.0 - self.zeta).sqrt(),
                 zeta_bound: if zeta_max > 0.0 {
-                    format!(", and at r0 = {} zeta must be below {zeta_max}", self.r0)
+                    format!(
+                        ", and at r0 = {} zeta must be below {zeta_max}",
+                        Exact(self.r0)
+                    )
                 } else {
                     format!(
                         " (no zeta >= 0 inflates a sphere with r0 = {} <= 2)",

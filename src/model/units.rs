@@ -3,6 +3,7 @@
 //! newtons, pascals and metres. Defaults are the thesis' chapter 3 physical state.
 
 use super::params::{ParamName, Params, ParamsError};
+use crate::format::Exact;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -201,7 +202,7 @@ impl Default for SiParams {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SiError {
     /// A value outside its range.
-    #[error("SI input {name} = {value} [{unit}]: allowed range is {allowed}", unit = name.unit(), allowed = name.allowed())]
+    #[error("SI input {name} = {value} [{unit}]: allowed range is {allowed}", value = Exact(*value), unit = name.unit(), allowed = name.allowed())]
     OutOfRange {
         /// The input.
         name: SiName,
@@ -398,7 +399,7 @@ impl fmt::Display for SiParams {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let parts: Vec<String> = SiName::ALL
             .iter()
-            .map(|n| format!("{n} = {} {}", self.get(*n), n.unit()))
+            .map(|n| format!("{n} = {} {}", Exact(self.get(*n)), n.unit()))
             .collect();
         f.write_str(&parts.join(", "))
     }

@@ -12,6 +12,7 @@
 
 use super::events::{self, Status};
 use super::newton::{self, LuCache, NewtonSettings, Round, SquareSystem};
+use crate::format::Exact;
 use nalgebra::{DMatrix, DVector};
 
 /// A problem F(x, p) = 0 with n unknowns x and one parameter p.
@@ -77,7 +78,7 @@ pub fn forward_differences(
 
 /// A setting outside its allowed range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{name} = {value}: allowed range is {allowed}")]
+#[error("{name} = {value}: allowed range is {allowed}", value = Exact(*value))]
 pub struct SettingsError {
     /// The setting.
     pub name: &'static str,
@@ -425,7 +426,7 @@ impl std::fmt::Display for Stop {
             Stop::Reached => f.write_str("reached the end value"),
             Stop::Terminal(kind) => write!(f, "ended at {kind}"),
             Stop::StepTooSmall { p, reason } => {
-                write!(f, "the step fell below ds_min at p = {p} ({reason})")
+                write!(f, "the step fell below ds_min at p = {} ({reason})", Exact(*p))
             }
             Stop::TooManyPoints => f.write_str("the point limit was reached"),
             Stop::ResidualFloor { p, residual } => write!(
@@ -445,7 +446,9 @@ impl std::fmt::Display for Stop {
                 f,
                 "no progress: p moved by {moved:.2e} over the last {points} points, at p = {p}"
             ),
-            Stop::Failed { p, reason } => write!(f, "a solve failed after p = {p}: {reason}"),
+            Stop::Failed { p, reason } => {
+                write!(f, "a solve failed after p = {}: {reason}", Exact(*p))
+            }
         }
     }
 }
@@ -995,7 +998,7 @@ impl Walker<'_> {
             .unwrap_or_else(|| &a.x * (1.0 - w) + &b.x * w);
         let (report, failures) = self
             .chord_solve(&a.x, a.p, &guess, Constraint::Parameter(p))
-            .map_err(|e| format!("landing at p = {p}: {e}"))?;
+            .map_err(|e| format!("landing at p = {}: {e}", Exact(p)))?;
         let jac = match &self.jacobian {
             Some(j) if report.iterations + 3 * failures <= self.settings.target_iterations => {
                 j.clone()

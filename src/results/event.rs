@@ -2,6 +2,7 @@
 
 use super::SolutionRecord;
 use crate::cell::observables::Violation;
+use crate::format::Exact;
 use crate::model::Swept;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -77,7 +78,7 @@ pub struct Event {
 
 impl fmt::Display for Event {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{} at {} = {}", self.kind, self.param, self.value)
+        write!(f, "{} at {} = {}", self.kind, self.param, Exact(self.value))
     }
 }
 

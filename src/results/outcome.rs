@@ -1,6 +1,7 @@
 //! How a branch ended.
 
 use crate::cell::observables::Violation;
+use crate::format::Exact;
 use crate::model::Swept;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -16,7 +17,7 @@ pub struct At {
 
 impl fmt::Display for At {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{} = {}", self.param, self.value)
+        write!(f, "{} = {}", self.param, Exact(self.value))
     }
 }
 
@@ -100,7 +101,7 @@ impl fmt::Display for Failure {
         match self {
             Failure::Start(why) => write!(f, "the branch could not start: {why}"),
             Failure::StepTooSmall { ds_min, reason } => {
-                write!(f, "the step fell below ds_min = {ds_min} ({reason})")
+                write!(f, "the step fell below ds_min = {} ({reason})", Exact(*ds_min))
             }
             Failure::MaxPoints(n) => write!(f, "max_points = {n} reached"),
             Failure::Stalled { moved, points } => write!(

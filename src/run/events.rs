@@ -6,6 +6,7 @@ use crate::cell::problem::{CellFamily, Monitor, Sweep};
 use crate::cell::solve::solve_near;
 use crate::cell::solve::Solution;
 use crate::cell::{Method, SolverSettings, Unknowns};
+use crate::format::Exact;
 use crate::model::{ParamName, Params};
 use crate::numerics::continuation::{self, EventKind, Stop};
 use crate::numerics::newton::NewtonSettings;
@@ -185,7 +186,7 @@ pub(super) fn kink_numbers(
     let side = |value: f64| -> Result<(f64, f64, u64), String> {
         let params = sweep.params_at(sweep.coordinate(value));
         let s = solve_near(&params, &at.unknowns, &settings, jacobian)
-            .map_err(|e| format!("kink slope at {} = {value}: {e}", sweep.param))?;
+            .map_err(|e| format!("kink slope at {} = {}: {e}", sweep.param, Exact(value)))?;
         Ok((s.observables.f_ad, test(&s), s.work.shooting_integrations))
     };
     let offsets = [-eps, -2.0 * eps, eps, 2.0 * eps];

@@ -5,6 +5,7 @@
 
 use crate::cell::problem::Companion;
 use crate::cell::{Curve, Method, Profile};
+use crate::format::Exact;
 use crate::model::{ParamName, Params, ParamsError, SiAxis, SiName, SiParams, Swept};
 use crate::numerics::continuation::ContinuationSettings;
 use serde::Deserialize;
@@ -457,7 +458,10 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
             name,
             value,
             allowed,
-        } => format!("params.{name} = {value}: allowed range is {allowed}"),
+        } => format!(
+            "params.{name} = {}: allowed range is {allowed}",
+            Exact(value)
+        ),
         e => format!("params: {e}"),
     })?;
     if raw.branches.is_empty() && raw.maps.is_empty() {
@@ -530,7 +534,7 @@ fn validate_reference(r: &ReferenceFile, curves: &[Curve], at: &str) -> Result<R
         if v.is_finite() {
             Ok(v)
         } else {
-            Err(format!("{at}.{key} = {v}: must be finite"))
+            Err(format!("{at}.{key} = {}: must be finite", Exact(v)))
         }
     };
     let printed = if let Some(v) = r.level {
@@ -583,7 +587,7 @@ fn validate_branch(
     let (param, si) = swept(si, &b.param, at)?;
     for (k, v) in [("from", b.from), ("to", b.to)] {
         if !v.is_finite() {
-            return Err(format!("{} = {v}: must be finite", key(k)));
+            return Err(format!("{} = {}: must be finite", key(k), Exact(v)));
         }
     }
     if b.from == b.to {
@@ -615,14 +619,17 @@ fn validate_branch(
     };
     for (k, v) in [("from", b.from), ("to", b.to)] {
         admissible(si.as_ref(), || groups_at(v), v)
-            .map_err(|e| format!("{} = {v}: gives {e}", key(k)))?;
+            .map_err(|e| format!("{} = {}: gives {e}", key(k), Exact(v)))?;
     }
     let (lo, hi) = (b.from.min(b.to), b.from.max(b.to));
     for (k, &m) in b.marks.iter().enumerate() {
         if !(m >= lo && m <= hi) {
             return Err(format!(
-                "{}[{k}] = {m}: allowed range is [{lo}, {hi}] (between from and to)",
-                key("marks")
+                "{}[{k}] = {}: allowed range is [{}, {}] (between from and to)",
+                key("marks"),
+                Exact(m),
+                Exact(lo),
+                Exact(hi)
             ));
         }
     }
@@ -876,7 +883,7 @@ fn validate_track(
             params
                 .with(fp, to)
                 .validate()
-                .map_err(|e| format!("{at}.fold_to = {to}: gives {e}"))?;
+                .map_err(|e| format!("{at}.fold_to = {}: gives {e}", Exact(to)))?;
             Ok(Some(Track::Fold { param: fp, to }))
         }
         (Some(TrackFile::Fold), _, _) => Err(format!(
@@ -947,7 +954,7 @@ fn validate_axis(
     }
     for v in [a.from, a.to] {
         admissible(axis.as_ref(), || params.with(param, v), v)
-            .map_err(|e| format!("{at} = {v}: gives {e}"))?;
+            .map_err(|e| format!("{at} = {}: gives {e}", Exact(v)))?;
     }
     let values: Vec<f64> = (0..a.n)
         .map(|k| {
@@ -987,7 +994,7 @@ fn merge_solver(scene: &SolverFile, branch: Option<&SolverFile>) -> Result<Branc
     // Scene-level bounds beyond what the engine itself requires.
     for (key, v) in [("ds", ds), ("ds_min", ds_min), ("ds_max", ds_max)] {
         if !(v.is_finite() && v > 0.0 && v <= 10.0) {
-            return Err(format!("{key} = {v}: allowed range is (0, 10]"));
+            return Err(format!("{key} = {}: allowed range is (0, 10]", Exact(v)));
         }
     }
     let max_points = b.max_points.or(scene.max_points).unwrap_or(2000);

@@ -3,8 +3,9 @@
 
 use super::overlay::{Frame, LegendEntry, Overlay};
 use super::{
-    caption, caption_height, draw_caption, draw_err, draw_mesh, linear_ticks, padded, swept_symbol,
-    swept_value, tick, title_font, y_label_width, Reading, Svg, SweptAxis, PALETTE, SIZE,
+    caption, caption_height, draw_caption, draw_err, draw_mesh, linear_ticks, log_span, padded,
+    swept_symbol, swept_value, tick, title_font, y_label_width, Reading, Svg, SweptAxis, PALETTE,
+    SIZE,
 };
 use crate::cell::problem::Companion;
 use crate::cell::{Curve, Quantity};
@@ -96,8 +97,15 @@ pub fn response_chart(
             let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
             root.fill(&WHITE).map_err(draw_err)?;
             let overlay = if log {
-                let x = (xlo..xhi).log_scale();
-                curves_on(&root, x, (xlo, xhi, true), y, branches, &view)?
+                let (lo, hi) = log_span(xlo, xhi);
+                curves_on(
+                    &root,
+                    (lo..hi).log_scale(),
+                    (lo, hi, true),
+                    y,
+                    branches,
+                    &view,
+                )?
             } else {
                 let x = padded(xlo, xhi);
                 curves_on(

@@ -2,14 +2,15 @@
 
 use super::overlay::{Frame, Overlay, Rect};
 use super::{
-    caption, caption_height, draw_caption, draw_err, linear_ticks, tick, title_font, Svg,
-    SweptAxis, SIZE,
+    caption, caption_height, draw_caption, draw_err, linear_ticks, log10_ticks, tick, title_font,
+    Svg, SweptAxis, SIZE,
 };
 use crate::cell::Curve;
 use crate::format::prefixed;
 use crate::model::{ParamName, Swept};
 use crate::results::{MapResult, SceneResult};
 use plotters::prelude::*;
+use std::ops::Range;
 
 /// A perceptually uniform colour map (viridis, sampled) at t ∈ [0, 1].
 fn viridis(t: f64) -> RGBColor {
@@ -97,11 +98,12 @@ impl ColourScale {
     }
 }
 
-/// Tick labels of a map axis in its plotting coordinate (log10 for log axes).
-fn axis_label(log: bool) -> impl Fn(&f64) -> String {
+/// Tick labels of a map axis over `range` in its plotting coordinate (log10 for log axes).
+fn axis_label(log: bool, range: &Range<f64>) -> impl Fn(&f64) -> String {
+    let log_tick = log10_ticks(range);
     move |v: &f64| {
         if log {
-            format!("{:.0e}", 10f64.powf(*v))
+            log_tick(v)
         } else {
             tick(*v)
         }
@@ -128,6 +130,14 @@ pub fn map_chart(result: &SceneResult, m: &MapResult) -> Result<String, String> 
             )
         }
         None => (1.0, map.quantity.title().to_string()),
+    };
+    // At the kink the ligand density is the saturating one, ρ̄_l*, and nothing else.
+    let quantity_title = match (map.of_kink, map.quantity, unit) {
+        (true, Curve::LigandDensity, Some(_)) => {
+            quantity_title.replacen("ligand density ρ_l", "saturating ligand density ρ_l*", 1)
+        }
+        (true, Curve::LigandDensity, None) => "saturating ligand density ρ̄_l*".to_string(),
+        _ => quantity_title,
     };
     let shown: Vec<Vec<Option<f64>>> = m
         .values
@@ -192,7 +202,10 @@ fn draw_heat_cells(
         .y_label_area_size(78)
         .build_cartesian_2d(xe[0]..xe[xe.len() - 1], ye[0]..ye[ye.len() - 1])
         .map_err(draw_err)?;
-    let (xl, yl) = (axis_label(map.x.log), axis_label(map.y.log));
+    let (xl, yl) = (
+        axis_label(map.x.log, &(xe[0]..xe[xe.len() - 1])),
+        axis_label(map.y.log, &(ye[0]..ye[ye.len() - 1])),
+    );
     chart
         .configure_mesh()
         .disable_mesh()
@@ -289,9 +302,10 @@ fn draw_colour_bar(
         .build_cartesian_2d(0.0..1.0, lo..hi)
         .map_err(draw_err)?;
     let linear = linear_ticks(&(lo..hi));
+    let log = log10_ticks(&(lo..hi));
     let bar_ticks = |v: &f64| {
         if scale.log {
-            format!("{:.0e}", 10f64.powf(*v))
+            log(v)
         } else {
             linear(v)
         }

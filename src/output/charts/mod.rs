@@ -327,6 +327,25 @@ fn linear_ticks(range: &Range<f64>) -> impl Fn(&f64) -> String {
     }
 }
 
+/// Tick labels for an axis over [lo, hi] in log10 of the values (map axes and colour
+/// bars). plotters spaces its ticks evenly in log10, at half decades say, so a label must
+/// name the value at its tick: 10^-4.5 = 3.16e-5 is 3.2e-5, where 3e-5 would sit 5 % (a
+/// few pixels) off. Enough digits that neighbouring ticks (about a tenth of the span
+/// apart) never print alike, and at least two.
+fn log10_ticks(range: &Range<f64>) -> impl Fn(&f64) -> String {
+    let step = ((range.end - range.start) / 10.0).abs();
+    let relative = 10f64.powf(step) - 1.0;
+    let digits = (1.0 - relative.max(1e-12).log10().floor()).clamp(2.0, 8.0) as usize;
+    move |v: &f64| significant(10f64.powf(*v), digits, 1e-2)
+}
+
+/// A log axis over [lo, hi], widened by a relative 1e-12 at both ends. plotters labels
+/// the decades from 10^ceil(ln lo / ln 10) up to hi, and in floating point ln 0.001 / ln 10
+/// is −2.9999999999999996: an axis starting on a decade would lose that decade's label.
+fn log_span(lo: f64, hi: f64) -> (f64, f64) {
+    (lo * (1.0 - 1e-12), hi * (1.0 + 1e-12))
+}
+
 fn padded(lo: f64, hi: f64) -> Range<f64> {
     let span = if hi > lo {
         hi - lo
