@@ -13,11 +13,10 @@
 #![warn(missing_docs)]
 
 pub mod cell;
+pub mod format;
 pub mod model;
 pub mod numerics;
 
-#[cfg(feature = "cli")]
-pub mod format;
 #[cfg(feature = "cli")]
 pub mod output;
 #[cfg(feature = "cli")]

@@ -1,5 +1,5 @@
 //! Charts at publication quality, checked on the SVG itself for every chart of every
-//! shipped scene (and the accuracy chart): series keep sub-pixel precision, no series
+//! shipped scene, the stress set's included (and the accuracy chart): series keep sub-pixel precision, no series
 //! vertex lies inside a legend box, and no text's estimated extent overlaps a data
 //! series, the colour bar or the heat cells, or leaves the canvas.
 
@@ -14,8 +14,10 @@ fn shipped_charts() -> &'static [(String, String)] {
 }
 
 fn compute_charts() -> Vec<(String, String)> {
-    let mut paths: Vec<_> = std::fs::read_dir("sweeps")
-        .unwrap()
+    // The gallery and the stress set, whose branches end early in every way they can.
+    let mut paths: Vec<_> = ["sweeps", "sweeps/extreme"]
+        .iter()
+        .flat_map(|d| std::fs::read_dir(d).unwrap())
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == "json"))
         .collect();
@@ -415,4 +417,21 @@ fn a_log_axis_that_starts_on_a_decade_labels_it() {
         .map(|t| t.1)
         .collect();
     assert_eq!(x_axis, [0.001, 0.01, 0.1, 1.0]);
+}
+
+#[test]
+fn a_branch_that_ends_early_says_so_on_its_charts() {
+    // The README example runs off before its end value, with no event there.
+    let (_, svg) = shipped_charts()
+        .iter()
+        .find(|(n, _)| n == "readme-example/F_ad.svg")
+        .unwrap();
+    assert!(svg.contains("runs off: ρ̄_l = 0.3"), "no label at the end");
+    assert!(svg.contains(r#"class="marker""#), "no marker at the end");
+    // A branch that reaches its end value has no such label.
+    let (_, svg) = shipped_charts()
+        .iter()
+        .find(|(n, _)| n == "ligand/F_ad.svg")
+        .unwrap();
+    assert!(!svg.contains("runs off") && !svg.contains("stops ("));
 }

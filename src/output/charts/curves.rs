@@ -3,15 +3,17 @@
 
 use super::overlay::{Frame, LegendEntry, Overlay};
 use super::{
-    caption, caption_height, draw_caption, draw_err, draw_mesh, linear_ticks, log_span, padded,
-    swept_symbol, swept_value, tick, title_font, y_label_width, Reading, Svg, SweptAxis, PALETTE,
-    SIZE,
+    caption, caption_height, draw_caption, draw_err, draw_mesh, linear_ticks, log_span, log_ticks,
+    padded, swept_symbol, swept_value, tick, title_font, without_repeated_texts, y_label_width,
+    Reading, Svg, SweptAxis, PALETTE, SIZE,
 };
 use crate::cell::problem::Companion;
 use crate::cell::{Curve, Quantity};
 use crate::format::number;
 use crate::model::Swept;
-use crate::results::{BranchResult, Event, EventKind, SceneResult, SolutionRecord};
+use crate::results::{
+    Boundary, BranchResult, Event, EventKind, Failure, Outcome, SceneResult, SolutionRecord,
+};
 use crate::scene::{Printed, Reference};
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;
@@ -34,6 +36,35 @@ fn event_label(e: &Event, reading: &Reading) -> String {
         EventKind::ContactVanished => format!("contact vanished: {at}"),
         EventKind::Invalid { condition } => format!("invalid ({}): {at}", condition.name()),
     }
+}
+
+/// The label of a branch that ended early with no event to show it (a runaway, the edge
+/// of the model's domain, or a numerical failure), for a cross at its last point: a
+/// chart alone must not pass for the whole range. The full reason is in the summary.
+fn early_end(b: &BranchResult) -> Option<String> {
+    let (at, what) = match &b.outcome {
+        Outcome::Stopped { at, why } => match why {
+            Boundary::Runaway { .. } => (at, "runs off".to_string()),
+            Boundary::OutsideDomain => (at, "P0 reaches 0".to_string()),
+            Boundary::Invalid(_) | Boundary::ContactVanished => return None,
+        },
+        Outcome::Failed { at: Some(at), why } => {
+            let why = match why {
+                Failure::StepTooSmall { .. } => "the step fell below ds_min",
+                Failure::MaxPoints(_) => "max_points reached",
+                Failure::Stalled { .. } => "no progress",
+                Failure::ResidualFloor { .. } => "residual at its floor",
+                Failure::Solve(_) | Failure::Start(_) => "a solve failed",
+            };
+            (at, format!("stops ({why})"))
+        }
+        Outcome::Failed { at: None, .. } | Outcome::Reached => return None,
+    };
+    Some(format!(
+        "{what}: {} = {}",
+        swept_symbol(at.param),
+        swept_value(at.param, at.value)
+    ))
 }
 
 /// Response curve `obs` against the swept parameter of `branches` (all sweeping `param`).
@@ -121,7 +152,7 @@ pub fn response_chart(
             overlay
         };
         if let Some(overlay) = overlay {
-            return Ok(overlay.finish(svg));
+            return Ok(overlay.finish(without_repeated_texts(&svg)));
         }
     }
     Err(format!("{title}: no room for the legend"))
@@ -160,11 +191,13 @@ where
         .y_label_area_size(y_label_width(&y, &y_ticks))
         .build_cartesian_2d(x, y.clone())
         .map_err(draw_err)?;
+    let log_x = log_ticks(x_range.0, x_range.1);
+    let x_ticks = |v: &f64| if x_range.2 { log_x(v) } else { tick(*v) };
     draw_mesh(
         &mut chart,
         axis.title.clone(),
         reading.title(),
-        &|v| tick(*v),
+        &x_ticks,
         &y_ticks,
     )?;
     draw_caption(&lower, caption.to_string(), 18, 14)?;
@@ -205,6 +238,11 @@ where
                 EventKind::Invalid { .. } | EventKind::ContactVanished => overlay.cross(at),
             }
             labels.push((at, event_label(e, reading)));
+        }
+        if let (Some(text), Some(last)) = (early_end(b), b.points.last()) {
+            let at = frame.px((axis.at(last), reading.value(last)));
+            overlay.cross(at);
+            labels.push((at, text));
         }
     }
     if branches.len() > 1 && !overlay.legend(&legend, 14.0, &frame.area) {

@@ -339,6 +339,70 @@ fn log10_ticks(range: &Range<f64>) -> impl Fn(&f64) -> String {
     move |v: &f64| significant(10f64.powf(*v), digits, 1e-2)
 }
 
+/// Tick labels for a log axis over [lo, hi] (values, not their logarithms). plotters
+/// puts a tick at every 1..9 × 10^k where the axis spans few decades, and near each decade's
+/// end those crowd (9e-3 and 0.01 are 29 px apart on 1.2 decades): only the mantissas of
+/// the finest of {1..9}, {1, 2, 3, 5}, {1, 2, 5}, {1} whose closest labels stay 60 px apart
+/// are labelled; the other ticks stay as unlabelled marks.
+fn log_ticks(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
+    const SETS: [&[u32]; 4] = [
+        &[1, 2, 3, 4, 5, 6, 7, 8, 9],
+        &[1, 2, 3, 5],
+        &[1, 2, 5],
+        &[1],
+    ];
+    // The plot area is about 85 % of the chart's width.
+    let px_per_decade = 0.85 * SIZE.0 as f64 / (hi / lo).log10().abs().max(1e-3);
+    let closest = |set: &[u32]| {
+        let mut m: Vec<f64> = set.iter().map(|&d| f64::from(d)).collect();
+        m.push(10.0);
+        m.windows(2)
+            .map(|w| (w[1] / w[0]).log10())
+            .fold(f64::INFINITY, f64::min)
+    };
+    let labelled: &'static [u32] = SETS
+        .into_iter()
+        .find(|set| closest(set) * px_per_decade >= 60.0)
+        .unwrap_or(&[1]);
+    move |v: &f64| {
+        // (A decade whose log10 rounds below the integer gives 10.)
+        let mantissa = match (v / 10f64.powf(v.log10().floor())).round() as u32 {
+            10 => 1,
+            m => m,
+        };
+        if labelled.contains(&mantissa) {
+            tick(*v)
+        } else {
+            String::new()
+        }
+    }
+}
+
+/// `svg` without repeats of a text element already written (the same tag and text):
+/// plotters 0.3.7 writes the decade that ends a run of light log ticks twice (its light
+/// ticks of a decade run up to 10×), and the two copies would print over each other.
+fn without_repeated_texts(svg: &str) -> String {
+    let mut seen = std::collections::HashSet::new();
+    let mut out = String::with_capacity(svg.len());
+    let mut rest = svg;
+    while let Some(start) = rest.find("<text ") {
+        out.push_str(&rest[..start]);
+        let Some(len) = rest[start..].find("</text>").map(|e| e + "</text>".len()) else {
+            break;
+        };
+        let element = &rest[start..start + len];
+        rest = &rest[start + len..];
+        if seen.insert(element) {
+            out.push_str(element);
+        } else {
+            // The repeat's line break goes with it.
+            rest = rest.strip_prefix('\n').unwrap_or(rest);
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
 /// A log axis over [lo, hi], widened by a relative 1e-12 at both ends. plotters labels
 /// the decades from 10^ceil(ln lo / ln 10) up to hi, and in floating point ln 0.001 / ln 10
 /// is −2.9999999999999996: an axis starting on a decade would lose that decade's label.
