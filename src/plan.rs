@@ -82,6 +82,7 @@ fn axis_branch(
         },
         track: map.of_kink.then_some(Track::Kink),
         full_marks: false,
+        drawn: Vec::new(),
         start: None,
     })
 }

@@ -435,3 +435,85 @@ fn a_branch_that_ends_early_says_so_on_its_charts() {
         .unwrap();
     assert!(!svg.contains("runs off") && !svg.contains("stops ("));
 }
+
+/// The distance from `v` to the polyline through `line`.
+fn distance_to_polyline(v: (f64, f64), line: &[(f64, f64)]) -> f64 {
+    line.windows(2)
+        .map(|w| {
+            let (u, t) = (w[0], w[1]);
+            let (dx, dy) = (t.0 - u.0, t.1 - u.1);
+            let l2 = dx * dx + dy * dy;
+            let s = if l2 > 0.0 {
+                (((v.0 - u.0) * dx + (v.1 - u.1) * dy) / l2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            ((v.0 - u.0 - s * dx).powi(2) + (v.1 - u.1 - s * dy).powi(2)).sqrt()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn drawn_branches_follow_their_curves_within_a_pixel() {
+    // The polyline a chart draws through a branch's points and events, against a branch
+    // of the same scene computed with short steps: every point of that one lies
+    // within 2e-3 of the range (about a pixel) of the drawn polyline, on every curve. The
+    // ligand density branch at the printed γ̄ left the free sphere in one straight segment
+    // to ρ̄_l = 0.107, and the receptor dilation branch jumped from F̄_ad = 30 to 1000.
+    use cellad::cell::Curve;
+    for (file, ds) in [
+        ("sweeps/ligand-printed.json", 0.002),
+        ("sweeps/extreme/zeta.json", 1e-4),
+    ] {
+        let text = std::fs::read_to_string(file).unwrap();
+        let mut dense: serde_json::Value = serde_json::from_str(&text).unwrap();
+        dense["name"] = "dense".into();
+        dense["solver"] = serde_json::json!({"ds": ds, "ds_max": ds});
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("dense.json");
+        std::fs::write(&path, dense.to_string()).unwrap();
+        let scenes = [
+            cellad::scene::load(std::path::Path::new(file)).unwrap(),
+            cellad::scene::load(&path).unwrap(),
+        ];
+        let results = run_scenes(&scenes, &Silent);
+        let (drawn, reference) = (&results[0].branches[0], &results[1].branches[0]);
+        assert!(
+            reference.points.len() > 3 * drawn.points.len(),
+            "{file}: not dense"
+        );
+        let swept = drawn.param;
+        for &curve in &scenes[0].curves {
+            let mut line: Vec<(f64, f64)> = drawn
+                .points
+                .iter()
+                .chain(drawn.events.iter().map(|e| &e.solution))
+                .map(|p| (p.swept_value(swept), p.value(curve)))
+                .collect();
+            line.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let all = line.iter().chain(&line);
+            let (x0, x1) = all
+                .clone()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |m, p| {
+                    (m.0.min(p.0), m.1.max(p.0))
+                });
+            let (y0, y1) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |m, p| {
+                (m.0.min(p.1), m.1.max(p.1))
+            });
+            let scaled = |p: (f64, f64)| ((p.0 - x0) / (x1 - x0), (p.1 - y0) / (y1 - y0));
+            let line: Vec<(f64, f64)> = line.into_iter().map(scaled).collect();
+            let worst = reference
+                .points
+                .iter()
+                .map(|p| {
+                    distance_to_polyline(scaled((p.swept_value(swept), p.value(curve))), &line)
+                })
+                .fold(0.0, f64::max);
+            assert!(
+                worst <= 2e-3,
+                "{file}: {} is drawn {worst:.1e} of its range off the curve",
+                Curve::name(curve)
+            );
+        }
+    }
+}

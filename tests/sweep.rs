@@ -161,6 +161,19 @@ fn branches_in_other_parameters_start_from_the_free_sphere_and_cross_the_kink() 
 }
 
 #[test]
+fn a_branch_in_fine_steps_still_starts() {
+    // The walk from the free sphere to the branch's start takes the default steps: with
+    // the branch's own (steps of 1e-4, 60 points at most) it would need over 60 points.
+    let text = r#"{"name": "t", "params": {"gamma": 6.283185307179586e-4},
+        "branches": [{"param": "zeta", "from": 0.3, "to": 0.302,
+                      "solver": {"ds": 1e-4, "ds_max": 1e-4, "max_points": 60}}]}"#;
+    let scene = cellad::scene::parse(text, "inline").unwrap();
+    let b = &run_scenes(&[scene], &Silent)[0].branches[0];
+    assert_eq!(b.outcome, Outcome::Reached);
+    assert!(b.points.len() > 10, "{} points", b.points.len());
+}
+
+#[test]
 fn data_files_are_identical_for_one_and_two_threads() {
     let scene = r#"{"name": "det", "params": {"gamma": 6.283185307179586e-4},
         "branches": [{"param": "rho_l", "from": 0, "to": 1.5, "marks": [0.5]},

@@ -6,7 +6,7 @@ use super::events::{error_estimate, find_fold, find_kink, kink_numbers};
 use crate::cell::problem::{CellFamily, CellPlane, Monitor, Sweep};
 use crate::cell::shooting::UNKNOWNS;
 use crate::cell::solve::{corrector_newton, Solution};
-use crate::cell::{Method, Unknowns};
+use crate::cell::{Curve, Method, Unknowns};
 use crate::model::{ParamName, Params};
 use crate::numerics::continuation::{
     self, BranchPoint, ContinuationProblem, ContinuationSettings, ContinuationWork, SettingsError,
@@ -61,7 +61,13 @@ pub(super) fn from_free_sphere(
     branch: &Branch,
     timing: &mut BranchTiming,
 ) -> Result<Unknowns, String> {
-    let settings = settings_for(branch, Vec::new(), false)?;
+    // The walk to the start is the program's, not the branch the scene asks for: it takes
+    // the branch's corrector (method and tolerance) but the default steps, so that a
+    // branch asked for in fine steps (or few points) can still be reached.
+    let settings = ContinuationSettings::builder()
+        .newton(*branch.solver.continuation.newton())
+        .build()
+        .map_err(|e| format!("settings of branch {}: {e}", branch.name))?;
     let (x, work, shots) =
         walk_from_free_sphere(params, rho_l, branch.solver.method, &settings, &|_| {})?;
     add_work(timing, &work);
@@ -265,6 +271,9 @@ impl<'a> BranchWalk<'a> {
             &|pt| on_value(family.value(pt.p)),
         )
         .map_err(Failure::Start)?;
+        let mut b = b;
+        let refined = refine_for_drawing(family, &branch.drawn, &mut b, &settings);
+        add_work(timing, &refined);
         let solution_at = |pt: &BranchPoint| family.evaluate(&pt.x, pt.p);
         record(family, branch, &b, &settings, &solution_at, timing, result)
     }
@@ -448,6 +457,146 @@ fn record(
     family.forget_evaluations();
     result.outcome = outcome(family, b, settings);
     Ok(())
+}
+
+/// How closely the polyline through a drawn branch follows it: no point may lie farther
+/// than this from the chord between its neighbours, with the swept coordinate (log or
+/// linear, as drawn) and each drawn curve scaled to their ranges over the branch. It is
+/// about a pixel on the charts.
+const DRAWN_RESOLUTION: f64 = 2e-3;
+
+/// Most points drawing may add to a branch (near a singular limit, where a curve in the
+/// scene's units diverges, it would add points without end).
+const MOST_DRAWN_POINTS: usize = 200;
+
+/// Add points to `b` where the polyline through it would visibly cut the corners of one
+/// of the `drawn` curves ([`DRAWN_RESOLUTION`]): the continuation's steps follow its
+/// corrector, not the curves a chart shows, and a curve that grows fast in the scene's
+/// units (F̄_ad as P0 → 0, say) can turn sharply within one step. Each added point is
+/// solved like any other (see [`continuation::Refiner`]); one that fails is left out.
+/// Points either side of an event are not tested across it: a kink is a corner.
+fn refine_for_drawing(
+    family: &CellFamily,
+    drawn: &[Curve],
+    b: &mut continuation::Branch,
+    settings: &ContinuationSettings,
+) -> ContinuationWork {
+    if drawn.is_empty() || b.points.len() < 3 {
+        return ContinuationWork::default();
+    }
+    let mut refiner = continuation::Refiner::new(family, settings);
+    // The branch as drawn: its points with the events between them, in order.
+    let mut vertices: Vec<(BranchPoint, bool)> = Vec::new();
+    for (k, pt) in b.points.iter().enumerate() {
+        if let Some(prev) = k.checked_sub(1).map(|j| &b.points[j]) {
+            for e in &b.events {
+                let (lo, hi) = (prev.p.min(pt.p), prev.p.max(pt.p));
+                if lo < e.point.p && e.point.p < hi {
+                    vertices.push((e.point.clone(), true));
+                }
+            }
+        }
+        vertices.push((pt.clone(), false));
+    }
+    let mut failed: Vec<(f64, f64)> = Vec::new();
+    let mut added = 0;
+    while added < MOST_DRAWN_POINTS {
+        let coarse = coarse_segments(family, drawn, &vertices);
+        let mut split: Vec<(usize, BranchPoint)> = Vec::new();
+        for k in coarse {
+            let (a, c) = (&vertices[k].0, &vertices[k + 1].0);
+            if failed.contains(&(a.p, c.p)) || added + split.len() >= MOST_DRAWN_POINTS {
+                continue;
+            }
+            match refiner.between(a, c) {
+                // A point must land strictly between its neighbours along the branch.
+                Ok(mid) if (mid.p - a.p) * (c.p - mid.p) > 0.0 || a.p == c.p => {
+                    split.push((k + 1, mid))
+                }
+                _ => failed.push((a.p, c.p)),
+            }
+        }
+        if split.is_empty() {
+            break;
+        }
+        added += split.len();
+        for (at, mid) in split.into_iter().rev() {
+            vertices.insert(at, (mid, false));
+        }
+    }
+    b.points = vertices
+        .into_iter()
+        .filter(|(_, event)| !event)
+        .map(|(pt, _)| pt)
+        .collect();
+    *refiner.work()
+}
+
+/// The segments (by their first vertex) next to a point that lies farther than
+/// [`DRAWN_RESOLUTION`] from the chord of its neighbours, in some drawn curve. Vertices
+/// whose solution cannot be evaluated, and events, are not tested.
+fn coarse_segments(
+    family: &CellFamily,
+    drawn: &[Curve],
+    vertices: &[(BranchPoint, bool)],
+) -> Vec<usize> {
+    let values: Vec<Option<Vec<f64>>> = vertices
+        .iter()
+        .map(|(pt, _)| {
+            let s = family.evaluate(&pt.x, pt.p).ok()?;
+            Some(
+                drawn
+                    .iter()
+                    .map(|c| c.of(&s.params, &s.observables))
+                    .collect(),
+            )
+        })
+        .collect();
+    let span = |f: &dyn Fn(usize) -> Option<f64>| {
+        let (lo, hi) = (0..vertices.len())
+            .filter_map(f)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
+        (lo, hi - lo)
+    };
+    let (p_lo, p_range) = span(&|k| Some(vertices[k].0.p));
+    let mut coarse = Vec::new();
+    for (c, _) in drawn.iter().enumerate() {
+        let y = |k: usize| values[k].as_ref().map(|v| v[c]);
+        let (y_lo, y_range) = span(&y);
+        if !(y_range > 0.0 && p_range > 0.0) {
+            continue;
+        }
+        let scaled =
+            |k: usize| y(k).map(|y| ((vertices[k].0.p - p_lo) / p_range, (y - y_lo) / y_range));
+        for k in 1..vertices.len().saturating_sub(1) {
+            if vertices[k].1 {
+                continue;
+            }
+            let (Some(u), Some(v), Some(w)) = (scaled(k - 1), scaled(k), scaled(k + 1)) else {
+                continue;
+            };
+            if distance_to_segment(v, u, w) > DRAWN_RESOLUTION {
+                coarse.extend([k - 1, k]);
+            }
+        }
+    }
+    coarse.sort_unstable();
+    coarse.dedup();
+    coarse
+}
+
+/// The distance of `v` from the segment from `u` to `w`.
+fn distance_to_segment(v: (f64, f64), u: (f64, f64), w: (f64, f64)) -> f64 {
+    let (dx, dy) = (w.0 - u.0, w.1 - u.1);
+    let length2 = dx * dx + dy * dy;
+    let t = if length2 > 0.0 {
+        (((v.0 - u.0) * dx + (v.1 - u.1) * dy) / length2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    ((v.0 - u.0 - t * dx).powi(2) + (v.1 - u.1 - t * dy).powi(2)).sqrt()
 }
 
 /// dr/dx of the cell's eight unknowns from a branch point's Jacobian (the top-left block:

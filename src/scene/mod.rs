@@ -344,6 +344,9 @@ pub struct Branch {
     /// Whether marks carry their profiles and error estimates (map rows need only the
     /// values).
     pub full_marks: bool,
+    /// The curves its charts draw (the scene's `curves`; none for a map row): the branch
+    /// is sampled finely enough to draw them.
+    pub drawn: Vec<Curve>,
     /// A solution to start from instead of reaching the start from the free sphere (a map
     /// row warm-started from its column).
     pub start: Option<Start>,
@@ -481,7 +484,10 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
                 branch.name
             ));
         }
-        branches.push(branch);
+        branches.push(Branch {
+            drawn: raw.curves.clone(),
+            ..branch
+        });
     }
     let mut maps: Vec<Map> = Vec::new();
     for (i, m) in raw.maps.iter().enumerate() {
@@ -675,6 +681,7 @@ fn validate_branch(
         events: b.events,
         track,
         full_marks: true,
+        drawn: Vec::new(),
         start,
     })
 }
