@@ -60,12 +60,20 @@ fn accuracy_report_has_the_schema_and_the_orders() {
 
 #[test]
 fn accuracy_reaches_an_edge_state_by_itself_and_measures_real_errors() {
-    // At h0 = 0.05 Newton does not converge from the free sphere: the reference is reached
-    // by continuation, and each method is solved from near it (not from it: that would
-    // measure nothing).
+    // At h0 = 0.05 (with the stronger binding 0.006) Newton does not converge from the
+    // free sphere: the reference is reached by continuation, and each setting is solved
+    // from the setting before, or near the reference (not from it: that would measure
+    // nothing). Every setting converges, and says where it started.
     let dir = tempfile::tempdir().unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
-        .args(["accuracy", "--set", "h0=0.05", "--out"])
+        .args([
+            "accuracy",
+            "--set",
+            "h0=0.05",
+            "--set",
+            "gamma=0.006",
+            "--out",
+        ])
         .arg(dir.path())
         .output()
         .unwrap();
@@ -74,6 +82,24 @@ fn accuracy_reaches_an_edge_state_by_itself_and_measures_real_errors() {
         serde_json::from_slice(&std::fs::read(dir.path().join("accuracy.json")).unwrap()).unwrap();
     assert_eq!(v["reference"]["params"]["h0"], 0.05);
     for m in v["methods"].as_array().unwrap() {
+        assert_eq!(
+            m["failed"].as_array().map_or(0, Vec::len),
+            0,
+            "{}",
+            m["failed"]
+        );
+        let starts: Vec<&str> = m["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r["from"].as_str().unwrap())
+            .collect();
+        assert!(
+            starts.iter().all(|s| *s != "the free sphere"),
+            "{}: {starts:?}",
+            m["method"]
+        );
+        assert!(starts[1..].contains(&"the setting before"), "{starts:?}");
         let errors: Vec<f64> = m["runs"]
             .as_array()
             .unwrap()

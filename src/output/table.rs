@@ -148,8 +148,14 @@ pub fn accuracy_table(r: &AccuracyReport) -> String {
                 (_, Some(t)) => format!("tol = {t:.0e}"),
                 _ => String::new(),
             };
+            // Timed from elsewhere than the free sphere: say from where.
+            let from = if run.from == "the free sphere" {
+                String::new()
+            } else {
+                format!("   (from {})", run.from)
+            };
             out.push_str(&format!(
-                "  {setting:<12} {:>5}   {:>9.3}   {:>9.2e}   {:>9.2e}   {:>9.2e}\n",
+                "  {setting:<12} {:>5}   {:>9.3}   {:>9.2e}   {:>9.2e}   {:>9.2e}{from}\n",
                 run.integration_steps,
                 run.wall_s * 1e3,
                 run.error_f_ad,

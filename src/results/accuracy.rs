@@ -12,8 +12,12 @@ pub struct AccuracyRun {
     /// Adaptive tolerance.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tol: Option<f64>,
-    /// Median wall time of a solve from the free-sphere guess, in seconds.
+    /// Median wall time of a converged solve from `from`, in seconds.
     pub wall_s: f64,
+    /// Where the solves started: "the free sphere" (its guess), or where Newton does not
+    /// converge from there, "the setting before" (its solution), "the reference" (RK4) or
+    /// "near the reference" (adaptive: 1 % of the way towards the free sphere).
+    pub from: &'static str,
     /// Accepted integration steps of the converged shot.
     pub integration_steps: usize,
     /// |F̄_ad − reference|.

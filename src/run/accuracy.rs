@@ -25,13 +25,21 @@ fn settings(method: Method, newton_tol: f64) -> SolverSettings {
     }
 }
 
-/// Solve with `method`, Newton converged well below the method's own error: from the
-/// free-sphere guess, or (if that fails at a coarse resolution) from the reference.
+/// Solve with `method`, Newton converged well below the method's own error, with the
+/// median wall time of five solves and where they started. From the free-sphere guess;
+/// where Newton does not converge from there (a stiff case), from the solution of the
+/// setting before (one step coarser), which differs from this one by that setting's
+/// larger error, so Newton must move; failing that, RK4 from the reference (its Newton
+/// tolerance lies far below its error) and the adaptive method from a guess 1 % of the way
+/// from the reference towards the free sphere. Not the reference itself: the adaptive
+/// Newton tolerance (no tighter than the method's own) would accept it unchanged, and no
+/// error at all would be measured. Only solves that converge are timed.
 fn tight_solve(
     p: &Params,
     method: Method,
     reference: &Solution,
-) -> Result<(Solution, f64), String> {
+    previous: Option<&Unknowns>,
+) -> Result<(Solution, f64, &'static str), String> {
     // Newton well below the discretisation error where the map allows it: RK4's fixed
     // grid is smooth to rounding; an adaptive map only to about its tolerance.
     let newton_tol = match method {
@@ -39,25 +47,37 @@ fn tight_solve(
         Method::Rk4 { .. } => 1e-13,
     };
     let s = settings(method, newton_tol);
-    let mut times = Vec::new();
-    let mut last = None;
-    for _ in 0..5 {
-        let start = Instant::now();
-        // Where Newton does not converge from the free sphere: from the reference (RK4's
-        // Newton tolerance lies far below its error), or for the adaptive method from a
-        // guess 1 % of the way from the reference towards the free sphere. Not the
-        // reference itself: the adaptive Newton tolerance (no tighter than the method's
-        // own) would accept it unchanged, and no error at all would be measured.
-        let fallback = match method {
-            Method::Rk4 { .. } => reference.unknowns,
-            Method::Adaptive { .. } => near(reference),
-        };
-        let r = solve(p, &sphere_guess(p), &s).or_else(|_| solve(p, &fallback, &s));
-        times.push(start.elapsed().as_secs_f64());
-        last = Some(r.map_err(|e| format!("{method}: {e}"))?);
+    let fallback = match method {
+        Method::Rk4 { .. } => ("the reference", reference.unknowns),
+        Method::Adaptive { .. } => ("near the reference", near(reference)),
+    };
+    let starts = [
+        Some(("the free sphere", sphere_guess(p))),
+        previous.map(|u| ("the setting before", *u)),
+        Some(fallback),
+    ];
+    let mut why = String::new();
+    for (from, start) in starts.into_iter().flatten() {
+        let mut times = Vec::new();
+        let mut last = None;
+        for _ in 0..5 {
+            let clock = Instant::now();
+            match solve(p, &start, &s) {
+                Ok(solution) => last = Some(solution),
+                Err(e) => {
+                    why = format!("{method}: {e}");
+                    last = None;
+                    break;
+                }
+            }
+            times.push(clock.elapsed().as_secs_f64());
+        }
+        if let Some(solution) = last {
+            times.sort_by(f64::total_cmp);
+            return Ok((solution, times[times.len() / 2], from));
+        }
     }
-    times.sort_by(f64::total_cmp);
-    Ok((last.expect("five runs"), times[times.len() / 2]))
+    Err(why)
 }
 
 /// A guess near the reference: 1 % of the way from it towards the free sphere.
@@ -85,8 +105,13 @@ fn fit_order(runs: &[AccuracyRun]) -> f64 {
     -num / den
 }
 
-fn run(p: &Params, method: Method, reference: &Solution) -> Result<AccuracyRun, String> {
-    let (s, wall_s) = tight_solve(p, method, reference)?;
+fn run(
+    p: &Params,
+    method: Method,
+    reference: &Solution,
+    previous: Option<&Unknowns>,
+) -> Result<(AccuracyRun, Unknowns), String> {
+    let (s, wall_s, from) = tight_solve(p, method, reference, previous)?;
     let shot = crate::cell::Shooting { params: *p, method }
         .shoot(&s.unknowns, false)
         .map_err(|e| e.to_string())?;
@@ -95,15 +120,18 @@ fn run(p: &Params, method: Method, reference: &Solution) -> Result<AccuracyRun, 
         Method::Rk4 { steps } => (Some(steps), None),
         Method::Adaptive { tol } => (None, Some(tol)),
     };
-    Ok(AccuracyRun {
+    let unknowns = s.unknowns;
+    let run = AccuracyRun {
         steps,
         tol,
         wall_s,
+        from,
         integration_steps: shot.stats.steps,
         error_f_ad: (o.f_ad - r.f_ad).abs(),
         error_height: (o.height - r.height).abs(),
         error_p_f: (o.p_f - r.p_f).abs(),
-    })
+    };
+    Ok((run, unknowns))
 }
 
 /// Run each of `methods`: the runs that converged, and those that did not (a setting too
@@ -114,9 +142,13 @@ fn measure(
     reference: &Solution,
 ) -> Result<(Vec<AccuracyRun>, Vec<FailedRun>), String> {
     let (mut runs, mut failed) = (Vec::new(), Vec::new());
+    let mut previous = None;
     for method in methods {
-        match run(p, method, reference) {
-            Ok(r) => runs.push(r),
+        match run(p, method, reference, previous.as_ref()) {
+            Ok((r, unknowns)) => {
+                runs.push(r);
+                previous = Some(unknowns);
+            }
             Err(why) => {
                 let setting = method.to_string();
                 let why = why
