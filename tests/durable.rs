@@ -254,6 +254,22 @@ fn resume_says_what_it_cannot_do() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
+
+    // Nor is a complete run of the scene before it was edited (same name, same branch
+    // names, another end value) taken for a complete run of the edited one.
+    std::fs::remove_dir_all(&out).unwrap();
+    write(0.5);
+    assert!(run(false).status.success());
+    write(0.6);
+    let o = run(true);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("complete run of another scene"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    write(0.5);
+    assert!(run(true).status.success(), "the unedited scene is complete");
 }
 
 /// Signal numbers (Linux), and sending one with the system's `kill`.

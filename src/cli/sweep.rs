@@ -293,21 +293,9 @@ fn complete_run_of(dir: &Path, scene: &Scene) -> Option<bool> {
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
         .filter(|v| v.get("scene").is_some() && v.get("complete").is_none())?;
-    let names = |key: &str| -> Vec<String> {
-        v[key]
-            .as_array()
-            .map(|a| {
-                a.iter()
-                    .filter_map(|b| b["name"].as_str().map(String::from))
-                    .collect()
-            })
-            .unwrap_or_default()
-    };
-    let branches: Vec<String> = scene.branches.iter().map(|b| b.name.clone()).collect();
-    let maps: Vec<String> = scene.maps.iter().map(|m| m.name.clone()).collect();
-    Some(
-        v["scene"] == scene.name.as_str() && names("branches") == branches && names("maps") == maps,
-    )
+    // The same program on the same scene, to the last value: an edited scene of the same
+    // name is another scene.
+    Some(v["fingerprint"] == output::journal::fingerprint(scene).trim_end())
 }
 
 /// What a scene's run starts from.
@@ -347,7 +335,7 @@ fn begin(scene: &Scene, out: &OutputDir, resume: bool) -> Result<Begin, CliError
         Found::None => match complete_run_of(&out.dir, scene) {
             Some(true) => Ok(Begin::Complete),
             Some(false) => Err(CliError::Input(format!(
-                "{shown} holds a complete run of another scene: run without --resume to replace it"
+                "{shown} holds a complete run of another scene (or another version of it, or of the program): run without --resume to replace it"
             ))),
             None if out.held_earlier() => Err(CliError::Input(format!(
                 "nothing to resume in {shown}: it holds an output of scene {} that is neither complete nor journaled; run without --resume",

@@ -82,6 +82,8 @@ pub fn summary_json(result: &SceneResult) -> String {
     let mut summary = json!({
         "program": concat!("cellad-cont ", env!("CARGO_PKG_VERSION")),
         "scene": result.scene.name,
+        // What a resume compares: the program version and the whole validated scene.
+        "fingerprint": super::journal::fingerprint(&result.scene).trim_end(),
         "description": result.scene.description,
         "branches": branches,
     });

@@ -1,7 +1,7 @@
 //! The accuracy report's chart: error against run time per solve.
 
 use super::overlay::{Frame, LegendEntry, Overlay};
-use super::{draw_err, draw_mesh, PALETTE, SIZE};
+use super::{draw_err, draw_mesh, log_ticks, without_repeated_texts, PALETTE, SIZE};
 use crate::results::{AccuracyMethod, AccuracyReport};
 use plotters::prelude::*;
 
@@ -42,8 +42,8 @@ pub fn accuracy_chart(r: &AccuracyReport) -> Result<String, String> {
                 &mut chart,
                 "wall time per solve [s]",
                 "|F̄_ad − F̄_ad(reference)|",
-                &|v| format!("{v:.0e}"),
-                &|v| format!("{v:.0e}"),
+                &log_ticks(x.0, x.1),
+                &log_ticks(y.0, y.1),
             )?;
             let frame = Frame::new(
                 chart.plotting_area().get_pixel_range(),
@@ -70,7 +70,7 @@ pub fn accuracy_chart(r: &AccuracyReport) -> Result<String, String> {
                 .then_some(overlay)
         };
         if let Some(overlay) = overlay {
-            return Ok(overlay.finish(svg));
+            return Ok(overlay.finish(without_repeated_texts(&svg)));
         }
     }
     Err("the accuracy chart: no room for the legend".into())

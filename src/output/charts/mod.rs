@@ -370,8 +370,9 @@ fn log_ticks(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
             10 => 1,
             m => m,
         };
+        // Not `tick`: nothing on a log axis is rounding noise at zero.
         if labelled.contains(&mantissa) {
-            tick(*v)
+            significant(*v, 3, 1e-2)
         } else {
             String::new()
         }
@@ -508,4 +509,32 @@ fn branch_groups(result: &SceneResult) -> Vec<BranchGroup<'_>> {
         }
     }
     groups
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_axes_label_the_mantissas_that_fit() {
+        let labels = |lo: f64, hi: f64, values: &[f64]| -> Vec<String> {
+            let f = log_ticks(lo, hi);
+            values.iter().map(f).collect()
+        };
+        // 2.1 decades: 1, 2 and 5 (3 would come within 60 px of 2 and 5).
+        assert_eq!(
+            labels(2.8e-4, 3.8e-2, &[1e-3, 2e-3, 3e-3, 5e-3, 9e-3, 1e-2, 2e-2]),
+            ["1e-3", "2e-3", "", "5e-3", "", "0.01", "0.02"]
+        );
+        // 1.2 decades: 1, 2, 3 and 5.
+        assert_eq!(
+            labels(6.3e-4, 1e-2, &[1e-3, 3e-3, 4e-3, 9e-3, 1e-2]),
+            ["1e-3", "3e-3", "", "", "0.01"]
+        );
+        // Six decades: the decades alone, and nothing snapped to zero.
+        assert_eq!(
+            labels(1e-13, 1e-7, &[1e-13, 2e-13, 1e-12]),
+            ["1e-13", "", "1e-12"]
+        );
+    }
 }
