@@ -197,3 +197,42 @@ fn saturated_solution_does_not_depend_on_ligand_density() {
     .unwrap();
     assert!((below.observables.f_ad - above[0].observables.f_ad).abs() > 1e-3);
 }
+
+#[test]
+fn a_solve_counts_the_work_of_the_attempts_that_failed() {
+    // At h0 = 0.05 Newton does not converge from the free-sphere guess, and the solution
+    // is reached by continuing rho_l from the free sphere: the failed attempt's
+    // integrations are part of the solve's work.
+    let p = Params::default().with(ParamName::H0, 0.05);
+    let settings = SolverSettings::default();
+    let failed = match solve(&p, &sphere_guess(&p), &settings) {
+        Err(cellad::cell::SolveError::NotConverged {
+            shooting_integrations,
+            ..
+        }) => shooting_integrations,
+        other => panic!("expected no convergence from the guess: {other:?}"),
+    };
+    assert!(failed > 0);
+    // The route that arrives: the walk, then the solve from its end.
+    let continuation =
+        cellad::run::corrector_settings(settings.method, settings.newton.tol).unwrap();
+    let continuation = continuation
+        .to_builder()
+        .detect_folds(false)
+        .build()
+        .unwrap();
+    let mut walked = 0;
+    let (x, _) = cellad::run::walk_from_free_sphere(
+        &p,
+        p.rho_l,
+        settings.method,
+        &continuation,
+        &|_| {},
+        &mut walked,
+    )
+    .unwrap();
+    let last = solve(&p, &x, &settings).unwrap().work.shooting_integrations;
+    let (s, route) = cellad::run::reach::solve_reaching(&p, &settings).unwrap();
+    assert_eq!(route, cellad::run::reach::Route::FromFreeSphere);
+    assert_eq!(s.work.shooting_integrations, failed + walked + last);
+}

@@ -122,6 +122,8 @@ pub enum SolveError {
         best_residual: f64,
         /// Iterations spent.
         iterations: u64,
+        /// Shooting integrations spent.
+        shooting_integrations: u64,
         /// Why the last phase stopped.
         reason: String,
         /// Best point reached.
@@ -342,6 +344,7 @@ pub fn solve_near(
         return Err(SolveError::NotConverged {
             best_residual: report.residual_inf,
             iterations: report.iterations,
+            shooting_integrations: shots,
             reason: report.stop_reason,
             best: Unknowns::from_slice(report.x.as_slice()),
         });

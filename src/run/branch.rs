@@ -68,32 +68,39 @@ pub(super) fn from_free_sphere(
         .newton(*branch.solver.continuation.newton())
         .build()
         .map_err(|e| format!("settings of branch {}: {e}", branch.name))?;
-    let (x, work, shots) =
-        walk_from_free_sphere(params, rho_l, branch.solver.method, &settings, &|_| {})?;
+    let (x, work) = walk_from_free_sphere(
+        params,
+        rho_l,
+        branch.solver.method,
+        &settings,
+        &|_| {},
+        &mut timing.shooting_integrations,
+    )?;
     add_work(timing, &work);
-    timing.shooting_integrations += shots;
     Ok(x)
 }
 
 /// The solution at ρ̄_l = `rho_l` (other groups from `params`), by continuation from the
-/// free sphere; with the work and the number of shooting integrations.
+/// free sphere, with the work. The walk's shooting integrations are added to `shots`,
+/// whether it arrives or not.
 pub fn walk_from_free_sphere(
     params: &Params,
     rho_l: f64,
     method: Method,
     settings: &ContinuationSettings,
     on_value: &dyn Fn(f64),
-) -> Result<(Unknowns, ContinuationWork, u64), String> {
+    shots: &mut u64,
+) -> Result<(Unknowns, ContinuationWork), String> {
     let base = params.with(ParamName::RhoL, 0.0);
     let sphere = Unknowns::free_sphere(&base);
     if rho_l == 0.0 {
-        return Ok((sphere, Default::default(), 0));
+        return Ok((sphere, Default::default()));
     }
     let mut sweep = Sweep::new(base, ParamName::RhoL, false);
     sweep.pin(rho_l);
     let mut family = CellFamily::new(sweep, method);
     family.monitors.clear();
-    let (x, work) = walk(
+    let walked = walk(
         &family,
         sphere,
         0.0,
@@ -101,9 +108,9 @@ pub fn walk_from_free_sphere(
         Some(Unknowns::free_sphere_tangent()),
         settings,
         on_value,
-    )
-    .map_err(|e| format!("continuing rho_l from the free sphere to {rho_l}: {e}"))?;
-    Ok((x, work, family.shots()))
+    );
+    *shots += family.shots();
+    walked.map_err(|e| format!("continuing rho_l from the free sphere to {rho_l}: {e}"))
 }
 
 /// Continue `family` from `x0` at `from` to `to` (values) and return the end solution;

@@ -62,8 +62,14 @@ struct Spent {
 
 impl Spent {
     fn failed(&mut self, e: &SolveError) {
-        if let SolveError::NotConverged { iterations, .. } = e {
+        if let SolveError::NotConverged {
+            iterations,
+            shooting_integrations,
+            ..
+        } = e
+        {
             self.iterations += iterations;
+            self.shots += shooting_integrations;
         }
     }
     fn solved(&mut self, s: &Solution) {
@@ -128,9 +134,10 @@ fn reach(
         settings.method,
         &continuation,
         &on_rho_l,
+        &mut spent.shots,
     )
-    .and_then(|(x, work, shots)| {
-        spent.walked(&work, shots);
+    .and_then(|(x, work)| {
+        spent.walked(&work, 0);
         solve_counted(target, &x, spent).map_err(|e| e.to_string())
     });
     let first_error = match first {
@@ -156,9 +163,10 @@ fn reach(
         let walked = walk(&family, x, from, to, None, &continuation, &|v| {
             on_value(name, v)
         });
+        spent.shots += family.shots();
         let (reached, work) =
             walked.map_err(|e| format!("{first_error}; from the original state: {e}"))?;
-        spent.walked(&work, family.shots());
+        spent.walked(&work, 0);
         x = reached;
         current.set(name, to);
         route.push(name);
