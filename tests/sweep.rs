@@ -211,6 +211,19 @@ fn data_files_are_identical_for_one_and_two_threads() {
 fn bad_scenes_are_rejected_without_output() {
     let cases = [
         ("{", "EOF"),
+        // The other method's setting would do nothing.
+        (
+            r#"{"name": "x", "solver": {"steps": 800}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,
+            "solver.steps = 800: a setting of method rk4",
+        ),
+        (
+            r#"{"name": "x", "solver": {"method": "rk4"}, "branches": [{"param": "rho_l", "from": 0, "to": 1, "solver": {"tol": 1e-9}}]}"#,
+            "branches[0].solver.tol = 1e-9: a setting of method adaptive",
+        ),
+        (
+            r#"{"name": "x", "solver": {"ds_max": 1e-9}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,
+            "<= ds_max = 1e-9",
+        ),
         (r#"{"name": "x", "branches": [], "colour": 1}"#, "colour"),
         (
             r#"{"name": "x", "branches": [{"param": "rho_l", "from": 0, "to": 1, "step": 2}]}"#,
@@ -381,4 +394,13 @@ fn a_branch_starts_from_a_point_of_an_earlier_sweep() {
         err.contains("has h0 = 0.05, but the branch starts at h0 = 0.06"),
         "{err}"
     );
+}
+
+#[test]
+fn a_branch_may_change_the_scenes_method_and_leave_its_setting_behind() {
+    // The scene's RK4 steps stay the scene's; the branch's adaptive method has its own tol.
+    let text = r#"{"name": "x", "solver": {"method": "rk4", "steps": 800},
+        "branches": [{"param": "rho_l", "from": 0, "to": 1, "solver": {"method": "adaptive"}}]}"#;
+    let scene = cellad::scene::parse(text, "inline").unwrap();
+    assert!(scene.branches[0].solver.method.replays());
 }

@@ -275,11 +275,15 @@ impl SettingsBuilder {
             return Err(out(
                 "ds_min",
                 s.ds_min,
-                &format!("<= ds_max = {}", s.ds_max),
+                &format!("<= ds_max = {}", Exact(s.ds_max)),
             ));
         }
         if !(s.ds >= s.ds_min && s.ds <= s.ds_max) {
-            let range = format!("[ds_min, ds_max] = [{}, {}]", s.ds_min, s.ds_max);
+            let range = format!(
+                "[ds_min, ds_max] = [{}, {}]",
+                Exact(s.ds_min),
+                Exact(s.ds_max)
+            );
             return Err(out("ds", s.ds, &range));
         }
         if s.max_points < 2 {

@@ -471,6 +471,7 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
         return Err("branches: at least one branch (or map) is required".into());
     }
     let scene_solver = raw.solver.clone().unwrap_or_default();
+    only_its_methods_setting(&scene_solver, None, "solver")?;
     let mut branches: Vec<Branch> = Vec::new();
     for (i, b) in raw.branches.iter().enumerate() {
         let at = format!("branches[{i}]");
@@ -638,6 +639,9 @@ fn validate_branch(
                 Exact(hi)
             ));
         }
+    }
+    if let Some(own) = &b.solver {
+        only_its_methods_setting(own, scene_solver.method.as_deref(), &key("solver"))?;
     }
     let solver = merge_solver(scene_solver, b.solver.as_ref()).map_err(|e| {
         let prefix = if b.solver.is_some() {
@@ -985,6 +989,27 @@ fn validate_axis(
     })
 }
 
+/// A solver object (at `at`) that gives the other method's setting: RK4's `steps` where its
+/// method (its own, else `inherited`, else adaptive) is adaptive, or the adaptive `tol`
+/// where it is RK4. It would do nothing, so it is an error, not ignored.
+fn only_its_methods_setting(
+    file: &SolverFile,
+    inherited: Option<&str>,
+    at: &str,
+) -> Result<(), String> {
+    let method = file.method.as_deref().or(inherited).unwrap_or("adaptive");
+    match (method, file.steps, file.tol) {
+        ("adaptive", Some(steps), _) => Err(format!(
+            "{at}.steps = {steps}: a setting of method rk4, but the method is adaptive (whose setting is tol)"
+        )),
+        ("rk4", _, Some(tol)) => Err(format!(
+            "{at}.tol = {}: a setting of method adaptive, but the method is rk4 (whose setting is steps)",
+            Exact(tol)
+        )),
+        _ => Ok(()),
+    }
+}
+
 fn merge_solver(scene: &SolverFile, branch: Option<&SolverFile>) -> Result<BranchSolver, String> {
     let b = branch.cloned().unwrap_or_default();
     let method_name = b
@@ -992,8 +1017,14 @@ fn merge_solver(scene: &SolverFile, branch: Option<&SolverFile>) -> Result<Branc
         .clone()
         .or(scene.method.clone())
         .unwrap_or_else(|| "adaptive".into());
-    let method = Method::parse(&method_name, b.steps.or(scene.steps), b.tol.or(scene.tol))
-        .map_err(|e| e.to_string())?;
+    // Each method takes its own setting only (a branch may change the scene's method and
+    // leave its setting behind).
+    let (steps, tol) = (b.steps.or(scene.steps), b.tol.or(scene.tol));
+    let method = match method_name.as_str() {
+        "rk4" => Method::parse(&method_name, steps, None),
+        _ => Method::parse(&method_name, None, tol),
+    }
+    .map_err(|e| e.to_string())?;
     let defaults = ContinuationSettings::default();
     let ds = b.ds.or(scene.ds).unwrap_or(defaults.ds());
     let ds_min = b.ds_min.or(scene.ds_min).unwrap_or(defaults.ds_min());
