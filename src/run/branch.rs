@@ -585,7 +585,16 @@ fn coarse_segments(
                 continue;
             };
             if distance_to_segment(v, u, w) > DRAWN_RESOLUTION {
-                coarse.extend([k - 1, k]);
+                // A segment shorter than the resolution is fine however it turns (a
+                // corner no event marks would otherwise be bisected without end).
+                let long =
+                    |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).hypot(a.1 - b.1) > DRAWN_RESOLUTION;
+                coarse.extend(
+                    [(k - 1, long(u, v)), (k, long(v, w))]
+                        .iter()
+                        .filter(|s| s.1)
+                        .map(|s| s.0),
+                );
             }
         }
     }
