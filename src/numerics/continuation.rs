@@ -1982,6 +1982,41 @@ mod tests {
     }
 
     #[test]
+    fn a_point_between_two_lies_on_the_branch_halfway() {
+        // Through the fold of the parabola x0² + p = 1: between each pair of consecutive
+        // points, a solution halfway along the arclength, near the fold as well.
+        let settings = ContinuationSettings {
+            ds: 0.2,
+            ds_max: 0.4,
+            max_points: 30,
+            ..Default::default()
+        };
+        let b = continuation(
+            &Parabola,
+            DVector::from_vec(vec![-1.0, -1.0]),
+            0.0,
+            2.0,
+            None,
+            &settings,
+            &|_| {},
+        )
+        .unwrap();
+        let mut refiner = Refiner::new(&Parabola, &settings);
+        let metric = Metric {
+            n: 2,
+            theta: settings.theta,
+        };
+        for w in b.points.windows(2) {
+            let mid = refiner.between(&w[0], &w[1]).unwrap();
+            let r = Parabola.residual(&mid.x, mid.p).unwrap();
+            assert!(r.amax() <= 1e-10, "residual {}", r.amax());
+            let (whole, half) = (metric.along(&w[0], &w[1]), metric.along(&w[0], &mid));
+            assert!((half / whole - 0.5).abs() < 1e-12, "{half} of {whole}");
+        }
+        assert!(refiner.work().newton_iterations > 0);
+    }
+
+    #[test]
     fn ends_exactly_at_the_end_value() {
         let b = continuation(
             &Parabola,
