@@ -351,7 +351,8 @@ fn log_ticks(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
         &[1, 2, 5],
         &[1],
     ];
-    // The plot area is about 85 % of the chart's width.
+    // The plot area is about 85 % of the chart's width. (On a y axis, whose labels need
+    // a line's height rather than 60 px, the rule is stricter than it has to be.)
     let px_per_decade = 0.85 * SIZE.0 as f64 / (hi / lo).log10().abs().max(1e-3);
     let closest = |set: &[u32]| {
         let mut m: Vec<f64> = set.iter().map(|&d| f64::from(d)).collect();
