@@ -1761,6 +1761,21 @@ mod tests {
         );
     }
 
+    /// From x = -1 at p = 0 towards p = 2: the branch turns at p = 1 and comes back
+    /// through x > 0; it is stopped when it returns to p = 0.
+    fn parabola_branch(settings: &ContinuationSettings) -> Branch {
+        continuation(
+            &Parabola,
+            DVector::from_vec(vec![-1.0, -1.0]),
+            0.0,
+            2.0,
+            None,
+            settings,
+            &|_| {},
+        )
+        .unwrap()
+    }
+
     #[test]
     fn follows_a_fold_locates_it_and_lands_on_marks() {
         let settings = ContinuationSettings {
@@ -1769,21 +1784,10 @@ mod tests {
             marks: vec![0.5, 0.9],
             ..Default::default()
         };
-        // From x = -1 at p = 0 towards p = 2: the branch turns at p = 1 and comes back
-        // through x > 0; it is stopped when it returns to p = 0.
-        let b = continuation(
-            &Parabola,
-            DVector::from_vec(vec![-1.0, -1.0]),
-            0.0,
-            2.0,
-            None,
-            &ContinuationSettings {
-                max_points: 60,
-                ..settings
-            },
-            &|_| {},
-        )
-        .unwrap();
+        let b = parabola_branch(&ContinuationSettings {
+            max_points: 60,
+            ..settings
+        });
         let fold = b
             .events
             .iter()
@@ -1991,16 +1995,7 @@ mod tests {
             max_points: 30,
             ..Default::default()
         };
-        let b = continuation(
-            &Parabola,
-            DVector::from_vec(vec![-1.0, -1.0]),
-            0.0,
-            2.0,
-            None,
-            &settings,
-            &|_| {},
-        )
-        .unwrap();
+        let b = parabola_branch(&settings);
         let mut refiner = Refiner::new(&Parabola, &settings);
         let metric = Metric {
             n: 2,
