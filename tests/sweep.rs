@@ -404,3 +404,41 @@ fn a_branch_may_change_the_scenes_method_and_leave_its_setting_behind() {
     let scene = cellad::scene::parse(text, "inline").unwrap();
     assert!(scene.branches[0].solver.method.replays());
 }
+
+#[test]
+fn data_files_hold_numbers_exactly_and_briefly() {
+    // Each number reads back to the value recorded in summary.json, and none runs to
+    // decimals of zeros (1e-5, not 0.00001; 4.4e-16, not 0.00000000000000044).
+    let dir = tempfile::tempdir().unwrap();
+    let o = bin()
+        .args(["sweep", "--quiet", "sweeps/ligand.json", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let csv = std::fs::read_to_string(dir.path().join("rho_l.csv")).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
+    let points = summary["branches"][0]["points"].as_array().unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let mut compared = 0;
+    for (line, point) in lines.zip(points) {
+        for (name, cell) in header.iter().zip(line.split(',')) {
+            if *name == "valid" {
+                continue;
+            }
+            assert!(
+                cell.len() <= 24 && !cell.contains("0000000"),
+                "{name} = {cell}"
+            );
+            let v: f64 = cell.parse().unwrap();
+            if let Some(recorded) = point[*name].as_f64().or(point["params"][*name].as_f64()) {
+                assert_eq!(v, recorded, "{name}");
+                compared += 1;
+            }
+        }
+    }
+    assert!(compared >= 20 * points.len(), "{compared} values compared");
+}

@@ -3,6 +3,7 @@
 
 use super::profile_file;
 use crate::cell::{ProfileRow, Quantity};
+use crate::format::Exact;
 use crate::model::{ParamName, Swept};
 use crate::results::{BranchResult, MapResult, SceneResult, SolutionRecord};
 use crate::scene::Axis;
@@ -161,25 +162,31 @@ pub fn branch_csv(b: &BranchResult) -> String {
     s
 }
 
+/// A number in a data file: exact (it reads back to the same f64) and short, 4.6e-13
+/// rather than 0.00000000000046.
+fn cell(v: f64) -> String {
+    Exact(v).to_string()
+}
+
 fn write_record(s: &mut String, r: &SolutionRecord, si: Option<Swept>) {
     let mut cells: Vec<String> = ParamName::ALL
         .iter()
-        .map(|p| r.params.get(*p).to_string())
+        .map(|p| cell(r.params.get(*p)))
         .chain(
             Quantity::TABULATED
                 .iter()
-                .map(|q| q.of(&r.observables).to_string()),
+                .map(|q| cell(q.of(&r.observables))),
         )
         .chain([r.valid.to_string()])
         .collect();
     if let Some(swept) = si {
         if let Swept::Si(_) = swept {
-            cells.push(r.swept_value(swept).to_string());
+            cells.push(cell(r.swept_value(swept)));
         }
         cells.extend(Quantity::SI.iter().map(|q| {
             r.si.as_ref()
                 .and_then(|s| s.values.get(*q))
-                .map_or(String::new(), |v| v.to_string())
+                .map_or(String::new(), cell)
         }));
     }
     let _ = writeln!(s, "{}", cells.join(","));
@@ -197,8 +204,8 @@ pub fn map_csv(m: &MapResult) -> String {
     );
     for (r, y) in m.map.y.values.iter().enumerate() {
         for (c, x) in m.map.x.values.iter().enumerate() {
-            let v = m.values[r][c].map_or(String::new(), |v| v.to_string());
-            let _ = writeln!(s, "{x},{y},{v}");
+            let v = m.values[r][c].map_or(String::new(), cell);
+            let _ = writeln!(s, "{},{},{v}", cell(*x), cell(*y));
         }
     }
     s
@@ -237,20 +244,13 @@ pub fn profile_csv(rows: &[ProfileRow], si: Option<&crate::model::SiParams>) -> 
         }
     }
     for r in rows {
-        let _ = write!(
-            s,
-            "{},{},{},{},{},{},{},{},{},{},{}",
-            r.phi, r.u, r.h, r.lambda, r.mu, r.tau, r.rho, r.f_b, r.j, r.j_sp, r.j_e
-        );
+        let row = [
+            r.phi, r.u, r.h, r.lambda, r.mu, r.tau, r.rho, r.f_b, r.j, r.j_sp, r.j_e,
+        ];
+        let _ = write!(s, "{}", row.map(cell).join(","));
         if let Some((length, density, binding)) = scales {
-            let _ = write!(
-                s,
-                ",{},{},{},{}",
-                r.u * length,
-                r.h * length,
-                r.rho * density,
-                r.f_b * binding
-            );
+            let si = [r.u * length, r.h * length, r.rho * density, r.f_b * binding];
+            let _ = write!(s, ",{}", si.map(cell).join(","));
         }
         s.push('\n');
     }
