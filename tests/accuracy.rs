@@ -81,6 +81,9 @@ fn accuracy_reaches_an_edge_state_by_itself_and_measures_real_errors() {
     let v: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.path().join("accuracy.json")).unwrap()).unwrap();
     assert_eq!(v["reference"]["params"]["h0"], 0.05);
+    // Its chart says the times are not of solves from the free sphere.
+    let svg = std::fs::read_to_string(dir.path().join("accuracy.svg")).unwrap();
+    assert_eq!(svg.matches("not timed from the free sphere").count(), 2);
     for m in v["methods"].as_array().unwrap() {
         assert_eq!(
             m["failed"].as_array().map_or(0, Vec::len),

@@ -1,7 +1,7 @@
 //! The accuracy report's chart: error against run time per solve.
 
 use super::overlay::{Frame, LegendEntry, Overlay};
-use super::{draw_err, draw_mesh, log_ticks, without_repeated_texts, PALETTE, SIZE};
+use super::{draw_err, draw_mesh, few_decades, log_ticks, without_repeated_texts, PALETTE, SIZE};
 use crate::results::{AccuracyMethod, AccuracyReport};
 use plotters::prelude::*;
 
@@ -44,6 +44,7 @@ pub fn accuracy_chart(r: &AccuracyReport) -> Result<String, String> {
                 "|F̄_ad − F̄_ad(reference)|",
                 &log_ticks(x.0, x.1),
                 &log_ticks(y.0, y.1),
+                (few_decades(x.0, x.1), few_decades(y.0, y.1)),
             )?;
             let frame = Frame::new(
                 chart.plotting_area().get_pixel_range(),
@@ -60,7 +61,16 @@ pub fn accuracy_chart(r: &AccuracyReport) -> Result<String, String> {
                     overlay.dot(p, colour);
                 }
                 legend.push((
-                    format!("{} (order {:.2})", m.method, m.observed_order),
+                    // Times of solves that started elsewhere than the free sphere (where
+                    // Newton does not converge from there) are of warm starts: say so.
+                    if m.runs.iter().all(|r| r.from == "the free sphere") {
+                        format!("{} (order {:.2})", m.method, m.observed_order)
+                    } else {
+                        format!(
+                            "{} (order {:.2}; not timed from the free sphere)",
+                            m.method, m.observed_order
+                        )
+                    },
                     colour,
                 ));
             }

@@ -3,9 +3,9 @@
 
 use super::overlay::{Frame, LegendEntry, Overlay};
 use super::{
-    caption, caption_height, draw_caption, draw_err, draw_mesh, linear_ticks, log_span, log_ticks,
-    padded, swept_symbol, swept_value, tick, title_font, without_repeated_texts, y_label_width,
-    Reading, Svg, SweptAxis, PALETTE, SIZE,
+    caption, caption_height, draw_caption, draw_err, draw_mesh, few_decades, linear_ticks,
+    log_span, log_ticks, padded, swept_symbol, swept_value, tick, title_font,
+    without_repeated_texts, y_label_width, Reading, Svg, SweptAxis, PALETTE, SIZE,
 };
 use crate::cell::problem::Companion;
 use crate::cell::{Curve, Quantity};
@@ -199,6 +199,7 @@ where
         reading.title(),
         &x_ticks,
         &y_ticks,
+        (x_range.2 && few_decades(x_range.0, x_range.1), false),
     )?;
     draw_caption(&lower, caption.to_string(), 18, 14)?;
     let frame = Frame::new(

@@ -405,6 +405,11 @@ fn without_repeated_texts(svg: &str) -> String {
     out
 }
 
+/// Whether a log axis over [lo, hi] spans less than two decades (see [`draw_mesh`]).
+fn few_decades(lo: f64, hi: f64) -> bool {
+    (hi / lo).log10().abs() < 2.0
+}
+
 /// A log axis over [lo, hi], widened by a relative 1e-12 at both ends. plotters labels
 /// the decades from 10^ceil(ln lo / ln 10) up to hi, and in floating point ln 0.001 / ln 10
 /// is −2.9999999999999996: an axis starting on a decade would lose that decade's label.
@@ -430,14 +435,23 @@ fn draw_mesh<'a, X, Y>(
     y_desc: impl Into<String>,
     x_ticks: &dyn Fn(&f64) -> String,
     y_ticks: &dyn Fn(&f64) -> String,
+    few_decades: (bool, bool),
 ) -> Result<(), String>
 where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
-    chart
-        .configure_mesh()
-        .x_desc(x_desc)
+    let mut mesh = chart.configure_mesh();
+    // On a log axis spanning less than two decades ([`few_decades`]) plotters puts its
+    // ticks at 1..9 × 10^k and would draw 99 light lines a decade besides, crowded at the
+    // decade's top; with at most 8 per tick it draws none between the ticks.
+    if few_decades.0 {
+        mesh.x_max_light_lines(8);
+    }
+    if few_decades.1 {
+        mesh.y_max_light_lines(8);
+    }
+    mesh.x_desc(x_desc)
         .y_desc(y_desc)
         .x_label_formatter(x_ticks)
         .y_label_formatter(y_ticks)
@@ -515,6 +529,49 @@ fn branch_groups(result: &SceneResult) -> Vec<BranchGroup<'_>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The vertical light grid lines of a log axis over [lo, hi].
+    fn light_verticals(lo: f64, hi: f64, few: bool) -> usize {
+        let mut svg = String::new();
+        {
+            let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+            let mut chart = ChartBuilder::on(&root)
+                .x_label_area_size(48)
+                .y_label_area_size(78)
+                .build_cartesian_2d((lo..hi).log_scale(), 0.0..1.0)
+                .unwrap();
+            draw_mesh(
+                &mut chart,
+                "x",
+                "y",
+                &log_ticks(lo, hi),
+                &tick_of,
+                (few, false),
+            )
+            .unwrap();
+            root.present().unwrap();
+        }
+        svg.lines()
+            .filter(|l| l.contains(r##"stroke="#EBEBEB""##))
+            .filter(|l| {
+                let at = |k: &str| l.split(k).nth(1).and_then(|r| r.split('"').nth(1));
+                at(" x1=") == at(" x2=")
+            })
+            .count()
+    }
+
+    fn tick_of(v: &f64) -> String {
+        tick(*v)
+    }
+
+    #[test]
+    fn a_log_axis_of_few_decades_draws_no_crowded_grid() {
+        // 1.6 decades: plotters alone draws 99 light lines a decade.
+        let (lo, hi) = (2.8e-4, 1.2e-2);
+        assert!(few_decades(lo, hi));
+        assert!(light_verticals(lo, hi, false) > 100);
+        assert!(light_verticals(lo, hi, true) <= 20);
+    }
 
     #[test]
     fn log_axes_label_the_mantissas_that_fit() {

@@ -320,7 +320,14 @@ fn profile_at(
             )
             .map_err(draw_err)?;
         let (x_ticks, y_ticks) = (linear_ticks(&x), linear_ticks(&y));
-        draw_mesh(&mut chart, text.x_title, text.y_title, &x_ticks, &y_ticks)?;
+        draw_mesh(
+            &mut chart,
+            text.x_title,
+            text.y_title,
+            &x_ticks,
+            &y_ticks,
+            (false, false),
+        )?;
         draw_caption(&lower, text.caption.to_string(), 18, 14)?;
         let frame = Frame::new(
             chart.plotting_area().get_pixel_range(),
