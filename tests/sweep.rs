@@ -442,3 +442,29 @@ fn data_files_hold_numbers_exactly_and_briefly() {
     }
     assert!(compared >= 20 * points.len(), "{compared} values compared");
 }
+
+#[test]
+fn a_kink_is_printed_to_the_digits_its_uncertainty_leaves_known() {
+    // γ̄* ≈ 9.5e-6 ± 7e-12: the last digit printed sits at the uncertainty's order.
+    let dir = tempfile::tempdir().unwrap();
+    let o = bin()
+        .args(["sweep", "--quiet", "sweeps/binding.json", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let out = String::from_utf8_lossy(&o.stdout);
+    let line = out
+        .lines()
+        .find(|l| l.contains("kink at gamma = "))
+        .unwrap();
+    let rest = line.split("kink at gamma = ").nth(1).unwrap();
+    let (value, rest) = rest.split_once(" ± ").unwrap();
+    let uncertainty: f64 = rest.split_whitespace().next().unwrap().parse().unwrap();
+    let v: f64 = value.parse().unwrap();
+    let mantissa = value.split('e').next().unwrap().replace(['.', '-'], "");
+    let digits = mantissa.trim_start_matches('0').len() as f64;
+    let expected = v.abs().log10().floor() - uncertainty.log10().floor() + 1.0;
+    // (One fewer where the last digit is a trimmed zero.)
+    assert!(digits == expected || digits == expected - 1.0, "{line}");
+}
