@@ -7,7 +7,7 @@ use cellad::run::{run_scenes, Silent};
 use std::path::Path;
 
 mod common;
-use common::bin;
+use common::{bin, sweep};
 
 #[test]
 fn ligand_branch_from_the_free_sphere_saturates_at_the_kink() {
@@ -410,9 +410,7 @@ fn data_files_hold_numbers_exactly_and_briefly() {
     // Each number reads back to the value recorded in summary.json, and none runs to
     // decimals of zeros (1e-5, not 0.00001; 4.4e-16, not 0.00000000000000044).
     let dir = tempfile::tempdir().unwrap();
-    let o = bin()
-        .args(["sweep", "--quiet", "sweeps/ligand.json", "--out"])
-        .arg(dir.path())
+    let o = sweep(Path::new("sweeps/ligand.json"), dir.path())
         .output()
         .unwrap();
     assert!(o.status.success());
@@ -447,9 +445,7 @@ fn data_files_hold_numbers_exactly_and_briefly() {
 fn a_kink_is_printed_to_the_digits_its_uncertainty_leaves_known() {
     // γ̄* ≈ 9.5e-6 ± 7e-12: the last digit printed sits at the uncertainty's order.
     let dir = tempfile::tempdir().unwrap();
-    let o = bin()
-        .args(["sweep", "--quiet", "sweeps/binding.json", "--out"])
-        .arg(dir.path())
+    let o = sweep(Path::new("sweeps/binding.json"), dir.path())
         .output()
         .unwrap();
     assert!(o.status.success());

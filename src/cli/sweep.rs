@@ -84,24 +84,22 @@ fn branch_line(scene: &SceneResult, b: &BranchResult) -> String {
                 _ => None,
             };
             match (&e.solution.si, b.param) {
-                (Some(si), Swept::Si(n)) => format!(
-                    "; kink at {} = {}{} (F_ad = {})",
-                    b.param,
-                    {
-                        let (factor, unit) = prefixed(n.unit(), e.value);
-                        format!(
-                            "{} {unit}",
-                            known_digits(e.value / factor, uncertainty.map(|u| u / factor))
-                        )
-                    },
-                    uncertainty.map_or(String::new(), |u| {
-                        let (factor, unit) = prefixed(n.unit(), e.value);
-                        format!(" ± {} {unit}", significant(u / factor, 1, 1e-3))
-                    }),
-                    si.values
-                        .get(Quantity::FAd)
-                        .map_or("?".into(), |f| with_unit(f, "N"))
-                ),
+                (Some(si), Swept::Si(n)) => {
+                    // The value and its uncertainty in the value's prefixed unit.
+                    let (factor, unit) = prefixed(n.unit(), e.value);
+                    let u = uncertainty.map(|u| u / factor);
+                    format!(
+                        "; kink at {} = {} {unit}{} (F_ad = {})",
+                        b.param,
+                        known_digits(e.value / factor, u),
+                        u.map_or(String::new(), |u| {
+                            format!(" ± {} {unit}", significant(u, 1, 1e-3))
+                        }),
+                        si.values
+                            .get(Quantity::FAd)
+                            .map_or("?".into(), |f| with_unit(f, "N"))
+                    )
+                }
                 _ => format!(
                     "; kink at {} = {}{} (F_ad = {})",
                     b.param,

@@ -58,24 +58,28 @@ fn tight_solve(
     ];
     let mut why = String::new();
     for (from, start) in starts.into_iter().flatten() {
-        let mut times = Vec::new();
-        let mut last = None;
-        for _ in 0..5 {
+        let timed = || {
             let clock = Instant::now();
-            match solve(p, &start, &s) {
-                Ok(solution) => last = Some(solution),
-                Err(e) => {
-                    why = format!("{method}: {e}");
-                    last = None;
-                    break;
-                }
+            solve(p, &start, &s)
+                .map(|solution| (solution, clock.elapsed().as_secs_f64()))
+                .map_err(|e| format!("{method}: {e}"))
+        };
+        // A solve is deterministic: where the first converges, so do the other four.
+        let (mut solution, first) = match timed() {
+            Ok(run) => run,
+            Err(e) => {
+                why = e;
+                continue;
             }
-            times.push(clock.elapsed().as_secs_f64());
+        };
+        let mut times = vec![first];
+        for _ in 1..5 {
+            let (again, t) = timed()?;
+            solution = again;
+            times.push(t);
         }
-        if let Some(solution) = last {
-            times.sort_by(f64::total_cmp);
-            return Ok((solution, times[times.len() / 2], from));
-        }
+        times.sort_by(f64::total_cmp);
+        return Ok((solution, times[times.len() / 2], from));
     }
     Err(why)
 }

@@ -76,9 +76,9 @@ impl Spent {
         self.iterations += s.work.newton_iterations;
         self.shots += s.work.shooting_integrations;
     }
-    fn walked(&mut self, work: &ContinuationWork, shots: u64) {
+    /// A walk's iterations (its integrations go to `shots` as it runs, arriving or not).
+    fn walked(&mut self, work: &ContinuationWork) {
         self.iterations += work.newton_iterations;
-        self.shots += shots;
     }
 }
 
@@ -137,7 +137,7 @@ fn reach(
         &mut spent.shots,
     )
     .and_then(|(x, work)| {
-        spent.walked(&work, 0);
+        spent.walked(&work);
         solve_counted(target, &x, spent).map_err(|e| e.to_string())
     });
     let first_error = match first {
@@ -166,7 +166,7 @@ fn reach(
         spent.shots += family.shots();
         let (reached, work) =
             walked.map_err(|e| format!("{first_error}; from the original state: {e}"))?;
-        spent.walked(&work, 0);
+        spent.walked(&work);
         x = reached;
         current.set(name, to);
         route.push(name);

@@ -115,6 +115,14 @@ pub fn map_chart(result: &SceneResult, m: &MapResult) -> Result<String, String> 
     let map = &m.map;
     // In an SI scene the values are SI, shown with a prefix chosen for their size.
     let unit = map.si.and(map.quantity.si_unit());
+    // At the kink the ligand density is the saturating one, ρ̄_l*, and nothing else.
+    let saturating = map.of_kink && matches!(map.quantity, Curve::LigandDensity);
+    let name = match (saturating, unit) {
+        (true, Some(_)) => "saturating ligand density ρ_l*",
+        (true, None) => "saturating ligand density ρ̄_l*",
+        (false, Some(_)) => super::si_title(map.quantity),
+        (false, None) => map.quantity.title(),
+    };
     let (factor, quantity_title) = match unit {
         Some(unit) => {
             let largest = m
@@ -124,20 +132,9 @@ pub fn map_chart(result: &SceneResult, m: &MapResult) -> Result<String, String> 
                 .flatten()
                 .fold(0.0f64, |a, v| a.max(v.abs()));
             let (factor, prefixed) = prefixed(unit, largest);
-            (
-                factor,
-                format!("{} [{prefixed}]", super::si_title(map.quantity)),
-            )
+            (factor, format!("{name} [{prefixed}]"))
         }
-        None => (1.0, map.quantity.title().to_string()),
-    };
-    // At the kink the ligand density is the saturating one, ρ̄_l*, and nothing else.
-    let quantity_title = match (map.of_kink, map.quantity, unit) {
-        (true, Curve::LigandDensity, Some(_)) => {
-            quantity_title.replacen("ligand density ρ_l", "saturating ligand density ρ_l*", 1)
-        }
-        (true, Curve::LigandDensity, None) => "saturating ligand density ρ̄_l*".to_string(),
-        _ => quantity_title,
+        None => (1.0, name.to_string()),
     };
     let shown: Vec<Vec<Option<f64>>> = m
         .values
