@@ -393,21 +393,21 @@ fn every_tick_label_names_the_value_at_its_tick() {
     assert!(log_axes >= 4, "only {log_axes} log axes checked");
 }
 
+/// The charts of the scene `text`, run in-process.
+fn charts_of(text: &str) -> Vec<(String, String)> {
+    let scene = cellad::scene::parse(text, "scene").unwrap();
+    let result = run_scenes(&[scene], &Silent).remove(0);
+    cellad::output::charts::scene_charts(&result).unwrap()
+}
+
 #[test]
 fn a_log_axis_that_starts_on_a_decade_labels_it() {
     // ln 0.001 / ln 10 rounds to −2.9999999999999996 in floating point, and plotters
     // starts its decades at the ceiling of that.
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("debye.json");
-    std::fs::write(
-        &path,
+    let charts = charts_of(
         r#"{"name": "debye", "si": {"rho_l": 5e16}, "curves": ["F_ad"], "profiles": [],
             "branches": [{"name": "d", "param": "debye_length", "from": 1e-6, "to": 1e-9, "log": true}]}"#,
-    )
-    .unwrap();
-    let scene = cellad::scene::load(&path).unwrap();
-    let result = run_scenes(&[scene], &Silent).remove(0);
-    let charts = cellad::output::charts::scene_charts(&result).unwrap();
+    );
     let (_, svg) = charts.iter().find(|(n, _)| n == "F_ad.svg").unwrap();
     let x_axis: Vec<f64> = axis_ticks(svg)
         .into_iter()
@@ -436,6 +436,42 @@ fn a_branch_that_ends_early_says_so_on_its_charts() {
     assert!(!svg.contains("runs off") && !svg.contains("stops ("));
 }
 
+#[test]
+fn a_log_curve_is_drawn_in_decades_and_says_what_it_leaves_out() {
+    // The ligand branch from the free sphere, F̄_ad on a log axis: F̄_ad = 0 at the free
+    // sphere has no place there. p̄_m moves by 22 % only: no log axis could label that.
+    let charts = charts_of(
+        r#"{"name": "log", "params": {"gamma": 6.283185307179586e-4}, "curves": ["F_ad", "p_m"],
+            "log_curves": ["F_ad", "p_m"],
+            "branches": [{"name": "b", "param": "rho_l", "from": 0, "to": 2}]}"#,
+    );
+    let chart = |name: &str| &charts.iter().find(|(n, _)| n == name).unwrap().1;
+    // The y axis's labels, which the x axis (ρ̄_l from 0 to 2, in steps of 0.2) does
+    // not share: log when their logarithms, not they, are linear in their places.
+    let y_axis = |svg: &str| {
+        axis_ticks(svg)
+            .into_iter()
+            .find(|t| !t.iter().any(|v| v.1 == 1.4))
+            .unwrap()
+    };
+    let f_ad = chart("F_ad.svg");
+    let ticks = y_axis(f_ad);
+    let labels: Vec<f64> = ticks.iter().map(|t| t.1).collect();
+    // Two decades: the multiples that fit are labelled, not the decades alone.
+    assert_eq!(labels, [0.01, 0.02, 0.03, 0.05, 0.1, 0.2, 0.3, 0.5]);
+    assert!(worst_tick_offset(&ticks, f64::log10) <= 1.0);
+    assert!(worst_tick_offset(&ticks, |v| v) > 20.0);
+    assert!(f_ad.contains("1 point with a value ≤ 0 left out of the log axis"));
+    // No series vertex at F̄_ad = 0, which would map to −∞.
+    assert!(!f_ad.contains("inf") && !f_ad.contains("NaN"));
+    let p_m = chart("p_m.svg");
+    assert!(
+        p_m.contains("y linear: its values span a factor of 1.2, too little for a log axis"),
+        "p_m: no note that its axis stayed linear"
+    );
+    assert!(worst_tick_offset(&y_axis(p_m), |v| v) <= 1.0);
+}
+
 /// The distance from `v` to the polyline through `line`.
 fn distance_to_polyline(v: (f64, f64), line: &[(f64, f64)]) -> f64 {
     line.windows(2)
@@ -460,22 +496,25 @@ fn drawn_branches_follow_their_curves_within_a_pixel() {
     // within 2e-3 of the range (about a pixel) of the drawn polyline, on every curve. The
     // ligand density branch at the printed γ̄ left the free sphere in one straight segment
     // to ρ̄_l = 0.107, and the receptor dilation branch jumped from F̄_ad = 30 to 1000.
+    // On a log axis (F̄_ad of the ligand branch, here) in the logarithms of the values.
     use cellad::cell::Curve;
-    for (file, ds) in [
-        ("sweeps/ligand-printed.json", 0.002),
-        ("sweeps/extreme/zeta.json", 1e-4),
+    for (file, ds, log_curves) in [
+        ("sweeps/ligand-printed.json", 0.002, serde_json::json!([])),
+        ("sweeps/extreme/zeta.json", 1e-4, serde_json::json!([])),
+        ("sweeps/ligand.json", 0.002, serde_json::json!(["F_ad"])),
     ] {
         let text = std::fs::read_to_string(file).unwrap();
-        let mut dense: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let mut drawn: serde_json::Value = serde_json::from_str(&text).unwrap();
+        drawn["log_curves"] = log_curves;
+        let mut dense = drawn.clone();
         dense["name"] = "dense".into();
         dense["solver"] = serde_json::json!({"ds": ds, "ds_max": ds});
         let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("dense.json");
-        std::fs::write(&path, dense.to_string()).unwrap();
-        let scenes = [
-            cellad::scene::load(std::path::Path::new(file)).unwrap(),
-            cellad::scene::load(&path).unwrap(),
-        ];
+        let scenes = [("drawn", drawn), ("dense", dense)].map(|(name, scene)| {
+            let path = dir.path().join(format!("{name}.json"));
+            std::fs::write(&path, scene.to_string()).unwrap();
+            cellad::scene::load(&path).unwrap()
+        });
         let results = run_scenes(&scenes, &Silent);
         let (drawn, reference) = (&results[0].branches[0], &results[1].branches[0]);
         assert!(
@@ -484,11 +523,20 @@ fn drawn_branches_follow_their_curves_within_a_pixel() {
         );
         let swept = drawn.param;
         for &curve in &scenes[0].curves {
+            let log = scenes[0].log_curves.contains(&curve);
+            // (x, y) as drawn; none where a log axis has no place for the value.
+            let at = |p: &cellad::results::SolutionRecord| {
+                let (x, y) = (p.swept_value(swept), p.value(curve));
+                match log {
+                    true => (y > 0.0).then(|| (x, y.ln())),
+                    false => Some((x, y)),
+                }
+            };
             let mut line: Vec<(f64, f64)> = drawn
                 .points
                 .iter()
                 .chain(drawn.events.iter().map(|e| &e.solution))
-                .map(|p| (p.swept_value(swept), p.value(curve)))
+                .filter_map(at)
                 .collect();
             line.sort_by(|a, b| a.0.total_cmp(&b.0));
             let all = line.iter().chain(&line);
@@ -502,12 +550,13 @@ fn drawn_branches_follow_their_curves_within_a_pixel() {
             });
             let scaled = |p: (f64, f64)| ((p.0 - x0) / (x1 - x0), (p.1 - y0) / (y1 - y0));
             let line: Vec<(f64, f64)> = line.into_iter().map(scaled).collect();
+            // (A log axis's line starts at the first value > 0: nothing is drawn before.)
             let worst = reference
                 .points
                 .iter()
-                .map(|p| {
-                    distance_to_polyline(scaled((p.swept_value(swept), p.value(curve))), &line)
-                })
+                .filter_map(at)
+                .filter(|p| (x0..=x1).contains(&p.0))
+                .map(|p| distance_to_polyline(scaled(p), &line))
                 .fold(0.0, f64::max);
             assert!(
                 worst <= 2e-3,

@@ -307,6 +307,11 @@ fn bad_scenes_are_rejected_without_output() {
             r#"{"name": "x", "solver": {"growth": 0.5}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,
             "solver.growth = 0.5",
         ),
+        // A log axis for a curve the scene does not draw would do nothing.
+        (
+            r#"{"name": "x", "curves": ["p_f"], "log_curves": ["F_ad"], "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,
+            "log_curves[0] = F_ad: not one of the scene's curves",
+        ),
     ];
     for (text, expect) in cases {
         common::assert_rejected(text, expect);

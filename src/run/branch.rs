@@ -6,7 +6,7 @@ use super::events::{error_estimate, find_fold, find_kink, kink_numbers};
 use crate::cell::problem::{CellFamily, CellPlane, Monitor, Sweep};
 use crate::cell::shooting::UNKNOWNS;
 use crate::cell::solve::{corrector_newton, Solution};
-use crate::cell::{Curve, Method, Unknowns};
+use crate::cell::{Method, Unknowns};
 use crate::model::{ParamName, Params};
 use crate::numerics::continuation::{
     self, BranchPoint, ContinuationProblem, ContinuationSettings, ContinuationWork, SettingsError,
@@ -17,7 +17,7 @@ use crate::results::{
     At, Boundary, BranchResult, BranchTiming, Event, EventKind, Failure, MarkRecord, Outcome,
     SettingsRecord, SolutionRecord, Tracked,
 };
-use crate::scene::{Branch, Track};
+use crate::scene::{Branch, Drawn, Track};
 use nalgebra::DVector;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -467,8 +467,8 @@ fn record(
 }
 
 /// How closely the polyline through a drawn branch follows it: no point may lie farther
-/// than this from the chord between its neighbours, with the swept coordinate (log or
-/// linear, as drawn) and each drawn curve scaled to their ranges over the branch. It is
+/// than this from the chord between its neighbours, with the swept coordinate and each
+/// drawn curve (log or linear, as drawn) scaled to their ranges over the branch. It is
 /// about a pixel on the charts.
 const DRAWN_RESOLUTION: f64 = 2e-3;
 
@@ -484,7 +484,7 @@ const MOST_DRAWN_POINTS: usize = 200;
 /// Points either side of an event are not tested across it: a kink is a corner.
 fn refine_for_drawing(
     family: &CellFamily,
-    drawn: &[Curve],
+    drawn: &[Drawn],
     b: &mut continuation::Branch,
     settings: &ContinuationSettings,
 ) -> ContinuationWork {
@@ -541,20 +541,27 @@ fn refine_for_drawing(
 
 /// The segments (by their first vertex) next to a point that lies farther than
 /// [`DRAWN_RESOLUTION`] from the chord of its neighbours, in some drawn curve. Vertices
-/// whose solution cannot be evaluated, and events, are not tested.
+/// whose solution cannot be evaluated, events, and values a log axis cannot show (≤ 0)
+/// are not tested.
 fn coarse_segments(
     family: &CellFamily,
-    drawn: &[Curve],
+    drawn: &[Drawn],
     vertices: &[(BranchPoint, bool)],
 ) -> Vec<usize> {
-    let values: Vec<Option<Vec<f64>>> = vertices
+    let values: Vec<Option<Vec<Option<f64>>>> = vertices
         .iter()
         .map(|(pt, _)| {
             let s = family.evaluate(&pt.x, pt.p).ok()?;
             Some(
                 drawn
                     .iter()
-                    .map(|c| c.of(&s.params, &s.observables))
+                    .map(|d| {
+                        let v = d.curve.of(&s.params, &s.observables);
+                        match d.log {
+                            true => (v > 0.0).then(|| v.ln()),
+                            false => Some(v),
+                        }
+                    })
                     .collect(),
             )
         })
@@ -570,7 +577,7 @@ fn coarse_segments(
     let (p_lo, p_range) = span(&|k| Some(vertices[k].0.p));
     let mut coarse = Vec::new();
     for (c, _) in drawn.iter().enumerate() {
-        let y = |k: usize| values[k].as_ref().map(|v| v[c]);
+        let y = |k: usize| values[k].as_ref().and_then(|v| v[c]);
         let (y_lo, y_range) = span(&y);
         if !(y_range > 0.0 && p_range > 0.0) {
             continue;

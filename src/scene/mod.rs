@@ -207,6 +207,9 @@ pub struct SceneFile {
     /// Response curves to draw.
     #[serde(default)]
     pub curves: Vec<Curve>,
+    /// Which of the `curves` are drawn on a logarithmic y axis.
+    #[serde(default)]
+    pub log_curves: Vec<Curve>,
     /// Profile charts to draw at the marks.
     #[serde(default)]
     pub profiles: Vec<Profile>,
@@ -346,7 +349,7 @@ pub struct Branch {
     pub full_marks: bool,
     /// The curves its charts draw (the scene's `curves`; none for a map row): the branch
     /// is sampled finely enough to draw them.
-    pub drawn: Vec<Curve>,
+    pub drawn: Vec<Drawn>,
     /// A solution to start from instead of reaching the start from the free sphere (a map
     /// row warm-started from its column).
     pub start: Option<Start>,
@@ -359,6 +362,16 @@ pub struct Start {
     pub unknowns: crate::cell::Unknowns,
     /// ρ̄_l there (for a tracked kink: ρ̄_l*, which the branch leaves free).
     pub rho_l: f64,
+}
+
+/// A curve as a chart draws it: against the swept value, on a linear or a logarithmic y
+/// axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Drawn {
+    /// The curve.
+    pub curve: Curve,
+    /// Whether its y axis is logarithmic.
+    pub log: bool,
 }
 
 /// A validated scene.
@@ -376,6 +389,8 @@ pub struct Scene {
     pub branches: Vec<Branch>,
     /// Curves to draw.
     pub curves: Vec<Curve>,
+    /// The curves drawn on a logarithmic y axis (some of `curves`).
+    pub log_curves: Vec<Curve>,
     /// Profiles to draw.
     pub profiles: Vec<Profile>,
     /// Parameter maps.
@@ -485,10 +500,15 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
                 branch.name
             ));
         }
-        branches.push(Branch {
-            drawn: raw.curves.clone(),
-            ..branch
-        });
+        let drawn = raw
+            .curves
+            .iter()
+            .map(|&curve| Drawn {
+                curve,
+                log: raw.log_curves.contains(&curve),
+            })
+            .collect();
+        branches.push(Branch { drawn, ..branch });
     }
     let mut maps: Vec<Map> = Vec::new();
     for (i, m) in raw.maps.iter().enumerate() {
@@ -500,6 +520,13 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
             ));
         }
         maps.push(validate_map(&params, si.as_ref(), &scene_solver, m, &at)?);
+    }
+    for (i, c) in raw.log_curves.iter().enumerate() {
+        if !raw.curves.contains(c) {
+            return Err(format!(
+                "log_curves[{i}] = {c}: not one of the scene's curves (curves draws it, log_curves puts its y axis on a log scale)"
+            ));
+        }
     }
     let references = raw
         .references
@@ -514,6 +541,7 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
         si,
         branches,
         curves: raw.curves,
+        log_curves: raw.log_curves,
         profiles: raw.profiles,
         maps,
         references,

@@ -45,6 +45,7 @@ pub fn accuracy_chart(r: &AccuracyReport) -> Result<String, String> {
                 &log_ticks(x.0, x.1),
                 &log_ticks(y.0, y.1),
                 (few_decades(x.0, x.1), few_decades(y.0, y.1)),
+                None,
             )?;
             let frame = Frame::new(
                 chart.plotting_area().get_pixel_range(),

@@ -3,13 +3,14 @@
 
 use super::overlay::{Frame, LegendEntry, Overlay};
 use super::{
-    caption, caption_height, draw_caption, draw_err, draw_mesh, few_decades, linear_ticks,
-    log_span, log_ticks, padded, swept_symbol, swept_value, tick, title_font,
-    without_repeated_texts, y_label_width, Reading, Svg, SweptAxis, PALETTE, SIZE,
+    caption, caption_height, draw_caption, draw_err, draw_mesh, few_decades, label_width,
+    linear_ticks, log_span, log_ticks, log_y_labels, log_y_ticks, padded, swept_symbol,
+    swept_value, tick, title_font, without_repeated_texts, y_label_width, Reading, Svg, SweptAxis,
+    PALETTE, SIZE,
 };
 use crate::cell::problem::Companion;
 use crate::cell::{Curve, Quantity};
-use crate::format::number;
+use crate::format::{number, significant};
 use crate::model::Swept;
 use crate::results::{
     Boundary, BranchResult, Event, EventKind, Failure, Outcome, SceneResult, SolutionRecord,
@@ -17,7 +18,6 @@ use crate::results::{
 use crate::scene::{Printed, Reference};
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;
-use std::ops::Range;
 
 fn event_label(e: &Event, reading: &Reading) -> String {
     let at = format!(
@@ -96,12 +96,30 @@ pub fn response_chart(
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
             (a.min(v), b.max(v))
         });
-    let (ylo, yhi) = records()
+    // A log axis shows the positive values only; the others are left out, and the
+    // caption says how many. Where it would have fewer than three ticks (no value > 0,
+    // or all within a factor of about two), the axis stays linear and says so.
+    let positive = |v: f64| v > 0.0 && v.is_finite();
+    let asked = result.scene.log_curves.contains(&obs);
+    let (plo, phi) = records()
         .map(|p| reading.value(p))
-        .chain(printed.map(|p| p.1))
+        .filter(|v| positive(*v))
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
             (a.min(v), b.max(v))
         });
+    let log_y = asked && plo <= phi && {
+        let (lo, hi) = log_padded(plo, phi);
+        log_tick_count(lo, hi) >= 3
+    };
+    let shown_value = |v: f64| !log_y || positive(v);
+    let (ylo, yhi) = records()
+        .map(|p| reading.value(p))
+        .chain(printed.map(|p| p.1))
+        .filter(|v| shown_value(*v))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    let left_out = records().filter(|p| !shown_value(reading.value(p))).count();
     let mut moved = vec![param];
     let companions: Vec<(Swept, Companion)> = branches
         .iter()
@@ -109,7 +127,24 @@ pub fn response_chart(
         .collect();
     moved.extend(companions.iter().map(|(_, c)| Swept::Group(c.param)));
     moved.extend(branches.iter().filter_map(|b| b.free.map(Swept::Group)));
-    let caption = caption(&result.scene, &moved, &companions);
+    let mut caption = caption(&result.scene, &moved, &companions);
+    if asked {
+        if !log_y {
+            caption.push_str(&if plo <= phi {
+                format!(
+                    ",  y linear: its values span a factor of {}, too little for a log axis",
+                    significant(phi / plo, 2, 1e-3)
+                )
+            } else {
+                ",  y linear: no value > 0 for a log axis".to_string()
+            });
+        } else if left_out > 0 {
+            let s = if left_out == 1 { "" } else { "s" };
+            caption.push_str(&format!(
+                ",  {left_out} point{s} with a value ≤ 0 left out of the log axis"
+            ));
+        }
+    }
     let title = format!("{}: {}", result.scene.name, reading.title());
     let view = View {
         axis: &axis,
@@ -117,36 +152,53 @@ pub fn response_chart(
         title: &title,
         caption: &caption,
         references: &references,
+        log_y,
     };
     // Where the legend finds no free corner, the y axis grows headroom for it.
     let mut svg = String::new();
     for headroom in [0.0, 0.3, 0.7, 1.2] {
         svg.clear();
-        let y = padded(ylo, yhi);
-        let y = y.start..y.end + headroom * (y.end - y.start);
+        let y = if log_y {
+            // Padded and given headroom by factors, as the axis draws them.
+            let (lo, hi) = log_padded(ylo, yhi);
+            (lo, hi * (hi / lo).powf(headroom), true)
+        } else {
+            let y = padded(ylo, yhi);
+            (y.start, y.end + headroom * (y.end - y.start), false)
+        };
         let overlay = {
             let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
             root.fill(&WHITE).map_err(draw_err)?;
-            let overlay = if log {
+            let x = if log {
                 let (lo, hi) = log_span(xlo, xhi);
-                curves_on(
-                    &root,
-                    (lo..hi).log_scale(),
-                    (lo, hi, true),
-                    y,
-                    branches,
-                    &view,
-                )?
+                (lo, hi, true)
             } else {
                 let x = padded(xlo, xhi);
-                curves_on(
+                (x.start, x.end, false)
+            };
+            let overlay = match (x.2, y.2) {
+                (true, true) => curves_on(
                     &root,
-                    x.clone(),
-                    (x.start, x.end, false),
-                    y,
+                    ((x.0..x.1).log_scale(), (y.0..y.1).log_scale()),
+                    (x, y),
                     branches,
                     &view,
-                )?
+                )?,
+                (true, false) => curves_on(
+                    &root,
+                    ((x.0..x.1).log_scale(), y.0..y.1),
+                    (x, y),
+                    branches,
+                    &view,
+                )?,
+                (false, true) => curves_on(
+                    &root,
+                    (x.0..x.1, (y.0..y.1).log_scale()),
+                    (x, y),
+                    branches,
+                    &view,
+                )?,
+                (false, false) => curves_on(&root, (x.0..x.1, y.0..y.1), (x, y), branches, &view)?,
             };
             root.present().map_err(draw_err)?;
             overlay
@@ -165,61 +217,88 @@ struct View<'a> {
     title: &'a str,
     caption: &'a str,
     references: &'a [&'a Reference],
+    /// Whether the y axis is logarithmic (only values > 0 are drawn).
+    log_y: bool,
 }
 
 /// Draw the frame with plotters and the data on an overlay; none where the legend
-/// found no free place.
-fn curves_on<X>(
+/// found no free place. `coords` are plotters' axes over `ranges` (lo, hi, logarithmic).
+fn curves_on<X, Y>(
     root: &Svg<'_>,
-    x: X,
-    x_range: (f64, f64, bool),
-    y: Range<f64>,
+    coords: (X, Y),
+    ranges: ((f64, f64, bool), (f64, f64, bool)),
     branches: &[&BranchResult],
     view: &View<'_>,
 ) -> Result<Option<Overlay>, String>
 where
     X: AsRangedCoord<Value = f64>,
     X::CoordDescType: ValueFormatter<f64>,
+    Y: AsRangedCoord<Value = f64>,
+    Y::CoordDescType: ValueFormatter<f64>,
 {
     let (title, caption, reading, axis) = (view.title, view.caption, view.reading, view.axis);
+    let (x_range, y_range) = ranges;
     let (upper, lower) = root.split_vertically(SIZE.1 - caption_height(caption, 14, SIZE.0));
-    let y_ticks = linear_ticks(&y);
+    let y_ticks: Box<dyn Fn(&f64) -> String> = match y_range {
+        (lo, hi, true) => Box::new(log_y_ticks(lo, hi)),
+        (lo, hi, false) => Box::new(linear_ticks(&(lo..hi))),
+    };
+    let y_width = match y_range.2 {
+        // Its labels are the decades' and their multiples': judge the width at those.
+        true => decade_label_width(y_range.0, y_range.1, &y_ticks),
+        false => y_label_width(&(y_range.0..y_range.1), &y_ticks),
+    };
     let mut chart = ChartBuilder::on(&upper)
         .caption(title, ("sans-serif", title_font(title, 22, SIZE.0)))
         .margin(14)
         .x_label_area_size(48)
-        .y_label_area_size(y_label_width(&y, &y_ticks))
-        .build_cartesian_2d(x, y.clone())
+        .y_label_area_size(y_width)
+        .build_cartesian_2d(coords.0, coords.1)
         .map_err(draw_err)?;
-    let log_x = log_ticks(x_range.0, x_range.1);
-    let x_ticks = |v: &f64| if x_range.2 { log_x(v) } else { tick(*v) };
+    let x_ticks: Box<dyn Fn(&f64) -> String> = match x_range {
+        (lo, hi, true) => Box::new(log_ticks(lo, hi)),
+        (_, _, false) => Box::new(|v: &f64| tick(*v)),
+    };
+    let few = |(lo, hi, log): (f64, f64, bool)| log && few_decades(lo, hi);
+    let y_labels = match y_range {
+        (lo, hi, true) => log_y_labels(lo, hi),
+        (_, _, false) => None,
+    };
+    // With a tick at every m·10^k the light grid between them would only crowd.
+    let few_y = few(y_range) || y_labels.is_some();
     draw_mesh(
         &mut chart,
         axis.title.clone(),
         reading.title(),
         &x_ticks,
         &y_ticks,
-        (x_range.2 && few_decades(x_range.0, x_range.1), false),
+        (few(x_range), few_y),
+        y_labels,
     )?;
     draw_caption(&lower, caption.to_string(), 18, 14)?;
-    let frame = Frame::new(
-        chart.plotting_area().get_pixel_range(),
-        x_range,
-        (y.start, y.end, false),
-    );
+    let frame = Frame::new(chart.plotting_area().get_pixel_range(), x_range, y_range);
+    // What a log axis cannot show (≤ 0) is not drawn: a line breaks there.
+    let shown = |v: f64| !view.log_y || (v > 0.0 && v.is_finite());
     let mut overlay = Overlay::new(SIZE);
     let mut legend: Vec<LegendEntry> = Vec::new();
     for (k, b) in branches.iter().enumerate() {
         let colour = PALETTE[k % PALETTE.len()];
-        let pts: Vec<(f64, f64)> = through_events(b, axis)
-            .into_iter()
-            .map(|p| frame.px((axis.at(p), reading.value(p))))
-            .collect();
-        overlay.series(&pts, colour);
+        let points = through_events(b, axis);
+        for run in points.split(|p| !shown(reading.value(p))) {
+            let pts: Vec<(f64, f64)> = run
+                .iter()
+                .map(|p| frame.px((axis.at(p), reading.value(p))))
+                .collect();
+            overlay.series(&pts, colour);
+        }
         legend.push((b.name.clone(), colour));
     }
     let mut notes: Vec<(f64, f64, String)> = Vec::new();
-    for r in view.references {
+    for r in view
+        .references
+        .iter()
+        .filter(|r| !view.log_y || positive_printed(r))
+    {
         notes.extend(draw_reference(
             &mut overlay,
             &frame,
@@ -231,7 +310,11 @@ where
     }
     let mut labels: Vec<((f64, f64), String)> = Vec::new();
     for b in branches {
-        for e in &b.events {
+        for e in b
+            .events
+            .iter()
+            .filter(|e| shown(reading.value(&e.solution)))
+        {
             let at = frame.px((e.value / axis.factor, reading.value(&e.solution)));
             match e.kind {
                 EventKind::Kink { .. } => overlay.kink(at),
@@ -240,7 +323,8 @@ where
             }
             labels.push((at, event_label(e, reading)));
         }
-        if let (Some(text), Some(last)) = (early_end(b), b.points.last()) {
+        let last = b.points.last().filter(|p| shown(reading.value(p)));
+        if let (Some(text), Some(last)) = (early_end(b), last) {
             let at = frame.px((axis.at(last), reading.value(last)));
             overlay.cross(at);
             labels.push((at, text));
@@ -273,6 +357,41 @@ fn through_events<'a>(b: &'a BranchResult, axis: &SweptAxis) -> Vec<&'a Solution
         }
     }
     out
+}
+
+/// Whether a printed value can be drawn on a log axis (all its values > 0).
+fn positive_printed(r: &Reference) -> bool {
+    match &r.printed {
+        Printed::Points(p) => p.iter().all(|q| q.1 > 0.0),
+        Printed::Level(v) => *v > 0.0,
+        Printed::ChangePercent(_) => true,
+    }
+}
+
+/// The ticks a log axis over [lo, hi] can have: the values m·10^k (m = 1 … 9) inside.
+fn log_tick_count(lo: f64, hi: f64) -> usize {
+    log_tick_values(lo, hi).count()
+}
+
+/// The values m·10^k (m = 1 … 9) in [lo, hi], where a log axis can put its ticks.
+fn log_tick_values(lo: f64, hi: f64) -> impl Iterator<Item = f64> {
+    let (first, last) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    (first..=last)
+        .flat_map(|k| (1..10).map(move |m| f64::from(m) * 10f64.powi(k)))
+        .filter(move |v| (lo..=hi).contains(v))
+}
+
+/// A log axis over the values [lo, hi], padded by the factor that pads a linear axis by
+/// 6 % of its span (and by 1.5 where the values are all one).
+fn log_padded(lo: f64, hi: f64) -> (f64, f64) {
+    let factor = if hi > lo { (hi / lo).powf(0.06) } else { 1.5 };
+    (lo / factor, hi * factor)
+}
+
+/// The width of a log y axis's label area: room for the longest label at the decades in
+/// [lo, hi] and their multiples (as [`y_label_width`] judges a linear one).
+fn decade_label_width(lo: f64, hi: f64, ticks: &dyn Fn(&f64) -> String) -> u32 {
+    label_width(log_tick_values(lo, hi).map(|v| ticks(&v)))
 }
 
 /// Draw a printed value of the source; returns the note that names it, with the point it

@@ -251,11 +251,14 @@ fn title_font(text: &str, nominal: u32, width: u32) -> u32 {
 /// longest of them (judged at the ends, the middle and ten steps between) and the axis
 /// title, never less than the usual 78 pixels.
 fn y_label_width(range: &Range<f64>, ticks: &dyn Fn(&f64) -> String) -> u32 {
-    let longest = (0..=10)
-        .map(|k| range.start + (range.end - range.start) * k as f64 / 10.0)
-        .map(|v| ticks(&v).chars().count())
-        .max()
-        .unwrap_or(0);
+    let at = (0..=10).map(|k| range.start + (range.end - range.start) * k as f64 / 10.0);
+    label_width(at.map(|v| ticks(&v)))
+}
+
+/// The width of a y label area with the longest of `labels` and the axis title, never
+/// less than the usual 78 pixels.
+fn label_width(labels: impl Iterator<Item = String>) -> u32 {
+    let longest = labels.map(|l| l.chars().count()).max().unwrap_or(0);
     // Tick labels at 15 px (drawn at 0.806 of that), the title's line and the gaps.
     let needed = (0.6 * 15.0 * 0.806 * longest as f64 + 40.0).ceil() as u32;
     needed.max(78)
@@ -345,15 +348,36 @@ fn log10_ticks(range: &Range<f64>) -> impl Fn(&f64) -> String {
 /// the finest of {1..9}, {1, 2, 3, 5}, {1, 2, 5}, {1} whose closest labels stay 60 px apart
 /// are labelled; the other ticks stay as unlabelled marks.
 fn log_ticks(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
+    // The plot area is about 85 % of the chart's width. (On a y axis, whose labels need
+    // a line's height rather than 60 px, the rule is stricter than it has to be: see
+    // [`log_y_ticks`].)
+    log_ticks_apart(lo, hi, 0.85 * SIZE.0 as f64, 60.0)
+}
+
+/// [`log_ticks`] for the y axis of a response curve: its plot area is about 70 % of the
+/// chart's height, and labels a line apart (24 px) do not crowd.
+fn log_y_ticks(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
+    log_ticks_apart(lo, hi, 0.7 * SIZE.1 as f64, 24.0)
+}
+
+/// The ticks plotters should put on a log y axis over [lo, hi] ([`draw_mesh`]'s
+/// `y_labels`): over up to four decades every m·10^k (plotters puts them there when asked
+/// for ten a decade), for [`log_y_ticks`] to label those that fit; beyond, the decades.
+fn log_y_labels(lo: f64, hi: f64) -> Option<usize> {
+    let decades = (hi / lo).log10().abs().floor().max(1.0) as usize;
+    (decades <= 4).then_some(10 * decades)
+}
+
+/// The labels of a log axis `pixels` long over [lo, hi]: on the finest mantissa set
+/// whose closest labels stay `apart` pixels apart (see [`log_ticks`]).
+fn log_ticks_apart(lo: f64, hi: f64, pixels: f64, apart: f64) -> impl Fn(&f64) -> String {
     const SETS: [&[u32]; 4] = [
         &[1, 2, 3, 4, 5, 6, 7, 8, 9],
         &[1, 2, 3, 5],
         &[1, 2, 5],
         &[1],
     ];
-    // The plot area is about 85 % of the chart's width. (On a y axis, whose labels need
-    // a line's height rather than 60 px, the rule is stricter than it has to be.)
-    let px_per_decade = 0.85 * SIZE.0 as f64 / (hi / lo).log10().abs().max(1e-3);
+    let px_per_decade = pixels / (hi / lo).log10().abs().max(1e-3);
     let closest = |set: &[u32]| {
         let mut m: Vec<f64> = set.iter().map(|&d| f64::from(d)).collect();
         m.push(10.0);
@@ -363,7 +387,7 @@ fn log_ticks(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
     };
     let labelled: &'static [u32] = SETS
         .into_iter()
-        .find(|set| closest(set) * px_per_decade >= 60.0)
+        .find(|set| closest(set) * px_per_decade >= apart)
         .unwrap_or(&[1]);
     move |v: &f64| {
         // (A decade whose log10 rounds below the integer gives 10.)
@@ -436,12 +460,16 @@ fn draw_mesh<'a, X, Y>(
     x_ticks: &dyn Fn(&f64) -> String,
     y_ticks: &dyn Fn(&f64) -> String,
     few_decades: (bool, bool),
+    y_labels: Option<usize>,
 ) -> Result<(), String>
 where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
     let mut mesh = chart.configure_mesh();
+    if let Some(n) = y_labels {
+        mesh.y_labels(n);
+    }
     // On a log axis spanning less than two decades ([`few_decades`]) plotters puts its
     // ticks at 1..9 × 10^k and would draw 99 light lines a decade besides, crowded at the
     // decade's top; with at most 8 per tick it draws none between the ticks.
@@ -547,6 +575,7 @@ mod tests {
                 &log_ticks(lo, hi),
                 &tick_of,
                 (few, false),
+                None,
             )
             .unwrap();
             root.present().unwrap();

@@ -327,6 +327,7 @@ fn profile_at(
             &x_ticks,
             &y_ticks,
             (false, false),
+            None,
         )?;
         draw_caption(&lower, text.caption.to_string(), 18, 14)?;
         let frame = Frame::new(
