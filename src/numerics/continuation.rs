@@ -811,12 +811,12 @@ impl Walker<'_> {
 
     /// Solve F = 0 with `constraint` from `start` in frozen-discretisation rounds (see
     /// [`newton::solve_in_rounds`]); in each round by chord iterations with the cached
-    /// Jacobian, then with one refreshed at the last point (`x`, `p`), then by full Newton.
+    /// Jacobian, then with one refreshed at (`x`, `p`) (at arclength `arc`), then by full
+    /// Newton.
     /// Returns the report and the number of failed attempts.
     fn chord_solve(
         &mut self,
-        x: &DVector<f64>,
-        p: f64,
+        (x, p, arc): (&DVector<f64>, f64, f64),
         start: &DVector<f64>,
         constraint: Constraint<'_>,
     ) -> Result<(newton::NewtonReport, u64), String> {
@@ -870,7 +870,7 @@ impl Walker<'_> {
                             {
                                 Some(a.jacobian.clone())
                             }
-                            _ => Some(self.refresh(on, x, p, self.arc)?),
+                            _ => Some(self.refresh(on, x, p, arc)?),
                         },
                         _ => None,
                     };
@@ -955,7 +955,8 @@ impl Walker<'_> {
             (None, Some((at, bend))) if *at == z0 => &anchor + bend * (0.5 * s * s),
             _ => anchor.clone(),
         };
-        let (report, failures) = self.chord_solve(&from.x, from.p, &start, constraint)?;
+        let (report, failures) =
+            self.chord_solve((&from.x, from.p, self.arc), &start, constraint)?;
         let z = report.x;
         let x: DVector<f64> = z.rows(0, n).into();
         let p = z[n];
@@ -1000,8 +1001,15 @@ impl Walker<'_> {
         let guess = self
             .at_parameter(a, p, w * span)
             .unwrap_or_else(|| &a.x * (1.0 - w) + &b.x * w);
+        // A fresh Jacobian, where the chord needs one, is taken at the guess: `a` may be
+        // a singular point (the free sphere, whose contact-angle column vanishes), and the
+        // guess is nearer the landing anyway.
         let (report, failures) = self
-            .chord_solve(&a.x, a.p, &guess, Constraint::Parameter(p))
+            .chord_solve(
+                (&guess, p, self.arc + w * span),
+                &guess,
+                Constraint::Parameter(p),
+            )
             .map_err(|e| format!("landing at p = {}: {e}", Exact(p)))?;
         let jac = match &self.jacobian {
             Some(j) if report.iterations + 3 * failures <= self.settings.target_iterations => {
