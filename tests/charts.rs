@@ -472,6 +472,30 @@ fn a_log_curve_is_drawn_in_decades_and_says_what_it_leaves_out() {
     assert!(worst_tick_offset(&y_axis(p_m), |v| v) <= 1.0);
 }
 
+#[test]
+fn a_curve_that_barely_moves_is_not_refined_on_its_noise() {
+    // At K̄ = 28, p̄_f moves by 1.4e-9 over the branch, about ten times its solves' noise:
+    // drawing it to 2e-3 of that range would chase the noise (it added 77 points).
+    let scene = |curves: &str| {
+        let text = std::fs::read_to_string("sweeps/extreme/kappa-28.json").unwrap();
+        let mut s: serde_json::Value = serde_json::from_str(&text).unwrap();
+        s["curves"] = serde_json::from_str(curves).unwrap();
+        s["log_curves"] = serde_json::json!([]);
+        cellad::scene::parse(&s.to_string(), "kappa-28").unwrap()
+    };
+    let results = run_scenes(&[scene(r#"["p_f"]"#), scene("[]")], &Silent);
+    let points = |k: usize| results[k].branches[0].points.len();
+    let p_f = results[0].branches[0]
+        .points
+        .iter()
+        .map(|p| p.observables.p_f);
+    let (lo, hi) = p_f.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    assert!(hi - lo < 1e-8, "p_f moves by {:e}", hi - lo);
+    assert_eq!(points(0), points(1), "p_f drawn: points added");
+}
+
 /// The distance from `v` to the polyline through `line`.
 fn distance_to_polyline(v: (f64, f64), line: &[(f64, f64)]) -> f64 {
     line.windows(2)

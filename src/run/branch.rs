@@ -3,15 +3,17 @@
 //! events, marks and outcome as typed results.
 
 use super::events::{error_estimate, find_fold, find_kink, kink_numbers};
+use super::reach::solve_reaching_otherwise;
 use crate::cell::problem::{CellFamily, CellPlane, Monitor, Sweep};
 use crate::cell::shooting::UNKNOWNS;
 use crate::cell::solve::{corrector_newton, Solution};
-use crate::cell::{Method, Unknowns};
+use crate::cell::{Method, SolverSettings, Unknowns};
 use crate::model::{ParamName, Params};
 use crate::numerics::continuation::{
     self, BranchPoint, ContinuationProblem, ContinuationSettings, ContinuationWork, SettingsError,
     Stop,
 };
+use crate::numerics::newton::NewtonSettings;
 use crate::numerics::tracking::{FoldCurve, ZeroCurve};
 use crate::results::{
     At, Boundary, BranchResult, BranchTiming, Event, EventKind, Failure, MarkRecord, Outcome,
@@ -68,16 +70,39 @@ pub(super) fn from_free_sphere(
         .newton(*branch.solver.continuation.newton())
         .build()
         .map_err(|e| format!("settings of branch {}: {e}", branch.name))?;
-    let (x, work) = walk_from_free_sphere(
+    let walked = walk_from_free_sphere(
         params,
         rho_l,
         branch.solver.method,
         &settings,
         &|_| {},
         &mut timing.shooting_integrations,
-    )?;
-    add_work(timing, &work);
-    Ok(x)
+    );
+    match walked {
+        Ok((x, work)) => {
+            add_work(timing, &work);
+            Ok(x)
+        }
+        // Where the free sphere's first step fails (at a short Debye length the contact
+        // grows so slowly with ρ̄_l that the step's hyperplane meets the branch far
+        // beyond its end), the start is reached as `solve` reaches a point: directly from
+        // the free-sphere guess, or from the original state.
+        Err(walk_error) => {
+            let settings = SolverSettings {
+                method: branch.solver.method,
+                newton: NewtonSettings {
+                    tol: branch.solver.continuation.newton().tol,
+                    ..Default::default()
+                },
+            };
+            let target = params.with(ParamName::RhoL, rho_l);
+            let (s, _) = solve_reaching_otherwise(&target, &settings)
+                .map_err(|e| format!("{walk_error}; nor otherwise: {e}"))?;
+            timing.shooting_integrations += s.work.shooting_integrations;
+            timing.newton_iterations += s.work.newton_iterations;
+            Ok(s.unknowns)
+        }
+    }
 }
 
 /// The solution at ρ̄_l = `rho_l` (other groups from `params`), by continuation from the
@@ -508,7 +533,7 @@ fn refine_for_drawing(
     let mut failed: Vec<(f64, f64)> = Vec::new();
     let mut added = 0;
     while added < MOST_DRAWN_POINTS {
-        let coarse = coarse_segments(family, drawn, &vertices);
+        let coarse = coarse_segments(family, drawn, &vertices, settings.newton().tol);
         let mut split: Vec<(usize, BranchPoint)> = Vec::new();
         for k in coarse {
             let (a, c) = (&vertices[k].0, &vertices[k + 1].0);
@@ -540,15 +565,21 @@ fn refine_for_drawing(
 }
 
 /// The segments (by their first vertex) next to a point that lies farther than
-/// [`DRAWN_RESOLUTION`] from the chord of its neighbours, in some drawn curve. Vertices
-/// whose solution cannot be evaluated, events, and values a log axis cannot show (≤ 0)
-/// are not tested.
+/// [`DRAWN_RESOLUTION`] from the chord of its neighbours, in some drawn curve, and farther
+/// than the values' own noise (10 `tol` relative to max(1, |value|), `tol` the corrector's
+/// tolerance): a curve that barely moves (p̄_f by 1e-9 over a strongly screened branch)
+/// would otherwise be refined on its solves' noise. Vertices whose solution cannot be
+/// evaluated, events, and values a log axis cannot show (≤ 0) are not tested.
 fn coarse_segments(
     family: &CellFamily,
     drawn: &[Drawn],
     vertices: &[(BranchPoint, bool)],
+    tol: f64,
 ) -> Vec<usize> {
-    let values: Vec<Option<Vec<Option<f64>>>> = vertices
+    // Each value as drawn (its logarithm on a log axis) with its noise there: none where
+    // a log axis has no place for it, and no row where the vertex cannot be evaluated.
+    type Drawable = Option<(f64, f64)>;
+    let values: Vec<Option<Vec<Drawable>>> = vertices
         .iter()
         .map(|(pt, _)| {
             let s = family.evaluate(&pt.x, pt.p).ok()?;
@@ -557,9 +588,10 @@ fn coarse_segments(
                     .iter()
                     .map(|d| {
                         let v = d.curve.of(&s.params, &s.observables);
+                        let noise = 10.0 * tol * v.abs().max(1.0);
                         match d.log {
-                            true => (v > 0.0).then(|| v.ln()),
-                            false => Some(v),
+                            true => (v > 0.0).then(|| (v.ln(), noise / v)),
+                            false => Some((v, noise)),
                         }
                     })
                     .collect(),
@@ -577,7 +609,13 @@ fn coarse_segments(
     let (p_lo, p_range) = span(&|k| Some(vertices[k].0.p));
     let mut coarse = Vec::new();
     for (c, _) in drawn.iter().enumerate() {
-        let y = |k: usize| values[k].as_ref().and_then(|v| v[c]);
+        let y = |k: usize| values[k].as_ref().and_then(|v| v[c]).map(|(y, _)| y);
+        let noise = |k: usize| {
+            values[k]
+                .as_ref()
+                .and_then(|v| v[c])
+                .map_or(0.0, |(_, n)| n)
+        };
         let (y_lo, y_range) = span(&y);
         if !(y_range > 0.0 && p_range > 0.0) {
             continue;
@@ -591,7 +629,8 @@ fn coarse_segments(
             let (Some(u), Some(v), Some(w)) = (scaled(k - 1), scaled(k), scaled(k + 1)) else {
                 continue;
             };
-            if distance_to_segment(v, u, w) > DRAWN_RESOLUTION {
+            let off = distance_to_segment(v, u, w);
+            if off > DRAWN_RESOLUTION && off > noise(k) / y_range {
                 // A segment shorter than the resolution is fine however it turns (a
                 // corner no event marks would otherwise be bisected without end).
                 let long =

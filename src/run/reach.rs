@@ -98,9 +98,27 @@ pub fn solve_reaching_with(
     settings: &SolverSettings,
     on_value: &dyn Fn(ParamName, f64),
 ) -> Result<(Solution, Route), String> {
+    reaching(target, settings, true, on_value)
+}
+
+/// [`solve_reaching`] for a caller whose continuation of ρ̄_l from the free sphere failed
+/// already: directly from the free-sphere guess, or from the original state.
+pub fn solve_reaching_otherwise(
+    target: &Params,
+    settings: &SolverSettings,
+) -> Result<(Solution, Route), String> {
+    reaching(target, settings, false, &|_, _| {})
+}
+
+fn reaching(
+    target: &Params,
+    settings: &SolverSettings,
+    from_free_sphere: bool,
+    on_value: &dyn Fn(ParamName, f64),
+) -> Result<(Solution, Route), String> {
     let start = Instant::now();
     let mut spent = Spent::default();
-    let (mut s, route) = reach(target, settings, &mut spent, on_value)?;
+    let (mut s, route) = reach(target, settings, from_free_sphere, &mut spent, on_value)?;
     s.work.newton_iterations = spent.iterations;
     s.work.shooting_integrations = spent.shots;
     s.work.wall_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -110,6 +128,7 @@ pub fn solve_reaching_with(
 fn reach(
     target: &Params,
     settings: &SolverSettings,
+    from_free_sphere: bool,
     spent: &mut Spent,
     on_value: &dyn Fn(ParamName, f64),
 ) -> Result<(Solution, Route), String> {
@@ -128,18 +147,21 @@ fn reach(
         .and_then(|c| c.to_builder().detect_folds(false).build())
         .map_err(|e| e.to_string())?;
     let on_rho_l = |v: f64| on_value(ParamName::RhoL, v);
-    let first = walk_from_free_sphere(
-        target,
-        target.rho_l,
-        settings.method,
-        &continuation,
-        &on_rho_l,
-        &mut spent.shots,
-    )
-    .and_then(|(x, work)| {
-        spent.walked(&work);
-        solve_counted(target, &x, spent).map_err(|e| e.to_string())
-    });
+    let first = match from_free_sphere {
+        true => walk_from_free_sphere(
+            target,
+            target.rho_l,
+            settings.method,
+            &continuation,
+            &on_rho_l,
+            &mut spent.shots,
+        )
+        .and_then(|(x, work)| {
+            spent.walked(&work);
+            solve_counted(target, &x, spent).map_err(|e| e.to_string())
+        }),
+        false => Err("not from the free sphere".to_string()),
+    };
     let first_error = match first {
         Ok(s) => return Ok((s, Route::FromFreeSphere)),
         Err(e) => e,
