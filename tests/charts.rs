@@ -473,6 +473,27 @@ fn a_log_curve_is_drawn_in_decades_and_says_what_it_leaves_out() {
 }
 
 #[test]
+fn a_log_y_axis_is_labelled_down_to_its_data() {
+    // F̄_ad from 1.4e-9 to 1.4e-7: plotters puts ticks only from the first decade inside
+    // the axis, and an axis from 1.05e-9 had none below 1e-8.
+    let (_, svg) = shipped_charts()
+        .iter()
+        .find(|(n, _)| n == "extreme-kappa-28/F_ad.svg")
+        .unwrap();
+    let labels: Vec<f64> = axis_ticks(svg)
+        .into_iter()
+        .find(|t| t.iter().any(|v| v.1 == 1e-8))
+        .expect("the F_ad axis")
+        .into_iter()
+        .map(|t| t.1)
+        .collect();
+    assert!(
+        labels.contains(&1e-9) && labels.contains(&2e-9),
+        "{labels:?}"
+    );
+}
+
+#[test]
 fn a_curve_that_barely_moves_is_not_refined_on_its_noise() {
     // At K̄ = 28, p̄_f moves by 1.4e-9 over the branch, about ten times its solves' noise:
     // drawing it to 2e-3 of that range would chase the noise (it added 77 points).

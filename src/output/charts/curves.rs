@@ -382,10 +382,21 @@ fn log_tick_values(lo: f64, hi: f64) -> impl Iterator<Item = f64> {
 }
 
 /// A log axis over the values [lo, hi], padded by the factor that pads a linear axis by
-/// 6 % of its span (and by 1.5 where the values are all one).
+/// 6 % of its span (and by 1.5 where the values are all one). plotters puts ticks only
+/// from the first decade inside the axis upwards, so an axis from 1.2e-9 would have none
+/// below 1e-8: it starts at the decade below where that widens it by half a decade at
+/// most.
 fn log_padded(lo: f64, hi: f64) -> (f64, f64) {
     let factor = if hi > lo { (hi / lo).powf(0.06) } else { 1.5 };
-    (lo / factor, hi * factor)
+    let (lo, hi) = (lo / factor, hi * factor);
+    let decade = 10f64.powf(lo.log10().floor());
+    let lo = if (lo / decade).log10() <= 0.5 {
+        // (Widened by 1e-12 as `log_span` does, so that rounding keeps the decade.)
+        decade * (1.0 - 1e-12)
+    } else {
+        lo
+    };
+    (lo, hi)
 }
 
 /// The width of a log y axis's label area: room for the longest label at the decades in
