@@ -120,6 +120,25 @@ fn fold_tracking_on_the_cell_says_when_the_model_has_no_fold() {
 }
 
 #[test]
+fn a_kink_at_a_short_debye_length_is_found_from_above() {
+    // At K̄ = 28 (λ_D = 0.89 nm) the walk from the free sphere cannot take its first step,
+    // and the kink search said there was no kink in [0, 10]. Found down from ρ̄_l = 10, it
+    // lies where ρ̄_l* equals ρ̄_B, near the receptors' uniform density 1 (binding barely
+    // draws them in).
+    let text = r#"{"name": "k", "params": {"gamma": 6.283185307179586e-4, "kappa": 28},
+        "branches": [{"track": "kink", "param": "kappa", "from": 28, "to": 26}]}"#;
+    let scene = cellad::scene::parse(text, "inline").unwrap();
+    let r = run_scenes(&[scene], &Silent).remove(0);
+    let b = &r.branches[0];
+    assert!(matches!(b.outcome, Outcome::Reached), "{}", b.outcome);
+    for p in &b.points {
+        let (rho_l, rho_b) = (p.params.rho_l, p.observables.rho_b);
+        assert!((rho_l - rho_b).abs() <= 1e-10, "{rho_l} against {rho_b}");
+        assert!((0.99..1.01).contains(&rho_l) && p.observables.f_ad > 0.0);
+    }
+}
+
+#[test]
 fn tracking_scenes_are_validated() {
     let bad = [
         (

@@ -87,22 +87,30 @@ pub(super) fn from_free_sphere(
         // grows so slowly with ρ̄_l that the step's hyperplane meets the branch far
         // beyond its end), the start is reached as `solve` reaches a point: directly from
         // the free-sphere guess, or from the original state.
-        Err(walk_error) => {
-            let settings = SolverSettings {
-                method: branch.solver.method,
-                newton: NewtonSettings {
-                    tol: branch.solver.continuation.newton().tol,
-                    ..Default::default()
-                },
-            };
-            let target = params.with(ParamName::RhoL, rho_l);
-            let (s, _) = solve_reaching_otherwise(&target, &settings)
-                .map_err(|e| format!("{walk_error}; nor otherwise: {e}"))?;
-            timing.shooting_integrations += s.work.shooting_integrations;
-            timing.newton_iterations += s.work.newton_iterations;
-            Ok(s.unknowns)
-        }
+        Err(walk_error) => reach_otherwise(&params.with(ParamName::RhoL, rho_l), branch, timing)
+            .map_err(|e| format!("{walk_error}; nor otherwise: {e}")),
     }
+}
+
+/// The solution at `target` with the branch's method and corrector tolerance, reached as
+/// `solve` reaches a point other than by ρ̄_l from the free sphere (directly from the
+/// free-sphere guess, or from the original state), its work added to `timing`.
+pub(super) fn reach_otherwise(
+    target: &Params,
+    branch: &Branch,
+    timing: &mut BranchTiming,
+) -> Result<Unknowns, String> {
+    let settings = SolverSettings {
+        method: branch.solver.method,
+        newton: NewtonSettings {
+            tol: branch.solver.continuation.newton().tol,
+            ..Default::default()
+        },
+    };
+    let (s, _) = solve_reaching_otherwise(target, &settings)?;
+    timing.shooting_integrations += s.work.shooting_integrations;
+    timing.newton_iterations += s.work.newton_iterations;
+    Ok(s.unknowns)
 }
 
 /// The solution at ρ̄_l = `rho_l` (other groups from `params`), by continuation from the

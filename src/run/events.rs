@@ -1,7 +1,7 @@
 //! Finding the event a tracked branch starts from (the saturation kink, a fold), the
 //! one-sided slopes of F̄_ad at a kink, and error estimates at marks.
 
-use super::branch::{add_work, from_free_sphere, settings_for};
+use super::branch::{add_work, from_free_sphere, reach_otherwise, settings_for};
 use crate::cell::problem::{CellFamily, Monitor, Sweep};
 use crate::cell::solve::solve_near;
 use crate::cell::solve::Solution;
@@ -46,6 +46,8 @@ fn first_event(
 }
 
 /// The saturation kink on the ρ̄_l branch from the free sphere at `params`: (x, ρ̄_l*).
+/// Where that walk stops before finding it (below about 1 nm Debye length its first step
+/// fails), the kink is looked for down from ρ̄_l = 10, reached as `solve` reaches a point.
 pub(super) fn find_kink(
     params: &Params,
     branch: &Branch,
@@ -53,23 +55,58 @@ pub(super) fn find_kink(
 ) -> Result<(Unknowns, f64), String> {
     const SEARCH_TO: f64 = 10.0;
     let base = params.with(ParamName::RhoL, 0.0);
-    let mut family = CellFamily::new(
-        Sweep::new(base, ParamName::RhoL, false),
-        branch.solver.method,
-    );
-    family.monitors.retain(|m| matches!(m, Monitor::Kink));
+    // A family of its own for each walk: a family counts its shots from its making.
+    let family = || {
+        let mut family = CellFamily::new(
+            Sweep::new(base, ParamName::RhoL, false),
+            branch.solver.method,
+        );
+        family.monitors.retain(|m| matches!(m, Monitor::Kink));
+        family
+    };
     let settings = settings_for(branch, Vec::new(), false)?;
-    first_event(
-        &family,
+    let is_kink = |k: &EventKind| *k == EventKind::Monitor(0);
+    let upward = first_event(
+        &family(),
         Unknowns::free_sphere(&base),
         0.0,
         SEARCH_TO,
         Some(Unknowns::free_sphere_tangent()),
         &settings,
-        |k| *k == EventKind::Monitor(0),
+        is_kink,
         timing,
-    )?
-    .map_err(|_| format!("no saturation kink for rho_l in [0, {SEARCH_TO}] at {params}"))
+    )?;
+    let up_stop = match upward {
+        Ok(found) => return Ok(found),
+        // Only a search that went the whole way may say there is none.
+        Err(Stop::Reached) => {
+            return Err(format!(
+                "no saturation kink for rho_l in [0, {SEARCH_TO}] at {params}"
+            ))
+        }
+        Err(stop) => stop,
+    };
+    let failed = |why: String| {
+        format!(
+            "the search for the saturation kink (rho_l from 0 to {SEARCH_TO} at {params}) stopped before finding one: {up_stop}; {why}"
+        )
+    };
+    let top = reach_otherwise(&base.with(ParamName::RhoL, SEARCH_TO), branch, timing)
+        .map_err(|e| failed(format!("nor at rho_l = {SEARCH_TO}: {e}")))?;
+    let downward = first_event(
+        &family(),
+        top,
+        SEARCH_TO,
+        0.0,
+        None,
+        &settings,
+        is_kink,
+        timing,
+    )?;
+    downward.map_err(|stop| match stop {
+        Stop::Reached => format!("no saturation kink for rho_l in [0, {SEARCH_TO}] at {params}"),
+        other => failed(format!("down from rho_l = {SEARCH_TO}: {other}")),
+    })
 }
 
 /// A fold of the branch in `a` from its value in `params` to `a_to` (solution reached from
