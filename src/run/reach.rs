@@ -160,7 +160,9 @@ fn reach(
             spent.walked(&work);
             solve_counted(target, &x, spent).map_err(|e| e.to_string())
         }),
-        false => Err("not from the free sphere".to_string()),
+        // (The caller's own walk from the free sphere failed; here only Newton from the
+        // free-sphere guess did.)
+        false => Err("Newton did not converge from the free-sphere guess".to_string()),
     };
     let first_error = match first {
         Ok(s) => return Ok((s, Route::FromFreeSphere)),
