@@ -3,7 +3,7 @@
 //! named diagnostic; never NaN, never a numerical failure.
 
 use cellad::cell::observables::Violation;
-use cellad::results::{Boundary, EventKind, Outcome};
+use cellad::results::{Boundary, EventKind, Failure, Outcome};
 use cellad::run::{run_scenes, Silent};
 
 #[test]
@@ -129,4 +129,20 @@ fn the_readme_example_is_the_shipped_scene_and_stops_at_its_runaway() {
         }
         other => panic!("{other}"),
     }
+}
+
+#[test]
+fn a_branch_that_cannot_leave_the_free_sphere_says_how_to_start_it() {
+    // At K̄ = 28 the first step from the free sphere finds no solution; a branch from
+    // ρ̄_l = 1 down (its start reached directly) is the stress case kappa-28.
+    let text = r#"{"name": "r", "params": {"gamma": 6.283185307179586e-4, "kappa": 28},
+        "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#;
+    let scene = cellad::scene::parse(text, "inline").unwrap();
+    let b = run_scenes(&[scene], &Silent).remove(0).branches.remove(0);
+    assert!(
+        matches!(&b.outcome, Outcome::Failed { why: Failure::StepTooSmall { reason, .. }, .. }
+            if reason.contains("could not leave the free sphere") && reason.contains("start it above rho_l = 0")),
+        "{}",
+        b.outcome
+    );
 }

@@ -756,7 +756,13 @@ fn outcome(
             at: Some(at(*p)),
             why: Failure::StepTooSmall {
                 ds_min: settings.ds_min(),
-                reason: reason.clone(),
+                reason: match b.points.as_slice() {
+                    // No step taken from the free sphere: say what a user can do.
+                    [start] if start.x[Unknowns::CONTACT_ANGLE] == 0.0 => format!(
+                        "{reason}; the branch could not leave the free sphere, as happens where the contact grows very slowly with rho_l, at Debye lengths below about 1 nm: start it above rho_l = 0"
+                    ),
+                    _ => reason.clone(),
+                },
             },
         },
         Stop::TooManyPoints => Outcome::Failed {
