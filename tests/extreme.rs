@@ -132,7 +132,7 @@ fn the_readme_example_is_the_shipped_scene_and_stops_at_its_runaway() {
 }
 
 #[test]
-fn a_branch_that_cannot_leave_the_free_sphere_says_how_to_start_it() {
+fn a_branch_that_cannot_leave_the_free_sphere_says_what_to_do_instead() {
     // At K̄ = 28 the first step from the free sphere finds no solution; a branch from
     // ρ̄_l = 1 down (its start reached directly) is the stress case kappa-28.
     let text = r#"{"name": "r", "params": {"gamma": 6.283185307179586e-4, "kappa": 28},
@@ -141,7 +141,7 @@ fn a_branch_that_cannot_leave_the_free_sphere_says_how_to_start_it() {
     let b = run_scenes(&[scene], &Silent).remove(0).branches.remove(0);
     assert!(
         matches!(&b.outcome, Outcome::Failed { why: Failure::StepTooSmall { reason, .. }, .. }
-            if reason.contains("could not leave the free sphere") && reason.contains("start it above rho_l = 0")),
+            if reason.contains("could not leave the free sphere") && reason.contains("sweep rho_l down from the end instead")),
         "{}",
         b.outcome
     );

@@ -759,7 +759,7 @@ fn outcome(
                 reason: match b.points.as_slice() {
                     // No step taken from the free sphere: say what a user can do.
                     [start] if start.x[Unknowns::CONTACT_ANGLE] == 0.0 => format!(
-                        "{reason}; the branch could not leave the free sphere, as happens where the contact grows very slowly with rho_l, at Debye lengths below about 1 nm: start it above rho_l = 0"
+                        "{reason}; the branch could not leave the free sphere, as happens where binding is so weak (a short Debye length, a wide gap, a small gamma) that the contact grows very slowly with rho_l: sweep rho_l down from the end instead, and the branch stops where the contact vanishes"
                     ),
                     _ => reason.clone(),
                 },
