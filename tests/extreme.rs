@@ -146,3 +146,24 @@ fn a_branch_that_cannot_leave_the_free_sphere_says_what_to_do_instead() {
         b.outcome
     );
 }
+
+#[test]
+fn a_branch_that_starts_below_the_contacts_resolution_stops_there() {
+    // Weak binding: at ρ̄_l = 0.01 the contact angle is 2.6e-6, and the residual does not
+    // determine it. The branch walked on with δ falling to 3e-9 over six points, and
+    // failed with the contact front pushed past the pole.
+    let text = r#"{"name": "weak", "params": {"r0": 3.702389818383139, "zeta": 0.14396888244509326,
+        "kappa": 17.162359572184634, "gamma": 1.9731697355452248e-5, "gamma3": 1.79625696595124e-5,
+        "h0": 0.47857046478262466},
+        "branches": [{"param": "rho_l", "from": 0.01, "to": 2}]}"#;
+    let scene = cellad::scene::parse(text, "inline").unwrap();
+    let b = run_scenes(&[scene], &Silent).remove(0).branches.remove(0);
+    match &b.outcome {
+        Outcome::Stopped {
+            at,
+            why: Boundary::ContactVanished,
+        } => assert_eq!(at.value, 0.01),
+        other => panic!("{other}"),
+    }
+    assert_eq!(b.points.len(), 1);
+}

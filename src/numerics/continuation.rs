@@ -1599,6 +1599,26 @@ pub fn continuation<P: ContinuationProblem>(
         or_stop!('walk, walker.confirm_tangents(&mut last, &mut next), last.p);
         walker.probe(&last, &next);
         let monitors_next = or_stop!('walk, problem.monitors(&next.x, next.p), last.p);
+        // A start outside the region a terminal monitor bounds, whose first step stays
+        // outside and heads no nearer, is no branch in that region: it ends at its start.
+        // (A start on the boundary that steps inside, like the free sphere's point
+        // contact, goes on, and so does one that heads inside.)
+        if points.len() == 1 {
+            let outside = (0..monitors_prev.len()).find(|&i| {
+                let (before, after) = (monitors_prev[i], monitors_next[i]);
+                problem.monitor_is_terminal(i) && before <= 0.0 && after <= before
+            });
+            if let Some(i) = outside {
+                events.push(Event {
+                    kind: EventKind::Monitor(i),
+                    point: last.clone(),
+                    terminal: true,
+                    converged: true,
+                    bracket: (last.p, last.p),
+                });
+                break Stop::Terminal(EventKind::Monitor(i));
+            }
+        }
         let found = or_stop!(
             'walk,
             walker.events_between(&last, &next, &monitors_prev, &monitors_next),
@@ -1879,6 +1899,38 @@ mod tests {
         // The mark before the boundary is landed, the one beyond it is not.
         assert_eq!(b.marks.len(), 1);
         assert_eq!(b.marks[0].1.p, 0.5);
+    }
+
+    /// A branch that starts outside the region a terminal monitor bounds ends at its
+    /// start where its first step heads no nearer the region, and goes on into it where
+    /// the step does.
+    #[test]
+    fn a_start_outside_a_terminal_monitors_region_ends_there_unless_it_heads_inside() {
+        let at = |p: f64| {
+            let x = -(1.0f64 - p).sqrt();
+            DVector::from_vec(vec![x, x])
+        };
+        let from_outside = |to: f64| {
+            continuation(
+                &Bounded,
+                at(0.8),
+                0.8,
+                to,
+                None,
+                &Default::default(),
+                &|_| {},
+            )
+            .unwrap()
+        };
+        // Away from the region (p grows, x0 rises above −0.5).
+        let b = from_outside(0.9);
+        assert_eq!(b.stop, Stop::Terminal(EventKind::Monitor(0)));
+        assert_eq!(b.points.len(), 1);
+        assert_eq!(b.events[0].point.p, 0.8);
+        // Into it: the branch reaches its end.
+        let b = from_outside(0.5);
+        assert_eq!(b.stop, Stop::Reached);
+        assert_eq!(b.points.last().unwrap().p, 0.5);
     }
 
     #[test]
