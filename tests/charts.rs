@@ -466,7 +466,7 @@ fn a_log_curve_is_drawn_in_decades_and_says_what_it_leaves_out() {
     assert!(!f_ad.contains("inf") && !f_ad.contains("NaN"));
     let p_m = chart("p_m.svg");
     assert!(
-        p_m.contains("y linear: its values span a factor of 1.2, too little for a log axis"),
+        p_m.contains("y linear: its values span 22 %, too little for a log axis"),
         "p_m: no note that its axis stayed linear"
     );
     assert!(worst_tick_offset(&y_axis(p_m), |v| v) <= 1.0);

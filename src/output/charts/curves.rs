@@ -132,8 +132,8 @@ pub fn response_chart(
         if !log_y {
             caption.push_str(&if plo <= phi {
                 format!(
-                    ",  y linear: its values span a factor of {}, too little for a log axis",
-                    significant(phi / plo, 2, 1e-3)
+                    ",  y linear: its values span {} %, too little for a log axis",
+                    significant(100.0 * (phi / plo - 1.0), 2, 1e-3)
                 )
             } else {
                 ",  y linear: no value > 0 for a log axis".to_string()
