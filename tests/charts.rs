@@ -13,6 +13,20 @@ fn shipped_charts() -> &'static [(String, String)] {
     CHARTS.get_or_init(compute_charts)
 }
 
+/// The chart `name` among `charts`.
+fn named<'a>(charts: &'a [(String, String)], name: &str) -> &'a str {
+    &charts
+        .iter()
+        .find(|(n, _)| n == name)
+        .unwrap_or_else(|| panic!("no {name}"))
+        .1
+}
+
+/// The shipped chart `name` (scene/file).
+fn shipped_chart(name: &str) -> &'static str {
+    named(shipped_charts(), name)
+}
+
 fn compute_charts() -> Vec<(String, String)> {
     // The gallery and the stress set, whose branches end early in every way they can.
     let mut paths: Vec<_> = ["sweeps", "sweeps/extreme"]
@@ -280,25 +294,17 @@ fn maps_are_smooth_and_solution_maps_over_rho_l_show_the_saturation_line() {
 
 #[test]
 fn printed_values_are_drawn_with_their_source() {
-    let charts = shipped_charts();
-    let find = |name: &str| {
-        &charts
-            .iter()
-            .find(|(n, _)| n == name)
-            .unwrap_or_else(|| panic!("no {name}"))
-            .1
-    };
-    let height = find("ligand/height.svg");
+    let height = shipped_chart("ligand/height.svg");
     assert_eq!(height.matches("class=\"reference\"").count(), 4);
     assert!(height.contains("heights printed in the thesis: 1, 0.97, 0.91, 0.87"));
-    let force = find("ligand/F_ad.svg");
+    let force = shipped_chart("ligand/F_ad.svg");
     assert!(force.contains("saturated F̄_ad printed in the thesis: 0.72"));
     for (scene, printed) in [
         ("dilation", "11.6%"),
         ("debye", "13%"),
         ("binding", "12.9%"),
     ] {
-        let svg = find(&format!("{scene}/height.svg"));
+        let svg = shipped_chart(&format!("{scene}/height.svg"));
         assert!(
             svg.contains(&format!("here, {printed} in the thesis")),
             "{scene}: no printed change"
@@ -408,7 +414,7 @@ fn a_log_axis_that_starts_on_a_decade_labels_it() {
         r#"{"name": "debye", "si": {"rho_l": 5e16}, "curves": ["F_ad"], "profiles": [],
             "branches": [{"name": "d", "param": "debye_length", "from": 1e-6, "to": 1e-9, "log": true}]}"#,
     );
-    let (_, svg) = charts.iter().find(|(n, _)| n == "F_ad.svg").unwrap();
+    let svg = named(&charts, "F_ad.svg");
     let x_axis: Vec<f64> = axis_ticks(svg)
         .into_iter()
         .find(|t| t.iter().any(|v| v.1 == 0.01))
@@ -422,17 +428,11 @@ fn a_log_axis_that_starts_on_a_decade_labels_it() {
 #[test]
 fn a_branch_that_ends_early_says_so_on_its_charts() {
     // The README example runs off before its end value, with no event there.
-    let (_, svg) = shipped_charts()
-        .iter()
-        .find(|(n, _)| n == "readme-example/F_ad.svg")
-        .unwrap();
+    let svg = shipped_chart("readme-example/F_ad.svg");
     assert!(svg.contains("runs off: ρ̄_l = 0.3"), "no label at the end");
     assert!(svg.contains(r#"class="marker""#), "no marker at the end");
     // A branch that reaches its end value has no such label.
-    let (_, svg) = shipped_charts()
-        .iter()
-        .find(|(n, _)| n == "ligand/F_ad.svg")
-        .unwrap();
+    let svg = shipped_chart("ligand/F_ad.svg");
     assert!(!svg.contains("runs off") && !svg.contains("stops ("));
 }
 
@@ -445,7 +445,6 @@ fn a_log_curve_is_drawn_in_decades_and_says_what_it_leaves_out() {
             "log_curves": ["F_ad", "p_m"],
             "branches": [{"name": "b", "param": "rho_l", "from": 0, "to": 2}]}"#,
     );
-    let chart = |name: &str| &charts.iter().find(|(n, _)| n == name).unwrap().1;
     // The y axis's labels, which the x axis (ρ̄_l from 0 to 2, in steps of 0.2) does
     // not share: log when their logarithms, not they, are linear in their places.
     let y_axis = |svg: &str| {
@@ -454,7 +453,7 @@ fn a_log_curve_is_drawn_in_decades_and_says_what_it_leaves_out() {
             .find(|t| !t.iter().any(|v| v.1 == 1.4))
             .unwrap()
     };
-    let f_ad = chart("F_ad.svg");
+    let f_ad = named(&charts, "F_ad.svg");
     let ticks = y_axis(f_ad);
     let labels: Vec<f64> = ticks.iter().map(|t| t.1).collect();
     // Two decades: the multiples that fit are labelled, not the decades alone.
@@ -464,7 +463,7 @@ fn a_log_curve_is_drawn_in_decades_and_says_what_it_leaves_out() {
     assert!(f_ad.contains("1 point with a value ≤ 0 left out of the log axis"));
     // No series vertex at F̄_ad = 0, which would map to −∞.
     assert!(!f_ad.contains("inf") && !f_ad.contains("NaN"));
-    let p_m = chart("p_m.svg");
+    let p_m = named(&charts, "p_m.svg");
     assert!(
         p_m.contains("y linear: its values span 22 %, too little for a log axis"),
         "p_m: no note that its axis stayed linear"
@@ -476,10 +475,7 @@ fn a_log_curve_is_drawn_in_decades_and_says_what_it_leaves_out() {
 fn a_log_y_axis_is_labelled_down_to_its_data() {
     // F̄_ad from 1.4e-9 to 1.4e-7: plotters puts ticks only from the first decade inside
     // the axis, and an axis from 1.05e-9 had none below 1e-8.
-    let (_, svg) = shipped_charts()
-        .iter()
-        .find(|(n, _)| n == "extreme-kappa-28/F_ad.svg")
-        .unwrap();
+    let svg = shipped_chart("extreme-kappa-28/F_ad.svg");
     let labels: Vec<f64> = axis_ticks(svg)
         .into_iter()
         .find(|t| t.iter().any(|v| v.1 == 1e-8))

@@ -3,7 +3,7 @@
 
 use super::overlay::{Frame, LegendEntry, Overlay};
 use super::{
-    caption, caption_height, draw_caption, draw_err, draw_mesh, few_decades, label_width,
+    caption, caption_height, draw_caption, draw_err, draw_mesh, extent, few_decades, label_width,
     linear_ticks, log_span, log_ticks, log_y_labels, log_y_ticks, padded, swept_symbol,
     swept_value, tick, title_font, without_repeated_texts, y_label_width, Reading, Svg, SweptAxis,
     PALETTE, SIZE,
@@ -91,35 +91,29 @@ pub fn response_chart(
         Printed::Level(v) => vec![shown((f64::NAN, *v), &axis, &reading)],
         Printed::ChangePercent(_) => Vec::new(),
     });
-    let (xlo, xhi) = records()
-        .map(|p| axis.at(p))
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
+    let (xlo, xhi) = extent(records().map(|p| axis.at(p)));
     // A log axis shows the positive values only; the others are left out, and the
     // caption says how many. Where it would have fewer than three ticks (no value > 0,
     // or all within a factor of about two), the axis stays linear and says so.
-    let positive = |v: f64| v > 0.0 && v.is_finite();
     let asked = result.scene.log_curves.contains(&obs);
-    let (plo, phi) = records()
-        .map(|p| reading.value(p))
-        .filter(|v| positive(*v))
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
+    let (plo, phi) = extent(
+        records()
+            .map(|p| reading.value(p))
+            .filter(|v| on_axis(true, *v)),
+    );
     let log_y = asked && plo <= phi && {
         let (lo, hi) = log_padded(plo, phi);
         log_tick_count(lo, hi) >= 3
     };
-    let shown_value = |v: f64| !log_y || positive(v);
-    let (ylo, yhi) = records()
-        .map(|p| reading.value(p))
-        .chain(printed.map(|p| p.1))
-        .filter(|v| shown_value(*v))
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
-    let left_out = records().filter(|p| !shown_value(reading.value(p))).count();
+    let (ylo, yhi) = extent(
+        records()
+            .map(|p| reading.value(p))
+            .chain(printed.map(|p| p.1))
+            .filter(|v| on_axis(log_y, *v)),
+    );
+    let left_out = records()
+        .filter(|p| !on_axis(log_y, reading.value(p)))
+        .count();
     let mut moved = vec![param];
     let companions: Vec<(Swept, Companion)> = branches
         .iter()
@@ -278,7 +272,7 @@ where
     draw_caption(&lower, caption.to_string(), 18, 14)?;
     let frame = Frame::new(chart.plotting_area().get_pixel_range(), x_range, y_range);
     // What a log axis cannot show (≤ 0) is not drawn: a line breaks there.
-    let shown = |v: f64| !view.log_y || (v > 0.0 && v.is_finite());
+    let shown = |v: f64| on_axis(view.log_y, v);
     let mut overlay = Overlay::new(SIZE);
     let mut legend: Vec<LegendEntry> = Vec::new();
     for (k, b) in branches.iter().enumerate() {
@@ -359,11 +353,16 @@ fn through_events<'a>(b: &'a BranchResult, axis: &SweptAxis) -> Vec<&'a Solution
     out
 }
 
+/// Whether a y axis, log or not, has a place for `v`: a log axis only for finite v > 0.
+fn on_axis(log: bool, v: f64) -> bool {
+    !log || (v > 0.0 && v.is_finite())
+}
+
 /// Whether a printed value can be drawn on a log axis (all its values > 0).
 fn positive_printed(r: &Reference) -> bool {
     match &r.printed {
-        Printed::Points(p) => p.iter().all(|q| q.1 > 0.0),
-        Printed::Level(v) => *v > 0.0,
+        Printed::Points(p) => p.iter().all(|q| on_axis(true, q.1)),
+        Printed::Level(v) => on_axis(true, *v),
         Printed::ChangePercent(_) => true,
     }
 }
@@ -441,15 +440,11 @@ fn draw_reference(
         }
         Printed::ChangePercent(printed) => {
             // The curve's own change over the branch, beside the printed one.
-            let values: Vec<f64> = branches
-                .iter()
-                .flat_map(|b| b.points.iter().map(|p| reading.value(p)))
-                .collect();
-            let (lo, hi) = values
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                    (a.min(*v), b.max(*v))
-                });
+            let (lo, hi) = extent(
+                branches
+                    .iter()
+                    .flat_map(|b| b.points.iter().map(|p| reading.value(p))),
+            );
             let computed = (hi - lo) / hi.abs() * 100.0;
             Some((
                 corner.0,

@@ -2,8 +2,8 @@
 
 use super::overlay::{Frame, Overlay, Rect};
 use super::{
-    caption, caption_height, draw_caption, draw_err, linear_ticks, log10_ticks, tick, title_font,
-    Svg, SweptAxis, SIZE,
+    caption, caption_height, draw_caption, draw_err, extent, linear_ticks, log10_ticks, tick,
+    title_font, Svg, SweptAxis, SIZE,
 };
 use crate::cell::Curve;
 use crate::format::prefixed;
@@ -63,11 +63,7 @@ impl ColourScale {
             .copied()
             .filter(|v| v.is_finite())
             .collect();
-        let (lo, hi) = known
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                (a.min(*v), b.max(*v))
-            });
+        let (lo, hi) = extent(known.iter().copied());
         let log = !known.is_empty() && lo > 0.0 && hi / lo > 100.0;
         let scaled = |v: f64| if log { v.log10() } else { v };
         let (lo, hi) = if known.is_empty() {

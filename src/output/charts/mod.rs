@@ -441,6 +441,13 @@ fn log_span(lo: f64, hi: f64) -> (f64, f64) {
     (lo * (1.0 - 1e-12), hi * (1.0 + 1e-12))
 }
 
+/// The smallest and the largest of `values` ((∞, −∞) where there are none).
+fn extent(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    })
+}
+
 fn padded(lo: f64, hi: f64) -> Range<f64> {
     let span = if hi > lo {
         hi - lo

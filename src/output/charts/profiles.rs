@@ -3,8 +3,8 @@
 
 use super::overlay::{Frame, LegendEntry, Overlay};
 use super::{
-    branch_caption, caption_height, draw_caption, draw_err, draw_mesh, linear_ticks, padded,
-    swept_symbol, swept_value, tick, title_font, y_label_width, PALETTE, SIZE,
+    branch_caption, caption_height, draw_caption, draw_err, draw_mesh, extent, linear_ticks,
+    padded, swept_symbol, swept_value, tick, title_font, y_label_width, PALETTE, SIZE,
 };
 use crate::cell::Profile;
 use crate::format::prefixed;
@@ -250,16 +250,8 @@ pub fn profile_chart(
         .map(|m| (mark_label(b, m.value), rows(m)))
         .collect();
     let all: Vec<(f64, f64)> = lines.iter().flat_map(|(_, l)| l.iter().copied()).collect();
-    let (xlo, xhi) = all
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), p| {
-            (a.min(p.0), c.max(p.0))
-        });
-    let (ylo, yhi) = all
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), p| {
-            (a.min(p.1), c.max(p.1))
-        });
+    let (xlo, xhi) = extent(all.iter().map(|p| p.0));
+    let (ylo, yhi) = extent(all.iter().map(|p| p.1));
     let caption = branch_caption(&result.scene, b);
     let title = format!(
         "{}: {} along the membrane at the marks of {}",
