@@ -64,6 +64,8 @@ fn free_sphere_is_reproduced_exactly() {
         let s = solve_from_sphere(&p);
         let o = s.observables;
         assert_eq!(s.work.newton_iterations, 0);
+        // Two closed-form caps: nothing is integrated, and nothing is counted as such.
+        assert_eq!(s.work.shooting_integrations, 0);
         assert!((o.p_f - 1.0).abs() < 1e-14 && (o.height - 1.0).abs() < 1e-14);
         assert!((o.lambda_b - 1.5).abs() < 1e-15 && (o.lambda_t - 1.5).abs() < 1e-15);
         assert_eq!(o.f_ad, 0.0);

@@ -28,8 +28,13 @@ fn ligand_branch_from_the_free_sphere_saturates_at_the_kink() {
     let p = scene.params.with(ParamName::RhoL, 10.0);
     let guess = Unknowns::from_slice(&b.points.last().unwrap().observables_unknowns());
     let limited = solve(&p, &guess, &SolverSettings::default()).unwrap();
+    // Located on the hyperplane ρ̄_B = ρ̄_l (the monitor is affine in the unknowns), the
+    // kink is that solution's ρ̄_B to rounding, and the receptor-limited one's to the
+    // solves' tolerance (bracketed, it was 2.3e-11 off).
+    assert!((kink.value - kink.solution.observables.rho_b).abs() < 1e-15);
+    assert_eq!(kink.bracket, [kink.value, kink.value]);
     assert!(
-        (kink.value - limited.observables.rho_b).abs() < 1e-8,
+        (kink.value - limited.observables.rho_b).abs() < 5e-12,
         "kink at {} vs rho_B = {}",
         kink.value,
         limited.observables.rho_b

@@ -3,11 +3,11 @@
 //! ρ̄_B − ρ̄_l as a monitor, and the validity margins of MODEL.md §7 as terminal monitors.
 
 use super::observables::{profile, ProfileRow, Violation, PROFILE_CONTACT_SAMPLES};
-use super::shooting::{jacobian_integrations, Discretisation, Method, ParamPath, Shooting};
+use super::shooting::{Discretisation, Method, ParamPath, Shooting};
 use super::shooting::{Shot, ShotEnd, Unknowns, UNKNOWNS};
 use super::solve::{evaluate_shot, Solution};
 use crate::model::{ParamName, Params};
-use crate::model::{SiAxis, SiParams, Swept};
+use crate::model::{SiAxis, SiName, SiParams, Swept};
 use crate::numerics::continuation::ContinuationProblem;
 use crate::numerics::tracking::TwoParameterProblem;
 use nalgebra::{DMatrix, DVector};
@@ -281,10 +281,9 @@ impl CellFamily {
         // Outside the model's domain nothing is evaluated (a chord corrector, which needs
         // no Jacobian, would otherwise converge there).
         let shooting = self.checked(params)?;
-        self.count(1);
-        let shot = shooting
-            .shoot(&Unknowns::from_slice(x.as_slice()), true)
-            .map_err(|e| e.to_string())?;
+        let unknowns = Unknowns::from_slice(x.as_slice());
+        self.count(shooting.best_shot_integrations(&unknowns));
+        let shot = shooting.shoot(&unknowns, true).map_err(|e| e.to_string())?;
         self.keep(k, shot);
         Ok(())
     }
@@ -342,13 +341,14 @@ impl CellFamily {
             }
             None => {}
         }
-        self.count(1);
-        let r = self
-            .checked(params)?
-            .residual_on(
-                &Unknowns::from_slice(x.as_slice()),
-                frozen.map(|f| f.grid.as_slice()),
-            )
+        let shooting = self.checked(params)?;
+        let unknowns = Unknowns::from_slice(x.as_slice());
+        self.count(match frozen {
+            Some(_) => 1,
+            None => shooting.best_shot_integrations(&unknowns),
+        });
+        let r = shooting
+            .residual_on(&unknowns, frozen.map(|f| f.grid.as_slice()))
             .map_err(|e| e.to_string())?;
         Ok(DVector::from_column_slice(&r))
     }
@@ -387,22 +387,19 @@ impl CellFamily {
     ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
         // Without a frozen grid the Jacobian starts from an adaptive shot at x: where x
         // was judged already, that shot is at hand.
+        let shooting = self.checked(params)?;
+        let unknowns = Unknowns::from_slice(x.as_slice());
+        let columns = shooting.jacobian_integrations(&unknowns, paths.len());
         if let (None, Some((grid, base))) = (frozen, self.adapted_at(params, x)) {
-            self.count(jacobian_integrations(paths.len()));
-            let jac = self
-                .checked(params)?
-                .jacobian_adapted(&Unknowns::from_slice(x.as_slice()), paths, &grid, &base)
+            self.count(columns);
+            let jac = shooting
+                .jacobian_adapted(&unknowns, paths, &grid, &base)
                 .map_err(|e| e.to_string())?;
             return Ok((DVector::from_column_slice(&base.residual), jac));
         }
-        self.count(1 + jacobian_integrations(paths.len()));
-        let (shot, jac) = self
-            .checked(params)?
-            .jacobian_on(
-                &Unknowns::from_slice(x.as_slice()),
-                paths,
-                frozen.map(|f| f.grid.as_slice()),
-            )
+        self.count(1 + columns);
+        let (shot, jac) = shooting
+            .jacobian_on(&unknowns, paths, frozen.map(|f| f.grid.as_slice()))
             .map_err(|e| e.to_string())?;
         Ok((DVector::from_column_slice(&shot.residual), jac))
     }
@@ -456,6 +453,33 @@ impl CellFamily {
                 }
             })
             .collect())
+    }
+
+    /// Where monitor `index` is affine in z = (x, p) along this sweep, its row (see
+    /// [`ContinuationProblem::monitor_row`]): the kink's ρ̄_B − ρ̄_l is, where ρ̄_l is fixed
+    /// or moves linearly with a linear coordinate (the group swept or its companion, or
+    /// the SI ligand density, whose coordinate is ρ̄_l). In log coordinates, and along
+    /// the receptor density ρ_r0 (ρ̄_l = ρ_l/ρ_r0), it is not.
+    pub fn affine_monitor(&self, index: usize) -> Option<DVector<f64>> {
+        let sweep = &self.sweep;
+        if self.monitors.get(index)? != &Monitor::Kink || sweep.log {
+            return None;
+        }
+        // dρ̄_l/dp.
+        let rate = match (&sweep.si, sweep.companion) {
+            (Some(axis), _) => match axis.name {
+                SiName::RhoL => 1.0,
+                SiName::RhoR0 => return None,
+                _ => 0.0,
+            },
+            (None, _) if sweep.param == ParamName::RhoL => 1.0,
+            (None, Some(c)) if c.param == ParamName::RhoL => c.ratio,
+            (None, _) => 0.0,
+        };
+        let mut row = DVector::zeros(UNKNOWNS + 1);
+        row[Unknowns::DENSITY_BOTTOM] = 1.0;
+        row[UNKNOWNS] = -rate;
+        Some(row)
     }
 
     /// Whether monitor `index` bounds the admissible region.
@@ -540,6 +564,10 @@ impl ContinuationProblem for CellFamily {
     fn monitor_is_terminal(&self, index: usize) -> bool {
         self.is_terminal(index)
     }
+
+    fn monitor_row(&self, index: usize) -> Option<DVector<f64>> {
+        self.affine_monitor(index)
+    }
 }
 
 /// A [`CellFamily`] on a step grid frozen at one point: a smooth map for the corrector.
@@ -571,6 +599,10 @@ impl ContinuationProblem for FrozenFamily<'_> {
 
     fn monitor_is_terminal(&self, index: usize) -> bool {
         self.family.is_terminal(index)
+    }
+
+    fn monitor_row(&self, index: usize) -> Option<DVector<f64>> {
+        self.family.affine_monitor(index)
     }
 
     fn residual_known_at_freeze(&self) -> bool {

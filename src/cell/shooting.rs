@@ -349,10 +349,37 @@ pub const INTEGRATED_UNKNOWNS: [usize; 4] = [
     Unknowns::PRESSURE_KM,
 ];
 
-/// Integrations of a Jacobian's columns with `paths` parameter paths (its base not
-/// included).
-pub fn jacobian_integrations(paths: usize) -> u64 {
-    (INTEGRATED_UNKNOWNS.len() + paths) as u64
+/// A forward difference quotient of two residuals.
+fn difference(moved: &[f64; UNKNOWNS], base: &[f64; UNKNOWNS], step: f64) -> [f64; UNKNOWNS] {
+    std::array::from_fn(|i| (moved[i] - base[i]) / step)
+}
+
+impl Shooting {
+    /// Integrations of the Jacobian's columns at `x` with `paths` parameter paths (its
+    /// base not included): one per [`INTEGRATED_UNKNOWNS`] and per path, except at a point
+    /// contact, whose δ column is zero (see [`Shooting::jacobian_adapted`]), and which
+    /// without binding (the free sphere) moves a closed-form bottom cap with λ_B, ρ̄_B and
+    /// the pressure as well.
+    pub fn jacobian_integrations(&self, x: &Unknowns, paths: usize) -> u64 {
+        let unknowns = match (x.contact_angle == 0.0, self.closed_bottom(x)) {
+            (_, true) => 0,
+            (true, false) => INTEGRATED_UNKNOWNS.len() - 1,
+            (false, false) => INTEGRATED_UNKNOWNS.len(),
+        };
+        (unknowns + paths) as u64
+    }
+
+    /// Integrations a shot at `x` makes with [`Discretisation::Best`]: none at a point
+    /// contact without binding (the free sphere), which is two closed-form caps.
+    pub fn best_shot_integrations(&self, x: &Unknowns) -> u64 {
+        u64::from(!self.closed_bottom(x))
+    }
+
+    /// Whether the bottom segment at `x` is a closed-form cap for any λ_B, ρ̄_B and
+    /// pressure: at a point contact without any binding force.
+    fn closed_bottom(&self, x: &Unknowns) -> bool {
+        x.contact_angle == 0.0 && self.params.gamma * self.params.rho_l == 0.0
+    }
 }
 
 /// The shooting map at fixed parameters.
@@ -400,13 +427,7 @@ impl Shooting {
             }
         }
 
-        let cap = ShieldedCap::new(p, x.height_top, x.stretch_top, x.density_top, x.pressure_km)
-            .ok_or(ShootError::Domain(
-                "no shielded cap: tension or pressure not positive",
-            ))?;
-        let top_end = cap.state(x.shielding_front).ok_or(ShootError::Domain(
-            "shielding front beyond the end of the cap",
-        ))?;
+        let (cap, top_end) = self.top_cap(x)?;
 
         let no_binding = p.gamma * p.rho_l == 0.0;
         if x.contact_angle == 0.0 && no_binding && discretisation == Discretisation::Best {
@@ -462,6 +483,24 @@ impl Shooting {
             stats: bottom.stats,
             max_error: bottom.max_error,
         })
+    }
+
+    /// The closed-form top cap of `x` and its state at the shielding front.
+    fn top_cap(&self, x: &Unknowns) -> Result<(ShieldedCap, [f64; STATE_DIM]), ShootError> {
+        let cap = ShieldedCap::new(
+            &self.params,
+            x.height_top,
+            x.stretch_top,
+            x.density_top,
+            x.pressure_km,
+        )
+        .ok_or(ShootError::Domain(
+            "no shielded cap: tension or pressure not positive",
+        ))?;
+        let end = cap.state(x.shielding_front).ok_or(ShootError::Domain(
+            "shielding front beyond the end of the cap",
+        ))?;
+        Ok((cap, end))
     }
 
     /// Point contact without binding: the bottom obeys the shielded equations too, so it
@@ -554,62 +593,46 @@ impl Shooting {
     ) -> Result<DMatrix<f64>, ShootError> {
         let xa = x.to_array();
         let columns = UNKNOWNS + paths.len();
-        let cap = |u: &Unknowns| -> Result<[f64; STATE_DIM], ShootError> {
-            check_domain(u)?;
-            let cap = ShieldedCap::new(
-                &self.params,
-                u.height_top,
-                u.stretch_top,
-                u.density_top,
-                u.pressure_km,
-            )
-            .ok_or(ShootError::Domain(
-                "no shielded cap: tension or pressure not positive",
-            ))?;
-            cap.state(u.shielding_front).ok_or(ShootError::Domain(
-                "shielding front beyond the end of the cap",
-            ))
+        // At the free sphere the bottom columns difference the closed-form caps, against
+        // the base's own closed form: the integrated base differs from it by the
+        // integration's error, which a difference quotient would amplify.
+        let closed_base = match self.closed_bottom(x) {
+            true => Some(self.shoot_with(x, Discretisation::Best, false)?.residual),
+            false => None,
         };
+        let point_contact = x.contact_angle == 0.0;
         let column = |j: usize| -> Result<[f64; UNKNOWNS], ShootError> {
-            let (residual, step) = if j >= UNKNOWNS {
+            if !INTEGRATED_UNKNOWNS.contains(&j) && j < UNKNOWNS {
+                return self.free_column(j, x, base);
+            }
+            if j == Unknowns::CONTACT_ANGLE && point_contact {
+                // Zero (below): nothing to integrate.
+                return Ok([0.0; UNKNOWNS]);
+            }
+            let (residual, against, step) = if j >= UNKNOWNS {
                 let (value, path) = &paths[j - UNKNOWNS];
                 let step = fd_step(*value);
                 let shooting = Shooting {
                     params: path(value + step),
                     method: self.method,
                 };
-                (shooting.integrated(x, grid)?, step)
+                (shooting.integrated(x, grid)?, &base.residual, step)
             } else {
                 let step = fd_step(xa[j]);
                 let mut moved = xa;
                 moved[j] += step;
                 let moved = Unknowns::from_slice(&moved);
-                let residual = if INTEGRATED_UNKNOWNS.contains(&j) {
-                    self.integrated(&moved, grid)?
-                } else if j == Unknowns::SHIELDING_FRONT {
-                    let psi_end = PI - x.shielding_front;
-                    let bottom_sys = SegmentSystem(FreeMembrane {
-                        params: self.params,
-                        pressure_km: x.pressure_km,
-                        side: Side::Bottom,
-                    });
-                    // dt₁/dφ_s = −1/ψ_end.
-                    let rate = bottom_sys.rhs(base.mode, psi_end.ln(), &base.bottom);
-                    let mut bottom = base.bottom;
-                    for (b, r) in bottom.iter_mut().zip(rate) {
-                        *b -= step * r / psi_end;
-                    }
-                    matching_residual(&cap(&moved)?, &bottom)
-                } else {
-                    matching_residual(&cap(&moved)?, &base.bottom)
-                };
-                (residual, step)
+                match &closed_base {
+                    Some(closed) => (
+                        self.shoot_with(&moved, Discretisation::Best, false)?
+                            .residual,
+                        closed,
+                        step,
+                    ),
+                    None => (self.integrated(&moved, grid)?, &base.residual, step),
+                }
             };
-            let mut col = [0.0; UNKNOWNS];
-            for i in 0..UNKNOWNS {
-                col[i] = (residual[i] - base.residual[i]) / step;
-            }
-            Ok(col)
+            Ok(difference(&residual, against, step))
         };
         let cols: Vec<Result<[f64; UNKNOWNS], ShootError>> =
             (0..columns).into_par_iter().map(column).collect();
@@ -629,6 +652,43 @@ impl Shooting {
             jac.column_mut(Unknowns::CONTACT_ANGLE).fill(0.0);
         }
         Ok(jac)
+    }
+
+    /// The column of unknown `j` (not one of [`INTEGRATED_UNKNOWNS`]) against the shot `base` at `x`: the
+    /// top cap's unknowns move the closed-form cap alone; φ_s moves the cap's end and the
+    /// integration's end t₁ = ln(π − φ_s), where the bottom state moves at its rate.
+    fn free_column(
+        &self,
+        j: usize,
+        x: &Unknowns,
+        base: &ShotEnd,
+    ) -> Result<[f64; UNKNOWNS], ShootError> {
+        let xa = x.to_array();
+        let step = fd_step(xa[j]);
+        let mut moved = xa;
+        moved[j] += step;
+        let moved = Unknowns::from_slice(&moved);
+        check_domain(&moved)?;
+        let (_, top) = self.top_cap(&moved)?;
+        let mut bottom = base.bottom;
+        if j == Unknowns::SHIELDING_FRONT {
+            let psi_end = PI - x.shielding_front;
+            let bottom_sys = SegmentSystem(FreeMembrane {
+                params: self.params,
+                pressure_km: x.pressure_km,
+                side: Side::Bottom,
+            });
+            // dt₁/dφ_s = −1/ψ_end.
+            let rate = bottom_sys.rhs(base.mode, psi_end.ln(), &base.bottom);
+            for (b, r) in bottom.iter_mut().zip(rate) {
+                *b -= step * r / psi_end;
+            }
+        }
+        Ok(difference(
+            &matching_residual(&top, &bottom),
+            &base.residual,
+            step,
+        ))
     }
 
     /// The residual of a Jacobian column's shot: on `grid` replayed for the adaptive
@@ -802,8 +862,58 @@ mod tests {
         let jac = shooting
             .jacobian_adapted(&x, &[], &base.grid, &base.end())
             .unwrap();
+        let free = (0..UNKNOWNS).filter(|j| !INTEGRATED_UNKNOWNS.contains(j));
+        columns_match_replayed_shots(&shooting, &x, &base, &jac, free);
+    }
+
+    /// At the free sphere the Jacobian integrates its parameter column alone: the bottom
+    /// columns difference closed-form caps (a point contact without binding is one for
+    /// any λ_B, ρ̄_B and pressure), the δ column is zero, and the columns agree with
+    /// forward differences of integrated shots on the base's grid.
+    #[test]
+    fn at_the_free_sphere_the_jacobian_integrates_only_its_parameter_column() {
+        let p = Params::default()
+            .with(ParamName::Gamma, 2.0 * PI * 1e-4)
+            .with(ParamName::RhoL, 0.0);
+        let shooting = Shooting {
+            params: p,
+            method: Method::default(),
+        };
+        let x = Unknowns::free_sphere(&p);
+        let path = |q: f64| p.with(ParamName::RhoL, q);
+        assert_eq!(shooting.jacobian_integrations(&x, 1), 1);
+        assert_eq!(shooting.best_shot_integrations(&x), 0);
+        // With a contact every integrated column integrates; a point contact with binding
+        // skips its zero δ column only.
+        let (bound, bound_shooting) = solved(p.with(ParamName::RhoL, 0.5));
+        assert_eq!(bound_shooting.jacobian_integrations(&bound, 1), 5);
+        assert_eq!(bound_shooting.best_shot_integrations(&bound), 1);
+        let point = Unknowns::free_sphere(&bound_shooting.params);
+        assert_eq!(bound_shooting.jacobian_integrations(&point, 1), 4);
+        let (base, jac) = shooting.jacobian(&x, &[(0.0, &path)]).unwrap();
+        assert!(jac
+            .column(Unknowns::CONTACT_ANGLE)
+            .iter()
+            .all(|&v| v == 0.0));
+        let bottom = [
+            Unknowns::STRETCH_BOTTOM,
+            Unknowns::DENSITY_BOTTOM,
+            Unknowns::PRESSURE_KM,
+        ];
+        columns_match_replayed_shots(&shooting, &x, &base, &jac, bottom.into_iter());
+    }
+
+    /// Each of `columns` of `jac` at `x` against forward differences of whole shots
+    /// replaying `base`'s grid: they agree to the differences' own rounding.
+    fn columns_match_replayed_shots(
+        shooting: &Shooting,
+        x: &Unknowns,
+        base: &Shot,
+        jac: &DMatrix<f64>,
+        columns: impl Iterator<Item = usize>,
+    ) {
         let xa = x.to_array();
-        for j in (0..UNKNOWNS).filter(|j| !INTEGRATED_UNKNOWNS.contains(j)) {
+        for j in columns {
             let step = fd_step(xa[j]);
             let mut moved = xa;
             moved[j] += step;
@@ -821,7 +931,7 @@ mod tests {
                 let whole = (shot.residual[i] - base.residual[i]) / step;
                 assert!(
                     (whole - jac[(i, j)]).abs() < 1e-6 * scale,
-                    "J[{i},{j}]: {} without integrating, {whole} from whole shots",
+                    "J[{i},{j}]: {} from the Jacobian, {whole} from whole shots",
                     jac[(i, j)]
                 );
             }

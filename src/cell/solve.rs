@@ -2,7 +2,7 @@
 
 use super::observables::{self, Margins, Observables, ProfileRow, Violation};
 use super::shooting::UNKNOWNS;
-use super::shooting::{jacobian_integrations, Discretisation, Method, ShootError, Shooting};
+use super::shooting::{Discretisation, Method, ShootError, Shooting};
 use super::shooting::{Shot, Unknowns};
 use crate::model::binding::binding_force;
 use crate::model::Params;
@@ -157,15 +157,17 @@ impl SquareSystem for OnGrid<'_> {
                 return Ok(DVector::from_column_slice(r));
             }
         }
-        self.shots.set(self.shots.get() + 1);
         let unknowns = Unknowns::from_slice(x.as_slice());
         let Some(grid) = self.grid else {
+            let integrations = self.shooting.best_shot_integrations(&unknowns);
+            self.shots.set(self.shots.get() + integrations);
             return self
                 .shooting
                 .residual_on(&unknowns, None)
                 .map(|r| DVector::from_column_slice(&r))
                 .map_err(|e| e.to_string());
         };
+        self.shots.set(self.shots.get() + 1);
         let shot = self
             .shooting
             .shoot_with(&unknowns, Discretisation::Replay(grid), true)
@@ -177,10 +179,11 @@ impl SquareSystem for OnGrid<'_> {
         Ok(r)
     }
     fn jacobian(&self, x: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-        self.shots
-            .set(self.shots.get() + 1 + jacobian_integrations(0));
+        let unknowns = Unknowns::from_slice(x.as_slice());
+        let columns = self.shooting.jacobian_integrations(&unknowns, 0);
+        self.shots.set(self.shots.get() + 1 + columns);
         self.shooting
-            .jacobian_on(&Unknowns::from_slice(x.as_slice()), &[], self.grid)
+            .jacobian_on(&unknowns, &[], self.grid)
             .map(|(shot, j)| (DVector::from_column_slice(&shot.residual), j))
             .map_err(|e| e.to_string())
     }
@@ -226,10 +229,9 @@ pub fn newton_frozen(
                 return Ok(amax(&j.shot.residual));
             }
         }
-        shots.set(shots.get() + 1);
-        let shot = shooting
-            .shoot(&Unknowns::from_slice(x.as_slice()), true)
-            .map_err(|e| e.to_string())?;
+        let unknowns = Unknowns::from_slice(x.as_slice());
+        shots.set(shots.get() + shooting.best_shot_integrations(&unknowns));
+        let shot = shooting.shoot(&unknowns, true).map_err(|e| e.to_string())?;
         let r = amax(&shot.residual);
         *judged.borrow_mut() = Some(Judged { x: x.clone(), shot });
         Ok(r)

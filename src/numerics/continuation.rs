@@ -35,6 +35,13 @@ pub trait ContinuationProblem {
     fn monitor_is_terminal(&self, _index: usize) -> bool {
         false
     }
+    /// Where monitor `index` is affine in z = (x, p), g(z) = rowᵀz + c on the whole branch,
+    /// its row. Its events are then located by one corrector on the hyperplane g = 0
+    /// (exact in state and parameter to the Newton tolerance) instead of by bracketing.
+    /// `None` (the default) for a monitor that is not, or not known to be.
+    fn monitor_row(&self, _index: usize) -> Option<DVector<f64>> {
+        None
+    }
     /// The problem on the discretisation adapted at (x, p), frozen, as a value: a smooth
     /// map for the corrector's Newton iterations (e.g. an adaptive integrator's step grid
     /// replayed). A corrector accepts a point only once the residual of the problem itself
@@ -362,11 +369,13 @@ pub struct Event {
     pub point: BranchPoint,
     /// Whether it ended the branch.
     pub terminal: bool,
-    /// Whether the location converged (the bracket shrank to the event tolerance, or a
-    /// fold's refinement met the Newton tolerance). A terminal event that could not be
-    /// located at all is reported at the last admissible point with `false`.
+    /// Whether the location converged (the bracket shrank to the event tolerance, a
+    /// fold's refinement met the Newton tolerance, or an affine monitor's corrector on
+    /// its hyperplane converged). A terminal event that could not be located at all is
+    /// reported at the last admissible point with `false`.
     pub converged: bool,
-    /// The parameter values at the ends of the final bracket.
+    /// The parameter values at the ends of the final bracket (the point's own, twice,
+    /// where an affine monitor was located on its hyperplane).
     pub bracket: (f64, f64),
 }
 
@@ -763,17 +772,7 @@ impl Walker<'_> {
             })
             .collect();
         let miss = |s: f64| interpolate_among(known.clone(), self.arc + s).map(|z| (z[n] - p, z));
-        let (mut s0, mut s1) = (s, s * (1.0 + 1e-3) + 1e-12);
-        let ((mut f0, _), (mut f1, mut z)) = (miss(s0)?, miss(s1)?);
-        for _ in 0..8 {
-            if f1 == 0.0 || f1 == f0 {
-                break;
-            }
-            let s2 = s1 - f1 * (s1 - s0) / (f1 - f0);
-            (s0, f0) = (s1, f1);
-            s1 = s2;
-            (f1, z) = miss(s1)?;
-        }
+        let (_, f1, z) = secant_along(miss, s, s * (1.0 + 1e-3) + 1e-12)?;
         let x: DVector<f64> = z.rows(0, n).into();
         (f1.abs() <= 1e-12 * (1.0 + p.abs()) && x.iter().all(|v| v.is_finite())).then_some(x)
     }
@@ -929,14 +928,9 @@ impl Walker<'_> {
         s: f64,
         guess: Option<DVector<f64>>,
     ) -> Result<BranchPoint, String> {
-        let n = self.problem.dim();
         let z0 = append(&from.x, from.p);
         let anchor = &z0 + &from.tangent * s;
         let row = self.metric.weighted(&from.tangent);
-        let constraint = Constraint::Arclength {
-            row: &row,
-            anchor: &anchor,
-        };
         if let Some(j) = self.expected_jacobian(self.arc + s) {
             self.jacobian = Some(j);
         }
@@ -955,6 +949,22 @@ impl Walker<'_> {
             (None, Some((at, bend))) if *at == z0 => &anchor + bend * (0.5 * s * s),
             _ => anchor.clone(),
         };
+        self.correct_on(from, s, (&row, &anchor), start)
+    }
+
+    /// The branch point on the hyperplane rowᵀ(z − anchor) = 0, which meets the branch
+    /// near arclength `s` from `from`, by the chord corrector from `start`; its tangent
+    /// is oriented along `from`'s.
+    fn correct_on(
+        &mut self,
+        from: &BranchPoint,
+        s: f64,
+        (row, anchor): (&DVector<f64>, &DVector<f64>),
+        start: DVector<f64>,
+    ) -> Result<BranchPoint, String> {
+        let n = self.problem.dim();
+        let z0 = append(&from.x, from.p);
+        let constraint = Constraint::Arclength { row, anchor };
         let (report, failures) =
             self.chord_solve((&from.x, from.p, self.arc), &start, constraint)?;
         let z = report.x;
@@ -1095,6 +1105,54 @@ impl Walker<'_> {
                 bracket: (ends.0.min(ends.1), ends.0.max(ends.1)),
             }),
         }
+    }
+
+    /// Locate the zero of an affine monitor g(z) = rowᵀz + c between `a` (g_a) and `b`
+    /// (g_b) by one corrector on the hyperplane g = 0, from where the polynomial through
+    /// the accepted points on `a`'s side reaches it. The branch may have a kink there (the
+    /// saturation kink is one), but F restricted to the hyperplane is smooth, and a
+    /// Jacobian from either side is exact along it. `None` where that corrector fails or
+    /// its point lies off the step: bracketing then locates the event.
+    fn locate_affine(
+        &mut self,
+        a: &BranchPoint,
+        b: &BranchPoint,
+        row: &DVector<f64>,
+        ga: f64,
+        gb: f64,
+    ) -> Option<Located> {
+        let total = self.metric.along(a, b);
+        let za = append(&a.x, a.p);
+        let norm2 = row.norm_squared();
+        if !(norm2 > 0.0 && total > 0.0) {
+            return None;
+        }
+        // g(z) = rowᵀ(z − anchor): the hyperplane through the point of the line from a
+        // along the row where g vanishes.
+        let anchor = &za - row * (ga / norm2);
+        let g = |z: &DVector<f64>| row.dot(&(z - &anchor));
+        let nodes = self.accepted(a);
+        let on_polynomial =
+            |s: f64| interpolate_among(nodes.clone(), self.arc + s).map(|z| (g(&z), z));
+        // The zero of g along the polynomial, from `a` and the linear estimate between
+        // the step's ends.
+        let (s, miss, guess) = secant_along(on_polynomial, 0.0, total * ga / (ga - gb))?;
+        // Onto the hyperplane along the row.
+        let guess = &guess - row * (miss / norm2);
+        let point = self.correct_on(a, s, (row, &anchor), guess).ok()?;
+        let z = append(&point.x, point.p);
+        let s = self.metric.along(a, &point);
+        let slack = 1e-8 * total;
+        if !(-slack..=total + slack).contains(&s) {
+            return None;
+        }
+        self.probes.push((self.arc + s, z));
+        let p = point.p;
+        Some(Located {
+            point,
+            converged: true,
+            bracket: (p, p),
+        })
     }
 
     /// The tangent at a branch point from a fresh Jacobian, oriented along `direction`.
@@ -1300,7 +1358,10 @@ impl Walker<'_> {
             let g = move |pr: &dyn ContinuationProblem, pt: &BranchPoint| -> Result<f64, String> {
                 Ok(pr.monitors(&pt.x, pt.p)?[i])
             };
-            let located = match self.locate(last, next, &g, ga, gb) {
+            let direct = problem
+                .monitor_row(i)
+                .and_then(|row| self.locate_affine(last, next, &row, ga, gb));
+            let located = match direct.map_or_else(|| self.locate(last, next, &g, ga, gb), Ok) {
                 Ok(located) => located,
                 // A boundary where the problem degenerates may not be locatable: the
                 // branch then ends at its last admissible point, flagged unconverged.
@@ -1345,6 +1406,26 @@ impl Walker<'_> {
         }
         Ok(())
     }
+}
+
+/// Secant iteration (at most eight steps) from arclengths `s0` and `s1` for a zero of the
+/// scalar `f` returns with each point: the last arclength, f and point there.
+fn secant_along(
+    f: impl Fn(f64) -> Option<(f64, DVector<f64>)>,
+    mut s0: f64,
+    mut s1: f64,
+) -> Option<(f64, f64, DVector<f64>)> {
+    let ((mut f0, _), (mut f1, mut z)) = (f(s0)?, f(s1)?);
+    for _ in 0..8 {
+        if f1 == 0.0 || f1 == f0 {
+            break;
+        }
+        let s2 = s1 - f1 * (s1 - s0) / (f1 - f0);
+        (s0, f0) = (s1, f1);
+        s1 = s2;
+        (f1, z) = f(s1)?;
+    }
+    Some((s1, f1, z))
 }
 
 /// The polynomial through the [`HISTORY`] points of `known` (arclength, z) nearest to
@@ -1994,38 +2075,10 @@ mod tests {
         // x0 = sin 2p up to the kink at p = 0.6, then a straight line: no polynomial or
         // Jacobian from below the kink predicts above it; the kink point and the points
         // beyond it do, exactly.
-        struct Kinked;
-        impl ContinuationProblem for Kinked {
-            fn dim(&self) -> usize {
-                2
-            }
-            fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
-                let f = if p < 0.6 {
-                    (2.0 * p).sin()
-                } else {
-                    1.2f64.sin() + 0.3 * (p - 0.6)
-                };
-                Ok(DVector::from_vec(vec![x[0] - f, x[1] - 2.0 * x[0]]))
-            }
-            fn monitors(&self, _x: &DVector<f64>, p: f64) -> Result<Vec<f64>, String> {
-                Ok(vec![p - 0.6])
-            }
+        let b = Kinked {
+            watch: Watch::Parameter,
         }
-        let settings = ContinuationSettings {
-            ds: 0.05,
-            ds_max: 0.1,
-            ..Default::default()
-        };
-        let b = continuation(
-            &Kinked,
-            DVector::from_vec(vec![0.0, 0.0]),
-            0.0,
-            1.5,
-            None,
-            &settings,
-            &|_| {},
-        )
-        .unwrap();
+        .branch();
         assert_eq!(b.stop, Stop::Reached);
         assert!((b.events[0].point.p - 0.6).abs() < 1e-9);
         let beyond: Vec<u64> = b
@@ -2042,6 +2095,94 @@ mod tests {
         assert!(
             beyond[1..].iter().all(|&i| i <= 1),
             "iterations beyond the kink: {beyond:?}"
+        );
+    }
+
+    /// x0 = sin 2p up to a kink at p = 0.6, a line beyond.
+    struct Kinked {
+        watch: Watch,
+    }
+    /// What [`Kinked`]'s monitor watches.
+    enum Watch {
+        /// p − 0.6.
+        Parameter,
+        /// The state's own g = x0 − sin 1.2 (affine, like the cell's ρ̄_B − ρ̄_l), told to
+        /// the engine as affine or not.
+        State { affine: bool },
+    }
+    impl Kinked {
+        fn settings() -> ContinuationSettings {
+            ContinuationSettings {
+                ds: 0.05,
+                ds_max: 0.1,
+                ..Default::default()
+            }
+        }
+        /// The branch from p = 0 to 1.5.
+        fn branch(&self) -> Branch {
+            let start = DVector::from_vec(vec![0.0, 0.0]);
+            continuation(self, start, 0.0, 1.5, None, &Self::settings(), &|_| {}).unwrap()
+        }
+    }
+    impl ContinuationProblem for Kinked {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
+            let f = if p < 0.6 {
+                (2.0 * p).sin()
+            } else {
+                1.2f64.sin() + 0.3 * (p - 0.6)
+            };
+            Ok(DVector::from_vec(vec![x[0] - f, x[1] - 2.0 * x[0]]))
+        }
+        fn monitors(&self, x: &DVector<f64>, p: f64) -> Result<Vec<f64>, String> {
+            Ok(vec![match self.watch {
+                Watch::Parameter => p - 0.6,
+                Watch::State { .. } => x[0] - 1.2f64.sin(),
+            }])
+        }
+        fn monitor_row(&self, _: usize) -> Option<DVector<f64>> {
+            matches!(self.watch, Watch::State { affine: true })
+                .then(|| DVector::from_vec(vec![1.0, 0.0, 0.0]))
+        }
+    }
+
+    /// An affine monitor's event is located by one corrector on its hyperplane: exactly
+    /// (g vanishes to rounding, p to the Newton tolerance, although the branch has a kink
+    /// there), with a bracket of the point itself, and with fewer evaluations than
+    /// bracketing, which finds the same point only to its tolerance.
+    #[test]
+    fn an_affine_monitor_is_located_on_its_hyperplane() {
+        let settings = Kinked::settings();
+        let run = |affine: bool| {
+            Kinked {
+                watch: Watch::State { affine },
+            }
+            .branch()
+        };
+        let (direct, bracketed) = (run(true), run(false));
+        let kink = |b: &Branch| b.events[0].clone();
+        let (d, k) = (kink(&direct), kink(&bracketed));
+        assert!(d.converged && k.converged);
+        assert!(
+            (d.point.x[0] - 1.2f64.sin()).abs() < 1e-15,
+            "g = {}",
+            d.point.x[0] - 1.2f64.sin()
+        );
+        // |F| ≤ tol with dF/dp = −2 cos 1.2 below the kink.
+        let p_tol = settings.newton.tol / (2.0 * 1.2f64.cos());
+        assert!((d.point.p - 0.6).abs() <= p_tol, "p = {}", d.point.p);
+        assert_eq!(d.bracket, (d.point.p, d.point.p));
+        // Bracketing stops on the bracket's width, event_tol in arclength.
+        assert!((k.point.p - 0.6).abs() < 10.0 * settings.event_tol);
+        // It leaves g at its own tolerance instead (here about 1e-10).
+        assert!((k.point.x[0] - 1.2f64.sin()).abs() > 1e3 * (d.point.x[0] - 1.2f64.sin()).abs());
+        assert!(
+            direct.work.residual_evaluations < bracketed.work.residual_evaluations,
+            "{} against {}",
+            direct.work.residual_evaluations,
+            bracketed.work.residual_evaluations
         );
     }
 

@@ -70,7 +70,8 @@ pub struct Event {
     /// Whether the location converged (a terminal event that could not be located is
     /// reported at the last admissible point, unconverged).
     pub converged: bool,
-    /// The swept group's values at the ends of the final bracket (ordered as values).
+    /// The swept group's values at the ends of the final bracket (ordered as values); the
+    /// value itself, twice, for a kink located on its hyperplane ρ̄_B = ρ̄_l.
     pub bracket: [f64; 2],
     /// The solution there.
     pub solution: SolutionRecord,

@@ -445,7 +445,7 @@ fn record(
     }
     for e in &b.events {
         let s = solution_at(&e.point)?;
-        let kind = event_kind(family, e, &s, timing).map_err(Failure::Solve)?;
+        let kind = event_kind(family, e, &s, &b.points, timing).map_err(Failure::Solve)?;
         result.events.push(Event {
             kind,
             param: branch.swept(),
@@ -682,6 +682,7 @@ fn event_kind(
     family: &CellFamily,
     e: &continuation::Event,
     at: &Solution,
+    points: &[BranchPoint],
     timing: &mut BranchTiming,
 ) -> Result<EventKind, String> {
     Ok(match e.kind {
@@ -689,7 +690,16 @@ fn event_kind(
         continuation::EventKind::Monitor(i) => match family.monitors[i] {
             Monitor::Kink => {
                 let jacobian = state_jacobian(&e.point);
-                let k = kink_numbers(family, at, e.point.p, jacobian.as_ref())?;
+                // The branch points nearest the kink below and above it.
+                let nearest = |below: bool| {
+                    let distance = |pt: &&BranchPoint| (&pt.x - &e.point.x).norm();
+                    points
+                        .iter()
+                        .filter(|pt| (pt.p < e.point.p) == below && pt.p != e.point.p)
+                        .min_by(|a, b| distance(a).total_cmp(&distance(b)))
+                };
+                let neighbours = [nearest(true), nearest(false)];
+                let k = kink_numbers(family, at, e.point.p, jacobian.as_ref(), neighbours)?;
                 timing.shooting_integrations += k.shots;
                 EventKind::Kink {
                     slope_below: k.slope_below,

@@ -8,12 +8,11 @@ use crate::cell::solve::Solution;
 use crate::cell::{Method, SolverSettings, Unknowns};
 use crate::format::Exact;
 use crate::model::{ParamName, Params};
-use crate::numerics::continuation::{self, EventKind, Stop};
+use crate::numerics::continuation::{self, BranchPoint, EventKind, Stop};
 use crate::numerics::newton::NewtonSettings;
 use crate::results::{BranchTiming, ErrorEstimate};
 use crate::scene::Branch;
 use nalgebra::{DMatrix, DVector};
-use rayon::prelude::*;
 
 /// The first event that `is_wanted` picks on the branch of `family` from `x0` at `from`
 /// to `to`: its unknowns and coordinate, or the branch's stop if there is none.
@@ -207,6 +206,7 @@ pub(super) fn kink_numbers(
     at: &Solution,
     p: f64,
     jacobian: Option<&DMatrix<f64>>,
+    neighbours: [Option<&BranchPoint>; 2],
 ) -> Result<KinkNumbers, String> {
     let v = family.value(p);
     // Relative to the value, with a floor near 0 in the sweep's own units (1 for a group,
@@ -217,26 +217,38 @@ pub(super) fn kink_numbers(
         ..Default::default()
     };
     let test = |s: &Solution| s.unknowns.density_bottom - s.params.rho_l;
-    // The five solves are independent: they run in parallel (the sweep, unlike the
-    // family with its caches, is shared freely).
+    // Each side's two solves in turn: the first from the line through the kink and the
+    // branch point nearest it on that side (where there is one), the second from the line
+    // through the kink and the first, which misses it by O(ε²) instead of O(ε). The
+    // sides, and the tighter solve, run in parallel (the sweep, unlike the family with its
+    // caches, is shared freely).
     let sweep = &family.sweep;
-    let side = |value: f64| -> Result<(f64, f64, u64), String> {
+    let solve_at = |value: f64, guess: &Unknowns| -> Result<Solution, String> {
         let params = sweep.params_at(sweep.coordinate(value));
-        let s = solve_near(&params, &at.unknowns, &settings, jacobian)
-            .map_err(|e| format!("kink slope at {} = {}: {e}", sweep.param, Exact(value)))?;
-        Ok((s.observables.f_ad, test(&s), s.work.shooting_integrations))
+        solve_near(&params, guess, &settings, jacobian)
+            .map_err(|e| format!("kink slope at {} = {}: {e}", sweep.param, Exact(value)))
     };
-    let offsets = [-eps, -2.0 * eps, eps, 2.0 * eps];
-    let (solved, tight) = rayon::join(
-        || {
-            offsets
-                .par_iter()
-                .map(|d| side(v + d))
-                .collect::<Result<Vec<_>, String>>()
-        },
+    let [below, above] = neighbours.map(|nb| nb.map(|pt| (family.value(pt.p), &pt.x)));
+    let xk = at.unknowns.to_vector();
+    let along = |to: &DVector<f64>, over: f64, by: f64| {
+        Unknowns::from_slice((&xk + (to - &xk) * (by / over)).as_slice())
+    };
+    let side =
+        |d: f64, neighbour: Option<(f64, &DVector<f64>)>| -> Result<[(f64, f64, u64); 2], String> {
+            let first = match neighbour {
+                Some((value, x)) => along(x, value - v, d),
+                None => at.unknowns,
+            };
+            let near = solve_at(v + d, &first)?;
+            let far = solve_at(v + 2.0 * d, &along(&near.unknowns.to_vector(), d, 2.0 * d))?;
+            Ok([&near, &far].map(|s| (s.observables.f_ad, test(s), s.work.shooting_integrations)))
+        };
+    let ((below, above), tight) = rayon::join(
+        || rayon::join(|| side(-eps, below), || side(eps, above)),
         || tighter_solve(at, jacobian),
     );
-    let solved = solved?;
+    let (below, above) = (below?, above?);
+    let solved = [below[0], below[1], above[0], above[1]];
     let mut shots: u64 = solved.iter().map(|(_, _, n)| n).sum();
     let one_sided = |f0: f64, [b1, b2, a1, a2]: [f64; 4]| {
         (
