@@ -355,7 +355,10 @@ pub fn solve_near(
     // The judgement's shot at the result is its evaluation (one more where there is none).
     let (mut solution, evaluated) = match shot {
         Some(shot) => (evaluate_shot(params, &unknowns, settings.method, &shot), 0),
-        None => (evaluate(params, &unknowns, settings.method)?, 1),
+        None => (
+            evaluate(params, &unknowns, settings.method)?,
+            shooting.best_shot_integrations(&unknowns),
+        ),
     };
     solution.work = Work {
         newton_iterations: report.iterations,
