@@ -37,8 +37,8 @@ pub trait ContinuationProblem {
     }
     /// Where monitor `index` is affine in z = (x, p), g(z) = rowᵀz + c on the whole branch,
     /// its row. Its events are then located by one corrector on the hyperplane g = 0
-    /// (exact in state and parameter to the Newton tolerance) instead of by bracketing.
-    /// `None` (the default) for a monitor that is not, or not known to be.
+    /// instead of by bracketing: g vanishes there to rounding, and F to the Newton
+    /// tolerance. `None` (the default) for a monitor that is not, or not known to be.
     fn monitor_row(&self, _index: usize) -> Option<DVector<f64>> {
         None
     }
@@ -1408,8 +1408,9 @@ impl Walker<'_> {
     }
 }
 
-/// Secant iteration (at most eight steps) from arclengths `s0` and `s1` for a zero of the
-/// scalar `f` returns with each point: the last arclength, f and point there.
+/// Secant iteration (at most eight steps) from arclengths `s0` and `s1` for a zero of `f`,
+/// which gives a scalar and the point it was taken at: the last arclength, with f and the
+/// point there.
 fn secant_along(
     f: impl Fn(f64) -> Option<(f64, DVector<f64>)>,
     mut s0: f64,

@@ -4,7 +4,7 @@
 use super::branch::{add_work, from_free_sphere, reach_otherwise, settings_for};
 use crate::cell::problem::{CellFamily, Monitor, Sweep};
 use crate::cell::solve::solve_near;
-use crate::cell::solve::Solution;
+use crate::cell::solve::{Solution, SolveError};
 use crate::cell::{Method, SolverSettings, Unknowns};
 use crate::format::Exact;
 use crate::model::{ParamName, Params};
@@ -223,26 +223,50 @@ pub(super) fn kink_numbers(
     // sides, and the tighter solve, run in parallel (the sweep, unlike the family with its
     // caches, is shared freely).
     let sweep = &family.sweep;
-    let solve_at = |value: f64, guess: &Unknowns| -> Result<Solution, String> {
-        let params = sweep.params_at(sweep.coordinate(value));
-        solve_near(&params, guess, &settings, jacobian)
-            .map_err(|e| format!("kink slope at {} = {}: {e}", sweep.param, Exact(value)))
+    let solve_at = |value: f64, guess: &Unknowns| {
+        solve_near(
+            &sweep.params_at(sweep.coordinate(value)),
+            guess,
+            &settings,
+            jacobian,
+        )
+    };
+    let failed = |value: f64| {
+        move |e: SolveError| format!("kink slope at {} = {}: {e}", sweep.param, Exact(value))
     };
     let [below, above] = neighbours.map(|nb| nb.map(|pt| (family.value(pt.p), &pt.x)));
     let xk = at.unknowns.to_vector();
     let along = |to: &DVector<f64>, over: f64, by: f64| {
         Unknowns::from_slice((&xk + (to - &xk) * (by / over)).as_slice())
     };
-    let side =
-        |d: f64, neighbour: Option<(f64, &DVector<f64>)>| -> Result<[(f64, f64, u64); 2], String> {
-            let first = match neighbour {
-                Some((value, x)) => along(x, value - v, d),
-                None => at.unknowns,
-            };
-            let near = solve_at(v + d, &first)?;
-            let far = solve_at(v + 2.0 * d, &along(&near.unknowns.to_vector(), d, 2.0 * d))?;
-            Ok([&near, &far].map(|s| (s.observables.f_ad, test(s), s.work.shooting_integrations)))
+    let side = |d: f64,
+                neighbour: Option<(f64, &DVector<f64>)>|
+     -> Result<[(f64, f64, u64); 2], String> {
+        let from_neighbour = neighbour.map(|(value, x)| solve_at(v + d, &along(x, value - v, d)));
+        // A neighbour that misleads (past a fold, say): from the kink itself, with the
+        // attempt's integrations counted.
+        let (near, spent) = match from_neighbour {
+            Some(Ok(s)) => (s, 0),
+            other => {
+                let spent = match other {
+                    Some(Err(SolveError::NotConverged {
+                        shooting_integrations,
+                        ..
+                    })) => shooting_integrations,
+                    _ => 0,
+                };
+                (solve_at(v + d, &at.unknowns).map_err(failed(v + d))?, spent)
+            }
         };
+        let far = solve_at(v + 2.0 * d, &along(&near.unknowns.to_vector(), d, 2.0 * d))
+            .map_err(failed(v + 2.0 * d))?;
+        let near_integrations = near.work.shooting_integrations + spent;
+        Ok([
+            (&near, near_integrations),
+            (&far, far.work.shooting_integrations),
+        ]
+        .map(|(s, n)| (s.observables.f_ad, test(s), n)))
+    };
     let ((below, above), tight) = rayon::join(
         || rayon::join(|| side(-eps, below), || side(eps, above)),
         || tighter_solve(at, jacobian),
