@@ -139,6 +139,51 @@ impl RecordUnknowns for cellad::results::SolutionRecord {
     }
 }
 
+/// The kink is found on its hyperplane ρ̄_B = ρ̄_l wherever ρ̄_l moves linearly with the
+/// branch: crossed upwards and downwards in ρ̄_l, and in γ̄ with ρ̄_l as its companion. The
+/// two crossings in ρ̄_l agree within their uncertainties; in log coordinates, where ρ̄_l
+/// is not affine in the coordinate, it is bracketed and agrees as well.
+#[test]
+fn a_kink_crossed_either_way_lies_on_its_hyperplane() {
+    let text = r#"{"name": "t", "params": {"gamma": 6.283185307179586e-4},
+        "branches": [{"name": "up", "param": "rho_l", "from": 0.0, "to": 2.0},
+                     {"name": "down", "param": "rho_l", "from": 2.0, "to": 0.05},
+                     {"name": "log", "param": "rho_l", "from": 0.05, "to": 2.0, "log": true},
+                     {"name": "companion", "param": "gamma", "from": 6.283185307179586e-4,
+                      "to": 2e-3, "companion": {"param": "rho_l", "ratio": 500.0}}]}"#;
+    let scene = cellad::scene::parse(text, "inline").unwrap();
+    let result = run_scenes(&[scene], &Silent);
+    let kink = |name: &str| {
+        let b = result[0].branches.iter().find(|b| b.name == name).unwrap();
+        assert_eq!(b.outcome, Outcome::Reached, "{name}");
+        let kink = b.kinks().next().expect("a kink").clone();
+        let EventKind::Kink {
+            uncertainty: Some(u),
+            ..
+        } = kink.kind
+        else {
+            panic!("{name}: no uncertainty at {kink}")
+        };
+        let o = &kink.solution.observables;
+        (kink.clone(), o.rho_b - kink.solution.params.rho_l, u)
+    };
+    for name in ["up", "down", "companion"] {
+        let (k, g, _) = kink(name);
+        assert!(g.abs() < 1e-15, "{name}: rho_B - rho_l = {g:e}");
+        assert_eq!(k.bracket[0], k.bracket[1], "{name}");
+    }
+    let ((up, _, u_up), (down, _, u_down)) = (kink("up"), kink("down"));
+    assert!(
+        (up.value - down.value).abs() <= u_up + u_down,
+        "up {} down {} (± {u_up:e}, ± {u_down:e})",
+        up.value,
+        down.value
+    );
+    let (log, _, u_log) = kink("log");
+    assert!(log.bracket[1] > log.bracket[0], "bracket {:?}", log.bracket);
+    assert!((log.value - up.value).abs() <= u_up + u_log);
+}
+
 #[test]
 fn branches_in_other_parameters_start_from_the_free_sphere_and_cross_the_kink() {
     let text = r#"{"name": "t", "params": {"gamma": 6.283185307179586e-4},
