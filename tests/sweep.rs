@@ -9,6 +9,13 @@ use std::path::Path;
 mod common;
 use common::{bin, sweep};
 
+/// `sweep` of `scene` into `out`, which must succeed (its stderr shown if not).
+fn swept(scene: &Path, out: &Path) -> std::process::Output {
+    let o = sweep(scene, out).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    o
+}
+
 #[test]
 fn ligand_branch_from_the_free_sphere_saturates_at_the_kink() {
     let scene = cellad::scene::load(Path::new("sweeps/ligand.json")).unwrap();
@@ -237,7 +244,7 @@ fn data_files_are_identical_for_one_and_two_threads() {
     let mut outputs = Vec::new();
     for threads in ["1", "2"] {
         let out = dir.path().join(format!("out{threads}"));
-        let status = common::sweep(&path, &out)
+        let status = sweep(&path, &out)
             .env("RAYON_NUM_THREADS", threads)
             .status()
             .unwrap();
@@ -391,8 +398,7 @@ fn summaries_record_the_program_and_each_branchs_settings_in_force() {
     )
     .unwrap();
     let out = dir.path().join("out");
-    let o = common::sweep(&scene, &out).output().unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    swept(&scene, &out);
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(
@@ -412,10 +418,7 @@ fn summaries_record_the_program_and_each_branchs_settings_in_force() {
 fn a_branch_starts_from_a_point_of_an_earlier_sweep() {
     let dir = tempfile::tempdir().unwrap();
     let earlier = dir.path().join("h0");
-    let o = common::sweep(Path::new("sweeps/extreme/h0.json"), &earlier)
-        .output()
-        .unwrap();
-    assert!(o.status.success());
+    swept(Path::new("sweeps/extreme/h0.json"), &earlier);
     let summary = earlier.join("summary.json");
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
@@ -465,10 +468,7 @@ fn data_files_hold_numbers_exactly_and_briefly() {
     // Each number reads back to the value recorded in summary.json, and none runs to
     // decimals of zeros (1e-5, not 0.00001; 4.4e-16, not 0.00000000000000044).
     let dir = tempfile::tempdir().unwrap();
-    let o = sweep(Path::new("sweeps/ligand.json"), dir.path())
-        .output()
-        .unwrap();
-    assert!(o.status.success());
+    swept(Path::new("sweeps/ligand.json"), dir.path());
     let csv = std::fs::read_to_string(dir.path().join("rho_l.csv")).unwrap();
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
@@ -500,10 +500,7 @@ fn data_files_hold_numbers_exactly_and_briefly() {
 fn a_kink_is_printed_to_the_digits_its_uncertainty_leaves_known() {
     // γ̄* ≈ 9.5e-6 ± 7e-12: the last digit printed sits at the uncertainty's order.
     let dir = tempfile::tempdir().unwrap();
-    let o = sweep(Path::new("sweeps/binding.json"), dir.path())
-        .output()
-        .unwrap();
-    assert!(o.status.success());
+    let o = swept(Path::new("sweeps/binding.json"), dir.path());
     let out = String::from_utf8_lossy(&o.stdout);
     let line = out
         .lines()

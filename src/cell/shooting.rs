@@ -429,8 +429,7 @@ impl Shooting {
 
         let (cap, top_end) = self.top_cap(x)?;
 
-        let no_binding = p.gamma * p.rho_l == 0.0;
-        if x.contact_angle == 0.0 && no_binding && discretisation == Discretisation::Best {
+        if self.closed_bottom(x) && discretisation == Discretisation::Best {
             return self.two_caps(x, cap, top_end, keep_nodes);
         }
         let replay = match discretisation {
@@ -606,7 +605,11 @@ impl Shooting {
                 return self.free_column(j, x, base);
             }
             if j == Unknowns::CONTACT_ANGLE && point_contact {
-                // Zero (below): nothing to integrate.
+                // At a point contact (the free sphere's) the residual moves with the
+                // contact angle as δ² log δ, so its δ column is zero; a continuation leaves
+                // there along δ through its bordering row. A forward difference would
+                // measure instead the closed-form pole against an integrated contact
+                // front, about 1e-9 apart over a step of 1e-9.
                 return Ok([0.0; UNKNOWNS]);
             }
             let (residual, against, step) = if j >= UNKNOWNS {
@@ -642,14 +645,6 @@ impl Shooting {
             for i in 0..UNKNOWNS {
                 jac[(i, j)] = col[i];
             }
-        }
-        if x.contact_angle == 0.0 {
-            // At a point contact (the free sphere's) the residual moves with the contact
-            // angle as δ² log δ, so its δ column is zero; a continuation leaves there
-            // along δ through its bordering row. The forward difference would measure
-            // instead the closed-form pole against an integrated contact front, about
-            // 1e-9 apart over a step of 1e-9.
-            jac.column_mut(Unknowns::CONTACT_ANGLE).fill(0.0);
         }
         Ok(jac)
     }
