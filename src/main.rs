@@ -50,6 +50,9 @@ enum Command {
     /// Solve the eight-unknown shooting problem at one parameter set.
     Solve {
         /// Set a parameter: NAME=VALUE with NAME one of r0 zeta kappa gamma gamma3 h0 rho_l.
+        /// The rest keep the original state: r0 = 3, zeta = 0.5, kappa = 0.025,
+        /// gamma = 2 pi 1e-4 (the value the published curves need; the printed 1e-4 is
+        /// one --set away), gamma3 = 1e-5, h0 = 0.35, rho_l = 1.
         #[arg(long = "set", value_name = "NAME=VALUE")]
         sets: Vec<String>,
         /// Set an SI input instead (MODEL.md §10; the rest keep the thesis' physical
@@ -83,7 +86,8 @@ enum Command {
     },
     /// Error against run time of RK4 and the adaptive method at one parameter set.
     Accuracy {
-        /// Set a parameter (default: the original state with gamma = 2 pi 1e-4, rho_l = 1).
+        /// Set a parameter (the rest keep the original state, as for solve: gamma = 2 pi 1e-4,
+        /// rho_l = 1).
         #[arg(long = "set", value_name = "NAME=VALUE")]
         sets: Vec<String>,
         /// Or set SI inputs (MODEL.md §10; the rest keep the thesis' physical state).
@@ -148,14 +152,8 @@ fn run(args: Args) -> Result<String, CliError> {
                 return cli::accuracy_command(&params, &out, None);
             }
             let saved = from.load()?;
-            let params = match &saved {
-                Some(s) => cli::apply_sets(s.params, &sets)?,
-                None => {
-                    let mut all = vec![format!("gamma={}", 2.0 * std::f64::consts::PI * 1e-4)];
-                    all.extend(sets);
-                    cli::params_from_sets(&all)?
-                }
-            };
+            let base = saved.as_ref().map_or_else(Default::default, |s| s.params);
+            let params = cli::apply_sets(base, &sets)?;
             cli::accuracy_command(&params, &out, saved.as_ref())
         }
         Command::Sweep {

@@ -110,7 +110,10 @@ fn identities_hold_on_several_parameter_sets() {
 
 #[test]
 fn sanity_value_of_the_model() {
-    let p = Params::default().with(ParamName::RhoL, 0.5);
+    // MODEL.md §7's value is at the printed γ̄ = 1e-4.
+    let p = Params::default()
+        .with(ParamName::Gamma, 1e-4)
+        .with(ParamName::RhoL, 0.5);
     let h = solve_from_sphere(&p).observables.height;
     assert!((h - 0.9762).abs() < 5e-5, "height {h}");
 }

@@ -469,7 +469,10 @@ mod tests {
 
     #[test]
     fn sanity_value() {
-        let p = Params::default().with(ParamName::RhoL, 0.5);
+        // MODEL.md §7's value is at the printed γ̄ = 1e-4.
+        let p = Params::default()
+            .with(ParamName::Gamma, 1e-4)
+            .with(ParamName::RhoL, 0.5);
         let s = solve(&p, &sphere_guess(&p), &SolverSettings::default()).unwrap();
         assert!((s.observables.height - 0.9762).abs() < 5e-5);
     }

@@ -148,14 +148,19 @@ impl fmt::Display for Params {
     }
 }
 
+/// γ̄ of the original state: 2π × the printed 1e-4 (MODEL.md §9).
+pub const ORIGINAL_GAMMA: f64 = 2.0 * std::f64::consts::PI * 1e-4;
+
 impl Default for Params {
-    /// The thesis' original state with the printed γ̄ = 1e-4 (MODEL.md §1).
+    /// The thesis' original state (MODEL.md §1) with γ̄ = 2π·1e-4, the value that
+    /// reproduces its published curves (MODEL.md §9) and that every shipped scene uses;
+    /// the printed γ̄ = 1e-4 is one setting away.
     fn default() -> Self {
         Params {
             r0: 3.0,
             zeta: 0.5,
             kappa: 0.025,
-            gamma: 1e-4,
+            gamma: ORIGINAL_GAMMA,
             gamma3: 1e-5,
             h0: 0.35,
             rho_l: 1.0,
