@@ -14,6 +14,7 @@
 
 pub mod cell;
 pub mod format;
+pub mod input;
 pub mod model;
 pub mod numerics;
 

@@ -56,9 +56,10 @@ enum Command {
         #[arg(long = "set", value_name = "NAME=VALUE")]
         sets: Vec<String>,
         /// Set an SI input instead (MODEL.md §10; the rest keep the thesis' physical
-        /// state): NAME=VALUE with NAME one of R r0 h0 K_m C rho_r0 receptor_area
-        /// debye_length D M rho_l, in SI units. Results are then also given in SI.
-        #[arg(long = "si", value_name = "NAME=VALUE", conflicts_with_all = ["sets", "from"])]
+        /// state, or those of a saved SI point): NAME=VALUE with NAME one of R r0 h0 K_m
+        /// C rho_r0 receptor_area debye_length D M rho_l, in SI units. Results are then
+        /// also given in SI.
+        #[arg(long = "si", value_name = "NAME=VALUE", conflicts_with = "sets")]
         si: Vec<String>,
         /// Integration method: rk4 (fixed steps) or adaptive (Dormand-Prince 5(4)).
         #[arg(long, default_value = "adaptive")]
@@ -90,8 +91,9 @@ enum Command {
         /// rho_l = 1).
         #[arg(long = "set", value_name = "NAME=VALUE")]
         sets: Vec<String>,
-        /// Or set SI inputs (MODEL.md §10; the rest keep the thesis' physical state).
-        #[arg(long = "si", value_name = "NAME=VALUE", conflicts_with_all = ["sets", "from"])]
+        /// Or set SI inputs (MODEL.md §10; the rest keep the thesis' physical state, or
+        /// those of a saved SI point).
+        #[arg(long = "si", value_name = "NAME=VALUE", conflicts_with = "sets")]
         si: Vec<String>,
         /// Output directory.
         #[arg(long, default_value = "output/accuracy")]
@@ -128,14 +130,9 @@ fn run(args: Args) -> Result<String, CliError> {
             from,
         } => {
             let method = cli::method_from_args(&method, steps, tol)?;
-            if !si.is_empty() {
-                let (si, params) = cli::si_from_sets(&si)?;
-                return cli::solve_command(&params, Some(&si), method, json, None);
-            }
             let saved = from.load()?;
-            let base = saved.as_ref().map_or_else(Default::default, |s| s.params);
-            let params = cli::apply_sets(base, &sets)?;
-            cli::solve_command(&params, None, method, json, saved.as_ref())
+            let (params, si) = cli::state_from(saved.as_ref(), &sets, &si)?;
+            cli::solve_command(&params, si.as_ref(), method, json, saved.as_ref())
         }
         Command::Groups { si, json } => {
             let (si, groups) = cli::si_from_sets(&si)?;
@@ -147,13 +144,8 @@ fn run(args: Args) -> Result<String, CliError> {
             out,
             from,
         } => {
-            if !si.is_empty() {
-                let (_, params) = cli::si_from_sets(&si)?;
-                return cli::accuracy_command(&params, &out, None);
-            }
             let saved = from.load()?;
-            let base = saved.as_ref().map_or_else(Default::default, |s| s.params);
-            let params = cli::apply_sets(base, &sets)?;
+            let (params, _) = cli::state_from(saved.as_ref(), &sets, &si)?;
             cli::accuracy_command(&params, &out, saved.as_ref())
         }
         Command::Sweep {
@@ -169,9 +161,16 @@ fn main() -> ExitCode {
     let args = match Args::try_parse() {
         Ok(a) => a,
         Err(e) => {
-            let code = if e.use_stderr() { 2 } else { 0 };
+            // --help and --version print on stdout: a stdout that cannot take them fails.
+            if !e.use_stderr() {
+                if let Err(why) = stdout_open().and_then(|_| e.print()) {
+                    let _ = writeln!(std::io::stderr(), "error: writing to stdout: {why}");
+                    return ExitCode::from(1);
+                }
+                return ExitCode::SUCCESS;
+            }
             let _ = e.print();
-            return ExitCode::from(code);
+            return ExitCode::from(2);
         }
     };
     match run(args) {
@@ -187,11 +186,39 @@ fn main() -> ExitCode {
     }
 }
 
+/// Whether standard output was closed when the process started (`>&-`).
+static STDOUT_CLOSED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Looks at standard output before the standard library's start-up, which opens
+/// /dev/null in place of a closed standard descriptor, so that what is printed would be
+/// lost without a word. A constructor runs before `main` and before that start-up.
+#[used]
+#[link_section = ".init_array"]
+static LOOK_AT_STDOUT: extern "C" fn() = {
+    extern "C" fn look() {
+        // SAFETY: F_GETFD only queries the descriptor's flags; it touches no memory.
+        let closed = unsafe { libc::fcntl(1, libc::F_GETFD) } == -1;
+        STDOUT_CLOSED.store(closed, std::sync::atomic::Ordering::Relaxed);
+    }
+    look
+};
+
+/// Whether standard output can take the result.
+fn stdout_open() -> std::io::Result<()> {
+    if STDOUT_CLOSED.load(std::sync::atomic::Ordering::Relaxed) {
+        return Err(std::io::Error::other("standard output is closed"));
+    }
+    Ok(())
+}
+
 /// Print the result. A reader that went away (`| head`, `| true`) is not an error: the
 /// data are on disk. A stdout that cannot take the text (a full disk) is one, exit 1.
 fn print_result(text: &str) -> ExitCode {
     let mut stdout = std::io::stdout().lock();
-    match writeln!(stdout, "{text}").and_then(|_| stdout.flush()) {
+    match stdout_open()
+        .and_then(|_| writeln!(stdout, "{text}"))
+        .and_then(|_| stdout.flush())
+    {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
         Err(e) => {

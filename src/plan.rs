@@ -51,6 +51,18 @@ pub struct Job {
     pub branch: Branch,
 }
 
+impl Job {
+    /// What the job is, in a word: `branch`, `column`, `saturation` or `row`.
+    pub fn kind(&self) -> &'static str {
+        match self.role {
+            Role::Branch => "branch",
+            Role::Column { .. } => "column",
+            Role::Saturation { .. } => "saturation",
+            Role::Row { .. } => "row",
+        }
+    }
+}
+
 /// Whether two maps compute the same rows.
 fn same_rows(a: &Map, b: &Map) -> bool {
     a.x == b.x && a.y == b.y && a.of_kink == b.of_kink && a.solver == b.solver

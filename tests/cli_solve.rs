@@ -16,7 +16,15 @@ fn run(args: &[&str]) -> (i32, String, String) {
 
 #[test]
 fn json_has_the_documented_keys() {
-    let (code, stdout, _) = run(&["solve", "--json", "--set", "rho_l=0.5"]);
+    // MODEL.md §7's sanity value is at the printed γ̄ = 1e-4.
+    let (code, stdout, _) = run(&[
+        "solve",
+        "--json",
+        "--set",
+        "rho_l=0.5",
+        "--set",
+        "gamma=1e-4",
+    ]);
     assert_eq!(code, 0);
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     for key in [
@@ -215,4 +223,71 @@ fn solve_and_accuracy_start_from_a_point_of_an_earlier_sweep() {
         assert_eq!(code, 2, "{stderr}");
         assert!(stderr.contains(expect), "{stderr}");
     }
+}
+
+/// One default everywhere: `solve` without `--set gamma` is at the γ̄ of every shipped
+/// scene and of `accuracy`, 2π·1e-4, and `--help` says so.
+#[test]
+fn solve_defaults_to_the_gamma_of_the_shipped_scenes() {
+    let (code, stdout, _) = run(&["solve", "--json", "--set", "rho_l=0.5"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let scene: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/ligand.json"))
+            .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(v["params"]["gamma"], scene["params"]["gamma"]);
+    let (_, help, _) = run(&["solve", "--help"]);
+    assert!(help.contains("gamma = 2 pi 1e-4"), "{help}");
+}
+
+/// A point of an SI scene gives SI output, and takes `--si` on top.
+#[test]
+fn a_saved_si_point_solves_in_si() {
+    let summary = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/output/physical-ligand/summary.json"
+    );
+    let from = [
+        "solve", "--json", "--from", summary, "--branch", "rho_l", "--point", "3",
+    ];
+    let (code, stdout, stderr) = run(&from);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert!(v["si"]["F_ad"].as_f64().unwrap() > 0.0, "{stdout}");
+    assert_eq!(v["inputs"]["debye_length"], 1e-6);
+    let mut more = from.to_vec();
+    more.extend(["--si", "debye_length=2e-9"]);
+    let (code, stdout, stderr) = run(&more);
+    assert_eq!(code, 0, "{stderr}");
+    let w: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(w["inputs"]["debye_length"], 2e-9);
+    assert_eq!(w["inputs"]["rho_l"], v["inputs"]["rho_l"]);
+    // Groups on an SI point, and SI inputs on a point in groups, are refused.
+    let mut groups = from.to_vec();
+    groups.extend(["--set", "kappa=1"]);
+    let (code, _, stderr) = run(&groups);
+    assert_eq!(code, 2);
+    assert!(
+        stderr.contains("is in SI units: change it with --si"),
+        "{stderr}"
+    );
+    let ligand = concat!(env!("CARGO_MANIFEST_DIR"), "/output/ligand/summary.json");
+    let (code, _, stderr) = run(&[
+        "solve",
+        "--from",
+        ligand,
+        "--branch",
+        "rho_l",
+        "--point",
+        "3",
+        "--si",
+        "rho_l=1e16",
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        stderr.contains("is in groups: change it with --set"),
+        "{stderr}"
+    );
 }

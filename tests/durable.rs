@@ -243,7 +243,7 @@ fn resume_says_what_it_cannot_do() {
     std::fs::create_dir(out.join(".cellad-cont.journal")).unwrap();
     std::fs::write(
         out.join(".cellad-cont.journal/scene"),
-        "cellad-cont 0.0.0 scene s 0\n",
+        "cellad-cont 0.0.0 scene s 0000000000000000\n",
     )
     .unwrap();
     write(0.6);
@@ -386,7 +386,8 @@ fn a_half_cleared_earlier_output_with_a_journal_is_resumed_from_nothing() {
     let expected = data_files(&out);
     let scene = cellad::scene::load(&scenes()[0]).unwrap();
     // The state at the kill: the new run's empty journal, and some earlier files gone.
-    cellad::output::journal::Journal::start(&out, &scene).unwrap();
+    let owned: Vec<String> = expected.keys().cloned().collect();
+    cellad::output::journal::Journal::start(&out, &scene, &owned).unwrap();
     let csv = expected
         .keys()
         .find(|n| n.ends_with(".csv"))
@@ -411,7 +412,8 @@ fn an_interrupt_leaves_no_lock_in_a_scene_found_complete() {
     assert!(sweep(&out, false).status().unwrap().success());
     let map = cellad::scene::load(&scenes()[1]).unwrap();
     // The map's run as a fresh run leaves it just before its first job: a journal only.
-    cellad::output::journal::Journal::start(&out.join("map-kink-40"), &map).unwrap();
+    let owned = cellad::output::check_file_names(&map).unwrap();
+    cellad::output::journal::Journal::start(&out.join("map-kink-40"), &map, &owned).unwrap();
     std::fs::remove_file(out.join("map-kink-40/summary.json")).unwrap();
     let mut child = sweep(&out, true).spawn().unwrap();
     // Until the running map's journal holds a finished job.

@@ -72,7 +72,7 @@ fn unreadable_files_and_unwritable_output_are_rejected() {
 
 #[test]
 fn solve_reaches_stress_cases_by_continuation() {
-    let gamma = format!("gamma={}", 2.0 * std::f64::consts::PI * 1e-4);
+    // (γ̄ = 2π·1e-4 is the default.)
     for set in [
         "h0=0.1",
         "gamma=0.01",
@@ -82,7 +82,7 @@ fn solve_reaches_stress_cases_by_continuation() {
         "rho_l=0.001",
     ] {
         let o = Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
-            .args(["solve", "--json", "--set", &gamma, "--set", set])
+            .args(["solve", "--json", "--set", set])
             .output()
             .unwrap();
         assert_eq!(
@@ -181,7 +181,7 @@ fn scene_paths_that_are_not_small_regular_files_are_refused_at_once() {
         (dir.path().display().to_string(), "not a regular file"),
         (
             big.display().to_string(),
-            "a scene file may have at most 1048576",
+            "larger than the 1048576 bytes such a file may have",
         ),
     ];
     for (path, expect) in cases {
@@ -230,4 +230,173 @@ fn a_closed_or_full_stdout_never_panics() {
         "{stderr}"
     );
     assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+}
+
+/// A saved point or a scene's start that is a device or a pipe is refused at once: the
+/// program never reads one (/dev/zero took 24 GB in 4 s).
+#[test]
+fn saved_points_that_are_not_small_regular_files_are_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("pipe");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let fifo = fifo.display().to_string();
+    for (from, kind) in [
+        ("/dev/zero", "a device"),
+        ("/dev/urandom", "a device"),
+        (fifo.as_str(), "a named pipe"),
+    ] {
+        let started = std::time::Instant::now();
+        let o = common::bin()
+            .args(["solve", "--from", from, "--branch", "b", "--point", "0"])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{from}: {stderr}");
+        assert!(
+            stderr.contains(&format!("not a regular file ({kind})")),
+            "{stderr}"
+        );
+        // (Not a timing test: a read of /dev/zero would never end, a pipe would block.)
+        assert!(started.elapsed() < std::time::Duration::from_secs(30));
+        common::assert_rejected(
+            &format!(
+                r#"{{"name": "x", "branches": [{{"name": "b", "param": "rho_l", "from": 1, "to": 2,
+                    "start": {{"from": "{from}", "branch": "b", "point": 0}}}}]}}"#
+            ),
+            &format!("not a regular file ({kind})"),
+        );
+    }
+}
+
+/// `>&-` and `--help >/dev/full` lose the output: exit 1, not 0.
+#[test]
+fn output_that_is_lost_is_an_error() {
+    let bin = env!("CARGO_BIN_EXE_cellad-cont");
+    for command in [
+        format!("exec {bin} solve --set rho_l=0.3 >&-"),
+        format!("exec {bin} --help >&-"),
+        format!("exec {bin} --help >/dev/full"),
+        format!("exec {bin} groups >/dev/full"),
+    ] {
+        let o = Command::new("sh").args(["-c", &command]).output().unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{command}: {stderr}");
+        assert!(stderr.contains("writing to stdout"), "{command}: {stderr}");
+    }
+    // Output thrown away on purpose is not lost.
+    let o = Command::new("sh")
+        .args(["-c", &format!("exec {bin} --help >/dev/null")])
+        .status()
+        .unwrap();
+    assert_eq!(o.code(), Some(0));
+}
+
+/// Values and names are quoted as given, and a key given twice is refused.
+#[test]
+fn messages_quote_what_was_given() {
+    let cases: [(&[&str], &str); 5] = [
+        (&["solve", "--set", "rho_l=1e309"], "'1e309' is not a finite number"),
+        (&["solve", "--set", "rho_l=1", "--set", "rho_l=2"], "--set rho_l is given twice"),
+        (&["solve", "--si", "rho_l=1e16", "--si", "rho_l=2e16"], "--si rho_l is given twice"),
+        (
+            &["solve", "--si", "receptor_area=1"],
+            "receptor_area rho_r0 = 1e17 >= 1 (the receptors would cover more than the whole membrane)",
+        ),
+        (&["groups", "--si", "r0=8e-9"], "r0 must exceed 1.179e-8 m"),
+    ];
+    for (args, expect) in cases {
+        let o = common::bin().args(args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(expect), "{args:?}: {stderr}");
+        assert!(
+            !stderr.contains("= inf") && !stderr.contains("0000000"),
+            "{stderr}"
+        );
+    }
+}
+
+/// A scene saved with a UTF-8 byte-order mark (as some editors do) reads as without.
+#[test]
+fn a_byte_order_mark_is_no_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bom.json");
+    let text = "\u{feff}{\"name\": \"bom\", \"branches\": [{\"name\": \"b\", \"param\": \"rho_l\", \"from\": 0, \"to\": 0.2}]}";
+    std::fs::write(&path, text).unwrap();
+    let o = common::sweep(&path, &dir.path().join("out"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// A branch name that makes a file name too long for the file system (with the
+/// temporary name it is first written under) is refused before anything is computed.
+#[test]
+fn names_too_long_to_write_are_refused_up_front() {
+    for length in [236, 240, 250] {
+        let name = "b".repeat(length);
+        common::assert_rejected(
+            &format!(
+                r#"{{"name": "x", "branches": [{{"name": "{name}", "param": "rho_l", "from": 0, "to": 0.2}}]}}"#
+            ),
+            "shorten the name",
+        );
+    }
+    // The longest that can be written is written.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("long.json");
+    let name = "b".repeat(235);
+    std::fs::write(
+        &path,
+        format!(r#"{{"name": "x", "branches": [{{"name": "{name}", "param": "rho_l", "from": 0, "to": 0.2}}]}}"#),
+    )
+    .unwrap();
+    let o = common::sweep(&path, &dir.path().join("out"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(dir.path().join("out").join(format!("{name}.csv")).exists());
+}
+
+/// On a terminal the progress bars are cleared when the run is done: the summary starts
+/// on a clean line, not glued to the last frame. (`script` gives the run a terminal.)
+#[test]
+fn terminal_progress_leaves_no_frame_behind() {
+    if !Command::new("script")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success())
+    {
+        eprintln!("no `script` here: not checked");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let transcript = dir.path().join("typescript");
+    let command = format!(
+        "{} sweep {}/sweeps/ligand.json --out {}",
+        env!("CARGO_BIN_EXE_cellad-cont"),
+        env!("CARGO_MANIFEST_DIR"),
+        dir.path().join("out").display()
+    );
+    let status = Command::new("script")
+        .args(["-qfec", &command])
+        .arg(&transcript)
+        .stdout(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let text = String::from_utf8_lossy(&std::fs::read(&transcript).unwrap()).into_owned();
+    let summary = text
+        .find("ligand/rho_l: 34 points")
+        .expect("the summary line");
+    // The last frame was erased (ESC [2K) right before the summary, and none follows.
+    assert!(
+        text[..summary].ends_with("\u{1b}[2K") || text[..summary].ends_with('\n'),
+        "{text:?}"
+    );
+    assert!(!text[summary..].contains(" points  rho_l ="), "{text:?}");
 }

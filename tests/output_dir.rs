@@ -83,13 +83,22 @@ fn one_run_at_a_time_and_a_dead_runs_lock_is_taken_over() {
     let s = scene(dir.path(), "0.1");
     assert_eq!(sweep(&s, &out).0, Some(0));
     let lock = out.join(".cellad-cont.lock");
-    // A live process holds the lock: refused, nothing changed.
-    std::fs::write(&lock, std::process::id().to_string()).unwrap();
+    // A live holder of the lock (this test, as a run would hold it): refused, and the
+    // lock file is left as it was.
+    let held = std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(true)
+        .open(&lock)
+        .unwrap();
+    held.try_lock().unwrap();
+    std::fs::write(&lock, "12345\n").unwrap();
     let (code, err) = sweep(&s, &out);
     assert_eq!(code, Some(2), "{err}");
-    assert!(err.contains("another run"), "{err}");
-    // A killed run's lock (no such process): taken over, and released at the end.
-    std::fs::write(&lock, "4000000000").unwrap();
+    assert!(err.contains("another run (process 12345)"), "{err}");
+    assert_eq!(std::fs::read_to_string(&lock).unwrap(), "12345\n");
+    // Its holder gone, whatever the file names: taken over, and released at the end.
+    drop(held);
     let (code, err) = sweep(&s, &out);
     assert_eq!(code, Some(0), "{err}");
     assert!(!lock.exists());

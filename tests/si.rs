@@ -131,7 +131,10 @@ fn bad_si_input_names_the_input_its_value_and_range_and_exits_2() {
             vec!["solve", "--si", "K_m=-1"],
             vec!["K_m", "-1", "finite and > 0"],
         ),
-        (vec!["solve", "--si", "C=nan"], vec!["C", "NaN"]),
+        (
+            vec!["solve", "--si", "C=nan"],
+            vec!["C", "'nan' is not a finite number"],
+        ),
         (vec!["solve", "--si", "rho_l=-1"], vec!["rho_l", ">= 0"]),
         (
             vec!["solve", "--si", "Km=1"],

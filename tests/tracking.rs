@@ -96,7 +96,8 @@ fn kink_maps_agree_with_tracked_branches_and_draw_every_cell() {
     );
     let csv = &files.iter().find(|(n, _)| n == "f.csv").unwrap().1;
     assert_eq!(csv.lines().count(), 1 + 9);
-    let summary: serde_json::Value = serde_json::from_str(&files[0].1).unwrap();
+    let summary = &files.iter().find(|(n, _)| n == "summary.json").unwrap().1;
+    let summary: serde_json::Value = serde_json::from_str(summary).unwrap();
     assert_eq!(summary["maps"][0]["values"].as_array().unwrap().len(), 3);
 }
 

@@ -1,6 +1,6 @@
 //! The commands `solve` and `accuracy` (`sweep` has its own module).
 
-use super::outdir::prepare_dirs;
+use super::outdir::{prepare_dirs, Kind};
 use super::CliError;
 use cellad::cell::{Method, SolverSettings};
 use cellad::model::{Params, SiParams};
@@ -69,7 +69,8 @@ pub fn accuracy_command(
     out: &Path,
     saved: Option<&super::Saved>,
 ) -> Result<String, CliError> {
-    let _taken = prepare_dirs(&[out.to_path_buf()])?;
+    let files = ["accuracy.json".to_string(), "accuracy.svg".to_string()];
+    let _taken = prepare_dirs(&[out.to_path_buf()], Kind::Accuracy, &[files.to_vec()])?;
     let report =
         accuracy::accuracy(params, saved.map(|s| &s.unknowns)).map_err(CliError::Failed)?;
     let json = serde_json::to_string_pretty(&report).expect("report serialises") + "\n";

@@ -47,6 +47,8 @@ impl CliError {
 pub struct Saved {
     /// Its groups.
     pub params: Params,
+    /// Its SI inputs, where it was computed in SI.
+    pub si: Option<SiParams>,
     /// Its unknowns.
     pub unknowns: cellad::cell::Unknowns,
     /// Where it is, in words.
@@ -55,18 +57,50 @@ pub struct Saved {
 
 /// Point `point` of branch `branch` in the summary.json `file`.
 pub fn load_saved(file: &std::path::Path, branch: &str, point: usize) -> Result<Saved, CliError> {
-    let (params, unknowns) =
-        cellad::scene::saved::load_point(file, branch, point).map_err(CliError::Input)?;
+    let saved = cellad::scene::saved::load_point(file, branch, point).map_err(CliError::Input)?;
     Ok(Saved {
-        params,
-        unknowns,
+        params: saved.params,
+        si: saved.si,
+        unknowns: saved.unknowns,
         label: format!("point {point} of branch {branch} in {}", file.display()),
     })
 }
 
-/// Apply `NAME=VALUE` assignments to the defaults and validate.
-pub fn params_from_sets(sets: &[String]) -> Result<Params, CliError> {
-    apply_sets(Params::default(), sets)
+/// The state to solve at: a saved point (its groups, or its SI inputs where it was in SI)
+/// with `--set` or `--si` assignments on top, or the defaults with them. The SI inputs
+/// where the state is in SI.
+pub fn state_from(
+    saved: Option<&Saved>,
+    sets: &[String],
+    si_sets: &[String],
+) -> Result<(Params, Option<SiParams>), CliError> {
+    match (
+        saved.and_then(|s| s.si.map(|si| (s, si))),
+        si_sets.is_empty(),
+    ) {
+        (Some((s, _)), _) if !sets.is_empty() => Err(CliError::Input(format!(
+            "--set: {} is in SI units: change it with --si NAME=VALUE",
+            s.label
+        ))),
+        (Some((_, si)), _) => {
+            let (si, groups) = si_on(si, si_sets)?;
+            Ok((groups, Some(si)))
+        }
+        (None, false) => match saved {
+            Some(s) => Err(CliError::Input(format!(
+                "--si: {} is in groups: change it with --set NAME=VALUE",
+                s.label
+            ))),
+            None => {
+                let (si, groups) = si_from_sets(si_sets)?;
+                Ok((groups, Some(si)))
+            }
+        },
+        (None, true) => {
+            let base = saved.map_or_else(Params::default, |s| s.params);
+            Ok((apply_sets(base, sets)?, None))
+        }
+    }
 }
 
 /// One `--FLAG NAME=VALUE` assignment: the name parsed by `parse` (whose allowed names,
@@ -91,13 +125,36 @@ fn assignment<T>(
         .trim()
         .parse()
         .map_err(|_| CliError::Input(format!("--{flag} {set}: '{value}' is not a number")))?;
+    if !v.is_finite() {
+        // 1e309 parses to infinity: say what was given, not "inf".
+        return Err(CliError::Input(format!(
+            "--{flag} {set}: '{}' is not a finite number (a double reaches about 1.8e308)",
+            value.trim()
+        )));
+    }
     Ok((named, v))
+}
+
+/// The names of `sets` (`NAME=VALUE`), refused where one is given twice.
+fn once_each(flag: &str, sets: &[String]) -> Result<(), CliError> {
+    for (i, set) in sets.iter().enumerate() {
+        let name = |s: &str| s.split_once('=').map(|(n, _)| n.trim().to_string());
+        if let Some(n) = name(set) {
+            if let Some(first) = sets[..i].iter().find(|s| name(s).as_deref() == Some(&n)) {
+                return Err(CliError::Input(format!(
+                    "--{flag} {n} is given twice ({first}, then {set}): give it once"
+                )));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Apply `NAME=VALUE` assignments to `base` and validate.
 pub fn apply_sets(base: Params, sets: &[String]) -> Result<Params, CliError> {
     let mut p = base;
     let allowed = ParamName::ALL.map(|p| p.as_str());
+    once_each("set", sets)?;
     for set in sets {
         let (param, v) = assignment("set", set, "parameter", ParamName::parse, &allowed)?;
         p.set(param, v);
@@ -110,8 +167,14 @@ pub fn apply_sets(base: Params, sets: &[String]) -> Result<Params, CliError> {
 /// The SI inputs from `--si NAME=VALUE` assignments on the thesis' physical state,
 /// checked (with their groups).
 pub fn si_from_sets(sets: &[String]) -> Result<(SiParams, Params), CliError> {
-    let mut si = SiParams::default();
+    si_on(SiParams::default(), sets)
+}
+
+/// `--si NAME=VALUE` assignments on `base`, checked (with their groups).
+fn si_on(base: SiParams, sets: &[String]) -> Result<(SiParams, Params), CliError> {
+    let mut si = base;
     let allowed = SiName::ALL.map(|n| n.as_str());
+    once_each("si", sets)?;
     for set in sets {
         let (input, v) = assignment("si", set, "SI input", SiName::parse, &allowed)?;
         si.set(input, v);
@@ -127,7 +190,6 @@ pub fn groups_command(si: &SiParams, groups: &Params, json: bool) -> String {
     if json {
         let mut v = serde_json::json!({});
         cellad::output::table::add_si(&mut v, si, None);
-        v["inputs"] = serde_json::to_value(si).expect("SI inputs serialise");
         return v.to_string();
     }
     cellad::output::table::groups_table(si, groups)

@@ -1,9 +1,37 @@
 //! Output directories: each taken for one run (locked against a second), refused where it
-//! holds something that is not an earlier output, and cleared of an earlier run's files.
+//! holds something that is not an earlier output of the same command, and cleared only
+//! of the files an earlier run wrote and recorded as its own.
+//!
+//! The lock is an advisory lock (`flock`) on a lock file: the kernel releases it when its
+//! owner ends, however it ends, so a lock left by a killed run is taken over at once and
+//! a live lock is never broken, whatever process id its file names. A refused run
+//! changes nothing; the lock file is removed only by its owner.
 
 use super::CliError;
+use cellad::input::{read_text, MAX_RESULT_BYTES};
 use cellad::output::journal::{Journal, JOURNAL};
+use std::fs::File;
+use std::io::Write as _;
+use std::os::unix::fs::MetadataExt as _;
 use std::path::{Path, PathBuf};
+
+/// What kind of output a directory holds, or a command writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// A sweep's: summary.json, its data files and charts.
+    Sweep,
+    /// An accuracy report: accuracy.json and accuracy.svg.
+    Accuracy,
+}
+
+impl Kind {
+    fn what(self) -> &'static str {
+        match self {
+            Kind::Sweep => "a sweep's output (summary.json)",
+            Kind::Accuracy => "an accuracy report (accuracy.json)",
+        }
+    }
+}
 
 /// An output directory taken for one run: created if needed, locked against a second
 /// run, and released (lock removed) when dropped.
@@ -12,17 +40,22 @@ pub struct OutputDir {
     pub dir: PathBuf,
     /// Its lock file.
     pub lock: PathBuf,
+    /// The lock file, held locked while this value lives.
+    held: File,
     created: bool,
-    /// Whether it held an earlier run's output.
-    earlier: bool,
+    /// The files of an earlier run of the same kind that it recorded as its own (none
+    /// where the directory held no earlier output).
+    earlier: Option<Vec<String>>,
+    /// Files and directories that no run of this program recorded: kept as they are.
+    foreign: Vec<String>,
 }
 
 /// The lock file of an output directory.
 const LOCK: &str = ".cellad-cont.lock";
 
 impl OutputDir {
-    /// Take `dir` for this run.
-    fn take(dir: &Path) -> Result<OutputDir, String> {
+    /// Take `dir` for a run of `kind` that writes the files `planned` (by name).
+    fn take(dir: &Path, kind: Kind, planned: &[String]) -> Result<OutputDir, String> {
         let shown = dir.display();
         if dir.canonicalize().is_ok_and(|c| c.parent().is_none()) {
             return Err(format!(
@@ -30,72 +63,70 @@ impl OutputDir {
             ));
         }
         let existed = dir.exists();
-        let earlier = existed && holds_earlier_output(dir)?;
+        if existed && !dir.is_dir() {
+            return Err(format!("{shown} is not a directory: choose another --out"));
+        }
         std::fs::create_dir_all(dir)
             .map_err(|e| format!("cannot create output directory {shown}: {e}"))?;
-        let taken = OutputDir {
-            dir: dir.to_path_buf(),
-            lock: dir.join(LOCK),
-            created: !existed,
-            earlier,
+        let lock = dir.join(LOCK);
+        let held = match acquire(&lock, &shown.to_string()) {
+            Ok(held) => held,
+            Err(e) => {
+                if !existed {
+                    let _ = std::fs::remove_dir(dir);
+                }
+                return Err(e);
+            }
         };
-        taken.lock()?;
-        Ok(taken)
-    }
-
-    /// Create the lock file (which also proves the directory writable). A lock left by a
-    /// process that no longer runs (killed) is taken over.
-    fn lock(&self) -> Result<(), String> {
-        let shown = self.dir.display();
-        for _ in 0..2 {
-            match std::fs::OpenOptions::new()
-                .write(true)
-                .create_new(true)
-                .open(&self.lock)
-            {
-                Ok(mut f) => {
-                    use std::io::Write as _;
-                    return write!(f, "{}", std::process::id())
-                        .map_err(|e| format!("output directory {shown} is not writable: {e}"));
+        let mut taken = OutputDir {
+            dir: dir.to_path_buf(),
+            lock,
+            held,
+            created: !existed,
+            earlier: None,
+            foreign: Vec::new(),
+        };
+        // Inspected under the lock: no other run of this program changes it meanwhile.
+        match inspect(dir, kind, planned) {
+            Ok((earlier, foreign)) => {
+                taken.earlier = earlier;
+                taken.foreign = foreign;
+                Ok(taken)
+            }
+            Err(e) => {
+                drop(taken);
+                if !existed {
+                    let _ = std::fs::remove_dir(dir);
                 }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let owner = std::fs::read_to_string(&self.lock).unwrap_or_default();
-                    let alive = owner
-                        .trim()
-                        .parse::<u32>()
-                        .is_ok_and(|pid| Path::new(&format!("/proc/{pid}")).exists());
-                    if alive {
-                        return Err(format!(
-                            "another run (process {}) is writing to {shown}; wait for it or choose another --out",
-                            owner.trim()
-                        ));
-                    }
-                    let _ = std::fs::remove_file(&self.lock);
-                }
-                Err(e) => return Err(format!("output directory {shown} is not writable: {e}")),
+                Err(e)
             }
         }
-        Err(format!("cannot lock output directory {shown}"))
     }
 
     /// Whether it held an earlier run's output (complete or interrupted).
     pub fn held_earlier(&self) -> bool {
-        self.earlier
+        self.earlier.is_some()
     }
 
-    /// Remove what an earlier run left that this one did not write (and temporary files
-    /// of an interrupted write, whoever left them).
+    /// The files an earlier run recorded as its own.
+    pub fn earlier_files(&self) -> &[String] {
+        self.earlier.as_deref().unwrap_or(&[])
+    }
+
+    /// What is in the directory that no run of this program recorded, kept as it is.
+    pub fn foreign(&self) -> &[String] {
+        &self.foreign
+    }
+
+    /// Remove the files the earlier run recorded as its own that this one did not write
+    /// (and temporary files of an interrupted write, whoever left them). Nothing else is
+    /// touched.
     pub fn remove_stale(&self, written: &[String]) {
         remove_temporaries(&self.dir, None);
         remove_temporaries(&self.dir.join(JOURNAL), None);
-        let Ok(entries) = std::fs::read_dir(&self.dir) else {
-            return;
-        };
-        for entry in entries.flatten() {
-            let name = entry.file_name().to_string_lossy().into_owned();
-            let output = [".csv", ".svg", ".json"].iter().any(|e| name.ends_with(e));
-            if self.earlier && output && !written.contains(&name) {
-                let _ = std::fs::remove_file(entry.path());
+        for name in self.earlier_files() {
+            if !written.contains(name) {
+                let _ = std::fs::remove_file(self.dir.join(name));
             }
         }
     }
@@ -103,8 +134,62 @@ impl OutputDir {
 
 impl Drop for OutputDir {
     fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.lock);
+        // Only the owner removes the lock file, and only while it is the file locked
+        // (its inode), never one that another run made after it.
+        if same_file(&self.held, &self.lock) {
+            let _ = std::fs::remove_file(&self.lock);
+        }
     }
+}
+
+/// Whether the open `file` is the file at `path` now.
+fn same_file(file: &File, path: &Path) -> bool {
+    match (file.metadata(), std::fs::metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+/// Lock the lock file `path` (made if missing) for this process, or say who holds it.
+fn acquire(path: &Path, shown: &str) -> Result<File, String> {
+    let not_writable = |e: std::io::Error| format!("output directory {shown} is not writable: {e}");
+    for _ in 0..8 {
+        let mut file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(path)
+            .map_err(not_writable)?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let owner = read_text(path, 64).unwrap_or_default();
+                let owner = owner.trim();
+                let who = if owner.is_empty() {
+                    "another run".to_string()
+                } else {
+                    format!("another run (process {owner})")
+                };
+                return Err(format!(
+                    "{who} is writing to {shown}; wait for it or choose another --out"
+                ));
+            }
+            Err(std::fs::TryLockError::Error(e)) => {
+                return Err(format!("cannot lock output directory {shown}: {e}"))
+            }
+        }
+        // The owner before may have removed the file between our open and our lock: a
+        // lock on a file no longer in place locks nothing.
+        if !same_file(&file, path) {
+            continue;
+        }
+        file.set_len(0)
+            .and_then(|_| writeln!(file, "{}", std::process::id()))
+            .map_err(not_writable)?;
+        return Ok(file);
+    }
+    Err(format!("cannot lock output directory {shown}"))
 }
 
 /// Remove the temporary files (`.NAME.tmp-PID`) in `dir`: those of process `pid`, or all.
@@ -114,52 +199,159 @@ pub fn remove_temporaries(dir: &Path, pid: Option<u32>) {
     };
     for entry in entries.flatten() {
         let name = entry.file_name().to_string_lossy().into_owned();
-        let Some((_, owner)) = name.rsplit_once(".tmp-") else {
-            continue;
-        };
-        if name.starts_with('.') && pid.is_none_or(|p| owner == p.to_string()) {
+        if is_temporary(&name) && pid.is_none_or(|p| name.ends_with(&format!(".tmp-{p}"))) {
             let _ = std::fs::remove_file(entry.path());
         }
     }
 }
 
-/// Whether a non-empty `dir` holds an earlier output (an error where it holds something
-/// else: the run would mix its files into someone else's).
-fn holds_earlier_output(dir: &Path) -> Result<bool, String> {
-    let shown = dir.display();
-    let mut entries = std::fs::read_dir(dir)
-        .map_err(|e| format!("cannot read output directory {shown}: {e}"))?
-        .flatten()
-        // A stale lock, or what a killed run left of a journal (removed before the run).
-        .filter(|e| {
-            e.file_name() != LOCK && !Journal::is_leftover(&e.file_name().to_string_lossy())
-        });
-    if entries.next().is_none() {
-        return Ok(false);
-    }
-    // A sweep's summary or an accuracy report.
-    let json = |name: &str| {
-        let text = std::fs::read_to_string(dir.join(name)).unwrap_or_default();
-        serde_json::from_str::<serde_json::Value>(&text).ok()
-    };
-    let ours = dir.join(JOURNAL).is_dir()
-        || json("summary.json").is_some_and(|v| v.get("scene").is_some())
-        || json("accuracy.json").is_some_and(|v| v.get("methods").is_some());
-    if ours {
-        Ok(true)
-    } else {
-        Err(format!(
-            "output directory {shown} is not empty and holds no earlier cellad-cont output (summary.json or accuracy.json): choose another --out"
-        ))
-    }
+/// Whether `name` is a temporary file of an atomic write (`.NAME.tmp-PID`).
+fn is_temporary(name: &str) -> bool {
+    name.starts_with('.')
+        && name
+            .rsplit_once(".tmp-")
+            .is_some_and(|(_, pid)| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
 }
 
-/// Take every output directory; on a failure release the ones taken and remove the ones
-/// this call created, so that bad input leaves nothing behind.
-pub fn prepare_dirs(dirs: &[PathBuf]) -> Result<Vec<OutputDir>, CliError> {
+/// A file name an earlier output may record as its own: a plain name in the directory.
+fn plain_name(name: &str) -> bool {
+    !name.is_empty()
+        && !name.starts_with('.')
+        && !name.contains('/')
+        && !name.contains('\0')
+        && name != ".."
+}
+
+/// What `dir` holds: the files an earlier output of `kind` recorded as its own (none
+/// where it holds no earlier output), and everything else in it. Refused: a directory
+/// with something in it but no earlier output, an earlier output of the other kind (the
+/// runs would mix their files), and one whose unrecorded files this run would overwrite.
+fn inspect(
+    dir: &Path,
+    kind: Kind,
+    planned: &[String],
+) -> Result<(Option<Vec<String>>, Vec<String>), String> {
+    let shown = dir.display();
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .map_err(|e| format!("cannot read output directory {shown}: {e}"))?
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        // The lock, the journal, what a killed run left of a journal or of a write.
+        .filter(|n| n != LOCK && n != JOURNAL && !Journal::is_leftover(n) && !is_temporary(n))
+        .collect();
+    names.sort();
+    let json = |name: &str| {
+        read_text(&dir.join(name), MAX_RESULT_BYTES)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+    };
+    let summary = json("summary.json").filter(|v| v.get("scene").is_some());
+    let report = json("accuracy.json").filter(|v| v.get("methods").is_some());
+    let journal = dir.join(JOURNAL).is_dir();
+    let found = match (summary.is_some() || journal, report.is_some()) {
+        (true, _) => Some(Kind::Sweep),
+        (false, true) => Some(Kind::Accuracy),
+        (false, false) => None,
+    };
+    let Some(found) = found else {
+        if names.is_empty() {
+            return Ok((None, names));
+        }
+        return Err(format!(
+            "output directory {shown} is not empty and holds no earlier cellad-cont output (summary.json or accuracy.json): choose another --out"
+        ));
+    };
+    if found != kind {
+        return Err(format!(
+            "output directory {shown} holds {}, not {}: choose another --out",
+            found.what(),
+            kind.what()
+        ));
+    }
+    let mut own: Vec<String> = match found {
+        // A summary lists every file its run wrote; the journal what an interrupted run
+        // was about to write (it records names before it writes the files).
+        Kind::Sweep => summary
+            .iter()
+            .flat_map(|v| match v["files"].as_array() {
+                Some(files) => files
+                    .iter()
+                    .filter_map(|f| f.as_str().map(str::to_string))
+                    .collect(),
+                None => named_by_older_summary(v, &names),
+            })
+            .chain(Journal::recorded_files(dir))
+            .collect(),
+        Kind::Accuracy => vec!["accuracy.json".into(), "accuracy.svg".into()],
+    };
+    own.retain(|n| plain_name(n));
+    // The summary itself is the run's even where an older version did not list it.
+    if found == Kind::Sweep && summary.is_some() {
+        own.extend(["summary.json".to_string(), "timing.json".to_string()]);
+    }
+    own.sort();
+    own.dedup();
+    let foreign: Vec<String> = names.into_iter().filter(|n| !own.contains(n)).collect();
+    if let Some(name) = planned.iter().find(|p| foreign.contains(p)) {
+        return Err(format!(
+            "{shown}/{name} was not written by cellad-cont, and this run would overwrite it: move it or choose another --out"
+        ));
+    }
+    Ok((Some(own), foreign))
+}
+
+/// The files among `names` that a summary of a version before 0.3 (which did not list its
+/// files) wrote, by the names it gives them: its branches' and maps' CSVs and charts, its
+/// marks' profiles, and its response curves' charts.
+fn named_by_older_summary(summary: &serde_json::Value, names: &[String]) -> Vec<String> {
+    let listed = |key: &str| -> Vec<String> {
+        summary[key]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|b| b["name"].as_str().map(str::to_string))
+            .collect()
+    };
+    let (branches, maps) = (listed("branches"), listed("maps"));
+    let curves: Vec<&str> = cellad::cell::Curve::ALL.iter().map(|c| c.name()).collect();
+    names
+        .iter()
+        .filter(|n| {
+            let csv = n.strip_suffix(".csv");
+            let svg = n.strip_suffix(".svg");
+            let of = |stem: Option<&str>, named: &[String]| {
+                stem.is_some_and(|s| {
+                    named
+                        .iter()
+                        .any(|b| s == b || s.starts_with(&format!("{b}-")))
+                })
+            };
+            of(csv, &branches)
+                || of(svg, &branches)
+                || csv.is_some_and(|s| maps.iter().any(|m| m == s))
+                || svg.is_some_and(|s| maps.iter().any(|m| m == s))
+                || svg.is_some_and(|s| {
+                    curves
+                        .iter()
+                        .any(|c| s == *c || s.starts_with(&format!("{c}-")))
+                })
+        })
+        .cloned()
+        .collect()
+}
+
+/// Take every output directory (for runs of `kind`, each writing the files `planned` of
+/// its index); on a failure release the ones taken and remove the ones this call
+/// created, so that bad input leaves nothing behind.
+pub fn prepare_dirs(
+    dirs: &[PathBuf],
+    kind: Kind,
+    planned: &[Vec<String>],
+) -> Result<Vec<OutputDir>, CliError> {
     let mut taken: Vec<OutputDir> = Vec::new();
-    for d in dirs {
-        match OutputDir::take(d) {
+    for (i, d) in dirs.iter().enumerate() {
+        let files = planned.get(i).map_or(&[][..], |p| p.as_slice());
+        match OutputDir::take(d, kind, files) {
             Ok(t) => taken.push(t),
             Err(message) => {
                 for t in taken.into_iter().rev() {

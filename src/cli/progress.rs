@@ -18,7 +18,7 @@ pub struct Bars {
     bars: Vec<indicatif::ProgressBar>,
     /// The swept group of each bar's branch.
     params: Vec<ParamName>,
-    _multi: indicatif::MultiProgress,
+    multi: indicatif::MultiProgress,
     /// For plain lines: when the last one was written (none: bars or quiet).
     plain: Option<Mutex<Instant>>,
     points: AtomicU64,
@@ -51,7 +51,7 @@ impl Bars {
         Bars {
             bars,
             params: jobs.iter().map(|j| j.branch.param).collect(),
-            _multi: multi,
+            multi,
             plain: (!quiet && !terminal).then(|| Mutex::new(Instant::now())),
             points: AtomicU64::new(0),
             finished: AtomicUsize::new(0),
@@ -90,6 +90,17 @@ impl cellad::run::Progress for Bars {
         self.bars[index].finish();
         self.finished.fetch_add(1, Ordering::Relaxed);
         self.plain_line();
+    }
+}
+
+impl Drop for Bars {
+    /// The bars go when the run is done: the summary that follows starts on a clean line,
+    /// not glued to the last frame.
+    fn drop(&mut self) {
+        for bar in &self.bars {
+            bar.finish_and_clear();
+        }
+        let _ = self.multi.clear();
     }
 }
 

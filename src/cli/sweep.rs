@@ -2,14 +2,14 @@
 //! files written as it finishes, so an interrupted sweep leaves a consistent directory and
 //! can be resumed to the same bytes.
 
-use super::outdir::{prepare_dirs, remove_temporaries, OutputDir};
+use super::outdir::{prepare_dirs, remove_temporaries, Kind, OutputDir};
 use super::progress::Bars;
 use super::CliError;
 use cellad::cell::Quantity;
 use cellad::format::{prefixed, significant, with_unit, Exact};
 use cellad::model::Swept;
 use cellad::output;
-use cellad::output::journal::{Found, Journal};
+use cellad::output::journal::{Found, JobId, Journal};
 use cellad::results::{BranchResult, EventKind, SceneResult};
 use cellad::run::Progress as _;
 use cellad::run::{assemble, run_jobs};
@@ -20,8 +20,9 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-/// Load and validate every scene before anything is computed or written.
-fn load_scenes(paths: &[PathBuf]) -> Result<Vec<Scene>, CliError> {
+/// Load and validate every scene before anything is computed or written: each with the
+/// names of the files it will write.
+fn load_scenes(paths: &[PathBuf]) -> Result<Vec<(Scene, Vec<String>)>, CliError> {
     if paths.is_empty() {
         return Err(CliError::Input(
             "sweep: give at least one scene file".into(),
@@ -31,9 +32,9 @@ fn load_scenes(paths: &[PathBuf]) -> Result<Vec<Scene>, CliError> {
         .iter()
         .map(|p| {
             let scene = cellad::scene::load(p).map_err(|e| CliError::Input(e.to_string()))?;
-            output::check_file_names(&scene)
+            let files = output::check_file_names(&scene)
                 .map_err(|e| CliError::Input(format!("{}: {e}", p.display())))?;
-            Ok(scene)
+            Ok((scene, files))
         })
         .collect()
 }
@@ -132,6 +133,8 @@ struct SceneOut {
     /// Whether jobs finished since (their journal entries are written; the data files
     /// follow at the next flush, or on an interrupt).
     dirty: bool,
+    /// The file names the journal records as this run's.
+    owned: Vec<String>,
 }
 
 /// The data files of a running scene are brought up to date at most this often: each
@@ -146,22 +149,28 @@ struct Shared {
     scenes: Vec<Scene>,
     /// For each job of the run: its scene, and its index among that scene's jobs.
     place: Vec<(usize, usize)>,
+    /// For each job of the run: what its journal entry says it is.
+    ids: Vec<JobId>,
     results: Vec<Option<BranchResult>>,
     outs: Vec<SceneOut>,
     /// The lock files of every output directory taken, those of scenes a resume found
     /// complete included.
     locks: Vec<PathBuf>,
-    /// Whether a failed partial write has been reported (once is enough).
-    warned: bool,
+    /// What went wrong with the run's files while it ran (a journal entry or data file
+    /// that could not be written, a file that vanished): the run then fails, whatever it
+    /// computed.
+    lost: Vec<String>,
 }
 
 impl Shared {
     /// Job `i` finished: journal it and bring its scene's data files up to date.
     fn finished(&mut self, i: usize, result: &BranchResult) {
         self.results[i] = Some(result.clone());
-        let (s, local) = self.place[i];
+        let s = self.place[i].0;
         let journaled = match &self.outs[s].journal {
-            Some(j) => j.record(local, result),
+            Some(j) => j.record(&self.ids[i], result).map_err(|e| {
+                std::io::Error::new(e.kind(), format!("journal entry of {}: {e}", self.ids[i]))
+            }),
             None => Ok(()),
         };
         let due = self.outs[s]
@@ -170,15 +179,20 @@ impl Shared {
         self.outs[s].dirty = true;
         let written = journaled.and_then(|_| if due { self.flush(s) } else { Ok(()) });
         if let Err(e) = written {
-            if !self.warned {
-                self.warned = true;
-                let _ = writeln!(
-                    std::io::stderr(),
-                    "warning: cannot record finished jobs in {}: {e}; the run goes on, but an interruption would lose them",
-                    self.outs[s].dir.display()
-                );
-            }
+            self.lose(s, e.to_string());
         }
+    }
+
+    /// Something went wrong with scene `s`'s files: say so once, and fail at the end.
+    fn lose(&mut self, s: usize, what: String) {
+        let what = format!("{}: {what}", self.outs[s].dir.display());
+        if self.lost.is_empty() {
+            let _ = writeln!(
+                std::io::stderr(),
+                "error: {what}; the run goes on, but it will not report success"
+            );
+        }
+        self.lost.push(what);
     }
 
     /// Bring scene `s`'s data files up to date with the jobs finished so far.
@@ -202,15 +216,52 @@ impl Shared {
         assemble(std::slice::from_ref(&self.scenes[s]), &results).remove(0)
     }
 
-    /// Write those of `files` that changed into scene `s`'s directory, summary.json last.
+    /// Write those of `files` that changed into scene `s`'s directory, summary.json last,
+    /// after the journal has recorded their names. A file written before that is gone
+    /// (removed by someone else) is written again, and reported as lost.
     fn write(&mut self, s: usize, files: Vec<(String, String)>) -> std::io::Result<()> {
         let out = &mut self.outs[s];
+        let vanished: Vec<String> = out
+            .written
+            .keys()
+            .filter(|name| !out.dir.join(name).is_file())
+            .cloned()
+            .collect();
+        for name in &vanished {
+            out.written.remove(name);
+        }
+        let new: Vec<String> = files
+            .iter()
+            .map(|(name, _)| name.clone())
+            .filter(|name| !out.owned.contains(name))
+            .collect();
+        let mut unrecorded = None;
+        if !new.is_empty() {
+            let mut owned = out.owned.clone();
+            owned.extend(new);
+            if let Some(Err(e)) = out.journal.as_ref().map(|j| j.own(&owned)) {
+                unrecorded = Some(format!("the journal's list of files: {e}"));
+            }
+            out.owned = owned;
+        }
         let changed: Vec<(String, String)> = files
             .into_iter()
             .filter(|(name, text)| out.written.get(name) != Some(text))
             .collect();
         output::write_scene(&out.dir, &changed)?;
         out.written.extend(changed);
+        if let Some(what) = unrecorded {
+            self.lose(s, what);
+        }
+        if !vanished.is_empty() {
+            self.lose(
+                s,
+                format!(
+                    "{} vanished while the run was writing (written again)",
+                    vanished.join(", ")
+                ),
+            );
+        }
         Ok(())
     }
 
@@ -285,15 +336,24 @@ fn watch_signals(
 }
 
 /// What `dir`'s summary says of a complete run: none where there is no complete summary;
-/// else whether it is of `scene` (its name, and its branches' and maps' names, in order).
-fn complete_run_of(dir: &Path, scene: &Scene) -> Option<bool> {
-    let v = std::fs::read_to_string(dir.join("summary.json"))
+/// else whether it is of `scene` (the same program on the same scene, to the last value:
+/// an edited scene of the same name is another scene), and the files it names that are
+/// missing.
+fn complete_run_of(dir: &Path, scene: &Scene) -> Option<(bool, Vec<String>)> {
+    let v = cellad::input::read_text(&dir.join("summary.json"), cellad::input::MAX_RESULT_BYTES)
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
         .filter(|v| v.get("scene").is_some() && v.get("complete").is_none())?;
-    // The same program on the same scene, to the last value: an edited scene of the same
-    // name is another scene.
-    Some(v["fingerprint"] == output::journal::fingerprint(scene).trim_end())
+    let same = v["fingerprint"] == output::journal::fingerprint(scene).trim_end();
+    let missing = v["files"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|f| f.as_str())
+        .filter(|f| !dir.join(f).is_file())
+        .map(str::to_string)
+        .collect();
+    Some((same, missing))
 }
 
 /// What a scene's run starts from.
@@ -306,14 +366,40 @@ enum Begin {
     Complete,
 }
 
-/// Prepare scene `scene`'s directory: a fresh run clears an earlier output; a resume
-/// reads the journal.
-fn begin(scene: &Scene, out: &OutputDir, resume: bool) -> Result<Begin, CliError> {
+/// Say `line` on stderr.
+fn note(line: &str) {
+    let _ = writeln!(std::io::stderr(), "note: {line}");
+}
+
+/// Prepare scene `scene`'s directory (whose run writes the files `planned`): a fresh
+/// run clears the files an earlier output recorded as its own; a resume reads the
+/// journal, taking the entries of the jobs `ids`.
+fn begin(
+    scene: &Scene,
+    out: &OutputDir,
+    resume: bool,
+    ids: &[JobId],
+    planned: &[String],
+) -> Result<Begin, CliError> {
     let shown = out.dir.display();
+    if !out.foreign().is_empty() {
+        note(&format!(
+            "{shown} holds files that cellad-cont did not write, kept as they are: {}",
+            out.foreign().join(", ")
+        ));
+    }
     // The journal comes first: a run killed while clearing the earlier output is then
     // resumed from nothing, not taken for the earlier run it partly removed.
     let fresh = || {
-        let journal = Journal::start(&out.dir, scene)
+        let mut owned = out.earlier_files().to_vec();
+        owned.extend(
+            planned
+                .iter()
+                .filter(|p| !owned.contains(p))
+                .cloned()
+                .collect::<Vec<_>>(),
+        );
+        let journal = Journal::start(&out.dir, scene, &owned)
             .map_err(|e| CliError::Failed(format!("cannot start the journal in {shown}: {e}")))?;
         out.remove_stale(&[]);
         Ok(Begin::Fresh(journal))
@@ -325,14 +411,33 @@ fn begin(scene: &Scene, out: &OutputDir, resume: bool) -> Result<Begin, CliError
     // Temporaries only: the finished files stay and are brought up to date.
     remove_temporaries(&out.dir, None);
     remove_temporaries(&Journal::dir_of(&out.dir), None);
-    match Journal::open(&out.dir, scene) {
-        Found::Resumable(journal, entries) => Ok(Begin::Resumed(journal, entries)),
+    match Journal::open(&out.dir, scene, ids) {
+        Found::Resumable(journal, entries, notes) => {
+            for line in notes {
+                note(&format!("{shown}: {line}"));
+            }
+            Ok(Begin::Resumed(journal, entries))
+        }
+        Found::Corrupt(why) => Err(CliError::Input(format!(
+            "{shown} holds a corrupt journal ({why}): run without --resume to start again"
+        ))),
         Found::Other => Err(CliError::Input(format!(
             "{shown} holds an interrupted run of another scene or program version: run without --resume to start again"
         ))),
         Found::None => match complete_run_of(&out.dir, scene) {
-            Some(true) => Ok(Begin::Complete),
-            Some(false) => Err(CliError::Input(format!(
+            Some((true, missing)) if missing.is_empty() => Ok(Begin::Complete),
+            Some((true, missing)) => {
+                note(&format!(
+                    "{shown} holds a complete run of scene {}, but {} missing: running it again",
+                    scene.name,
+                    match missing.len() {
+                        1 => format!("{} is", missing[0]),
+                        _ => format!("{} are", missing.join(", ")),
+                    }
+                ));
+                fresh()
+            }
+            Some((false, _)) => Err(CliError::Input(format!(
                 "{shown} holds a complete run of another scene (or another version of it, or of the program): run without --resume to replace it"
             ))),
             None if out.held_earlier() => Err(CliError::Input(format!(
@@ -341,11 +446,10 @@ fn begin(scene: &Scene, out: &OutputDir, resume: bool) -> Result<Begin, CliError
             ))),
             // Interrupted before anything was recorded (or never run): start from nothing.
             None => {
-                let _ = writeln!(
-                    std::io::stderr(),
-                    "note: {shown} holds no interrupted run of scene {}: starting it afresh",
+                note(&format!(
+                    "{shown} holds no interrupted run of scene {}: starting it afresh",
                     scene.name
-                );
+                ));
                 fresh()
             }
         },
@@ -361,11 +465,11 @@ pub fn sweep_command(
     resume: bool,
 ) -> Result<String, CliError> {
     let signals = catch_signals()?;
-    let scenes = load_scenes(paths)?;
+    let (scenes, planned): (Vec<Scene>, Vec<Vec<String>>) = load_scenes(paths)?.into_iter().unzip();
     let dirs = output_dirs(paths, &scenes, out)?;
-    let taken = prepare_dirs(&dirs)?;
+    let taken = prepare_dirs(&dirs, Kind::Sweep, &planned)?;
     let mut lines = Vec::new();
-    let Some((shared, jobs)) = prepare_run(&scenes, &taken, resume, &mut lines)? else {
+    let Some((shared, jobs)) = prepare_run(&scenes, &planned, &taken, resume, &mut lines)? else {
         return Ok(lines.join("\n"));
     };
     let run_scenes = shared.scenes.clone();
@@ -383,7 +487,15 @@ pub fn sweep_command(
         shared: &shared,
     };
     let results = run_jobs(&run_scenes, done, &recorder);
+    drop(bars);
     let failed = finish_run(&mut lock(&shared), results, &taken, &mut lines)?;
+    let lost = std::mem::take(&mut lock(&shared).lost);
+    if !lost.is_empty() {
+        return Err(CliError::Failed(format!(
+            "the run's files were changed under it, so it cannot vouch for them: {}. Its files were written whole at the end; check what else writes there, and run again",
+            lost.join("; ")
+        )));
+    }
     if !failed.is_empty() {
         return Err(CliError::Failed(format!(
             "{} branch(es) did not reach their end (data written):\n{}",
@@ -399,13 +511,15 @@ pub fn sweep_command(
 /// `lines`.
 fn prepare_run(
     scenes: &[Scene],
+    planned: &[Vec<String>],
     taken: &[OutputDir],
     resume: bool,
     lines: &mut Vec<String>,
 ) -> Result<Option<(Shared, Vec<cellad::plan::Job>)>, CliError> {
     let mut active: Vec<(Scene, &OutputDir, Begin)> = Vec::new();
-    for (scene, dir) in scenes.iter().zip(taken) {
-        match begin(scene, dir, resume)? {
+    for ((scene, dir), files) in scenes.iter().zip(taken).zip(planned) {
+        let ids = job_ids(&cellad::plan::jobs(std::slice::from_ref(scene)));
+        match begin(scene, dir, resume, &ids, files)? {
             Begin::Complete => lines.push(format!(
                 "{}: complete in {}, nothing to resume",
                 scene.name,
@@ -424,6 +538,11 @@ fn prepare_run(
         let local = place.iter().filter(|(s, _)| *s == job.scene).count();
         place.push((job.scene, local));
     }
+    let ids: Vec<JobId> = jobs
+        .iter()
+        .zip(&place)
+        .map(|(job, &(_, index))| job_id(job, index))
+        .collect();
     let mut done: Vec<Option<BranchResult>> = vec![None; jobs.len()];
     let mut outs = Vec::new();
     for (s, (scene, dir, b)) in active.into_iter().enumerate() {
@@ -452,17 +571,33 @@ fn prepare_run(
             written: HashMap::new(),
             flushed: None,
             dirty: false,
+            owned: Journal::recorded_files(&dir.dir),
         });
     }
     let shared = Shared {
         scenes: run_scenes,
         place,
+        ids,
         results: done,
         outs,
         locks: taken.iter().map(|t| t.lock.clone()).collect(),
-        warned: false,
+        lost: Vec::new(),
     };
     Ok(Some((shared, jobs)))
+}
+
+/// What job `job`'s journal entry says it is (`index`: among its scene's jobs).
+fn job_id(job: &cellad::plan::Job, index: usize) -> JobId {
+    JobId {
+        kind: job.kind().to_string(),
+        name: job.branch.name.clone(),
+        index,
+    }
+}
+
+/// The journal ids of one scene's jobs.
+fn job_ids(jobs: &[cellad::plan::Job]) -> Vec<JobId> {
+    jobs.iter().enumerate().map(|(i, j)| job_id(j, i)).collect()
 }
 
 /// Write every scene's files (charts too), remove what an earlier run left and the
@@ -491,7 +626,12 @@ fn finish_run(
             t.remove_stale(&written);
         }
         if let Some(journal) = shared.outs[s].journal.take() {
-            let _ = journal.remove();
+            if let Err(e) = journal.remove() {
+                shared.lose(
+                    s,
+                    format!("its journal could not be removed (it vanished?): {e}"),
+                );
+            }
         }
         warn_cut_rows(result);
         for b in &result.branches {

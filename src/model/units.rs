@@ -3,7 +3,7 @@
 //! newtons, pascals and metres. Defaults are the thesis' chapter 3 physical state.
 
 use super::params::{ParamName, Params, ParamsError};
-use crate::format::Exact;
+use crate::format::{significant, Exact};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -211,9 +211,10 @@ pub enum SiError {
     },
     /// The sphere is not inflated (P0 ≤ 0).
     #[error(
-        "the cell is not inflated (P0 = {p0:.3e} <= 0): it needs (2 r0/R)^2 (1 - receptor_area rho_r0) > 4, \
-         but r0 = {r0:e} m, R = {big_r:e} m, receptor_area = {receptor_area:e} m², rho_r0 = {rho_r0:e} m⁻² give {lhs:.6}; \
-         at these R and receptor_area rho_r0, r0 must exceed {r0_min:e} m{area_bound}"
+        "the cell is not inflated (P0 = {p0} <= 0): it needs (2 r0/R)^2 (1 - receptor_area rho_r0) > 4, \
+         but r0 = {r0} m, R = {big_r} m, receptor_area = {receptor_area} m², rho_r0 = {rho_r0} m⁻² give {lhs}; {remedy}",
+        p0 = significant(*p0, 4, 1e-3), r0 = Exact(*r0), big_r = Exact(*big_r),
+        receptor_area = Exact(*receptor_area), rho_r0 = Exact(*rho_r0), lhs = significant(*lhs, 4, 1e-3)
     )]
     NotInflated {
         /// P0.
@@ -228,10 +229,8 @@ pub enum SiError {
         rho_r0: f64,
         /// (2r₀/R)²(1 − ζρ_r0).
         lhs: f64,
-        /// The smallest r₀ at the other inputs.
-        r0_min: f64,
-        /// The bound on ζ at the other inputs, in words.
-        area_bound: String,
+        /// What would inflate it, in words: the bounds on r₀ and ζ at the other inputs.
+        remedy: String,
     },
     /// The groups are out of their ranges for another reason.
     #[error("these SI inputs give groups the model does not take: {0}")]
@@ -362,18 +361,26 @@ impl SiParams {
                 receptor_area: self.receptor_area,
                 rho_r0: self.rho_r0,
                 lhs: ratio * ratio * (1.0 - area),
-                r0_min: if area < 1.0 {
-                    self.big_r / (1.0 - area).sqrt()
-                } else {
-                    f64::INFINITY
-                },
-                area_bound: if bound > 0.0 {
-                    format!(
-                        ", and at these r0 and R receptor_area must be below {:e} m²",
-                        bound / self.rho_r0
-                    )
-                } else {
-                    " (no receptor area inflates a cell with 2 r0 <= 2 R)".into()
+                remedy: {
+                    let area_bound = if bound > 0.0 {
+                        format!(
+                            "at these r0 and R receptor_area must be below {} m²",
+                            significant(bound / self.rho_r0, 4, 1e-3)
+                        )
+                    } else {
+                        "no receptor area inflates a cell with 2 r0 <= 2 R".into()
+                    };
+                    if area < 1.0 {
+                        format!(
+                            "at these R and receptor_area rho_r0, r0 must exceed {} m, and {area_bound}",
+                            significant(self.big_r / (1.0 - area).sqrt(), 4, 1e-3)
+                        )
+                    } else {
+                        format!(
+                            "receptor_area rho_r0 = {} >= 1 (the receptors would cover more than the whole membrane): no r0 makes up for that, and {area_bound}",
+                            significant(area, 4, 1e-3)
+                        )
+                    }
                 },
             });
         }

@@ -77,8 +77,10 @@ pub fn cut_rows(m: &MapResult) -> impl Iterator<Item = (f64, &crate::results::Ou
         .filter(|(_, outcome)| **outcome != crate::results::Outcome::Reached)
 }
 
-/// summary.json: the scene, its branches with points, events and marks, and its maps.
-pub fn summary_json(result: &SceneResult) -> String {
+/// summary.json: the scene, the files its run wrote (`files`, the summary itself
+/// included: what a later run into the same directory may replace), its branches with
+/// points, events and marks, and its maps.
+pub fn summary_json(result: &SceneResult, files: &[String]) -> String {
     let branches: Vec<Value> = result.branches.iter().map(branch_json).collect();
     let mut summary = json!({
         "program": concat!("cellad-cont ", env!("CARGO_PKG_VERSION")),
@@ -86,6 +88,7 @@ pub fn summary_json(result: &SceneResult) -> String {
         // What a resume compares: the program version and the whole validated scene.
         "fingerprint": super::journal::fingerprint(&result.scene).trim_end(),
         "description": result.scene.description,
+        "files": files,
         "branches": branches,
     });
     if !result.maps.is_empty() {

@@ -44,20 +44,62 @@ pub fn fingerprint(scene: &Scene) -> String {
     )
 }
 
+/// Whether `text` reads as a fingerprint (of any scene and version).
+fn is_fingerprint(text: &str) -> bool {
+    let Some(line) = text
+        .strip_prefix("cellad-cont ")
+        .and_then(|t| t.strip_suffix('\n'))
+    else {
+        return false;
+    };
+    let hash = line.rsplit(' ').next().unwrap_or("");
+    !line.contains('\n')
+        && line.contains(" scene ")
+        && hash.len() == 16
+        && hash.bytes().all(|b| b.is_ascii_hexdigit())
+}
+
+/// What a job is, as its journal entry says: its kind (`branch`, `column`, `saturation`,
+/// `row`), its name and its index among its scene's jobs. A resume takes an entry only
+/// for the job it names.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct JobId {
+    /// What the job is for.
+    pub kind: String,
+    /// The job's branch name.
+    pub name: String,
+    /// Its index among its scene's jobs.
+    pub index: usize,
+}
+
+impl std::fmt::Display for JobId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "job {} ({} {})", self.index, self.kind, self.name)
+    }
+}
+
 /// A scene's journal in its output directory.
 pub struct Journal {
     dir: PathBuf,
+    /// The scene's fingerprint, which every entry carries.
+    fingerprint: String,
 }
 
 /// What an output directory's journal says about a scene.
 pub enum Found {
     /// No journal.
     None,
+    /// A journal whose scene file does not read as one: why.
+    Corrupt(String),
     /// A journal of another scene or program version.
     Other,
-    /// This scene's journal, with the finished jobs (index within the scene, result).
-    Resumable(Journal, Vec<(usize, BranchResult)>),
+    /// This scene's journal, with the finished jobs (index within the scene, result),
+    /// and a sentence for each entry that was not taken (its job runs again).
+    Resumable(Journal, Vec<(usize, BranchResult)>, Vec<String>),
 }
+
+/// The file of a journal listing the files its run writes, before it writes them.
+const FILES: &str = "files";
 
 impl Journal {
     /// The journal directory of output directory `out`.
@@ -65,10 +107,13 @@ impl Journal {
         out.join(JOURNAL)
     }
 
-    /// Start an empty journal for `scene` in `out`, replacing any earlier one. The new
-    /// journal is made whole under another name and renamed into place, so a journal is
-    /// never seen without its scene file.
-    pub fn start(out: &Path, scene: &Scene) -> std::io::Result<Journal> {
+    /// Start an empty journal for `scene` in `out`, replacing any earlier one, that
+    /// records `files` (by name) as its run's own: those it will write, and those of an
+    /// earlier output it replaces, so that a run killed at any moment after this leaves a
+    /// journal naming every file of this program in the directory. The new journal is
+    /// made whole under another name and renamed into place, so a journal is never seen
+    /// without its scene file and its list of files.
+    pub fn start(out: &Path, scene: &Scene, files: &[String]) -> std::io::Result<Journal> {
         let dir = Self::dir_of(out);
         if dir.exists() {
             discard(&dir)?;
@@ -78,9 +123,31 @@ impl Journal {
             std::fs::remove_dir_all(&new)?;
         }
         std::fs::create_dir_all(&new)?;
-        write_atomic(&new, SCENE_FILE, fingerprint(scene).as_bytes())?;
+        let fingerprint = fingerprint(scene);
+        write_atomic(&new, SCENE_FILE, fingerprint.as_bytes())?;
+        let list = serde_json::to_string(files).expect("names serialise");
+        write_atomic(&new, FILES, list.as_bytes())?;
         std::fs::rename(&new, &dir)?;
-        Ok(Journal { dir })
+        Ok(Journal { dir, fingerprint })
+    }
+
+    /// Record that the run writes the files `names` into its output directory (before
+    /// it writes them, so that a later run knows them for this program's own even where
+    /// this one is killed before its summary names them).
+    pub fn own(&self, names: &[String]) -> std::io::Result<()> {
+        let text = serde_json::to_string(names).expect("names serialise");
+        write_atomic(&self.dir, FILES, text.as_bytes()).map(|_| ())
+    }
+
+    /// The files the journal in output directory `out` recorded as its run's.
+    pub fn recorded_files(out: &Path) -> Vec<String> {
+        crate::input::read_text(
+            &Self::dir_of(out).join(FILES),
+            crate::input::MAX_RESULT_BYTES,
+        )
+        .ok()
+        .and_then(|t| serde_json::from_str::<Vec<String>>(&t).ok())
+        .unwrap_or_default()
     }
 
     /// Remove what a killed process left of a journal it was starting or removing in
@@ -104,45 +171,87 @@ impl Journal {
             .is_some_and(|rest| rest.starts_with(NEW) || rest.starts_with(REMOVED))
     }
 
-    /// The journal of `scene` in `out`, if there is one. Entries that do not read (there
-    /// should be none: each is written whole and renamed into place) are left out, and
-    /// their jobs run again.
-    pub fn open(out: &Path, scene: &Scene) -> Found {
+    /// The journal of `scene` in `out`, if there is one, with the entries of the jobs
+    /// `jobs` (by index within the scene). An entry is taken only where it reads whole,
+    /// carries this scene's fingerprint and names the job of its slot; every other is
+    /// reported in a sentence and its job runs again.
+    pub fn open(out: &Path, scene: &Scene, jobs: &[JobId]) -> Found {
         let dir = Self::dir_of(out);
-        let Ok(owner) = std::fs::read_to_string(dir.join(SCENE_FILE)) else {
+        let scene_file = dir.join(SCENE_FILE);
+        if !dir.is_dir() || !scene_file.exists() {
             return Found::None;
+        }
+        let owner = match crate::input::read_text(&scene_file, 4096) {
+            Ok(owner) if is_fingerprint(&owner) => owner,
+            Ok(_) => return Found::Corrupt("its scene file does not name a scene".into()),
+            Err(e) => return Found::Corrupt(format!("its scene file: {e}")),
         };
-        if owner != fingerprint(scene) {
+        let fingerprint = fingerprint(scene);
+        if owner != fingerprint {
             return Found::Other;
         }
         let mut entries = Vec::new();
-        if let Ok(listing) = std::fs::read_dir(&dir) {
-            for entry in listing.flatten() {
-                let name = entry.file_name().to_string_lossy().into_owned();
-                let Some(index) = name
-                    .strip_prefix("job-")
-                    .and_then(|n| n.strip_suffix(".json"))
-                    .and_then(|n| n.parse::<usize>().ok())
-                else {
-                    continue;
-                };
-                let record = std::fs::read_to_string(entry.path())
-                    .ok()
-                    .and_then(|text| serde_json::from_str::<JobRecord>(&text).ok())
-                    .and_then(|r| r.into_result());
-                if let Some(result) = record {
-                    entries.push((index, result));
+        let mut notes = Vec::new();
+        let mut names: Vec<String> = std::fs::read_dir(&dir)
+            .map(|l| {
+                l.flatten()
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .collect()
+            })
+            .unwrap_or_default();
+        names.sort();
+        for name in names {
+            let Some(index) = name
+                .strip_prefix("job-")
+                .and_then(|n| n.strip_suffix(".json"))
+                .and_then(|n| n.parse::<usize>().ok())
+            else {
+                continue;
+            };
+            let Some(expected) = jobs.get(index) else {
+                notes.push(format!(
+                    "journal entry {name} is of no job of this scene (it has {}): ignored",
+                    jobs.len()
+                ));
+                continue;
+            };
+            let taken = crate::input::read_text(&dir.join(&name), crate::input::MAX_RESULT_BYTES)
+                .map_err(|e| e.to_string())
+                .and_then(|text| {
+                    serde_json::from_str::<JobRecord>(&text)
+                        .map_err(|e| format!("does not read whole ({e})"))
+                })
+                .and_then(|r| {
+                    if r.fingerprint != fingerprint {
+                        Err("belongs to another scene".to_string())
+                    } else if r.job != *expected {
+                        Err(format!("holds {}", r.job))
+                    } else {
+                        r.into_result()
+                            .ok_or_else(|| "does not fit this program".to_string())
+                    }
+                });
+            match taken {
+                Ok(result) => entries.push((index, result)),
+                Err(why) => {
+                    notes.push(format!("journal entry {name} {why}: {expected} runs again"))
                 }
             }
         }
         entries.sort_by_key(|(i, _)| *i);
-        Found::Resumable(Journal { dir }, entries)
+        Found::Resumable(Journal { dir, fingerprint }, entries, notes)
     }
 
-    /// Record job `index` (within the scene) as finished with `result`.
-    pub fn record(&self, index: usize, result: &BranchResult) -> std::io::Result<()> {
-        let text = serde_json::to_string(&JobRecord::of(result)).expect("results serialise");
-        write_atomic(&self.dir, &format!("job-{index}.json"), text.as_bytes()).map(|_| ())
+    /// Record job `job` as finished with `result`.
+    pub fn record(&self, job: &JobId, result: &BranchResult) -> std::io::Result<()> {
+        let record = JobRecord::of(job, &self.fingerprint, result);
+        let text = serde_json::to_string(&record).expect("results serialise");
+        write_atomic(
+            &self.dir,
+            &format!("job-{}.json", job.index),
+            text.as_bytes(),
+        )
+        .map(|_| ())
     }
 
     /// Remove the journal: the scene is complete.
@@ -208,6 +317,10 @@ enum BoundaryEntry {
 /// One finished job.
 #[derive(Serialize, Deserialize)]
 struct JobRecord {
+    /// The job it is of.
+    job: JobId,
+    /// The fingerprint of the scene.
+    fingerprint: String,
     companion: Option<Companion>,
     free: Option<ParamName>,
     name: String,
@@ -223,8 +336,10 @@ struct JobRecord {
 }
 
 impl JobRecord {
-    fn of(b: &BranchResult) -> JobRecord {
+    fn of(job: &JobId, fingerprint: &str, b: &BranchResult) -> JobRecord {
         JobRecord {
+            job: job.clone(),
+            fingerprint: fingerprint.to_string(),
             companion: b.companion,
             free: b.free,
             name: b.name.clone(),
@@ -353,13 +468,25 @@ mod tests {
         let scene = crate::scene::parse(text, "j.json").unwrap();
         let results = crate::run::run_scenes(std::slice::from_ref(&scene), &crate::run::Silent);
         let dir = tempfile::tempdir().unwrap();
-        let journal = Journal::start(dir.path(), &scene).unwrap();
-        for (i, b) in results[0].branches.iter().enumerate() {
-            journal.record(i, b).unwrap();
+        let journal = Journal::start(dir.path(), &scene, &["b.csv".to_string()]).unwrap();
+        assert_eq!(Journal::recorded_files(dir.path()), ["b.csv"]);
+        let ids: Vec<JobId> = results[0]
+            .branches
+            .iter()
+            .enumerate()
+            .map(|(index, b)| JobId {
+                kind: "branch".into(),
+                name: b.name.clone(),
+                index,
+            })
+            .collect();
+        for (id, b) in ids.iter().zip(&results[0].branches) {
+            journal.record(id, b).unwrap();
         }
-        let Found::Resumable(_, entries) = Journal::open(dir.path(), &scene) else {
+        let Found::Resumable(_, entries, notes) = Journal::open(dir.path(), &scene, &ids) else {
             panic!("the journal of this scene");
         };
+        assert!(notes.is_empty(), "{notes:?}");
         assert_eq!(entries.len(), 2);
         let branches = &results[0].branches;
         assert!(!branches[0].events.is_empty() && !branches[0].marks.is_empty());
@@ -367,8 +494,39 @@ mod tests {
             assert!(original.points.iter().all(|p| p.si.is_some()));
             assert_eq!(format!("{back:?}"), format!("{original:?}"));
         }
+        // An entry in another job's slot, and a truncated one, are reported, not taken.
+        let job = |i: usize| dir.path().join(JOURNAL).join(format!("job-{i}.json"));
+        std::fs::copy(job(1), job(0)).unwrap();
+        let entry = std::fs::read_to_string(job(1)).unwrap();
+        std::fs::write(job(1), &entry[..entry.len() / 2]).unwrap();
+        let Found::Resumable(_, entries, notes) = Journal::open(dir.path(), &scene, &ids) else {
+            panic!("the journal of this scene");
+        };
+        assert!(entries.is_empty());
+        assert!(
+            notes[0].contains("job-0.json holds job 1 (branch k)"),
+            "{notes:?}"
+        );
+        assert!(
+            notes[1].contains("job-1.json does not read whole"),
+            "{notes:?}"
+        );
+        // A scene file that names no scene is a corrupt journal, not another scene's.
+        std::fs::write(dir.path().join(JOURNAL).join(SCENE_FILE), "\0\0garbage").unwrap();
+        assert!(matches!(
+            Journal::open(dir.path(), &scene, &ids),
+            Found::Corrupt(_)
+        ));
+        std::fs::write(
+            dir.path().join(JOURNAL).join(SCENE_FILE),
+            fingerprint(&scene),
+        )
+        .unwrap();
         // Another scene does not take this journal.
         let other = crate::scene::parse(&text.replace("2e17", "1e17"), "j.json").unwrap();
-        assert!(matches!(Journal::open(dir.path(), &other), Found::Other));
+        assert!(matches!(
+            Journal::open(dir.path(), &other, &ids),
+            Found::Other
+        ));
     }
 }

@@ -48,10 +48,21 @@ pub fn profile_chart_file(branch: &str, profile: Profile) -> String {
 /// The longest file name written (most file systems allow 255 bytes).
 pub const MAX_FILE_NAME: usize = 255;
 
-/// The files a scene will write, each with what it is for, from the scene alone: every
-/// branch is assumed to reach its marks. Two entries with one name, or a name too long
-/// for the file system, are reported before anything is computed.
-pub fn check_file_names(scene: &Scene) -> Result<(), String> {
+/// What the temporary name of an atomic write adds to a file's name: `.NAME.tmp-PID`,
+/// with a process id of up to ten digits.
+const TEMPORARY_EXTRA: usize = ".".len() + ".tmp-".len() + 10;
+
+/// The files a scene will write, by name, from the scene alone: every branch is assumed
+/// to reach its marks. Two files with one name, or a name too long for the file system
+/// (with the temporary name it is written under first), are reported before anything
+/// is computed.
+pub fn check_file_names(scene: &Scene) -> Result<Vec<String>, String> {
+    if scene.name.len() > MAX_FILE_NAME {
+        return Err(format!(
+            "name: {} bytes, but the scene's output directory is named after it, and a file name may have at most {MAX_FILE_NAME}: shorten it",
+            scene.name.len()
+        ));
+    }
     let mut planned: Vec<(String, String)> = vec![
         ("summary.json".into(), "the summary".into()),
         ("timing.json".into(), "the timings".into()),
@@ -95,10 +106,12 @@ pub fn check_file_names(scene: &Scene) -> Result<(), String> {
         ));
     }
     for (i, (name, what)) in planned.iter().enumerate() {
-        if name.len() > MAX_FILE_NAME {
+        if name.len() + TEMPORARY_EXTRA > MAX_FILE_NAME {
             return Err(format!(
-                "{what} would be written to a file name of {} bytes (at most {MAX_FILE_NAME}): shorten the name",
-                name.len()
+                "{what} would be written to {name:.40}… of {} bytes, through a temporary file of up to {} (a file name may have at most {MAX_FILE_NAME}): shorten the name by {}",
+                name.len(),
+                name.len() + TEMPORARY_EXTRA,
+                name.len() + TEMPORARY_EXTRA - MAX_FILE_NAME
             ));
         }
         if let Some((_, first)) = planned[..i].iter().find(|(other, _)| other == name) {
@@ -107,7 +120,7 @@ pub fn check_file_names(scene: &Scene) -> Result<(), String> {
             ));
         }
     }
-    Ok(())
+    Ok(planned.into_iter().map(|(name, _)| name).collect())
 }
 
 /// Write `contents` to `dir/name` through a temporary file and a rename.
@@ -123,11 +136,14 @@ pub fn write_atomic(dir: &Path, name: &str, contents: &[u8]) -> std::io::Result<
 }
 
 /// The data files of a scene result (no charts): what an interrupted run keeps on disk.
+/// summary.json comes last and lists them all.
 pub fn data_files(result: &SceneResult) -> Vec<(String, String)> {
-    let mut files = vec![
-        ("summary.json".to_string(), summary_json(result)),
-        ("timing.json".to_string(), timing_json(result)),
-    ];
+    with_summary(result, data_files_but_summary(result))
+}
+
+/// The data files but summary.json.
+fn data_files_but_summary(result: &SceneResult) -> Vec<(String, String)> {
+    let mut files = vec![("timing.json".to_string(), timing_json(result))];
     for b in &result.branches {
         files.push((csv_file(&b.name), branch_csv(b)));
         for (k, m) in b.marks.iter().enumerate() {
@@ -143,12 +159,24 @@ pub fn data_files(result: &SceneResult) -> Vec<(String, String)> {
     files
 }
 
+/// `files` and, last, the summary that lists them (and itself).
+fn with_summary(result: &SceneResult, mut files: Vec<(String, String)>) -> Vec<(String, String)> {
+    let mut names: Vec<String> = files.iter().map(|(name, _)| name.clone()).collect();
+    names.push(SUMMARY.to_string());
+    names.sort();
+    files.push((SUMMARY.to_string(), summary_json(result, &names)));
+    files
+}
+
+/// The summary's file name.
+pub const SUMMARY: &str = "summary.json";
+
 /// The files of a scene result, as (name, contents), in a fixed order: data, then the
-/// charts the scene asks for.
+/// charts the scene asks for, then summary.json listing them all.
 pub fn files(result: &SceneResult) -> Result<Vec<(String, String)>, String> {
-    let mut files = data_files(result);
+    let mut files = data_files_but_summary(result);
     files.extend(charts::scene_charts(result)?);
-    Ok(files)
+    Ok(with_summary(result, files))
 }
 
 /// Write files of a scene result into `dir` (created if missing), summary.json last, so

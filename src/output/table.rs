@@ -18,11 +18,13 @@ pub fn solve_json(s: &Solution, si: Option<&SiParams>) -> serde_json::Value {
     v
 }
 
-/// Add `groups` (the seven groups), `scales` (length (m), pressure (Pa), force (N)) and,
-/// with observables, `si` (their SI values) to a JSON object.
+/// Add `inputs` (the SI inputs), `groups` (the seven groups), `scales` (length (m),
+/// pressure (Pa), force (N)) and, with observables, `si` (their SI values) to a JSON
+/// object.
 pub fn add_si(v: &mut serde_json::Value, si: &SiParams, observables: Option<&Observables>) {
     let groups = si.groups();
     let scales = si.scales();
+    v["inputs"] = serde_json::to_value(si).expect("SI inputs serialise");
     v["groups"] = json!({
         "r0": groups.r0, "zeta": groups.zeta, "kappa": groups.kappa, "gamma": groups.gamma,
         "gamma3": groups.gamma3, "h0": groups.h0, "rho_l": groups.rho_l,

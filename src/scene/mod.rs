@@ -416,24 +416,10 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
         file: file.clone(),
         message,
     };
-    // Only a regular file of sane size is read: a device such as /dev/urandom would be
-    // read forever.
-    let meta = std::fs::metadata(path).map_err(|e| err(format!("cannot read: {e}")))?;
-    if !meta.is_file() {
-        return Err(err("not a regular file".into()));
-    }
-    if meta.len() > MAX_SCENE_BYTES {
-        return Err(err(format!(
-            "{} bytes: a scene file may have at most {MAX_SCENE_BYTES}",
-            meta.len()
-        )));
-    }
-    let text = std::fs::read_to_string(path).map_err(|e| err(format!("cannot read: {e}")))?;
+    let text = crate::input::read_text(path, crate::input::MAX_SCENE_BYTES)
+        .map_err(|e| err(e.to_string()))?;
     parse(&text, &file)
 }
-
-/// The largest scene file read (1 MiB: scenes are a few hundred bytes).
-pub const MAX_SCENE_BYTES: u64 = 1 << 20;
 
 /// Parse and validate scene text; `file` names it in errors.
 pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
@@ -788,8 +774,9 @@ fn saved_start(
     file: &StartFile,
     at: &str,
 ) -> Result<Start, String> {
-    let (saved, unknowns) = saved::load_point(&file.from, &file.branch, file.point)
+    let point = saved::load_point(&file.from, &file.branch, file.point)
         .map_err(|e| format!("{at}.start: {e}"))?;
+    let (saved, unknowns) = (point.params, point.unknowns);
     let free = match track {
         Some(Track::Kink) => Some(ParamName::RhoL),
         Some(Track::Fold { param, .. }) => Some(param),

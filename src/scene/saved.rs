@@ -2,15 +2,27 @@
 //! read back as its groups and the eight unknowns (which its observables determine).
 
 use crate::cell::Unknowns;
-use crate::model::{ParamName, Params};
+use crate::model::{ParamName, Params, SiParams};
 use std::f64::consts::PI;
 use std::path::Path;
 
-/// Point `index` of branch `branch` in the summary.json at `path`: its groups and
-/// unknowns. Errors name the file and what is missing.
-pub fn load_point(path: &Path, branch: &str, index: usize) -> Result<(Params, Unknowns), String> {
+/// A point of an earlier result.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SavedPoint {
+    /// Its groups.
+    pub params: Params,
+    /// Its SI inputs, where it was computed in SI.
+    pub si: Option<SiParams>,
+    /// Its unknowns.
+    pub unknowns: Unknowns,
+}
+
+/// Point `index` of branch `branch` in the summary.json at `path`: its groups, SI
+/// inputs (in an SI scene) and unknowns. Errors name the file and what is missing.
+pub fn load_point(path: &Path, branch: &str, index: usize) -> Result<SavedPoint, String> {
     let shown = path.display();
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{shown}: cannot read: {e}"))?;
+    let text = crate::input::read_text(path, crate::input::MAX_RESULT_BYTES)
+        .map_err(|e| format!("{shown}: {e}"))?;
     let summary: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| format!("{shown}: not a summary.json: {e}"))?;
     let branches = summary["branches"]
@@ -47,6 +59,28 @@ pub fn load_point(path: &Path, branch: &str, index: usize) -> Result<(Params, Un
         params.set(name, v);
     }
     params.validate().map_err(|e| format!("{shown}: {e}"))?;
+    let si = match point.get("si").map(|si| &si["inputs"]) {
+        None => None,
+        Some(inputs) => {
+            let si: SiParams = serde_json::from_value(inputs.clone()).map_err(|e| {
+                format!("{shown}: point {index} of branch {branch}: si.inputs: {e}")
+            })?;
+            let groups = si
+                .checked_groups()
+                .map_err(|e| format!("{shown}: point {index} of branch {branch}: {e}"))?;
+            let close = ParamName::ALL.iter().all(|&n| {
+                let (a, b) = (groups.get(n), params.get(n));
+                (a - b).abs() <= 1e-12 * a.abs().max(b.abs())
+            });
+            if !close {
+                // The groups must be the SI inputs' own, or the point is not one state.
+                return Err(format!(
+                    "{shown}: point {index} of branch {branch}: its params are not the groups of its si.inputs"
+                ));
+            }
+            Some(si)
+        }
+    };
     let unknowns = Unknowns {
         stretch_bottom: number("lambda_B")?,
         density_bottom: number("rho_B")?,
@@ -57,5 +91,9 @@ pub fn load_point(path: &Path, branch: &str, index: usize) -> Result<(Params, Un
         pressure_km: number("p_f")? * params.p0(),
         shielding_front: number("phi_s")?,
     };
-    Ok((params, unknowns))
+    Ok(SavedPoint {
+        params,
+        si,
+        unknowns,
+    })
 }
