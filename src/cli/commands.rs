@@ -70,7 +70,14 @@ pub fn accuracy_command(
     saved: Option<&super::Saved>,
 ) -> Result<String, CliError> {
     let files = ["accuracy.json".to_string(), "accuracy.svg".to_string()];
-    let _taken = prepare_dirs(&[out.to_path_buf()], Kind::Accuracy, &[files.to_vec()])?;
+    let taken = prepare_dirs(&[out.to_path_buf()], Kind::Accuracy, &[files.to_vec()])?;
+    if let Some(kept) = taken.first().map(|t| t.foreign()).filter(|f| !f.is_empty()) {
+        eprintln!(
+            "note: {} holds files that cellad-cont did not write, kept as they are: {}",
+            out.display(),
+            kept.join(", ")
+        );
+    }
     let report =
         accuracy::accuracy(params, saved.map(|s| &s.unknowns)).map_err(CliError::Failed)?;
     let json = serde_json::to_string_pretty(&report).expect("report serialises") + "\n";
