@@ -41,6 +41,8 @@ fn json_has_the_documented_keys() {
         "force_balance_error",
         "volume_error",
         "receptor_error",
+        "estimated_error",
+        "error_bound",
         "newton_iterations",
         "wall_ms",
     ] {
@@ -119,32 +121,45 @@ fn a_solve_that_continues_internally_reports_all_its_work() {
 }
 
 #[test]
-fn an_unresolved_adhesion_force_is_printed_as_invalid_and_exits_1() {
-    // At rho_l = 1e-8 F_ad is about 3e-9, within 2% of the force balance's own error.
+fn valid_means_the_identities_meet_the_requested_accuracy() {
+    // RK4 at 40 steps near the free sphere (rho_l = 1e-3): its force balance error is
+    // about 1e-5, twenty times the 5e-7 RK4 is held to: printed, invalid, exit 1.
     let (code, stdout, stderr) = run(&[
         "solve",
+        "--method",
+        "rk4",
+        "--steps",
+        "40",
         "--set",
-        "rho_l=1e-8",
-        "--set",
-        "gamma=6.283185307179586e-4",
+        "rho_l=1e-3",
         "--json",
     ]);
     assert_eq!(code, 1, "{stderr}");
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(v["valid"], false);
-    assert_eq!(
-        v["violations"],
-        serde_json::json!(["force_balance_unresolved"])
+    assert_eq!(v["violations"], serde_json::json!(["accuracy_not_met"]));
+    let (estimate, bound) = (
+        v["estimated_error"].as_f64().unwrap(),
+        v["error_bound"].as_f64().unwrap(),
     );
-    assert!(
-        stderr.contains("the adhesion force is not resolved"),
-        "{stderr}"
-    );
-    // Three orders of magnitude above, it is resolved.
-    let (code, stdout, _) = run(&["solve", "--set", "rho_l=1e-5", "--json"]);
-    assert_eq!(code, 0);
-    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
-    assert_eq!(v["valid"], true);
+    assert_eq!(bound, 5e-7);
+    assert!(estimate > bound, "{v}");
+    assert!(stderr.contains("miss the requested accuracy"), "{stderr}");
+    // The adaptive method's bound follows its tolerance, and each solution states its
+    // estimated error within it.
+    for tol in ["1e-5", "1e-7", "1e-9"] {
+        let (code, stdout, stderr) = run(&["solve", "--tol", tol, "--set", "rho_l=1e-3", "--json"]);
+        assert_eq!(code, 0, "{tol}: {stderr}");
+        let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+        let t: f64 = tol.parse().unwrap();
+        assert_eq!(v["error_bound"].as_f64().unwrap(), 5.0 * t);
+        let estimate = v["estimated_error"].as_f64().unwrap();
+        assert!(estimate > 0.0 && estimate <= 5.0 * t, "{tol}: {v}");
+        // The force balance error is part of the estimate (in F_ad P0 units).
+        let p0 = v["F_ad_km"].as_f64().unwrap() / v["F_ad"].as_f64().unwrap();
+        let force_km = v["force_balance_error"].as_f64().unwrap() * p0;
+        assert!(estimate >= force_km / (1.0 + v["F_ad_km"].as_f64().unwrap()) * (1.0 - 1e-12));
+    }
 }
 
 /// A sweep to h0 = 0.05, whose points later commands start from: (its summary, the index

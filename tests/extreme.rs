@@ -2,7 +2,6 @@
 //! either reaches its edge with every identity within tolerance and valid, or stops with a
 //! named diagnostic; never NaN, never a numerical failure.
 
-use cellad::cell::observables::Violation;
 use cellad::results::{Boundary, EventKind, Failure, Outcome};
 use cellad::run::{run_scenes, Silent};
 
@@ -32,22 +31,13 @@ fn every_stress_case_converges_or_stops_with_a_named_diagnostic() {
                 "{}: non-finite {o:?}",
                 r.scene.name
             );
-            // Valid, or honestly flagged where weak adhesion leaves F_ad unresolved.
-            let unresolved = pt.violations == [Violation::ForceBalanceUnresolved];
+            // Valid: every identity within the bound the method's accuracy sets.
             assert!(
-                pt.valid || unresolved,
-                "{}: invalid point {:?}",
-                r.scene.name,
-                pt.violations
+                pt.valid,
+                "{}: invalid point {:?} (estimated error {} against {})",
+                r.scene.name, pt.violations, pt.estimated_error, pt.error_bound
             );
-            assert_eq!(
-                unresolved,
-                o.force_balance_error > 1e-2 * o.f_ad.abs(),
-                "{}: F_ad {} with error {}",
-                r.scene.name,
-                o.f_ad,
-                o.force_balance_error
-            );
+            assert!(pt.estimated_error <= pt.error_bound);
             assert!(
                 o.residual <= 1e-10,
                 "{}: residual {}",

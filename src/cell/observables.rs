@@ -52,6 +52,17 @@ pub struct Observables {
     pub tension_spread: f64,
 }
 
+impl Observables {
+    /// The solution's estimated error: the largest violation of its identities, each on
+    /// the scale the integrator's tolerance (rtol = atol) applies to. The residual ‖r‖∞
+    /// (continuity, volume and receptor number: O(1) quantities) as it is; the force
+    /// balance error in the finite units of F̄_ad·P0, relative to 1 + |F̄_ad·P0|.
+    pub fn estimated_error(&self, p0: f64) -> f64 {
+        let force_km = self.force_balance_error * p0;
+        self.residual.max(force_km / (1.0 + self.f_ad_km.abs()))
+    }
+}
+
 /// A violated validity condition of MODEL.md §7.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -68,10 +79,12 @@ pub enum Violation {
     ShieldingFrontBelowContact,
     /// φ_c > π.
     ContactBeyondPole,
-    /// The force balance error exceeds 1% of F̄_ad: the adhesion force is not resolved
-    /// (weak adhesion, where F̄_ad falls towards the residual's own size). Reported on a
-    /// solution; not a boundary that stops a branch.
-    ForceBalanceUnresolved,
+    /// The identities (residual, volume, receptor number, force balance) miss the accuracy
+    /// the method was asked for: the solution's estimated error exceeds its bound
+    /// ([`super::Method::identity_bound`]). Reported on a solution; not a boundary that
+    /// stops a branch. (Summaries of earlier versions call it `force_balance_unresolved`.)
+    #[serde(alias = "force_balance_unresolved")]
+    AccuracyNotMet,
 }
 
 impl std::fmt::Display for Violation {
@@ -86,8 +99,8 @@ impl std::fmt::Display for Violation {
             }
             Violation::ShieldingFrontBelowContact => "the shielding front passes the contact front",
             Violation::ContactBeyondPole => "the contact front passes the bottom pole",
-            Violation::ForceBalanceUnresolved => {
-                "the adhesion force is not resolved: its force balance error exceeds 1% of it"
+            Violation::AccuracyNotMet => {
+                "the identities miss the requested accuracy: the estimated error exceeds its bound"
             }
         })
     }
@@ -103,15 +116,12 @@ impl Violation {
             Violation::ReceptorDilationSaturated => "receptor_dilation_saturated",
             Violation::ShieldingFrontBelowContact => "shielding_front_below_contact",
             Violation::ContactBeyondPole => "contact_beyond_pole",
-            Violation::ForceBalanceUnresolved => "force_balance_unresolved",
+            Violation::AccuracyNotMet => "accuracy_not_met",
         }
     }
 
-    /// The relative force balance error above which F̄_ad counts as unresolved.
-    pub const UNRESOLVED_FORCE: f64 = 1e-2;
-
     /// The validity conditions of MODEL.md §7, in the order of [`Margins::values`] (the
-    /// boundaries a branch stops at; [`Violation::ForceBalanceUnresolved`] is not one).
+    /// boundaries a branch stops at; [`Violation::AccuracyNotMet`] is not one).
     pub const ALL: [Violation; 6] = [
         Violation::TensionNotPositive,
         Violation::MembraneBelowSubstrate,

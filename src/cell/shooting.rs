@@ -201,6 +201,34 @@ impl Method {
 
     /// Default adaptive tolerance (rtol = atol), chosen from the `accuracy` report.
     pub const DEFAULT_TOL: f64 = 1e-11;
+    /// A valid solution's estimated error ([`crate::cell::Observables::estimated_error`])
+    /// is at most this multiple of the accuracy its method delivers
+    /// ([`Method::accuracy`]). Measured (original state, h̄₀ = 0.05 with γ̄ = 6e-3,
+    /// γ̄ = 1e-2, ρ̄_l = 1e-3 and 0.5; tol 1e-3 … 1e-12, RK4 10 … 2000 steps; from the
+    /// free sphere and from guesses 1 % and 10 % off): at most 2.5.
+    pub const IDENTITY_FACTOR: f64 = 5.0;
+    /// The accuracy an RK4 solution is held to (RK4 has no tolerance of its own): that of
+    /// the adaptive method at tol 1e-7.
+    pub const RK4_ACCURACY: f64 = 1e-7;
+    /// Below this tolerance the Newton tolerance every solve and corrector converges to
+    /// (1e-10, twice this), not the integration, sets the residual.
+    pub const ACCURACY_FLOOR: f64 = 5e-11;
+
+    /// The accuracy the method delivers: its tolerance (no finer than
+    /// [`Method::ACCURACY_FLOOR`]) for the adaptive method, [`Method::RK4_ACCURACY`] for
+    /// RK4.
+    pub fn accuracy(&self) -> f64 {
+        match self {
+            Method::Adaptive { tol } => tol.max(Method::ACCURACY_FLOOR),
+            Method::Rk4 { .. } => Method::RK4_ACCURACY,
+        }
+    }
+
+    /// The bound a valid solution's estimated error meets:
+    /// [`Method::IDENTITY_FACTOR`] × [`Method::accuracy`].
+    pub fn identity_bound(&self) -> f64 {
+        Method::IDENTITY_FACTOR * self.accuracy()
+    }
     /// Default RK4 steps on the bottom segment.
     pub const DEFAULT_RK4_STEPS: usize = 400;
 

@@ -80,8 +80,14 @@ pub struct Solution {
     pub residual: [f64; UNKNOWNS],
     /// Validity margins (positive: valid).
     pub margins: Margins,
-    /// Violated validity conditions (empty: physical).
+    /// Violated validity conditions (empty: physical, and as accurate as asked).
     pub violations: Vec<Violation>,
+    /// The estimated error: the largest identity violation
+    /// ([`Observables::estimated_error`]).
+    pub estimated_error: f64,
+    /// The bound `estimated_error` must meet for the solution to be valid
+    /// ([`Method::identity_bound`]).
+    pub error_bound: f64,
     /// Solver work.
     pub work: Work,
     /// Method used.
@@ -89,7 +95,7 @@ pub struct Solution {
 }
 
 impl Solution {
-    /// Whether every validity condition holds.
+    /// Whether every validity condition holds (the accuracy bound included).
     pub fn is_valid(&self) -> bool {
         self.violations.is_empty()
     }
@@ -384,10 +390,15 @@ pub fn evaluate_shot(params: &Params, x: &Unknowns, method: Method, shot: &Shot)
     let margins = observables::margins(params, x, shot);
     let observables = observables::observables(params, x, shot);
     let mut violations = margins.violations();
-    if observables.force_balance_error > Violation::UNRESOLVED_FORCE * observables.f_ad.abs() {
-        violations.push(Violation::ForceBalanceUnresolved);
+    let estimated_error = observables.estimated_error(params.p0());
+    let error_bound = method.identity_bound();
+    // Not `<=`: a NaN estimate misses its bound too.
+    if !(estimated_error <= error_bound) {
+        violations.push(Violation::AccuracyNotMet);
     }
     Solution {
+        estimated_error,
+        error_bound,
         params: *params,
         unknowns: *x,
         observables,

@@ -20,6 +20,14 @@ pub struct SolutionRecord {
     /// Observables and identities.
     #[serde(flatten)]
     pub observables: Observables,
+    /// The estimated error: the largest identity violation (the residual; the force
+    /// balance error in F̄_ad·P0 units relative to 1 + |F̄_ad·P0|). NaN where a record of an
+    /// earlier version has none.
+    #[serde(default = "nan")]
+    pub estimated_error: f64,
+    /// The bound `estimated_error` meets in a valid solution (5 × the method's accuracy).
+    #[serde(default = "nan")]
+    pub error_bound: f64,
     /// Newton iterations.
     pub newton_iterations: u64,
     /// The observables in SI units, where the solution's SI inputs are known (an SI
@@ -38,6 +46,10 @@ pub struct SiRecord {
     pub values: SiValues,
 }
 
+fn nan() -> f64 {
+    f64::NAN
+}
+
 impl SolutionRecord {
     /// Record of a solution.
     pub fn new(s: &Solution) -> Self {
@@ -47,6 +59,8 @@ impl SolutionRecord {
             valid: s.is_valid(),
             violations: s.violations.clone(),
             observables: s.observables,
+            estimated_error: s.estimated_error,
+            error_bound: s.error_bound,
             newton_iterations: s.work.newton_iterations,
             si: None,
         }
