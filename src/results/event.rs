@@ -19,7 +19,9 @@ pub enum EventKind {
         slope_above: f64,
         /// How far the kink may lie from the located value, in the value's units: the
         /// error of the test function ρ̄_B − ρ̄_l there (its value plus its change under
-        /// a tighter integration) over its smaller one-sided slope. Where ρ̄_B − ρ̄_l
+        /// a tighter integration, widened by the most the tighter one may still be off:
+        /// × 1/(1 − 100^−½) for tol/100, × 16/15 for twice the RK4 steps) over its
+        /// smaller one-sided slope. Where ρ̄_B − ρ̄_l
         /// barely changes along the branch this is far wider than the bracket. `None`
         /// where the slope vanishes or the tighter solve failed.
         uncertainty: Option<f64>,

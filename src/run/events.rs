@@ -167,6 +167,32 @@ fn tighter_solve(s: &Solution, jacobian: Option<&DMatrix<f64>>) -> Result<(Solut
     Ok((tight, shots))
 }
 
+/// Slowest convergence in the method's setting assumed for the tighter solve's own
+/// error: errors fall at least as (tol)^½ for the adaptive method (the ligand kink's
+/// measured 0.8 … 1.2 per decade of tol, 1e-5 … 1e-11), and as steps^−4 for RK4.
+const ADAPTIVE_ORDER_IN_TOL: f64 = 0.5;
+const RK4_ORDER: f64 = 4.0;
+
+/// 1 / (1 − r^−α): how much larger than its change under a tightening by r (from `coarse`
+/// to `tight`) an error falling as r^−α can be. 2 where the tighter method is no tighter
+/// (the adaptive tolerance at its floor): the change then measures noise alone.
+fn tightening_factor(coarse: Method, tight: Method) -> f64 {
+    let reduction = match (coarse, tight) {
+        (Method::Adaptive { tol: a }, Method::Adaptive { tol: b }) => {
+            (a / b).powf(ADAPTIVE_ORDER_IN_TOL)
+        }
+        (Method::Rk4 { steps: a }, Method::Rk4 { steps: b }) => {
+            (b as f64 / a as f64).powf(RK4_ORDER)
+        }
+        _ => 1.0,
+    };
+    if reduction > 1.0 {
+        1.0 / (1.0 - 1.0 / reduction)
+    } else {
+        2.0
+    }
+}
+
 /// Re-solve a solution with the method tightened and compare (and the integrations spent).
 pub(super) fn error_estimate(
     s: &Solution,
@@ -286,7 +312,9 @@ pub(super) fn kink_numbers(
     let (g_below, g_above) = one_sided(g0, pick(|s| s.1));
     let uncertainty = tight.ok().and_then(|(t, n)| {
         shots += n;
-        let error = g0.abs() + (test(&t) - g0).abs();
+        // The tighter solve has an error of its own: where errors fall as (tol)^α, the
+        // located value's is at most |Δg| / (1 − r^−α) for a tightening by r.
+        let error = g0.abs() + (test(&t) - g0).abs() * tightening_factor(at.method, t.method);
         let slope = g_below.abs().min(g_above.abs());
         let u = error / slope;
         u.is_finite().then_some(u)
