@@ -16,7 +16,14 @@ fn run(args: &[&str]) -> (i32, String, String) {
 
 #[test]
 fn json_has_the_documented_keys() {
-    let (code, stdout, _) = run(&["solve", "--json", "--set", "rho_l=0.5"]);
+    let (code, stdout, _) = run(&[
+        "solve",
+        "--json",
+        "--set",
+        "rho_l=0.5",
+        "--set",
+        "gamma=1e-4",
+    ]);
     assert_eq!(code, 0);
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     for key in [
@@ -122,16 +129,16 @@ fn a_solve_that_continues_internally_reports_all_its_work() {
 
 #[test]
 fn valid_means_the_identities_meet_the_requested_accuracy() {
-    // RK4 at 40 steps near the free sphere (rho_l = 1e-3): its force balance error is
-    // about 1e-5, twenty times the 5e-7 RK4 is held to: printed, invalid, exit 1.
+    // RK4 at 100 steps (its fewest) near the free sphere (rho_l = 1e-4): its force balance
+    // error is about 8e-7, above the 5e-7 RK4 is held to: printed, invalid, exit 1.
     let (code, stdout, stderr) = run(&[
         "solve",
         "--method",
         "rk4",
         "--steps",
-        "40",
+        "100",
         "--set",
-        "rho_l=1e-3",
+        "rho_l=1e-4",
         "--json",
     ]);
     assert_eq!(code, 1, "{stderr}");

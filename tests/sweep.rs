@@ -346,11 +346,11 @@ fn bad_scenes_are_rejected_without_output() {
         ),
         (
             r#"{"name": "x", "solver": {"tol": 1e-2}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,
-            "solver.tol = 0.01: allowed range is [1e-15, 1e-3]",
+            "solver.tol = 0.01: allowed range is [1e-15, 1e-5]",
         ),
         (
             r#"{"name": "x", "solver": {"method": "rk4", "steps": 1000000}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,
-            "solver.steps = 1000000: allowed range is [10, 200000]",
+            "solver.steps = 1000000: allowed range is [100, 20000]",
         ),
         (
             r#"{"name": "x", "solver": {"theta": 1.5}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,

@@ -185,10 +185,21 @@ pub enum MethodError {
     #[error("method = {0:?}: allowed are \"adaptive\", \"rk4\"")]
     Unknown(String),
     /// Adaptive tolerance out of range.
-    #[error("tol = {}: allowed range is [1e-15, 1e-3]", Exact(*.0))]
+    #[error(
+        "tol = {}: allowed range is [{}, {}] (coarser, a branch cannot leave the free sphere: \
+         the ligand sweep stops after a few points at 5e-5)",
+        Exact(*.0),
+        Exact(Method::MIN_TOL),
+        Exact(Method::MAX_TOL)
+    )]
     Tol(f64),
     /// RK4 steps out of range.
-    #[error("steps = {0}: allowed range is [10, 200000] (the integrator's own limit)")]
+    #[error(
+        "steps = {0}: allowed range is [{min}, {max}] (fewer miss RK4's accuracy on the \
+         ligand sweep; more only add rounding and time)",
+        min = Method::MIN_RK4_STEPS,
+        max = Method::MAX_RK4_STEPS
+    )]
     Steps(usize),
 }
 
@@ -231,6 +242,18 @@ impl Method {
     }
     /// Default RK4 steps on the bottom segment.
     pub const DEFAULT_RK4_STEPS: usize = 400;
+    /// The finest adaptive tolerance accepted.
+    pub const MIN_TOL: f64 = 1e-15;
+    /// The coarsest adaptive tolerance accepted: the ligand sweep (sweeps/ligand.json)
+    /// reaches its end, every point valid, at 1e-5 and 2e-5, and cannot leave the free
+    /// sphere at 5e-5 and 1e-4.
+    pub const MAX_TOL: f64 = 1e-5;
+    /// The fewest RK4 steps accepted: the ligand sweep has invalid points (estimated
+    /// error above 5e-7) at 10, 20, 40 and 60 steps, none at 80, 100 and 200.
+    pub const MIN_RK4_STEPS: usize = 100;
+    /// The most RK4 steps accepted: RK4's errors reach rounding (1e-13) by 2000 steps; a
+    /// solve at 20000 takes about half a second.
+    pub const MAX_RK4_STEPS: usize = 20_000;
 
     /// The method called `name` ("adaptive" or "rk4") with its setting (`tol` for the
     /// adaptive method, `steps` for RK4; the other one is not used), defaults filled in and
@@ -239,15 +262,14 @@ impl Method {
         match name {
             "adaptive" => {
                 let tol = tol.unwrap_or(Method::DEFAULT_TOL);
-                // Above 1e-3 the shooting map is too coarse for Newton to mean anything.
-                if !(tol.is_finite() && (1e-15..=1e-3).contains(&tol)) {
+                if !(tol.is_finite() && (Method::MIN_TOL..=Method::MAX_TOL).contains(&tol)) {
                     return Err(MethodError::Tol(tol));
                 }
                 Ok(Method::Adaptive { tol })
             }
             "rk4" => {
                 let steps = steps.unwrap_or(Method::DEFAULT_RK4_STEPS);
-                if !(10..=crate::numerics::ode::MAX_STEPS).contains(&steps) {
+                if !(Method::MIN_RK4_STEPS..=Method::MAX_RK4_STEPS).contains(&steps) {
                     return Err(MethodError::Steps(steps));
                 }
                 Ok(Method::Rk4 { steps })
@@ -846,6 +868,52 @@ mod tests {
             method: Method::default(),
         };
         (s.unknowns, shooting)
+    }
+
+    /// The ranges parse states are the ones it accepts, both ends included, and the
+    /// largest RK4 step count shoots (the integrator's hang guard does not cut it short,
+    /// though a ligand-limited solution adds a switch to its steps).
+    #[test]
+    fn method_ranges_are_honoured_at_both_ends_or_refused() {
+        for steps in [Method::MIN_RK4_STEPS, Method::MAX_RK4_STEPS] {
+            assert_eq!(
+                Method::parse("rk4", Some(steps), None),
+                Ok(Method::Rk4 { steps })
+            );
+        }
+        for tol in [Method::MIN_TOL, Method::MAX_TOL] {
+            assert_eq!(
+                Method::parse("adaptive", None, Some(tol)),
+                Ok(Method::Adaptive { tol })
+            );
+        }
+        let range = "allowed range is [100, 20000]";
+        for steps in [Method::MIN_RK4_STEPS - 1, Method::MAX_RK4_STEPS + 1] {
+            let e = Method::parse("rk4", Some(steps), None).unwrap_err();
+            assert!(e.to_string().contains(range), "{e}");
+        }
+        for tol in [2e-5, 1e-3, 1e-16] {
+            let e = Method::parse("adaptive", None, Some(tol)).unwrap_err();
+            assert!(
+                e.to_string().contains("allowed range is [1e-15, 1e-5]"),
+                "{e}"
+            );
+        }
+        // Just below the kink (0.98866): ligand-limited at the contact, receptor-limited
+        // before the shielding front.
+        let p = Params::default().with(ParamName::RhoL, 0.988);
+        let (x, _) = solved(p);
+        let shooting = Shooting {
+            params: p,
+            method: Method::parse("rk4", Some(Method::MAX_RK4_STEPS), None).unwrap(),
+        };
+        let shot = shooting.shoot(&x, false).unwrap();
+        assert!(shot.stats.switches >= 1 && shot.stats.steps > Method::MAX_RK4_STEPS);
+        assert!(
+            shot.residual.iter().all(|r| r.abs() < 1e-9),
+            "{:?}",
+            shot.residual
+        );
     }
 
     /// Replaying a shot's own adaptive grid reproduces its residual to rounding, so a

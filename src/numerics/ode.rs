@@ -123,7 +123,9 @@ pub enum OdeError {
     },
 }
 
-/// Upper bound on steps per segment: a hang guard, far above any sane need.
+/// Upper bound on the steps an integration takes beyond those it was given (a fixed-step
+/// or replayed integration takes its own steps plus one per mode switch; an adaptive one
+/// chooses them all): a hang guard, far above any sane need.
 pub const MAX_STEPS: usize = 200_000;
 
 /// Integrate `sys` from (`t0`, `y0`) in `mode` to exactly `t1` (> `t0`).
@@ -156,6 +158,12 @@ pub fn integrate<const N: usize, S: OdeSystem<N>>(
         t0,
         span: t1 - t0,
         max_error: 0.0,
+        max_steps: MAX_STEPS
+            + match stepping {
+                Stepping::Rk4 { steps } => steps,
+                Stepping::Replay(grid, _) => grid.len(),
+                Stepping::Adaptive(_) => 0,
+            },
     };
     if !(run.span > 0.0) {
         return Ok(run.finish());
@@ -203,6 +211,8 @@ struct Run<'s, const N: usize, S: OdeSystem<N>> {
     t0: f64,
     span: f64,
     max_error: f64,
+    /// The hang guard: [`MAX_STEPS`] beyond the steps given.
+    max_steps: usize,
 }
 
 type StepFn<const N: usize, S> =
@@ -225,8 +235,10 @@ impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
         self.t = t;
         self.y = y;
         self.stats.steps += 1;
-        if self.stats.steps > MAX_STEPS {
-            return Err(OdeError::TooManySteps { max: MAX_STEPS });
+        if self.stats.steps > self.max_steps {
+            return Err(OdeError::TooManySteps {
+                max: self.max_steps,
+            });
         }
         self.grid.push(((t - self.t0) / self.span).min(1.0));
         if let Some(nodes) = &mut self.nodes {
@@ -657,6 +669,25 @@ mod tests {
         };
         let order = (err(20) / err(40)).log2();
         assert!((order - 4.0).abs() < 0.2, "observed order {order}");
+    }
+
+    /// The hang guard bounds the steps an integration adds, not those it is given: RK4 at
+    /// the guard's own count, with a switch (one step more), integrates.
+    #[test]
+    fn rk4_takes_every_step_it_is_given_and_its_switch() {
+        let s = integrate(
+            &Decay,
+            true,
+            0.0,
+            [1.0, 0.0],
+            2.0,
+            Stepping::Rk4 { steps: MAX_STEPS },
+            false,
+        )
+        .unwrap();
+        assert_eq!(s.stats.switches, 1);
+        assert_eq!(s.stats.steps, MAX_STEPS + 1);
+        assert!((s.end[0] - exact(2.0)).abs() < 1e-12);
     }
 
     #[test]
