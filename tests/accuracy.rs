@@ -103,6 +103,15 @@ fn accuracy_reaches_an_edge_state_by_itself_and_measures_real_errors() {
             m["method"]
         );
         assert!(starts[1..].contains(&"the setting before"), "{starts:?}");
+        // Each row is a solve in which Newton moved, so no row repeats the errors of the
+        // row before (a start that already met the tolerance would).
+        let runs = m["runs"].as_array().unwrap();
+        for r in runs {
+            assert!(r["newton_iterations"].as_u64().unwrap() > 0, "{r}");
+        }
+        for w in runs.windows(2) {
+            assert_ne!(w[0]["error_height"], w[1]["error_height"], "{w:?}");
+        }
         let errors: Vec<f64> = m["runs"]
             .as_array()
             .unwrap()

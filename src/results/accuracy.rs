@@ -18,6 +18,9 @@ pub struct AccuracyRun {
     /// converge from there, "the setting before" (its solution), "the reference" (RK4) or
     /// "near the reference" (adaptive: 1 % of the way towards the free sphere).
     pub from: &'static str,
+    /// Newton iterations of a timed solve (never 0: a start that already meets the
+    /// tolerance measures nothing, and the next start is tried).
+    pub newton_iterations: u64,
     /// Accepted integration steps of the converged shot.
     pub integration_steps: usize,
     /// |F̄_ad − reference|.

@@ -33,7 +33,11 @@ fn settings(method: Method, newton_tol: f64) -> SolverSettings {
 /// tolerance lies far below its error) and the adaptive method from a guess 1 % of the way
 /// from the reference towards the free sphere. Not the reference itself: the adaptive
 /// Newton tolerance (no tighter than the method's own) would accept it unchanged, and no
-/// error at all would be measured. Only solves that converge are timed.
+/// error at all would be measured. Only solves that converge are timed, and only those
+/// in which Newton moves: a start that already meets this setting's tolerance (the
+/// setting before's solution, where the two settings' errors differ by less than it)
+/// would repeat that start's errors as this setting's; the next start is tried, and a
+/// setting no start measures is reported as not measured.
 fn tight_solve(
     p: &Params,
     method: Method,
@@ -72,6 +76,13 @@ fn tight_solve(
                 continue;
             }
         };
+        if solution.work.newton_iterations == 0 {
+            why = format!(
+                "{method}: not measured: Newton did not move from {from} (it meets this \
+                 setting's tolerance already)"
+            );
+            continue;
+        }
         let mut times = vec![first];
         for _ in 1..5 {
             let (again, t) = timed()?;
@@ -130,6 +141,7 @@ fn run(
         tol,
         wall_s,
         from,
+        newton_iterations: s.work.newton_iterations,
         integration_steps: shot.stats.steps,
         error_f_ad: (o.f_ad - r.f_ad).abs(),
         error_height: (o.height - r.height).abs(),
