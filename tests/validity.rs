@@ -47,3 +47,54 @@ fn the_kinks_stated_uncertainty_contains_the_tight_value() {
         );
     }
 }
+
+/// A sweep whose points miss the requested accuracy (RK4 at its fewest steps, near the
+/// free sphere where the binding force's gradient is steepest) writes its data, says
+/// which branch and where, and exits 1; the same branch by the adaptive method exits 0.
+#[test]
+fn a_sweep_with_inaccurate_points_says_so_and_exits_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = |solver: &str| {
+        let scene = dir.path().join("weak.json");
+        std::fs::write(
+            &scene,
+            format!(
+                r#"{{"name": "weak", "params": {{"gamma": 6.283185307179586e-4}}, "solver": {solver},
+                    "branches": [{{"param": "rho_l", "from": 0, "to": 0.001}}]}}"#
+            ),
+        )
+        .unwrap();
+        let out = dir.path().join("out");
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
+            .args(["sweep", "--quiet"])
+            .arg(&scene)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let summary: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+        (o, summary)
+    };
+    let (o, summary) = sweep(r#"{"method": "rk4", "steps": 100}"#);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("weak/rho_l:") && stderr.contains("miss the requested accuracy"),
+        "{stderr}"
+    );
+    let points = summary["branches"][0]["points"].as_array().unwrap();
+    let inaccurate = points
+        .iter()
+        .filter(|p| p["violations"] == serde_json::json!(["accuracy_not_met"]))
+        .count();
+    assert!(inaccurate > 0, "{points:?}");
+    for p in points {
+        let over = p["estimated_error"].as_f64().unwrap() > p["error_bound"].as_f64().unwrap();
+        assert_eq!(p["valid"], !over, "{p}");
+    }
+    let (o, summary) = sweep(r#"{"method": "adaptive"}"#);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let points = summary["branches"][0]["points"].as_array().unwrap();
+    assert!(points.iter().all(|p| p["valid"] == true));
+}

@@ -386,7 +386,7 @@ pub fn sweep_command(
     let failed = finish_run(&mut lock(&shared), results, &taken, &mut lines)?;
     if !failed.is_empty() {
         return Err(CliError::Failed(format!(
-            "{} branch(es) did not reach their end (data written):\n{}",
+            "{} branch(es) did not reach their end or missed the requested accuracy (data written):\n{}",
             failed.len(),
             failed.join("\n")
         )));
@@ -501,6 +501,7 @@ fn finish_run(
             }
             lines.push(line);
         }
+        failed.extend(result.inaccuracies());
         lines.push(format!("wrote {}", dir.display()));
     }
     Ok(failed)

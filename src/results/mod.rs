@@ -14,6 +14,7 @@ pub use solution::{SiRecord, SolutionRecord};
 
 use crate::cell::problem::Companion;
 use crate::cell::ProfileRow;
+use crate::format::Exact;
 use crate::model::{ParamName, Swept};
 use crate::scene::{Map, Scene};
 use serde::{Deserialize, Serialize};
@@ -159,6 +160,35 @@ pub struct BranchResult {
 }
 
 impl BranchResult {
+    /// The points that miss the accuracy their method was asked for
+    /// ([`crate::cell::Violation::AccuracyNotMet`]): a branch goes on past them (they are
+    /// not a validity boundary), but a run that has them has not delivered what it was
+    /// asked for.
+    pub fn inaccurate_points(&self) -> impl Iterator<Item = &SolutionRecord> {
+        self.points.iter().filter(|p| {
+            p.violations
+                .contains(&crate::cell::Violation::AccuracyNotMet)
+        })
+    }
+
+    /// For a branch with inaccurate points, a line saying how many, where the first is
+    /// and its estimated error against the bound.
+    pub fn inaccuracy(&self, scene: &str) -> Option<String> {
+        let mut bad = self.inaccurate_points();
+        let first = bad.next()?;
+        Some(format!(
+            "{scene}/{}: {} of {} points miss the requested accuracy, the first at {} = {} \
+             (estimated error {:.2e} above its bound {:.2e}: a finer tol, or more RK4 steps)",
+            self.name,
+            1 + bad.count(),
+            self.points.len(),
+            self.param,
+            Exact(first.swept_value(self.param)),
+            first.estimated_error,
+            first.error_bound
+        ))
+    }
+
     /// The saturation kinks found on the branch.
     pub fn kinks(&self) -> impl Iterator<Item = &Event> {
         self.events
@@ -184,6 +214,26 @@ pub struct MapResult {
     /// For a solution map over ρ̄_l: the tracked kink along y (its points give ρ̄_l*(y),
     /// the saturation line).
     pub saturation: Option<BranchResult>,
+}
+
+impl SceneResult {
+    /// A line for each branch (map rows, columns and saturation lines included) with
+    /// points that miss the requested accuracy.
+    pub fn inaccuracies(&self) -> Vec<String> {
+        let name = &self.scene.name;
+        let maps = self.maps.iter().flat_map(|m| {
+            m.rows
+                .iter()
+                .flatten()
+                .chain(m.column.iter())
+                .chain(m.saturation.iter())
+        });
+        self.branches
+            .iter()
+            .chain(maps)
+            .filter_map(|b| b.inaccuracy(name))
+            .collect()
+    }
 }
 
 /// A computed scene.
