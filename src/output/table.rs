@@ -117,6 +117,10 @@ pub fn solve_table(s: &Solution, si: Option<&SiParams>) -> String {
     for q in Quantity::CHECKS {
         out.push_str(&format!("  {:<20} {:>10.2e}\n", q.name(), q.of(o)));
     }
+    out.push_str(&format!(
+        "  {:<20} {:>10.2e}   (valid within {:.2e})\n",
+        "estimated_error", s.estimated_error, s.error_bound
+    ));
     let validity = if s.is_valid() {
         "valid".to_string()
     } else {
