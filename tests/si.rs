@@ -73,6 +73,7 @@ fn a_solve_at_the_physical_state_agrees_with_the_same_solve_given_as_groups() {
                 "volume_error",
                 "receptor_error",
                 "tension_spread",
+                "estimated_error",
                 "wall_ms",
             ];
             if !checks.contains(&key.as_str()) {
