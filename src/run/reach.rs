@@ -41,16 +41,29 @@ impl std::fmt::Display for Route {
 }
 
 /// Groups continued from the original state, in this order: the binding and transport
-/// groups first, the inflation groups (which approach P0 → 0) last.
-const ORDER: [ParamName; 7] = [
+/// groups first, the inflation groups (which approach P0 → 0) last, in the order of
+/// [`inflation_order`].
+const ORDER: [ParamName; 5] = [
     ParamName::Gamma,
     ParamName::Gamma3,
     ParamName::Kappa,
     ParamName::H0,
     ParamName::RhoL,
-    ParamName::Zeta,
-    ParamName::R0,
 ];
+
+/// The order in which r̄₀ and ζ̄ are continued from `from` to `to` (both admissible): the
+/// one whose move keeps the sphere more inflated first. Along a move of one of them
+/// r̄₀²(1 − ζ̄) is monotone, so each leg stays inside the domain (P0 > 0) exactly when its
+/// ends do, and the corner taken, (r̄₀ of `to`, ζ̄ of `from`) or (r̄₀ of `from`, ζ̄ of
+/// `to`), is the one with the larger r̄₀²(1 − ζ̄): at least that of `to`, so inside.
+fn inflation_order(from: &Params, to: &Params) -> [ParamName; 2] {
+    let inflation = |r0: f64, zeta: f64| r0 * r0 * (1.0 - zeta);
+    if inflation(to.r0, from.zeta) >= inflation(from.r0, to.zeta) {
+        [ParamName::R0, ParamName::Zeta]
+    } else {
+        [ParamName::Zeta, ParamName::R0]
+    }
+}
 
 /// The work of every stage of a solve that continues internally, so that the
 /// solution's report covers all of it.
@@ -173,7 +186,8 @@ fn reach(
         .map_err(|e| format!("original state: {e}"))?
         .unknowns;
     let mut route = Vec::new();
-    for name in ORDER {
+    let order = ORDER.into_iter().chain(inflation_order(&current, target));
+    for name in order {
         let (from, to) = (current.get(name), target.get(name));
         if from == to {
             continue;
@@ -197,4 +211,39 @@ fn reach(
     }
     let s = solve_counted(target, &x, spent).map_err(|e| e.to_string())?;
     Ok((s, Route::FromOriginalState(route)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each corner of the route's r0–zeta leg is inside the domain when both ends are, in
+    /// the four ways the two groups can move.
+    #[test]
+    fn inflation_order_keeps_each_corner_inflated() {
+        let at = |r0: f64, zeta: f64| Params {
+            r0,
+            zeta,
+            ..Params::default()
+        };
+        let from = at(3.0, 0.5);
+        for to in [at(4.0, 0.7), at(2.5, 0.3), at(4.0, 0.1), at(2.9, 0.52)] {
+            to.validate().unwrap();
+            let mut corner = from;
+            let first = inflation_order(&from, &to)[0];
+            corner.set(first, to.get(first));
+            assert!(
+                corner.validate().is_ok(),
+                "{to}: {first} first gives {corner}"
+            );
+        }
+        assert_eq!(
+            inflation_order(&from, &at(4.0, 0.7)),
+            [ParamName::R0, ParamName::Zeta]
+        );
+        assert_eq!(
+            inflation_order(&from, &at(2.5, 0.3)),
+            [ParamName::Zeta, ParamName::R0]
+        );
+    }
 }

@@ -1,0 +1,36 @@
+//! `cellad-cont solve` reaching single points: the route through admissible states, and
+//! diagnoses that fit their case.
+
+use std::process::Command;
+
+fn solve(sets: &[&str]) -> (i32, String, String) {
+    let mut args = vec!["solve", "--json"];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
+        .args(&args)
+        .output()
+        .expect("binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// The target has r0^2 (1 - zeta) = 4.8 > 4: the route from the original state (r0 = 3,
+/// zeta = 0.5) must move r0 before zeta (zeta first would cross P0 = 0 at zeta = 5/9).
+#[test]
+fn the_route_to_an_inflated_target_stays_inflated() {
+    let (code, stdout, stderr) = solve(&["r0=4", "zeta=0.7", "h0=0.05", "gamma=1e-2"]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(!stderr.contains("P0 reaches 0"), "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["converged"], true);
+    assert_eq!(v["params"]["r0"], 4.0);
+    assert_eq!(v["params"]["zeta"], 0.7);
+    let route = v["route"].as_str().unwrap();
+    let (r0, zeta) = (route.find("r0").unwrap(), route.find("zeta").unwrap());
+    assert!(r0 < zeta, "{route}");
+}
