@@ -3,12 +3,13 @@
 //! ρ̄_B − ρ̄_l as a monitor, and the validity margins of MODEL.md §7 as terminal monitors.
 
 use super::observables::{profile, ProfileRow, Violation, PROFILE_CONTACT_SAMPLES};
-use super::shooting::{Discretisation, Method, ParamPath, Shooting};
+use super::shooting::{Discretisation, Method, ParamPath, ShootError, Shooting};
 use super::shooting::{Shot, ShotEnd, Unknowns, UNKNOWNS};
 use super::solve::{evaluate_shot, Solution};
 use crate::model::{ParamName, Params};
 use crate::model::{SiAxis, SiName, SiParams, Swept};
 use crate::numerics::continuation::ContinuationProblem;
+use crate::numerics::ode::OdeError;
 use crate::numerics::tracking::TwoParameterProblem;
 use nalgebra::{DMatrix, DVector};
 use std::cell::{Cell, OnceCell, RefCell};
@@ -55,6 +56,18 @@ struct Judged {
     /// Evaluated from the shot when first asked for (most shot points are iterates that
     /// no record looks at).
     solution: OnceCell<Solution>,
+}
+
+/// The steps a failed adaptive shot took, where its error tells: all it was allowed where
+/// it ran out of them, else (a state or step that broke down) counted as one.
+fn failed_steps(e: &ShootError) -> usize {
+    match e {
+        ShootError::Integration {
+            source: OdeError::TooManySteps { max },
+            ..
+        } => *max,
+        _ => 1,
+    }
 }
 
 /// Key of a point (x, parameters) for caches: the exact bits.
@@ -189,6 +202,13 @@ pub struct CellFamily {
     /// Newton tolerance the branch is solved to, max(1e-10, 2 tol) for the adaptive method
     /// (for the contact-resolution monitor).
     pub tol: f64,
+    /// The most integration steps a walk of the family may take: once
+    /// [`CellFamily::steps`] reaches it, a continuation ends with `Stop::OutOfWork`.
+    /// `None` (the default): no bound but the walk's own.
+    pub budget: Option<u64>,
+    /// Integration steps taken (each shot's steps: a replay its grid's, a Jacobian its
+    /// grid's for each column): the work, which the time follows.
+    steps: Cell<u64>,
 }
 
 impl CellFamily {
@@ -203,6 +223,8 @@ impl CellFamily {
             monitors,
             evaluated: Default::default(),
             shots: Default::default(),
+            budget: None,
+            steps: Default::default(),
             tol: super::solve::effective_tol(
                 crate::numerics::newton::NewtonSettings::default().tol,
                 method,
@@ -236,9 +258,29 @@ impl CellFamily {
         self.shots.set(self.shots.get() + n);
     }
 
+    /// Count `n` integrations of `steps` steps each.
+    fn count_steps(&self, n: u64, steps: usize) {
+        self.steps.set(self.steps.get() + n * steps as u64);
+    }
+
+    /// The steps of an integration on `grid`, or on the method's own fixed grid (RK4).
+    fn grid_steps(&self, grid: Option<&[f64]>) -> usize {
+        match (grid, self.method) {
+            (Some(g), _) => g.len().saturating_sub(1).max(1),
+            (None, Method::Rk4 { steps }) => steps,
+            // (An adaptive shot's steps are counted from the shot itself.)
+            (None, Method::Adaptive { .. }) => 1,
+        }
+    }
+
     /// Shooting integrations made so far.
     pub fn shots(&self) -> u64 {
         self.shots.get()
+    }
+
+    /// Integration steps taken so far (see [`CellFamily::budget`]).
+    pub fn steps(&self) -> u64 {
+        self.steps.get()
     }
 
     /// Drop the solutions kept for the records (once the branch is recorded).
@@ -282,8 +324,15 @@ impl CellFamily {
         // no Jacobian, would otherwise converge there).
         let shooting = self.checked(params)?;
         let unknowns = Unknowns::from_slice(x.as_slice());
-        self.count(shooting.best_shot_integrations(&unknowns));
-        let shot = shooting.shoot(&unknowns, true).map_err(|e| e.to_string())?;
+        let integrations = shooting.best_shot_integrations(&unknowns);
+        self.count(integrations);
+        let shot = shooting.shoot(&unknowns, true);
+        let steps = match &shot {
+            Ok(s) => s.stats.steps + s.stats.rejected,
+            Err(e) => failed_steps(e),
+        };
+        self.count_steps(integrations, steps);
+        let shot = shot.map_err(|e| e.to_string())?;
         self.keep(k, shot);
         Ok(())
     }
@@ -343,10 +392,15 @@ impl CellFamily {
         }
         let shooting = self.checked(params)?;
         let unknowns = Unknowns::from_slice(x.as_slice());
-        self.count(match frozen {
+        let integrations = match frozen {
             Some(_) => 1,
             None => shooting.best_shot_integrations(&unknowns),
-        });
+        };
+        self.count(integrations);
+        self.count_steps(
+            integrations,
+            self.grid_steps(frozen.map(|f| f.grid.as_slice())),
+        );
         let r = shooting
             .residual_on(&unknowns, frozen.map(|f| f.grid.as_slice()))
             .map_err(|e| e.to_string())?;
@@ -365,6 +419,7 @@ impl CellFamily {
     ) -> Result<DVector<f64>, String> {
         let shooting = self.checked(params)?;
         self.count(1);
+        self.count_steps(1, self.grid_steps(Some(&frozen.grid)));
         let unknowns = Unknowns::from_slice(x.as_slice());
         let shot = shooting
             .shoot_with(&unknowns, Discretisation::Replay(&frozen.grid), true)
@@ -392,12 +447,17 @@ impl CellFamily {
         let columns = shooting.jacobian_integrations(&unknowns, paths.len());
         if let (None, Some((grid, base))) = (frozen, self.adapted_at(params, x)) {
             self.count(columns);
+            self.count_steps(columns, self.grid_steps(Some(&grid)));
             let jac = shooting
                 .jacobian_adapted(&unknowns, paths, &grid, &base)
                 .map_err(|e| e.to_string())?;
             return Ok((DVector::from_column_slice(&base.residual), jac));
         }
         self.count(1 + columns);
+        self.count_steps(
+            1 + columns,
+            self.grid_steps(frozen.map(|f| f.grid.as_slice())),
+        );
         let (shot, jac) = shooting
             .jacobian_on(&unknowns, paths, frozen.map(|f| f.grid.as_slice()))
             .map_err(|e| e.to_string())?;
@@ -509,11 +569,14 @@ impl CellFamily {
             Some((grid, _)) => Some(grid),
             None if self.method.replays() => {
                 self.count(1);
-                shooting.grid_at(x)
+                let grid = shooting.grid_at(x);
+                self.count_steps(1, self.grid_steps(grid.as_deref()));
+                grid
             }
             None => None,
         };
         self.count(2);
+        self.count_steps(2, self.grid_steps(grid.as_deref()));
         let h = 1e-3 * delta;
         let mut moved = *x;
         moved.contact_angle += h;
@@ -567,6 +630,10 @@ impl ContinuationProblem for CellFamily {
 
     fn monitor_row(&self, index: usize) -> Option<DVector<f64>> {
         self.affine_monitor(index)
+    }
+
+    fn out_of_work(&self) -> bool {
+        self.budget.is_some_and(|most| self.steps() >= most)
     }
 }
 

@@ -58,6 +58,13 @@ pub trait ContinuationProblem {
     fn residual_known_at_freeze(&self) -> bool {
         false
     }
+    /// Whether the work the problem allows is spent (a budget of evaluations it counts
+    /// itself): a walk then ends before its next step with [`Stop::OutOfWork`]. A bound
+    /// on work, not on time, so that where a walk ends does not depend on the machine.
+    /// `false` by default.
+    fn out_of_work(&self) -> bool {
+        false
+    }
 }
 
 /// F and [F_x | F_p] by forward differences of `residual` at (x, p).
@@ -424,6 +431,11 @@ pub enum Stop {
         /// The window's points.
         points: usize,
     },
+    /// The problem's work budget was spent ([`ContinuationProblem::out_of_work`]).
+    OutOfWork {
+        /// Last parameter value reached.
+        p: f64,
+    },
     /// A solve past the last point failed (event location, landing, monitors).
     Failed {
         /// Last parameter value reached.
@@ -459,6 +471,9 @@ impl std::fmt::Display for Stop {
                 f,
                 "no progress: p moved by {moved:.2e} over the last {points} points, at p = {p}"
             ),
+            Stop::OutOfWork { p } => {
+                write!(f, "the work budget was spent at p = {}", Exact(*p))
+            }
             Stop::Failed { p, reason } => {
                 write!(f, "a solve failed after p = {}: {reason}", Exact(*p))
             }
@@ -1670,6 +1685,9 @@ pub fn continuation<P: ContinuationProblem>(
             break Stop::TooManyPoints;
         }
         let last = points.last().expect("branch has a start").clone();
+        if problem.out_of_work() {
+            break Stop::OutOfWork { p: last.p };
+        }
         let next = match walker.step(&last, ds, p_end) {
             Ok(p) => p,
             Err(reason) => match walker.reject(&mut ds, last.p, reason) {

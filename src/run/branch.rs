@@ -8,6 +8,7 @@ use crate::cell::problem::{CellFamily, CellPlane, Monitor, Sweep};
 use crate::cell::shooting::UNKNOWNS;
 use crate::cell::solve::{corrector_newton, Solution};
 use crate::cell::{Method, SolverSettings, Unknowns};
+use crate::format::Exact;
 use crate::model::{ParamName, Params};
 use crate::numerics::continuation::{
     self, BranchPoint, ContinuationProblem, ContinuationSettings, ContinuationWork, SettingsError,
@@ -107,7 +108,7 @@ pub(super) fn reach_otherwise(
             ..Default::default()
         },
     };
-    let (s, _) = solve_reaching_otherwise(target, &settings)?;
+    let (s, _) = solve_reaching_otherwise(target, &settings).map_err(|e| e.message)?;
     timing.shooting_integrations += s.work.shooting_integrations;
     timing.newton_iterations += s.work.newton_iterations;
     Ok(s.unknowns)
@@ -124,6 +125,25 @@ pub fn walk_from_free_sphere(
     on_value: &dyn Fn(f64),
     shots: &mut u64,
 ) -> Result<(Unknowns, ContinuationWork), String> {
+    let mut steps = 0;
+    walk_from_free_sphere_within(
+        params, rho_l, method, settings, on_value, shots, &mut steps, None,
+    )
+}
+
+/// [`walk_from_free_sphere`] taking at most `budget` integration steps (where one is
+/// given; see [`CellFamily::budget`]), adding the steps it took to `steps`.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn walk_from_free_sphere_within(
+    params: &Params,
+    rho_l: f64,
+    method: Method,
+    settings: &ContinuationSettings,
+    on_value: &dyn Fn(f64),
+    shots: &mut u64,
+    steps: &mut u64,
+    budget: Option<u64>,
+) -> Result<(Unknowns, ContinuationWork), String> {
     let base = params.with(ParamName::RhoL, 0.0);
     let sphere = Unknowns::free_sphere(&base);
     if rho_l == 0.0 {
@@ -133,6 +153,7 @@ pub fn walk_from_free_sphere(
     sweep.pin(rho_l);
     let mut family = CellFamily::new(sweep, method);
     family.monitors.clear();
+    family.budget = budget;
     let walked = walk(
         &family,
         sphere,
@@ -143,11 +164,14 @@ pub fn walk_from_free_sphere(
         on_value,
     );
     *shots += family.shots();
+    *steps += family.steps();
     walked.map_err(|e| format!("continuing rho_l from the free sphere to {rho_l}: {e}"))
 }
 
 /// Continue `family` from `x0` at `from` to `to` (values) and return the end solution;
-/// `on_value` sees the swept group's value at each point.
+/// `on_value` sees the swept group's value at each point. A walk that spends the
+/// family's work budget ([`CellFamily::budget`]) fails saying where, and whether it had
+/// stalled there.
 pub fn walk(
     family: &CellFamily,
     x0: Unknowns,
@@ -168,7 +192,38 @@ pub fn walk(
     )?;
     match (&b.stop, b.points.last()) {
         (Stop::Reached, Some(end)) => Ok((Unknowns::from_slice(end.x.as_slice()), b.work)),
+        (Stop::OutOfWork { p }, _) => Err(out_of_work(family, &b.points, *p, from, to)),
         _ => Err(outcome(family, &b, settings).to_string()),
+    }
+}
+
+/// Points over which a walk that spent its budget is judged to have stalled.
+const STALLED_OVER: usize = 50;
+
+/// What a walk from `from` to `to` that spent its work budget at coordinate `p` did: it
+/// stalled there (over its last [`STALLED_OVER`] points the group moved by less than
+/// 1e-3 of the way), or it was still moving.
+fn out_of_work(family: &CellFamily, points: &[BranchPoint], p: f64, from: f64, to: f64) -> String {
+    let name = family.sweep.swept();
+    let value = family.value(p);
+    let budget = family.budget.unwrap_or(family.steps());
+    let k = points.len().saturating_sub(STALLED_OVER + 1);
+    let over = points.len() - 1 - k;
+    let moved = points.get(k).map_or(0.0, |old| value - family.value(old.p));
+    let way = (to - from).abs();
+    if over > 0 && moved.abs() < 1e-3 * way {
+        format!(
+            "the continuation of {name} stalled at {name} = {}: it spent its work budget              ({budget} integration steps) while {name} moved by {moved:.2e} over its              last {over} points",
+            Exact(value)
+        )
+    } else {
+        format!(
+            "the continuation of {name} spent its work budget ({budget} shooting              integrations) at {name} = {}, {:.0}% of the way from {} to {}, still moving",
+            Exact(value),
+            100.0 * ((value - from) / (to - from)).clamp(0.0, 1.0),
+            Exact(from),
+            Exact(to)
+        )
     }
 }
 
@@ -812,6 +867,11 @@ fn outcome(
         Stop::Failed { p, reason } => Outcome::Failed {
             at: Some(at(*p)),
             why: Failure::Solve(reason.clone()),
+        },
+        // (Only walks with a budget end so, and [`walk`] says so itself.)
+        Stop::OutOfWork { p } => Outcome::Failed {
+            at: Some(at(*p)),
+            why: Failure::Solve(b.stop.to_string()),
         },
     }
 }

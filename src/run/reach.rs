@@ -3,7 +3,8 @@
 //! free sphere at the target's own groups, then (if that branch is cut off) from the
 //! original state, one group at a time.
 
-use super::{corrector_settings, walk, walk_from_free_sphere};
+use super::branch::walk_from_free_sphere_within;
+use super::{corrector_settings, walk};
 use crate::cell::problem::{CellFamily, Monitor, Sweep};
 use crate::cell::solve::sphere_guess;
 use crate::cell::{solve, Solution, SolveError, SolverSettings, Unknowns};
@@ -71,6 +72,8 @@ fn inflation_order(from: &Params, to: &Params) -> [ParamName; 2] {
 struct Spent {
     iterations: u64,
     shots: u64,
+    /// The walks' integration steps.
+    walk_steps: u64,
 }
 
 impl Spent {
@@ -93,6 +96,52 @@ impl Spent {
     fn walked(&mut self, work: &ContinuationWork) {
         self.iterations += work.newton_iterations;
     }
+    /// A walk's integrations and their steps.
+    fn walk_work(&mut self, shots: u64, steps: u64) {
+        self.shots += shots;
+        self.walk_steps += steps;
+    }
+    /// What is left of [`WALK_BUDGET`], at most `most`.
+    fn walk_budget(&self, most: u64) -> u64 {
+        WALK_BUDGET.saturating_sub(self.walk_steps).min(most)
+    }
+}
+
+/// The most integration steps the walks of one solve may take together (see
+/// [`CellFamily::budget`]): a bound on work rather than time, so that where a solve gives
+/// up does not depend on the machine. A walk that spends it fails saying where it was and
+/// whether it had stalled there. (The solves between the walks are bounded by their own
+/// Newton limits.)
+pub const WALK_BUDGET: u64 = 1_500_000;
+
+/// The part of [`WALK_BUDGET`] the walk of ρ̄_l from the free sphere may spend: the route
+/// from the original state keeps the rest.
+const FREE_SPHERE_BUDGET: u64 = WALK_BUDGET / 2;
+
+/// A solve that failed: why, and the work it spent (every stage).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReachError {
+    /// What failed and where, in words.
+    pub message: String,
+    /// Newton iterations spent.
+    pub newton_iterations: u64,
+    /// Shooting integrations spent.
+    pub shooting_integrations: u64,
+    /// Integration steps taken by the walks (at most [`WALK_BUDGET`], and what a walk's
+    /// last step took more).
+    pub walk_steps: u64,
+}
+
+impl std::fmt::Display for ReachError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl From<ReachError> for String {
+    fn from(e: ReachError) -> String {
+        e.message
+    }
 }
 
 /// Solve at `target`. The solution's work (wall time, Newton iterations, shooting
@@ -100,7 +149,7 @@ impl Spent {
 pub fn solve_reaching(
     target: &Params,
     settings: &SolverSettings,
-) -> Result<(Solution, Route), String> {
+) -> Result<(Solution, Route), ReachError> {
     solve_reaching_with(target, settings, &|_, _| {})
 }
 
@@ -110,7 +159,7 @@ pub fn solve_reaching_with(
     target: &Params,
     settings: &SolverSettings,
     on_value: &dyn Fn(ParamName, f64),
-) -> Result<(Solution, Route), String> {
+) -> Result<(Solution, Route), ReachError> {
     reaching(target, settings, true, on_value)
 }
 
@@ -119,7 +168,7 @@ pub fn solve_reaching_with(
 pub fn solve_reaching_otherwise(
     target: &Params,
     settings: &SolverSettings,
-) -> Result<(Solution, Route), String> {
+) -> Result<(Solution, Route), ReachError> {
     reaching(target, settings, false, &|_, _| {})
 }
 
@@ -128,10 +177,18 @@ fn reaching(
     settings: &SolverSettings,
     from_free_sphere: bool,
     on_value: &dyn Fn(ParamName, f64),
-) -> Result<(Solution, Route), String> {
+) -> Result<(Solution, Route), ReachError> {
     let start = Instant::now();
     let mut spent = Spent::default();
-    let (mut s, route) = reach(target, settings, from_free_sphere, &mut spent, on_value)?;
+    let (mut s, route) =
+        reach(target, settings, from_free_sphere, &mut spent, on_value).map_err(|message| {
+            ReachError {
+                message,
+                newton_iterations: spent.iterations,
+                shooting_integrations: spent.shots,
+                walk_steps: spent.walk_steps,
+            }
+        })?;
     s.work.newton_iterations = spent.iterations;
     s.work.shooting_integrations = spent.shots;
     s.work.wall_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -161,14 +218,21 @@ fn reach(
         .map_err(|e| e.to_string())?;
     let on_rho_l = |v: f64| on_value(ParamName::RhoL, v);
     let first = match from_free_sphere {
-        true => walk_from_free_sphere(
-            target,
-            target.rho_l,
-            settings.method,
-            &continuation,
-            &on_rho_l,
-            &mut spent.shots,
-        )
+        true => {
+            let (mut shots, mut steps) = (0, 0);
+            let walked = walk_from_free_sphere_within(
+                target,
+                target.rho_l,
+                settings.method,
+                &continuation,
+                &on_rho_l,
+                &mut shots,
+                &mut steps,
+                Some(spent.walk_budget(FREE_SPHERE_BUDGET)),
+            );
+            spent.walk_work(shots, steps);
+            walked
+        }
         .and_then(|(x, work)| {
             spent.walked(&work);
             solve_counted(target, &x, spent).map_err(|e| e.to_string())
@@ -198,10 +262,11 @@ fn reach(
         sweep.pin(to);
         let mut family = CellFamily::new(sweep, settings.method);
         family.monitors.retain(|m| !matches!(m, Monitor::Kink));
+        family.budget = Some(spent.walk_budget(WALK_BUDGET));
         let walked = walk(&family, x, from, to, None, &continuation, &|v| {
             on_value(name, v)
         });
-        spent.shots += family.shots();
+        spent.walk_work(family.shots(), family.steps());
         let (reached, work) =
             walked.map_err(|e| format!("{first_error}; from the original state: {e}"))?;
         spent.walked(&work);
