@@ -34,3 +34,19 @@ fn the_route_to_an_inflated_target_stays_inflated() {
     let (r0, zeta) = (route.find("r0").unwrap(), route.find("zeta").unwrap());
     assert!(r0 < zeta, "{route}");
 }
+
+/// Each extreme is told its own cause, and none of them that binding is weak.
+#[test]
+fn extremes_are_told_their_own_cause() {
+    for (set, cause) in [
+        ("h0=1e-300", "the gap h0 = 1e-300 is so small"),
+        ("gamma3=1e300", "receptor drift is so strong"),
+        ("gamma=1e10", "binding is so strong"),
+    ] {
+        let (code, stdout, stderr) = solve(&[set]);
+        assert_eq!(code, 1, "{set}: {stderr}");
+        assert!(stdout.is_empty(), "{set}: {stdout}");
+        assert!(stderr.contains(cause), "{set}: {stderr}");
+        assert!(!stderr.contains("so weak"), "{set}: {stderr}");
+    }
+}

@@ -145,6 +145,8 @@ struct OnGrid<'g> {
     known: Option<(&'g DVector<f64>, &'g [f64; UNKNOWNS])>,
     /// Integrations made.
     shots: &'g Cell<u64>,
+    /// Their steps, and the most allowed (see [`Steps`]).
+    steps: &'g Steps,
     /// Where a replayed shot passes the adaptive method's error test it is kept here, as
     /// the point's judgement (see [`Shot::max_error`]).
     judged: &'g RefCell<Option<Judged>>,
@@ -158,9 +160,12 @@ impl SquareSystem for OnGrid<'_> {
             }
         }
         let unknowns = Unknowns::from_slice(x.as_slice());
+        self.steps.check()?;
         let Some(grid) = self.grid else {
             let integrations = self.shooting.best_shot_integrations(&unknowns);
             self.shots.set(self.shots.get() + integrations);
+            self.steps
+                .add(integrations, self.steps.fixed(self.shooting.method));
             return self
                 .shooting
                 .residual_on(&unknowns, None)
@@ -168,6 +173,7 @@ impl SquareSystem for OnGrid<'_> {
                 .map_err(|e| e.to_string());
         };
         self.shots.set(self.shots.get() + 1);
+        self.steps.add(1, grid.len());
         let shot = self
             .shooting
             .shoot_with(&unknowns, Discretisation::Replay(grid), true)
@@ -181,7 +187,12 @@ impl SquareSystem for OnGrid<'_> {
     fn jacobian(&self, x: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
         let unknowns = Unknowns::from_slice(x.as_slice());
         let columns = self.shooting.jacobian_integrations(&unknowns, 0);
+        self.steps.check()?;
         self.shots.set(self.shots.get() + 1 + columns);
+        let per = self
+            .grid
+            .map_or(self.steps.fixed(self.shooting.method), |g| g.len());
+        self.steps.add(1 + columns, per);
         self.shooting
             .jacobian_on(&unknowns, &[], self.grid)
             .map(|(shot, j)| (DVector::from_column_slice(&shot.residual), j))
@@ -189,6 +200,68 @@ impl SquareSystem for OnGrid<'_> {
     }
     fn frozen_jacobian(&self) -> Option<&DMatrix<f64>> {
         self.chord
+    }
+}
+
+/// Integration steps a solve took and the most it may take: past them every further
+/// integration fails at once ("work budget spent"), so a solve whose shots grow costly
+/// (grids of many steps at extreme binding) ends after a bounded amount of work. A
+/// replay counts its grid's steps, an adaptive shot the steps it took (where it broke
+/// down, all it was allowed if it ran out of them, else one), an RK4 shot its steps.
+#[derive(Debug, Default)]
+pub struct Steps {
+    taken: Cell<u64>,
+    most: Option<u64>,
+}
+
+impl Steps {
+    /// No bound.
+    pub fn unbounded() -> Self {
+        Steps::default()
+    }
+    /// At most `most` steps.
+    pub fn at_most(most: u64) -> Self {
+        Steps {
+            taken: Cell::new(0),
+            most: Some(most),
+        }
+    }
+    /// The steps taken.
+    pub fn taken(&self) -> u64 {
+        self.taken.get()
+    }
+    fn add(&self, integrations: u64, steps: usize) {
+        self.taken
+            .set(self.taken.get() + integrations * steps.max(1) as u64);
+    }
+    /// The steps of a shot on the method's own grid (RK4); an adaptive shot's are counted
+    /// from the shot.
+    fn fixed(&self, method: Method) -> usize {
+        match method {
+            Method::Rk4 { steps } => steps,
+            Method::Adaptive { .. } => 1,
+        }
+    }
+    /// `Err` once the budget is spent.
+    fn check(&self) -> Result<(), String> {
+        match self.most {
+            Some(most) if self.taken.get() >= most => {
+                Err(format!("work budget spent ({most} integration steps)"))
+            }
+            _ => Ok(()),
+        }
+    }
+    /// Count an adaptive shot's steps, from the shot or its error.
+    fn shot(&self, integrations: u64, shot: &Result<Shot, ShootError>) {
+        let steps = match shot {
+            Ok(s) => s.stats.steps + s.stats.rejected,
+            Err(ShootError::Integration {
+                source: crate::numerics::ode::OdeError::TooManySteps { max },
+                ..
+            }) => *max,
+            Err(_) => 1,
+        };
+        self.add(integrations, steps);
     }
 }
 
@@ -221,6 +294,17 @@ pub fn newton_frozen(
     settings: &NewtonSettings,
     chord: Option<&DMatrix<f64>>,
 ) -> FrozenSolve {
+    newton_frozen_within(shooting, guess, settings, chord, &Steps::unbounded())
+}
+
+/// [`newton_frozen`] within the step budget `steps` (which counts the steps taken).
+pub fn newton_frozen_within(
+    shooting: &Shooting,
+    guess: &Unknowns,
+    settings: &NewtonSettings,
+    chord: Option<&DMatrix<f64>>,
+    steps: &Steps,
+) -> FrozenSolve {
     let shots = Cell::new(0u64);
     let judged: RefCell<Option<Judged>> = RefCell::new(None);
     let judge = |x: &DVector<f64>| -> Result<f64, String> {
@@ -230,8 +314,12 @@ pub fn newton_frozen(
             }
         }
         let unknowns = Unknowns::from_slice(x.as_slice());
-        shots.set(shots.get() + shooting.best_shot_integrations(&unknowns));
-        let shot = shooting.shoot(&unknowns, true).map_err(|e| e.to_string())?;
+        steps.check()?;
+        let integrations = shooting.best_shot_integrations(&unknowns);
+        shots.set(shots.get() + integrations);
+        let shot = shooting.shoot(&unknowns, true);
+        steps.shot(integrations, &shot);
+        let shot = shot.map_err(|e| e.to_string())?;
         let r = amax(&shot.residual);
         *judged.borrow_mut() = Some(Judged { x: x.clone(), shot });
         Ok(r)
@@ -286,6 +374,7 @@ pub fn newton_frozen(
                     chord,
                     known: known.as_ref().filter(|_| grid.is_some()).map(|r| (x, r)),
                     shots: &shots,
+                    steps,
                     judged: &judged,
                 };
                 Ok(newton::Round {
@@ -332,6 +421,18 @@ pub fn solve_near(
     settings: &SolverSettings,
     jacobian: Option<&DMatrix<f64>>,
 ) -> Result<Solution, SolveError> {
+    solve_within(params, guess, settings, jacobian, &Steps::unbounded())
+}
+
+/// [`solve_near`] within the step budget `steps` (which counts the steps taken): past it,
+/// the solve fails ([`SolveError::NotConverged`], its reason naming the budget).
+pub fn solve_within(
+    params: &Params,
+    guess: &Unknowns,
+    settings: &SolverSettings,
+    jacobian: Option<&DMatrix<f64>>,
+    steps: &Steps,
+) -> Result<Solution, SolveError> {
     let start = Instant::now();
     let shooting = Shooting {
         params: *params,
@@ -341,7 +442,13 @@ pub fn solve_near(
         report,
         shots,
         shot,
-    } = newton_frozen(&shooting, guess, &settings.effective_newton(), jacobian);
+    } = newton_frozen_within(
+        &shooting,
+        guess,
+        &settings.effective_newton(),
+        jacobian,
+        steps,
+    );
     if !report.converged {
         return Err(SolveError::NotConverged {
             best_residual: report.residual_inf,

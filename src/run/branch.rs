@@ -768,6 +768,56 @@ fn event_kind(
     })
 }
 
+/// Binding at the contact, γ̄ f̄_b(h̄ = 0, ρ̄_rl = 1)/P0 (the contact pressure it adds, in
+/// units of the inflation pressure), below which a ρ̄_l branch that cannot leave the free
+/// sphere is told that binding is weak; about 1.5 in the original state.
+const WEAK_BINDING: f64 = 1e-2;
+
+/// Binding at the contact (as for [`WEAK_BINDING`]) above which a branch that cannot leave
+/// the free sphere is told that binding is too strong for its shots.
+const STRONG_BINDING: f64 = 1e6;
+
+/// Receptor drift at the contact, γ₃ f̄_b(h̄ = 0, ρ̄_rl = 1) (the rate ρ̄'/ρ̄ there), above
+/// which the drift is named as the cause; about 4e-3 in the original state.
+const STRONG_DRIFT: f64 = 1e3;
+
+/// Why a ρ̄_l branch at `params` could not take its first step from the free sphere, where
+/// the groups tell: a gap so small that the binding force at the contact overflows,
+/// receptor drift or binding so strong that a shot with any contact breaks down, or
+/// binding so weak that the contact grows very slowly with ρ̄_l. `None` where none fits.
+fn stuck_at_free_sphere(params: &Params) -> Option<String> {
+    let force = crate::model::binding::force_per_bond(params.kappa, params.h0, 0.0);
+    let binding = params.gamma * force / params.p0();
+    let drift = params.gamma3 * force;
+    let g = |v: f64| format!("{v:.2e}");
+    if !force.is_finite() {
+        return Some(format!(
+            "the gap h0 = {} is so small that the binding force at the contact, which grows like 1/h0^5, is not a finite number",
+            Exact(params.h0)
+        ));
+    }
+    if drift > STRONG_DRIFT {
+        return Some(format!(
+            "receptor drift is so strong (gamma3 times the binding force at the contact is {}, against about 4e-3 in the original state; gamma3 = {}) that the receptor density grows beyond any finite number as soon as a contact forms",
+            g(drift),
+            Exact(params.gamma3)
+        ));
+    }
+    if binding > STRONG_BINDING {
+        return Some(format!(
+            "binding is so strong (gamma times the binding force at the contact over P0 is {}, against about 1.5 in the original state; gamma = {}, h0 = {}, kappa = {}) that a shot with any contact breaks down",
+            g(binding),
+            Exact(params.gamma),
+            Exact(params.h0),
+            Exact(params.kappa)
+        ));
+    }
+    (binding < WEAK_BINDING).then(|| format!(
+        "binding is so weak (gamma times the binding force at the contact over P0 is {}, against about 1.5 in the original state: a short Debye length, a wide gap, a small gamma) that the contact grows very slowly with rho_l: sweep rho_l down from the end instead, and the branch stops where the contact vanishes",
+        g(binding)
+    ))
+}
+
 /// Whether the groups a hair beyond a branch's last point, in its direction, leave the
 /// model's domain (P0 ≤ 0): steps that crowd against that edge until they are too small
 /// have found it.
@@ -822,10 +872,15 @@ fn outcome(
             why: Failure::StepTooSmall {
                 ds_min: settings.ds_min(),
                 reason: match b.points.as_slice() {
-                    // No step taken from the free sphere: say what a user can do.
-                    [start] if start.x[Unknowns::CONTACT_ANGLE] == 0.0 => format!(
-                        "{reason}; the branch could not leave the free sphere, as happens where binding is so weak (a short Debye length, a wide gap, a small gamma) that the contact grows very slowly with rho_l: sweep rho_l down from the end instead, and the branch stops where the contact vanishes"
-                    ),
+                    // No step taken from the free sphere: say why, where the groups tell.
+                    [start] if start.x[Unknowns::CONTACT_ANGLE] == 0.0 => {
+                        match stuck_at_free_sphere(&family.params_at(start.p)) {
+                            Some(why) => format!(
+                                "{reason}; the branch could not leave the free sphere: {why}"
+                            ),
+                            None => format!("{reason}; the branch could not leave the free sphere"),
+                        }
+                    }
                     _ => reason.clone(),
                 },
             },

@@ -6,8 +6,8 @@
 use super::branch::walk_from_free_sphere_within;
 use super::{corrector_settings, walk};
 use crate::cell::problem::{CellFamily, Monitor, Sweep};
-use crate::cell::solve::sphere_guess;
-use crate::cell::{solve, Solution, SolveError, SolverSettings, Unknowns};
+use crate::cell::solve::{solve_within, sphere_guess, Steps};
+use crate::cell::{Solution, SolveError, SolverSettings, Unknowns};
 use crate::model::{ParamName, Params};
 use crate::numerics::continuation::ContinuationWork;
 use std::time::Instant;
@@ -74,6 +74,8 @@ struct Spent {
     shots: u64,
     /// The walks' integration steps.
     walk_steps: u64,
+    /// The Newton solves' integration steps.
+    solve_steps: u64,
 }
 
 impl Spent {
@@ -114,6 +116,18 @@ impl Spent {
 /// Newton limits.)
 pub const WALK_BUDGET: u64 = 1_500_000;
 
+/// The most integration steps each of the (at most four) Newton solves of one solve may
+/// take: from the free-sphere guess, at the end of the walk from the free sphere, at the
+/// original state and at the end of the route from there. At extreme binding the shots
+/// from a poor guess grow costly (grids of many steps), and without a bound one such
+/// solve took more than a minute.
+pub const SOLVE_BUDGET: u64 = 500_000;
+
+/// The most integration steps one solve takes in all: its walks and its Newton solves
+/// (each may finish the step it was taking when its budget ran out: see
+/// [`ReachError::steps`]).
+pub const MOST_STEPS: u64 = WALK_BUDGET + 4 * SOLVE_BUDGET;
+
 /// The part of [`WALK_BUDGET`] the walk of ρ̄_l from the free sphere may spend: the route
 /// from the original state keeps the rest.
 const FREE_SPHERE_BUDGET: u64 = WALK_BUDGET / 2;
@@ -127,9 +141,9 @@ pub struct ReachError {
     pub newton_iterations: u64,
     /// Shooting integrations spent.
     pub shooting_integrations: u64,
-    /// Integration steps taken by the walks (at most [`WALK_BUDGET`], and what a walk's
-    /// last step took more).
-    pub walk_steps: u64,
+    /// Integration steps taken, walks and solves (at most [`MOST_STEPS`], and what the
+    /// step a budget ran out in took more).
+    pub steps: u64,
 }
 
 impl std::fmt::Display for ReachError {
@@ -186,7 +200,7 @@ fn reaching(
                 message,
                 newton_iterations: spent.iterations,
                 shooting_integrations: spent.shots,
-                walk_steps: spent.walk_steps,
+                steps: spent.walk_steps + spent.solve_steps,
             }
         })?;
     s.work.newton_iterations = spent.iterations;
@@ -203,7 +217,9 @@ fn reach(
     on_value: &dyn Fn(ParamName, f64),
 ) -> Result<(Solution, Route), String> {
     let solve_counted = |params: &Params, guess: &Unknowns, spent: &mut Spent| {
-        let r = solve(params, guess, settings);
+        let steps = Steps::at_most(SOLVE_BUDGET);
+        let r = solve_within(params, guess, settings, None, &steps);
+        spent.solve_steps += steps.taken();
         match &r {
             Ok(s) => spent.solved(s),
             Err(e) => spent.failed(e),
