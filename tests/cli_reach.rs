@@ -50,3 +50,28 @@ fn extremes_are_told_their_own_cause() {
         assert!(!stderr.contains("so weak"), "{set}: {stderr}");
     }
 }
+
+/// A random admissible set whose walk of rho_l from the original state crawls (the
+/// solution does not move with rho_l there, and the steps sit at their minimum): it is
+/// diagnosed as stalled, where, after a bounded amount of work, instead of walking 2000
+/// points to "max_points reached".
+#[test]
+fn a_walk_that_stops_progressing_is_diagnosed_as_stalled_where_it_stalled() {
+    let (code, stdout, stderr) = solve(&[
+        "r0=3.089082360124074",
+        "zeta=0.36159427602510896",
+        "kappa=0.014475880472252458",
+        "gamma=0.5768981620696942",
+        "gamma3=3.0970196788918927e-9",
+        "h0=0.03811942103076655",
+        "rho_l=1.4773040871402605",
+    ]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stdout.is_empty(), "{stdout}");
+    assert!(
+        stderr.contains("the continuation of rho_l stalled at rho_l = 1.20"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("work budget"), "{stderr}");
+    assert!(!stderr.contains("max_points"), "{stderr}");
+}

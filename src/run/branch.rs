@@ -213,12 +213,12 @@ fn out_of_work(family: &CellFamily, points: &[BranchPoint], p: f64, from: f64, t
     let way = (to - from).abs();
     if over > 0 && moved.abs() < 1e-3 * way {
         format!(
-            "the continuation of {name} stalled at {name} = {}: it spent its work budget              ({budget} integration steps) while {name} moved by {moved:.2e} over its              last {over} points",
+            "the continuation of {name} stalled at {name} = {}: it spent its work budget ({budget} integration steps) while {name} moved by {moved:.2e} over its last {over} points",
             Exact(value)
         )
     } else {
         format!(
-            "the continuation of {name} spent its work budget ({budget} shooting              integrations) at {name} = {}, {:.0}% of the way from {} to {}, still moving",
+            "the continuation of {name} spent its work budget ({budget} integration steps) at {name} = {}, {:.0}% of the way from {} to {}, still moving",
             Exact(value),
             100.0 * ((value - from) / (to - from)).clamp(0.0, 1.0),
             Exact(from),
