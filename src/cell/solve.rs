@@ -552,6 +552,26 @@ mod tests {
         assert!(o.f_ad == 0.0 && o.residual < 1e-12);
     }
 
+    /// A solve within a step budget converges as an unbounded one does where the budget
+    /// suffices, and fails naming the budget, having taken about that many steps, where
+    /// it does not.
+    #[test]
+    fn a_step_budget_bounds_a_solve() {
+        let p = Params::default().with(ParamName::RhoL, 0.5);
+        let settings = SolverSettings::default();
+        let free = Steps::unbounded();
+        let s = solve_within(&p, &sphere_guess(&p), &settings, None, &free).unwrap();
+        let needed = free.taken();
+        assert!(needed > 0);
+        let enough = Steps::at_most(needed);
+        let t = solve_within(&p, &sphere_guess(&p), &settings, None, &enough).unwrap();
+        assert_eq!(s.unknowns, t.unknowns);
+        let short = Steps::at_most(needed / 4);
+        let e = solve_within(&p, &sphere_guess(&p), &settings, None, &short).unwrap_err();
+        assert!(e.to_string().contains("work budget spent"), "{e}");
+        assert!(short.taken() < needed, "{} of {needed}", short.taken());
+    }
+
     /// Integrations are counted where they happen, once each: a solve from its own
     /// solution is one adaptive shot (its judgement is its evaluation); a solve from
     /// afar counts at least its iterations, the shots judging them and the grids

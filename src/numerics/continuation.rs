@@ -1798,6 +1798,52 @@ mod tests {
         }
     }
 
+    /// A problem whose work is spent ends its walk at the last point reached, before the
+    /// next step, with the work it was allowed and no more than one step's beyond.
+    #[test]
+    fn a_walk_ends_where_its_problem_runs_out_of_work() {
+        struct Counted {
+            residuals: std::cell::Cell<u64>,
+            most: u64,
+        }
+        impl ContinuationProblem for Counted {
+            fn dim(&self) -> usize {
+                1
+            }
+            fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
+                self.residuals.set(self.residuals.get() + 1);
+                Ok(DVector::from_vec(vec![x[0] - p * p]))
+            }
+            fn out_of_work(&self) -> bool {
+                self.residuals.get() >= self.most
+            }
+        }
+        let problem = Counted {
+            residuals: Default::default(),
+            most: 40,
+        };
+        let settings = ContinuationSettings::default();
+        let b = continuation(
+            &problem,
+            DVector::from_vec(vec![0.0]),
+            0.0,
+            10.0,
+            None,
+            &settings,
+            &|_| {},
+        )
+        .unwrap();
+        let last = b.points.last().unwrap().p;
+        assert_eq!(b.stop, Stop::OutOfWork { p: last });
+        assert!(last > 0.0 && last < 10.0, "{last}");
+        assert!(problem.residuals.get() >= 40, "{}", problem.residuals.get());
+        assert!(
+            b.stop.to_string().contains("work budget was spent"),
+            "{}",
+            b.stop
+        );
+    }
+
     /// The predictor's polynomial: through four points it reproduces a cubic exactly,
     /// and between or beyond them it is the interpolant.
     #[test]
