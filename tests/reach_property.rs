@@ -106,12 +106,12 @@ fn every_admissible_solve_finishes_or_is_diagnosed_within_its_budget() {
             (i, p, took, r)
         })
         .collect();
-    let mut worst = (0.0, 0);
+    let mut worst = (0.0, 0, Params::default());
     let (mut solved, mut diagnosed) = (0, 0);
     for (i, p, took, r) in &outcomes {
         let replay = format!("case {i} of CELLAD_SEED={seed} ({p})");
         if *took > worst.0 {
-            worst = (*took, *i);
+            worst = (*took, *i, *p);
         }
         match r {
             Ok(converged) => {
@@ -134,7 +134,7 @@ fn every_admissible_solve_finishes_or_is_diagnosed_within_its_budget() {
         }
     }
     println!(
-        "{cases} cases (seed {seed}): {solved} solved, {diagnosed} diagnosed; slowest {:.2} s (case {})",
-        worst.0, worst.1
+        "{cases} cases (seed {seed}): {solved} solved, {diagnosed} diagnosed; slowest {:.2} s (case {}: {})",
+        worst.0, worst.1, worst.2
     );
 }
