@@ -58,6 +58,13 @@ pub trait ContinuationProblem {
     fn residual_known_at_freeze(&self) -> bool {
         false
     }
+    /// Whether the work the problem allows is spent (a budget of evaluations it counts
+    /// itself): a walk then ends before its next step with [`Stop::OutOfWork`]. A bound
+    /// on work, not on time, so that where a walk ends does not depend on the machine.
+    /// `false` by default.
+    fn out_of_work(&self) -> bool {
+        false
+    }
 }
 
 /// F and [F_x | F_p] by forward differences of `residual` at (x, p).
@@ -424,6 +431,11 @@ pub enum Stop {
         /// The window's points.
         points: usize,
     },
+    /// The problem's work budget was spent ([`ContinuationProblem::out_of_work`]).
+    OutOfWork {
+        /// Last parameter value reached.
+        p: f64,
+    },
     /// A solve past the last point failed (event location, landing, monitors).
     Failed {
         /// Last parameter value reached.
@@ -459,6 +471,9 @@ impl std::fmt::Display for Stop {
                 f,
                 "no progress: p moved by {moved:.2e} over the last {points} points, at p = {p}"
             ),
+            Stop::OutOfWork { p } => {
+                write!(f, "the work budget was spent at p = {}", Exact(*p))
+            }
             Stop::Failed { p, reason } => {
                 write!(f, "a solve failed after p = {}: {reason}", Exact(*p))
             }
@@ -1670,6 +1685,9 @@ pub fn continuation<P: ContinuationProblem>(
             break Stop::TooManyPoints;
         }
         let last = points.last().expect("branch has a start").clone();
+        if problem.out_of_work() {
+            break Stop::OutOfWork { p: last.p };
+        }
         let next = match walker.step(&last, ds, p_end) {
             Ok(p) => p,
             Err(reason) => match walker.reject(&mut ds, last.p, reason) {
@@ -1778,6 +1796,52 @@ mod tests {
         fn monitors(&self, x: &DVector<f64>, _p: f64) -> Result<Vec<f64>, String> {
             Ok(vec![x[0] - 0.5]) // crosses at p = 0.75 after the fold
         }
+    }
+
+    /// A problem whose work is spent ends its walk at the last point reached, before the
+    /// next step, with the work it was allowed and no more than one step's beyond.
+    #[test]
+    fn a_walk_ends_where_its_problem_runs_out_of_work() {
+        struct Counted {
+            residuals: std::cell::Cell<u64>,
+            most: u64,
+        }
+        impl ContinuationProblem for Counted {
+            fn dim(&self) -> usize {
+                1
+            }
+            fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
+                self.residuals.set(self.residuals.get() + 1);
+                Ok(DVector::from_vec(vec![x[0] - p * p]))
+            }
+            fn out_of_work(&self) -> bool {
+                self.residuals.get() >= self.most
+            }
+        }
+        let problem = Counted {
+            residuals: Default::default(),
+            most: 40,
+        };
+        let settings = ContinuationSettings::default();
+        let b = continuation(
+            &problem,
+            DVector::from_vec(vec![0.0]),
+            0.0,
+            10.0,
+            None,
+            &settings,
+            &|_| {},
+        )
+        .unwrap();
+        let last = b.points.last().unwrap().p;
+        assert_eq!(b.stop, Stop::OutOfWork { p: last });
+        assert!(last > 0.0 && last < 10.0, "{last}");
+        assert!(problem.residuals.get() >= 40, "{}", problem.residuals.get());
+        assert!(
+            b.stop.to_string().contains("work budget was spent"),
+            "{}",
+            b.stop
+        );
     }
 
     /// The predictor's polynomial: through four points it reproduces a cubic exactly,
