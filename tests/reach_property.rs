@@ -2,10 +2,10 @@
 //! property over random admissible parameter sets, seeded and replayable.
 //!
 //! CELLAD_SEED sets the seed (printed with every failure), CELLAD_CASES the number of
-//! cases (default 100: about 34 s on two cores; 200 took 67 s). The bound tested is on
-//! work (the integration steps a solve takes stay within its budget), not on time; the
-//! time each case took is measured and the slowest printed (`--nocapture`), never
-//! asserted.
+//! cases (default 200: about 20 s on two idle cores, 67 s on loaded ones). The bound
+//! tested is on work (the integration steps a solve takes stay within its budget), not
+//! on time; the time each case took is measured and the slowest printed (`--nocapture`),
+//! never asserted.
 
 use cellad::cell::SolverSettings;
 use cellad::model::Params;
@@ -89,7 +89,7 @@ type Outcome = (u64, Params, f64, Result<bool, (String, u64)>);
 #[test]
 fn every_admissible_solve_finishes_or_is_diagnosed_within_its_budget() {
     let seed = env("CELLAD_SEED", 20_261_217);
-    let cases = env("CELLAD_CASES", 100);
+    let cases = env("CELLAD_CASES", 200);
     let outcomes: Vec<Outcome> = (0..cases)
         .into_par_iter()
         .map(|i| {
