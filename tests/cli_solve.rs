@@ -306,3 +306,23 @@ fn a_saved_si_point_solves_in_si() {
         "{stderr}"
     );
 }
+
+/// The bounds of the methods' settings are honoured at both ends, not only parsed: a
+/// solve at each end converges at the original state (RK4's most steps spent a Newton
+/// solve's work budget at 10000).
+#[test]
+fn a_solve_at_either_end_of_the_working_ranges_converges() {
+    for args in [
+        ["--method", "rk4", "--steps", "100"],
+        ["--method", "rk4", "--steps", "5000"],
+        ["--method", "adaptive", "--tol", "1e-5"],
+        ["--method", "adaptive", "--tol", "1e-15"],
+    ] {
+        let mut all = vec!["solve", "--json"];
+        all.extend(args);
+        let (code, stdout, stderr) = run(&all);
+        assert_eq!(code, 0, "{args:?}: {stderr}");
+        let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+        assert_eq!(v["valid"], true, "{args:?}");
+    }
+}

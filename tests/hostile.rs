@@ -337,7 +337,8 @@ fn a_byte_order_mark_is_no_error() {
 /// temporary name it is first written under) is refused before anything is computed.
 #[test]
 fn names_too_long_to_write_are_refused_up_front() {
-    for length in [236, 240, 250] {
+    // The temporary name `.cellad-cont-PID.NAME.tmp` adds 28 bytes to `NAME.csv`.
+    for length in [224, 240, 250] {
         let name = "b".repeat(length);
         common::assert_rejected(
             &format!(
@@ -349,7 +350,7 @@ fn names_too_long_to_write_are_refused_up_front() {
     // The longest that can be written is written.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("long.json");
-    let name = "b".repeat(235);
+    let name = "b".repeat(223);
     std::fs::write(
         &path,
         format!(r#"{{"name": "x", "branches": [{{"name": "{name}", "param": "rho_l", "from": 0, "to": 0.2}}]}}"#),
@@ -399,4 +400,69 @@ fn terminal_progress_leaves_no_frame_behind() {
         "{text:?}"
     );
     assert!(!text[summary..].contains(" points  rho_l ="), "{text:?}");
+}
+
+/// Marks carry whole profiles: their number is bounded up front, and where profiles are
+/// drawn, by what their legends hold (500 marks used to compute everything and then fail
+/// at the chart; 50000 grew to 5 GB).
+#[test]
+fn the_number_of_marks_is_bounded_up_front() {
+    let marks = |n: usize| {
+        (1..=n)
+            .map(|i| format!("{}", i as f64 / n as f64))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    common::assert_rejected(
+        &format!(
+            r#"{{"name": "x", "branches": [{{"name": "b", "param": "rho_l", "from": 0, "to": 1, "marks": [{}]}}]}}"#,
+            marks(65)
+        ),
+        "branches[0].marks: 65 marks, at most 64",
+    );
+    common::assert_rejected(
+        &format!(
+            r#"{{"name": "x", "branches": [{{"name": "b", "param": "rho_l", "from": 0, "to": 1, "marks": [{}]}}], "profiles": ["shape"]}}"#,
+            marks(17)
+        ),
+        "branches[0].marks: 17 marks, at most 16 where profiles are drawn",
+    );
+}
+
+/// A summary is read for the point it is asked for: a large one with keys of its own is
+/// skipped through, not held (a 64 MiB summary took 2.4 GB), and a scene file given as a
+/// summary is named as one.
+#[test]
+fn saved_points_are_read_without_holding_the_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/output/ligand/summary.json"
+        ))
+        .unwrap(),
+    )
+    .unwrap();
+    summary["junk"] = vec![0; 20_000_000].into();
+    let big = dir.path().join("big.json");
+    std::fs::write(&big, summary.to_string()).unwrap();
+    let o = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -v 1000000 && exec {} solve --from {} --branch rho_l --point 17",
+            env!("CARGO_BIN_EXE_cellad-cont"),
+            big.display()
+        ))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/ligand.json");
+    let o = common::bin()
+        .args([
+            "solve", "--from", scene, "--branch", "rho_l", "--point", "0",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not a summary.json of cellad-cont"));
 }

@@ -271,3 +271,114 @@ fn journal_entries_are_checked_before_they_are_used() {
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("holds a corrupt journal"), "{err}");
 }
+
+/// A lock file that is a link (symbolic or hard) or a pipe is refused: the run never
+/// writes through it (a planted link had the run truncate its target, /etc/passwd
+/// included), and the target is untouched.
+#[test]
+fn a_planted_lock_is_refused_and_its_target_untouched() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/ligand.json");
+    let out = tmp.path().join("out");
+    assert_eq!(run(sweep(&scene, &out, &[])).0, Some(0));
+    let victim = tmp.path().join("victim");
+    std::fs::write(&victim, "precious").unwrap();
+    let lock = out.join(LOCK);
+    let plant: [(&str, &dyn Fn()); 3] = [
+        ("a symbolic link", &|| {
+            std::os::unix::fs::symlink(&victim, &lock).unwrap()
+        }),
+        ("a file with other names", &|| {
+            std::fs::hard_link(&victim, &lock).unwrap()
+        }),
+        ("a special file", &|| {
+            assert!(Command::new("mkfifo")
+                .arg(&lock)
+                .status()
+                .unwrap()
+                .success())
+        }),
+    ];
+    for (what, planted) in plant {
+        planted();
+        let (code, err) = run(sweep(&scene, &out, &[]));
+        assert_eq!(code, Some(2), "{what}: {err}");
+        assert!(err.contains(&format!("is {what}")), "{err}");
+        assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious");
+        std::fs::remove_file(&lock).unwrap();
+    }
+}
+
+/// Only this program's own temporaries (`.cellad-cont-PID.NAME.tmp`) are cleared: a
+/// user's `.thesis.tmp-2026` is someone else's file.
+#[test]
+fn only_the_programs_own_temporaries_are_cleared() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/ligand.json");
+    let out = tmp.path().join("out");
+    assert_eq!(run(sweep(&scene, &out, &[])).0, Some(0));
+    std::fs::write(out.join(".thesis.tmp-2026"), "mine").unwrap();
+    std::fs::write(out.join(".cellad-cont-99.rho_l.csv.tmp"), "left by a kill").unwrap();
+    let (code, err) = run(sweep(&scene, &out, &[]));
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(out.join(".thesis.tmp-2026")).unwrap(),
+        "mine"
+    );
+    assert!(!out.join(".cellad-cont-99.rho_l.csv.tmp").exists());
+    // A directory holding only someone's such file is not empty.
+    let theirs = tmp.path().join("theirs");
+    std::fs::create_dir(&theirs).unwrap();
+    std::fs::write(theirs.join(".draft.tmp-1"), "mine").unwrap();
+    let (code, err) = run(sweep(&scene, &theirs, &[]));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(theirs.join(".draft.tmp-1").exists());
+}
+
+/// A run checks before it writes that its lock file is the one it locked: removed by
+/// hand while it runs (so that another run got in), it fails.
+#[test]
+fn a_run_whose_lock_is_removed_under_it_fails() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("kC");
+    let journal = out.join(".cellad-cont.journal");
+    let a = start_and_hold(sweep(&map_scene(), &out, &[]), || {
+        journal.join("job-1.json").exists()
+    });
+    std::fs::remove_file(out.join(LOCK)).unwrap();
+    let (code, err) = release(a);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("lock file") && err.contains("removed or replaced"),
+        "{err}"
+    );
+}
+
+/// A branch may not start from a summary in the directory the run writes: the run
+/// rewrites it, and a resume would read another file.
+#[test]
+fn a_start_inside_the_output_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = tmp.path().join("out");
+    assert_eq!(
+        run(sweep(&root.join("sweeps/ligand.json"), &out, &[])).0,
+        Some(0)
+    );
+    let scene = tmp.path().join("self.json");
+    std::fs::write(
+        &scene,
+        format!(
+            r#"{{"name": "self", "params": {{"gamma": 6.283185307179586e-4, "rho_l": 0.5104324077641068}},
+               "branches": [{{"name": "b", "param": "gamma", "from": 6.283185307179586e-4, "to": 1e-3,
+                 "start": {{"from": "{}", "branch": "rho_l", "point": 17}}}}]}}"#,
+            out.join("summary.json").display()
+        ),
+    )
+    .unwrap();
+    let (code, err) = run(sweep(&scene, &out, &[]));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("which this run writes"), "{err}");
+    let (code, err) = run(sweep(&scene, &tmp.path().join("elsewhere"), &[]));
+    assert_eq!(code, Some(0), "{err}");
+}

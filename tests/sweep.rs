@@ -350,7 +350,7 @@ fn bad_scenes_are_rejected_without_output() {
         ),
         (
             r#"{"name": "x", "solver": {"method": "rk4", "steps": 1000000}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,
-            "solver.steps = 1000000: allowed range is [100, 20000]",
+            "solver.steps = 1000000: allowed range is [100, 5000]",
         ),
         (
             r#"{"name": "x", "solver": {"theta": 1.5}, "branches": [{"param": "rho_l", "from": 0, "to": 1}]}"#,

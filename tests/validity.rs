@@ -4,17 +4,25 @@
 use cellad::results::EventKind;
 use cellad::run::{run_scenes, Silent};
 
-/// The ligand scene (sweeps/ligand.json) with the adaptive method at `tol`.
-fn ligand_at(tol: f64) -> cellad::scene::Scene {
+/// The ligand scene (sweeps/ligand.json) with `solver`.
+fn ligand_with(solver: serde_json::Value) -> cellad::scene::Scene {
     let mut v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string("sweeps/ligand.json").unwrap()).unwrap();
-    v["solver"] = serde_json::json!({ "method": "adaptive", "tol": tol });
+    v["solver"] = solver;
     cellad::scene::parse(&v.to_string(), "ligand.json").unwrap()
 }
 
 /// The kink of the ligand branch at `tol`: (its value, its stated uncertainty).
 fn ligand_kink(tol: f64) -> (f64, f64) {
-    let r = run_scenes(&[ligand_at(tol)], &Silent).pop().unwrap();
+    kink_of(
+        ligand_with(serde_json::json!({ "method": "adaptive", "tol": tol })),
+        tol,
+    )
+}
+
+/// The kink of the ligand branch of `scene` (`tol`: for messages).
+fn kink_of(scene: cellad::scene::Scene, tol: f64) -> (f64, f64) {
+    let r = run_scenes(&[scene], &Silent).pop().unwrap();
     let b = &r.branches[0];
     assert!(!b.outcome.is_failure(), "tol {tol}: {}", b.outcome);
     let kinks: Vec<_> = b
@@ -45,6 +53,23 @@ fn the_kinks_stated_uncertainty_contains_the_tight_value() {
             uncertainty < 10.0 * off.max(tol),
             "tol {tol}: {uncertainty:e}"
         );
+    }
+}
+
+/// With RK4 too, from 100 steps (where the order-4 estimate had no margin) to 1000 (where
+/// the integration error has fallen below the solves' own residual noise).
+#[test]
+fn the_rk4_kinks_stated_uncertainty_contains_the_tight_value() {
+    let (truth, _) = ligand_kink(1e-13);
+    for steps in [100, 170, 250, 500, 1000] {
+        let scene = ligand_with(serde_json::json!({ "method": "rk4", "steps": steps }));
+        let (kink, uncertainty) = kink_of(scene, steps as f64);
+        let off = (kink - truth).abs();
+        assert!(
+            off <= uncertainty,
+            "{steps} steps: kink {kink} is {off:e} from {truth}, stated uncertainty {uncertainty:e}"
+        );
+        assert!(uncertainty < 1e-9, "{steps} steps: {uncertainty:e}");
     }
 }
 

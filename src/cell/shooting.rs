@@ -251,9 +251,10 @@ impl Method {
     /// The fewest RK4 steps accepted: the ligand sweep has invalid points (estimated
     /// error above 5e-7) at 10, 20, 40 and 60 steps, none at 80, 100 and 200.
     pub const MIN_RK4_STEPS: usize = 100;
-    /// The most RK4 steps accepted: RK4's errors reach rounding (1e-13) by 2000 steps; a
-    /// solve at 20000 takes about half a second.
-    pub const MAX_RK4_STEPS: usize = 20_000;
+    /// The most RK4 steps accepted: RK4's errors reach rounding (1e-13) by 2000 steps;
+    /// more add only time, and from 10000 a solve from the free-sphere guess spends the
+    /// work budget of one Newton solve (`run::reach::SOLVE_BUDGET`) before it converges.
+    pub const MAX_RK4_STEPS: usize = 5_000;
 
     /// The method called `name` ("adaptive" or "rk4") with its setting (`tol` for the
     /// adaptive method, `steps` for RK4; the other one is not used), defaults filled in and
@@ -887,7 +888,7 @@ mod tests {
                 Ok(Method::Adaptive { tol })
             );
         }
-        let range = "allowed range is [100, 20000]";
+        let range = "allowed range is [100, 5000]";
         for steps in [Method::MIN_RK4_STEPS - 1, Method::MAX_RK4_STEPS + 1] {
             let e = Method::parse("rk4", Some(steps), None).unwrap_err();
             assert!(e.to_string().contains(range), "{e}");

@@ -10,6 +10,7 @@
 use super::CliError;
 use cellad::input::{read_text, MAX_RESULT_BYTES};
 use cellad::output::journal::{Journal, JOURNAL};
+use cellad::output::TEMPORARY_PREFIX;
 use std::fs::File;
 use std::io::Write as _;
 use std::os::unix::fs::MetadataExt as _;
@@ -103,6 +104,11 @@ impl OutputDir {
         }
     }
 
+    /// The identity of its lock file.
+    pub fn lock_id(&self) -> LockId {
+        self.held.metadata().map_or((0, 0), |m| (m.dev(), m.ino()))
+    }
+
     /// Whether it held an earlier run's output (complete or interrupted).
     pub fn held_earlier(&self) -> bool {
         self.earlier.is_some()
@@ -142,25 +148,60 @@ impl Drop for OutputDir {
     }
 }
 
-/// Whether the open `file` is the file at `path` now.
+/// Whether the open `file` is the file at `path` now (not following a link).
 fn same_file(file: &File, path: &Path) -> bool {
-    match (file.metadata(), std::fs::metadata(path)) {
+    match (file.metadata(), std::fs::symlink_metadata(path)) {
         (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
         _ => false,
     }
 }
 
+/// The identity (device, inode) of a lock file: a run checks before it writes that its
+/// lock file is still the one it locked.
+pub type LockId = (u64, u64);
+
+/// Whether the lock file at `path` is the one identified by `id`.
+pub fn still_locked(path: &Path, id: LockId) -> bool {
+    std::fs::symlink_metadata(path).is_ok_and(|m| (m.dev(), m.ino()) == id)
+}
+
 /// Lock the lock file `path` (made if missing) for this process, or say who holds it.
 fn acquire(path: &Path, shown: &str) -> Result<File, String> {
+    use std::os::unix::fs::OpenOptionsExt as _;
     let not_writable = |e: std::io::Error| format!("output directory {shown} is not writable: {e}");
+    let not_a_lock = |what: &str| {
+        format!(
+            "{} is {what}, not a lock file of cellad-cont: remove it, or choose another --out",
+            path.display()
+        )
+    };
     for _ in 0..8 {
-        let mut file = std::fs::OpenOptions::new()
+        // Never through a link (a planted link would have the run truncate its target),
+        // never blocking on a pipe.
+        let opened = std::fs::OpenOptions::new()
             .read(true)
             .write(true)
             .create(true)
             .truncate(false)
-            .open(path)
-            .map_err(not_writable)?;
+            .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
+            .open(path);
+        let mut file = match opened {
+            Ok(file) => file,
+            Err(e) if e.raw_os_error() == Some(libc::ELOOP) => {
+                return Err(not_a_lock("a symbolic link"))
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::IsADirectory => {
+                return Err(not_a_lock("a directory"))
+            }
+            Err(e) => return Err(not_writable(e)),
+        };
+        let meta = file.metadata().map_err(not_writable)?;
+        if !meta.is_file() {
+            return Err(not_a_lock("a special file (a pipe or a device)"));
+        }
+        if meta.nlink() != 1 {
+            return Err(not_a_lock("a file with other names (hard links)"));
+        }
         match file.try_lock() {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
@@ -192,25 +233,31 @@ fn acquire(path: &Path, shown: &str) -> Result<File, String> {
     Err(format!("cannot lock output directory {shown}"))
 }
 
-/// Remove the temporary files (`.NAME.tmp-PID`) in `dir`: those of process `pid`, or all.
+/// Remove this program's temporary files in `dir` (see
+/// [`cellad::output::temporary_name`]): those of
+/// process `pid`, or all.
 pub fn remove_temporaries(dir: &Path, pid: Option<u32>) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };
     for entry in entries.flatten() {
         let name = entry.file_name().to_string_lossy().into_owned();
-        if is_temporary(&name) && pid.is_none_or(|p| name.ends_with(&format!(".tmp-{p}"))) {
+        let of_pid = |p: u32| name.starts_with(&format!("{TEMPORARY_PREFIX}{p}."));
+        if is_temporary(&name) && pid.is_none_or(of_pid) {
             let _ = std::fs::remove_file(entry.path());
         }
     }
 }
 
-/// Whether `name` is a temporary file of an atomic write (`.NAME.tmp-PID`).
+/// Whether `name` is a temporary file of this program's atomic writes
+/// (`.cellad-cont-PID.NAME.tmp`).
 fn is_temporary(name: &str) -> bool {
-    name.starts_with('.')
-        && name
-            .rsplit_once(".tmp-")
-            .is_some_and(|(_, pid)| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
+    name.strip_prefix(TEMPORARY_PREFIX)
+        .and_then(|rest| rest.strip_suffix(".tmp"))
+        .and_then(|rest| rest.split_once('.'))
+        .is_some_and(|(pid, file)| {
+            !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()) && !file.is_empty()
+        })
 }
 
 /// A file name an earlier output may record as its own: a plain name in the directory.

@@ -2,7 +2,7 @@
 //! files written as it finishes, so an interrupted sweep leaves a consistent directory and
 //! can be resumed to the same bytes.
 
-use super::outdir::{prepare_dirs, remove_temporaries, Kind, OutputDir};
+use super::outdir::{prepare_dirs, remove_temporaries, still_locked, Kind, LockId, OutputDir};
 use super::progress::Bars;
 use super::CliError;
 use cellad::cell::Quantity;
@@ -63,6 +63,31 @@ fn output_dirs(
         }
     }
     Ok(dirs)
+}
+
+/// Refuse a branch that starts from a summary inside an output directory of this run: the
+/// run rewrites it, and a resume (which reads it again) would find another file.
+fn starts_outside(paths: &[PathBuf], scenes: &[Scene], dirs: &[PathBuf]) -> Result<(), CliError> {
+    let dirs: Vec<PathBuf> = dirs.iter().filter_map(|d| d.canonicalize().ok()).collect();
+    for (path, scene) in paths.iter().zip(scenes) {
+        for (i, b) in scene.branches.iter().enumerate() {
+            let Some(given) = b.start.as_ref().and_then(|s| s.from.as_ref()) else {
+                continue;
+            };
+            let Ok(from) = given.canonicalize() else {
+                continue;
+            };
+            if let Some(dir) = dirs.iter().find(|d| from.starts_with(d)) {
+                return Err(CliError::Input(format!(
+                    "{}: branches[{i}].start.from = {} lies in {}, which this run writes: copy it elsewhere first",
+                    path.display(),
+                    given.display(),
+                    dir.display()
+                )));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// `v` to the digits its uncertainty `u` leaves known (the last one at u's order), or to
@@ -156,6 +181,8 @@ struct Shared {
     /// The lock files of every output directory taken, those of scenes a resume found
     /// complete included.
     locks: Vec<PathBuf>,
+    /// For each scene that runs: its lock file and the identity of the file it locked.
+    own_locks: Vec<(PathBuf, LockId)>,
     /// What went wrong with the run's files while it ran (a journal entry or data file
     /// that could not be written, a file that vanished): the run then fails, whatever it
     /// computed.
@@ -220,6 +247,14 @@ impl Shared {
     /// after the journal has recorded their names. A file written before that is gone
     /// (removed by someone else) is written again, and reported as lost.
     fn write(&mut self, s: usize, files: Vec<(String, String)>) -> std::io::Result<()> {
+        let (lock, id) = &self.own_locks[s];
+        if !still_locked(lock, *id) {
+            let what = format!(
+                "its lock file {} was removed or replaced while it ran: another run may be writing there",
+                lock.display()
+            );
+            self.lose(s, what);
+        }
         let out = &mut self.outs[s];
         let vanished: Vec<String> = out
             .written
@@ -467,6 +502,7 @@ pub fn sweep_command(
     let signals = catch_signals()?;
     let (scenes, planned): (Vec<Scene>, Vec<Vec<String>>) = load_scenes(paths)?.into_iter().unzip();
     let dirs = output_dirs(paths, &scenes, out)?;
+    starts_outside(paths, &scenes, &dirs)?;
     let taken = prepare_dirs(&dirs, Kind::Sweep, &planned)?;
     let mut lines = Vec::new();
     let Some((shared, jobs)) = prepare_run(&scenes, &planned, &taken, resume, &mut lines)? else {
@@ -491,9 +527,13 @@ pub fn sweep_command(
     let failed = finish_run(&mut lock(&shared), results, &taken, &mut lines)?;
     let lost = std::mem::take(&mut lock(&shared).lost);
     if !lost.is_empty() {
+        let more = match lost.len() {
+            n if n > 3 => format!(" (and {} more)", n - 3),
+            _ => String::new(),
+        };
         return Err(CliError::Failed(format!(
-            "the run's files were changed under it, so it cannot vouch for them: {}. Its files were written whole at the end; check what else writes there, and run again",
-            lost.join("; ")
+            "the run's files were changed under it, so it cannot vouch for them: {}{more}. Its files were written whole at the end; check what else writes there, and run again",
+            lost[..lost.len().min(3)].join("; ")
         )));
     }
     if !failed.is_empty() {
@@ -545,7 +585,9 @@ fn prepare_run(
         .collect();
     let mut done: Vec<Option<BranchResult>> = vec![None; jobs.len()];
     let mut outs = Vec::new();
+    let mut own_locks = Vec::new();
     for (s, (scene, dir, b)) in active.into_iter().enumerate() {
+        own_locks.push((dir.lock.clone(), dir.lock_id()));
         let journal = match b {
             Begin::Fresh(j) => j,
             Begin::Resumed(j, entries) => {
@@ -581,6 +623,7 @@ fn prepare_run(
         results: done,
         outs,
         locks: taken.iter().map(|t| t.lock.clone()).collect(),
+        own_locks,
         lost: Vec::new(),
     };
     Ok(Some((shared, jobs)))

@@ -233,8 +233,25 @@ pub enum SiError {
         remedy: String,
     },
     /// The groups are out of their ranges for another reason.
-    #[error("these SI inputs give groups the model does not take: {0}")]
+    #[error("these SI inputs give groups the model does not take: {0}{from}", from = made_of(.0))]
     Groups(ParamsError),
+}
+
+/// The SI inputs a group out of range is made of, in words (MODEL.md §10), so that the
+/// message names what to change.
+fn made_of(e: &ParamsError) -> &'static str {
+    match e {
+        ParamsError::OutOfRange { name, .. } => match name {
+            ParamName::R0 => " (r0 = 2 r0/R: from r0 and R)",
+            ParamName::Zeta => " (zeta = receptor_area rho_r0)",
+            ParamName::Kappa => " (kappa = 2 r0/debye_length)",
+            ParamName::Gamma => " (gamma = R C rho_r0/(K_m (2 r0)^5): from R, C, rho_r0, K_m, r0)",
+            ParamName::Gamma3 => " (gamma3 = M R C/(D (2 r0)^5): from M, R, C, D, r0)",
+            ParamName::H0 => " (h0 = h0/(2 r0): from h0 and r0)",
+            ParamName::RhoL => " (rho_l = rho_l/rho_r0)",
+        },
+        _ => "",
+    }
 }
 
 /// Scales that turn dimensionless results into SI (MODEL.md §10).

@@ -48,9 +48,18 @@ pub fn profile_chart_file(branch: &str, profile: Profile) -> String {
 /// The longest file name written (most file systems allow 255 bytes).
 pub const MAX_FILE_NAME: usize = 255;
 
-/// What the temporary name of an atomic write adds to a file's name: `.NAME.tmp-PID`,
-/// with a process id of up to ten digits.
-const TEMPORARY_EXTRA: usize = ".".len() + ".tmp-".len() + 10;
+/// The prefix of a temporary file of an atomic write: `.cellad-cont-PID.NAME.tmp`. It
+/// names the program, so that no file of anyone else's is taken for one.
+pub const TEMPORARY_PREFIX: &str = ".cellad-cont-";
+
+/// The temporary name of `name` for process `pid`.
+pub fn temporary_name(name: &str, pid: u32) -> String {
+    format!("{TEMPORARY_PREFIX}{pid}.{name}.tmp")
+}
+
+/// What the temporary name of an atomic write adds to a file's name, with a process id
+/// of up to ten digits.
+const TEMPORARY_EXTRA: usize = TEMPORARY_PREFIX.len() + 10 + ".".len() + ".tmp".len();
 
 /// The files a scene will write, by name, from the scene alone: every branch is assumed
 /// to reach its marks. Two files with one name, or a name too long for the file system
@@ -126,7 +135,7 @@ pub fn check_file_names(scene: &Scene) -> Result<Vec<String>, String> {
 /// Write `contents` to `dir/name` through a temporary file and a rename.
 pub fn write_atomic(dir: &Path, name: &str, contents: &[u8]) -> std::io::Result<PathBuf> {
     let path = dir.join(name);
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let tmp = dir.join(temporary_name(name, std::process::id()));
     std::fs::write(&tmp, contents)
         .and_then(|_| std::fs::rename(&tmp, &path))
         .inspect_err(|_| {

@@ -165,7 +165,12 @@ pub(super) fn walk_from_free_sphere_within(
     );
     *shots += family.shots();
     *steps += family.steps();
-    walked.map_err(|e| format!("continuing rho_l from the free sphere to {rho_l}: {e}"))
+    walked.map_err(|e| {
+        format!(
+            "continuing rho_l from the free sphere to {}: {e}",
+            Exact(rho_l)
+        )
+    })
 }
 
 /// Continue `family` from `x0` at `from` to `to` (values) and return the end solution;
@@ -791,10 +796,18 @@ fn stuck_at_free_sphere(params: &Params) -> Option<String> {
     let drift = params.gamma3 * force;
     let g = |v: f64| format!("{v:.2e}");
     if !force.is_finite() {
-        return Some(format!(
-            "the gap h0 = {} is so small that the binding force at the contact, which grows like 1/h0^5, is not a finite number",
-            Exact(params.h0)
-        ));
+        // 1/h0^5 overflows below h0 ≈ 1e-61; otherwise the shielding's factors in kappa.
+        return Some(if params.h0.powi(5) < 1e-300 {
+            format!(
+                "the gap h0 = {} is so small that the binding force at the contact, which grows like 1/h0^5, is not a finite number",
+                Exact(params.h0)
+            )
+        } else {
+            format!(
+                "the Debye length is so short (kappa = {}) that the binding force at the contact is not a finite number",
+                Exact(params.kappa)
+            )
+        });
     }
     if drift > STRONG_DRIFT {
         return Some(format!(

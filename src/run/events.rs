@@ -167,11 +167,28 @@ fn tighter_solve(s: &Solution, jacobian: Option<&DMatrix<f64>>) -> Result<(Solut
     Ok((tight, shots))
 }
 
+/// What residuals of size `residual` (the located solve's and the tighter one's, each
+/// met only to the Newton tolerance) may move ρ̄_B by, to first order: |e_ρBᵀ F_x⁻¹|₁ times
+/// the residual, from the Jacobian [F_x | F_p] at the kink. Where the integration error
+/// has fallen to this noise (RK4 at 400 steps and more), the change under the tighter
+/// solve no longer measures the error, and this term bounds what it misses.
+fn residual_noise(jacobian: &DMatrix<f64>, residual: f64) -> f64 {
+    let n = jacobian.nrows();
+    let jx = jacobian.columns(0, n).transpose();
+    let mut e = DVector::zeros(n);
+    e[Unknowns::DENSITY_BOTTOM] = 1.0;
+    jx.lu()
+        .solve(&e)
+        .map_or(0.0, |w| w.iter().map(|v| v.abs()).sum::<f64>() * residual)
+}
+
 /// Slowest convergence in the method's setting assumed for the tighter solve's own
 /// error: errors fall at least as (tol)^½ for the adaptive method (the ligand kink's
-/// measured 0.8 … 1.2 per decade of tol, 1e-5 … 1e-11), and as steps^−4 for RK4.
+/// measured 0.8 … 1.2 per decade of tol, 1e-5 … 1e-11), and as steps^−3 for RK4: its
+/// order is 4 asymptotically, but at 100 to 250 steps the ligand kink's error was
+/// 0.99 to 1.02 of the order-4 estimate, with no margin.
 const ADAPTIVE_ORDER_IN_TOL: f64 = 0.5;
-const RK4_ORDER: f64 = 4.0;
+const RK4_ORDER: f64 = 3.0;
 
 /// 1 / (1 − r^−α): how much larger than its change under a tightening by r (from `coarse`
 /// to `tight`) an error falling as r^−α can be. 2 where the tighter method is no tighter
@@ -314,7 +331,11 @@ pub(super) fn kink_numbers(
         shots += n;
         // The tighter solve has an error of its own: where errors fall as (tol)^α, the
         // located value's is at most |Δg| / (1 − r^−α) for a tightening by r.
-        let error = g0.abs() + (test(&t) - g0).abs() * tightening_factor(at.method, t.method);
+        let error = g0.abs()
+            + (test(&t) - g0).abs() * tightening_factor(at.method, t.method)
+            + jacobian.map_or(0.0, |j| {
+                residual_noise(j, at.observables.residual + t.observables.residual)
+            });
         let slope = g_below.abs().min(g_above.abs());
         let u = error / slope;
         u.is_finite().then_some(u)

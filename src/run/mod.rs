@@ -88,6 +88,7 @@ pub fn run_jobs(
 fn start_of(column: &BranchResult, row: usize) -> Option<Start> {
     let mark = column.marks.get(row)?;
     Some(Start {
+        from: None,
         unknowns: mark.unknowns,
         rho_l: mark.solution.params.rho_l,
     })

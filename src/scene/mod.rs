@@ -358,6 +358,8 @@ pub struct Branch {
 /// A known solution at a branch's start values.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Start {
+    /// The summary.json it was read from (none: a map row's start, from its column).
+    pub from: Option<std::path::PathBuf>,
     /// The unknowns there.
     pub unknowns: crate::cell::Unknowns,
     /// ρ̄_l there (for a tracked kink: ρ̄_l*, which the branch leaves free).
@@ -420,6 +422,14 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
         .map_err(|e| err(e.to_string()))?;
     parse(&text, &file)
 }
+
+/// The most marks a branch may have: each carries its whole profile (in its CSV and the
+/// journal), as many as a map axis has values.
+pub const MAX_MARKS: usize = 64;
+
+/// The most marks of a branch whose profiles are drawn: the charts' legends hold this
+/// many.
+pub const MAX_DRAWN_MARKS: usize = 16;
 
 /// Parse and validate scene text; `file` names it in errors.
 pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
@@ -484,6 +494,22 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
             return Err(format!(
                 "branches[{i}].name = {:?}: branch names must be unique",
                 branch.name
+            ));
+        }
+        let most = if raw.profiles.is_empty() {
+            MAX_MARKS
+        } else {
+            MAX_DRAWN_MARKS
+        };
+        if branch.marks.len() > most {
+            return Err(format!(
+                "branches[{i}].marks: {} marks, at most {most}{}",
+                branch.marks.len(),
+                if raw.profiles.is_empty() {
+                    " (each carries its whole profile)"
+                } else {
+                    " where profiles are drawn (one legend entry each): give fewer, or no profiles"
+                }
             ));
         }
         let drawn = raw
@@ -794,6 +820,7 @@ fn saved_start(
         }
     }
     Ok(Start {
+        from: Some(file.from.clone()),
         unknowns,
         rho_l: saved.rho_l,
     })

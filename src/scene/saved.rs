@@ -17,28 +17,70 @@ pub struct SavedPoint {
     pub unknowns: Unknowns,
 }
 
+/// What a summary.json holds of its points: only the keys a saved point needs are read,
+/// every other value is skipped without being kept (a summary may be large).
+#[derive(serde::Deserialize)]
+struct SummaryFile {
+    /// The program that wrote it: a summary has one, a scene file has none.
+    program: Option<serde::de::IgnoredAny>,
+    #[serde(default)]
+    branches: Vec<BranchEntry>,
+}
+
+#[derive(serde::Deserialize)]
+struct BranchEntry {
+    name: String,
+    #[serde(default)]
+    points: Vec<PointEntry>,
+}
+
+/// A point: its groups, the observables its unknowns follow from, its SI inputs.
+#[derive(serde::Deserialize)]
+#[allow(non_snake_case)]
+struct PointEntry {
+    #[serde(default)]
+    params: std::collections::BTreeMap<String, f64>,
+    lambda_B: Option<f64>,
+    rho_B: Option<f64>,
+    height: Option<f64>,
+    lambda_T: Option<f64>,
+    rho_T: Option<f64>,
+    phi_c: Option<f64>,
+    p_f: Option<f64>,
+    phi_s: Option<f64>,
+    si: Option<SiEntry>,
+}
+
+#[derive(serde::Deserialize)]
+struct SiEntry {
+    inputs: SiParams,
+}
+
 /// Point `index` of branch `branch` in the summary.json at `path`: its groups, SI
 /// inputs (in an SI scene) and unknowns. Errors name the file and what is missing.
 pub fn load_point(path: &Path, branch: &str, index: usize) -> Result<SavedPoint, String> {
     let shown = path.display();
     let text = crate::input::read_text(path, crate::input::MAX_RESULT_BYTES)
         .map_err(|e| format!("{shown}: {e}"))?;
-    let summary: serde_json::Value =
+    let summary: SummaryFile =
         serde_json::from_str(&text).map_err(|e| format!("{shown}: not a summary.json: {e}"))?;
-    let branches = summary["branches"]
-        .as_array()
-        .ok_or_else(|| format!("{shown}: not a summary.json (no branches)"))?;
-    let b = branches
-        .iter()
-        .find(|b| b["name"] == branch)
-        .ok_or_else(|| {
-            let names: Vec<&str> = branches.iter().filter_map(|b| b["name"].as_str()).collect();
-            format!(
+    if summary.program.is_none() {
+        return Err(format!(
+            "{shown}: not a summary.json of cellad-cont (it has no \"program\"; a scene file is not one: give the summary.json its sweep wrote)"
+        ));
+    }
+    let branches = &summary.branches;
+    let b = branches.iter().find(|b| b.name == branch).ok_or_else(|| {
+        let names: Vec<&str> = branches.iter().map(|b| b.name.as_str()).collect();
+        match names.is_empty() {
+            true => format!("{shown}: no branch {branch:?} (it has no branches, only maps)"),
+            false => format!(
                 "{shown}: no branch {branch:?} (there are {})",
                 names.join(", ")
-            )
-        })?;
-    let points = b["points"].as_array().map_or(&[][..], |p| p.as_slice());
+            ),
+        }
+    })?;
+    let points = &b.points;
     let point = points.get(index).ok_or_else(|| {
         format!(
             "{shown}: branch {branch} has {} points; --point {index} is not one of 0 ..= {}",
@@ -46,25 +88,17 @@ pub fn load_point(path: &Path, branch: &str, index: usize) -> Result<SavedPoint,
             points.len().saturating_sub(1)
         )
     })?;
-    let number = |key: &str| {
-        point[key]
-            .as_f64()
-            .ok_or_else(|| format!("{shown}: point {index} of branch {branch} has no {key}"))
-    };
+    let missing = |key: &str| format!("{shown}: point {index} of branch {branch} has no {key}");
+    let number = |v: Option<f64>, key: &str| v.ok_or_else(|| missing(key));
     let mut params = Params::default();
     for name in ParamName::ALL {
-        let v = point["params"][name.as_str()].as_f64().ok_or_else(|| {
-            format!("{shown}: point {index} of branch {branch} has no params.{name}")
-        })?;
-        params.set(name, v);
+        let v = point.params.get(name.as_str()).copied();
+        params.set(name, v.ok_or_else(|| missing(&format!("params.{name}")))?);
     }
     params.validate().map_err(|e| format!("{shown}: {e}"))?;
-    let si = match point.get("si").map(|si| &si["inputs"]) {
+    let si = match &point.si {
         None => None,
-        Some(inputs) => {
-            let si: SiParams = serde_json::from_value(inputs.clone()).map_err(|e| {
-                format!("{shown}: point {index} of branch {branch}: si.inputs: {e}")
-            })?;
+        Some(SiEntry { inputs: si }) => {
             let groups = si
                 .checked_groups()
                 .map_err(|e| format!("{shown}: point {index} of branch {branch}: {e}"))?;
@@ -78,18 +112,18 @@ pub fn load_point(path: &Path, branch: &str, index: usize) -> Result<SavedPoint,
                     "{shown}: point {index} of branch {branch}: its params are not the groups of its si.inputs"
                 ));
             }
-            Some(si)
+            Some(*si)
         }
     };
     let unknowns = Unknowns {
-        stretch_bottom: number("lambda_B")?,
-        density_bottom: number("rho_B")?,
-        height_top: number("height")?,
-        stretch_top: number("lambda_T")?,
-        density_top: number("rho_T")?,
-        contact_angle: PI - number("phi_c")?,
-        pressure_km: number("p_f")? * params.p0(),
-        shielding_front: number("phi_s")?,
+        stretch_bottom: number(point.lambda_B, "lambda_B")?,
+        density_bottom: number(point.rho_B, "rho_B")?,
+        height_top: number(point.height, "height")?,
+        stretch_top: number(point.lambda_T, "lambda_T")?,
+        density_top: number(point.rho_T, "rho_T")?,
+        contact_angle: PI - number(point.phi_c, "phi_c")?,
+        pressure_km: number(point.p_f, "p_f")? * params.p0(),
+        shielding_front: number(point.phi_s, "phi_s")?,
     };
     Ok(SavedPoint {
         params,
