@@ -193,12 +193,32 @@ fn files_the_program_did_not_write_are_kept_and_named() {
     let (code, err) = run(sweep(&scene, &out, &[]));
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("not empty and holds no earlier"), "{err}");
-    std::fs::write(out.join("summary.json"), r#"{"scene": "ligand"}"#).unwrap();
+    std::fs::write(
+        out.join("summary.json"),
+        r#"{"program": "cellad-cont 0.2.5", "scene": "ligand"}"#,
+    )
+    .unwrap();
     let (code, err) = run(sweep(&scene, &out, &[]));
     assert_eq!(code, Some(2), "{err}");
     assert!(
         err.contains("was not written by cellad-cont, and this run would overwrite it"),
         "{err}"
+    );
+    // A summary.json of someone else's, naming branches, is not taken for an older
+    // output of this program: none of the files its names match is removed.
+    let theirs = tmp.path().join("theirs");
+    std::fs::create_dir(&theirs).unwrap();
+    std::fs::write(
+        theirs.join("summary.json"),
+        r#"{"scene": "x", "branches": [{"name": "mydata"}]}"#,
+    )
+    .unwrap();
+    std::fs::write(theirs.join("mydata.csv"), "mine").unwrap();
+    let (code, err) = run(sweep(&scene, &theirs, &[]));
+    assert_eq!(code, Some(2), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(theirs.join("mydata.csv")).unwrap(),
+        "mine"
     );
 }
 

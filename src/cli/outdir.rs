@@ -292,7 +292,14 @@ fn inspect(
             .ok()
             .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
     };
-    let summary = json("summary.json").filter(|v| v.get("scene").is_some());
+    // A summary of this program's says so (`program`): a summary.json of someone else's
+    // with a "scene" key is not taken for one, and none of its names removed.
+    let summary = json("summary.json").filter(|v| {
+        v.get("scene").is_some()
+            && v["program"]
+                .as_str()
+                .is_some_and(|p| p.starts_with("cellad-cont "))
+    });
     let report = json("accuracy.json").filter(|v| v.get("methods").is_some());
     let journal = dir.join(JOURNAL).is_dir();
     let found = match (summary.is_some() || journal, report.is_some()) {
