@@ -338,7 +338,7 @@ fn bad_scenes_are_rejected_without_output() {
         ),
         (
             r#"{"name": "x", "branches": [{"name": "nnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnnn", "param": "rho_l", "from": 0, "to": 1}]}"#,
-            "of 304 bytes, through a temporary file of up to 320 (a file name may have at most 255): shorten the name",
+            "of 304 bytes, through a temporary file of up to 332 (a file name may have at most 255): shorten the name",
         ),
         (
             r#"{"name": "x", "branches": [{"param": "zeta", "from": 0.5, "to": 0.51, "solver": {"ds": 0.05}}]}"#,
