@@ -3,7 +3,7 @@
 //! problem gives only its residual; the Jacobian is the engine's finite-difference
 //! default.
 
-#[path = "../examples/problems/mod.rs"]
+#[path = "../../examples/problems/mod.rs"]
 mod problems;
 
 use cellad::numerics::continuation::{
@@ -50,19 +50,23 @@ fn assert_order(errors: &[f64], order: f64, within: f64) {
     }
 }
 
+/// At N = 600 the residual's rounding floor (|F| ~ ε |u| / h² ≈ 1.2e-10) lies above the
+/// default tolerance 1e-10, as at N = 1000 (1e-10 there, 45 s with dense LU): the same
+/// check in a fifth of the time.
 #[test]
-fn bratu_by_differences_with_1000_points_goes_round_its_fold_with_default_settings() {
-    let problem = BratuFd {
-        n: 1000,
-        u_max: 1.5,
-    };
+fn bratu_by_differences_with_600_points_goes_round_its_fold_with_default_settings() {
+    let problem = BratuFd { n: 600, u_max: 1.5 };
     let b = from_zero(&problem, &ContinuationSettings::default());
     // It goes round the fold and stops on the upper branch at max u = 1.5.
     assert_eq!(b.stop, Stop::Terminal(EventKind::Monitor(0)), "{}", b.stop);
     let (lambda, u, before) = fold(&b);
     assert!(before <= 150, "{before} points up to the fold");
-    // The fold of the N = 1000 discretisation is within O(h²) of the continuous one.
-    assert!((lambda - LAMBDA_C).abs() < 3e-6, "λ* = {lambda}");
+    // The fold of the N = 600 discretisation is within O(h²) of the continuous one (the
+    // bound of N = 1000 scaled by h²; it is 5.1e-6 off, in 52 points).
+    assert!(
+        (lambda - LAMBDA_C).abs() < 3e-6 * (1000.0f64 / 600.0).powi(2),
+        "λ* = {lambda}"
+    );
     // Its state solves the equations: the default tolerance, or the residual's rounding
     // floor (|F| ~ ε |u| / h² ≈ 1e-10 here), which the increment test accepts.
     let r = problem.residual(&u, lambda).unwrap().amax();

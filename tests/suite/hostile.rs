@@ -7,7 +7,7 @@ use cellad::model::Params;
 use proptest::prelude::*;
 use std::process::Command;
 
-mod common;
+use crate::common;
 
 #[test]
 fn malformed_overflowing_and_nonfinite_input_is_rejected_with_position() {

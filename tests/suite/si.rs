@@ -1,7 +1,7 @@
 //! Physical units in and out (MODEL.md §10): `solve --si`, `groups`, SI scenes and their
 //! data files and charts.
 
-mod common;
+use crate::common;
 
 use serde_json::Value;
 

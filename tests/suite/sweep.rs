@@ -6,8 +6,8 @@ use cellad::results::{EventKind, Outcome};
 use cellad::run::{run_scenes, Silent};
 use std::path::Path;
 
-mod common;
-use common::{bin, sweep};
+use crate::common;
+use crate::common::{bin, sweep};
 
 /// `sweep` of `scene` into `out`, which must succeed (its stderr shown if not).
 fn swept(scene: &Path, out: &Path) -> std::process::Output {
