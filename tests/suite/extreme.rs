@@ -95,15 +95,16 @@ fn every_stress_case_converges_or_stops_with_a_named_diagnostic() {
     }
 }
 
-/// The README's example scene is shipped verbatim, and its runaway is caught within a
-/// bounded number of points, naming the unknown and the value the parameter approaches.
+/// The guide's example scene (docs/guide.md) is shipped verbatim, and its runaway is
+/// caught within a bounded number of points, naming the unknown and the value the
+/// parameter approaches.
 #[test]
-fn the_readme_example_is_the_shipped_scene_and_stops_at_its_runaway() {
-    let readme = std::fs::read_to_string("README.md").unwrap();
+fn the_guides_example_is_the_shipped_scene_and_stops_at_its_runaway() {
+    let readme = std::fs::read_to_string("docs/guide.md").unwrap();
     let shipped = std::fs::read_to_string("sweeps/extreme/readme-example.json").unwrap();
     assert!(
         readme.contains(&format!("```json\n{shipped}```")),
-        "README and scene differ"
+        "docs/guide.md and scene differ"
     );
     let scene = cellad::scene::parse(&shipped, "readme-example").unwrap();
     let b = run_scenes(&[scene], &Silent).remove(0).branches.remove(0);
