@@ -98,8 +98,9 @@ fn check_consistent(dir: &Path, context: &str) {
     }
 }
 
-/// A small deterministic generator for the kill times, seeded from the clock (the seed
-/// is printed with any failure, so a failing schedule can be replayed).
+/// A small deterministic generator for the kill times, seeded from CELLAD_SEED or the
+/// clock (the seed is printed with any failure, so a failing schedule can be replayed:
+/// `CELLAD_SEED=N cargo test --release --test durable`).
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> f64 {
@@ -122,10 +123,18 @@ fn killed_sweeps_resume_to_the_same_bytes() {
     let expected = data_files(&reference);
     assert!(hidden(&reference).is_empty(), "{:?}", hidden(&reference));
 
-    let seed = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap()
-        .as_nanos() as u64;
+    // CELLAD_SEED replays a schedule; without it the seed comes from the clock, so that
+    // each run tries new moments. Either way it is printed with any failure.
+    let seed = std::env::var("CELLAD_SEED")
+        .ok()
+        .and_then(|s| s.parse::<u64>().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .unwrap()
+                .as_nanos() as u64
+        });
+    eprintln!("kill schedule: CELLAD_SEED={seed}");
     let mut random = Lcg(seed);
     let signals = [libc_signal::TERM, libc_signal::KILL, libc_signal::INT];
     for trial in 0..9 {
