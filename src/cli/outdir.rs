@@ -124,9 +124,9 @@ impl OutputDir {
         &self.foreign
     }
 
-    /// Remove the files the earlier run recorded as its own that this one did not write
-    /// (and temporary files of an interrupted write, whoever left them). Nothing else is
-    /// touched.
+    /// Remove the files the earlier run recorded as its own that this one did not write,
+    /// and this program's temporary files left by an interrupted write (of any of its
+    /// runs). Nothing else is touched.
     pub fn remove_stale(&self, written: &[String]) {
         remove_temporaries(&self.dir, None);
         remove_temporaries(&self.dir.join(JOURNAL), None);
