@@ -58,7 +58,17 @@ fn start_and_hold(mut c: Command, ready: impl Fn() -> bool) -> Child {
         std::thread::sleep(Duration::from_micros(200));
     }
     signal(&child, "STOP");
-    assert!(child.try_wait().unwrap().is_none(), "ended before held");
+    // A stop takes effect when the process next returns from the kernel: wait until it
+    // has (state T), so that nothing it was writing still changes.
+    let stat = format!("/proc/{}/stat", child.id());
+    while !std::fs::read_to_string(&stat).is_ok_and(|s| {
+        s.rsplit_once(") ")
+            .is_some_and(|(_, rest)| rest.starts_with('T'))
+    }) {
+        assert!(child.try_wait().unwrap().is_none(), "ended before held");
+        assert!(started.elapsed() < Duration::from_secs(60), "never stopped");
+        std::thread::sleep(Duration::from_micros(200));
+    }
     child
 }
 
@@ -356,9 +366,10 @@ fn only_the_programs_own_temporaries_are_cleared() {
 }
 
 /// A run checks before it writes that its lock file is the one it locked: removed by
-/// hand while it runs (so that another run got in), it fails.
+/// hand while it runs, and another run in since, it writes nothing more there (not over
+/// the other's files, not into its journal) and fails.
 #[test]
-fn a_run_whose_lock_is_removed_under_it_fails() {
+fn a_run_whose_lock_is_removed_under_it_fails_and_writes_nothing_more() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("kC");
     let journal = out.join(".cellad-cont.journal");
@@ -366,12 +377,22 @@ fn a_run_whose_lock_is_removed_under_it_fails() {
         journal.join("job-1.json").exists()
     });
     std::fs::remove_file(out.join(LOCK)).unwrap();
+    let ligand = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/ligand.json");
+    let (code, err) = run(sweep(&ligand, &out, &[]));
+    assert_eq!(code, Some(0), "{err}");
+    let theirs = files(&out);
     let (code, err) = release(a);
     assert_eq!(code, Some(1), "{err}");
     assert!(
         err.contains("lock file") && err.contains("removed or replaced"),
         "{err}"
     );
+    assert_eq!(
+        files(&out),
+        theirs,
+        "the first run wrote over the second's files"
+    );
+    assert!(!journal.exists());
 }
 
 /// A branch may not start from a summary in the directory the run writes: the run

@@ -180,7 +180,7 @@ struct Shared {
     outs: Vec<SceneOut>,
     /// The lock files of every output directory taken, those of scenes a resume found
     /// complete included.
-    locks: Vec<PathBuf>,
+    locks: Vec<(PathBuf, LockId)>,
     /// For each scene that runs: its lock file and the identity of the file it locked.
     own_locks: Vec<(PathBuf, LockId)>,
     /// What went wrong with the run's files while it ran (a journal entry or data file
@@ -194,11 +194,14 @@ impl Shared {
     fn finished(&mut self, i: usize, result: &BranchResult) {
         self.results[i] = Some(result.clone());
         let s = self.place[i].0;
+        // Not into a journal that may be another run's, once the lock is not this run's.
+        let (lock, id) = &self.own_locks[s];
+        let ours = still_locked(lock, *id);
         let journaled = match &self.outs[s].journal {
-            Some(j) => j.record(&self.ids[i], result).map_err(|e| {
+            Some(j) if ours => j.record(&self.ids[i], result).map_err(|e| {
                 std::io::Error::new(e.kind(), format!("journal entry of {}: {e}", self.ids[i]))
             }),
-            None => Ok(()),
+            _ => Ok(()),
         };
         let due = self.outs[s]
             .flushed
@@ -245,15 +248,18 @@ impl Shared {
 
     /// Write those of `files` that changed into scene `s`'s directory, summary.json last,
     /// after the journal has recorded their names. A file written before that is gone
-    /// (removed by someone else) is written again, and reported as lost.
+    /// (removed by someone else) is written again, and reported as lost; where the lock
+    /// file is no longer the one this run locked, nothing is written, and that is lost.
     fn write(&mut self, s: usize, files: Vec<(String, String)>) -> std::io::Result<()> {
         let (lock, id) = &self.own_locks[s];
         if !still_locked(lock, *id) {
+            // Another run may have got in: this one writes nothing more there.
             let what = format!(
-                "its lock file {} was removed or replaced while it ran: another run may be writing there",
+                "its lock file {} was removed or replaced while it ran, so another run may be writing there: it wrote nothing more",
                 lock.display()
             );
             self.lose(s, what);
+            return Ok(());
         }
         let out = &mut self.outs[s];
         let vanished: Vec<String> = out
@@ -313,7 +319,8 @@ impl Shared {
             remove_temporaries(&out.dir, Some(pid));
             remove_temporaries(&Journal::dir_of(&out.dir), Some(pid));
         }
-        for lock in &self.locks {
+        // Only those still this run's: a lock file another run made is that run's.
+        for (lock, _) in self.locks.iter().filter(|(l, id)| still_locked(l, *id)) {
             let _ = std::fs::remove_file(lock);
         }
     }
@@ -622,7 +629,10 @@ fn prepare_run(
         ids,
         results: done,
         outs,
-        locks: taken.iter().map(|t| t.lock.clone()).collect(),
+        locks: taken
+            .iter()
+            .map(|t| (t.lock.clone(), t.lock_id()))
+            .collect(),
         own_locks,
         lost: Vec::new(),
     };
@@ -660,6 +670,18 @@ fn finish_run(
     {
         let files = output::files(result).map_err(CliError::Failed)?;
         let dir = shared.outs[s].dir.clone();
+        let (lock, id) = &shared.own_locks[s];
+        if !still_locked(lock, *id) {
+            // Another run may be writing there: its files and journal are left alone.
+            shared.lose(
+                s,
+                format!(
+                    "its lock file {} is not the one it locked: it wrote nothing at the end",
+                    lock.display()
+                ),
+            );
+            continue;
+        }
         shared
             .write(s, files.clone())
             .map_err(|e| CliError::Failed(format!("writing {}: {e}", dir.display())))?;
