@@ -195,8 +195,7 @@ impl Shared {
         self.results[i] = Some(result.clone());
         let s = self.place[i].0;
         // Not into a journal that may be another run's, once the lock is not this run's.
-        let (lock, id) = &self.own_locks[s];
-        let ours = still_locked(lock, *id);
+        let ours = self.still_ours(s);
         let journaled = match &self.outs[s].journal {
             Some(j) if ours => j.record(&self.ids[i], result).map_err(|e| {
                 std::io::Error::new(e.kind(), format!("journal entry of {}: {e}", self.ids[i]))
@@ -211,6 +210,12 @@ impl Shared {
         if let Err(e) = written {
             self.lose(s, e.to_string());
         }
+    }
+
+    /// Whether scene `s`'s lock file is still the one this run locked.
+    fn still_ours(&self, s: usize) -> bool {
+        let (lock, id) = &self.own_locks[s];
+        still_locked(lock, *id)
     }
 
     /// Something went wrong with scene `s`'s files: say so once, and fail at the end.
@@ -251,12 +256,11 @@ impl Shared {
     /// (removed by someone else) is written again, and reported as lost; where the lock
     /// file is no longer the one this run locked, nothing is written, and that is lost.
     fn write(&mut self, s: usize, files: Vec<(String, String)>) -> std::io::Result<()> {
-        let (lock, id) = &self.own_locks[s];
-        if !still_locked(lock, *id) {
+        if !self.still_ours(s) {
             // Another run may have got in: this one writes nothing more there.
             let what = format!(
                 "its lock file {} was removed or replaced while it ran, so another run may be writing there: it wrote nothing more",
-                lock.display()
+                self.own_locks[s].0.display()
             );
             self.lose(s, what);
             return Ok(());
@@ -670,14 +674,13 @@ fn finish_run(
     {
         let files = output::files(result).map_err(CliError::Failed)?;
         let dir = shared.outs[s].dir.clone();
-        let (lock, id) = &shared.own_locks[s];
-        if !still_locked(lock, *id) {
+        if !shared.still_ours(s) {
             // Another run may be writing there: its files and journal are left alone.
+            let lock = shared.own_locks[s].0.display().to_string();
             shared.lose(
                 s,
                 format!(
-                    "its lock file {} is not the one it locked: it wrote nothing at the end",
-                    lock.display()
+                    "its lock file {lock} is not the one it locked: it wrote nothing at the end"
                 ),
             );
             continue;

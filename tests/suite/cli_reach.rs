@@ -1,22 +1,12 @@
 //! `cellad-cont solve` reaching single points: the route through admissible states, and
 //! diagnoses that fit their case.
 
-use std::process::Command;
-
 fn solve(sets: &[&str]) -> (i32, String, String) {
     let mut args = vec!["solve", "--json"];
     for s in sets {
         args.extend(["--set", s]);
     }
-    let out = Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
-        .args(&args)
-        .output()
-        .expect("binary runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    crate::common::run(&args)
 }
 
 /// The target has r0^2 (1 - zeta) = 4.8 > 4: the route from the original state (r0 = 3,

@@ -69,13 +69,7 @@ fn a_map_reaching_outside_the_models_domain_stops_those_rows_and_says_so() {
     )
     .unwrap();
     let out = dir.path().join("out");
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
-        .args(["sweep", "--quiet"])
-        .arg(&scene)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = crate::common::sweep(&scene, &out).output().unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{stderr}");
     assert!(

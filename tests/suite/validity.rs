@@ -90,13 +90,7 @@ fn a_sweep_with_inaccurate_points_says_so_and_exits_1() {
         )
         .unwrap();
         let out = dir.path().join("out");
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
-            .args(["sweep", "--quiet"])
-            .arg(&scene)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
+        let o = crate::common::sweep(&scene, &out).output().unwrap();
         let summary: serde_json::Value =
             serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
         (o, summary)

@@ -8,6 +8,16 @@ pub fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
 }
 
+/// Run the binary with `args`: its exit code (-1 for a signal), stdout and stderr.
+pub fn run(args: &[&str]) -> (i32, String, String) {
+    let out = bin().args(args).output().expect("binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
 /// `cellad-cont sweep --quiet SCENE --out OUT`, ready to run.
 pub fn sweep(scene: &Path, out: &Path) -> Command {
     let mut c = bin();
