@@ -3,8 +3,8 @@
 
 mod problems;
 
+use cellad::numerics::bifurcation::FoldCurve;
 use cellad::numerics::continuation::{continuation, ContinuationSettings};
-use cellad::numerics::tracking::FoldCurve;
 use nalgebra::DVector;
 use problems::Cusp;
 

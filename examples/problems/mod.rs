@@ -4,9 +4,9 @@
 
 #![allow(dead_code)]
 
+use cellad::numerics::bifurcation::TwoParameterProblem;
 use cellad::numerics::continuation::ContinuationProblem;
 use cellad::numerics::ode::{self, OdeSystem, Stepping};
-use cellad::numerics::tracking::TwoParameterProblem;
 use nalgebra::{DMatrix, DVector};
 
 /// The continuous Bratu problem's fold: λ_c = 3.513830719125161.

@@ -10,12 +10,12 @@ use crate::cell::solve::{corrector_newton, Solution};
 use crate::cell::{Method, SolverSettings, Unknowns};
 use crate::format::Exact;
 use crate::model::{ParamName, Params};
+use crate::numerics::bifurcation::{FoldCurve, ZeroCurve};
 use crate::numerics::continuation::{
     self, BranchPoint, ContinuationProblem, ContinuationSettings, ContinuationWork, SettingsError,
     Stop,
 };
 use crate::numerics::newton::NewtonSettings;
-use crate::numerics::tracking::{FoldCurve, ZeroCurve};
 use crate::results::{
     At, Boundary, BranchResult, BranchTiming, Event, EventKind, Failure, MarkRecord, Outcome,
     SettingsRecord, SolutionRecord, Tracked,

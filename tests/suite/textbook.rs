@@ -6,11 +6,11 @@
 #[path = "../../examples/problems/mod.rs"]
 mod problems;
 
+use cellad::numerics::bifurcation::FoldCurve;
 use cellad::numerics::continuation::{
     continuation, Branch, ContinuationProblem, ContinuationSettings, EventKind, Stop,
 };
 use cellad::numerics::newton::NewtonSettings;
-use cellad::numerics::tracking::FoldCurve;
 use nalgebra::DVector;
 use problems::{BratuFd, BratuShooting, Cusp, LAMBDA_C};
 

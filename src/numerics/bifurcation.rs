@@ -5,8 +5,9 @@
 //! second parameter b as continuation parameter, so the pseudo-arclength continuation, its
 //! step control, marks and events serve unchanged.
 
-use super::continuation::{append, ContinuationProblem};
+use super::linalg::append;
 use super::newton::{self, NewtonSettings, SquareSystem};
+use super::problem::ContinuationProblem;
 use nalgebra::{DMatrix, DVector};
 
 /// F(x; a, b) = 0 with n unknowns and two parameters.

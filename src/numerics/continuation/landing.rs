@@ -1,0 +1,106 @@
+//! Landing: the branch point at a given parameter value (a mark, the end value).
+
+use super::branch::BranchPoint;
+use super::corrector::Constraint;
+use super::predictor::Metric;
+use super::settings::ContinuationSettings;
+use super::walk::Walker;
+use crate::format::Exact;
+
+impl Walker<'_> {
+    /// The branch point at parameter `p`, from a guess between two neighbours (`a` the
+    /// last accepted point): where the polynomial through the nearest solved points
+    /// reaches `p`, or linear between `a` and `b`.
+    pub(super) fn land(
+        &mut self,
+        a: &BranchPoint,
+        b: &BranchPoint,
+        p: f64,
+    ) -> Result<BranchPoint, String> {
+        let w = if b.p != a.p {
+            (p - a.p) / (b.p - a.p)
+        } else {
+            0.5
+        };
+        let span = self.metric.along(a, b);
+        let guess = self
+            .at_parameter(a, p, w * span)
+            .unwrap_or_else(|| &a.x * (1.0 - w) + &b.x * w);
+        // A fresh Jacobian, where the chord needs one, is taken at the guess: `a` may be
+        // a singular point (the free sphere, whose contact-angle column vanishes), and the
+        // guess is nearer the landing anyway.
+        let (report, failures) = self
+            .chord_solve(
+                (&guess, p, self.arc + w * span),
+                &guess,
+                Constraint::Parameter(p),
+            )
+            .map_err(|e| format!("landing at p = {}: {e}", Exact(p)))?;
+        let jac = match &self.jacobian {
+            Some(j) if report.iterations + 3 * failures <= self.settings.target_iterations() => {
+                j.clone()
+            }
+            _ => self.refresh(self.problem, &report.x, p, self.arc + w * span)?,
+        };
+        let previous = (&a.tangent * (1.0 - w) + &b.tangent * w).normalize();
+        let tangent = self
+            .tangent(&jac, &previous)
+            .ok_or("singular tangent system")?;
+        Ok(BranchPoint {
+            x: report.x,
+            p,
+            tangent,
+            iterations: report.iterations,
+            jacobian: Some(jac),
+        })
+    }
+
+    /// Land on every mark the step passes (at every crossing).
+    pub(super) fn land_marks(
+        &mut self,
+        passed: &Passed<'_>,
+        marks: &mut Vec<(usize, BranchPoint)>,
+    ) -> Result<(), String> {
+        for (i, &m) in self.settings.marks().iter().enumerate() {
+            if m != passed.last.p && passed.contains(m) {
+                marks.push((i, self.land(passed.last, passed.next, m)?));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The parameter values one step passes: those between `last` and `next` (`next`
+/// included, `last` excluded), and not beyond arclength `limit` from `last` (a terminal
+/// event).
+pub(super) struct Passed<'a> {
+    pub(super) last: &'a BranchPoint,
+    pub(super) next: &'a BranchPoint,
+    pub(super) limit: f64,
+    pub(super) metric: Metric,
+}
+
+impl Passed<'_> {
+    pub(super) fn contains(&self, p: f64) -> bool {
+        let (last, next) = (self.last, self.next);
+        let crossing = (last.p - p) * (next.p - p) <= 0.0 && next.p != p || next.p == p;
+        // Arclength of a parameter value, linearly between the two points.
+        let w = if next.p != last.p {
+            (p - last.p) / (next.p - last.p)
+        } else {
+            0.0
+        };
+        crossing && w * self.metric.along(last, next) <= self.limit
+    }
+}
+
+/// Marks at the start value: the start point itself.
+pub(super) fn marks_at_start(
+    settings: &ContinuationSettings,
+    start: &BranchPoint,
+) -> Vec<(usize, BranchPoint)> {
+    (settings.marks().iter().enumerate())
+        .filter(|(_, &m)| m == start.p)
+        .map(|(i, _)| (i, start.clone()))
+        .collect()
+}

@@ -1,0 +1,285 @@
+//! Event location: sign changes of monitors (bracketed by Illinois iteration, or one
+//! corrector on an affine monitor's hyperplane) and folds (the tangent's parameter
+//! component), each located on the branch; folds are refined on the minimally augmented
+//! system.
+
+use super::branch::{BranchPoint, Event, EventKind};
+use super::predictor::{interpolate_among, secant_along};
+use super::walk::Walker;
+use crate::numerics::bifurcation::refine_fold;
+use crate::numerics::events::{self, Status};
+use crate::numerics::linalg::append;
+use crate::numerics::problem::ContinuationProblem;
+use nalgebra::DVector;
+
+/// A located event: the point, whether the location converged, and the final bracket's
+/// parameter values.
+pub(super) struct Located {
+    pub(super) point: BranchPoint,
+    pub(super) converged: bool,
+    pub(super) bracket: (f64, f64),
+}
+
+impl Walker<'_> {
+    /// Locate the zero of `g` between `a` (g_a) and `b` (g_b) by Illinois iteration on the
+    /// arclength from `a` (which works through folds, where p is not monotone). Converged
+    /// when the bracket is narrower than `event_tol` in arclength (at a fold p is
+    /// stationary, so a test on p alone would leave the state loose), or g vanishes.
+    pub(super) fn locate(
+        &mut self,
+        a: &BranchPoint,
+        b: &BranchPoint,
+        g: &dyn Fn(&dyn ContinuationProblem, &BranchPoint) -> Result<f64, String>,
+        ga: f64,
+        gb: f64,
+    ) -> Result<Located, String> {
+        let total = self.metric.along(a, b);
+        let event_tol = self.settings.event_tol();
+        let mut iterates: Vec<(f64, DVector<f64>, bool)> = Vec::new();
+        let (bracket, status) = events::illinois(
+            (0.0, ga),
+            (total, gb),
+            60,
+            |s| {
+                // From the solved points nearest to s, on the side of g's sign of the
+                // nearest one: the branch may itself have a kink where g vanishes (the
+                // saturation kink does), and a polynomial across it would miss by the
+                // jump in slope. Where that side has one point only, from the history.
+                let arc = self.arc + s;
+                let mut known: Vec<(f64, DVector<f64>, bool)> = self
+                    .accepted(a)
+                    .into_iter()
+                    .map(|(at, z)| (at, z, ga > 0.0))
+                    .chain(iterates.iter().cloned())
+                    .collect();
+                known.push((self.arc + total, append(&b.x, b.p), gb > 0.0));
+                let side = known
+                    .iter()
+                    .min_by(|u, v| (u.0 - arc).abs().total_cmp(&(v.0 - arc).abs()))
+                    .map(|k| k.2);
+                let nodes = known
+                    .into_iter()
+                    .filter(|k| Some(k.2) == side)
+                    .map(|(at, z, _)| (at, z))
+                    .collect();
+                let guess = interpolate_among(nodes, arc);
+                let point = self.correct_from(a, s, guess)?;
+                let gs = g(self.problem, &point)?;
+                let z = append(&point.x, point.p);
+                self.probes.push((arc, z.clone()));
+                iterates.push((arc, z, gs > 0.0));
+                Ok((gs, point))
+            },
+            |bracket| {
+                bracket.width() <= event_tol || bracket.latest.as_ref().is_some_and(|l| l.g == 0.0)
+            },
+        );
+        let ends = (
+            bracket.a_data.as_ref().map_or(a.p, |pt| pt.p),
+            bracket.b_data.as_ref().map_or(b.p, |pt| pt.p),
+        );
+        match status {
+            Status::Failed(e) => Err(e),
+            Status::Converged | Status::IterationLimit => Ok(Located {
+                point: bracket.latest.map_or_else(|| b.clone(), |l| l.data),
+                converged: status == Status::Converged,
+                bracket: (ends.0.min(ends.1), ends.0.max(ends.1)),
+            }),
+        }
+    }
+
+    /// Locate the zero of an affine monitor g(z) = rowᵀz + c between `a` (g_a) and `b`
+    /// (g_b) by one corrector on the hyperplane g = 0, from where the polynomial through
+    /// the accepted points on `a`'s side reaches it. The branch may have a kink there (the
+    /// saturation kink is one), but F restricted to the hyperplane is smooth, and a
+    /// Jacobian from either side is exact along it. `None` where that corrector fails or
+    /// its point lies off the step: bracketing then locates the event.
+    pub(super) fn locate_affine(
+        &mut self,
+        a: &BranchPoint,
+        b: &BranchPoint,
+        row: &DVector<f64>,
+        ga: f64,
+        gb: f64,
+    ) -> Option<Located> {
+        let total = self.metric.along(a, b);
+        let za = append(&a.x, a.p);
+        let norm2 = row.norm_squared();
+        if !(norm2 > 0.0 && total > 0.0) {
+            return None;
+        }
+        // g(z) = rowᵀ(z − anchor): the hyperplane through the point of the line from a
+        // along the row where g vanishes.
+        let anchor = &za - row * (ga / norm2);
+        let g = |z: &DVector<f64>| row.dot(&(z - &anchor));
+        let nodes = self.accepted(a);
+        let on_polynomial =
+            |s: f64| interpolate_among(nodes.clone(), self.arc + s).map(|z| (g(&z), z));
+        // The zero of g along the polynomial, from `a` and the linear estimate between
+        // the step's ends.
+        let (s, miss, guess) = secant_along(on_polynomial, 0.0, total * ga / (ga - gb))?;
+        // Onto the hyperplane along the row.
+        let guess = &guess - row * (miss / norm2);
+        let point = self.correct_on(a, s, (row, &anchor), guess).ok()?;
+        let z = append(&point.x, point.p);
+        let s = self.metric.along(a, &point);
+        let slack = 1e-8 * total;
+        if !(-slack..=total + slack).contains(&s) {
+            return None;
+        }
+        self.probes.push((self.arc + s, z));
+        let p = point.p;
+        Some(Located {
+            point,
+            converged: true,
+            bracket: (p, p),
+        })
+    }
+
+    /// The tangent at a branch point from a fresh Jacobian, oriented along `direction`.
+    pub(super) fn exact_tangent(
+        &mut self,
+        point: &BranchPoint,
+        direction: &DVector<f64>,
+    ) -> Result<DVector<f64>, String> {
+        let (_, jac) = self.problem.jacobian(&point.x, point.p)?;
+        self.work.jacobian_evaluations += 1;
+        self.tangent(&jac, direction)
+            .ok_or_else(|| "singular tangent system".to_string())
+    }
+
+    /// Where the chord tangents of `last` and `next`, or the step between them, suggest a
+    /// fold (dp/ds changes sign), replace both tangents by exact ones oriented along the
+    /// step: a chord tangent may flip early, late or not at all, and both the fold test
+    /// and the branch's orientation must rest on exact ones.
+    pub(super) fn confirm_tangents(
+        &mut self,
+        last: &mut BranchPoint,
+        next: &mut BranchPoint,
+    ) -> Result<(), String> {
+        let n = self.problem.dim();
+        let (ta, tb, dp) = (last.tangent[n], next.tangent[n], next.p - last.p);
+        // Suspect a fold where the tangents disagree in dp/ds, or where the step itself
+        // moved p against either of them.
+        let differ = |a: f64, b: f64| a != 0.0 && b != 0.0 && (a > 0.0) != (b > 0.0);
+        let suspect = differ(ta, tb) || differ(ta, dp) || differ(tb, dp);
+        // Near a fold dp/ds is small, and a chord tangent's error can have flipped its
+        // sign: there the tangent is computed exactly.
+        let near_fold = tb.abs() * (1.0 - self.settings.theta()).sqrt() < NEAR_FOLD;
+        if !self.settings.detect_folds() || !(suspect || near_fold) {
+            return Ok(());
+        }
+        let step = append(&next.x, next.p) - append(&last.x, last.p);
+        if suspect {
+            last.tangent = self.exact_tangent(last, &step)?;
+        }
+        next.tangent = self.exact_tangent(next, &step)?;
+        Ok(())
+    }
+
+    /// A fold located by the tangent's sign change, refined on the minimally augmented
+    /// system so that its state, not only its parameter, meets the Newton tolerance.
+    pub(super) fn refine_fold(&mut self, located: Located) -> Located {
+        let point = &located.point;
+        let refined = refine_fold(self.problem, &point.x, point.p, self.settings.newton())
+            .and_then(|(x, p)| {
+                let (_, jac) = self.problem.jacobian(&x, p)?;
+                self.work.jacobian_evaluations += 1;
+                let tangent = self
+                    .tangent(&jac, &point.tangent)
+                    .ok_or("singular tangent system at the fold")?;
+                Ok(BranchPoint {
+                    x,
+                    p,
+                    tangent,
+                    iterations: point.iterations,
+                    jacobian: Some(jac),
+                })
+            });
+        // Where the refinement does not converge (its fold condition may have a noise
+        // floor from differenced Jacobians) the located point stands, as located.
+        match refined {
+            Ok(point) => Located {
+                point,
+                converged: true,
+                bracket: located.bracket,
+            },
+            Err(_) => located,
+        }
+    }
+
+    /// The events between `last` and `next` (monitors `g_last` and `g_next` there), located,
+    /// in order of arclength from `last`.
+    pub(super) fn events_between(
+        &mut self,
+        last: &BranchPoint,
+        next: &BranchPoint,
+        g_last: &[f64],
+        g_next: &[f64],
+    ) -> Result<Vec<(f64, Event)>, String> {
+        let n = self.problem.dim();
+        let problem = self.problem;
+        let metric = self.metric;
+        let arclength = |pt: &BranchPoint| metric.along(last, pt);
+        let event = |kind, located: Located, terminal| Event {
+            kind,
+            point: located.point,
+            terminal,
+            converged: located.converged,
+            bracket: located.bracket,
+        };
+        let mut found: Vec<(f64, Event)> = Vec::new();
+        for (i, (&ga, &gb)) in g_last.iter().zip(g_next).enumerate() {
+            // Terminal monitors bound an admissible region (positive inside): only leaving
+            // it counts. Others count in either direction.
+            let terminal = problem.monitor_is_terminal(i);
+            let crossed = if terminal {
+                ga > 0.0 && gb <= 0.0
+            } else {
+                ga != 0.0 && (ga > 0.0) != (gb > 0.0)
+            };
+            if !crossed {
+                continue;
+            }
+            let g = move |pr: &dyn ContinuationProblem, pt: &BranchPoint| -> Result<f64, String> {
+                Ok(pr.monitors(&pt.x, pt.p)?[i])
+            };
+            let direct = problem
+                .monitor_row(i)
+                .and_then(|row| self.locate_affine(last, next, &row, ga, gb));
+            let located = match direct.map_or_else(|| self.locate(last, next, &g, ga, gb), Ok) {
+                Ok(located) => located,
+                // A boundary where the problem degenerates may not be locatable: the
+                // branch then ends at its last admissible point, flagged unconverged.
+                Err(_) if terminal => Located {
+                    point: last.clone(),
+                    converged: false,
+                    bracket: (last.p.min(next.p), last.p.max(next.p)),
+                },
+                Err(reason) => return Err(reason),
+            };
+            let mut located = located;
+            located.point.jacobian = self.jacobian.clone();
+            let s = arclength(&located.point);
+            let z = append(&located.point.x, located.point.p);
+            self.breaks.push((self.arc + s, z));
+            found.push((s, event(EventKind::Monitor(i), located, terminal)));
+        }
+        let (ta, tb) = (last.tangent[n], next.tangent[n]);
+        if self.settings.detect_folds() && ta != 0.0 && (ta > 0.0) != (tb > 0.0) {
+            self.exact_tangents = true;
+            let g = |_: &dyn ContinuationProblem, pt: &BranchPoint| Ok(pt.tangent[n]);
+            let located = self.locate(last, next, &g, ta, tb);
+            self.exact_tangents = false;
+            let located = self.refine_fold(located?);
+            let s = arclength(&located.point);
+            found.push((s, event(EventKind::Fold, located, false)));
+        }
+        found.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Ok(found)
+    }
+}
+
+/// The p-part of the unit tangent below which a branch is near a fold and its tangents
+/// are computed from fresh Jacobians.
+pub(super) const NEAR_FOLD: f64 = 0.1;

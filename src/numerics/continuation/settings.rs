@@ -1,0 +1,247 @@
+//! Continuation settings, checked when built.
+
+use crate::format::Exact;
+use crate::numerics::newton::NewtonSettings;
+
+/// A setting outside its allowed range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{name} = {value}: allowed range is {allowed}", value = Exact(*value))]
+pub struct SettingsError {
+    /// The setting.
+    pub name: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// The allowed range in words.
+    pub allowed: String,
+}
+
+/// Continuation settings, checked when built: every value of this type is usable (the
+/// fields are private; [`ContinuationSettings::builder`] checks them).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContinuationSettings {
+    ds: f64,
+    ds_min: f64,
+    ds_max: f64,
+    max_points: usize,
+    newton: NewtonSettings,
+    marks: Vec<f64>,
+    detect_folds: bool,
+    event_tol: f64,
+    theta: f64,
+    target_iterations: u64,
+    growth: f64,
+    shrink: f64,
+}
+
+impl Default for ContinuationSettings {
+    fn default() -> Self {
+        ContinuationSettings {
+            ds: 0.02,
+            ds_min: 1e-7,
+            ds_max: 0.1,
+            max_points: 2000,
+            newton: NewtonSettings {
+                max_iters: 10,
+                max_trust_iters: 0,
+                ..NewtonSettings::default()
+            },
+            marks: Vec::new(),
+            detect_folds: true,
+            event_tol: 1e-10,
+            theta: 0.5,
+            target_iterations: 4,
+            growth: 1.8,
+            shrink: 0.5,
+        }
+    }
+}
+
+impl ContinuationSettings {
+    /// A builder starting from the defaults.
+    pub fn builder() -> SettingsBuilder {
+        SettingsBuilder(ContinuationSettings::default())
+    }
+    /// A builder starting from these settings.
+    pub fn to_builder(&self) -> SettingsBuilder {
+        SettingsBuilder(self.clone())
+    }
+    /// First arclength step.
+    pub fn ds(&self) -> f64 {
+        self.ds
+    }
+    /// Smallest step before giving up.
+    pub fn ds_min(&self) -> f64 {
+        self.ds_min
+    }
+    /// Largest step.
+    pub fn ds_max(&self) -> f64 {
+        self.ds_max
+    }
+    /// Upper bound on branch points (a hang guard).
+    pub fn max_points(&self) -> usize {
+        self.max_points
+    }
+    /// Corrector settings.
+    pub fn newton(&self) -> &NewtonSettings {
+        &self.newton
+    }
+    /// Parameter values to land on exactly.
+    pub fn marks(&self) -> &[f64] {
+        &self.marks
+    }
+    /// Whether folds are detected.
+    pub fn detect_folds(&self) -> bool {
+        self.detect_folds
+    }
+    /// Events are located to |Δp| ≤ this.
+    pub fn event_tol(&self) -> f64 {
+        self.event_tol
+    }
+    /// Weight of the state in the arclength norm: ‖(x, p)‖² = θ ‖x‖²/n + (1 − θ) p².
+    pub fn theta(&self) -> f64 {
+        self.theta
+    }
+    /// Corrector iterations the step control aims at.
+    pub fn target_iterations(&self) -> u64 {
+        self.target_iterations
+    }
+    /// Largest factor by which a step grows after an easy point.
+    pub fn growth(&self) -> f64 {
+        self.growth
+    }
+    /// Smallest factor by which a step shrinks after a hard point (failed steps halve).
+    pub fn shrink(&self) -> f64 {
+        self.shrink
+    }
+}
+
+/// Builds [`ContinuationSettings`]; [`SettingsBuilder::build`] checks every value.
+#[derive(Debug, Clone)]
+pub struct SettingsBuilder(ContinuationSettings);
+
+impl SettingsBuilder {
+    /// First arclength step.
+    pub fn ds(mut self, v: f64) -> Self {
+        self.0.ds = v;
+        self
+    }
+    /// Smallest step before giving up.
+    pub fn ds_min(mut self, v: f64) -> Self {
+        self.0.ds_min = v;
+        self
+    }
+    /// Largest step.
+    pub fn ds_max(mut self, v: f64) -> Self {
+        self.0.ds_max = v;
+        self
+    }
+    /// Upper bound on branch points.
+    pub fn max_points(mut self, v: usize) -> Self {
+        self.0.max_points = v;
+        self
+    }
+    /// Corrector settings.
+    pub fn newton(mut self, v: NewtonSettings) -> Self {
+        self.0.newton = v;
+        self
+    }
+    /// The corrector's tolerance on ‖F‖∞.
+    pub fn newton_tol(mut self, v: f64) -> Self {
+        self.0.newton.tol = v;
+        self
+    }
+    /// Parameter values to land on exactly.
+    pub fn marks(mut self, v: Vec<f64>) -> Self {
+        self.0.marks = v;
+        self
+    }
+    /// Detect folds.
+    pub fn detect_folds(mut self, v: bool) -> Self {
+        self.0.detect_folds = v;
+        self
+    }
+    /// Locate events to |Δp| ≤ this.
+    pub fn event_tol(mut self, v: f64) -> Self {
+        self.0.event_tol = v;
+        self
+    }
+    /// Weight of the state in the arclength norm, in (0, 1).
+    pub fn theta(mut self, v: f64) -> Self {
+        self.0.theta = v;
+        self
+    }
+    /// Corrector iterations the step control aims at (≥ 1).
+    pub fn target_iterations(mut self, v: u64) -> Self {
+        self.0.target_iterations = v;
+        self
+    }
+    /// Largest step growth factor (≥ 1).
+    pub fn growth(mut self, v: f64) -> Self {
+        self.0.growth = v;
+        self
+    }
+    /// Smallest step shrink factor, in (0, 1].
+    pub fn shrink(mut self, v: f64) -> Self {
+        self.0.shrink = v;
+        self
+    }
+    /// The settings, or the first value outside its range.
+    pub fn build(self) -> Result<ContinuationSettings, SettingsError> {
+        let s = self.0;
+        let out = |name, value: f64, allowed: &str| SettingsError {
+            name,
+            value,
+            allowed: allowed.to_string(),
+        };
+        for (name, v) in [("ds_min", s.ds_min), ("ds_max", s.ds_max)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(out(name, v, "finite, > 0"));
+            }
+        }
+        if !(s.ds_min <= s.ds_max) {
+            return Err(out(
+                "ds_min",
+                s.ds_min,
+                &format!("<= ds_max = {}", Exact(s.ds_max)),
+            ));
+        }
+        if !(s.ds >= s.ds_min && s.ds <= s.ds_max) {
+            let range = format!(
+                "[ds_min, ds_max] = [{}, {}]",
+                Exact(s.ds_min),
+                Exact(s.ds_max)
+            );
+            return Err(out("ds", s.ds, &range));
+        }
+        if s.max_points < 2 {
+            return Err(out("max_points", s.max_points as f64, ">= 2"));
+        }
+        for (name, v) in [("newton.tol", s.newton.tol), ("event_tol", s.event_tol)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(out(name, v, "finite, > 0"));
+            }
+        }
+        if s.newton.max_iters == 0 {
+            return Err(out("newton.max_iters", 0.0, ">= 1"));
+        }
+        if let Some(m) = s.marks.iter().find(|m| !m.is_finite()) {
+            return Err(out("marks", *m, "finite"));
+        }
+        if !(s.theta > 0.0 && s.theta < 1.0) {
+            return Err(out("theta", s.theta, "(0, 1)"));
+        }
+        if s.target_iterations == 0 {
+            return Err(out("target_iterations", 0.0, ">= 1"));
+        }
+        if !(s.growth >= 1.0 && s.growth.is_finite()) {
+            return Err(out("growth", s.growth, "finite, >= 1"));
+        }
+        if !(s.shrink > 0.0 && s.shrink <= 1.0) {
+            return Err(out("shrink", s.shrink, "(0, 1]"));
+        }
+        if !(s.newton.step_tol >= 0.0 && s.newton.step_tol.is_finite()) {
+            return Err(out("newton.step_tol", s.newton.step_tol, "finite, >= 0"));
+        }
+        Ok(s)
+    }
+}
