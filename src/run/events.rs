@@ -1,7 +1,8 @@
 //! Finding the event a tracked branch starts from (the saturation kink, a fold), the
 //! one-sided slopes of F̄_ad at a kink, and error estimates at marks.
 
-use super::branch::{add_work, from_free_sphere, reach_otherwise, settings_for};
+use super::start::{from_free_sphere, reach_otherwise};
+use super::walk::{add_work, settings_for};
 use crate::cell::problem::{CellFamily, Monitor, Sweep};
 use crate::cell::solve::solve_near;
 use crate::cell::solve::{Solution, SolveError};

@@ -6,8 +6,11 @@ pub mod accuracy;
 mod branch;
 mod events;
 pub mod reach;
+mod start;
+mod walk;
 
-pub use branch::{corrector_settings, run_branch, walk, walk_from_free_sphere};
+pub use branch::run_branch;
+pub use walk::{corrector_settings, walk, walk_from_free_sphere};
 
 use crate::plan::{jobs, Job, Role};
 use crate::results::{BranchResult, MapResult, SceneResult};

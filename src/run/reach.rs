@@ -3,7 +3,7 @@
 //! free sphere at the target's own groups, then (if that branch is cut off) from the
 //! original state, one group at a time.
 
-use super::branch::walk_from_free_sphere_within;
+use super::walk::walk_from_free_sphere_within;
 use super::{corrector_settings, walk};
 use crate::cell::problem::{CellFamily, Monitor, Sweep};
 use crate::cell::solve::{solve_within, sphere_guess, Steps};
