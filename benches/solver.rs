@@ -3,13 +3,14 @@
 //! `cargo bench` runs them; the README quotes the results. Each prints the work it
 //! measures (points, shooting integrations) once before timing.
 
-#[path = "../examples/problems/mod.rs"]
+#[allow(dead_code)]
+#[path = "../tests/suite/problems.rs"]
 mod problems;
 
 use cellad::cell::solve::sphere_guess;
 use cellad::cell::{solve, SolverSettings};
 use cellad::model::{ParamName, Params};
-use cellad::numerics::continuation::{continuation, ContinuationSettings};
+use cellad::numerics::continuation::{continuation, ContinuationSettings, Start};
 use cellad::run::{run_branch, run_scenes, Silent};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::DVector;
@@ -64,14 +65,12 @@ fn bratu(c: &mut Criterion) {
     let problem = problems::BratuFd { n: 200, u_max: 1.5 };
     group.bench_function("N = 200, from lambda = 0 round the fold", |b| {
         b.iter(|| {
+            let settings = ContinuationSettings::builder().p_max(10.0).build().unwrap();
             continuation(
                 &problem,
-                DVector::zeros(200),
-                0.0,
-                10.0,
-                None,
-                &ContinuationSettings::default(),
-                &|_| {},
+                Start::new(DVector::zeros(200), 0.0),
+                &settings,
+                &mut (),
             )
             .unwrap()
         })

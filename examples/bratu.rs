@@ -1,62 +1,30 @@
-//! Bratu's problem by finite differences, continued from λ = 0 round its fold with the
-//! engine's default settings:
-//! `cargo run --release --example bratu -- [N [TOL [U_MAX]]]`.
-
-mod problems;
-
-use cellad::numerics::continuation::{continuation, ContinuationSettings, EventKind};
+//! Bratu's problem u'' + λ eᵘ = 0, u(0) = u(1) = 0 by central differences, round its fold.
+use cellad::numerics::continuation::{continuation, ContinuationProblem as Problem, Start};
 use nalgebra::DVector;
-use problems::{BratuFd, LAMBDA_C};
+
+struct Bratu(usize);
+impl Problem for Bratu {
+    fn dim(&self) -> usize {
+        self.0
+    }
+    fn residual(&self, u: &DVector<f64>, l: f64) -> cellad::numerics::Result<DVector<f64>> {
+        let at = |i: usize| if i == 0 || i > self.0 { 0.0 } else { u[i - 1] };
+        let h2 = ((self.0 + 1) as f64).powi(-2);
+        let f = |i: usize, _| (at(i) - 2.0 * at(i + 1) + at(i + 2)) / h2 + l * u[i].exp();
+        Ok(DVector::from_fn(self.0, f))
+    }
+}
 
 fn main() {
-    let n: usize = std::env::args()
-        .nth(1)
-        .map_or(Ok(200), |a| a.parse())
-        .expect("N: a whole number");
-    let tol: f64 = std::env::args()
-        .nth(2)
-        .map_or(Ok(1e-10), |a| a.parse())
-        .expect("tol: a number");
-    let u_max: f64 = std::env::args()
-        .nth(3)
-        .map_or(Ok(6.0), |a| a.parse())
-        .expect("u_max: a number");
-    let problem = BratuFd { n, u_max };
-    let settings = ContinuationSettings::builder()
-        .newton_tol(tol)
-        .build()
-        .expect("tol: finite, > 0");
-    let start = std::time::Instant::now();
-    let branch = continuation(
-        &problem,
-        DVector::zeros(n),
-        0.0,
-        10.0,
-        None,
-        &settings,
-        &|_| {},
-    )
-    .expect("the branch starts");
-    let to_fold = branch
-        .points
-        .windows(2)
-        .position(|w| w[1].p < w[0].p)
-        .map_or(branch.points.len(), |k| k + 1);
-    println!("{to_fold} points up to the fold");
-    for e in branch.events.iter().filter(|e| e.kind == EventKind::Fold) {
-        println!(
-            "fold at lambda = {:.12} (continuous {LAMBDA_C:.12}, difference {:.3e}), max u = {:.6}, converged: {}",
-            e.point.p,
-            e.point.p - LAMBDA_C,
-            e.point.x.max(),
-            e.converged
-        );
-    }
+    let settings = cellad::numerics::continuation::ContinuationSettings::builder();
+    let settings = settings.p_min(0.0).state_bound(6.0).build().unwrap();
+    let start = Start::new(DVector::zeros(200), 0.0);
+    let branch = continuation(&Bratu(200), start, &settings, &mut ()).unwrap();
+    let fold = branch.folds().next().expect("a fold");
     println!(
-        "N = {n}: {} points, {}, {:?} ({:.2} s)",
-        branch.points.len(),
-        branch.stop,
-        branch.work,
-        start.elapsed().as_secs_f64()
+        "fold at lambda = {:.10}, max u {:.6}",
+        fold.point.p,
+        fold.point.x.max()
     );
+    println!("{} points, {}", branch.points.len(), branch.stop);
 }

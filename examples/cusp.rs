@@ -1,39 +1,39 @@
-//! The fold curve of the cusp a + b x − x³ = 0, tracked in b through the cusp:
-//! `cargo run --release --example cusp`.
-
-mod problems;
-
-use cellad::numerics::bifurcation::FoldCurve;
-use cellad::numerics::continuation::{continuation, ContinuationSettings};
+//! The fold curve 4b³ = 27a² of the cusp a + b x − x³ = 0, tracked in b through the cusp
+//! at a = b = 0, from the fold at x = 1, (a, b) = (−2, 3).
+use cellad::numerics::bifurcation::{FoldCurve, TwoParameterProblem};
+use cellad::numerics::continuation::{continuation, ContinuationSettings as Settings, Start};
 use nalgebra::DVector;
-use problems::Cusp;
+
+struct Cusp;
+impl TwoParameterProblem for Cusp {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> cellad::numerics::Result<DVector<f64>> {
+        Ok(DVector::from_element(1, a + b * x[0] - x[0].powi(3)))
+    }
+}
 
 fn main() {
-    let cusp = Cusp { x_min: -1.0 };
-    // A fold at x = 1: b = 3x² = 3, a = −2x³ = −2.
     let (x, a, b) = (1.0, -2.0, 3.0);
-    let curve = FoldCurve::new(&cusp, &DVector::from_element(1, x), a, b).expect("a fold");
-    let settings = ContinuationSettings::default();
-    let branch = continuation(
-        &curve,
-        DVector::from_vec(vec![x, a]),
-        b,
-        -1.0,
-        None,
-        &settings,
-        &|_| {},
-    )
-    .expect("the curve starts");
+    let curve = FoldCurve::new(&Cusp, &DVector::from_element(1, x), a, b).expect("a fold");
+    // Unknowns (x, a), parameter b: down to the cusp, where b turns, and up its other half.
+    let settings = Settings::builder().state_bound(1.5).build().unwrap();
+    let start = Start::new(DVector::from_vec(vec![x, a]), b).decreasing();
+    let branch = continuation(&curve, start, &settings, &mut ()).unwrap();
+    let miss = |b: f64, a: f64| (4.0 * b.powi(3) - 27.0 * a.powi(2)).abs();
     let worst = branch
         .points
         .iter()
-        .map(|pt| (4.0 * pt.p.powi(3) - 27.0 * pt.x[1].powi(2)).abs())
+        .map(|pt| miss(pt.p, pt.x[1]))
         .fold(0.0, f64::max);
-    println!(
-        "{} points from (a, b) = ({a}, {b}) through the cusp to (a, b) = ({:.6}, {:.6}); max |4b³ − 27a²| = {worst:.2e}; {}",
+    let (cusp, n) = (
+        branch.folds().next().expect("the cusp"),
         branch.points.len(),
-        branch.points.last().unwrap().x[1],
-        branch.points.last().unwrap().p,
+    );
+    println!(
+        "{n} points, max |4b³ − 27a²| = {worst:.2e}, {}",
         branch.stop
     );
+    println!("the curve turns in b at the cusp, b = {:.2e}", cusp.point.p);
 }

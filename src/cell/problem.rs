@@ -6,14 +6,78 @@ use super::observables::{profile, ProfileRow, Violation, PROFILE_CONTACT_SAMPLES
 use super::shooting::{Discretisation, Method, ParamPath, ShootError, Shooting};
 use super::shooting::{Shot, ShotEnd, Unknowns, UNKNOWNS};
 use super::solve::{evaluate_shot, Solution};
+use crate::model::ParamsError;
 use crate::model::{ParamName, Params};
 use crate::model::{SiAxis, SiName, SiParams, Swept};
-use crate::numerics::bifurcation::TwoParameterProblem;
-use crate::numerics::continuation::ContinuationProblem;
+use crate::numerics;
+use crate::numerics::bifurcation::{FreezablePlane, FrozenPlane, TwoParameterProblem};
 use crate::numerics::ode::OdeError;
+use crate::numerics::problem::{ContinuationProblem, Freezable, Frozen, Monitor};
 use nalgebra::{DMatrix, DVector};
 use std::cell::{Cell, OnceCell, RefCell};
 use std::collections::HashMap;
+
+/// Why the cell could not be evaluated at a point: the groups are outside the model's
+/// domain, or the shot breaks down.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EvaluationError {
+    /// The groups are outside the model's domain.
+    #[error(transparent)]
+    Params(#[from] ParamsError),
+    /// The shooting map could not be evaluated.
+    #[error(transparent)]
+    Shoot(#[from] ShootError),
+    /// The solve's work budget is spent.
+    #[error("work budget spent ({most} integration steps)")]
+    WorkSpent {
+        /// The budget.
+        most: u64,
+    },
+}
+
+impl From<ShootError> for numerics::Error {
+    fn from(e: ShootError) -> Self {
+        EvaluationError::from(e).into()
+    }
+}
+
+impl From<EvaluationError> for numerics::Error {
+    fn from(e: EvaluationError) -> Self {
+        numerics::Error::Evaluation(e.to_string())
+    }
+}
+
+/// Which of the cell's monitors a family watches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Watch {
+    /// The saturation kink (an event).
+    pub kink: bool,
+    /// The validity margins and the contact's resolution (the admissible region's bounds).
+    pub validity: bool,
+}
+
+impl Watch {
+    /// Every monitor.
+    pub const ALL: Watch = Watch {
+        kink: true,
+        validity: true,
+    };
+    /// None: a walk that only has to arrive.
+    pub const NOTHING: Watch = Watch {
+        kink: false,
+        validity: false,
+    };
+    /// The kink alone.
+    pub const KINK: Watch = Watch {
+        kink: true,
+        validity: false,
+    };
+    /// The admissible region's bounds alone.
+    pub const VALIDITY: Watch = Watch {
+        kink: false,
+        validity: true,
+    };
+}
 
 /// A group that moves in proportion to the swept one (value = ratio × swept value).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -24,9 +88,10 @@ pub struct Companion {
     pub ratio: f64,
 }
 
-/// What a monitor of the cell branch watches.
+/// What a monitor of the cell branch watches (declared to the engine as a
+/// [`Monitor`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Monitor {
+pub enum CellMonitor {
     /// ρ̄_B − ρ̄_l: the saturation switch.
     Kink,
     /// A validity margin.
@@ -41,7 +106,7 @@ pub enum Monitor {
 
 /// A frozen grid and the point (with its residual) it was adapted at.
 #[derive(Debug, Clone)]
-struct Frozen {
+struct FrozenGrid {
     grid: Vec<f64>,
     x: DVector<f64>,
     params: Params,
@@ -192,8 +257,8 @@ pub struct CellFamily {
     pub sweep: Sweep,
     /// Integration method.
     pub method: Method,
-    /// The monitors, in order.
-    pub monitors: Vec<Monitor>,
+    /// The monitors, in order (see [`CellFamily::watching`]).
+    monitors: Vec<CellMonitor>,
     /// Shooting integrations made (residuals, Jacobian columns, evaluations).
     shots: Cell<u64>,
     /// Solutions evaluated for the monitors, by point: the branch's records reuse them,
@@ -214,9 +279,9 @@ pub struct CellFamily {
 impl CellFamily {
     /// A family along `sweep` with the kink and all validity monitors.
     pub fn new(sweep: Sweep, method: Method) -> Self {
-        let mut monitors = vec![Monitor::Kink];
-        monitors.extend(Violation::ALL.map(Monitor::Validity));
-        monitors.push(Monitor::ContactVanishing);
+        let mut monitors = vec![CellMonitor::Kink];
+        monitors.extend(Violation::ALL.map(CellMonitor::Validity));
+        monitors.push(CellMonitor::ContactVanishing);
         CellFamily {
             sweep,
             method,
@@ -226,10 +291,24 @@ impl CellFamily {
             budget: None,
             steps: Default::default(),
             tol: super::solve::effective_tol(
-                crate::numerics::newton::NewtonSettings::default().tol,
+                crate::numerics::newton::NewtonSettings::default().tol(),
                 method,
             ),
         }
+    }
+
+    /// The family watching only the monitors `watch` names (all by default).
+    pub fn watching(mut self, watch: Watch) -> Self {
+        self.monitors.retain(|m| match m {
+            CellMonitor::Kink => watch.kink,
+            CellMonitor::Validity(_) | CellMonitor::ContactVanishing => watch.validity,
+        });
+        self
+    }
+
+    /// Monitor `index` of the family's, as declared to the engine.
+    pub fn monitor(&self, index: usize) -> Option<CellMonitor> {
+        self.monitors.get(index).copied()
     }
 
     /// The swept group.
@@ -288,8 +367,8 @@ impl CellFamily {
         self.evaluated.borrow_mut().clear();
     }
 
-    fn checked(&self, params: &Params) -> Result<Shooting, String> {
-        params.validate().map_err(|e| e.to_string())?;
+    fn checked(&self, params: &Params) -> Result<Shooting, EvaluationError> {
+        params.validate()?;
         Ok(Shooting {
             params: *params,
             method: self.method,
@@ -297,13 +376,17 @@ impl CellFamily {
     }
 
     /// The checked solution at unknowns `x` and coordinate `p`; see [`CellFamily::evaluate_at`].
-    pub fn evaluate(&self, x: &DVector<f64>, p: f64) -> Result<Solution, String> {
+    pub fn evaluate(&self, x: &DVector<f64>, p: f64) -> Result<Solution, EvaluationError> {
         self.evaluate_at(&self.params_at(p), x)
     }
 
     /// The checked solution (observables, margins, validity) at `params` and `x`. Cached, so
     /// the monitors and the branch's records share one evaluation per point.
-    pub fn evaluate_at(&self, params: &Params, x: &DVector<f64>) -> Result<Solution, String> {
+    pub fn evaluate_at(
+        &self,
+        params: &Params,
+        x: &DVector<f64>,
+    ) -> Result<Solution, EvaluationError> {
         self.shoot_at(params, x)?;
         let evaluated = self.evaluated.borrow();
         let j = evaluated.get(&key(x, params)).expect("shot above");
@@ -315,7 +398,7 @@ impl CellFamily {
     }
 
     /// The adaptive shot (with trajectories) at `params` and `x`, made once and kept.
-    fn shoot_at(&self, params: &Params, x: &DVector<f64>) -> Result<(), String> {
+    fn shoot_at(&self, params: &Params, x: &DVector<f64>) -> Result<(), EvaluationError> {
         let k = key(x, params);
         if self.evaluated.borrow().contains_key(&k) {
             return Ok(());
@@ -332,7 +415,7 @@ impl CellFamily {
             Err(e) => failed_steps(e),
         };
         self.count_steps(integrations, steps);
-        let shot = shot.map_err(|e| e.to_string())?;
+        let shot = shot?;
         self.keep(k, shot);
         Ok(())
     }
@@ -376,8 +459,8 @@ impl CellFamily {
         &self,
         params: &Params,
         x: &DVector<f64>,
-        frozen: Option<&Frozen>,
-    ) -> Result<DVector<f64>, String> {
+        frozen: Option<&FrozenGrid>,
+    ) -> Result<DVector<f64>, EvaluationError> {
         match frozen {
             Some(f) if f.params == *params && &f.x == x => return Ok(f.residual.clone()),
             Some(f) => return self.replayed(params, x, f),
@@ -401,9 +484,7 @@ impl CellFamily {
             integrations,
             self.grid_steps(frozen.map(|f| f.grid.as_slice())),
         );
-        let r = shooting
-            .residual_on(&unknowns, frozen.map(|f| f.grid.as_slice()))
-            .map_err(|e| e.to_string())?;
+        let r = shooting.residual_on(&unknowns, frozen.map(|f| f.grid.as_slice()))?;
         Ok(DVector::from_column_slice(&r))
     }
 
@@ -415,15 +496,13 @@ impl CellFamily {
         &self,
         params: &Params,
         x: &DVector<f64>,
-        frozen: &Frozen,
-    ) -> Result<DVector<f64>, String> {
+        frozen: &FrozenGrid,
+    ) -> Result<DVector<f64>, EvaluationError> {
         let shooting = self.checked(params)?;
         self.count(1);
         self.count_steps(1, self.grid_steps(Some(&frozen.grid)));
         let unknowns = Unknowns::from_slice(x.as_slice());
-        let shot = shooting
-            .shoot_with(&unknowns, Discretisation::Replay(&frozen.grid), true)
-            .map_err(|e| e.to_string())?;
+        let shot = shooting.shoot_with(&unknowns, Discretisation::Replay(&frozen.grid), true)?;
         let residual = DVector::from_column_slice(&shot.residual);
         if shot.passes_error_test() {
             self.keep(key(x, params), shot);
@@ -438,8 +517,8 @@ impl CellFamily {
         params: &Params,
         x: &DVector<f64>,
         paths: &[ParamPath<'_>],
-        frozen: Option<&Frozen>,
-    ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        frozen: Option<&FrozenGrid>,
+    ) -> Result<(DVector<f64>, DMatrix<f64>), EvaluationError> {
         // Without a frozen grid the Jacobian starts from an adaptive shot at x: where x
         // was judged already, that shot is at hand.
         let shooting = self.checked(params)?;
@@ -448,9 +527,7 @@ impl CellFamily {
         if let (None, Some((grid, base))) = (frozen, self.adapted_at(params, x)) {
             self.count(columns);
             self.count_steps(columns, self.grid_steps(Some(&grid)));
-            let jac = shooting
-                .jacobian_adapted(&unknowns, paths, &grid, &base)
-                .map_err(|e| e.to_string())?;
+            let jac = shooting.jacobian_adapted(&unknowns, paths, &grid, &base)?;
             return Ok((DVector::from_column_slice(&base.residual), jac));
         }
         self.count(1 + columns);
@@ -458,9 +535,8 @@ impl CellFamily {
             1 + columns,
             self.grid_steps(frozen.map(|f| f.grid.as_slice())),
         );
-        let (shot, jac) = shooting
-            .jacobian_on(&unknowns, paths, frozen.map(|f| f.grid.as_slice()))
-            .map_err(|e| e.to_string())?;
+        let (shot, jac) =
+            shooting.jacobian_on(&unknowns, paths, frozen.map(|f| f.grid.as_slice()))?;
         Ok((DVector::from_column_slice(&shot.residual), jac))
     }
 
@@ -468,13 +544,13 @@ impl CellFamily {
     /// fixed, and where `x` cannot be shot). The adaptive shot there is the point's
     /// evaluation: where the corrector converges at its start (or a later round starts
     /// there), the judgement and the records find it made.
-    fn frozen_at(&self, params: &Params, x: &DVector<f64>) -> Option<Frozen> {
+    fn frozen_at(&self, params: &Params, x: &DVector<f64>) -> Option<FrozenGrid> {
         if !self.method.replays() {
             return None;
         }
         self.shoot_at(params, x).ok()?;
         let (grid, end) = self.adapted_at(params, x)?;
-        Some(Frozen {
+        Some(FrozenGrid {
             grid,
             x: x.clone(),
             params: *params,
@@ -483,12 +559,16 @@ impl CellFamily {
     }
 
     /// The monitor values at `params` and `x`, in the order of [`CellFamily::monitors`].
-    pub fn monitor_values(&self, params: &Params, x: &DVector<f64>) -> Result<Vec<f64>, String> {
+    pub fn monitor_values_at(
+        &self,
+        params: &Params,
+        x: &DVector<f64>,
+    ) -> Result<Vec<f64>, EvaluationError> {
         let unknowns = Unknowns::from_slice(x.as_slice());
         let needs_margins = self
             .monitors
             .iter()
-            .any(|m| matches!(m, Monitor::Validity(_)));
+            .any(|m| matches!(m, CellMonitor::Validity(_)));
         let margins = if needs_margins {
             Some(self.evaluate_at(params, x)?.margins)
         } else {
@@ -498,9 +578,9 @@ impl CellFamily {
             .monitors
             .iter()
             .map(|m| match m {
-                Monitor::Kink => unknowns.density_bottom - params.rho_l,
-                Monitor::ContactVanishing => self.contact_resolution(params, &unknowns),
-                Monitor::Validity(v) => {
+                CellMonitor::Kink => unknowns.density_bottom - params.rho_l,
+                CellMonitor::ContactVanishing => self.contact_resolution(params, &unknowns),
+                CellMonitor::Validity(v) => {
                     let k = Violation::ALL.iter().position(|w| w == v).expect("listed");
                     let value = margins.expect("computed above").values()[k];
                     // The contact may shrink to a point (δ = 0) but not beyond: watch δ
@@ -516,13 +596,13 @@ impl CellFamily {
     }
 
     /// Where monitor `index` is affine in z = (x, p) along this sweep, its row (see
-    /// [`ContinuationProblem::monitor_row`]): the kink's ρ̄_B − ρ̄_l is, where ρ̄_l is fixed
+    /// [`Monitor::row`]): the kink's ρ̄_B − ρ̄_l is, where ρ̄_l is fixed
     /// or moves linearly with a linear coordinate (the group swept or its companion, or
     /// the SI ligand density, whose coordinate is ρ̄_l). In log coordinates, and along
     /// the receptor density ρ_r0 (ρ̄_l = ρ_l/ρ_r0), it is not.
     pub fn affine_monitor(&self, index: usize) -> Option<DVector<f64>> {
         let sweep = &self.sweep;
-        if self.monitors.get(index)? != &Monitor::Kink || sweep.log {
+        if self.monitors.get(index)? != &CellMonitor::Kink || sweep.log {
             return None;
         }
         // dρ̄_l/dp.
@@ -546,11 +626,11 @@ impl CellFamily {
     pub fn is_terminal(&self, index: usize) -> bool {
         matches!(
             self.monitors[index],
-            Monitor::Validity(_) | Monitor::ContactVanishing
+            CellMonitor::Validity(_) | CellMonitor::ContactVanishing
         )
     }
 
-    /// The [`Monitor::ContactVanishing`] value at a solution.
+    /// The [`CellMonitor::ContactVanishing`] value at a solution.
     fn contact_resolution(&self, params: &Params, x: &Unknowns) -> f64 {
         let delta = x.contact_angle;
         if delta >= RESOLVED_CONTACT {
@@ -597,39 +677,60 @@ impl CellFamily {
     }
 }
 
+impl CellFamily {
+    /// The monitors declared to the engine, in the order of [`CellFamily::monitor_values`].
+    fn declared(&self) -> Vec<Monitor> {
+        (self.monitors.iter().enumerate())
+            .map(|(i, m)| {
+                let declared = Monitor::new(m.to_string());
+                let declared = match m {
+                    CellMonitor::Kink => declared.nonsmooth(),
+                    CellMonitor::Validity(_) | CellMonitor::ContactVanishing => declared.terminal(),
+                };
+                match self.affine_monitor(i) {
+                    Some(row) => declared.affine(row),
+                    None => declared,
+                }
+            })
+            .collect()
+    }
+}
+
+impl std::fmt::Display for CellMonitor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CellMonitor::Kink => f.write_str("the saturation kink"),
+            CellMonitor::Validity(v) => write!(f, "validity: {}", v.name()),
+            CellMonitor::ContactVanishing => f.write_str("the contact's resolution"),
+        }
+    }
+}
+
 impl ContinuationProblem for CellFamily {
     fn dim(&self) -> usize {
         UNKNOWNS
     }
 
-    fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
-        self.residual_on(&self.params_at(p), x, None)
+    fn residual(&self, x: &DVector<f64>, p: f64) -> numerics::Result<DVector<f64>> {
+        Ok(self.residual_on(&self.params_at(p), x, None)?)
     }
 
-    fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+    fn jacobian(&self, x: &DVector<f64>, p: f64) -> numerics::Result<(DVector<f64>, DMatrix<f64>)> {
         let sweep = &self.sweep;
         let path = |q: f64| sweep.params_at(q);
-        self.jacobian_on(&self.params_at(p), x, &[(p, &path)], None)
+        Ok(self.jacobian_on(&self.params_at(p), x, &[(p, &path)], None)?)
     }
 
-    fn freeze(&self, x: &DVector<f64>, p: f64) -> Option<Box<dyn ContinuationProblem + '_>> {
-        let frozen = self.frozen_at(&self.params_at(p), x)?;
-        Some(Box::new(FrozenFamily {
-            family: self,
-            frozen,
-        }))
+    fn monitors(&self) -> Vec<Monitor> {
+        self.declared()
     }
 
-    fn monitors(&self, x: &DVector<f64>, p: f64) -> Result<Vec<f64>, String> {
-        self.monitor_values(&self.params_at(p), x)
+    fn monitor_values(&self, x: &DVector<f64>, p: f64) -> numerics::Result<Vec<f64>> {
+        Ok(self.monitor_values_at(&self.params_at(p), x)?)
     }
 
-    fn monitor_is_terminal(&self, index: usize) -> bool {
-        self.is_terminal(index)
-    }
-
-    fn monitor_row(&self, index: usize) -> Option<DVector<f64>> {
-        self.affine_monitor(index)
+    fn freezable(&self) -> Option<&dyn Freezable> {
+        self.method.replays().then_some(self as &dyn Freezable)
     }
 
     fn out_of_work(&self) -> bool {
@@ -637,44 +738,35 @@ impl ContinuationProblem for CellFamily {
     }
 }
 
-/// A [`CellFamily`] on a step grid frozen at one point: a smooth map for the corrector.
-struct FrozenFamily<'a> {
-    family: &'a CellFamily,
-    frozen: Frozen,
+impl Freezable for CellFamily {
+    fn freeze(&self, x: &DVector<f64>, p: f64) -> Option<Box<dyn Frozen + '_>> {
+        let grid = self.frozen_at(&self.params_at(p), x)?;
+        Some(Box::new(FamilyOnGrid { family: self, grid }))
+    }
 }
 
-impl ContinuationProblem for FrozenFamily<'_> {
-    fn dim(&self) -> usize {
-        UNKNOWNS
-    }
+/// A [`CellFamily`] on a step grid frozen at one point: a smooth map for the corrector.
+struct FamilyOnGrid<'a> {
+    family: &'a CellFamily,
+    grid: FrozenGrid,
+}
 
-    fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
+impl Frozen for FamilyOnGrid<'_> {
+    fn residual(&self, x: &DVector<f64>, p: f64) -> numerics::Result<DVector<f64>> {
         let f = self.family;
-        f.residual_on(&f.params_at(p), x, Some(&self.frozen))
+        Ok(f.residual_on(&f.params_at(p), x, Some(&self.grid))?)
     }
 
-    fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+    fn jacobian(&self, x: &DVector<f64>, p: f64) -> numerics::Result<(DVector<f64>, DMatrix<f64>)> {
         let f = self.family;
         let sweep = &f.sweep;
         let path = |q: f64| sweep.params_at(q);
-        f.jacobian_on(&f.params_at(p), x, &[(p, &path)], Some(&self.frozen))
+        Ok(f.jacobian_on(&f.params_at(p), x, &[(p, &path)], Some(&self.grid))?)
     }
 
-    fn monitors(&self, x: &DVector<f64>, p: f64) -> Result<Vec<f64>, String> {
-        self.family.monitors(x, p)
-    }
-
-    fn monitor_is_terminal(&self, index: usize) -> bool {
-        self.family.is_terminal(index)
-    }
-
-    fn monitor_row(&self, index: usize) -> Option<DVector<f64>> {
-        self.family.affine_monitor(index)
-    }
-
-    fn residual_known_at_freeze(&self) -> bool {
+    fn residual_at_freeze(&self) -> Option<DVector<f64>> {
         // The frozen residual at its own point is the shot the grid came from.
-        true
+        Some(self.grid.residual.clone())
     }
 }
 
@@ -700,8 +792,8 @@ impl CellPlane {
         x: &DVector<f64>,
         a: f64,
         b: f64,
-        frozen: Option<&Frozen>,
-    ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        frozen: Option<&FrozenGrid>,
+    ) -> Result<(DVector<f64>, DMatrix<f64>), EvaluationError> {
         let (sweep, free) = (&self.family.sweep, self.a);
         let along_a = |q: f64| sweep.params_at(b).with(free, q);
         let along_b = |q: f64| sweep.params_at(q).with(free, a);
@@ -715,68 +807,60 @@ impl TwoParameterProblem for CellPlane {
     fn dim(&self) -> usize {
         UNKNOWNS
     }
-    fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>, String> {
-        self.family.residual_on(&self.params_at(a, b), x, None)
+    fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> numerics::Result<DVector<f64>> {
+        Ok(self.family.residual_on(&self.params_at(a, b), x, None)?)
     }
     fn jacobian(
         &self,
         x: &DVector<f64>,
         a: f64,
         b: f64,
-    ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-        self.jacobian_on(x, a, b, None)
+    ) -> numerics::Result<(DVector<f64>, DMatrix<f64>)> {
+        Ok(self.jacobian_on(x, a, b, None)?)
     }
-    fn monitors(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<Vec<f64>, String> {
-        self.family.monitor_values(&self.params_at(a, b), x)
+    fn monitors(&self) -> Vec<Monitor> {
+        self.family.declared()
     }
-    fn monitor_is_terminal(&self, index: usize) -> bool {
-        self.family.is_terminal(index)
+    fn monitor_values(&self, x: &DVector<f64>, a: f64, b: f64) -> numerics::Result<Vec<f64>> {
+        Ok(self.family.monitor_values_at(&self.params_at(a, b), x)?)
     }
-    fn freeze(
-        &self,
-        x: &DVector<f64>,
-        a: f64,
-        b: f64,
-    ) -> Option<Box<dyn TwoParameterProblem + '_>> {
-        let frozen = self.family.frozen_at(&self.params_at(a, b), x)?;
-        Some(Box::new(FrozenPlane {
-            plane: self,
-            frozen,
-        }))
+    fn freezable(&self) -> Option<&dyn FreezablePlane> {
+        self.family
+            .method
+            .replays()
+            .then_some(self as &dyn FreezablePlane)
+    }
+}
+
+impl FreezablePlane for CellPlane {
+    fn freeze(&self, x: &DVector<f64>, a: f64, b: f64) -> Option<Box<dyn FrozenPlane + '_>> {
+        let grid = self.family.frozen_at(&self.params_at(a, b), x)?;
+        Some(Box::new(PlaneOnGrid { plane: self, grid }))
     }
 }
 
 /// A [`CellPlane`] on a step grid frozen at one point.
-struct FrozenPlane<'a> {
+struct PlaneOnGrid<'a> {
     plane: &'a CellPlane,
-    frozen: Frozen,
+    grid: FrozenGrid,
 }
 
-impl TwoParameterProblem for FrozenPlane<'_> {
-    fn dim(&self) -> usize {
-        UNKNOWNS
-    }
-    fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>, String> {
+impl FrozenPlane for PlaneOnGrid<'_> {
+    fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> numerics::Result<DVector<f64>> {
         let p = self.plane;
-        p.family
-            .residual_on(&p.params_at(a, b), x, Some(&self.frozen))
+        Ok(p.family
+            .residual_on(&p.params_at(a, b), x, Some(&self.grid))?)
     }
     fn jacobian(
         &self,
         x: &DVector<f64>,
         a: f64,
         b: f64,
-    ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-        self.plane.jacobian_on(x, a, b, Some(&self.frozen))
+    ) -> numerics::Result<(DVector<f64>, DMatrix<f64>)> {
+        Ok(self.plane.jacobian_on(x, a, b, Some(&self.grid))?)
     }
-    fn monitors(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<Vec<f64>, String> {
-        self.plane.monitors(x, a, b)
-    }
-    fn monitor_is_terminal(&self, index: usize) -> bool {
-        self.plane.monitor_is_terminal(index)
-    }
-    fn residual_known_at_freeze(&self) -> bool {
-        true
+    fn residual_at_freeze(&self) -> Option<DVector<f64>> {
+        Some(self.grid.residual.clone())
     }
 }
 
@@ -811,7 +895,7 @@ mod tests {
             params,
             method: Method::Adaptive { tol: 1e-6 },
         };
-        let coarse = Frozen {
+        let coarse = FrozenGrid {
             grid: loose.grid_at(&s.unknowns).unwrap(),
             ..frozen
         };

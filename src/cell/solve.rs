@@ -1,11 +1,13 @@
 //! One solve: a guess in, a converged and checked [`Solution`] out (or a reasoned failure).
 
 use super::observables::{self, Margins, Observables, ProfileRow, Violation};
+use super::problem::EvaluationError;
 use super::shooting::UNKNOWNS;
 use super::shooting::{Discretisation, Method, ShootError, Shooting};
 use super::shooting::{Shot, Unknowns};
 use crate::model::binding::binding_force;
 use crate::model::Params;
+use crate::numerics;
 use crate::numerics::newton::{self, NewtonSettings, SquareSystem};
 use nalgebra::{DMatrix, DVector};
 use std::cell::{Cell, RefCell};
@@ -26,10 +28,8 @@ impl SolverSettings {
     /// integration tolerance (re-adapted grids differ by that much), so Newton converges to
     /// max(tol_newton, 2 tol_integration). The default 1e-11 keeps 1e-10.
     pub fn effective_newton(&self) -> NewtonSettings {
-        NewtonSettings {
-            tol: effective_tol(self.newton.tol, self.method),
-            ..self.newton
-        }
+        self.newton
+            .with_tol(effective_tol(self.newton.tol(), self.method))
     }
 }
 
@@ -45,13 +45,9 @@ pub fn effective_tol(newton_tol: f64, method: Method) -> f64 {
 /// tolerance in force for it, the continuation's iteration limits, and Broyden updates of
 /// the chord Jacobian (a shooting Jacobian costs five integrations; a Broyden update none).
 pub fn corrector_newton(newton_tol: f64, method: Method) -> NewtonSettings {
-    NewtonSettings {
-        tol: effective_tol(newton_tol, method),
-        max_iters: 10,
-        max_trust_iters: 0,
-        broyden: true,
-        ..NewtonSettings::default()
-    }
+    NewtonSettings::corrector()
+        .with_tol(effective_tol(newton_tol, method))
+        .with_broyden(true)
 }
 
 /// Work of one solve.
@@ -159,7 +155,7 @@ struct OnGrid<'g> {
 }
 
 impl SquareSystem for OnGrid<'_> {
-    fn residual(&self, x: &DVector<f64>) -> Result<DVector<f64>, String> {
+    fn residual(&self, x: &DVector<f64>) -> numerics::Result<DVector<f64>> {
         if let Some((at, r)) = self.known {
             if at == x {
                 return Ok(DVector::from_column_slice(r));
@@ -176,21 +172,20 @@ impl SquareSystem for OnGrid<'_> {
                 .shooting
                 .residual_on(&unknowns, None)
                 .map(|r| DVector::from_column_slice(&r))
-                .map_err(|e| e.to_string());
+                .map_err(numerics::Error::from);
         };
         self.shots.set(self.shots.get() + 1);
         self.steps.add(1, grid.len());
         let shot = self
             .shooting
-            .shoot_with(&unknowns, Discretisation::Replay(grid), true)
-            .map_err(|e| e.to_string())?;
+            .shoot_with(&unknowns, Discretisation::Replay(grid), true)?;
         let r = DVector::from_column_slice(&shot.residual);
         if shot.passes_error_test() {
             *self.judged.borrow_mut() = Some(Judged { x: x.clone(), shot });
         }
         Ok(r)
     }
-    fn jacobian(&self, x: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+    fn jacobian(&self, x: &DVector<f64>) -> numerics::Result<(DVector<f64>, DMatrix<f64>)> {
         let unknowns = Unknowns::from_slice(x.as_slice());
         let columns = self.shooting.jacobian_integrations(&unknowns, 0);
         self.steps.check()?;
@@ -202,7 +197,7 @@ impl SquareSystem for OnGrid<'_> {
         self.shooting
             .jacobian_on(&unknowns, &[], self.grid)
             .map(|(shot, j)| (DVector::from_column_slice(&shot.residual), j))
-            .map_err(|e| e.to_string())
+            .map_err(numerics::Error::from)
     }
     fn frozen_jacobian(&self) -> Option<&DMatrix<f64>> {
         self.chord
@@ -249,11 +244,9 @@ impl Steps {
         }
     }
     /// `Err` once the budget is spent.
-    fn check(&self) -> Result<(), String> {
+    fn check(&self) -> Result<(), EvaluationError> {
         match self.most {
-            Some(most) if self.taken.get() >= most => {
-                Err(format!("work budget spent ({most} integration steps)"))
-            }
+            Some(most) if self.taken.get() >= most => Err(EvaluationError::WorkSpent { most }),
             _ => Ok(()),
         }
     }
@@ -313,7 +306,7 @@ pub fn newton_frozen_within(
 ) -> FrozenSolve {
     let shots = Cell::new(0u64);
     let judged: RefCell<Option<Judged>> = RefCell::new(None);
-    let judge = |x: &DVector<f64>| -> Result<f64, String> {
+    let judge = |x: &DVector<f64>| -> numerics::Result<f64> {
         if let Some(j) = &*judged.borrow() {
             if &j.x == x {
                 return Ok(amax(&j.shot.residual));
@@ -325,7 +318,7 @@ pub fn newton_frozen_within(
         shots.set(shots.get() + integrations);
         let shot = shooting.shoot(&unknowns, true);
         steps.shot(integrations, &shot);
-        let shot = shot.map_err(|e| e.to_string())?;
+        let shot = shot?;
         let r = amax(&shot.residual);
         *judged.borrow_mut() = Some(Judged { x: x.clone(), shot });
         Ok(r)
@@ -344,20 +337,17 @@ pub fn newton_frozen_within(
     };
     let start = guess.to_vector();
     if let Ok(r) = judge(&start) {
-        if r <= settings.tol {
+        if r <= settings.tol() {
             return finish(newton::NewtonReport::converged_at_start(start, r));
         }
     }
     let rounds = |chord: Option<&DMatrix<f64>>| {
-        let inner = NewtonSettings {
-            tol: 0.5 * settings.tol,
-            broyden: chord.is_some(),
-            judged: true,
-            ..*settings
-        };
+        let inner = settings
+            .with_broyden(chord.is_some())
+            .judged_afterwards(0.5 * settings.tol());
         newton::solve_in_rounds(
             start.clone(),
-            settings.tol,
+            settings.tol(),
             |x| {
                 // The grid adapted at x, from its judgement: made here where x was not
                 // judged already (its residual then starts the round as well).

@@ -5,9 +5,10 @@
 //! second parameter b as continuation parameter, so the pseudo-arclength continuation, its
 //! step control, marks and events serve unchanged.
 
+use super::error::{Error, Result};
 use super::linalg::append;
 use super::newton::{self, NewtonSettings, SquareSystem};
-use super::problem::ContinuationProblem;
+use super::problem::{ContinuationProblem, Freezable, Frozen, Monitor};
 use nalgebra::{DMatrix, DVector};
 
 /// F(x; a, b) = 0 with n unknowns and two parameters.
@@ -15,35 +16,105 @@ pub trait TwoParameterProblem {
     /// Number of unknowns n.
     fn dim(&self) -> usize;
     /// F(x; a, b).
-    fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>, String>;
-    /// F and [F_x | F_a | F_b] (n × (n + 2)).
-    fn jacobian(
+    fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>>;
+    /// F and [F_x | F_a | F_b] (n × (n + 2)); forward differences by default.
+    fn jacobian(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<(DVector<f64>, DMatrix<f64>)> {
+        plane_differences(x, a, b, |x, a, b| self.residual(x, a, b))
+    }
+    /// The declared monitors (see [`ContinuationProblem::monitors`]; an affine row is
+    /// not carried over to a tracked curve, whose unknowns differ).
+    fn monitors(&self) -> Vec<Monitor> {
+        Vec::new()
+    }
+    /// Their values (see [`ContinuationProblem::monitor_values`]).
+    fn monitor_values(&self, _x: &DVector<f64>, _a: f64, _b: f64) -> Result<Vec<f64>> {
+        Ok(Vec::new())
+    }
+    /// The problem's discretisation where it adapts to the point (see [`Freezable`]).
+    fn freezable(&self) -> Option<&dyn FreezablePlane> {
+        None
+    }
+}
+
+/// [`Freezable`] for a two-parameter problem.
+pub trait FreezablePlane {
+    /// The problem on the discretisation adapted at (x; a, b), frozen.
+    fn freeze(&self, x: &DVector<f64>, a: f64, b: f64) -> Option<Box<dyn FrozenPlane + '_>>;
+}
+
+/// [`Frozen`] for a two-parameter problem.
+pub trait FrozenPlane {
+    /// F(x; a, b) on the frozen discretisation.
+    fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>>;
+    /// F and [F_x | F_a | F_b] on it (forward differences by default).
+    fn jacobian(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<(DVector<f64>, DMatrix<f64>)> {
+        plane_differences(x, a, b, |x, a, b| self.residual(x, a, b))
+    }
+    /// The problem's own residual at the point it was frozen at, where at hand (see
+    /// [`Frozen::residual_at_freeze`]).
+    fn residual_at_freeze(&self) -> Option<DVector<f64>> {
+        None
+    }
+}
+
+/// F and [F_x | F_a | F_b] by central differences of `residual` at (x; a, b) (step
+/// ε^⅓ max(|v|, 1) per component, error O(ε^⅔)): a fold condition is built on this
+/// Jacobian, and forward differences (error O(√ε)) would leave it a noise floor above
+/// the Newton tolerance.
+fn plane_differences(
+    x: &DVector<f64>,
+    a: f64,
+    b: f64,
+    residual: impl Fn(&DVector<f64>, f64, f64) -> Result<DVector<f64>>,
+) -> Result<(DVector<f64>, DMatrix<f64>)> {
+    let f = residual(x, a, b)?;
+    let n = x.len();
+    let step = |v: f64| f64::EPSILON.cbrt() * v.abs().max(1.0);
+    let mut jac = DMatrix::zeros(f.len(), n + 2);
+    let mut z = x.clone().insert_rows(n, 2, 0.0);
+    (z[n], z[n + 1]) = (a, b);
+    let at = |z: &DVector<f64>| residual(&z.rows(0, n).into(), z[n], z[n + 1]);
+    for k in 0..n + 2 {
+        let (v, h) = (z[k], step(z[k]));
+        z[k] = v + h;
+        let up = at(&z)?;
+        z[k] = v - h;
+        let down = at(&z)?;
+        z[k] = v;
+        jac.set_column(k, &((up - down) / (2.0 * h)));
+    }
+    Ok((f, jac))
+}
+
+/// The equations of a two-parameter problem a solve iterates on: the problem itself, or
+/// the problem frozen on one discretisation.
+#[derive(Clone, Copy)]
+pub enum Plane<'a> {
+    /// The problem.
+    Problem(&'a dyn TwoParameterProblem),
+    /// A frozen discretisation of it.
+    Frozen(&'a dyn FrozenPlane),
+}
+
+impl Plane<'_> {
+    /// F(x; a, b).
+    pub fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>> {
+        match self {
+            Plane::Problem(q) => q.residual(x, a, b),
+            Plane::Frozen(q) => q.residual(x, a, b),
+        }
+    }
+    /// F and [F_x | F_a | F_b].
+    pub fn jacobian(
         &self,
         x: &DVector<f64>,
         a: f64,
         b: f64,
-    ) -> Result<(DVector<f64>, DMatrix<f64>), String>;
-    /// Monitored test functions (see [`ContinuationProblem::monitors`]).
-    fn monitors(&self, _x: &DVector<f64>, _a: f64, _b: f64) -> Result<Vec<f64>, String> {
-        Ok(Vec::new())
-    }
-    /// See [`ContinuationProblem::monitor_is_terminal`].
-    fn monitor_is_terminal(&self, _index: usize) -> bool {
-        false
-    }
-    /// The problem on the discretisation adapted at (x; a, b), frozen (see
-    /// [`ContinuationProblem::freeze`]).
-    fn freeze(
-        &self,
-        _x: &DVector<f64>,
-        _a: f64,
-        _b: f64,
-    ) -> Option<Box<dyn TwoParameterProblem + '_>> {
-        None
-    }
-    /// See [`ContinuationProblem::residual_known_at_freeze`].
-    fn residual_known_at_freeze(&self) -> bool {
-        false
+    ) -> Result<(DVector<f64>, DMatrix<f64>)> {
+        match self {
+            Plane::Problem(q) => q.jacobian(x, a, b),
+            Plane::Frozen(q) => q.jacobian(x, a, b),
+        }
     }
 }
 
@@ -60,45 +131,21 @@ pub trait AugmentingEquation {
     /// The equation's value at (x, a, b); `jac` is [F_x | F_a | F_b] there.
     fn value(
         &self,
-        problem: &dyn TwoParameterProblem,
+        plane: Plane<'_>,
         x: &DVector<f64>,
         a: f64,
         b: f64,
         jac: &DMatrix<f64>,
-    ) -> Result<f64, String>;
+    ) -> Result<f64>;
     /// Its gradient over (x, a, b) (length n + 2).
     fn gradient(
         &self,
-        problem: &dyn TwoParameterProblem,
+        plane: Plane<'_>,
         x: &DVector<f64>,
         a: f64,
         b: f64,
         jac: &DMatrix<f64>,
-    ) -> Result<DVector<f64>, String>;
-}
-
-impl<E: AugmentingEquation> AugmentingEquation for &E {
-    const NEEDS_JACOBIAN: bool = E::NEEDS_JACOBIAN;
-    fn value(
-        &self,
-        problem: &dyn TwoParameterProblem,
-        x: &DVector<f64>,
-        a: f64,
-        b: f64,
-        jac: &DMatrix<f64>,
-    ) -> Result<f64, String> {
-        (*self).value(problem, x, a, b, jac)
-    }
-    fn gradient(
-        &self,
-        problem: &dyn TwoParameterProblem,
-        x: &DVector<f64>,
-        a: f64,
-        b: f64,
-        jac: &DMatrix<f64>,
-    ) -> Result<DVector<f64>, String> {
-        (*self).gradient(problem, x, a, b, jac)
-    }
+    ) -> Result<DVector<f64>>;
 }
 
 /// F(x; a, b) = 0 and one augmenting equation, as a [`ContinuationProblem`] in (x, a)
@@ -110,80 +157,113 @@ pub struct Augmented<'a, E> {
     pub equation: E,
 }
 
+/// [F; g] at z = (x, a) and b on `plane`.
+fn augmented_residual<E: AugmentingEquation>(
+    plane: Plane<'_>,
+    equation: &E,
+    n: usize,
+    z: &DVector<f64>,
+    b: f64,
+) -> Result<DVector<f64>> {
+    let (x, a) = split(z, n);
+    let (f, j) = if E::NEEDS_JACOBIAN {
+        plane.jacobian(&x, a, b)?
+    } else {
+        (plane.residual(&x, a, b)?, DMatrix::zeros(0, 0))
+    };
+    Ok(append(&f, equation.value(plane, &x, a, b, &j)?))
+}
+
+/// [F; g] and its Jacobian over (x, a | b) at z = (x, a) and b on `plane`.
+fn augmented_jacobian<E: AugmentingEquation>(
+    plane: Plane<'_>,
+    equation: &E,
+    n: usize,
+    z: &DVector<f64>,
+    b: f64,
+) -> Result<(DVector<f64>, DMatrix<f64>)> {
+    let (x, a) = split(z, n);
+    let (f, j) = plane.jacobian(&x, a, b)?;
+    let g = equation.value(plane, &x, a, b, &j)?;
+    let row = equation.gradient(plane, &x, a, b, &j)?;
+    let mut full = j.insert_row(n, 0.0);
+    full.row_mut(n).copy_from(&row.transpose());
+    Ok((append(&f, g), full))
+}
+
 impl<E: AugmentingEquation> ContinuationProblem for Augmented<'_, E> {
     fn dim(&self) -> usize {
         self.problem.dim() + 1
     }
-    fn residual(&self, z: &DVector<f64>, b: f64) -> Result<DVector<f64>, String> {
-        let (x, a) = split(z, self.problem.dim());
-        let (f, j) = if E::NEEDS_JACOBIAN {
-            self.problem.jacobian(&x, a, b)?
-        } else {
-            (self.problem.residual(&x, a, b)?, DMatrix::zeros(0, 0))
-        };
-        Ok(append(&f, self.equation.value(self.problem, &x, a, b, &j)?))
+    fn residual(&self, z: &DVector<f64>, b: f64) -> Result<DVector<f64>> {
+        let plane = Plane::Problem(self.problem);
+        augmented_residual(plane, &self.equation, self.problem.dim(), z, b)
     }
-    fn jacobian(&self, z: &DVector<f64>, b: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+    fn jacobian(&self, z: &DVector<f64>, b: f64) -> Result<(DVector<f64>, DMatrix<f64>)> {
+        let plane = Plane::Problem(self.problem);
+        augmented_jacobian(plane, &self.equation, self.problem.dim(), z, b)
+    }
+    fn monitors(&self) -> Vec<Monitor> {
+        let mut monitors = self.problem.monitors();
+        for m in &mut monitors {
+            m.row = None;
+        }
+        monitors
+    }
+    fn monitor_values(&self, z: &DVector<f64>, b: f64) -> Result<Vec<f64>> {
+        let (x, a) = split(z, self.problem.dim());
+        self.problem.monitor_values(&x, a, b)
+    }
+    fn freezable(&self) -> Option<&dyn Freezable> {
+        self.problem.freezable().map(|_| self as &dyn Freezable)
+    }
+}
+
+impl<E: AugmentingEquation> Freezable for Augmented<'_, E> {
+    fn freeze(&self, z: &DVector<f64>, b: f64) -> Option<Box<dyn Frozen + '_>> {
         let n = self.problem.dim();
         let (x, a) = split(z, n);
-        let (f, j) = self.problem.jacobian(&x, a, b)?;
-        let g = self.equation.value(self.problem, &x, a, b, &j)?;
-        let row = self.equation.gradient(self.problem, &x, a, b, &j)?;
-        let mut full = j.insert_row(n, 0.0);
-        full.row_mut(n).copy_from(&row.transpose());
-        Ok((append(&f, g), full))
-    }
-    fn monitors(&self, z: &DVector<f64>, b: f64) -> Result<Vec<f64>, String> {
-        let (x, a) = split(z, self.problem.dim());
-        self.problem.monitors(&x, a, b)
-    }
-    fn monitor_is_terminal(&self, index: usize) -> bool {
-        self.problem.monitor_is_terminal(index)
-    }
-    fn freeze(&self, z: &DVector<f64>, b: f64) -> Option<Box<dyn ContinuationProblem + '_>> {
-        let (x, a) = split(z, self.problem.dim());
-        let problem = self.problem.freeze(&x, a, b)?;
+        let plane = self.problem.freezable()?.freeze(&x, a, b)?;
         Some(Box::new(FrozenAugmented {
-            problem,
+            plane,
             equation: &self.equation,
+            n,
+            at: (x, a, b),
         }))
     }
 }
 
-/// [`Augmented`] over a frozen problem it owns.
+/// [`Augmented`] on a frozen discretisation of its problem.
 struct FrozenAugmented<'a, E> {
-    problem: Box<dyn TwoParameterProblem + 'a>,
+    plane: Box<dyn FrozenPlane + 'a>,
     equation: &'a E,
+    n: usize,
+    /// The point (x; a, b) it was frozen at.
+    at: (DVector<f64>, f64, f64),
 }
 
-impl<E: AugmentingEquation> FrozenAugmented<'_, E> {
-    fn view(&self) -> Augmented<'_, &E> {
-        Augmented {
-            problem: self.problem.as_ref(),
-            equation: self.equation,
-        }
+impl<E: AugmentingEquation> Frozen for FrozenAugmented<'_, E> {
+    fn residual(&self, z: &DVector<f64>, b: f64) -> Result<DVector<f64>> {
+        let plane = Plane::Frozen(self.plane.as_ref());
+        augmented_residual(plane, self.equation, self.n, z, b)
     }
-}
-
-impl<E: AugmentingEquation> ContinuationProblem for FrozenAugmented<'_, E> {
-    fn dim(&self) -> usize {
-        self.problem.dim() + 1
+    fn jacobian(&self, z: &DVector<f64>, b: f64) -> Result<(DVector<f64>, DMatrix<f64>)> {
+        let plane = Plane::Frozen(self.plane.as_ref());
+        augmented_jacobian(plane, self.equation, self.n, z, b)
     }
-    fn residual(&self, z: &DVector<f64>, b: f64) -> Result<DVector<f64>, String> {
-        self.view().residual(z, b)
-    }
-    fn jacobian(&self, z: &DVector<f64>, b: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-        self.view().jacobian(z, b)
-    }
-    fn monitors(&self, z: &DVector<f64>, b: f64) -> Result<Vec<f64>, String> {
-        self.view().monitors(z, b)
-    }
-    fn monitor_is_terminal(&self, index: usize) -> bool {
-        self.problem.monitor_is_terminal(index)
-    }
-    fn residual_known_at_freeze(&self) -> bool {
+    fn residual_at_freeze(&self) -> Option<DVector<f64>> {
         // An equation built on the Jacobian would have to compute one there.
-        !E::NEEDS_JACOBIAN && self.problem.residual_known_at_freeze()
+        if E::NEEDS_JACOBIAN {
+            return None;
+        }
+        let f = self.plane.residual_at_freeze()?;
+        let (x, a, b) = &self.at;
+        let plane = Plane::Frozen(self.plane.as_ref());
+        let g = self
+            .equation
+            .value(plane, x, *a, *b, &DMatrix::zeros(0, 0))
+            .ok()?;
+        Some(append(&f, g))
     }
 }
 
@@ -198,22 +278,22 @@ where
     const NEEDS_JACOBIAN: bool = false;
     fn value(
         &self,
-        _: &dyn TwoParameterProblem,
+        _: Plane<'_>,
         x: &DVector<f64>,
         a: f64,
         b: f64,
         _: &DMatrix<f64>,
-    ) -> Result<f64, String> {
+    ) -> Result<f64> {
         Ok((self.0)(x, a, b))
     }
     fn gradient(
         &self,
-        _: &dyn TwoParameterProblem,
+        _: Plane<'_>,
         x: &DVector<f64>,
         a: f64,
         b: f64,
         _: &DMatrix<f64>,
-    ) -> Result<DVector<f64>, String> {
+    ) -> Result<DVector<f64>> {
         let n = x.len();
         let g0 = (self.0)(x, a, b);
         Ok(DVector::from_fn(n + 2, |k, _| {
@@ -263,7 +343,7 @@ pub struct FoldCondition {
 }
 
 impl FoldCondition {
-    fn bordered(&self, fx: &DMatrix<f64>, transpose: bool) -> Result<(DVector<f64>, f64), String> {
+    fn bordered(&self, fx: &DMatrix<f64>, transpose: bool) -> Result<(DVector<f64>, f64)> {
         let n = fx.nrows();
         let (m, col, row) = if transpose {
             (fx.transpose(), &self.gamma, &self.beta)
@@ -276,7 +356,10 @@ impl FoldCondition {
         a.view_mut((n, 0), (1, n)).copy_from(&row.transpose());
         let mut rhs = DVector::zeros(n + 1);
         rhs[n] = 1.0;
-        let s = a.lu().solve(&rhs).ok_or("singular bordered system")?;
+        let s = a
+            .lu()
+            .solve(&rhs)
+            .ok_or(Error::Singular("bordered system"))?;
         Ok((s.rows(0, n).into(), s[n]))
     }
 }
@@ -285,26 +368,26 @@ impl AugmentingEquation for FoldCondition {
     const NEEDS_JACOBIAN: bool = true;
     fn value(
         &self,
-        _: &dyn TwoParameterProblem,
+        _: Plane<'_>,
         x: &DVector<f64>,
         _a: f64,
         _b: f64,
         jac: &DMatrix<f64>,
-    ) -> Result<f64, String> {
+    ) -> Result<f64> {
         Ok(self.bordered(&jac.columns(0, x.len()).into(), false)?.1)
     }
     fn gradient(
         &self,
-        problem: &dyn TwoParameterProblem,
+        plane: Plane<'_>,
         x: &DVector<f64>,
         a: f64,
         b: f64,
         jac: &DMatrix<f64>,
-    ) -> Result<DVector<f64>, String> {
+    ) -> Result<DVector<f64>> {
         let fx: DMatrix<f64> = jac.columns(0, x.len()).into();
         let (v, _) = self.bordered(&fx, false)?;
         let (w, _) = self.bordered(&fx, true)?;
-        let (_, moved) = problem.jacobian(&(x + &v * self.epsilon), a, b)?;
+        let (_, moved) = plane.jacobian(&(x + &v * self.epsilon), a, b)?;
         Ok(-((moved - jac) / self.epsilon).transpose() * w)
     }
 }
@@ -319,7 +402,7 @@ impl<'a> FoldCurve<'a> {
         x: &DVector<f64>,
         a: f64,
         b: f64,
-    ) -> Result<Self, String> {
+    ) -> Result<Self> {
         let n = problem.dim();
         let (_, j) = problem.jacobian(x, a, b)?;
         let fx: DMatrix<f64> = j.columns(0, n).into();
@@ -338,7 +421,7 @@ impl<'a> FoldCurve<'a> {
 /// Approximate left and right null vectors of a (nearly) singular square matrix: one step
 /// of inverse iteration each from the LU factorisation (an SVD where the matrix is exactly
 /// singular). One factorisation instead of an SVD matters for large systems.
-fn null_vectors(fx: &DMatrix<f64>) -> Result<(DVector<f64>, DVector<f64>), String> {
+fn null_vectors(fx: &DMatrix<f64>) -> Result<(DVector<f64>, DVector<f64>)> {
     let n = fx.nrows();
     // A start with no special direction.
     let start = DVector::from_fn(n, |k, _| 1.0 + 0.1 * ((k * 7 % 11) as f64));
@@ -351,8 +434,8 @@ fn null_vectors(fx: &DMatrix<f64>) -> Result<(DVector<f64>, DVector<f64>), Strin
         _ => {
             let svd = fx.clone().svd(true, true);
             let k = svd.singular_values.imin();
-            let u = svd.u.ok_or("SVD failed")?;
-            let vt = svd.v_t.ok_or("SVD failed")?;
+            let u = svd.u.ok_or(Error::Singular("matrix whose SVD failed"))?;
+            let vt = svd.v_t.ok_or(Error::Singular("matrix whose SVD failed"))?;
             Ok((u.column(k).into(), vt.row(k).transpose()))
         }
     }
@@ -366,15 +449,10 @@ impl TwoParameterProblem for OneParameter<'_> {
     fn dim(&self) -> usize {
         self.0.dim()
     }
-    fn residual(&self, x: &DVector<f64>, a: f64, _b: f64) -> Result<DVector<f64>, String> {
+    fn residual(&self, x: &DVector<f64>, a: f64, _b: f64) -> Result<DVector<f64>> {
         self.0.residual(x, a)
     }
-    fn jacobian(
-        &self,
-        x: &DVector<f64>,
-        a: f64,
-        _b: f64,
-    ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+    fn jacobian(&self, x: &DVector<f64>, a: f64, _b: f64) -> Result<(DVector<f64>, DMatrix<f64>)> {
         let (f, j) = self.0.jacobian(x, a)?;
         let n = j.ncols();
         Ok((f, j.insert_column(n, 0.0)))
@@ -390,13 +468,13 @@ struct AtFixed<'a, E> {
 }
 
 impl<E: AugmentingEquation> SquareSystem for AtFixed<'_, E> {
-    fn residual(&self, z: &DVector<f64>) -> Result<DVector<f64>, String> {
+    fn residual(&self, z: &DVector<f64>) -> Result<DVector<f64>> {
         let mut r = self.curve.residual(z, self.b)?;
         let last = r.len() - 1;
         r[last] /= self.scale;
         Ok(r)
     }
-    fn jacobian(&self, z: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+    fn jacobian(&self, z: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
         let (mut f, j) = self.curve.jacobian(z, self.b)?;
         let n = j.nrows();
         let mut j: DMatrix<f64> = j.columns(0, n).into();
@@ -414,7 +492,7 @@ pub fn refine_fold(
     x: &DVector<f64>,
     p: f64,
     settings: &NewtonSettings,
-) -> Result<(DVector<f64>, f64), String> {
+) -> Result<(DVector<f64>, f64)> {
     let n = problem.dim();
     let plane = OneParameter(problem);
     let mut curve = FoldCurve::new(&plane, x, p, 0.0)?;
@@ -426,23 +504,21 @@ pub fn refine_fold(
     let (_, j) = curve.jacobian(&append(x, p), 0.0)?;
     let scale = j.row(n).amax();
     if !(scale.is_finite() && scale > 0.0) {
-        return Err("the fold condition has no gradient here".into());
+        return Err(Error::Degenerate("the fold condition has no gradient here"));
     }
     let system = AtFixed {
         curve: &curve,
         b: 0.0,
         scale,
     };
-    let newton = NewtonSettings {
-        max_trust_iters: 0,
-        ..*settings
-    };
+    let newton = settings.without_trust_region();
     let r = newton::solve(&system, append(x, p), &newton);
     if !r.converged {
-        return Err(format!(
-            "the fold did not refine: residual {:.2e} ({})",
-            r.residual_inf, r.stop_reason
-        ));
+        return Err(Error::NotConverged {
+            solve: "the fold did not refine",
+            reason: format!("residual {:.2e} ({})", r.residual_inf, r.stop_reason),
+            residual_floor: None,
+        });
     }
     Ok((r.x.rows(0, n).into(), r.x[n]))
 }
@@ -450,7 +526,7 @@ pub fn refine_fold(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::numerics::continuation::{continuation, ContinuationSettings, EventKind, Stop};
+    use crate::numerics::continuation::{continuation, ContinuationSettings, Start, Stop};
 
     /// x0² + b x0 − a = 0, x1 − x0 = 0. In a it folds where 2 x0 + b = 0: the fold curve is
     /// a*(b) = −b²/4, x0* = −b/2.
@@ -459,7 +535,7 @@ mod tests {
         fn dim(&self) -> usize {
             2
         }
-        fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>, String> {
+        fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>> {
             Ok(DVector::from_vec(vec![
                 x[0] * x[0] + b * x[0] - a,
                 x[1] - x[0],
@@ -470,7 +546,7 @@ mod tests {
             x: &DVector<f64>,
             a: f64,
             b: f64,
-        ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        ) -> Result<(DVector<f64>, DMatrix<f64>)> {
             let j = DMatrix::from_row_slice(
                 2,
                 4,
@@ -486,7 +562,7 @@ mod tests {
         fn dim(&self) -> usize {
             2
         }
-        fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>, String> {
+        fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>> {
             Quadratic.residual(x, a, b)
         }
         fn jacobian(
@@ -494,19 +570,26 @@ mod tests {
             x: &DVector<f64>,
             a: f64,
             b: f64,
-        ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        ) -> Result<(DVector<f64>, DMatrix<f64>)> {
             Quadratic.jacobian(x, a, b)
         }
-        fn freeze(
-            &self,
-            _: &DVector<f64>,
-            _: f64,
-            _: f64,
-        ) -> Option<Box<dyn TwoParameterProblem + '_>> {
-            Some(Box::new(Freezing))
+        fn freezable(&self) -> Option<&dyn FreezablePlane> {
+            Some(self)
         }
-        fn residual_known_at_freeze(&self) -> bool {
-            true
+    }
+    impl FreezablePlane for Freezing {
+        fn freeze(&self, x: &DVector<f64>, a: f64, b: f64) -> Option<Box<dyn FrozenPlane + '_>> {
+            Some(Box::new(FrozenAt(Quadratic.residual(x, a, b).ok()?)))
+        }
+    }
+    /// [`Quadratic`] frozen, with its residual at the freezing point.
+    struct FrozenAt(DVector<f64>);
+    impl FrozenPlane for FrozenAt {
+        fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>> {
+            Quadratic.residual(x, a, b)
+        }
+        fn residual_at_freeze(&self) -> Option<DVector<f64>> {
+            Some(self.0.clone())
         }
     }
 
@@ -518,13 +601,14 @@ mod tests {
         let (x, a, b) = (DVector::from_vec(vec![-1.0, -1.0]), -1.0, 2.0);
         let z = append(&x, a);
         let kink = ZeroCurve::new(&Freezing, |x: &DVector<f64>, _: f64, _: f64| x[0]);
-        assert!(kink.freeze(&z, b).unwrap().residual_known_at_freeze());
+        let known = kink.freeze(&z, b).unwrap().residual_at_freeze().unwrap();
+        assert_eq!(known, kink.residual(&z, b).unwrap());
         let fold = FoldCurve::new(&Freezing, &x, a, b).unwrap();
-        assert!(!fold.freeze(&z, b).unwrap().residual_known_at_freeze());
+        assert!(fold.freeze(&z, b).unwrap().residual_at_freeze().is_none());
         assert!(
-            !ZeroCurve::new(&Quadratic, |x: &DVector<f64>, _: f64, _: f64| x[0])
-                .freeze(&z, b)
-                .is_some_and(|f| f.residual_known_at_freeze())
+            ZeroCurve::new(&Quadratic, |x: &DVector<f64>, _: f64, _: f64| x[0])
+                .freezable()
+                .is_none()
         );
     }
 
@@ -534,14 +618,10 @@ mod tests {
         fn dim(&self) -> usize {
             2
         }
-        fn residual(&self, x: &DVector<f64>, a: f64) -> Result<DVector<f64>, String> {
+        fn residual(&self, x: &DVector<f64>, a: f64) -> Result<DVector<f64>> {
             Quadratic.residual(x, a, self.0)
         }
-        fn jacobian(
-            &self,
-            x: &DVector<f64>,
-            a: f64,
-        ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        fn jacobian(&self, x: &DVector<f64>, a: f64) -> Result<(DVector<f64>, DMatrix<f64>)> {
             let (f, j) = Quadratic.jacobian(x, a, self.0)?;
             Ok((f, j.columns(0, 3).into()))
         }
@@ -553,22 +633,17 @@ mod tests {
         let b0 = 0.5;
         let branch = continuation(
             &InA(b0),
-            DVector::from_vec(vec![1.0, 1.0]),
-            1.5,
-            -1.0,
-            None,
+            Start::new(DVector::from_vec(vec![1.0, 1.0]), 1.5).decreasing(),
             &ContinuationSettings::builder()
+                .p_min(-1.0)
+                .p_max(1.5)
                 .max_points(200)
                 .build()
                 .unwrap(),
-            &|_| {},
+            &mut (),
         )
         .unwrap();
-        let fold = branch
-            .events
-            .iter()
-            .find(|e| e.kind == EventKind::Fold)
-            .expect("fold");
+        let fold = branch.folds().next().expect("fold");
         assert!(
             (fold.point.p + b0 * b0 / 4.0).abs() < 1e-8,
             "fold at a = {}",
@@ -580,9 +655,10 @@ mod tests {
         let settings = ContinuationSettings::builder()
             .marks(vec![1.0, 1.5])
             .detect_folds(false)
+            .p_max(2.0)
             .build()
             .unwrap();
-        let tracked = continuation(&curve, z0, b0, 2.0, None, &settings, &|_| {}).unwrap();
+        let tracked = continuation(&curve, Start::new(z0, b0), &settings, &mut ()).unwrap();
         assert_eq!(tracked.stop, Stop::Reached);
         for pt in tracked
             .points
@@ -606,8 +682,8 @@ mod tests {
         // Where x0 = 1 on the family: a = 1 + b.
         let curve = ZeroCurve::new(&Quadratic, |x: &DVector<f64>, _a: f64, _b: f64| x[0] - 1.0);
         let z0 = DVector::from_vec(vec![1.0, 1.0, 1.0]);
-        let tracked =
-            continuation(&curve, z0, 0.0, 3.0, None, &Default::default(), &|_| {}).unwrap();
+        let settings = ContinuationSettings::builder().p_max(3.0).build().unwrap();
+        let tracked = continuation(&curve, Start::new(z0, 0.0), &settings, &mut ()).unwrap();
         assert_eq!(tracked.stop, Stop::Reached);
         for pt in &tracked.points {
             assert!((pt.x[2] - (1.0 + pt.p)).abs() < 1e-9);

@@ -3,8 +3,11 @@
 
 pub mod bifurcation;
 pub mod continuation;
+pub mod error;
 pub mod events;
 pub mod linalg;
 pub mod newton;
 pub mod ode;
 pub mod problem;
+
+pub use error::{Error, Result};

@@ -10,6 +10,7 @@
 //! relative to the unknowns (the test AUTO and BifurcationKit make), so that equations
 //! whose rounding floor lies above `tol` still converge.
 
+use crate::numerics::error::{Result, SettingsError};
 use argmin::core::{
     CostFunction, Error as ArgminError, Executor, Gradient, Hessian, IterState, Jacobian, Operator,
     Problem, Solver, State, TerminationReason, TerminationStatus, KV,
@@ -21,9 +22,9 @@ use std::cell::{Cell, RefCell};
 /// A square system F(x) = 0.
 pub trait SquareSystem {
     /// Residual F(x); `Err` where F cannot be evaluated (the solver backs off).
-    fn residual(&self, x: &DVector<f64>) -> Result<DVector<f64>, String>;
+    fn residual(&self, x: &DVector<f64>) -> Result<DVector<f64>>;
     /// Residual and Jacobian dF/dx at x.
-    fn jacobian(&self, x: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String>;
+    fn jacobian(&self, x: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)>;
     /// A constant Jacobian to use instead of [`SquareSystem::jacobian`] (a chord
     /// iteration), if the system has one.
     fn frozen_jacobian(&self) -> Option<&DMatrix<f64>> {
@@ -31,25 +32,19 @@ pub trait SquareSystem {
     }
 }
 
-/// Settings of a Newton solve.
+/// Settings of a Newton solve, checked when built: every value of this type is usable
+/// (the fields are private; [`NewtonSettings::builder`] checks them).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NewtonSettings {
-    /// Converged when ‖F‖∞ ≤ tol.
-    pub tol: f64,
-    /// Also converged when a Newton step ‖Δx‖∞ ≤ step_tol (1 + ‖x‖∞): the unknowns are
-    /// then determined to that size whatever the residual's scale; 0 switches it off.
-    pub step_tol: f64,
-    /// Iteration limit of each Newton phase.
-    pub max_iters: u64,
-    /// Iteration limit of the trust-region fallback.
-    pub max_trust_iters: u64,
-    /// Keep a chord Jacobian current by Broyden updates (secant corrections from the
-    /// residuals the iteration evaluates anyway).
-    pub broyden: bool,
+    tol: f64,
+    step_tol: f64,
+    max_iters: u64,
+    max_trust_iters: u64,
+    broyden: bool,
     /// The result is judged by an evaluation of its own afterwards (a frozen round's
     /// thawed residual): once the observed contraction predicts that the next iterate
     /// meets `tol` with room to spare, it is taken without evaluating the residual there.
-    pub judged: bool,
+    judged_afterwards: bool,
 }
 
 impl Default for NewtonSettings {
@@ -60,8 +55,127 @@ impl Default for NewtonSettings {
             max_iters: 25,
             max_trust_iters: 60,
             broyden: false,
-            judged: false,
+            judged_afterwards: false,
         }
+    }
+}
+
+impl NewtonSettings {
+    /// A builder starting from the defaults.
+    pub fn builder() -> NewtonBuilder {
+        NewtonBuilder(NewtonSettings::default())
+    }
+    /// A builder starting from these settings.
+    pub fn to_builder(&self) -> NewtonBuilder {
+        NewtonBuilder(*self)
+    }
+    /// Converged when ‖F‖∞ ≤ tol.
+    pub fn tol(&self) -> f64 {
+        self.tol
+    }
+    /// A Newton step ‖Δx‖∞ ≤ step_tol (1 + ‖x‖∞) ends the iteration: the unknowns are
+    /// then determined to that size. The point is accepted only where ‖F‖∞ also meets
+    /// `tol` or the residual is at its rounding floor (see [`NewtonReport::converged`]).
+    /// 0 switches it off.
+    pub fn step_tol(&self) -> f64 {
+        self.step_tol
+    }
+    /// Iteration limit of each Newton phase.
+    pub fn max_iters(&self) -> u64 {
+        self.max_iters
+    }
+    /// Iteration limit of the trust-region fallback (0: none).
+    pub fn max_trust_iters(&self) -> u64 {
+        self.max_trust_iters
+    }
+    /// Whether a chord Jacobian is kept current by Broyden updates (secant corrections
+    /// from the residuals the iteration evaluates anyway).
+    pub fn broyden(&self) -> bool {
+        self.broyden
+    }
+    /// The defaults of a continuation's corrector: at most 10 iterations and no trust
+    /// region (a step that does not converge quickly is better shortened).
+    pub fn corrector() -> Self {
+        NewtonSettings {
+            max_iters: 10,
+            max_trust_iters: 0,
+            ..NewtonSettings::default()
+        }
+    }
+    /// These settings at tolerance `tol` (unchecked: for values derived from checked ones).
+    pub(crate) fn with_tol(mut self, tol: f64) -> Self {
+        self.tol = tol;
+        self
+    }
+    /// These settings with Broyden updates of a chord Jacobian on or off.
+    pub(crate) fn with_broyden(mut self, broyden: bool) -> Self {
+        self.broyden = broyden;
+        self
+    }
+    /// These settings without the trust-region fallback.
+    pub(crate) fn without_trust_region(mut self) -> Self {
+        self.max_trust_iters = 0;
+        self
+    }
+    /// These settings to `tol` for a solve whose result is judged by an evaluation of
+    /// its own afterwards (a frozen round's thawed residual): once the observed
+    /// contraction predicts that the next iterate meets `tol` with room to spare, it is
+    /// taken without evaluating the residual there.
+    pub(crate) fn judged_afterwards(mut self, tol: f64) -> Self {
+        self.tol = tol;
+        self.judged_afterwards = true;
+        self
+    }
+}
+
+/// Builds [`NewtonSettings`]; [`NewtonBuilder::build`] checks every value.
+#[derive(Debug, Clone)]
+pub struct NewtonBuilder(NewtonSettings);
+
+impl NewtonBuilder {
+    /// Converged when ‖F‖∞ ≤ tol (finite, > 0).
+    pub fn tol(mut self, v: f64) -> Self {
+        self.0.tol = v;
+        self
+    }
+    /// Increment test (finite, ≥ 0; 0 switches it off).
+    pub fn step_tol(mut self, v: f64) -> Self {
+        self.0.step_tol = v;
+        self
+    }
+    /// Iteration limit of each Newton phase (≥ 1).
+    pub fn max_iters(mut self, v: u64) -> Self {
+        self.0.max_iters = v;
+        self
+    }
+    /// Iteration limit of the trust-region fallback (0: none).
+    pub fn max_trust_iters(mut self, v: u64) -> Self {
+        self.0.max_trust_iters = v;
+        self
+    }
+    /// Keep a chord Jacobian current by Broyden updates.
+    pub fn broyden(mut self, v: bool) -> Self {
+        self.0.broyden = v;
+        self
+    }
+    /// The settings, or the first value outside its range.
+    pub fn build(self) -> Result<NewtonSettings, SettingsError> {
+        let s = self.0;
+        let out = |name, value: f64, allowed: &str| SettingsError {
+            name,
+            value,
+            allowed: allowed.to_string(),
+        };
+        if !(s.tol.is_finite() && s.tol > 0.0) {
+            return Err(out("newton.tol", s.tol, "finite, > 0"));
+        }
+        if !(s.step_tol >= 0.0 && s.step_tol.is_finite()) {
+            return Err(out("newton.step_tol", s.step_tol, "finite, >= 0"));
+        }
+        if s.max_iters == 0 {
+            return Err(out("newton.max_iters", 0.0, ">= 1"));
+        }
+        Ok(s)
     }
 }
 
@@ -90,12 +204,18 @@ pub struct NewtonReport {
     /// The last chord Jacobian, Broyden-updated to `x` (with [`NewtonSettings::broyden`]),
     /// or to the last evaluated iterate where `x` was predicted.
     pub jacobian: Option<DMatrix<f64>>,
-    /// `x` is the last step's prediction ([`NewtonSettings::judged`]): its residual was
+    /// `x` is the last step's prediction (a solve judged afterwards, `NewtonSettings::judged_afterwards`): its residual was
     /// not evaluated, and `residual_inf` is the contraction's estimate of it.
     pub predicted: bool,
 }
 
 impl NewtonReport {
+    /// Add the work of an earlier attempt at the same solve.
+    pub fn add_work(&mut self, earlier: &NewtonReport) {
+        self.iterations += earlier.iterations;
+        self.residual_evaluations += earlier.residual_evaluations;
+        self.jacobian_evaluations += earlier.jacobian_evaluations;
+    }
     /// Converged at the start `x`, where ‖F‖∞ = `residual_inf`, without an iteration (one
     /// residual evaluation).
     pub fn converged_at_start(x: DVector<f64>, residual_inf: f64) -> Self {
@@ -354,7 +474,7 @@ pub struct NewtonLu {
     small_increment: bool,
     /// The tolerance the iteration is run to.
     tol: f64,
-    /// Take the last iterate on the contraction, unevaluated ([`NewtonSettings::judged`]).
+    /// Take the last iterate on the contraction, unevaluated (a solve judged afterwards, `NewtonSettings::judged_afterwards`).
     predict: bool,
     /// The predicted iterate, its estimated ‖F‖∞, and the last evaluated iterate.
     predicted: Option<Prediction>,
@@ -402,7 +522,7 @@ impl NewtonLu {
     }
 
     /// Also take the last iterate unevaluated once the contraction predicts that it
-    /// meets the tolerance (see [`NewtonSettings::judged`]).
+    /// meets the tolerance (see a solve judged afterwards, `NewtonSettings::judged_afterwards`).
     pub fn predicting(mut self) -> Self {
         self.predict = true;
         self
@@ -559,7 +679,7 @@ fn newton_phase<S: SquareSystem + ?Sized>(
     settings: &NewtonSettings,
 ) -> Phase {
     let mut solver = NewtonLu::new(settings.step_tol, settings.tol);
-    if settings.judged {
+    if settings.judged_afterwards {
         solver = solver.predicting();
     }
     if adapter.system.frozen_jacobian().is_some() {
@@ -674,7 +794,7 @@ pub fn solve_with<S: SquareSystem + ?Sized>(
         // Polish: near a root Newton converges quadratically (no prediction: the
         // point must be evaluated to be compared with the best so far).
         let polish = NewtonSettings {
-            judged: false,
+            judged_afterwards: false,
             ..*settings
         };
         let phase = newton_phase(&adapter, best.clone(), &polish);
@@ -762,8 +882,8 @@ pub struct Round {
 pub fn solve_in_rounds(
     start: DVector<f64>,
     tol: f64,
-    mut round: impl FnMut(&DVector<f64>) -> Result<Round, String>,
-    thawed: impl Fn(&DVector<f64>) -> Result<f64, String>,
+    mut round: impl FnMut(&DVector<f64>) -> Result<Round>,
+    thawed: impl Fn(&DVector<f64>) -> Result<f64>,
 ) -> NewtonReport {
     let mut total = NewtonReport {
         x: start,
@@ -782,7 +902,7 @@ pub fn solve_in_rounds(
         let Round { report, frozen } = match round(&total.x) {
             Ok(r) => r,
             Err(e) => {
-                total.stop_reason = e;
+                total.stop_reason = e.to_string();
                 break;
             }
         };
@@ -793,7 +913,7 @@ pub fn solve_in_rounds(
         let residual = match thawed(&report.x) {
             Ok(r) => r,
             Err(e) => {
-                total.stop_reason = e;
+                total.stop_reason = e.to_string();
                 break;
             }
         };
@@ -891,13 +1011,13 @@ mod tests {
     /// Rosenbrock-type system x = 1, 10 (y - x²) = 0 and a curved one.
     struct Curved;
     impl SquareSystem for Curved {
-        fn residual(&self, x: &DVector<f64>) -> Result<DVector<f64>, String> {
+        fn residual(&self, x: &DVector<f64>) -> Result<DVector<f64>> {
             Ok(DVector::from_vec(vec![
                 1.0 - x[0],
                 10.0 * (x[1] - x[0] * x[0]),
             ]))
         }
-        fn jacobian(&self, x: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        fn jacobian(&self, x: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
             let j = DMatrix::from_row_slice(2, 2, &[-1.0, 0.0, -20.0 * x[0], 10.0]);
             Ok((self.residual(x)?, j))
         }
@@ -922,11 +1042,11 @@ mod tests {
         }
     }
     impl SquareSystem for Chord {
-        fn residual(&self, x: &DVector<f64>) -> Result<DVector<f64>, String> {
+        fn residual(&self, x: &DVector<f64>) -> Result<DVector<f64>> {
             self.points.borrow_mut().push(x.clone());
             Ok(Chord::exact(x))
         }
-        fn jacobian(&self, _: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        fn jacobian(&self, _: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
             unreachable!("a chord solve asks for no Jacobian")
         }
         fn frozen_jacobian(&self) -> Option<&DMatrix<f64>> {
@@ -960,19 +1080,13 @@ mod tests {
     fn a_judged_solve_predicts_its_last_iterate_honestly() {
         let start = DVector::from_vec(vec![1.01, 2.01]);
         let plain_system = Chord::new(DMatrix::identity(2, 2));
-        let settings = NewtonSettings {
-            tol: 1e-10,
-            ..Default::default()
-        };
+        let settings = NewtonSettings::builder().tol(1e-10).build().unwrap();
         let plain = solve(&plain_system, start.clone(), &settings);
         let judged_system = Chord::new(DMatrix::identity(2, 2));
         let judged = solve(
             &judged_system,
             start,
-            &NewtonSettings {
-                judged: true,
-                ..settings
-            },
+            &settings.judged_afterwards(settings.tol()),
         );
         assert!(plain.converged && judged.converged);
         assert!(judged.predicted && !plain.predicted);

@@ -99,8 +99,8 @@ impl SettingsRecord {
         let c = &solver.continuation;
         SettingsRecord {
             method: solver.method,
-            newton_tol: c.newton().tol,
-            step_tol: c.newton().step_tol,
+            newton_tol: c.newton().tol(),
+            step_tol: c.newton().step_tol(),
             ds: c.ds(),
             ds_min: c.ds_min(),
             ds_max: c.ds_max(),

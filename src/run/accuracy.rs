@@ -18,10 +18,7 @@ const ASYMPTOTIC_STEPS: usize = 16;
 fn settings(method: Method, newton_tol: f64) -> SolverSettings {
     SolverSettings {
         method,
-        newton: NewtonSettings {
-            tol: newton_tol,
-            ..NewtonSettings::default()
-        },
+        newton: NewtonSettings::default().with_tol(newton_tol),
     }
 }
 

@@ -4,8 +4,8 @@
 
 use super::events::{error_estimate, find_fold, find_kink, kink_numbers};
 use super::start::from_free_sphere;
-use super::walk::{add_work, outcome, settings_for};
-use crate::cell::problem::{CellFamily, CellPlane, Monitor, Sweep};
+use super::walk::{add_work, branch_to, outcome, settings_for};
+use crate::cell::problem::{CellFamily, CellMonitor, CellPlane, Sweep, Watch};
 use crate::cell::shooting::UNKNOWNS;
 use crate::cell::solve::Solution;
 use crate::cell::Unknowns;
@@ -69,13 +69,11 @@ fn branch_family(params: &Params, branch: &Branch) -> CellFamily {
     for v in [branch.from, branch.to].iter().chain(&branch.marks) {
         sweep.pin(*v);
     }
-    let mut family = CellFamily::new(sweep, branch.solver.method);
-    family.monitors.retain(|m| match m {
+    CellFamily::new(sweep, branch.solver.method).watching(Watch {
         // On a tracked kink the kink is the curve itself, not an event.
-        Monitor::Kink => branch.events.kink && branch.track.is_none(),
-        Monitor::Validity(_) | Monitor::ContactVanishing => branch.events.invalid,
-    });
-    family
+        kink: branch.events.kink && branch.track.is_none(),
+        validity: branch.events.invalid,
+    })
 }
 
 fn compute_branch(
@@ -152,20 +150,20 @@ impl<'a> BranchWalk<'a> {
                 .map_err(Failure::Start)?;
             (x, None)
         };
-        let b = continuation::continuation(
+        let b = branch_to(
             family,
             x0.to_vector(),
-            self.p_from,
-            self.p_to,
+            (self.p_from, self.p_to),
             tangent0,
             &settings,
-            &|pt| on_value(family.value(pt.p)),
+            &mut |pt: &BranchPoint| on_value(family.value(pt.p)),
         )
-        .map_err(Failure::Start)?;
+        .map_err(|e| Failure::Start(e.to_string()))?;
         let mut b = b;
         let refined = refine_for_drawing(family, &branch.drawn, &mut b, &settings);
         add_work(timing, &refined);
-        let solution_at = |pt: &BranchPoint| family.evaluate(&pt.x, pt.p);
+        let solution_at =
+            |pt: &BranchPoint| family.evaluate(&pt.x, pt.p).map_err(|e| e.to_string());
         record(family, branch, &b, &settings, &solution_at, timing, result)
     }
 
@@ -211,8 +209,8 @@ impl<'a> BranchWalk<'a> {
             family: self.family,
             a,
         };
-        let curve =
-            FoldCurve::new(&plane, &x.to_vector(), a_star, self.p_from).map_err(Failure::Start)?;
+        let curve = FoldCurve::new(&plane, &x.to_vector(), a_star, self.p_from)
+            .map_err(|e| Failure::Start(e.to_string()))?;
         let z0 = x.to_vector().insert_row(UNKNOWNS, a_star);
         walk.track(&plane, &curve, z0, &settings, on_value, timing, result)
     }
@@ -239,11 +237,15 @@ impl TrackWalk<'_> {
         timing: &mut BranchTiming,
         result: &mut BranchResult,
     ) -> Result<(), Failure> {
-        let b =
-            continuation::continuation(curve, z0, self.p_from, self.p_to, None, settings, &|pt| {
-                on_value(plane.family.value(pt.p))
-            })
-            .map_err(Failure::Start)?;
+        let b = branch_to(
+            curve,
+            z0,
+            (self.p_from, self.p_to),
+            None,
+            settings,
+            &mut |pt: &BranchPoint| on_value(plane.family.value(pt.p)),
+        )
+        .map_err(|e| Failure::Start(e.to_string()))?;
         let solution_at = |pt: &BranchPoint| plane_solution(plane, pt);
         record(
             &plane.family,
@@ -263,6 +265,7 @@ fn plane_solution(plane: &CellPlane, pt: &BranchPoint) -> Result<Solution, Strin
     plane
         .family
         .evaluate_at(&plane.params_at(pt.x[UNKNOWNS], pt.p), &x)
+        .map_err(|e| e.to_string())
 }
 
 /// Turn a computed branch into records: points, events (with kink slopes on solution
@@ -392,7 +395,7 @@ fn refine_for_drawing(
     let mut failed: Vec<(f64, f64)> = Vec::new();
     let mut added = 0;
     while added < MOST_DRAWN_POINTS {
-        let coarse = coarse_segments(family, drawn, &vertices, settings.newton().tol);
+        let coarse = coarse_segments(family, drawn, &vertices, settings.newton().tol());
         let mut split: Vec<(usize, BranchPoint)> = Vec::new();
         for k in coarse {
             let (a, c) = (&vertices[k].0, &vertices[k + 1].0);
@@ -538,8 +541,11 @@ fn event_kind(
 ) -> Result<EventKind, String> {
     Ok(match e.kind {
         continuation::EventKind::Fold => EventKind::Fold,
-        continuation::EventKind::Monitor(i) => match family.monitors[i] {
-            Monitor::Kink => {
+        continuation::EventKind::StateBound => {
+            return Err("a state bound, which the cell's walks do not set".into())
+        }
+        continuation::EventKind::Monitor(i) => match family.monitor(i).expect("declared") {
+            CellMonitor::Kink => {
                 let jacobian = state_jacobian(&e.point);
                 // The branch points nearest the kink below and above it.
                 let nearest = |below: bool| {
@@ -558,8 +564,8 @@ fn event_kind(
                     uncertainty: k.uncertainty,
                 }
             }
-            Monitor::Validity(condition) => EventKind::Invalid { condition },
-            Monitor::ContactVanishing => EventKind::ContactVanished,
+            CellMonitor::Validity(condition) => EventKind::Invalid { condition },
+            CellMonitor::ContactVanishing => EventKind::ContactVanished,
         },
     })
 }

@@ -2,8 +2,8 @@
 //! one-sided slopes of F̄_ad at a kink, and error estimates at marks.
 
 use super::start::{from_free_sphere, reach_otherwise};
-use super::walk::{add_work, settings_for};
-use crate::cell::problem::{CellFamily, Monitor, Sweep};
+use super::walk::{add_work, branch_to, settings_for};
+use crate::cell::problem::{CellFamily, CellMonitor, Sweep, Watch};
 use crate::cell::solve::solve_near;
 use crate::cell::solve::{Solution, SolveError};
 use crate::cell::{Method, SolverSettings, Unknowns};
@@ -25,21 +25,21 @@ fn first_event(
     to: f64,
     tangent0: Option<DVector<f64>>,
     settings: &continuation::ContinuationSettings,
-    is_wanted: impl Fn(&EventKind) -> bool,
+    is_wanted: impl Fn(&CellFamily, &EventKind) -> bool,
     timing: &mut BranchTiming,
 ) -> Result<Result<(Unknowns, f64), Stop>, String> {
-    let b = continuation::continuation(
+    let b = branch_to(
         family,
         x0.to_vector(),
-        from,
-        to,
+        (from, to),
         tangent0,
         settings,
-        &|_| {},
-    )?;
+        &mut (),
+    )
+    .map_err(|e| e.to_string())?;
     add_work(timing, &b.work);
     timing.shooting_integrations += family.shots();
-    Ok(match b.events.iter().find(|e| is_wanted(&e.kind)) {
+    Ok(match b.events.iter().find(|e| is_wanted(family, &e.kind)) {
         Some(e) => Ok((Unknowns::from_slice(e.point.x.as_slice()), e.point.p)),
         None => Err(b.stop),
     })
@@ -57,15 +57,14 @@ pub(super) fn find_kink(
     let base = params.with(ParamName::RhoL, 0.0);
     // A family of its own for each walk: a family counts its shots from its making.
     let family = || {
-        let mut family = CellFamily::new(
+        CellFamily::new(
             Sweep::new(base, ParamName::RhoL, false),
             branch.solver.method,
-        );
-        family.monitors.retain(|m| matches!(m, Monitor::Kink));
-        family
+        )
+        .watching(Watch::KINK)
     };
     let settings = settings_for(branch, Vec::new(), false)?;
-    let is_kink = |k: &EventKind| *k == EventKind::Monitor(0);
+    let is_kink = |family: &CellFamily, k: &EventKind| matches!(k, EventKind::Monitor(i) if family.monitor(*i) == Some(CellMonitor::Kink));
     let upward = first_event(
         &family(),
         Unknowns::free_sphere(&base),
@@ -121,8 +120,7 @@ pub(super) fn find_fold(
     let x0 = from_free_sphere(params, params.rho_l, branch, timing)?;
     let mut sweep = Sweep::new(*params, a, false);
     sweep.pin(a_to);
-    let mut family = CellFamily::new(sweep, branch.solver.method);
-    family.monitors.retain(|m| !matches!(m, Monitor::Kink));
+    let family = CellFamily::new(sweep, branch.solver.method).watching(Watch::VALIDITY);
     let settings = settings_for(branch, Vec::new(), true)?;
     let from = params.get(a);
     first_event(
@@ -132,7 +130,7 @@ pub(super) fn find_fold(
         a_to,
         None,
         &settings,
-        |k| *k == EventKind::Fold,
+        |_, k| *k == EventKind::Fold,
         timing,
     )?
     .map_err(|stop| {
@@ -155,12 +153,9 @@ fn tighter_solve(s: &Solution, jacobian: Option<&DMatrix<f64>>) -> Result<(Solut
     };
     let settings = SolverSettings {
         method: tighter,
-        newton: NewtonSettings {
-            // The floor an adaptive solve reaches: replayed and re-adapted grids agree to
-            // about 1e-13.
-            tol: 1e-12,
-            ..Default::default()
-        },
+        // The floor an adaptive solve reaches: replayed and re-adapted grids agree to
+        // about 1e-13.
+        newton: NewtonSettings::default().with_tol(1e-12),
     };
     let tight = solve_near(&s.params, &s.unknowns, &settings, jacobian)
         .map_err(|e| format!("error estimate at {}: {e}", s.params))?;

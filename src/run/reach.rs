@@ -5,7 +5,7 @@
 
 use super::walk::walk_from_free_sphere_within;
 use super::{corrector_settings, walk};
-use crate::cell::problem::{CellFamily, Monitor, Sweep};
+use crate::cell::problem::{CellFamily, Sweep, Watch};
 use crate::cell::solve::{solve_within, sphere_guess, Steps};
 use crate::cell::{Solution, SolveError, SolverSettings, Unknowns};
 use crate::model::{ParamName, Params};
@@ -229,7 +229,7 @@ fn reach(
     if let Ok(s) = solve_counted(target, &sphere_guess(target), spent) {
         return Ok((s, Route::Direct));
     }
-    let continuation = corrector_settings(settings.method, settings.newton.tol)
+    let continuation = corrector_settings(settings.method, settings.newton.tol())
         .and_then(|c| c.to_builder().detect_folds(false).build())
         .map_err(|e| e.to_string())?;
     let on_rho_l = |v: f64| on_value(ParamName::RhoL, v);
@@ -276,8 +276,7 @@ fn reach(
         let mut sweep = Sweep::new(current, name, log);
         sweep.pin(from);
         sweep.pin(to);
-        let mut family = CellFamily::new(sweep, settings.method);
-        family.monitors.retain(|m| !matches!(m, Monitor::Kink));
+        let mut family = CellFamily::new(sweep, settings.method).watching(Watch::VALIDITY);
         family.budget = Some(spent.walk_budget(WALK_BUDGET));
         let walked = walk(&family, x, from, to, None, &continuation, &|v| {
             on_value(name, v)

@@ -56,10 +56,7 @@ pub(super) fn reach_otherwise(
 ) -> Result<Unknowns, String> {
     let settings = SolverSettings {
         method: branch.solver.method,
-        newton: NewtonSettings {
-            tol: branch.solver.continuation.newton().tol,
-            ..Default::default()
-        },
+        newton: NewtonSettings::default().with_tol(branch.solver.continuation.newton().tol()),
     };
     let (s, _) = solve_reaching_otherwise(target, &settings).map_err(|e| e.message)?;
     timing.shooting_integrations += s.work.shooting_integrations;

@@ -2,14 +2,16 @@
 //! from the free sphere, the corrector settings they take, and what a walk that stopped
 //! short says of itself, in the cell's terms.
 
-use crate::cell::problem::{CellFamily, Monitor, Sweep};
+use crate::cell::problem::{CellFamily, CellMonitor, Sweep, Watch};
 use crate::cell::solve::corrector_newton;
 use crate::cell::{Method, Unknowns};
 use crate::format::Exact;
 use crate::model::{ParamName, Params};
+use crate::numerics;
 use crate::numerics::continuation::{
     self, BranchPoint, ContinuationSettings, ContinuationWork, SettingsError, Stop,
 };
+use crate::numerics::continuation::{ContinuationError, ContinuationProblem, Observer, Start};
 use crate::results::{At, Boundary, BranchTiming, Failure, Outcome};
 use crate::scene::Branch;
 use nalgebra::DVector;
@@ -83,8 +85,7 @@ pub(super) fn walk_from_free_sphere_within(
     }
     let mut sweep = Sweep::new(base, ParamName::RhoL, false);
     sweep.pin(rho_l);
-    let mut family = CellFamily::new(sweep, method);
-    family.monitors.clear();
+    let mut family = CellFamily::new(sweep, method).watching(Watch::NOTHING);
     family.budget = budget;
     let walked = walk(
         &family,
@@ -105,6 +106,26 @@ pub(super) fn walk_from_free_sphere_within(
     })
 }
 
+/// The branch of `problem` from `x0` at coordinate `from` to the bound `to`, complete or
+/// stopped short (its stop says which); `Err` where it could not start.
+pub(super) fn branch_to<P: ContinuationProblem>(
+    problem: &P,
+    x0: DVector<f64>,
+    (from, to): (f64, f64),
+    tangent0: Option<DVector<f64>>,
+    settings: &ContinuationSettings,
+    observer: &mut dyn Observer,
+) -> numerics::Result<continuation::Branch> {
+    let settings = settings.to_builder().ending_at(from, to).build()?;
+    let mut start = Start::new(x0, from).towards(to);
+    start.tangent = tangent0;
+    match continuation::continuation(problem, start, &settings, observer) {
+        Ok(b) => Ok(b),
+        Err(ContinuationError::Short(b)) => Ok(*b),
+        Err(ContinuationError::Start(e)) => Err(e),
+    }
+}
+
 /// Continue `family` from `x0` at `from` to `to` (values) and return the end solution;
 /// `on_value` sees the swept group's value at each point. A walk that spends the
 /// family's work budget ([`CellFamily::budget`]) fails saying where, and whether it had
@@ -118,15 +139,15 @@ pub fn walk(
     settings: &ContinuationSettings,
     on_value: &dyn Fn(f64),
 ) -> Result<(Unknowns, ContinuationWork), String> {
-    let b = continuation::continuation(
+    let b = branch_to(
         family,
         x0.to_vector(),
-        family.coordinate(from),
-        family.coordinate(to),
+        (family.coordinate(from), family.coordinate(to)),
         tangent0,
         settings,
-        &|pt| on_value(family.value(pt.p)),
-    )?;
+        &mut |pt: &BranchPoint| on_value(family.value(pt.p)),
+    )
+    .map_err(|e| e.to_string())?;
     match (&b.stop, b.points.last()) {
         (Stop::Reached, Some(end)) => Ok((Unknowns::from_slice(end.x.as_slice()), b.work)),
         (Stop::OutOfWork { p }, _) => Err(out_of_work(family, &b.points, *p, from, to)),
@@ -252,12 +273,13 @@ pub(super) fn outcome(
         Stop::Reached => Outcome::Reached,
         Stop::Terminal(kind) => {
             let boundary = match kind {
-                continuation::EventKind::Monitor(i) => match family.monitors[*i] {
-                    Monitor::Validity(v) => Some(Boundary::Invalid(v)),
-                    Monitor::ContactVanishing => Some(Boundary::ContactVanished),
-                    Monitor::Kink => None,
+                continuation::EventKind::Monitor(i) => match family.monitor(*i) {
+                    Some(CellMonitor::Validity(v)) => Some(Boundary::Invalid(v)),
+                    Some(CellMonitor::ContactVanishing) => Some(Boundary::ContactVanished),
+                    Some(CellMonitor::Kink) | None => None,
                 },
-                continuation::EventKind::Fold => None,
+                // (The cell's walks set no state bound.)
+                continuation::EventKind::Fold | continuation::EventKind::StateBound => None,
             };
             match (boundary, last) {
                 (Some(why), Some(at)) => Outcome::Stopped { at, why },
@@ -271,7 +293,7 @@ pub(super) fn outcome(
             at: at(*p),
             why: Boundary::OutsideDomain,
         },
-        Stop::StepTooSmall { p, reason } => Outcome::Failed {
+        Stop::StepTooSmall { p, error } => Outcome::Failed {
             at: Some(at(*p)),
             why: Failure::StepTooSmall {
                 ds_min: settings.ds_min(),
@@ -280,12 +302,12 @@ pub(super) fn outcome(
                     [start] if start.x[Unknowns::CONTACT_ANGLE] == 0.0 => {
                         match stuck_at_free_sphere(&family.params_at(start.p)) {
                             Some(why) => format!(
-                                "{reason}; the branch could not leave the free sphere: {why}"
+                                "{error}; the branch could not leave the free sphere: {why}"
                             ),
-                            None => format!("{reason}; the branch could not leave the free sphere"),
+                            None => format!("{error}; the branch could not leave the free sphere"),
                         }
                     }
-                    _ => reason.clone(),
+                    _ => error.to_string(),
                 },
             },
         },
@@ -320,12 +342,12 @@ pub(super) fn outcome(
             at: Some(at(*p)),
             why: Failure::ResidualFloor {
                 residual: *residual,
-                tol: settings.newton().tol,
+                tol: settings.newton().tol(),
             },
         },
-        Stop::Failed { p, reason } => Outcome::Failed {
+        Stop::Failed { p, error } => Outcome::Failed {
             at: Some(at(*p)),
-            why: Failure::Solve(reason.clone()),
+            why: Failure::Solve(error.to_string()),
         },
         // (Only walks with a budget end so, and [`walk`] says so itself.)
         Stop::OutOfWork { p } => Outcome::Failed {

@@ -1102,7 +1102,7 @@ fn merge_solver(scene: &SolverFile, branch: Option<&SolverFile>) -> Result<Branc
     }
     let continuation = builder
         .newton(crate::cell::solve::corrector_newton(
-            crate::numerics::newton::NewtonSettings::default().tol,
+            crate::numerics::newton::NewtonSettings::default().tol(),
             method,
         ))
         .build()

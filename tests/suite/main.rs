@@ -15,6 +15,7 @@ mod gallery;
 mod hostile;
 mod maps;
 mod output_dir;
+mod problems;
 mod reach_property;
 mod si;
 mod solver;

@@ -9,10 +9,10 @@ use cellad::model::{ParamName, Params};
 fn settings(method: Method) -> SolverSettings {
     SolverSettings {
         method,
-        newton: cellad::numerics::newton::NewtonSettings {
-            tol: 1e-13,
-            ..Default::default()
-        },
+        newton: cellad::numerics::newton::NewtonSettings::builder()
+            .tol(1e-13)
+            .build()
+            .unwrap(),
     }
 }
 
@@ -220,7 +220,7 @@ fn a_solve_counts_the_work_of_the_attempts_that_failed() {
     assert!(failed > 0);
     // The route that arrives: the walk, then the solve from its end.
     let continuation =
-        cellad::run::corrector_settings(settings.method, settings.newton.tol).unwrap();
+        cellad::run::corrector_settings(settings.method, settings.newton.tol()).unwrap();
     let continuation = continuation
         .to_builder()
         .detect_folds(false)

@@ -87,10 +87,7 @@ fn a_kinks_uncertainty_contains_the_kink_of_tighter_solves() {
     use cellad::numerics::newton::NewtonSettings;
     let tight = SolverSettings {
         method: Method::Adaptive { tol: 1e-13 },
-        newton: NewtonSettings {
-            tol: 1e-12,
-            ..Default::default()
-        },
+        newton: NewtonSettings::builder().tol(1e-12).build().unwrap(),
     };
     for (path, param, bound) in [
         ("sweeps/ligand.json", ParamName::RhoL, 1e-9),

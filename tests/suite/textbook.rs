@@ -1,39 +1,30 @@
-//! The generic engine on textbook problems (shared with `examples/`): Bratu's problem by
-//! finite differences and by shooting, and the cusp's fold curve through the cusp. Each
-//! problem gives only its residual; the Jacobian is the engine's finite-difference
-//! default.
+//! The generic engine on textbook problems: Bratu's problem by finite differences and by
+//! shooting, and the cusp's fold curve through the cusp. Each problem gives only its
+//! residual; the Jacobian is the engine's finite-difference default.
 
-#[path = "../../examples/problems/mod.rs"]
-mod problems;
-
+use crate::problems::{BratuFd, BratuShooting, Cusp, LAMBDA_C};
 use cellad::numerics::bifurcation::FoldCurve;
 use cellad::numerics::continuation::{
-    continuation, Branch, ContinuationProblem, ContinuationSettings, EventKind, Stop,
+    continuation, Branch, ContinuationError, ContinuationProblem, ContinuationSettings, EventKind,
+    Start, Stop,
 };
-use cellad::numerics::newton::NewtonSettings;
 use nalgebra::DVector;
-use problems::{BratuFd, BratuShooting, Cusp, LAMBDA_C};
 
+/// The branch from u = 0 at λ = 0 up to at most λ = 10, complete or not (the tests read
+/// its stop).
 fn from_zero(problem: &impl ContinuationProblem, settings: &ContinuationSettings) -> Branch {
-    continuation(
-        problem,
-        DVector::zeros(problem.dim()),
-        0.0,
-        10.0,
-        None,
-        settings,
-        &|_| {},
-    )
-    .unwrap()
+    let settings = settings.to_builder().p_max(10.0).build().unwrap();
+    let start = Start::new(DVector::zeros(problem.dim()), 0.0);
+    match continuation(problem, start, &settings, &mut ()) {
+        Ok(b) => b,
+        Err(ContinuationError::Short(b)) => *b,
+        Err(e) => panic!("{e}"),
+    }
 }
 
 /// The fold of a branch: (λ*, the state there, the points up to it).
 fn fold(b: &Branch) -> (f64, DVector<f64>, usize) {
-    let fold = b
-        .events
-        .iter()
-        .find(|e| e.kind == EventKind::Fold)
-        .expect("a fold");
+    let fold = b.folds().next().expect("a fold");
     assert!(fold.converged, "fold located and refined");
     let before = b.points.windows(2).position(|w| w[1].p < w[0].p).unwrap() + 1;
     (fold.point.p, fold.point.x.clone(), before)
@@ -91,13 +82,12 @@ fn bratu_folds_converge_to_the_continuous_fold_at_second_order_in_1_over_n() {
 #[test]
 fn the_residual_floor_stops_a_branch_and_is_named() {
     // At tol 1e-13 without the increment test, N = 1000 cannot be solved: |F| rounds to
-    // about 1e-10. The branch must stop at once and say so, not crawl.
+    // about 1e-10. The branch must stop and say so, not crawl: a floor is taken for one
+    // where a second solve from the same point stops at it (a single failed line search
+    // may be the step's own), so after a halving or two.
+    let newton = ContinuationSettings::default().newton().to_builder();
     let settings = ContinuationSettings::builder()
-        .newton(NewtonSettings {
-            tol: 1e-13,
-            step_tol: 0.0,
-            ..*ContinuationSettings::default().newton()
-        })
+        .newton(newton.tol(1e-13).step_tol(0.0).build().unwrap())
         .build()
         .unwrap();
     let b = from_zero(
@@ -112,7 +102,11 @@ fn the_residual_floor_stops_a_branch_and_is_named() {
         other => panic!("stopped with {other}"),
     }
     assert!(b.points.len() < 5, "{} points", b.points.len());
-    assert_eq!(b.work.rejected_steps, 0);
+    assert!(
+        b.work.rejected_steps <= 3,
+        "{} rejected",
+        b.work.rejected_steps
+    );
 }
 
 #[test]
@@ -135,34 +129,26 @@ fn the_cusps_fold_curve_is_tracked_through_the_cusp() {
     let cusp = Cusp { x_min: -1.0 };
     // The fold at x = 1: b = 3x² = 3, a = −2x³ = −2; tracked towards smaller b.
     let curve = FoldCurve::new(&cusp, &DVector::from_element(1, 1.0), -2.0, 3.0).unwrap();
-    let b = continuation(
-        &curve,
-        DVector::from_vec(vec![1.0, -2.0]),
-        3.0,
-        -1.0,
-        None,
-        &ContinuationSettings::default(),
-        &|_| {},
-    )
-    .unwrap();
+    let start = Start::new(DVector::from_vec(vec![1.0, -2.0]), 3.0).decreasing();
+    let b = continuation(&curve, start, &ContinuationSettings::default(), &mut ()).unwrap();
     assert_eq!(b.stop, Stop::Terminal(EventKind::Monitor(0)), "{}", b.stop);
+    // The fold condition rests on the default central-difference Jacobian, accurate to
+    // about ε^⅔ ≈ 4e-11: a is as accurate, and 4b³ − 27a² changes by 54|a| ≤ 108 per unit
+    // of a.
     for pt in &b.points {
         let (x, a, b) = (pt.x[0], pt.x[1], pt.p);
         assert!(
-            (4.0 * b.powi(3) - 27.0 * a * a).abs() < 1e-9,
+            (4.0 * b.powi(3) - 27.0 * a * a).abs() < 108.0 * 1e-10,
             "off the curve at {pt:?}"
         );
         assert!((b - 3.0 * x * x).abs() < 1e-9);
     }
-    // Through the cusp: b turns at 0 (a fold of the fold curve), x changes sign, and the
-    // curve ends at the mirror image (x, a, b) = (−1, 2, 3).
-    let turn = b
-        .events
-        .iter()
-        .find(|e| e.kind == EventKind::Fold)
-        .expect("the cusp");
+    // Through the cusp: b turns at 0 (a fold of the fold curve; b to the differenced
+    // Jacobian's accuracy), x changes sign, and the curve ends at the mirror image
+    // (x, a, b) = (−1, 2, 3).
+    let turn = b.folds().next().expect("the cusp");
     assert!(
-        turn.point.p.abs() < 1e-12 && turn.point.x[0].abs() < 1e-6,
+        turn.point.p.abs() < 1e-10 && turn.point.x[0].abs() < 1e-6,
         "{turn:?}"
     );
     let end = b.points.last().unwrap();

@@ -1,6 +1,7 @@
 //! What a walk computes: branch points, located events, why it ended, its work.
 
 use crate::format::Exact;
+use crate::numerics::error::Error;
 use nalgebra::{DMatrix, DVector};
 
 /// A point on the branch.
@@ -26,6 +27,8 @@ pub enum EventKind {
     Monitor(usize),
     /// The parameter component of the tangent changed sign.
     Fold,
+    /// The state's size ‖x‖∞ reached the settings' bound (terminal).
+    StateBound,
 }
 
 impl std::fmt::Display for EventKind {
@@ -33,6 +36,7 @@ impl std::fmt::Display for EventKind {
         match self {
             EventKind::Monitor(i) => write!(f, "a sign change of monitor {i}"),
             EventKind::Fold => f.write_str("a fold"),
+            EventKind::StateBound => f.write_str("the state bound"),
         }
     }
 }
@@ -59,7 +63,8 @@ pub struct Event {
 /// Why the branch ended.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Stop {
-    /// Reached the end value.
+    /// Reached a bound of the parameter ([`super::SettingsBuilder::p_min`],
+    /// [`super::SettingsBuilder::p_max`]), landing on it exactly.
     Reached,
     /// A terminal event.
     Terminal(EventKind),
@@ -68,7 +73,7 @@ pub enum Stop {
         /// Last parameter value reached.
         p: f64,
         /// Why the last corrector failed.
-        reason: String,
+        error: Error,
     },
     /// `max_points` reached.
     TooManyPoints,
@@ -101,7 +106,7 @@ pub enum Stop {
         /// The window's points.
         points: usize,
     },
-    /// The problem's work budget was spent ([`ContinuationProblem::out_of_work`]).
+    /// The problem's work budget was spent ([`crate::numerics::problem::ContinuationProblem::out_of_work`]).
     OutOfWork {
         /// Last parameter value reached.
         p: f64,
@@ -111,7 +116,7 @@ pub enum Stop {
         /// Last parameter value reached.
         p: f64,
         /// What failed.
-        reason: String,
+        error: Error,
     },
 }
 
@@ -120,8 +125,8 @@ impl std::fmt::Display for Stop {
         match self {
             Stop::Reached => f.write_str("reached the end value"),
             Stop::Terminal(kind) => write!(f, "ended at {kind}"),
-            Stop::StepTooSmall { p, reason } => {
-                write!(f, "the step fell below ds_min at p = {} ({reason})", Exact(*p))
+            Stop::StepTooSmall { p, error } => {
+                write!(f, "the step fell below ds_min at p = {} ({error})", Exact(*p))
             }
             Stop::TooManyPoints => f.write_str("the point limit was reached"),
             Stop::ResidualFloor { p, residual } => write!(
@@ -144,8 +149,8 @@ impl std::fmt::Display for Stop {
             Stop::OutOfWork { p } => {
                 write!(f, "the work budget was spent at p = {}", Exact(*p))
             }
-            Stop::Failed { p, reason } => {
-                write!(f, "a solve failed after p = {}: {reason}", Exact(*p))
+            Stop::Failed { p, error } => {
+                write!(f, "a solve failed after p = {}: {error}", Exact(*p))
             }
         }
     }
@@ -179,4 +184,54 @@ pub struct Branch {
     pub stop: Stop,
     /// Work.
     pub work: ContinuationWork,
+}
+
+impl Stop {
+    /// Whether the branch ended where it ends (a parameter bound, a terminal event, an
+    /// asymptote it runs off along), rather than stopping short of that.
+    pub fn is_complete(&self) -> bool {
+        matches!(
+            self,
+            Stop::Reached | Stop::Terminal(_) | Stop::Runaway { .. }
+        )
+    }
+}
+
+impl Branch {
+    /// The located folds, in order.
+    pub fn folds(&self) -> impl Iterator<Item = &Event> {
+        self.events_of(EventKind::Fold)
+    }
+
+    /// The located events of one kind, in order.
+    pub fn events_of(&self, kind: EventKind) -> impl Iterator<Item = &Event> {
+        self.events.iter().filter(move |e| e.kind == kind)
+    }
+
+    /// The last point.
+    pub fn last(&self) -> &BranchPoint {
+        self.points.last().expect("a branch has its start")
+    }
+}
+
+/// Why a continuation returned no complete branch.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ContinuationError {
+    /// It could not start (the start's tangent or monitors).
+    #[error("{0}")]
+    Start(Error),
+    /// It stopped short: the branch as far as it got, with [`Branch::stop`] saying why
+    /// (never [`Stop::is_complete`]).
+    #[error("{}", .0.stop)]
+    Short(Box<Branch>),
+}
+
+impl ContinuationError {
+    /// The branch as far as it got, where it started.
+    pub fn branch(&self) -> Option<&Branch> {
+        match self {
+            ContinuationError::Start(_) => None,
+            ContinuationError::Short(b) => Some(b),
+        }
+    }
 }

@@ -1,51 +1,45 @@
 //! Landing: the branch point at a given parameter value (a mark, the end value).
 
 use super::branch::BranchPoint;
-use super::corrector::Constraint;
+use super::corrector::{Constraint, Equations};
 use super::predictor::Metric;
 use super::settings::ContinuationSettings;
-use super::walk::Walker;
+use super::walker::Walker;
 use crate::format::Exact;
+use crate::numerics::error::{Error, Result};
 
 impl Walker<'_> {
     /// The branch point at parameter `p`, from a guess between two neighbours (`a` the
     /// last accepted point): where the polynomial through the nearest solved points
     /// reaches `p`, or linear between `a` and `b`.
-    pub(super) fn land(
-        &mut self,
-        a: &BranchPoint,
-        b: &BranchPoint,
-        p: f64,
-    ) -> Result<BranchPoint, String> {
+    pub(super) fn land(&mut self, a: &BranchPoint, b: &BranchPoint, p: f64) -> Result<BranchPoint> {
         let w = if b.p != a.p {
             (p - a.p) / (b.p - a.p)
         } else {
             0.5
         };
         let span = self.metric.along(a, b);
+        let arc = self.predictor.arc + w * span;
         let guess = self
-            .at_parameter(a, p, w * span)
+            .predictor
+            .at_parameter(a, p, w * span, self.settings.event_tol())
             .unwrap_or_else(|| &a.x * (1.0 - w) + &b.x * w);
         // A fresh Jacobian, where the chord needs one, is taken at the guess: `a` may be
         // a singular point (the free sphere, whose contact-angle column vanishes), and the
         // guess is nearer the landing anyway.
         let (report, failures) = self
-            .chord_solve(
-                (&guess, p, self.arc + w * span),
-                &guess,
-                Constraint::Parameter(p),
-            )
-            .map_err(|e| format!("landing at p = {}: {e}", Exact(p)))?;
-        let jac = match &self.jacobian {
+            .chord_solve((&guess, p, arc), &guess, Constraint::Parameter(p))
+            .map_err(|e| e.context(format!("landing at p = {}", Exact(p))))?;
+        let jac = match &self.chord.jacobian {
             Some(j) if report.iterations + 3 * failures <= self.settings.target_iterations() => {
                 j.clone()
             }
-            _ => self.refresh(self.problem, &report.x, p, self.arc + w * span)?,
+            _ => self.refresh(Equations::Problem(self.problem), &report.x, p, arc)?,
         };
         let previous = (&a.tangent * (1.0 - w) + &b.tangent * w).normalize();
         let tangent = self
             .tangent(&jac, &previous)
-            .ok_or("singular tangent system")?;
+            .ok_or(Error::Singular("tangent system"))?;
         Ok(BranchPoint {
             x: report.x,
             p,
@@ -60,7 +54,7 @@ impl Walker<'_> {
         &mut self,
         passed: &Passed<'_>,
         marks: &mut Vec<(usize, BranchPoint)>,
-    ) -> Result<(), String> {
+    ) -> Result<()> {
         for (i, &m) in self.settings.marks().iter().enumerate() {
             if m != passed.last.p && passed.contains(m) {
                 marks.push((i, self.land(passed.last, passed.next, m)?));

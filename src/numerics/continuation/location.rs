@@ -5,11 +5,11 @@
 
 use super::branch::{BranchPoint, Event, EventKind};
 use super::predictor::{interpolate_among, secant_along};
-use super::walk::Walker;
+use super::walker::{Tangents, Walker};
 use crate::numerics::bifurcation::refine_fold;
+use crate::numerics::error::{Error, Result};
 use crate::numerics::events::{self, Status};
 use crate::numerics::linalg::append;
-use crate::numerics::problem::ContinuationProblem;
 use nalgebra::DVector;
 
 /// A located event: the point, whether the location converged, and the final bracket's
@@ -29,10 +29,11 @@ impl Walker<'_> {
         &mut self,
         a: &BranchPoint,
         b: &BranchPoint,
-        g: &dyn Fn(&dyn ContinuationProblem, &BranchPoint) -> Result<f64, String>,
+        g: &dyn Fn(&Walker<'_>, &BranchPoint) -> Result<f64>,
         ga: f64,
         gb: f64,
-    ) -> Result<Located, String> {
+        tangents: Tangents,
+    ) -> Result<Located> {
         let total = self.metric.along(a, b);
         let event_tol = self.settings.event_tol();
         let mut iterates: Vec<(f64, DVector<f64>, bool)> = Vec::new();
@@ -45,14 +46,15 @@ impl Walker<'_> {
                 // nearest one: the branch may itself have a kink where g vanishes (the
                 // saturation kink does), and a polynomial across it would miss by the
                 // jump in slope. Where that side has one point only, from the history.
-                let arc = self.arc + s;
+                let arc = self.predictor.arc + s;
                 let mut known: Vec<(f64, DVector<f64>, bool)> = self
+                    .predictor
                     .accepted(a)
                     .into_iter()
                     .map(|(at, z)| (at, z, ga > 0.0))
                     .chain(iterates.iter().cloned())
                     .collect();
-                known.push((self.arc + total, append(&b.x, b.p), gb > 0.0));
+                known.push((self.predictor.arc + total, append(&b.x, b.p), gb > 0.0));
                 let side = known
                     .iter()
                     .min_by(|u, v| (u.0 - arc).abs().total_cmp(&(v.0 - arc).abs()))
@@ -63,10 +65,10 @@ impl Walker<'_> {
                     .map(|(at, z, _)| (at, z))
                     .collect();
                 let guess = interpolate_among(nodes, arc);
-                let point = self.correct_from(a, s, guess)?;
-                let gs = g(self.problem, &point)?;
+                let point = self.correct(a, s, guess, tangents)?;
+                let gs = g(self, &point)?;
                 let z = append(&point.x, point.p);
-                self.probes.push((arc, z.clone()));
+                self.predictor.probes.push((arc, z.clone()));
                 iterates.push((arc, z, gs > 0.0));
                 Ok((gs, point))
             },
@@ -112,22 +114,24 @@ impl Walker<'_> {
         // along the row where g vanishes.
         let anchor = &za - row * (ga / norm2);
         let g = |z: &DVector<f64>| row.dot(&(z - &anchor));
-        let nodes = self.accepted(a);
-        let on_polynomial =
-            |s: f64| interpolate_among(nodes.clone(), self.arc + s).map(|z| (g(&z), z));
+        let nodes = self.predictor.accepted(a);
+        let arc = self.predictor.arc;
+        let on_polynomial = |s: f64| interpolate_among(nodes.clone(), arc + s).map(|z| (g(&z), z));
         // The zero of g along the polynomial, from `a` and the linear estimate between
         // the step's ends.
         let (s, miss, guess) = secant_along(on_polynomial, 0.0, total * ga / (ga - gb))?;
         // Onto the hyperplane along the row.
         let guess = &guess - row * (miss / norm2);
-        let point = self.correct_on(a, s, (row, &anchor), guess).ok()?;
+        let point = self
+            .correct_on(a, s, (row, &anchor), guess, Tangents::Chord)
+            .ok()?;
         let z = append(&point.x, point.p);
         let s = self.metric.along(a, &point);
         let slack = 1e-8 * total;
         if !(-slack..=total + slack).contains(&s) {
             return None;
         }
-        self.probes.push((self.arc + s, z));
+        self.predictor.probes.push((arc + s, z));
         let p = point.p;
         Some(Located {
             point,
@@ -136,27 +140,18 @@ impl Walker<'_> {
         })
     }
 
-    /// The tangent at a branch point from a fresh Jacobian, oriented along `direction`.
-    pub(super) fn exact_tangent(
-        &mut self,
-        point: &BranchPoint,
-        direction: &DVector<f64>,
-    ) -> Result<DVector<f64>, String> {
-        let (_, jac) = self.problem.jacobian(&point.x, point.p)?;
-        self.work.jacobian_evaluations += 1;
-        self.tangent(&jac, direction)
-            .ok_or_else(|| "singular tangent system".to_string())
-    }
-
     /// Where the chord tangents of `last` and `next`, or the step between them, suggest a
     /// fold (dp/ds changes sign), replace both tangents by exact ones oriented along the
     /// step: a chord tangent may flip early, late or not at all, and both the fold test
-    /// and the branch's orientation must rest on exact ones.
+    /// and the branch's orientation must rest on exact ones. Returns dp/ds of `last`'s
+    /// tangent as it was accepted, where the exact one has the other sign: the fold then
+    /// lies on the step before, and the fold test of this step counts from it (see
+    /// [`Walker::events_between`]).
     pub(super) fn confirm_tangents(
         &mut self,
         last: &mut BranchPoint,
         next: &mut BranchPoint,
-    ) -> Result<(), String> {
+    ) -> Result<Option<f64>> {
         let n = self.problem.dim();
         let (ta, tb, dp) = (last.tangent[n], next.tangent[n], next.p - last.p);
         // Suspect a fold where the tangents disagree in dp/ds, or where the step itself
@@ -167,14 +162,16 @@ impl Walker<'_> {
         // sign: there the tangent is computed exactly.
         let near_fold = tb.abs() * (1.0 - self.settings.theta()).sqrt() < NEAR_FOLD;
         if !self.settings.detect_folds() || !(suspect || near_fold) {
-            return Ok(());
+            return Ok(None);
         }
         let step = append(&next.x, next.p) - append(&last.x, last.p);
+        let mut accepted_as = None;
         if suspect {
             last.tangent = self.exact_tangent(last, &step)?;
+            accepted_as = differ(ta, last.tangent[n]).then_some(ta);
         }
         next.tangent = self.exact_tangent(next, &step)?;
-        Ok(())
+        Ok(accepted_as)
     }
 
     /// A fold located by the tangent's sign change, refined on the minimally augmented
@@ -187,7 +184,7 @@ impl Walker<'_> {
                 self.work.jacobian_evaluations += 1;
                 let tangent = self
                     .tangent(&jac, &point.tangent)
-                    .ok_or("singular tangent system at the fold")?;
+                    .ok_or(Error::Singular("tangent system at the fold"))?;
                 Ok(BranchPoint {
                     x,
                     p,
@@ -209,16 +206,18 @@ impl Walker<'_> {
     }
 
     /// The events between `last` and `next` (monitors `g_last` and `g_next` there), located,
-    /// in order of arclength from `last`.
+    /// in order of arclength from `last`. `accepted_as` is dp/ds of `last` as it was
+    /// accepted where its exact tangent turned out to have the other sign (a fold on the
+    /// step before, which that step could not see): the fold test then starts from it, and
+    /// the location converges at `last`'s end, from where the refinement finds the fold.
     pub(super) fn events_between(
         &mut self,
         last: &BranchPoint,
         next: &BranchPoint,
-        g_last: &[f64],
-        g_next: &[f64],
-    ) -> Result<Vec<(f64, Event)>, String> {
+        (g_last, g_next): (&[f64], &[f64]),
+        accepted_as: Option<f64>,
+    ) -> Result<Vec<(f64, Event)>> {
         let n = self.problem.dim();
-        let problem = self.problem;
         let metric = self.metric;
         let arclength = |pt: &BranchPoint| metric.along(last, pt);
         let event = |kind, located: Located, terminal| Event {
@@ -232,7 +231,13 @@ impl Walker<'_> {
         for (i, (&ga, &gb)) in g_last.iter().zip(g_next).enumerate() {
             // Terminal monitors bound an admissible region (positive inside): only leaving
             // it counts. Others count in either direction.
-            let terminal = problem.monitor_is_terminal(i);
+            let declared = &self.monitors[i];
+            let terminal = declared.terminal;
+            // The branch may have a kink at a nonsmooth monitor's event, and beyond a
+            // terminal one it leaves its admissible region: predictions and
+            // interpolations stay on the near side of both.
+            let breaks = declared.nonsmooth || terminal;
+            let row = declared.row.clone();
             let crossed = if terminal {
                 ga > 0.0 && gb <= 0.0
             } else {
@@ -241,13 +246,13 @@ impl Walker<'_> {
             if !crossed {
                 continue;
             }
-            let g = move |pr: &dyn ContinuationProblem, pt: &BranchPoint| -> Result<f64, String> {
-                Ok(pr.monitors(&pt.x, pt.p)?[i])
+            let g = move |w: &Walker<'_>, pt: &BranchPoint| -> Result<f64> {
+                Ok(w.monitor_values(&pt.x, pt.p)?[i])
             };
-            let direct = problem
-                .monitor_row(i)
-                .and_then(|row| self.locate_affine(last, next, &row, ga, gb));
-            let located = match direct.map_or_else(|| self.locate(last, next, &g, ga, gb), Ok) {
+            let direct = row.and_then(|row| self.locate_affine(last, next, &row, ga, gb));
+            let located = match direct
+                .map_or_else(|| self.locate(last, next, &g, ga, gb, Tangents::Chord), Ok)
+            {
                 Ok(located) => located,
                 // A boundary where the problem degenerates may not be locatable: the
                 // branch then ends at its last admissible point, flagged unconverged.
@@ -259,19 +264,19 @@ impl Walker<'_> {
                 Err(reason) => return Err(reason),
             };
             let mut located = located;
-            located.point.jacobian = self.jacobian.clone();
+            located.point.jacobian = self.chord.jacobian.clone();
             let s = arclength(&located.point);
-            let z = append(&located.point.x, located.point.p);
-            self.breaks.push((self.arc + s, z));
-            found.push((s, event(EventKind::Monitor(i), located, terminal)));
+            if breaks {
+                let z = append(&located.point.x, located.point.p);
+                self.predictor.breaks.push((self.predictor.arc + s, z));
+            }
+            found.push((s, event(self.monitor_event(i), located, terminal)));
         }
-        let (ta, tb) = (last.tangent[n], next.tangent[n]);
+        let (ta, tb) = (accepted_as.unwrap_or(last.tangent[n]), next.tangent[n]);
         if self.settings.detect_folds() && ta != 0.0 && (ta > 0.0) != (tb > 0.0) {
-            self.exact_tangents = true;
-            let g = |_: &dyn ContinuationProblem, pt: &BranchPoint| Ok(pt.tangent[n]);
-            let located = self.locate(last, next, &g, ta, tb);
-            self.exact_tangents = false;
-            let located = self.refine_fold(located?);
+            let g = |_: &Walker<'_>, pt: &BranchPoint| Ok(pt.tangent[n]);
+            let located = self.locate(last, next, &g, ta, tb, Tangents::Exact)?;
+            let located = self.refine_fold(located);
             let s = arclength(&located.point);
             found.push((s, event(EventKind::Fold, located, false)));
         }

@@ -4,11 +4,16 @@
 //! parameter component), each located on the branch; folds are then refined on the
 //! minimally augmented system.
 //!
-//! The corrector solves the bordered system [F(x, p); ⟨t, z − z_pred⟩_θ] = 0 with the
-//! argmin-based Newton of [`super::newton`], as a chord iteration on the Jacobian of an
-//! earlier point (Broyden-updated where [`NewtonSettings::broyden`] asks for it) that is
-//! refreshed only when the chord stalls or converges slowly. The tangent comes from the
-//! same bordered matrix, so a chord point costs one LU factorisation at most.
+//! A branch goes from a [`Start`] to a bound of the parameter ([`SettingsBuilder::p_min`],
+//! [`SettingsBuilder::p_max`]) or a terminal monitor's boundary; one that stops short of
+//! both is an error ([`ContinuationError::Short`]) that still holds the branch.
+//!
+//! The modules, one job each: [`settings`](SettingsBuilder) and the branch types
+//! (`branch`); the `predictor` (metric, polynomial prediction, interpolation); the
+//! `corrector`'s parts and the `walker` that drives it (a chord iteration on an earlier
+//! Jacobian, through [`crate::numerics::newton`]); `landing` on parameter values;
+//! `location` of events and folds; `step_control`; the `refiner` for drawing; the
+//! `walk` loop itself.
 
 mod branch;
 mod corrector;
@@ -19,12 +24,16 @@ mod refiner;
 mod settings;
 mod step_control;
 mod walk;
+mod walker;
 
 #[cfg(test)]
 mod tests;
 
-pub use crate::numerics::problem::{forward_differences, ContinuationProblem};
-pub use branch::{Branch, BranchPoint, ContinuationWork, Event, EventKind, Stop};
+pub use crate::numerics::error::SettingsError;
+pub use crate::numerics::problem::{forward_differences, ContinuationProblem, Monitor};
+pub use branch::{
+    Branch, BranchPoint, ContinuationError, ContinuationWork, Event, EventKind, Stop,
+};
 pub use refiner::Refiner;
-pub use settings::{ContinuationSettings, SettingsBuilder, SettingsError};
-pub use walk::continuation;
+pub use settings::{ContinuationSettings, SettingsBuilder};
+pub use walk::{continuation, Observer, Start};

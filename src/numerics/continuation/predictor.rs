@@ -2,7 +2,6 @@
 //! accepted points, and interpolation among the solved points near a step.
 
 use super::branch::BranchPoint;
-use super::walk::Walker;
 use crate::numerics::linalg::append;
 use nalgebra::DVector;
 
@@ -41,10 +40,31 @@ impl Metric {
 /// quadratic through three).
 pub(super) const HISTORY: usize = 4;
 
-impl Walker<'_> {
+/// What the predictor remembers of a walk: the last accepted points, the points solved
+/// beyond them on the current step, the events located on it, and the branch's bend.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Predictor {
+    /// The branch's curvature vector dt/ds at the last accepted point (z, dt/ds), from
+    /// the tangents at its two ends: the predictor's second-order term.
+    pub(super) bend: Option<(DVector<f64>, DVector<f64>)>,
+    /// The last accepted points with their arclength from the start, oldest first.
+    pub(super) history: Vec<(f64, DVector<f64>)>,
+    /// Points solved beyond the last accepted one, with their arclength: the step's next
+    /// point and an event location's iterates. Landings and locations interpolate
+    /// between them and the history (cleared when a point is accepted).
+    pub(super) probes: Vec<(f64, DVector<f64>)>,
+    /// The events located on the current step where the branch may have a kink (a
+    /// nonsmooth or terminal monitor's), by arclength and point: a landing interpolates on
+    /// its own side of each, and the prediction after the step starts again from the last.
+    pub(super) breaks: Vec<(f64, DVector<f64>)>,
+    /// Arclength of the last accepted point from the start.
+    pub(super) arc: f64,
+}
+
+impl Predictor {
     /// The step from `last` to `next` was solved: `next` becomes a probe.
-    pub(super) fn probe(&mut self, last: &BranchPoint, next: &BranchPoint) {
-        let step = self.metric.along(last, next);
+    pub(super) fn probe(&mut self, metric: &Metric, last: &BranchPoint, next: &BranchPoint) {
+        let step = metric.along(last, next);
         self.probes.clear();
         self.probes.push((self.arc + step, append(&next.x, next.p)));
     }
@@ -69,13 +89,19 @@ impl Walker<'_> {
 
     /// The state where the polynomial through the solved points reaches parameter `p`,
     /// by secant iteration on the arclength from `last` starting at `s`. Points beyond a
-    /// located event from the estimate `s` are left out (see [`Walker::breaks`]); those
-    /// located at it are kept.
-    pub(super) fn at_parameter(&self, last: &BranchPoint, p: f64, s: f64) -> Option<DVector<f64>> {
-        let n = self.problem.dim();
+    /// located break from the estimate `s` are left out (see [`Predictor::breaks`]);
+    /// those located at it (within `event_tol`) are kept.
+    pub(super) fn at_parameter(
+        &self,
+        last: &BranchPoint,
+        p: f64,
+        s: f64,
+        event_tol: f64,
+    ) -> Option<DVector<f64>> {
+        let n = last.x.len();
         let target = self.arc + s;
         // Located iterates lie within the event tolerance of their event.
-        let scale = self.settings.event_tol().max(1e-8 * s.abs());
+        let scale = event_tol.max(1e-8 * s.abs());
         let known: Vec<(f64, DVector<f64>)> = self
             .known(last)
             .into_iter()
@@ -96,6 +122,72 @@ impl Walker<'_> {
     pub(super) fn extrapolate(&self, z0: &DVector<f64>, arc: f64) -> Option<DVector<f64>> {
         let h = &self.history;
         (h.len() == HISTORY && h.last().is_some_and(|(_, z)| z == z0)).then(|| lagrange(h, arc))
+    }
+
+    /// The start of a corrector at arclength `s` from `from` (at `z0`, with `anchor` the
+    /// point along its tangent): `guess`, or the cubic through the last four accepted
+    /// points, moved onto the constraint's hyperplane (its error is O(s⁴) and, unlike the
+    /// tangents', free of the chord Jacobian's error); until there are four, along the
+    /// tangent bent by the curvature of the last step.
+    pub(super) fn start(
+        &self,
+        metric: &Metric,
+        from: &BranchPoint,
+        s: f64,
+        anchor: &DVector<f64>,
+        guess: Option<DVector<f64>>,
+    ) -> DVector<f64> {
+        let z0 = append(&from.x, from.p);
+        match (
+            guess.or_else(|| self.extrapolate(&z0, self.arc + s)),
+            &self.bend,
+        ) {
+            (Some(e), _) => {
+                let off = s - metric.dot(&(&e - &z0), &from.tangent);
+                e + &from.tangent * off
+            }
+            (None, Some((at, bend))) if *at == z0 => anchor + bend * (0.5 * s * s),
+            _ => anchor.clone(),
+        }
+    }
+
+    /// `next` is accepted after `last`: the arclength walked, and the curvature the next
+    /// predictor bends by. Returns the arclength of the break the prediction starts again
+    /// from, where the step had one.
+    pub(super) fn accept(
+        &mut self,
+        metric: &Metric,
+        last: &BranchPoint,
+        next: &BranchPoint,
+    ) -> Option<f64> {
+        let step = metric.along(last, next);
+        let z_last = append(&last.x, last.p);
+        if self.history.last().map(|(_, z)| z) != Some(&z_last) {
+            self.history.clear();
+            self.history.push((self.arc, z_last));
+        }
+        self.probes.clear();
+        // The branch may have a kink at a break: the prediction then starts again from
+        // it, so that neither the polynomial nor the bend runs across the jump in slope
+        // (until the history is full again, along the tangent at `next`).
+        let restart = std::mem::take(&mut self.breaks)
+            .into_iter()
+            .max_by(|a, b| a.0.total_cmp(&b.0));
+        self.arc += step;
+        let restarted_at = restart.as_ref().map(|r| r.0);
+        if let Some(event) = restart {
+            self.history.clear();
+            self.history.push(event);
+        }
+        self.history.push((self.arc, append(&next.x, next.p)));
+        if self.history.len() > HISTORY {
+            self.history.remove(0);
+        }
+        self.bend = (step > 0.0 && self.history.len() > 2).then(|| {
+            let bend = (&next.tangent - &last.tangent) / step;
+            (append(&next.x, next.p), bend)
+        });
+        restarted_at
     }
 }
 

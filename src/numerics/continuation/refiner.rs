@@ -1,8 +1,10 @@
 //! Points between two computed ones, for a finer polyline where a branch is drawn.
 
 use super::branch::{BranchPoint, ContinuationWork};
+use super::predictor::Predictor;
 use super::settings::ContinuationSettings;
-use super::walk::Walker;
+use super::walker::{Tangents, Walker};
+use crate::numerics::error::{Error, Result};
 use crate::numerics::linalg::append;
 use crate::numerics::problem::ContinuationProblem;
 
@@ -24,25 +26,24 @@ impl<'a> Refiner<'a> {
     }
 
     /// The branch point halfway (in arclength) between the consecutive points `a` and `b`.
-    pub fn between(&mut self, a: &BranchPoint, b: &BranchPoint) -> Result<BranchPoint, String> {
+    pub fn between(&mut self, a: &BranchPoint, b: &BranchPoint) -> Result<BranchPoint> {
         let w = &mut self.walker;
         let span = w.metric.along(a, b);
         if !(span > 0.0) {
-            return Err("the points are not in order along the first one's tangent".into());
+            return Err(Error::Input(
+                "the points are not in order along the first one's tangent",
+            ));
         }
-        // Each solve stands alone: no history, bend or anchors of another segment.
-        w.history.clear();
-        w.probes.clear();
-        w.breaks.clear();
-        w.anchors.clear();
-        w.bend = None;
-        w.arc = 0.0;
-        if w.jacobian.is_none() {
-            w.jacobian.clone_from(&a.jacobian);
+        // Each solve stands alone: no history, bend or anchors of another segment (the
+        // chord Jacobian carries over).
+        w.predictor = Predictor::default();
+        w.chord.anchors.clear();
+        if w.chord.jacobian.is_none() {
+            w.chord.jacobian.clone_from(&a.jacobian);
         }
         let (za, zb) = (append(&a.x, a.p), append(&b.x, b.p));
         let guess = (&za + &zb) * 0.5 + (&a.tangent - &b.tangent) * (span / 8.0);
-        w.correct_from(a, 0.5 * span, Some(guess))
+        w.correct(a, 0.5 * span, Some(guess), Tangents::Chord)
     }
 
     /// The work of the solves so far.

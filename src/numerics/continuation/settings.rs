@@ -1,19 +1,8 @@
 //! Continuation settings, checked when built.
 
 use crate::format::Exact;
+use crate::numerics::error::SettingsError;
 use crate::numerics::newton::NewtonSettings;
-
-/// A setting outside its allowed range.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{name} = {value}: allowed range is {allowed}", value = Exact(*value))]
-pub struct SettingsError {
-    /// The setting.
-    pub name: &'static str,
-    /// Its value.
-    pub value: f64,
-    /// The allowed range in words.
-    pub allowed: String,
-}
 
 /// Continuation settings, checked when built: every value of this type is usable (the
 /// fields are private; [`ContinuationSettings::builder`] checks them).
@@ -25,6 +14,9 @@ pub struct ContinuationSettings {
     max_points: usize,
     newton: NewtonSettings,
     marks: Vec<f64>,
+    p_min: f64,
+    p_max: f64,
+    state_bound: Option<f64>,
     detect_folds: bool,
     event_tol: f64,
     theta: f64,
@@ -40,12 +32,11 @@ impl Default for ContinuationSettings {
             ds_min: 1e-7,
             ds_max: 0.1,
             max_points: 2000,
-            newton: NewtonSettings {
-                max_iters: 10,
-                max_trust_iters: 0,
-                ..NewtonSettings::default()
-            },
+            newton: NewtonSettings::corrector(),
             marks: Vec::new(),
+            p_min: f64::NEG_INFINITY,
+            p_max: f64::INFINITY,
+            state_bound: None,
             detect_folds: true,
             event_tol: 1e-10,
             theta: 0.5,
@@ -88,6 +79,19 @@ impl ContinuationSettings {
     /// Parameter values to land on exactly.
     pub fn marks(&self) -> &[f64] {
         &self.marks
+    }
+    /// The parameter's lower bound: a branch that reaches it ends there, landed exactly.
+    pub fn p_min(&self) -> f64 {
+        self.p_min
+    }
+    /// The parameter's upper bound: a branch that reaches it ends there, landed exactly.
+    pub fn p_max(&self) -> f64 {
+        self.p_max
+    }
+    /// The bound on the state's size ‖x‖∞, where one is set: a branch ends where it
+    /// reaches it (a terminal event, [`super::EventKind::StateBound`]).
+    pub fn state_bound(&self) -> Option<f64> {
+        self.state_bound
     }
     /// Whether folds are detected.
     pub fn detect_folds(&self) -> bool {
@@ -147,12 +151,36 @@ impl SettingsBuilder {
     }
     /// The corrector's tolerance on ‖F‖∞.
     pub fn newton_tol(mut self, v: f64) -> Self {
-        self.0.newton.tol = v;
+        self.0.newton = self.0.newton.with_tol(v);
         self
     }
     /// Parameter values to land on exactly.
     pub fn marks(mut self, v: Vec<f64>) -> Self {
         self.0.marks = v;
+        self
+    }
+    /// The parameter's lower bound (−∞ by default): a branch that reaches it ends there.
+    pub fn p_min(mut self, v: f64) -> Self {
+        self.0.p_min = v;
+        self
+    }
+    /// The parameter's upper bound (+∞ by default): a branch that reaches it ends there.
+    pub fn p_max(mut self, v: f64) -> Self {
+        self.0.p_max = v;
+        self
+    }
+    /// The bounds for a walk from `from` that ends at `to`: `to` bounds the parameter on
+    /// its side of `from`, and the other side is unbounded.
+    pub fn ending_at(self, from: f64, to: f64) -> Self {
+        if to >= from {
+            self.p_min(f64::NEG_INFINITY).p_max(to)
+        } else {
+            self.p_min(to).p_max(f64::INFINITY)
+        }
+    }
+    /// Bound the state's size: the branch ends where ‖x‖∞ reaches `v` (finite, > 0).
+    pub fn state_bound(mut self, v: f64) -> Self {
+        self.0.state_bound = Some(v);
         self
     }
     /// Detect folds.
@@ -216,13 +244,26 @@ impl SettingsBuilder {
         if s.max_points < 2 {
             return Err(out("max_points", s.max_points as f64, ">= 2"));
         }
-        for (name, v) in [("newton.tol", s.newton.tol), ("event_tol", s.event_tol)] {
+        for (name, v) in [("newton.tol", s.newton.tol()), ("event_tol", s.event_tol)] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(out(name, v, "finite, > 0"));
             }
         }
-        if s.newton.max_iters == 0 {
+        if s.newton.max_iters() == 0 {
             return Err(out("newton.max_iters", 0.0, ">= 1"));
+        }
+        if s.p_min.is_nan() || s.p_min == f64::INFINITY {
+            return Err(out("p_min", s.p_min, "a number < +inf"));
+        }
+        if !(s.p_max > s.p_min) {
+            return Err(out(
+                "p_max",
+                s.p_max,
+                &format!("> p_min = {}", Exact(s.p_min)),
+            ));
+        }
+        if let Some(v) = s.state_bound.filter(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(out("state_bound", v, "finite, > 0"));
         }
         if let Some(m) = s.marks.iter().find(|m| !m.is_finite()) {
             return Err(out("marks", *m, "finite"));
@@ -239,8 +280,8 @@ impl SettingsBuilder {
         if !(s.shrink > 0.0 && s.shrink <= 1.0) {
             return Err(out("shrink", s.shrink, "(0, 1]"));
         }
-        if !(s.newton.step_tol >= 0.0 && s.newton.step_tol.is_finite()) {
-            return Err(out("newton.step_tol", s.newton.step_tol, "finite, >= 0"));
+        if !(s.newton.step_tol() >= 0.0 && s.newton.step_tol().is_finite()) {
+            return Err(out("newton.step_tol", s.newton.step_tol(), "finite, >= 0"));
         }
         Ok(s)
     }

@@ -3,21 +3,34 @@
 
 use super::branch::{BranchPoint, Stop};
 use super::settings::ContinuationSettings;
-use super::walk::Walker;
+use super::walker::Walker;
+use crate::numerics::error::Error;
 
 impl Walker<'_> {
-    /// A step from `last_p` failed: halve it, or say why the branch ends (a residual
-    /// floor does not move with the step; a step below ds_min ends the branch).
-    pub(super) fn reject(&mut self, ds: &mut f64, last_p: f64, reason: String) -> Option<Stop> {
-        if let Some(residual) = self.floor.take() {
-            return Some(Stop::ResidualFloor {
-                p: last_p,
-                residual,
-            });
+    /// A step from `last_p` failed with `error`: halve it, or say why the branch ends (a
+    /// corrector at the residual's rounding floor twice running from the same point: a
+    /// floor does not move with the step, while one failed line search may be the step's
+    /// own; a step below ds_min ends the branch).
+    pub(super) fn reject(&mut self, ds: &mut f64, last_p: f64, error: Error) -> Option<Stop> {
+        let floor = match error.root() {
+            Error::NotConverged {
+                residual_floor: Some(residual),
+                ..
+            } => Some(*residual),
+            _ => None,
+        };
+        if let Some(residual) = floor {
+            if self.floor_from == Some(last_p) {
+                return Some(Stop::ResidualFloor {
+                    p: last_p,
+                    residual,
+                });
+            }
+            self.floor_from = Some(last_p);
         }
         self.work.rejected_steps += 1;
         *ds *= 0.5;
-        (*ds < self.settings.ds_min()).then_some(Stop::StepTooSmall { p: last_p, reason })
+        (*ds < self.settings.ds_min()).then_some(Stop::StepTooSmall { p: last_p, error })
     }
 }
 
@@ -41,14 +54,21 @@ pub(super) fn progress_check(points: &[BranchPoint], arcs: &[f64], span: f64) ->
         });
     }
     if moved <= 1e-3 * arc {
-        // The unknown that moved most, if it grew in size at every point of the window:
-        // the branch climbs an asymptote in p.
+        // The unknown that moved most, if it grew in size at every point of the window
+        // while p moved one way only, ever more slowly: the branch climbs an asymptote in
+        // p. (Where p turned, or speeds up, the window passed a fold of a problem whose
+        // state is large beside p.)
         let change = |i: usize| (new.x[i] - old.x[i]).abs();
         let unknown = (0..new.x.len()).max_by(|&a, &b| change(a).total_cmp(&change(b)))?;
-        let growing = points[k..]
+        let window = &points[k..];
+        let growing = window
             .windows(2)
             .all(|w| w[1].x[unknown].abs() > w[0].x[unknown].abs());
-        if growing {
+        let one_way = window.windows(2).all(|w| w[1].p >= w[0].p)
+            || window.windows(2).all(|w| w[1].p <= w[0].p);
+        let middle = &window[window.len() / 2];
+        let slowing = (new.p - middle.p).abs() <= (middle.p - old.p).abs();
+        if growing && one_way && slowing {
             return Some(Stop::Runaway {
                 p: new.p,
                 unknown,

@@ -1,10 +1,29 @@
 //! Engine tests on problems with known answers.
 
-use super::predictor::{interpolate_among, lagrange, Metric};
-use super::walk::Walker;
+use super::predictor::{interpolate_among, lagrange, Metric, Predictor};
 use super::*;
-use crate::numerics::problem::ContinuationProblem;
+use crate::numerics::error::{Error, Result};
+use crate::numerics::problem::{ContinuationProblem, Monitor};
 use nalgebra::{DMatrix, DVector};
+
+/// The branch from `x0` at `p0` to `p_end` (complete or short: the tests read its stop).
+fn walk<P: ContinuationProblem>(
+    problem: &P,
+    x0: DVector<f64>,
+    p0: f64,
+    p_end: f64,
+    tangent: Option<DVector<f64>>,
+    settings: &ContinuationSettings,
+) -> Branch {
+    let settings = settings.to_builder().ending_at(p0, p_end).build().unwrap();
+    let mut start = Start::new(x0, p0).towards(p_end);
+    start.tangent = tangent;
+    match continuation(problem, start, &settings, &mut ()) {
+        Ok(b) => b,
+        Err(ContinuationError::Short(b)) => *b,
+        Err(e) => panic!("{e}"),
+    }
+}
 
 /// x0² + p − 1 = 0, x1 − x0 = 0: a turning point at x = 0, p = 1.
 struct Parabola;
@@ -12,14 +31,17 @@ impl ContinuationProblem for Parabola {
     fn dim(&self) -> usize {
         2
     }
-    fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
+    fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>> {
         Ok(DVector::from_vec(vec![x[0] * x[0] + p - 1.0, x[1] - x[0]]))
     }
-    fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+    fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>)> {
         let j = DMatrix::from_row_slice(2, 3, &[2.0 * x[0], 0.0, 1.0, -1.0, 1.0, 0.0]);
         Ok((self.residual(x, p)?, j))
     }
-    fn monitors(&self, x: &DVector<f64>, _p: f64) -> Result<Vec<f64>, String> {
+    fn monitors(&self) -> Vec<Monitor> {
+        vec![Monitor::new("x0 - 0.5")]
+    }
+    fn monitor_values(&self, x: &DVector<f64>, _p: f64) -> Result<Vec<f64>> {
         Ok(vec![x[0] - 0.5]) // crosses at p = 0.75 after the fold
     }
 }
@@ -36,7 +58,7 @@ fn a_walk_ends_where_its_problem_runs_out_of_work() {
         fn dim(&self) -> usize {
             1
         }
-        fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
+        fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>> {
             self.residuals.set(self.residuals.get() + 1);
             Ok(DVector::from_vec(vec![x[0] - p * p]))
         }
@@ -49,16 +71,14 @@ fn a_walk_ends_where_its_problem_runs_out_of_work() {
         most: 40,
     };
     let settings = ContinuationSettings::default();
-    let b = continuation(
+    let b = walk(
         &problem,
         DVector::from_vec(vec![0.0]),
         0.0,
         10.0,
         None,
         &settings,
-        &|_| {},
-    )
-    .unwrap();
+    );
     let last = b.points.last().unwrap().p;
     assert_eq!(b.stop, Stop::OutOfWork { p: last });
     assert!(last > 0.0 && last < 10.0, "{last}");
@@ -126,17 +146,17 @@ fn interpolation_takes_the_nearest_well_separated_points() {
 /// straight line between the neighbours.
 #[test]
 fn a_landing_starts_from_the_interpolated_branch() {
-    let settings = ContinuationSettings::default();
-    let mut walker = Walker::new(&Parabola, &settings);
+    let event_tol = ContinuationSettings::default().event_tol();
+    let mut predictor = Predictor::default();
     let point = |p: f64| {
         let x = -(1.0 - p).sqrt();
         DVector::from_vec(vec![x, x, p])
     };
     // Accepted points at p = 0, 0.1, 0.2, 0.3 (arclength: p, for the test's purpose)
     // and the step's next point at p = 0.4.
-    walker.history = [0.0, 0.1, 0.2, 0.3].map(|p| (p, point(p))).to_vec();
-    walker.arc = 0.3;
-    walker.probes = vec![(0.4, point(0.4))];
+    predictor.history = [0.0, 0.1, 0.2, 0.3].map(|p| (p, point(p))).to_vec();
+    predictor.arc = 0.3;
+    predictor.probes = vec![(0.4, point(0.4))];
     let z = point(0.3);
     let last = BranchPoint {
         x: z.rows(0, 2).into(),
@@ -146,15 +166,17 @@ fn a_landing_starts_from_the_interpolated_branch() {
         jacobian: None,
     };
     let mark = 0.37;
-    let guess = walker.at_parameter(&last, mark, 0.07).unwrap();
+    let guess = predictor
+        .at_parameter(&last, mark, 0.07, event_tol)
+        .unwrap();
     let exact = point(mark);
     let error = (guess[0] - exact[0]).abs();
     let linear = (0.3 * point(0.3)[0] + 0.7 * point(0.4)[0] - exact[0]).abs();
     assert!(error < 0.05 * linear, "{error:e} (linear {linear:e})");
     // A located event between the mark and the farther points leaves them out: the
     // polynomial then runs through the points on the mark's side only.
-    walker.breaks = vec![(0.35, point(0.35))];
-    let guess = walker.at_parameter(&last, mark, 0.07);
+    predictor.breaks = vec![(0.35, point(0.35))];
+    let guess = predictor.at_parameter(&last, mark, 0.07, event_tol);
     assert!(
         guess.is_none(),
         "one point beyond the event: nothing to interpolate"
@@ -164,16 +186,14 @@ fn a_landing_starts_from_the_interpolated_branch() {
 /// From x = -1 at p = 0 towards p = 2: the branch turns at p = 1 and comes back
 /// through x > 0; it is stopped when it returns to p = 0.
 fn parabola_branch(settings: &ContinuationSettings) -> Branch {
-    continuation(
+    walk(
         &Parabola,
         DVector::from_vec(vec![-1.0, -1.0]),
         0.0,
         2.0,
         None,
         settings,
-        &|_| {},
     )
-    .unwrap()
 }
 
 #[test]
@@ -228,23 +248,23 @@ impl ContinuationProblem for Bounded {
     fn dim(&self) -> usize {
         2
     }
-    fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
+    fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>> {
         Parabola.residual(x, p)
     }
-    fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+    fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>)> {
         Parabola.jacobian(x, p)
     }
-    fn monitors(&self, x: &DVector<f64>, _p: f64) -> Result<Vec<f64>, String> {
-        Ok(vec![-0.5 - x[0]])
+    fn monitors(&self) -> Vec<Monitor> {
+        vec![Monitor::new("x0 < -0.5").terminal()]
     }
-    fn monitor_is_terminal(&self, _: usize) -> bool {
-        true
+    fn monitor_values(&self, x: &DVector<f64>, _p: f64) -> Result<Vec<f64>> {
+        Ok(vec![-0.5 - x[0]])
     }
 }
 
 #[test]
 fn a_terminal_monitor_stops_the_branch_at_its_boundary() {
-    let b = continuation(
+    let b = walk(
         &Bounded,
         DVector::from_vec(vec![-1.0, -1.0]),
         0.0,
@@ -254,9 +274,7 @@ fn a_terminal_monitor_stops_the_branch_at_its_boundary() {
             .marks(vec![0.5, 0.8])
             .build()
             .unwrap(),
-        &|_| {},
-    )
-    .unwrap();
+    );
     assert_eq!(b.stop, Stop::Terminal(EventKind::Monitor(0)));
     let end = b.points.last().unwrap();
     assert!((end.p - 0.75).abs() < 1e-9, "stopped at {}", end.p);
@@ -275,18 +293,7 @@ fn a_start_outside_a_terminal_monitors_region_ends_there_unless_it_heads_inside(
         let x = -(1.0f64 - p).sqrt();
         DVector::from_vec(vec![x, x])
     };
-    let from_outside = |to: f64| {
-        continuation(
-            &Bounded,
-            at(0.8),
-            0.8,
-            to,
-            None,
-            &Default::default(),
-            &|_| {},
-        )
-        .unwrap()
-    };
+    let from_outside = |to: f64| walk(&Bounded, at(0.8), 0.8, to, None, &Default::default());
     // Away from the region (p grows, x0 rises above −0.5).
     let b = from_outside(0.9);
     assert_eq!(b.stop, Stop::Terminal(EventKind::Monitor(0)));
@@ -321,23 +328,21 @@ impl ContinuationProblem for Asymptote {
     fn dim(&self) -> usize {
         1
     }
-    fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
+    fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>> {
         Ok(DVector::from_element(1, x[0] * (1.0 - p) - 1.0))
     }
 }
 
 #[test]
 fn a_branch_climbing_an_asymptote_stops_as_a_runaway_within_bounded_points() {
-    let b = continuation(
+    let b = walk(
         &Asymptote,
         DVector::from_element(1, 1.0),
         0.0,
         2.0,
         None,
         &ContinuationSettings::default(),
-        &|_| {},
-    )
-    .unwrap();
+    );
     match b.stop {
         Stop::Runaway {
             p,
@@ -405,14 +410,14 @@ impl Kinked {
     /// The branch from p = 0 to 1.5.
     fn branch(&self) -> Branch {
         let start = DVector::from_vec(vec![0.0, 0.0]);
-        continuation(self, start, 0.0, 1.5, None, &Self::settings(), &|_| {}).unwrap()
+        walk(self, start, 0.0, 1.5, None, &Self::settings())
     }
 }
 impl ContinuationProblem for Kinked {
     fn dim(&self) -> usize {
         2
     }
-    fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>, String> {
+    fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>> {
         let f = if p < 0.6 {
             (2.0 * p).sin()
         } else {
@@ -420,15 +425,20 @@ impl ContinuationProblem for Kinked {
         };
         Ok(DVector::from_vec(vec![x[0] - f, x[1] - 2.0 * x[0]]))
     }
-    fn monitors(&self, x: &DVector<f64>, p: f64) -> Result<Vec<f64>, String> {
+    fn monitors(&self) -> Vec<Monitor> {
+        let kink = Monitor::new("the kink").nonsmooth();
+        match self.watch {
+            Watch::State { affine: true } => {
+                vec![kink.affine(DVector::from_vec(vec![1.0, 0.0, 0.0]))]
+            }
+            _ => vec![kink],
+        }
+    }
+    fn monitor_values(&self, x: &DVector<f64>, p: f64) -> Result<Vec<f64>> {
         Ok(vec![match self.watch {
             Watch::Parameter => p - 0.6,
             Watch::State { .. } => x[0] - 1.2f64.sin(),
         }])
-    }
-    fn monitor_row(&self, _: usize) -> Option<DVector<f64>> {
-        matches!(self.watch, Watch::State { affine: true })
-            .then(|| DVector::from_vec(vec![1.0, 0.0, 0.0]))
     }
 }
 
@@ -455,7 +465,7 @@ fn an_affine_monitor_is_located_on_its_hyperplane() {
         d.point.x[0] - 1.2f64.sin()
     );
     // |F| ≤ tol with dF/dp = −2 cos 1.2 below the kink.
-    let p_tol = settings.newton().tol / (2.0 * 1.2f64.cos());
+    let p_tol = settings.newton().tol() / (2.0 * 1.2f64.cos());
     assert!((d.point.p - 0.6).abs() <= p_tol, "p = {}", d.point.p);
     assert_eq!(d.bracket, (d.point.p, d.point.p));
     // Bracketing stops on the bracket's width, event_tol in arclength.
@@ -498,16 +508,113 @@ fn a_point_between_two_lies_on_the_branch_halfway() {
 
 #[test]
 fn ends_exactly_at_the_end_value() {
-    let b = continuation(
+    let b = walk(
         &Parabola,
         DVector::from_vec(vec![-1.0, -1.0]),
         0.0,
         0.6,
         None,
         &ContinuationSettings::default(),
-        &|_| {},
+    );
+    assert_eq!(b.stop, Stop::Reached);
+    assert_eq!(b.points.last().unwrap().p, 0.6);
+}
+
+/// (x0/s)² + p − 1 = 0, x1 − x0 = 0: the parabola with its state scaled by `s`, so that
+/// the tangent's parameter component is small all along (a fold at p = 1).
+struct Scaled(f64);
+impl ContinuationProblem for Scaled {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>> {
+        Ok(DVector::from_vec(vec![
+            (x[0] / self.0).powi(2) + p - 1.0,
+            x[1] - x[0],
+        ]))
+    }
+}
+
+/// Every fold crossed is reported, however small dp/ds is near it and whatever the step:
+/// where a point's exact tangent turns out to have the other sign than the one it was
+/// accepted with, the fold lay on the step before, and the next step's test counts from
+/// the accepted sign.
+#[test]
+fn every_fold_crossed_is_reported_on_scaled_problems() {
+    for scale in [1.0, 1e2, 1e4, 1e6] {
+        for ds in [0.01, 0.05, 0.1] {
+            // Steps in the state's units: the arclength is mostly the state's.
+            let settings = ContinuationSettings::builder()
+                .ds(ds * scale)
+                .ds_max(0.1 * scale)
+                .p_max(2.0)
+                .state_bound(0.9 * scale)
+                .build()
+                .unwrap();
+            let x0 = DVector::from_vec(vec![-0.9 * scale, -0.9 * scale]);
+            let start = Start::new(x0, 1.0 - 0.81);
+            let b = match continuation(&Scaled(scale), start, &settings, &mut ()) {
+                Ok(b) => b,
+                Err(e) => panic!("scale {scale}, ds {ds}: {e}"),
+            };
+            assert_eq!(
+                b.stop,
+                Stop::Terminal(EventKind::StateBound),
+                "scale {scale}, ds {ds}: {}",
+                b.stop
+            );
+            let folds: Vec<_> = b.folds().collect();
+            assert_eq!(
+                folds.len(),
+                1,
+                "scale {scale}, ds {ds}: {} folds",
+                folds.len()
+            );
+            assert!(
+                (folds[0].point.p - 1.0).abs() < 1e-8,
+                "{}",
+                folds[0].point.p
+            );
+            // The branch crossed it: it ends on the other side, x0 > 0.
+            assert!(b.last().x[0] > 0.0);
+        }
+    }
+}
+
+/// A branch that stops short is an error holding the branch; one that could not start
+/// is an error without one; complete branches end at a bound, a terminal event or an
+/// asymptote. The observer sees every accepted point.
+#[test]
+fn failures_are_not_successes_and_the_observer_sees_each_point() {
+    let mut seen = Vec::new();
+    let settings = ContinuationSettings::builder().p_max(0.9).build().unwrap();
+    let start = Start::new(DVector::from_vec(vec![-1.0, -1.0]), 0.0);
+    let b = continuation(
+        &Parabola,
+        start.clone(),
+        &settings,
+        &mut |pt: &BranchPoint| seen.push(pt.p),
     )
     .unwrap();
     assert_eq!(b.stop, Stop::Reached);
-    assert_eq!(b.points.last().unwrap().p, 0.6);
+    assert_eq!(b.last().p, 0.9);
+    // Every point but the start and the landed end was observed, in order.
+    let inner: Vec<f64> = b.points[1..b.points.len() - 1]
+        .iter()
+        .map(|p| p.p)
+        .collect();
+    assert_eq!(seen, inner);
+    let few = settings.to_builder().max_points(3).build().unwrap();
+    match continuation(&Parabola, start.clone(), &few, &mut ()) {
+        Err(ContinuationError::Short(b)) => {
+            assert_eq!(b.stop, Stop::TooManyPoints);
+            assert!(!b.stop.is_complete() && b.points.len() == 3);
+        }
+        other => panic!("{other:?}"),
+    }
+    let zero = start.tangent(DVector::zeros(3));
+    assert!(matches!(
+        continuation(&Parabola, zero, &settings, &mut ()),
+        Err(ContinuationError::Start(Error::Input(_)))
+    ));
 }

@@ -1,13 +1,12 @@
-//! Textbook problems on the generic engine (`cellad::numerics`), shared by the examples
-//! and the tests (`tests/textbook.rs`). Each defines only its residual: the Jacobian is
-//! the engine's finite-difference default.
-
-#![allow(dead_code)]
+//! Textbook problems on the generic engine (`cellad::numerics`) for the tests
+//! (`textbook.rs`). Each defines only its residual: the Jacobian is the engine's
+//! finite-difference default.
 
 use cellad::numerics::bifurcation::TwoParameterProblem;
-use cellad::numerics::continuation::ContinuationProblem;
+use cellad::numerics::continuation::{ContinuationProblem, Monitor};
 use cellad::numerics::ode::{self, OdeSystem, Stepping};
-use nalgebra::{DMatrix, DVector};
+use cellad::numerics::Result;
+use nalgebra::DVector;
 
 /// The continuous Bratu problem's fold: λ_c = 3.513830719125161.
 pub const LAMBDA_C: f64 = 3.513830719125161;
@@ -26,7 +25,7 @@ impl ContinuationProblem for BratuFd {
     fn dim(&self) -> usize {
         self.n
     }
-    fn residual(&self, u: &DVector<f64>, lambda: f64) -> Result<DVector<f64>, String> {
+    fn residual(&self, u: &DVector<f64>, lambda: f64) -> Result<DVector<f64>> {
         let n = self.n;
         let h2 = 1.0 / ((n + 1) as f64).powi(2);
         Ok(DVector::from_fn(n, |i, _| {
@@ -35,11 +34,11 @@ impl ContinuationProblem for BratuFd {
             (left - 2.0 * u[i] + right) / h2 + lambda * u[i].exp()
         }))
     }
-    fn monitors(&self, u: &DVector<f64>, _lambda: f64) -> Result<Vec<f64>, String> {
-        Ok(vec![self.u_max - u.max()])
+    fn monitors(&self) -> Vec<Monitor> {
+        vec![Monitor::new("max u below u_max").terminal()]
     }
-    fn monitor_is_terminal(&self, _index: usize) -> bool {
-        true
+    fn monitor_values(&self, u: &DVector<f64>, _lambda: f64) -> Result<Vec<f64>> {
+        Ok(vec![self.u_max - u.max()])
     }
 }
 
@@ -67,7 +66,7 @@ impl ContinuationProblem for BratuShooting {
     fn dim(&self) -> usize {
         1
     }
-    fn residual(&self, s: &DVector<f64>, lambda: f64) -> Result<DVector<f64>, String> {
+    fn residual(&self, s: &DVector<f64>, lambda: f64) -> Result<DVector<f64>> {
         let stepping = Stepping::Rk4 { steps: self.steps };
         let end = ode::integrate(
             &BratuOde(lambda),
@@ -78,15 +77,15 @@ impl ContinuationProblem for BratuShooting {
             stepping,
             false,
         )
-        .map_err(|e| e.to_string())?
+        .map_err(|e| cellad::numerics::Error::Evaluation(e.to_string()))?
         .end;
         Ok(DVector::from_element(1, end[0]))
     }
-    fn monitors(&self, s: &DVector<f64>, _lambda: f64) -> Result<Vec<f64>, String> {
-        Ok(vec![self.s_max - s[0]])
+    fn monitors(&self) -> Vec<Monitor> {
+        vec![Monitor::new("u'(0) below s_max").terminal()]
     }
-    fn monitor_is_terminal(&self, _index: usize) -> bool {
-        true
+    fn monitor_values(&self, s: &DVector<f64>, _lambda: f64) -> Result<Vec<f64>> {
+        Ok(vec![self.s_max - s[0]])
     }
 }
 
@@ -102,23 +101,13 @@ impl TwoParameterProblem for Cusp {
     fn dim(&self) -> usize {
         1
     }
-    fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>, String> {
+    fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>> {
         Ok(DVector::from_element(1, a + b * x[0] - x[0].powi(3)))
     }
-    fn jacobian(
-        &self,
-        x: &DVector<f64>,
-        a: f64,
-        b: f64,
-    ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-        let x0 = x[0];
-        let j = DMatrix::from_row_slice(1, 3, &[b - 3.0 * x0 * x0, 1.0, x0]);
-        Ok((self.residual(x, a, b)?, j))
+    fn monitors(&self) -> Vec<Monitor> {
+        vec![Monitor::new("x above x_min").terminal()]
     }
-    fn monitors(&self, x: &DVector<f64>, _a: f64, _b: f64) -> Result<Vec<f64>, String> {
+    fn monitor_values(&self, x: &DVector<f64>, _a: f64, _b: f64) -> Result<Vec<f64>> {
         Ok(vec![x[0] - self.x_min])
-    }
-    fn monitor_is_terminal(&self, _index: usize) -> bool {
-        true
     }
 }
