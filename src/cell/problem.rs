@@ -2,11 +2,11 @@
 //! optionally with a companion group moving in proportion), the saturation kink
 //! ρ̄_B − ρ̄_l as a monitor, and the validity margins of MODEL.md §7 as terminal monitors.
 
+pub use super::error::EvaluationError;
 use super::observables::{profile, ProfileRow, Violation, PROFILE_CONTACT_SAMPLES};
 use super::shooting::{Discretisation, Method, ParamPath, ShootError, Shooting};
 use super::shooting::{Shot, ShotEnd, Unknowns, UNKNOWNS};
 use super::solve::{evaluate_shot, Solution};
-use crate::model::ParamsError;
 use crate::model::{ParamName, Params};
 use crate::model::{SiAxis, SiName, SiParams, Swept};
 use crate::numerics;
@@ -16,36 +16,6 @@ use crate::numerics::problem::{ContinuationProblem, Freezable, Frozen, Monitor};
 use nalgebra::{DMatrix, DVector};
 use std::cell::{Cell, OnceCell, RefCell};
 use std::collections::HashMap;
-
-/// Why the cell could not be evaluated at a point: the groups are outside the model's
-/// domain, or the shot breaks down.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum EvaluationError {
-    /// The groups are outside the model's domain.
-    #[error(transparent)]
-    Params(#[from] ParamsError),
-    /// The shooting map could not be evaluated.
-    #[error(transparent)]
-    Shoot(#[from] ShootError),
-    /// The solve's work budget is spent.
-    #[error("work budget spent ({most} integration steps)")]
-    WorkSpent {
-        /// The budget.
-        most: u64,
-    },
-}
-
-impl From<ShootError> for numerics::Error {
-    fn from(e: ShootError) -> Self {
-        EvaluationError::from(e).into()
-    }
-}
-
-impl From<EvaluationError> for numerics::Error {
-    fn from(e: EvaluationError) -> Self {
-        numerics::Error::Evaluation(e.to_string())
-    }
-}
 
 /// Which of the cell's monitors a family watches.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,7 +1,7 @@
 //! One solve: a guess in, a converged and checked [`Solution`] out (or a reasoned failure).
 
+use super::error::EvaluationError;
 use super::observables::{self, Margins, Observables, ProfileRow, Violation};
-use super::problem::EvaluationError;
 use super::shooting::UNKNOWNS;
 use super::shooting::{Discretisation, Method, ShootError, Shooting};
 use super::shooting::{Shot, Unknowns};
