@@ -11,9 +11,11 @@ fn solve(sets: &[&str]) -> (i32, String, String) {
 
 /// The target has r0^2 (1 - zeta) = 4.8 > 4: the route from the original state (r0 = 3,
 /// zeta = 0.5) must move r0 before zeta (zeta first would cross P0 = 0 at zeta = 5/9).
+/// (At gamma = 3e-2 the walk from the free sphere does not arrive, and the route from the
+/// original state is taken; at 1e-2 that walk now arrives by itself.)
 #[test]
 fn the_route_to_an_inflated_target_stays_inflated() {
-    let (code, stdout, stderr) = solve(&["r0=4", "zeta=0.7", "h0=0.05", "gamma=1e-2"]);
+    let (code, stdout, stderr) = solve(&["r0=4", "zeta=0.7", "h0=0.05", "gamma=3e-2"]);
     assert_eq!(code, 0, "{stderr}");
     assert!(!stderr.contains("P0 reaches 0"), "{stderr}");
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
@@ -21,6 +23,7 @@ fn the_route_to_an_inflated_target_stays_inflated() {
     assert_eq!(v["params"]["r0"], 4.0);
     assert_eq!(v["params"]["zeta"], 0.7);
     let route = v["route"].as_str().unwrap();
+    assert!(route.contains("from the original state"), "{route}");
     let (r0, zeta) = (route.find("r0").unwrap(), route.find("zeta").unwrap());
     assert!(r0 < zeta, "{route}");
 }

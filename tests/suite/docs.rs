@@ -1,9 +1,8 @@
 //! Every command the docs show runs, in the order shown, and succeeds: each line of a
-//! `sh` block in README.md and docs/*.md that starts with `cargo run --release --` or
-//! `cellad-cont`. They run in a scratch directory that holds the shipped scenes and a
-//! copy of the gallery, so that what a command writes does not touch the repository.
-//! (`cargo test` itself, and the examples, whose problems tests/textbook.rs runs, are
-//! not run here.)
+//! `sh` block in README.md and docs/*.md that starts with `cargo run --release --`,
+//! `cellad-cont` or `cargo run --release --example`. They run in a scratch directory that
+//! holds the shipped scenes and a copy of the gallery, so that what a command writes does
+//! not touch the repository. (`cargo test` itself is not run here.)
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -24,8 +23,17 @@ fn documents() -> Vec<PathBuf> {
     docs
 }
 
-/// The command lines of the `sh` blocks of `text`: (line number, arguments).
-fn commands(text: &str) -> Vec<(usize, Vec<String>)> {
+/// What a command line of the docs runs.
+#[derive(Debug)]
+enum Program {
+    /// The binary.
+    Cli,
+    /// An example, by name.
+    Example(String),
+}
+
+/// The command lines of the `sh` blocks of `text`: (line number, program, arguments).
+fn commands(text: &str) -> Vec<(usize, Program, Vec<String>)> {
     let mut found = Vec::new();
     let mut in_sh = false;
     for (i, line) in text.lines().enumerate() {
@@ -38,11 +46,20 @@ fn commands(text: &str) -> Vec<(usize, Vec<String>)> {
             continue;
         }
         let command = trimmed.split(" #").next().unwrap_or("").trim();
+        let words = |args: &str| args.split_whitespace().map(str::to_string).collect();
+        if let Some(rest) = command.strip_prefix("cargo run --release --example ") {
+            let mut rest: Vec<String> = words(rest);
+            let name = rest.remove(0);
+            // (Arguments after `--` go to the example.)
+            rest.retain(|a| a != "--");
+            found.push((i + 1, Program::Example(name), rest));
+            continue;
+        }
         let args = command
             .strip_prefix("cargo run --release -- ")
             .or_else(|| command.strip_prefix("cellad-cont "));
         if let Some(args) = args {
-            found.push((i + 1, args.split_whitespace().map(str::to_string).collect()));
+            found.push((i + 1, Program::Cli, words(args)));
         }
     }
     found
@@ -62,6 +79,33 @@ fn copy_dir(from: &Path, to: &Path) {
     }
 }
 
+/// The command that runs example `name`: its binary where `cargo test` built it beside
+/// this test's, otherwise `cargo run --release --example`.
+fn example(name: &str) -> Command {
+    let built = std::env::current_exe()
+        .ok()
+        .and_then(|exe| Some(exe.parent()?.parent()?.join("examples").join(name)))
+        .filter(|path| path.is_file());
+    match built {
+        Some(path) => Command::new(path),
+        None => {
+            let mut cargo = Command::new(env!("CARGO"));
+            cargo
+                .args([
+                    "run",
+                    "--quiet",
+                    "--release",
+                    "--example",
+                    name,
+                    "--manifest-path",
+                ])
+                .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("Cargo.toml"))
+                .arg("--");
+            cargo
+        }
+    }
+}
+
 #[test]
 fn every_command_in_the_docs_runs() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -71,15 +115,18 @@ fn every_command_in_the_docs_runs() {
     let mut ran = 0;
     for doc in documents() {
         let text = std::fs::read_to_string(&doc).unwrap();
-        for (line, args) in commands(&text) {
-            let o = Command::new(env!("CARGO_BIN_EXE_cellad-cont"))
-                .args(&args)
-                .current_dir(scratch.path())
-                .output()
-                .unwrap();
+        for (line, program, args) in commands(&text) {
+            let o = match &program {
+                Program::Cli => Command::new(env!("CARGO_BIN_EXE_cellad-cont")),
+                Program::Example(name) => example(name),
+            }
+            .args(&args)
+            .current_dir(scratch.path())
+            .output()
+            .unwrap();
             assert!(
                 o.status.success(),
-                "{}:{line}: cellad-cont {} exited {:?}: {}",
+                "{}:{line}: {program:?} {} exited {:?}: {}",
                 doc.display(),
                 args.join(" "),
                 o.status.code(),
@@ -93,6 +140,7 @@ fn every_command_in_the_docs_runs() {
             ran += 1;
         }
     }
-    // The README shows the main job, solves, SI and accuracy at least.
-    assert!(ran >= 8, "only {ran} commands found in the docs");
+    // The README shows the main job, solves, SI and accuracy at least, and the library's
+    // page both examples.
+    assert!(ran >= 10, "only {ran} commands found in the docs");
 }
