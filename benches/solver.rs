@@ -75,6 +75,26 @@ fn bratu(c: &mut Criterion) {
             .unwrap()
         })
     });
+    // N = 1000 round the fold to max u = 6 with the sparse LU behind the linear-solver
+    // hook (dense LU takes about 78 s of processor time for the same branch).
+    let problem = problems::BratuFd {
+        n: 1000,
+        u_max: 6.0,
+    };
+    group.bench_function("N = 1000, sparse LU, round the fold", |b| {
+        b.iter(|| {
+            let settings = ContinuationSettings::builder()
+                .p_max(10.0)
+                .linear_solver(cellad::numerics::linalg::LinearSolver::Sparse)
+                .build()
+                .unwrap();
+            let start = Start::new(DVector::zeros(1000), 0.0);
+            match continuation(&problem, start, &settings, &mut ()) {
+                Ok(b) => b,
+                Err(e) => panic!("{e}"),
+            }
+        })
+    });
     group.finish();
 }
 

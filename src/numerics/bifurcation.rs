@@ -6,7 +6,7 @@
 //! step control, marks and events serve unchanged.
 
 use super::error::{Error, Result};
-use super::linalg::append;
+use super::linalg::{append, LinearSolver};
 use super::newton::{self, NewtonSettings, SquareSystem};
 use super::problem::{ContinuationProblem, Freezable, Frozen, Monitor};
 use nalgebra::{DMatrix, DVector};
@@ -340,6 +340,8 @@ pub struct FoldCondition {
     gamma: DVector<f64>,
     /// Step of the directional difference of the Jacobian.
     pub epsilon: f64,
+    /// How its bordered systems are factorised.
+    pub solver: LinearSolver,
 }
 
 impl FoldCondition {
@@ -356,9 +358,9 @@ impl FoldCondition {
         a.view_mut((n, 0), (1, n)).copy_from(&row.transpose());
         let mut rhs = DVector::zeros(n + 1);
         rhs[n] = 1.0;
-        let s = a
-            .lu()
-            .solve(&rhs)
+        let s = self
+            .solver
+            .solve(&a, &rhs)
             .ok_or(Error::Singular("bordered system"))?;
         Ok((s.rows(0, n).into(), s[n]))
     }
@@ -403,16 +405,28 @@ impl<'a> FoldCurve<'a> {
         a: f64,
         b: f64,
     ) -> Result<Self> {
+        Self::with_solver(problem, x, a, b, LinearSolver::Dense)
+    }
+
+    /// [`FoldCurve::new`], its systems factorised with `solver`.
+    pub fn with_solver(
+        problem: &'a dyn TwoParameterProblem,
+        x: &DVector<f64>,
+        a: f64,
+        b: f64,
+        solver: LinearSolver,
+    ) -> Result<Self> {
         let n = problem.dim();
         let (_, j) = problem.jacobian(x, a, b)?;
         let fx: DMatrix<f64> = j.columns(0, n).into();
-        let (beta, gamma) = null_vectors(&fx)?;
+        let (beta, gamma) = null_vectors(&fx, solver)?;
         Ok(Augmented {
             problem,
             equation: FoldCondition {
                 beta,
                 gamma,
                 epsilon: 1e-6,
+                solver,
             },
         })
     }
@@ -421,13 +435,12 @@ impl<'a> FoldCurve<'a> {
 /// Approximate left and right null vectors of a (nearly) singular square matrix: one step
 /// of inverse iteration each from the LU factorisation (an SVD where the matrix is exactly
 /// singular). One factorisation instead of an SVD matters for large systems.
-fn null_vectors(fx: &DMatrix<f64>) -> Result<(DVector<f64>, DVector<f64>)> {
+fn null_vectors(fx: &DMatrix<f64>, solver: LinearSolver) -> Result<(DVector<f64>, DVector<f64>)> {
     let n = fx.nrows();
     // A start with no special direction.
     let start = DVector::from_fn(n, |k, _| 1.0 + 0.1 * ((k * 7 % 11) as f64));
-    let lu = fx.clone().lu();
-    let right = lu.solve(&start);
-    let left = fx.transpose().lu().solve(&start);
+    let right = solver.solve(fx, &start);
+    let left = solver.solve(&fx.transpose(), &start);
     let finite = |v: &DVector<f64>| v.iter().all(|x| x.is_finite()) && v.norm() > 0.0;
     match (left, right) {
         (Some(l), Some(r)) if finite(&l) && finite(&r) => Ok((l.normalize(), r.normalize())),
@@ -495,7 +508,7 @@ pub fn refine_fold(
 ) -> Result<(DVector<f64>, f64)> {
     let n = problem.dim();
     let plane = OneParameter(problem);
-    let mut curve = FoldCurve::new(&plane, x, p, 0.0)?;
+    let mut curve = FoldCurve::with_solver(&plane, x, p, 0.0, settings.linear_solver())?;
     // The gradient of g differences the Jacobian along v. Where the Jacobian itself comes
     // from differences (relative error ~1e-8) a step of ~1e-4 balances the two errors.
     curve.equation.epsilon = 1e-4 * (1.0 + x.amax());

@@ -11,6 +11,7 @@
 //! whose rounding floor lies above `tol` still converge.
 
 use crate::numerics::error::{Result, SettingsError};
+pub use crate::numerics::linalg::{LinearSolver, LuCache};
 use argmin::core::{
     CostFunction, Error as ArgminError, Executor, Gradient, Hessian, IterState, Jacobian, Operator,
     Problem, Solver, State, TerminationReason, TerminationStatus, KV,
@@ -41,6 +42,7 @@ pub struct NewtonSettings {
     max_iters: u64,
     max_trust_iters: u64,
     broyden: bool,
+    linear_solver: LinearSolver,
     /// The result is judged by an evaluation of its own afterwards (a frozen round's
     /// thawed residual): once the observed contraction predicts that the next iterate
     /// meets `tol` with room to spare, it is taken without evaluating the residual there.
@@ -55,6 +57,7 @@ impl Default for NewtonSettings {
             max_iters: 25,
             max_trust_iters: 60,
             broyden: false,
+            linear_solver: LinearSolver::Dense,
             judged_afterwards: false,
         }
     }
@@ -101,6 +104,10 @@ impl NewtonSettings {
             max_trust_iters: 0,
             ..NewtonSettings::default()
         }
+    }
+    /// How the Newton systems (and a continuation's bordered systems) are factorised.
+    pub fn linear_solver(&self) -> LinearSolver {
+        self.linear_solver
     }
     /// These settings at tolerance `tol` (unchecked: for values derived from checked ones).
     pub(crate) fn with_tol(mut self, tol: f64) -> Self {
@@ -157,6 +164,17 @@ impl NewtonBuilder {
     pub fn broyden(mut self, v: bool) -> Self {
         self.0.broyden = v;
         self
+    }
+    /// Factorise with `v` (dense LU by default; [`LinearSolver::Sparse`] for sparse
+    /// Jacobians).
+    pub fn linear_solver(mut self, v: LinearSolver) -> Self {
+        self.0.linear_solver = v;
+        self
+    }
+    /// The settings unchecked (for a caller that checks them itself, as the continuation
+    /// settings' builder does).
+    pub(crate) fn build_unchecked(self) -> NewtonSettings {
+        self.0
     }
     /// The settings, or the first value outside its range.
     pub fn build(self) -> Result<NewtonSettings, SettingsError> {
@@ -237,12 +255,6 @@ impl NewtonReport {
 
 /// A Broyden chord Jacobian with the point and residual it was last updated at.
 type Secant = (DVector<f64>, DVector<f64>, DMatrix<f64>);
-
-/// A matrix and its LU factorisation.
-type Factorised = (
-    DMatrix<f64>,
-    nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
-);
 
 /// Residuals the adapter keeps, by point.
 const KEPT_RESIDUALS: usize = 8;
@@ -398,32 +410,6 @@ impl<S: SquareSystem + ?Sized> Hessian for Adapter<'_, S> {
     fn hessian(&self, x: &Self::Param) -> Result<Self::Hessian, ArgminError> {
         let j = Adapter::jacobian(self, x)?;
         Ok(j.transpose() * j)
-    }
-}
-
-/// The LU factorisation of the last matrix solved with, reused while the matrix stays the
-/// same: a chord iteration, and the tangent that follows it, factor once.
-#[derive(Debug, Default)]
-pub struct LuCache {
-    last: RefCell<Option<Factorised>>,
-    factorisations: Cell<u64>,
-}
-
-impl LuCache {
-    /// x with m x = rhs (`None` where m is singular or the result is not finite).
-    pub fn solve(&self, m: &DMatrix<f64>, rhs: &DVector<f64>) -> Option<DVector<f64>> {
-        let mut last = self.last.borrow_mut();
-        if !matches!(&*last, Some((cached, _)) if cached == m) {
-            self.factorisations.set(self.factorisations.get() + 1);
-            *last = Some((m.clone(), m.clone().lu()));
-        }
-        let (_, lu) = last.as_ref().expect("factorised above");
-        lu.solve(rhs).filter(|v| v.iter().all(|x| x.is_finite()))
-    }
-
-    /// LU factorisations made.
-    pub fn factorisations(&self) -> u64 {
-        self.factorisations.get()
     }
 }
 
@@ -733,7 +719,7 @@ pub fn solve<S: SquareSystem + ?Sized>(
     x0: DVector<f64>,
     settings: &NewtonSettings,
 ) -> NewtonReport {
-    solve_with(system, x0, settings, &LuCache::default())
+    solve_with(system, x0, settings, &LuCache::new(settings.linear_solver))
 }
 
 /// [`solve`], factorising through `lu` (which keeps the last factorisation for the

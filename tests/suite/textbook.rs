@@ -155,3 +155,26 @@ fn the_cusps_fold_curve_is_tracked_through_the_cusp() {
     assert!((end.x[0] + 1.0).abs() < 1e-9 && (end.x[1] - 2.0).abs() < 1e-8);
     assert!((end.p - 3.0).abs() < 1e-8);
 }
+
+/// The sparse LU behind the linear-solver hook walks the same branch as dense LU: Bratu
+/// with N = 100 to the same fold, in the same number of points, to rounding.
+#[test]
+fn the_sparse_linear_solver_walks_the_dense_ones_branch() {
+    use cellad::numerics::linalg::LinearSolver;
+    let problem = BratuFd { n: 100, u_max: 1.5 };
+    let dense = from_zero(&problem, &ContinuationSettings::default());
+    let settings = ContinuationSettings::builder()
+        .linear_solver(LinearSolver::Sparse)
+        .build()
+        .unwrap();
+    let sparse = from_zero(&problem, &settings);
+    assert_eq!(sparse.stop, dense.stop);
+    assert_eq!(sparse.points.len(), dense.points.len());
+    let (lambda_dense, u_dense, _) = fold(&dense);
+    let (lambda_sparse, u_sparse, _) = fold(&sparse);
+    assert!(
+        (lambda_sparse - lambda_dense).abs() < 1e-12,
+        "{lambda_sparse} vs {lambda_dense}"
+    );
+    assert!((u_sparse - u_dense).amax() < 1e-9);
+}

@@ -5,7 +5,8 @@
 
 use crate::numerics::error::Result;
 use crate::numerics::linalg::{append, bordered};
-use crate::numerics::newton::{LuCache, SquareSystem};
+use crate::numerics::linalg::{LinearSolver, LuCache};
+use crate::numerics::newton::SquareSystem;
 use crate::numerics::problem::{ContinuationProblem, Frozen};
 use nalgebra::{DMatrix, DVector};
 
@@ -147,6 +148,14 @@ pub(super) struct Chord {
 }
 
 impl Chord {
+    /// No Jacobian yet; systems factorised with `solver`.
+    pub(super) fn new(solver: LinearSolver) -> Self {
+        Chord {
+            lu: LuCache::new(solver),
+            ..Chord::default()
+        }
+    }
+
     /// A fresh `jacobian` taken at (x, p), at arclength `arc`: the chord Jacobian, and
     /// the newest anchor.
     pub(super) fn fresh(&mut self, jacobian: &DMatrix<f64>, x: &DVector<f64>, p: f64, arc: f64) {

@@ -2,6 +2,7 @@
 
 use crate::format::Exact;
 use crate::numerics::error::SettingsError;
+use crate::numerics::linalg::LinearSolver;
 use crate::numerics::newton::NewtonSettings;
 
 /// Continuation settings, checked when built: every value of this type is usable (the
@@ -152,6 +153,16 @@ impl SettingsBuilder {
     /// The corrector's tolerance on ‖F‖∞.
     pub fn newton_tol(mut self, v: f64) -> Self {
         self.0.newton = self.0.newton.with_tol(v);
+        self
+    }
+    /// Factorise the corrector's systems with `v` (see [`LinearSolver`]).
+    pub fn linear_solver(mut self, v: LinearSolver) -> Self {
+        self.0.newton = self
+            .0
+            .newton
+            .to_builder()
+            .linear_solver(v)
+            .build_unchecked();
         self
     }
     /// Parameter values to land on exactly.

@@ -64,7 +64,7 @@ impl<'a> Walker<'a> {
                 monitors
             },
             predictor: Predictor::default(),
-            chord: Chord::default(),
+            chord: Chord::new(settings.newton().linear_solver()),
             floor_from: None,
         }
     }
