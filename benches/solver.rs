@@ -1,6 +1,6 @@
 //! Speed of one solve, of the ligand figure job (branch 0 → 2 with the kink located), of
 //! the 40 × 40 maps of issue 10, and of Bratu's problem by differences.
-//! `cargo bench` runs them; the README quotes the results. Each prints the work it
+//! `cargo bench --features bench` runs them; the README quotes the results. Each prints the work it
 //! measures (points, shooting integrations) once before timing.
 
 #[allow(dead_code)]

@@ -7,7 +7,7 @@
 
 use crate::format::number;
 use crate::model::{Params, SiAxis, SiParams};
-use crate::scene::{Branch, EventsFile, Map, Scene, Track};
+use crate::scene::{BranchSpec, EventsFile, Map, Scene, Track};
 
 /// What a job is for.
 #[derive(Debug, Clone, PartialEq)]
@@ -48,7 +48,7 @@ pub struct Job {
     /// The groups the branch starts from.
     pub params: Params,
     /// The branch.
-    pub branch: Branch,
+    pub branch: BranchSpec,
 }
 
 impl Job {
@@ -75,9 +75,9 @@ fn axis_branch(
     name: String,
     along: &crate::scene::Axis,
     base: Option<SiParams>,
-) -> Option<Branch> {
+) -> Option<BranchSpec> {
     let (&from, &to) = (along.values.first()?, along.values.last()?);
-    Some(Branch {
+    Some(BranchSpec {
         name,
         param: along.param,
         si: along.si.zip(base).map(|(name, base)| SiAxis { name, base }),
@@ -101,7 +101,7 @@ fn axis_branch(
 
 /// For a solution map over ρ̄_l: the tracked kink ρ̄_l* along the map's y axis, where
 /// the map's adhesion saturates.
-fn saturation_branch(map: &Map) -> Option<Branch> {
+fn saturation_branch(map: &Map) -> Option<BranchSpec> {
     if map.of_kink || map.x.param != crate::model::ParamName::RhoL {
         return None;
     }

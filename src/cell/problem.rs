@@ -230,7 +230,7 @@ pub struct CellFamily {
     /// The monitors, in order (see [`CellFamily::watching`]).
     monitors: Vec<CellMonitor>,
     /// Shooting integrations made (residuals, Jacobian columns, evaluations).
-    shots: Cell<u64>,
+    integrations: Cell<u64>,
     /// Solutions evaluated for the monitors, by point: the branch's records reuse them,
     /// and [`CellFamily::forget_evaluations`] empties it once they are recorded.
     evaluated: RefCell<HashMap<Vec<u64>, Judged>>,
@@ -257,7 +257,7 @@ impl CellFamily {
             method,
             monitors,
             evaluated: Default::default(),
-            shots: Default::default(),
+            integrations: Default::default(),
             budget: None,
             steps: Default::default(),
             tol: super::solve::effective_tol(
@@ -304,7 +304,7 @@ impl CellFamily {
 
 impl CellFamily {
     fn count(&self, n: u64) {
-        self.shots.set(self.shots.get() + n);
+        self.integrations.set(self.integrations.get() + n);
     }
 
     /// Count `n` integrations of `steps` steps each.
@@ -323,8 +323,8 @@ impl CellFamily {
     }
 
     /// Shooting integrations made so far.
-    pub fn shots(&self) -> u64 {
-        self.shots.get()
+    pub fn integrations(&self) -> u64 {
+        self.integrations.get()
     }
 
     /// Integration steps taken so far (see [`CellFamily::budget`]).
@@ -855,10 +855,10 @@ mod tests {
         let frozen = family.frozen_at(&params, &x).unwrap();
         let mut moved = x.clone();
         moved[Unknowns::DENSITY_BOTTOM] += 1e-7;
-        let before = family.shots();
+        let before = family.integrations();
         let r = family.residual_on(&params, &moved, Some(&frozen)).unwrap();
         let evaluated = family.evaluate(&moved, p).unwrap();
-        assert_eq!(family.shots(), before + 1);
+        assert_eq!(family.integrations(), before + 1);
         assert_eq!(evaluated.residual.as_slice(), r.as_slice());
 
         let loose = Shooting {
@@ -872,7 +872,7 @@ mod tests {
         moved[Unknowns::DENSITY_BOTTOM] += 1e-7;
         family.residual_on(&params, &moved, Some(&coarse)).unwrap();
         family.evaluate(&moved, p).unwrap();
-        assert_eq!(family.shots(), before + 3);
+        assert_eq!(family.integrations(), before + 3);
     }
 
     /// At a point contact the residual moves as δ² (times a logarithm), here and with

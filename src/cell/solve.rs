@@ -146,7 +146,7 @@ struct OnGrid<'g> {
     /// The residual at the point the grid was adapted at (known without integrating).
     known: Option<(&'g DVector<f64>, &'g [f64; UNKNOWNS])>,
     /// Integrations made.
-    shots: &'g Cell<u64>,
+    integrated: &'g Cell<u64>,
     /// Their steps, and the most allowed (see [`Steps`]).
     steps: &'g Steps,
     /// Where a replayed shot passes the adaptive method's error test it is kept here, as
@@ -165,7 +165,7 @@ impl SquareSystem for OnGrid<'_> {
         self.steps.check()?;
         let Some(grid) = self.grid else {
             let integrations = self.shooting.best_shot_integrations(&unknowns);
-            self.shots.set(self.shots.get() + integrations);
+            self.integrated.set(self.integrated.get() + integrations);
             self.steps
                 .add(integrations, self.steps.fixed(self.shooting.method));
             return self
@@ -174,7 +174,7 @@ impl SquareSystem for OnGrid<'_> {
                 .map(|r| DVector::from_column_slice(&r))
                 .map_err(numerics::Error::from);
         };
-        self.shots.set(self.shots.get() + 1);
+        self.integrated.set(self.integrated.get() + 1);
         self.steps.add(1, grid.len());
         let shot = self
             .shooting
@@ -189,7 +189,7 @@ impl SquareSystem for OnGrid<'_> {
         let unknowns = Unknowns::from_slice(x.as_slice());
         let columns = self.shooting.jacobian_integrations(&unknowns, 0);
         self.steps.check()?;
-        self.shots.set(self.shots.get() + 1 + columns);
+        self.integrated.set(self.integrated.get() + 1 + columns);
         let per = self
             .grid
             .map_or(self.steps.fixed(self.shooting.method), |g| g.len());
@@ -274,10 +274,11 @@ struct Judged {
 /// A frozen-grid Newton solve of the shooting map, with the integrations it made and the
 /// adaptive shot at its result (if it was shot).
 pub struct FrozenSolve {
-    /// The Newton report (its evaluation counts are Newton's; `shots` counts integrations).
+    /// The Newton report (its evaluation counts are Newton's; `integrations` counts the
+    /// shooting integrations).
     pub report: newton::NewtonReport,
     /// Shooting integrations made, each counted once.
-    pub shots: u64,
+    pub integrations: u64,
     /// The adaptive shot (with trajectories) at `report.x`, if one was made there.
     pub shot: Option<Shot>,
 }
@@ -304,7 +305,7 @@ pub fn newton_frozen_within(
     chord: Option<&DMatrix<f64>>,
     steps: &Steps,
 ) -> FrozenSolve {
-    let shots = Cell::new(0u64);
+    let integrated = Cell::new(0u64);
     let judged: RefCell<Option<Judged>> = RefCell::new(None);
     let judge = |x: &DVector<f64>| -> numerics::Result<f64> {
         if let Some(j) = &*judged.borrow() {
@@ -315,7 +316,7 @@ pub fn newton_frozen_within(
         let unknowns = Unknowns::from_slice(x.as_slice());
         steps.check()?;
         let integrations = shooting.best_shot_integrations(&unknowns);
-        shots.set(shots.get() + integrations);
+        integrated.set(integrated.get() + integrations);
         let shot = shooting.shoot(&unknowns, true);
         steps.shot(integrations, &shot);
         let shot = shot?;
@@ -331,7 +332,7 @@ pub fn newton_frozen_within(
             .map(|j| j.shot);
         FrozenSolve {
             report,
-            shots: shots.get(),
+            integrations: integrated.get(),
             shot,
         }
     };
@@ -369,7 +370,7 @@ pub fn newton_frozen_within(
                     grid: grid.as_deref(),
                     chord,
                     known: known.as_ref().filter(|_| grid.is_some()).map(|r| (x, r)),
-                    shots: &shots,
+                    integrated: &integrated,
                     steps,
                     judged: &judged,
                 };
@@ -436,7 +437,7 @@ pub fn solve_within(
     };
     let FrozenSolve {
         report,
-        shots,
+        integrations: integrated,
         shot,
     } = newton_frozen_within(
         &shooting,
@@ -449,7 +450,7 @@ pub fn solve_within(
         return Err(SolveError::NotConverged {
             best_residual: report.residual_inf,
             iterations: report.iterations,
-            shooting_integrations: shots,
+            shooting_integrations: integrated,
             reason: report.stop_reason,
             best: Unknowns::from_slice(report.x.as_slice()),
         });
@@ -465,7 +466,7 @@ pub fn solve_within(
     };
     solution.work = Work {
         newton_iterations: report.iterations,
-        shooting_integrations: shots + evaluated,
+        shooting_integrations: integrated + evaluated,
         used_trust_region: report.used_trust_region,
         wall_ms: start.elapsed().as_secs_f64() * 1e3,
     };

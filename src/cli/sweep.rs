@@ -10,7 +10,7 @@ use cellad::format::{prefixed, significant, with_unit, Exact};
 use cellad::model::Swept;
 use cellad::output;
 use cellad::output::journal::{Found, JobId, Journal};
-use cellad::results::{BranchResult, EventKind, SceneResult};
+use cellad::results::{BranchResult, CellEvent, SceneResult};
 use cellad::run::Progress as _;
 use cellad::run::{assemble, run_jobs};
 use cellad::scene::Scene;
@@ -106,7 +106,7 @@ fn branch_line(scene: &SceneResult, b: &BranchResult) -> String {
         .kinks()
         .map(|e| {
             let uncertainty = match e.kind {
-                EventKind::Kink { uncertainty, .. } => uncertainty,
+                CellEvent::Kink { uncertainty, .. } => uncertainty,
                 _ => None,
             };
             match (&e.solution.si, b.param) {

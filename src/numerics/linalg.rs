@@ -22,7 +22,7 @@ pub fn bordered(j: DMatrix<f64>, row: &DVector<f64>) -> DMatrix<f64> {
 /// How square systems are factorised: the hook through which a problem with a sparse
 /// Jacobian (a discretised differential equation: banded, bordered by a dense row and
 /// column) avoids the O(n³) of dense LU. Set through
-/// [`crate::numerics::newton::NewtonBuilder::linear_solver`].
+/// `NewtonBuilder::linear_solver` (or the continuation settings').
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LinearSolver {
     /// LU with partial pivoting on the dense matrix (nalgebra): O(n³), for small or

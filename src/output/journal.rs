@@ -13,8 +13,8 @@ use crate::cell::problem::Companion;
 use crate::cell::{ProfileRow, Unknowns};
 use crate::model::{ParamName, Swept};
 use crate::results::{
-    At, Boundary, BranchResult, BranchTiming, ErrorEstimate, Event, EventKind, Failure, MarkRecord,
-    Outcome, SettingsRecord, SolutionRecord, Tracked,
+    At, Boundary, BranchResult, BranchTiming, CellEvent, ErrorEstimate, EventRecord, Failure,
+    MarkRecord, Outcome, SettingsRecord, SolutionRecord, Tracked,
 };
 use crate::scene::Scene;
 use serde::{Deserialize, Serialize};
@@ -289,7 +289,7 @@ struct MarkEntry {
 /// An event, kind and all.
 #[derive(Serialize, Deserialize)]
 struct EventEntry {
-    kind: EventKind,
+    kind: CellEvent,
     param: Swept,
     value: f64,
     converged: bool,
@@ -438,7 +438,7 @@ impl JobRecord {
             events: self
                 .events
                 .into_iter()
-                .map(|e| Event {
+                .map(|e| EventRecord {
                     kind: e.kind,
                     param: e.param,
                     value: e.value,

@@ -9,7 +9,7 @@ use std::fmt;
 
 /// What happened at an event.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub enum EventKind {
+pub enum CellEvent {
     /// The saturation kink ρ̄_B = ρ̄_l, with the one-sided slopes of F̄_ad there and how
     /// well the solution's accuracy determines its place.
     Kink {
@@ -37,34 +37,34 @@ pub enum EventKind {
     ContactVanished,
 }
 
-impl EventKind {
+impl CellEvent {
     /// The name in files.
     pub fn name(&self) -> &'static str {
         match self {
-            EventKind::Kink { .. } => "kink",
-            EventKind::Fold => "fold",
-            EventKind::Invalid { .. } => "invalid",
-            EventKind::ContactVanished => "contact_vanished",
+            CellEvent::Kink { .. } => "kink",
+            CellEvent::Fold => "fold",
+            CellEvent::Invalid { .. } => "invalid",
+            CellEvent::ContactVanished => "contact_vanished",
         }
     }
 }
 
-impl fmt::Display for EventKind {
+impl fmt::Display for CellEvent {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            EventKind::Kink { .. } => f.write_str("saturation kink"),
-            EventKind::Fold => f.write_str("fold"),
-            EventKind::Invalid { condition } => write!(f, "validity boundary ({condition})"),
-            EventKind::ContactVanished => f.write_str("vanishing contact"),
+            CellEvent::Kink { .. } => f.write_str("saturation kink"),
+            CellEvent::Fold => f.write_str("fold"),
+            CellEvent::Invalid { condition } => write!(f, "validity boundary ({condition})"),
+            CellEvent::ContactVanished => f.write_str("vanishing contact"),
         }
     }
 }
 
 /// A located event with the solution there.
 #[derive(Debug, Clone)]
-pub struct Event {
+pub struct EventRecord {
     /// What happened.
-    pub kind: EventKind,
+    pub kind: CellEvent,
     /// What is swept.
     pub param: Swept,
     /// Its value at the event.
@@ -79,7 +79,7 @@ pub struct Event {
     pub solution: SolutionRecord,
 }
 
-impl fmt::Display for Event {
+impl fmt::Display for EventRecord {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{} at {} = {}", self.kind, self.param, Exact(self.value))
     }
@@ -106,16 +106,16 @@ struct EventJson<'a> {
     solution: &'a SolutionRecord,
 }
 
-impl Serialize for Event {
+impl Serialize for EventRecord {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         let (condition, slopes, uncertainty) = match self.kind {
-            EventKind::Invalid { condition } => (Some(condition), None, None),
-            EventKind::Kink {
+            CellEvent::Invalid { condition } => (Some(condition), None, None),
+            CellEvent::Kink {
                 slope_below,
                 slope_above,
                 uncertainty,
             } => (None, Some((slope_below, slope_above)), uncertainty),
-            EventKind::Fold | EventKind::ContactVanished => (None, None, None),
+            CellEvent::Fold | CellEvent::ContactVanished => (None, None, None),
         };
         EventJson {
             kind: self.kind.name(),

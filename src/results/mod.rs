@@ -8,7 +8,7 @@ mod outcome;
 mod solution;
 
 pub use accuracy::{AccuracyMethod, AccuracyReport, AccuracyRun, FailedRun};
-pub use event::{Event, EventKind};
+pub use event::{CellEvent, EventRecord};
 pub use outcome::{At, Boundary, Failure, Outcome};
 pub use solution::{SiRecord, SolutionRecord};
 
@@ -146,7 +146,7 @@ pub struct BranchResult {
     /// Points in order of arclength.
     pub points: Vec<SolutionRecord>,
     /// Events in order.
-    pub events: Vec<Event>,
+    pub events: Vec<EventRecord>,
     /// Marks in the order given.
     pub marks: Vec<MarkRecord>,
     /// How the branch ended.
@@ -190,10 +190,10 @@ impl BranchResult {
     }
 
     /// The saturation kinks found on the branch.
-    pub fn kinks(&self) -> impl Iterator<Item = &Event> {
+    pub fn kinks(&self) -> impl Iterator<Item = &EventRecord> {
         self.events
             .iter()
-            .filter(|e| matches!(e.kind, EventKind::Kink { .. }))
+            .filter(|e| matches!(e.kind, CellEvent::Kink { .. }))
     }
 }
 
@@ -264,8 +264,8 @@ mod tests {
 
     #[test]
     fn events_serialise_kind_place_and_their_own_fields_first() {
-        let kink = Event {
-            kind: EventKind::Kink {
+        let kink = EventRecord {
+            kind: CellEvent::Kink {
                 slope_below: 0.5,
                 slope_above: 0.0,
                 uncertainty: Some(1e-11),
@@ -293,8 +293,8 @@ mod tests {
             ]
         );
         assert_eq!(v["kind"], "kink");
-        let invalid = Event {
-            kind: EventKind::Invalid {
+        let invalid = EventRecord {
+            kind: CellEvent::Invalid {
                 condition: Violation::TensionNotPositive,
             },
             ..kink

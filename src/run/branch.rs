@@ -15,16 +15,16 @@ use crate::numerics::continuation::{
     self, BranchPoint, ContinuationProblem, ContinuationSettings, ContinuationWork,
 };
 use crate::results::{
-    At, BranchResult, BranchTiming, Event, EventKind, Failure, MarkRecord, Outcome, SettingsRecord,
-    SolutionRecord, Tracked,
+    At, BranchResult, BranchTiming, CellEvent, EventRecord, Failure, MarkRecord, Outcome,
+    SettingsRecord, SolutionRecord, Tracked,
 };
-use crate::scene::{Branch, Drawn, Track};
+use crate::scene::{BranchSpec, Drawn, Track};
 use nalgebra::DVector;
 use rayon::prelude::*;
 use std::time::Instant;
 
 /// Run one branch.
-pub fn run_branch(params: &Params, branch: &Branch, on_value: &dyn Fn(f64)) -> BranchResult {
+pub fn run_branch(params: &Params, branch: &BranchSpec, on_value: &dyn Fn(f64)) -> BranchResult {
     let start = Instant::now();
     let mut timing = BranchTiming::default();
     let mut result = BranchResult {
@@ -60,7 +60,7 @@ pub fn run_branch(params: &Params, branch: &Branch, on_value: &dyn Fn(f64)) -> B
 }
 
 /// The family a branch walks along, with its pinned values and the monitors it asks for.
-fn branch_family(params: &Params, branch: &Branch) -> CellFamily {
+fn branch_family(params: &Params, branch: &BranchSpec) -> CellFamily {
     let mut sweep = match branch.si {
         Some(axis) => Sweep::si(axis, branch.log),
         None => Sweep::new(*params, branch.param, branch.log),
@@ -78,7 +78,7 @@ fn branch_family(params: &Params, branch: &Branch) -> CellFamily {
 
 fn compute_branch(
     params: &Params,
-    branch: &Branch,
+    branch: &BranchSpec,
     on_value: &dyn Fn(f64),
     timing: &mut BranchTiming,
     result: &mut BranchResult,
@@ -93,7 +93,7 @@ fn compute_branch(
 
 /// A branch about to be walked: its family and where it starts and ends.
 struct BranchWalk<'a> {
-    branch: &'a Branch,
+    branch: &'a BranchSpec,
     family: CellFamily,
     /// Start and end coordinates.
     p_from: f64,
@@ -105,7 +105,7 @@ struct BranchWalk<'a> {
 }
 
 impl<'a> BranchWalk<'a> {
-    fn new(params: &Params, branch: &'a Branch) -> Self {
+    fn new(params: &Params, branch: &'a BranchSpec) -> Self {
         let family = branch_family(params, branch);
         let p_from = family.coordinate(branch.from);
         BranchWalk {
@@ -219,7 +219,7 @@ impl<'a> BranchWalk<'a> {
 /// The parts of a [`BranchWalk`] a tracked curve needs once its family has become the
 /// curve's plane.
 struct TrackWalk<'a> {
-    branch: &'a Branch,
+    branch: &'a BranchSpec,
     p_from: f64,
     p_to: f64,
 }
@@ -272,7 +272,7 @@ fn plane_solution(plane: &CellPlane, pt: &BranchPoint) -> Result<Solution, Strin
 /// branches), marks with profiles and error estimates, and the outcome.
 fn record(
     family: &CellFamily,
-    branch: &Branch,
+    branch: &BranchSpec,
     b: &continuation::Branch,
     settings: &ContinuationSettings,
     solution_at: &dyn Fn(&BranchPoint) -> Result<Solution, String>,
@@ -300,7 +300,7 @@ fn record(
     for e in &b.events {
         let s = solution_at(&e.point)?;
         let kind = event_kind(family, e, &s, &b.points, timing).map_err(Failure::Solve)?;
-        result.events.push(Event {
+        result.events.push(EventRecord {
             kind,
             param: branch.swept(),
             value: family.value(e.point.p),
@@ -328,17 +328,17 @@ fn record(
             if !branch.full_marks {
                 return Ok((None, Vec::new(), 0));
             }
-            let (estimate, shots) =
+            let (estimate, integrations) =
                 error_estimate(s, state_jacobian(pt).as_ref()).map_err(Failure::Solve)?;
             let (profile, reshot) = match kept {
                 Some(profile) => (profile, 0),
                 None => (s.profile().map_err(|e| Failure::Solve(e.to_string()))?, 1),
             };
-            Ok((Some(estimate), profile, shots + reshot))
+            Ok((Some(estimate), profile, integrations + reshot))
         })
         .collect::<Result<Vec<_>, Failure>>()?;
-    for ((i, pt, s), (error_estimate, profile, shots)) in at_marks.into_iter().zip(extras) {
-        timing.shooting_integrations += shots;
+    for ((i, pt, s), (error_estimate, profile, integrations)) in at_marks.into_iter().zip(extras) {
+        timing.shooting_integrations += integrations;
         result.marks.push(MarkRecord {
             value: branch.marks[i],
             error_estimate,
@@ -347,7 +347,7 @@ fn record(
             solution: record_of(&s, pt.p),
         });
     }
-    timing.shooting_integrations += family.shots();
+    timing.shooting_integrations += family.integrations();
     family.forget_evaluations();
     result.outcome = outcome(family, b, settings);
     Ok(())
@@ -538,9 +538,9 @@ fn event_kind(
     at: &Solution,
     points: &[BranchPoint],
     timing: &mut BranchTiming,
-) -> Result<EventKind, String> {
+) -> Result<CellEvent, String> {
     Ok(match e.kind {
-        continuation::EventKind::Fold => EventKind::Fold,
+        continuation::EventKind::Fold => CellEvent::Fold,
         continuation::EventKind::StateBound => {
             return Err("a state bound, which the cell's walks do not set".into())
         }
@@ -557,15 +557,15 @@ fn event_kind(
                 };
                 let neighbours = [nearest(true), nearest(false)];
                 let k = kink_numbers(family, at, e.point.p, jacobian.as_ref(), neighbours)?;
-                timing.shooting_integrations += k.shots;
-                EventKind::Kink {
+                timing.shooting_integrations += k.integrations;
+                CellEvent::Kink {
                     slope_below: k.slope_below,
                     slope_above: k.slope_above,
                     uncertainty: k.uncertainty,
                 }
             }
-            CellMonitor::Validity(condition) => EventKind::Invalid { condition },
-            CellMonitor::ContactVanishing => EventKind::ContactVanished,
+            CellMonitor::Validity(condition) => CellEvent::Invalid { condition },
+            CellMonitor::ContactVanishing => CellEvent::ContactVanished,
         },
     })
 }

@@ -12,7 +12,7 @@ use crate::model::{ParamName, Params};
 use crate::numerics::continuation::{self, BranchPoint, EventKind, Stop};
 use crate::numerics::newton::NewtonSettings;
 use crate::results::{BranchTiming, ErrorEstimate};
-use crate::scene::Branch;
+use crate::scene::BranchSpec;
 use nalgebra::{DMatrix, DVector};
 
 /// The first event that `is_wanted` picks on the branch of `family` from `x0` at `from`
@@ -38,7 +38,7 @@ fn first_event(
     )
     .map_err(|e| e.to_string())?;
     add_work(timing, &b.work);
-    timing.shooting_integrations += family.shots();
+    timing.shooting_integrations += family.integrations();
     Ok(match b.events.iter().find(|e| is_wanted(family, &e.kind)) {
         Some(e) => Ok((Unknowns::from_slice(e.point.x.as_slice()), e.point.p)),
         None => Err(b.stop),
@@ -50,7 +50,7 @@ fn first_event(
 /// fails), the kink is looked for down from ρ̄_l = 10, reached as `solve` reaches a point.
 pub(super) fn find_kink(
     params: &Params,
-    branch: &Branch,
+    branch: &BranchSpec,
     timing: &mut BranchTiming,
 ) -> Result<(Unknowns, f64), String> {
     const SEARCH_TO: f64 = 10.0;
@@ -114,7 +114,7 @@ pub(super) fn find_fold(
     params: &Params,
     a: ParamName,
     a_to: f64,
-    branch: &Branch,
+    branch: &BranchSpec,
     timing: &mut BranchTiming,
 ) -> Result<(Unknowns, f64), String> {
     let x0 = from_free_sphere(params, params.rho_l, branch, timing)?;
@@ -159,8 +159,8 @@ fn tighter_solve(s: &Solution, jacobian: Option<&DMatrix<f64>>) -> Result<(Solut
     };
     let tight = solve_near(&s.params, &s.unknowns, &settings, jacobian)
         .map_err(|e| format!("error estimate at {}: {e}", s.params))?;
-    let shots = tight.work.shooting_integrations;
-    Ok((tight, shots))
+    let integrations = tight.work.shooting_integrations;
+    Ok((tight, integrations))
 }
 
 /// What residuals of size `residual` (the located solve's and the tighter one's, each
@@ -211,7 +211,7 @@ pub(super) fn error_estimate(
     s: &Solution,
     jacobian: Option<&DMatrix<f64>>,
 ) -> Result<(ErrorEstimate, u64), String> {
-    let (tight, shots) = tighter_solve(s, jacobian)?;
+    let (tight, integrations) = tighter_solve(s, jacobian)?;
     let (o, t) = (&s.observables, &tight.observables);
     Ok((
         ErrorEstimate {
@@ -219,7 +219,7 @@ pub(super) fn error_estimate(
             height: (o.height - t.height).abs(),
             p_f: (o.p_f - t.p_f).abs(),
         },
-        shots,
+        integrations,
     ))
 }
 
@@ -230,10 +230,10 @@ pub(super) struct KinkNumbers {
     /// dF̄_ad/d(value) just above.
     pub slope_above: f64,
     /// How far the kink may lie from its located value (see
-    /// [`crate::results::EventKind::Kink`]).
+    /// [`crate::results::CellEvent::Kink`]).
     pub uncertainty: Option<f64>,
     /// Integrations spent.
-    pub shots: u64,
+    pub integrations: u64,
 }
 
 /// At a kink at coordinate `p`: the one-sided slopes of F_ad and of the test function
@@ -312,7 +312,7 @@ pub(super) fn kink_numbers(
     );
     let (below, above) = (below?, above?);
     let solved = [below[0], below[1], above[0], above[1]];
-    let mut shots: u64 = solved.iter().map(|(_, _, n)| n).sum();
+    let mut integrations: u64 = solved.iter().map(|(_, _, n)| n).sum();
     let one_sided = |f0: f64, [b1, b2, a1, a2]: [f64; 4]| {
         (
             (3.0 * f0 - 4.0 * b1 + b2) / (2.0 * eps),
@@ -324,7 +324,7 @@ pub(super) fn kink_numbers(
     let g0 = test(at);
     let (g_below, g_above) = one_sided(g0, pick(|s| s.1));
     let uncertainty = tight.ok().and_then(|(t, n)| {
-        shots += n;
+        integrations += n;
         // The tighter solve has an error of its own: where errors fall as (tol)^α, the
         // located value's is at most |Δg| / (1 − r^−α) for a tightening by r.
         let error = g0.abs()
@@ -340,6 +340,6 @@ pub(super) fn kink_numbers(
         slope_below,
         slope_above,
         uncertainty,
-        shots,
+        integrations,
     })
 }

@@ -14,7 +14,7 @@ pub use walk::{corrector_settings, walk, walk_from_free_sphere};
 
 use crate::plan::{jobs, Job, Role};
 use crate::results::{BranchResult, MapResult, SceneResult};
-use crate::scene::{Branch, Scene, Start};
+use crate::scene::{BranchSpec, Scene, Start};
 use rayon::prelude::*;
 
 /// Observes a run: told of each new point and of each finished job with its result (to
@@ -52,7 +52,7 @@ pub fn run_jobs(
 ) -> Vec<BranchResult> {
     let jobs = jobs(scenes);
     done.resize(jobs.len(), None);
-    let run = |i: usize, job: &Job, branch: &Branch| {
+    let run = |i: usize, job: &Job, branch: &BranchSpec| {
         let r = run_branch(&job.params, branch, &|v| progress.point(i, v));
         progress.finish(i, &r);
         r

@@ -71,7 +71,7 @@ fn inflation_order(from: &Params, to: &Params) -> [ParamName; 2] {
 #[derive(Default)]
 struct Spent {
     iterations: u64,
-    shots: u64,
+    integrations: u64,
     /// The walks' integration steps.
     walk_steps: u64,
     /// The Newton solves' integration steps.
@@ -87,20 +87,20 @@ impl Spent {
         } = e
         {
             self.iterations += iterations;
-            self.shots += shooting_integrations;
+            self.integrations += shooting_integrations;
         }
     }
     fn solved(&mut self, s: &Solution) {
         self.iterations += s.work.newton_iterations;
-        self.shots += s.work.shooting_integrations;
+        self.integrations += s.work.shooting_integrations;
     }
     /// A walk's iterations (its integrations go to `shots` as it runs, arriving or not).
     fn walked(&mut self, work: &ContinuationWork) {
         self.iterations += work.newton_iterations;
     }
     /// A walk's integrations and their steps.
-    fn walk_work(&mut self, shots: u64, steps: u64) {
-        self.shots += shots;
+    fn walk_work(&mut self, integrations: u64, steps: u64) {
+        self.integrations += integrations;
         self.walk_steps += steps;
     }
     /// What is left of [`WALK_BUDGET`], at most `most`.
@@ -199,12 +199,12 @@ fn reaching(
             ReachError {
                 message,
                 newton_iterations: spent.iterations,
-                shooting_integrations: spent.shots,
+                shooting_integrations: spent.integrations,
                 steps: spent.walk_steps + spent.solve_steps,
             }
         })?;
     s.work.newton_iterations = spent.iterations;
-    s.work.shooting_integrations = spent.shots;
+    s.work.shooting_integrations = spent.integrations;
     s.work.wall_ms = start.elapsed().as_secs_f64() * 1e3;
     Ok((s, route))
 }
@@ -235,18 +235,18 @@ fn reach(
     let on_rho_l = |v: f64| on_value(ParamName::RhoL, v);
     let first = match from_free_sphere {
         true => {
-            let (mut shots, mut steps) = (0, 0);
+            let (mut integrations, mut steps) = (0, 0);
             let walked = walk_from_free_sphere_within(
                 target,
                 target.rho_l,
                 settings.method,
                 &continuation,
                 &on_rho_l,
-                &mut shots,
+                &mut integrations,
                 &mut steps,
                 Some(spent.walk_budget(FREE_SPHERE_BUDGET)),
             );
-            spent.walk_work(shots, steps);
+            spent.walk_work(integrations, steps);
             walked
         }
         .and_then(|(x, work)| {
@@ -281,7 +281,7 @@ fn reach(
         let walked = walk(&family, x, from, to, None, &continuation, &|v| {
             on_value(name, v)
         });
-        spent.walk_work(family.shots(), family.steps());
+        spent.walk_work(family.integrations(), family.steps());
         let (reached, work) =
             walked.map_err(|e| format!("{first_error}; from the original state: {e}"))?;
         spent.walked(&work);

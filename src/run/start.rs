@@ -8,13 +8,13 @@ use crate::model::{ParamName, Params};
 use crate::numerics::continuation::ContinuationSettings;
 use crate::numerics::newton::NewtonSettings;
 use crate::results::BranchTiming;
-use crate::scene::Branch;
+use crate::scene::BranchSpec;
 
 /// Continue ρ̄_l from the free sphere (ρ̄_l = 0) to `rho_l` at otherwise fixed `params`.
 pub(super) fn from_free_sphere(
     params: &Params,
     rho_l: f64,
-    branch: &Branch,
+    branch: &BranchSpec,
     timing: &mut BranchTiming,
 ) -> Result<Unknowns, String> {
     // The walk to the start is the program's, not the branch the scene asks for: it takes
@@ -51,7 +51,7 @@ pub(super) fn from_free_sphere(
 /// free-sphere guess, or from the original state), its work added to `timing`.
 pub(super) fn reach_otherwise(
     target: &Params,
-    branch: &Branch,
+    branch: &BranchSpec,
     timing: &mut BranchTiming,
 ) -> Result<Unknowns, String> {
     let settings = SolverSettings {

@@ -11,9 +11,11 @@ use crate::numerics;
 use crate::numerics::continuation::{
     self, BranchPoint, ContinuationSettings, ContinuationWork, SettingsError, Stop,
 };
-use crate::numerics::continuation::{ContinuationError, ContinuationProblem, Observer, Start};
+use crate::numerics::continuation::{
+    ContinuationError, ContinuationProblem, Observer, Start, STALL_WINDOW,
+};
 use crate::results::{At, Boundary, BranchTiming, Failure, Outcome};
-use crate::scene::Branch;
+use crate::scene::BranchSpec;
 use nalgebra::DVector;
 
 /// Default continuation settings with the corrector's Newton tolerance in force for
@@ -29,7 +31,7 @@ pub fn corrector_settings(
 
 /// The branch's own settings with `marks` (continuation coordinates) and fold detection.
 pub(super) fn settings_for(
-    branch: &Branch,
+    branch: &BranchSpec,
     marks: Vec<f64>,
     detect_folds: bool,
 ) -> Result<ContinuationSettings, String> {
@@ -57,11 +59,18 @@ pub fn walk_from_free_sphere(
     method: Method,
     settings: &ContinuationSettings,
     on_value: &dyn Fn(f64),
-    shots: &mut u64,
+    integrations: &mut u64,
 ) -> Result<(Unknowns, ContinuationWork), String> {
     let mut steps = 0;
     walk_from_free_sphere_within(
-        params, rho_l, method, settings, on_value, shots, &mut steps, None,
+        params,
+        rho_l,
+        method,
+        settings,
+        on_value,
+        integrations,
+        &mut steps,
+        None,
     )
 }
 
@@ -74,7 +83,7 @@ pub(super) fn walk_from_free_sphere_within(
     method: Method,
     settings: &ContinuationSettings,
     on_value: &dyn Fn(f64),
-    shots: &mut u64,
+    integrations: &mut u64,
     steps: &mut u64,
     budget: Option<u64>,
 ) -> Result<(Unknowns, ContinuationWork), String> {
@@ -96,7 +105,7 @@ pub(super) fn walk_from_free_sphere_within(
         settings,
         on_value,
     );
-    *shots += family.shots();
+    *integrations += family.integrations();
     *steps += family.steps();
     walked.map_err(|e| {
         format!(
@@ -155,17 +164,14 @@ pub fn walk(
     }
 }
 
-/// Points over which a walk that spent its budget is judged to have stalled.
-const STALLED_OVER: usize = 50;
-
 /// What a walk from `from` to `to` that spent its work budget at coordinate `p` did: it
-/// stalled there (over its last [`STALLED_OVER`] points the group moved by less than
+/// stalled there (over its last [`STALL_WINDOW`] points the group moved by less than
 /// 1e-3 of the way), or it was still moving.
 fn out_of_work(family: &CellFamily, points: &[BranchPoint], p: f64, from: f64, to: f64) -> String {
     let name = family.sweep.swept();
     let value = family.value(p);
     let budget = family.budget.unwrap_or(family.steps());
-    let k = points.len().saturating_sub(STALLED_OVER + 1);
+    let k = points.len().saturating_sub(STALL_WINDOW + 1);
     let over = points.len() - 1 - k;
     let moved = points.get(k).map_or(0.0, |old| value - family.value(old.p));
     let way = (to - from).abs();

@@ -320,7 +320,7 @@ pub struct BranchSolver {
 
 /// A validated branch.
 #[derive(Debug, Clone)]
-pub struct Branch {
+pub struct BranchSpec {
     /// Unique name within the scene.
     pub name: String,
     /// Swept group (for an SI branch: the first group its SI input enters).
@@ -388,7 +388,7 @@ pub struct Scene {
     /// The SI inputs of an SI scene.
     pub si: Option<SiParams>,
     /// Branches.
-    pub branches: Vec<Branch>,
+    pub branches: Vec<BranchSpec>,
     /// Curves to draw.
     pub curves: Vec<Curve>,
     /// The curves drawn on a logarithmic y axis (some of `curves`).
@@ -483,7 +483,7 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
     }
     let scene_solver = raw.solver.clone().unwrap_or_default();
     only_its_methods_setting(&scene_solver, None, "solver")?;
-    let mut branches: Vec<Branch> = Vec::new();
+    let mut branches: Vec<BranchSpec> = Vec::new();
     for (i, b) in raw.branches.iter().enumerate() {
         let at = format!("branches[{i}]");
         let branch = match &si {
@@ -520,7 +520,7 @@ fn validate(raw: SceneFile) -> Result<Scene, String> {
                 log: raw.log_curves.contains(&curve),
             })
             .collect();
-        branches.push(Branch { drawn, ..branch });
+        branches.push(BranchSpec { drawn, ..branch });
     }
     let mut maps: Vec<Map> = Vec::new();
     for (i, m) in raw.maps.iter().enumerate() {
@@ -629,7 +629,7 @@ fn validate_branch(
     scene_solver: &SolverFile,
     b: &BranchFile,
     at: &str,
-) -> Result<Branch, String> {
+) -> Result<BranchSpec, String> {
     let key = |k: &str| format!("{at}.{k}");
     let (param, si) = swept(si, &b.param, at)?;
     for (k, v) in [("from", b.from), ("to", b.to)] {
@@ -712,7 +712,7 @@ fn validate_branch(
     };
     let name = b.name.clone().unwrap_or_else(|| b.param.clone());
     check_name(&key("name"), &name, false)?;
-    Ok(Branch {
+    Ok(BranchSpec {
         name,
         param,
         si,
@@ -782,7 +782,7 @@ fn admissible(
     }
 }
 
-impl Branch {
+impl BranchSpec {
     /// What it sweeps.
     pub fn swept(&self) -> Swept {
         match &self.si {

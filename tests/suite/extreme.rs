@@ -2,7 +2,7 @@
 //! either reaches its edge with every identity within tolerance and valid, or stops with a
 //! named diagnostic; never NaN, never a numerical failure.
 
-use cellad::results::{Boundary, EventKind, Failure, Outcome};
+use cellad::results::{Boundary, CellEvent, Failure, Outcome};
 use cellad::run::{run_scenes, Silent};
 
 #[test]
@@ -77,10 +77,10 @@ fn every_stress_case_converges_or_stops_with_a_named_diagnostic() {
                 let event = b.events.last().expect("the boundary event");
                 let same = matches!(
                     (why, event.kind),
-                    (Boundary::Invalid(v), EventKind::Invalid { condition }) if *v == condition
+                    (Boundary::Invalid(v), CellEvent::Invalid { condition }) if *v == condition
                 ) || matches!(
                     (why, event.kind),
-                    (Boundary::ContactVanished, EventKind::ContactVanished)
+                    (Boundary::ContactVanished, CellEvent::ContactVanished)
                 );
                 assert!(same, "{}: {} after {}", r.scene.name, b.outcome, event);
                 assert_eq!(

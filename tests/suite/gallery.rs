@@ -4,7 +4,7 @@
 use cellad::cell::observables::Violation;
 use cellad::cell::{Curve, Quantity};
 use cellad::output;
-use cellad::results::{EventKind, Outcome};
+use cellad::results::{CellEvent, Outcome};
 use cellad::run::{run_scenes, Silent};
 use std::path::Path;
 
@@ -113,7 +113,7 @@ fn shipped_scenes_run_and_draw_what_they_ask_for() {
         }
         for obs in &r.scene.curves {
             let c = count(&svg(&format!("{obs}.svg")));
-            let events = |is_kind: fn(&EventKind) -> bool| {
+            let events = |is_kind: fn(&CellEvent) -> bool| {
                 r.branches
                     .iter()
                     .flat_map(|b| &b.events)
@@ -123,19 +123,19 @@ fn shipped_scenes_run_and_draw_what_they_ask_for() {
             assert_eq!(c.series, r.branches.len(), "{}/{obs}: series", r.scene.name);
             assert_eq!(
                 c.kinks,
-                events(|k| matches!(k, EventKind::Kink { .. })),
+                events(|k| matches!(k, CellEvent::Kink { .. })),
                 "{}/{obs}: kink markers",
                 r.scene.name
             );
             assert_eq!(
                 c.folds,
-                events(|k| *k == EventKind::Fold),
+                events(|k| *k == CellEvent::Fold),
                 "{}/{obs}: fold markers",
                 r.scene.name
             );
             assert_eq!(
                 c.invalid > 0,
-                events(|k| matches!(k, EventKind::Invalid { .. })) > 0,
+                events(|k| matches!(k, CellEvent::Invalid { .. })) > 0,
                 "{}/{obs}: invalid markers",
                 r.scene.name
             );
@@ -191,10 +191,10 @@ fn fold_and_invalid_events_are_drawn_and_labelled() {
     let mut r = run_scenes(std::slice::from_ref(&scene), &Silent).remove(0);
     let b = &mut r.branches[0];
     let mut fold = b.events[0].clone();
-    fold.kind = EventKind::Fold;
+    fold.kind = CellEvent::Fold;
     fold.value = 0.5;
     let mut invalid = b.events[0].clone();
-    invalid.kind = EventKind::Invalid {
+    invalid.kind = CellEvent::Invalid {
         condition: Violation::MembraneBelowSubstrate,
     };
     invalid.value = 1.5;

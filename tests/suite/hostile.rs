@@ -4,7 +4,6 @@
 use cellad::cell::solve::sphere_guess;
 use cellad::cell::{solve, SolverSettings};
 use cellad::model::Params;
-use proptest::prelude::*;
 use std::process::Command;
 
 use crate::common;
@@ -101,72 +100,88 @@ fn solve_reaches_stress_cases_by_continuation() {
     }
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+/// The seed of the random cases below (CELLAD_SEED; every failure names its case).
+fn seed() -> u64 {
+    common::env_number("CELLAD_SEED", 20_261_217)
+}
 
-    /// Arbitrary text and arbitrary JSON never panic the scene parser.
-    #[test]
-    fn scene_parser_never_panics(text in ".{0,200}") {
-        let _ = cellad::scene::parse(&text, "random");
+/// Arbitrary text never panics the scene parser.
+#[test]
+fn scene_parser_never_panics() {
+    let seed = seed();
+    for i in 0..256 {
+        let text = common::SplitMix::case(seed, i).text(200);
+        let parsed = std::panic::catch_unwind(|| cellad::scene::parse(&text, "random"));
+        assert!(parsed.is_ok(), "case {i} of CELLAD_SEED={seed}: {text:?}");
     }
+}
 
-    /// Structurally plausible scenes with random values: accepted scenes satisfy the rules.
-    #[test]
-    fn random_scenes_are_accepted_only_when_valid(
-        param in prop::sample::select(vec!["r0", "zeta", "kappa", "gamma", "gamma3", "h0", "rho_l", "bogus"]),
-        from in prop::num::f64::ANY,
-        to in prop::num::f64::ANY,
-        log in any::<bool>(),
-        mark in prop::num::f64::ANY,
-    ) {
+/// Structurally plausible scenes with random values: accepted scenes satisfy the rules.
+#[test]
+fn random_scenes_are_accepted_only_when_valid() {
+    let params = [
+        "r0", "zeta", "kappa", "gamma", "gamma3", "h0", "rho_l", "bogus",
+    ];
+    let seed = seed();
+    for i in 0..256 {
+        let mut r = common::SplitMix::case(seed, i);
+        let param = params[(r.next() % params.len() as u64) as usize];
+        let (from, to, log, mark) = (
+            r.any_f64(),
+            r.any_f64(),
+            r.next().is_multiple_of(2),
+            r.any_f64(),
+        );
         let text = format!(
             r#"{{"name": "p", "branches": [{{"param": "{param}", "from": {from:e}, "to": {to:e}, "log": {log}, "marks": [{mark:e}]}}]}}"#
         );
+        let case = format!("case {i} of CELLAD_SEED={seed}: {text}");
         if let Ok(scene) = cellad::scene::parse(&text, "random") {
             let b = &scene.branches[0];
-            prop_assert!(b.from.is_finite() && b.to.is_finite() && b.from != b.to);
-            prop_assert!(!b.log || (b.from > 0.0 && b.to > 0.0));
+            assert!(
+                b.from.is_finite() && b.to.is_finite() && b.from != b.to,
+                "{case}"
+            );
+            assert!(!b.log || (b.from > 0.0 && b.to > 0.0), "{case}");
             let (lo, hi) = (b.from.min(b.to), b.from.max(b.to));
-            prop_assert!(b.marks.iter().all(|m| *m >= lo && *m <= hi));
+            assert!(b.marks.iter().all(|m| *m >= lo && *m <= hi), "{case}");
             for v in [b.from, b.to] {
-                prop_assert!(scene.params.with(b.param, v).validate().is_ok());
+                assert!(scene.params.with(b.param, v).validate().is_ok(), "{case}");
             }
         }
     }
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
-
-    /// Random admissible parameter sets: a solve either converges with finite, checked
-    /// observables or fails with a reason; it never panics and never returns NaN.
-    #[test]
-    fn random_solves_never_panic_or_return_nan(
-        r0 in 2.9f64..4.0,
-        zeta_fraction in 0.0f64..0.99,
-        kappa in 0.0f64..100.0,
-        gamma_exp in -8.0f64..-2.0,
-        gamma3_exp in -9.0f64..-2.0,
-        h0 in 0.05f64..1.0,
-        rho_l in 0.0f64..3.0,
-    ) {
+/// Random admissible parameter sets: a solve either converges with finite, checked
+/// observables or fails with a reason; it never panics and never returns NaN.
+#[test]
+fn random_solves_never_panic_or_return_nan() {
+    let seed = seed();
+    for i in 0..48 {
+        let mut r = common::SplitMix::case(seed, i);
+        let r0 = r.uniform(2.9, 4.0);
         let zeta_max = 1.0 - 4.0 / (r0 * r0);
         let p = Params {
             r0,
-            zeta: zeta_fraction * zeta_max,
-            kappa,
-            gamma: 10f64.powf(gamma_exp),
-            gamma3: 10f64.powf(gamma3_exp),
-            h0,
-            rho_l,
+            zeta: r.uniform(0.0, 0.99) * zeta_max,
+            kappa: r.uniform(0.0, 100.0),
+            gamma: 10f64.powf(r.uniform(-8.0, -2.0)),
+            gamma3: 10f64.powf(r.uniform(-9.0, -2.0)),
+            h0: r.uniform(0.05, 1.0),
+            rho_l: r.uniform(0.0, 3.0),
         };
-        prop_assume!(p.validate().is_ok());
+        if p.validate().is_err() {
+            continue;
+        }
         if let Ok(s) = solve(&p, &sphere_guess(&p), &SolverSettings::default()) {
             let o = s.observables;
-            for v in [o.f_ad, o.f_ad_km, o.p_f, o.p_c, o.p_m, o.height, o.u_c, o.phi_c, o.phi_s, o.residual] {
-                prop_assert!(v.is_finite(), "{:?}", o);
+            for v in [
+                o.f_ad, o.f_ad_km, o.p_f, o.p_c, o.p_m, o.height, o.u_c, o.phi_c, o.phi_s,
+                o.residual,
+            ] {
+                assert!(v.is_finite(), "case {i} of CELLAD_SEED={seed} ({p}): {o:?}");
             }
-            prop_assert!(o.residual <= 1e-10);
+            assert!(o.residual <= 1e-10, "case {i} of CELLAD_SEED={seed} ({p})");
         }
     }
 }

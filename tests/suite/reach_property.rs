@@ -13,32 +13,13 @@ use cellad::run::reach::{solve_reaching, MOST_STEPS};
 use rayon::prelude::*;
 use std::time::Instant;
 
-/// splitmix64.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// Log-uniform in [lo, hi].
-    fn log(&mut self, lo: f64, hi: f64) -> f64 {
-        (lo.ln() + self.unit() * (hi.ln() - lo.ln())).exp()
-    }
-}
+use crate::common::{env_number, SplitMix};
 
 /// Case `i` of `seed`: r0 log-uniform in [2.05, 10], zeta uniform below its P0 bound
 /// 1 - 4/r0^2, and the others log-uniform over wide ranges around the original state
 /// (kappa 1e-3..1e2, gamma 1e-8..1, gamma3 1e-10..1e-1, h0 1e-2..2, rho_l 1e-3..10).
 fn case(seed: u64, i: u64) -> Params {
-    let mut r = SplitMix(seed ^ i.wrapping_mul(0xd1b5_4a32_d192_ed03));
+    let mut r = SplitMix::case(seed, i);
     let r0 = r.log(2.05, 10.0);
     let zeta = (1.0 - 4.0 / (r0 * r0)) * r.unit();
     Params {
@@ -50,16 +31,6 @@ fn case(seed: u64, i: u64) -> Params {
         h0: r.log(1e-2, 2.0),
         rho_l: r.log(1e-3, 10.0),
     }
-}
-
-fn env(name: &str, default: u64) -> u64 {
-    std::env::var(name)
-        .ok()
-        .map(|v| {
-            v.parse()
-                .unwrap_or_else(|_| panic!("{name}={v} is not a number"))
-        })
-        .unwrap_or(default)
 }
 
 /// A failure names what happened and where: one of the walks' or solves' own words.
@@ -88,8 +59,8 @@ type Outcome = (u64, Params, f64, Result<bool, (String, u64)>);
 
 #[test]
 fn every_admissible_solve_finishes_or_is_diagnosed_within_its_budget() {
-    let seed = env("CELLAD_SEED", 20_261_217);
-    let cases = env("CELLAD_CASES", 200);
+    let seed = env_number("CELLAD_SEED", 20_261_217);
+    let cases = env_number("CELLAD_CASES", 200);
     let outcomes: Vec<Outcome> = (0..cases)
         .into_par_iter()
         .map(|i| {

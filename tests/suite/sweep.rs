@@ -2,7 +2,7 @@
 
 use cellad::cell::{solve, SolverSettings, Unknowns};
 use cellad::model::{ParamName, Params};
-use cellad::results::{EventKind, Outcome};
+use cellad::results::{CellEvent, Outcome};
 use cellad::run::{run_scenes, Silent};
 use std::path::Path;
 
@@ -47,7 +47,7 @@ fn ligand_branch_from_the_free_sphere_saturates_at_the_kink() {
         limited.observables.rho_b
     );
     let f_star = kink.solution.observables.f_ad;
-    let EventKind::Kink {
+    let CellEvent::Kink {
         slope_below,
         slope_above,
         ..
@@ -96,7 +96,7 @@ fn a_kinks_uncertainty_contains_the_kink_of_tighter_solves() {
         let scene = cellad::scene::load(Path::new(path)).unwrap();
         let result = run_scenes(std::slice::from_ref(&scene), &Silent);
         let kink = result[0].branches[0].kinks().next().expect("a kink");
-        let EventKind::Kink {
+        let CellEvent::Kink {
             uncertainty: Some(u),
             ..
         } = kink.kind
@@ -161,7 +161,7 @@ fn a_kink_crossed_either_way_lies_on_its_hyperplane() {
         let b = result[0].branches.iter().find(|b| b.name == name).unwrap();
         assert_eq!(b.outcome, Outcome::Reached, "{name}");
         let kink = b.kinks().next().expect("a kink").clone();
-        let EventKind::Kink {
+        let CellEvent::Kink {
             uncertainty: Some(u),
             ..
         } = kink.kind

@@ -1,7 +1,7 @@
 //! What `valid` promises: every identity within the bound the method's accuracy sets, and
 //! stated uncertainties that contain the true value.
 
-use cellad::results::EventKind;
+use cellad::results::CellEvent;
 use cellad::run::{run_scenes, Silent};
 
 /// The ligand scene (sweeps/ligand.json) with `solver`.
@@ -29,7 +29,7 @@ fn kink_of(scene: cellad::scene::Scene, tol: f64) -> (f64, f64) {
         .events
         .iter()
         .filter_map(|e| match e.kind {
-            EventKind::Kink { uncertainty, .. } => Some((e.value, uncertainty.unwrap())),
+            CellEvent::Kink { uncertainty, .. } => Some((e.value, uncertainty.unwrap())),
             _ => None,
         })
         .collect();

@@ -36,4 +36,5 @@ pub use branch::{
 };
 pub use refiner::Refiner;
 pub use settings::{ContinuationSettings, SettingsBuilder};
+pub use step_control::STALL_WINDOW;
 pub use walk::{continuation, Observer, Start};

@@ -35,7 +35,7 @@ impl Walker<'_> {
 }
 
 /// Points over which a branch's progress is judged for runaways and stalls.
-pub(super) const STALL_WINDOW: usize = 50;
+pub const STALL_WINDOW: usize = 50;
 
 /// A runaway or a stall at the end of `points`: over the last [`STALL_WINDOW`] points
 /// (with arclengths `arcs`), p moved by less than 1e-3 of the arclength while the unknown

@@ -13,28 +13,28 @@ use crate::cell::{Curve, Quantity};
 use crate::format::{number, significant};
 use crate::model::Swept;
 use crate::results::{
-    Boundary, BranchResult, Event, EventKind, Failure, Outcome, SceneResult, SolutionRecord,
+    Boundary, BranchResult, CellEvent, EventRecord, Failure, Outcome, SceneResult, SolutionRecord,
 };
 use crate::scene::{Printed, Reference};
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;
 
-fn event_label(e: &Event, reading: &Reading) -> String {
+fn event_label(e: &EventRecord, reading: &Reading) -> String {
     let at = format!(
         "{}* = {}",
         swept_symbol(e.param),
         swept_value(e.param, e.value)
     );
     match e.kind {
-        EventKind::Kink { .. } if reading.curve == Curve::Of(Quantity::FAd) => format!(
+        CellEvent::Kink { .. } if reading.curve == Curve::Of(Quantity::FAd) => format!(
             "kink: {at}, {}* = {}",
             if reading.si { "F_ad" } else { "F̄_ad" },
             reading.label(&e.solution)
         ),
-        EventKind::Kink { .. } => format!("kink: {at}"),
-        EventKind::Fold => format!("fold: {at}"),
-        EventKind::ContactVanished => format!("contact vanished: {at}"),
-        EventKind::Invalid { condition } => format!("invalid ({}): {at}", condition.name()),
+        CellEvent::Kink { .. } => format!("kink: {at}"),
+        CellEvent::Fold => format!("fold: {at}"),
+        CellEvent::ContactVanished => format!("contact vanished: {at}"),
+        CellEvent::Invalid { condition } => format!("invalid ({}): {at}", condition.name()),
     }
 }
 
@@ -311,9 +311,9 @@ where
         {
             let at = frame.px((e.value / axis.factor, reading.value(&e.solution)));
             match e.kind {
-                EventKind::Kink { .. } => overlay.kink(at),
-                EventKind::Fold => overlay.fold(at),
-                EventKind::Invalid { .. } | EventKind::ContactVanished => overlay.cross(at),
+                CellEvent::Kink { .. } => overlay.kink(at),
+                CellEvent::Fold => overlay.fold(at),
+                CellEvent::Invalid { .. } | CellEvent::ContactVanished => overlay.cross(at),
             }
             labels.push((at, event_label(e, reading)));
         }

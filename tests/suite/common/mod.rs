@@ -49,3 +49,81 @@ pub fn assert_rejected(text: &str, expect: &str) {
     assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
     assert!(!out.exists(), "{text}: output written");
 }
+
+/// A seeded generator (splitmix64) for the random tests: cases are replayable from
+/// CELLAD_SEED, which every failure names.
+pub struct SplitMix(pub u64);
+
+impl SplitMix {
+    /// The generator of case `i` of `seed`.
+    pub fn case(seed: u64, i: u64) -> Self {
+        SplitMix(seed ^ i.wrapping_mul(0xd1b5_4a32_d192_ed03))
+    }
+    /// The next 64 random bits.
+    pub fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    /// Uniform in [lo, hi).
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + self.unit() * (hi - lo)
+    }
+    /// Log-uniform in [lo, hi].
+    pub fn log(&mut self, lo: f64, hi: f64) -> f64 {
+        (lo.ln() + self.unit() * (hi.ln() - lo.ln())).exp()
+    }
+    /// Any f64 bit pattern half the time (NaN, infinities, subnormals, zeros of both
+    /// signs and every magnitude), the other half an edge value or a moderate number.
+    pub fn any_f64(&mut self) -> f64 {
+        const EDGES: [f64; 10] = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MIN_POSITIVE,
+            f64::MAX,
+            f64::EPSILON,
+        ];
+        match self.next() % 4 {
+            0 | 1 => f64::from_bits(self.next()),
+            2 => EDGES[(self.next() % EDGES.len() as u64) as usize],
+            _ => self.uniform(-10.0, 10.0),
+        }
+    }
+    /// A string of up to `most` characters: ASCII, JSON punctuation and arbitrary code
+    /// points mixed.
+    pub fn text(&mut self, most: usize) -> String {
+        let len = (self.next() % (most as u64 + 1)) as usize;
+        (0..len)
+            .map(|_| match self.next() % 4 {
+                0 => {
+                    let json = b"{}[]\":,.-+eE0123456789 \n\\";
+                    json[(self.next() % json.len() as u64) as usize] as char
+                }
+                1 => (b' ' + (self.next() % 95) as u8) as char,
+                _ => char::from_u32((self.next() % 0x11_0000) as u32).unwrap_or('\u{fffd}'),
+            })
+            .collect()
+    }
+}
+
+/// The value of environment variable `name` as a number, or `default`.
+pub fn env_number(name: &str, default: u64) -> u64 {
+    std::env::var(name)
+        .ok()
+        .map(|v| {
+            v.parse()
+                .unwrap_or_else(|_| panic!("{name}={v} is not a number"))
+        })
+        .unwrap_or(default)
+}
