@@ -125,7 +125,13 @@ pub(super) fn branch_to<P: ContinuationProblem>(
     settings: &ContinuationSettings,
     observer: &mut dyn Observer,
 ) -> numerics::Result<continuation::Branch> {
-    let settings = settings.to_builder().ending_at(from, to).build()?;
+    // The cell keeps the Jacobians of marks and events: its error estimates there start
+    // from them.
+    let settings = settings
+        .to_builder()
+        .ending_at(from, to)
+        .keep_jacobians(true)
+        .build()?;
     let mut start = Start::new(x0, from).towards(to);
     start.tangent = tangent0;
     match continuation::continuation(problem, start, &settings, observer) {

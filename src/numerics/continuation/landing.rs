@@ -45,7 +45,7 @@ impl Walker<'_> {
             p,
             tangent,
             iterations: report.iterations,
-            jacobian: Some(jac),
+            jacobian: self.settings.keep_jacobians().then_some(jac),
         })
     }
 

@@ -190,7 +190,7 @@ impl Walker<'_> {
                     p,
                     tangent,
                     iterations: point.iterations,
-                    jacobian: Some(jac),
+                    jacobian: self.settings.keep_jacobians().then_some(jac),
                 })
             });
         // Where the refinement does not converge (its fold condition may have a noise
@@ -264,7 +264,9 @@ impl Walker<'_> {
                 Err(reason) => return Err(reason),
             };
             let mut located = located;
-            located.point.jacobian = self.chord.jacobian.clone();
+            if self.settings.keep_jacobians() {
+                located.point.jacobian = self.chord.jacobian.clone();
+            }
             let s = arclength(&located.point);
             if breaks {
                 let z = append(&located.point.x, located.point.p);

@@ -18,6 +18,7 @@ pub struct ContinuationSettings {
     p_min: f64,
     p_max: f64,
     state_bound: Option<f64>,
+    keep_jacobians: bool,
     detect_folds: bool,
     event_tol: f64,
     theta: f64,
@@ -38,6 +39,7 @@ impl Default for ContinuationSettings {
             p_min: f64::NEG_INFINITY,
             p_max: f64::INFINITY,
             state_bound: None,
+            keep_jacobians: false,
             detect_folds: true,
             event_tol: 1e-10,
             theta: 0.5,
@@ -93,6 +95,11 @@ impl ContinuationSettings {
     /// reaches it (a terminal event, [`super::EventKind::StateBound`]).
     pub fn state_bound(&self) -> Option<f64> {
         self.state_bound
+    }
+    /// Whether the points that leave the walk (marks, events, the end) keep the engine's
+    /// [F_x | F_p] there ([`super::BranchPoint::jacobian`]).
+    pub fn keep_jacobians(&self) -> bool {
+        self.keep_jacobians
     }
     /// Whether folds are detected.
     pub fn detect_folds(&self) -> bool {
@@ -192,6 +199,13 @@ impl SettingsBuilder {
     /// Bound the state's size: the branch ends where ‖x‖∞ reaches `v` (finite, > 0).
     pub fn state_bound(mut self, v: f64) -> Self {
         self.0.state_bound = Some(v);
+        self
+    }
+    /// Keep the engine's [F_x | F_p] at the points that leave the walk (marks, events,
+    /// the end), for a later solve at or near them (off by default: n × (n + 1) numbers
+    /// a point).
+    pub fn keep_jacobians(mut self, v: bool) -> Self {
+        self.0.keep_jacobians = v;
         self
     }
     /// Detect folds.
