@@ -386,9 +386,7 @@ pub fn newton_frozen_within(
         Some(r) if r.converged => r,
         Some(failed) => {
             let mut r = rounds(None);
-            r.iterations += failed.iterations;
-            r.residual_evaluations += failed.residual_evaluations;
-            r.jacobian_evaluations += failed.jacobian_evaluations;
+            r.add_work(&failed);
             r
         }
         None => rounds(None),

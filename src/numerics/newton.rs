@@ -77,8 +77,7 @@ impl NewtonSettings {
         self.tol
     }
     /// A Newton step ‖Δx‖∞ ≤ step_tol (1 + ‖x‖∞) ends the iteration: the unknowns are
-    /// then determined to that size. The point is accepted only where ‖F‖∞ also meets
-    /// `tol` or the residual is at its rounding floor (see [`NewtonReport::converged`]).
+    /// then determined to that size. The point is accepted only where ‖F‖∞ meets `tol`.
     /// 0 switches it off.
     pub fn step_tol(&self) -> f64 {
         self.step_tol
@@ -204,7 +203,7 @@ pub struct NewtonReport {
     pub x: DVector<f64>,
     /// ‖F(x)‖∞ there.
     pub residual_inf: f64,
-    /// Whether ‖F‖∞ ≤ tol, or the increment test was met.
+    /// Whether ‖F‖∞ ≤ tol: an accepted point always meets the tolerance.
     pub converged: bool,
     /// Iterations over all phases.
     pub iterations: u64,
@@ -789,12 +788,12 @@ pub fn solve_with<S: SquareSystem + ?Sized>(
         if phase_inf <= best_inf {
             (best, best_inf) = (phase.x, phase_inf);
             stop_reason = format!("polish: {}", phase.reason);
-            (small_increment, stagnated) = (phase.small_increment, phase.stagnated);
+            stagnated = phase.stagnated;
         }
     }
     let residual_inf = best_inf;
     NewtonReport {
-        converged: residual_inf <= settings.tol || small_increment,
+        converged: residual_inf <= settings.tol,
         jacobian: adapter.final_chord(predicted_from.as_ref().unwrap_or(&best)),
         x: best,
         residual_inf,
@@ -803,6 +802,9 @@ pub fn solve_with<S: SquareSystem + ?Sized>(
         jacobian_evaluations: adapter.jacobians.get(),
         used_trust_region,
         stop_reason,
+        // (A step below the increment test's size that leaves the residual above the
+        // tolerance is not accepted; nor is it taken for the floor, which it need not be:
+        // at a singular Jacobian, such as the free sphere's, the steps are small too.)
         stagnated: stagnated && residual_inf > settings.tol,
         predicted: predicted_from.is_some(),
     }
@@ -892,9 +894,9 @@ pub fn solve_in_rounds(
                 break;
             }
         };
-        total.iterations += report.iterations;
-        total.residual_evaluations += report.residual_evaluations + 1;
-        total.jacobian_evaluations += report.jacobian_evaluations;
+        // (And one residual evaluation for the judgement below.)
+        total.add_work(&report);
+        total.residual_evaluations += 1;
         total.used_trust_region |= report.used_trust_region;
         let residual = match thawed(&report.x) {
             Ok(r) => r,

@@ -41,29 +41,49 @@ fn assert_order(errors: &[f64], order: f64, within: f64) {
     }
 }
 
-/// At N = 600 the residual's rounding floor (|F| ~ ε |u| / h² ≈ 1.2e-10) lies above the
-/// default tolerance 1e-10, as at N = 1000 (1e-10 there, 45 s with dense LU): the same
-/// check in a fifth of the time.
+/// At N = 600 the residual's rounding floor near the fold (|F| ~ ε |u| / h², about
+/// 1e-10 there) lies at the default tolerance 1e-10. Every accepted point meets the
+/// tolerance it was solved to: at 1e-9 the branch goes round the fold with every point
+/// within it; at the default the branch stops short near the fold and says why, with
+/// every point it accepted within 1e-10. (N = 1000, a floor just as near, would
+/// take 78 s of dense LU for the same check.)
 #[test]
-fn bratu_by_differences_with_600_points_goes_round_its_fold_with_default_settings() {
+fn bratu_by_differences_with_600_points_accepts_only_points_that_meet_the_tolerance() {
     let problem = BratuFd { n: 600, u_max: 1.5 };
-    let b = from_zero(&problem, &ContinuationSettings::default());
+    let loose = ContinuationSettings::builder()
+        .newton_tol(1e-9)
+        .build()
+        .unwrap();
+    let b = from_zero(&problem, &loose);
     // It goes round the fold and stops on the upper branch at max u = 1.5.
     assert_eq!(b.stop, Stop::Terminal(EventKind::Monitor(0)), "{}", b.stop);
     let (lambda, u, before) = fold(&b);
     assert!(before <= 150, "{before} points up to the fold");
     // The fold of the N = 600 discretisation is within O(h²) of the continuous one (the
-    // bound of N = 1000 scaled by h²; it is 5.1e-6 off, in 52 points).
+    // bound of N = 1000 scaled by h²; it is 5.1e-6 off).
     assert!(
         (lambda - LAMBDA_C).abs() < 3e-6 * (1000.0f64 / 600.0).powi(2),
         "λ* = {lambda}"
     );
-    // Its state solves the equations: the default tolerance, or the residual's rounding
-    // floor (|F| ~ ε |u| / h² ≈ 1e-10 here), which the increment test accepts.
     let r = problem.residual(&u, lambda).unwrap().amax();
-    assert!(r < 5e-10, "residual at the fold {r:e}");
+    assert!(r <= 1e-9, "residual at the fold {r:e}");
     for pt in &b.points {
-        assert!(problem.residual(&pt.x, pt.p).unwrap().amax() < 5e-10);
+        assert!(problem.residual(&pt.x, pt.p).unwrap().amax() <= 1e-9);
+    }
+    let strict = from_zero(&problem, &ContinuationSettings::default());
+    // It stops short where it cannot meet 1e-10, saying why: the floor, or steps too small
+    // with increments of rounding size (the increment test no longer accepts).
+    match &strict.stop {
+        Stop::ResidualFloor { residual, .. } => assert!(*residual > 1e-10, "{residual:e}"),
+        Stop::StepTooSmall { error, .. } => {
+            assert!(error.to_string().contains("step_tol"), "{error}")
+        }
+        Stop::Terminal(_) => {}
+        other => panic!("stopped with {other}"),
+    }
+    for pt in &strict.points {
+        let r = problem.residual(&pt.x, pt.p).unwrap().amax();
+        assert!(r <= 1e-10, "a point accepted at {r:e} above tol 1e-10");
     }
 }
 
