@@ -29,20 +29,9 @@ fn shipped_chart(name: &str) -> &'static str {
 
 fn compute_charts() -> Vec<(String, String)> {
     // The gallery and the stress set, whose branches end early in every way they can.
-    let mut paths: Vec<_> = ["sweeps", "sweeps/extreme"]
-        .iter()
-        .flat_map(|d| std::fs::read_dir(d).unwrap())
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "json"))
-        .collect();
-    paths.sort();
-    let scenes: Vec<_> = paths
-        .iter()
-        .map(|p| cellad::scene::load(p).unwrap())
-        .collect();
     let mut charts = Vec::new();
-    for r in run_scenes(&scenes, &Silent) {
-        for (name, svg) in cellad::output::charts::scene_charts(&r).unwrap() {
+    for (_, r) in crate::common::shipped() {
+        for (name, svg) in cellad::output::charts::scene_charts(r).unwrap() {
             charts.push((format!("{}/{name}", r.scene.name), svg));
         }
     }

@@ -7,17 +7,9 @@ use cellad::run::{run_scenes, Silent};
 
 #[test]
 fn every_stress_case_converges_or_stops_with_a_named_diagnostic() {
-    let mut paths: Vec<_> = std::fs::read_dir("sweeps/extreme")
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    paths.sort();
-    assert!(paths.len() >= 8, "stress scenes: {paths:?}");
-    let scenes: Vec<_> = paths
-        .iter()
-        .map(|p| cellad::scene::load(p).unwrap())
-        .collect();
-    for r in run_scenes(&scenes, &Silent) {
+    let results = crate::common::shipped_in("sweeps/extreme");
+    assert!(results.len() >= 8, "stress scenes: {}", results.len());
+    for r in results {
         let b = &r.branches[0];
         assert!(!b.outcome.is_failure(), "{}: {}", r.scene.name, b.outcome);
         assert!(!b.points.is_empty());

@@ -72,8 +72,9 @@ fn shipped_scenes_run_and_draw_what_they_ask_for() {
     ] {
         assert!(names.contains(&expected), "missing scene {expected}");
     }
-    let results = run_scenes(&scenes, &Silent);
-    for r in &results {
+    let results = crate::common::shipped_in("sweeps");
+    assert_eq!(results.len(), scenes.len());
+    for r in results.iter().copied() {
         assert!(
             !r.scene.description.is_empty(),
             "{}: no description",

@@ -127,3 +127,38 @@ pub fn env_number(name: &str, default: u64) -> u64 {
         })
         .unwrap_or(default)
 }
+
+/// The shipped scenes, computed once for every test that reads them: the gallery's
+/// (`sweeps/*.json`) and the stress set's (`sweeps/extreme/*.json`), each with the folder
+/// it came from, in the order of their paths.
+pub fn shipped() -> &'static [(&'static str, cellad::results::SceneResult)] {
+    static SHIPPED: std::sync::OnceLock<Vec<(&'static str, cellad::results::SceneResult)>> =
+        std::sync::OnceLock::new();
+    SHIPPED.get_or_init(|| {
+        let mut found = Vec::new();
+        for dir in ["sweeps", "sweeps/extreme"] {
+            let mut paths: Vec<_> = std::fs::read_dir(dir)
+                .unwrap()
+                .map(|e| e.unwrap().path())
+                .filter(|p| p.extension().is_some_and(|e| e == "json"))
+                .collect();
+            paths.sort();
+            found.extend(paths.into_iter().map(|p| (dir, p)));
+        }
+        let scenes: Vec<_> = found
+            .iter()
+            .map(|(_, p)| cellad::scene::load(p).unwrap())
+            .collect();
+        let results = cellad::run::run_scenes(&scenes, &cellad::run::Silent);
+        found.into_iter().map(|(d, _)| d).zip(results).collect()
+    })
+}
+
+/// The shipped scenes of folder `dir` ("sweeps" or "sweeps/extreme"), computed once.
+pub fn shipped_in(dir: &str) -> Vec<&'static cellad::results::SceneResult> {
+    shipped()
+        .iter()
+        .filter(|(d, _)| *d == dir)
+        .map(|(_, r)| r)
+        .collect()
+}
