@@ -4,17 +4,16 @@
 
 pub use super::error::EvaluationError;
 use super::observables::{profile, ProfileRow, Violation, PROFILE_CONTACT_SAMPLES};
-use super::shooting::{Discretisation, Method, ParamPath, ShootError, Shooting};
+use super::shooting::{Discretisation, Method, ParamPath, Shooting, Tally};
 use super::shooting::{Shot, ShotEnd, Unknowns, UNKNOWNS};
 use super::solve::{evaluate_shot, Solution};
 use crate::model::{ParamName, Params};
 use crate::model::{SiAxis, SiName, SiParams, Swept};
 use crate::numerics;
 use crate::numerics::bifurcation::{FreezablePlane, FrozenPlane, TwoParameterProblem};
-use crate::numerics::ode::OdeError;
 use crate::numerics::problem::{ContinuationProblem, Freezable, Frozen, Monitor};
 use nalgebra::{DMatrix, DVector};
-use std::cell::{Cell, OnceCell, RefCell};
+use std::cell::{OnceCell, RefCell};
 use std::collections::HashMap;
 
 /// Which of the cell's monitors a family watches.
@@ -91,18 +90,6 @@ struct Judged {
     /// Evaluated from the shot when first asked for (most shot points are iterates that
     /// no record looks at).
     solution: OnceCell<Solution>,
-}
-
-/// The steps a failed adaptive shot took, where its error tells: all it was allowed where
-/// it ran out of them, else (a state or step that broke down) counted as one.
-fn failed_steps(e: &ShootError) -> usize {
-    match e {
-        ShootError::Integration {
-            source: OdeError::TooManySteps { max },
-            ..
-        } => *max,
-        _ => 1,
-    }
 }
 
 /// Key of a point (x, parameters) for caches: the exact bits.
@@ -229,8 +216,10 @@ pub struct CellFamily {
     pub method: Method,
     /// The monitors, in order (see [`CellFamily::watching`]).
     monitors: Vec<CellMonitor>,
-    /// Shooting integrations made (residuals, Jacobian columns, evaluations).
-    integrations: Cell<u64>,
+    /// The shooting integrations made (residuals, Jacobian columns, evaluations) and
+    /// their steps (a replay its grid's, an adaptive shot those it took): the work, which
+    /// the time follows. The shooting counts them where it integrates.
+    tally: Tally,
     /// Solutions evaluated for the monitors, by point: the branch's records reuse them,
     /// and [`CellFamily::forget_evaluations`] empties it once they are recorded.
     evaluated: RefCell<HashMap<Vec<u64>, Judged>>,
@@ -241,9 +230,6 @@ pub struct CellFamily {
     /// [`CellFamily::steps`] reaches it, a continuation ends with `Stop::OutOfWork`.
     /// `None` (the default): no bound but the walk's own.
     pub budget: Option<u64>,
-    /// Integration steps taken (each shot's steps: a replay its grid's, a Jacobian its
-    /// grid's for each column): the work, which the time follows.
-    steps: Cell<u64>,
 }
 
 impl CellFamily {
@@ -257,9 +243,8 @@ impl CellFamily {
             method,
             monitors,
             evaluated: Default::default(),
-            integrations: Default::default(),
+            tally: Tally::new(),
             budget: None,
-            steps: Default::default(),
             tol: super::solve::effective_tol(
                 crate::numerics::newton::NewtonSettings::default().tol(),
                 method,
@@ -303,33 +288,14 @@ impl CellFamily {
 }
 
 impl CellFamily {
-    fn count(&self, n: u64) {
-        self.integrations.set(self.integrations.get() + n);
-    }
-
-    /// Count `n` integrations of `steps` steps each.
-    fn count_steps(&self, n: u64, steps: usize) {
-        self.steps.set(self.steps.get() + n * steps as u64);
-    }
-
-    /// The steps of an integration on `grid`, or on the method's own fixed grid (RK4).
-    fn grid_steps(&self, grid: Option<&[f64]>) -> usize {
-        match (grid, self.method) {
-            (Some(g), _) => g.len().saturating_sub(1).max(1),
-            (None, Method::Rk4 { steps }) => steps,
-            // (An adaptive shot's steps are counted from the shot itself.)
-            (None, Method::Adaptive { .. }) => 1,
-        }
-    }
-
-    /// Shooting integrations made so far.
+    /// Shooting integrations made so far (counted by the shooting where it makes them).
     pub fn integrations(&self) -> u64 {
-        self.integrations.get()
+        self.tally.integrations()
     }
 
     /// Integration steps taken so far (see [`CellFamily::budget`]).
     pub fn steps(&self) -> u64 {
-        self.steps.get()
+        self.tally.steps()
     }
 
     /// Drop the solutions kept for the records (once the branch is recorded).
@@ -337,12 +303,9 @@ impl CellFamily {
         self.evaluated.borrow_mut().clear();
     }
 
-    fn checked(&self, params: &Params) -> Result<Shooting, EvaluationError> {
+    fn checked(&self, params: &Params) -> Result<Shooting<'_>, EvaluationError> {
         params.validate()?;
-        Ok(Shooting {
-            params: *params,
-            method: self.method,
-        })
+        Ok(Shooting::counted(*params, self.method, &self.tally))
     }
 
     /// The checked solution at unknowns `x` and coordinate `p`; see [`CellFamily::evaluate_at`].
@@ -377,15 +340,7 @@ impl CellFamily {
         // no Jacobian, would otherwise converge there).
         let shooting = self.checked(params)?;
         let unknowns = Unknowns::from_slice(x.as_slice());
-        let integrations = shooting.best_shot_integrations(&unknowns);
-        self.count(integrations);
-        let shot = shooting.shoot(&unknowns, true);
-        let steps = match &shot {
-            Ok(s) => s.stats.steps + s.stats.rejected,
-            Err(e) => failed_steps(e),
-        };
-        self.count_steps(integrations, steps);
-        let shot = shot?;
+        let shot = shooting.shoot(&unknowns, true)?;
         self.keep(k, shot);
         Ok(())
     }
@@ -445,15 +400,6 @@ impl CellFamily {
         }
         let shooting = self.checked(params)?;
         let unknowns = Unknowns::from_slice(x.as_slice());
-        let integrations = match frozen {
-            Some(_) => 1,
-            None => shooting.best_shot_integrations(&unknowns),
-        };
-        self.count(integrations);
-        self.count_steps(
-            integrations,
-            self.grid_steps(frozen.map(|f| f.grid.as_slice())),
-        );
         let r = shooting.residual_on(&unknowns, frozen.map(|f| f.grid.as_slice()))?;
         Ok(DVector::from_column_slice(&r))
     }
@@ -469,8 +415,6 @@ impl CellFamily {
         frozen: &FrozenGrid,
     ) -> Result<DVector<f64>, EvaluationError> {
         let shooting = self.checked(params)?;
-        self.count(1);
-        self.count_steps(1, self.grid_steps(Some(&frozen.grid)));
         let unknowns = Unknowns::from_slice(x.as_slice());
         let shot = shooting.shoot_with(&unknowns, Discretisation::Replay(&frozen.grid), true)?;
         let residual = DVector::from_column_slice(&shot.residual);
@@ -493,18 +437,10 @@ impl CellFamily {
         // was judged already, that shot is at hand.
         let shooting = self.checked(params)?;
         let unknowns = Unknowns::from_slice(x.as_slice());
-        let columns = shooting.jacobian_integrations(&unknowns, paths.len());
         if let (None, Some((grid, base))) = (frozen, self.adapted_at(params, x)) {
-            self.count(columns);
-            self.count_steps(columns, self.grid_steps(Some(&grid)));
             let jac = shooting.jacobian_adapted(&unknowns, paths, &grid, &base)?;
             return Ok((DVector::from_column_slice(&base.residual), jac));
         }
-        self.count(1 + columns);
-        self.count_steps(
-            1 + columns,
-            self.grid_steps(frozen.map(|f| f.grid.as_slice())),
-        );
         let (shot, jac) =
             shooting.jacobian_on(&unknowns, paths, frozen.map(|f| f.grid.as_slice()))?;
         Ok((DVector::from_column_slice(&shot.residual), jac))
@@ -609,24 +545,14 @@ impl CellFamily {
         if delta <= 0.0 {
             return f64::NEG_INFINITY;
         }
-        let shooting = Shooting {
-            params: *params,
-            method: self.method,
-        };
+        let shooting = Shooting::counted(*params, self.method, &self.tally);
         // The grid the point was evaluated on, kept with its shot; adapted afresh only
         // where there is none (RK4 has a fixed grid and needs none).
         let grid = match self.adapted_at(params, &x.to_vector()) {
             Some((grid, _)) => Some(grid),
-            None if self.method.replays() => {
-                self.count(1);
-                let grid = shooting.grid_at(x);
-                self.count_steps(1, self.grid_steps(grid.as_deref()));
-                grid
-            }
+            None if self.method.replays() => shooting.grid_at(x),
             None => None,
         };
-        self.count(2);
-        self.count_steps(2, self.grid_steps(grid.as_deref()));
         let h = 1e-3 * delta;
         let mut moved = *x;
         moved.contact_angle += h;
@@ -861,10 +787,7 @@ mod tests {
         assert_eq!(family.integrations(), before + 1);
         assert_eq!(evaluated.residual.as_slice(), r.as_slice());
 
-        let loose = Shooting {
-            params,
-            method: Method::Adaptive { tol: 1e-6 },
-        };
+        let loose = Shooting::new(params, Method::Adaptive { tol: 1e-6 });
         let coarse = FrozenGrid {
             grid: loose.grid_at(&s.unknowns).unwrap(),
             ..frozen

@@ -16,6 +16,7 @@ use crate::numerics::ode::{self, Node, OdeError, OdeStats, OdeSystem, Stepping, 
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use std::f64::consts::{FRAC_PI_2, PI};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Number of unknowns and residuals.
 pub const UNKNOWNS: usize = 8;
@@ -405,27 +406,7 @@ fn difference(moved: &[f64; UNKNOWNS], base: &[f64; UNKNOWNS], step: f64) -> [f6
     std::array::from_fn(|i| (moved[i] - base[i]) / step)
 }
 
-impl Shooting {
-    /// Integrations of the Jacobian's columns at `x` with `paths` parameter paths (its
-    /// base not included): one per [`INTEGRATED_UNKNOWNS`] and per path, except at a point
-    /// contact, whose δ column is zero (see [`Shooting::jacobian_adapted`]), and which
-    /// without binding (the free sphere) moves a closed-form bottom cap with λ_B, ρ̄_B and
-    /// the pressure as well.
-    pub fn jacobian_integrations(&self, x: &Unknowns, paths: usize) -> u64 {
-        let unknowns = match (x.contact_angle == 0.0, self.closed_bottom(x)) {
-            (_, true) => 0,
-            (true, false) => INTEGRATED_UNKNOWNS.len() - 1,
-            (false, false) => INTEGRATED_UNKNOWNS.len(),
-        };
-        (unknowns + paths) as u64
-    }
-
-    /// Integrations a shot at `x` makes with [`Discretisation::Best`]: none at a point
-    /// contact without binding (the free sphere), which is two closed-form caps.
-    pub fn best_shot_integrations(&self, x: &Unknowns) -> u64 {
-        u64::from(!self.closed_bottom(x))
-    }
-
+impl Shooting<'_> {
     /// Whether the bottom segment at `x` is a closed-form cap for any λ_B, ρ̄_B and
     /// pressure: at a point contact without any binding force.
     fn closed_bottom(&self, x: &Unknowns) -> bool {
@@ -433,16 +414,74 @@ impl Shooting {
     }
 }
 
-/// The shooting map at fixed parameters.
+/// The integrations a shooting map makes and their steps, counted where it makes them
+/// (atomically: a Jacobian's columns are integrated in parallel). A replay or an RK4 shot
+/// counts its grid's steps, an adaptive shot the steps it took and rejected (all it was
+/// allowed where it ran out of them, one where it broke down).
+#[derive(Debug, Default)]
+pub struct Tally {
+    integrations: AtomicU64,
+    steps: AtomicU64,
+}
+
+impl Tally {
+    /// Nothing counted yet.
+    pub const fn new() -> Self {
+        Tally {
+            integrations: AtomicU64::new(0),
+            steps: AtomicU64::new(0),
+        }
+    }
+    /// Integrations made.
+    pub fn integrations(&self) -> u64 {
+        self.integrations.load(Ordering::Relaxed)
+    }
+    /// Their integration steps.
+    pub fn steps(&self) -> u64 {
+        self.steps.load(Ordering::Relaxed)
+    }
+    fn record(&self, steps: usize) {
+        self.integrations.fetch_add(1, Ordering::Relaxed);
+        self.steps.fetch_add(steps as u64, Ordering::Relaxed);
+    }
+}
+
+/// Where an uncounted shooting map counts.
+static UNCOUNTED: Tally = Tally::new();
+
+/// The shooting map at fixed parameters, counting its integrations in a [`Tally`].
 #[derive(Debug, Clone, Copy)]
-pub struct Shooting {
+pub struct Shooting<'t> {
     /// The seven groups.
     pub params: Params,
     /// Integration method.
     pub method: Method,
+    tally: &'t Tally,
 }
 
-impl Shooting {
+impl Shooting<'static> {
+    /// The map at `params` with `method`, its integrations not counted.
+    pub fn new(params: Params, method: Method) -> Self {
+        Shooting {
+            params,
+            method,
+            tally: &UNCOUNTED,
+        }
+    }
+}
+
+impl<'t> Shooting<'t> {
+    /// The map at `params` with `method`, counting its integrations in `tally`.
+    pub fn counted(params: Params, method: Method, tally: &'t Tally) -> Self {
+        Shooting {
+            params,
+            method,
+            tally,
+        }
+    }
+}
+
+impl Shooting<'_> {
     /// Evaluate the shooting map: the top cap in closed form, the bottom segment
     /// integrated (or, for a point contact without any binding force, the exact cap too).
     pub fn shoot(&self, x: &Unknowns, keep_nodes: bool) -> Result<Shot, ShootError> {
@@ -493,7 +532,7 @@ impl Shooting {
                 "shielding front at or below the contact front",
             ));
         }
-        let mut bottom = ode::integrate(
+        let integrated = ode::integrate(
             &bottom_sys,
             Supply::at(x.density_bottom, p.rho_l),
             psi0.ln(),
@@ -501,8 +540,15 @@ impl Shooting {
             (PI - x.shielding_front).ln(),
             stepping(method, replay),
             keep_nodes,
-        )
-        .map_err(|source| ShootError::Integration {
+        );
+        self.tally.record(match (replay, method, &integrated) {
+            (Some(grid), _, _) => grid.len().saturating_sub(1).max(1),
+            (None, Method::Rk4 { steps }, _) => steps,
+            (None, Method::Adaptive { .. }, Ok(b)) => b.stats.steps + b.stats.rejected,
+            (None, Method::Adaptive { .. }, Err(OdeError::TooManySteps { max })) => *max,
+            (None, Method::Adaptive { .. }, Err(_)) => 1,
+        });
+        let mut bottom = integrated.map_err(|source| ShootError::Integration {
             side: Side::Bottom,
             source,
         })?;
@@ -666,10 +712,7 @@ impl Shooting {
             let (residual, against, step) = if j >= UNKNOWNS {
                 let (value, path) = &paths[j - UNKNOWNS];
                 let step = fd_step(*value);
-                let shooting = Shooting {
-                    params: path(value + step),
-                    method: self.method,
-                };
+                let shooting = Shooting::counted(path(value + step), self.method, self.tally);
                 (shooting.integrated(x, grid)?, &base.residual, step)
             } else {
                 let step = fd_step(xa[j]);
@@ -748,7 +791,7 @@ impl Shooting {
     }
 }
 
-impl Shooting {
+impl Shooting<'_> {
     /// The adaptive step grid at `x`, to freeze the discretisation of the solves that
     /// follow (`None` for RK4, whose grid is fixed anyway, and where `x` cannot be shot).
     pub fn grid_at(&self, x: &Unknowns) -> Option<Vec<f64>> {
@@ -857,17 +900,14 @@ mod tests {
     use crate::model::ParamName;
 
     /// The solution at `p` from the sphere guess, and the shooting map there.
-    fn solved(p: Params) -> (Unknowns, Shooting) {
+    fn solved(p: Params) -> (Unknowns, Shooting<'static>) {
         let s = crate::cell::solve(
             &p,
             &crate::cell::solve::sphere_guess(&p),
             &Default::default(),
         )
         .unwrap();
-        let shooting = Shooting {
-            params: p,
-            method: Method::default(),
-        };
+        let shooting = Shooting::new(p, Method::default());
         (s.unknowns, shooting)
     }
 
@@ -904,10 +944,10 @@ mod tests {
         // before the shielding front.
         let p = Params::default().with(ParamName::RhoL, 0.988);
         let (x, _) = solved(p);
-        let shooting = Shooting {
-            params: p,
-            method: Method::parse("rk4", Some(Method::MAX_RK4_STEPS), None).unwrap(),
-        };
+        let shooting = Shooting::new(
+            p,
+            Method::parse("rk4", Some(Method::MAX_RK4_STEPS), None).unwrap(),
+        );
         let shot = shooting.shoot(&x, false).unwrap();
         assert!(shot.stats.switches >= 1 && shot.stats.steps > Method::MAX_RK4_STEPS);
         assert!(
@@ -967,21 +1007,32 @@ mod tests {
         let p = Params::default()
             .with(ParamName::Gamma, 2.0 * PI * 1e-4)
             .with(ParamName::RhoL, 0.0);
-        let shooting = Shooting {
-            params: p,
-            method: Method::default(),
-        };
         let x = Unknowns::free_sphere(&p);
         let path = |q: f64| p.with(ParamName::RhoL, q);
-        assert_eq!(shooting.jacobian_integrations(&x, 1), 1);
-        assert_eq!(shooting.best_shot_integrations(&x), 0);
+        // Integrations measured where they are made, by a tally: the free sphere's shot
+        // integrates nothing (two closed-form caps), and its Jacobian its integrated base
+        // and the parameter's column alone.
+        let measured = |p: Params, x: &Unknowns, jacobian: bool| {
+            let tally = Tally::new();
+            let shooting = Shooting::counted(p, Method::default(), &tally);
+            if jacobian {
+                let path = |q: f64| p.with(ParamName::RhoL, q);
+                shooting.jacobian(x, &[(p.rho_l, &path)]).unwrap();
+            } else {
+                shooting.shoot(x, false).unwrap();
+            }
+            tally.integrations()
+        };
+        assert_eq!(measured(p, &x, false), 0);
+        assert_eq!(measured(p, &x, true), 1 + 1);
         // With a contact every integrated column integrates; a point contact with binding
         // skips its zero δ column only.
         let (bound, bound_shooting) = solved(p.with(ParamName::RhoL, 0.5));
-        assert_eq!(bound_shooting.jacobian_integrations(&bound, 1), 5);
-        assert_eq!(bound_shooting.best_shot_integrations(&bound), 1);
+        assert_eq!(measured(bound_shooting.params, &bound, false), 1);
+        assert_eq!(measured(bound_shooting.params, &bound, true), 1 + 5);
         let point = Unknowns::free_sphere(&bound_shooting.params);
-        assert_eq!(bound_shooting.jacobian_integrations(&point, 1), 4);
+        assert_eq!(measured(bound_shooting.params, &point, true), 1 + 4);
+        let shooting = Shooting::new(p, Method::default());
         let (base, jac) = shooting.jacobian(&x, &[(0.0, &path)]).unwrap();
         assert!(jac
             .column(Unknowns::CONTACT_ANGLE)
@@ -1043,10 +1094,7 @@ mod tests {
         )
         .unwrap();
         let x = s.unknowns;
-        let shooting = Shooting {
-            params: p,
-            method: Method::Adaptive { tol: 1e-13 },
-        };
+        let shooting = Shooting::new(p, Method::Adaptive { tol: 1e-13 });
         let (_, jac) = shooting.jacobian(&x, &[]).unwrap();
         let xa = x.to_array();
         for j in 0..UNKNOWNS {

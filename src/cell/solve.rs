@@ -3,14 +3,14 @@
 use super::error::EvaluationError;
 use super::observables::{self, Margins, Observables, ProfileRow, Violation};
 use super::shooting::UNKNOWNS;
-use super::shooting::{Discretisation, Method, ShootError, Shooting};
+use super::shooting::{Discretisation, Method, ShootError, Shooting, Tally};
 use super::shooting::{Shot, Unknowns};
 use crate::model::binding::binding_force;
 use crate::model::Params;
 use crate::numerics;
 use crate::numerics::newton::{self, NewtonSettings, SquareSystem};
 use nalgebra::{DMatrix, DVector};
-use std::cell::{Cell, RefCell};
+use std::cell::RefCell;
 use std::f64::consts::PI;
 use std::time::Instant;
 
@@ -98,10 +98,7 @@ impl Solution {
 
     /// The profile along φ (re-integrates once, keeping the trajectory).
     pub fn profile(&self) -> Result<Vec<ProfileRow>, ShootError> {
-        let shooting = Shooting {
-            params: self.params,
-            method: self.method,
-        };
+        let shooting = Shooting::new(self.params, self.method);
         let shot = shooting.shoot(&self.unknowns, true)?;
         Ok(observables::profile(
             &self.params,
@@ -139,15 +136,14 @@ pub enum SolveError {
 /// The shooting map on a frozen step grid: a smooth function of the unknowns, so Newton
 /// converges quadratically instead of stalling on the noise of re-adapted grids.
 struct OnGrid<'g> {
-    shooting: Shooting,
+    /// The map, counting in the budget's tally.
+    shooting: Shooting<'g>,
     grid: Option<&'g [f64]>,
     /// A Jacobian to iterate with instead of differentiating (a chord).
     chord: Option<&'g DMatrix<f64>>,
     /// The residual at the point the grid was adapted at (known without integrating).
     known: Option<(&'g DVector<f64>, &'g [f64; UNKNOWNS])>,
-    /// Integrations made.
-    integrated: &'g Cell<u64>,
-    /// Their steps, and the most allowed (see [`Steps`]).
+    /// The steps taken and the most allowed (see [`Steps`]).
     steps: &'g Steps,
     /// Where a replayed shot passes the adaptive method's error test it is kept here, as
     /// the point's judgement (see [`Shot::max_error`]).
@@ -164,18 +160,12 @@ impl SquareSystem for OnGrid<'_> {
         let unknowns = Unknowns::from_slice(x.as_slice());
         self.steps.check()?;
         let Some(grid) = self.grid else {
-            let integrations = self.shooting.best_shot_integrations(&unknowns);
-            self.integrated.set(self.integrated.get() + integrations);
-            self.steps
-                .add(integrations, self.steps.fixed(self.shooting.method));
             return self
                 .shooting
                 .residual_on(&unknowns, None)
                 .map(|r| DVector::from_column_slice(&r))
                 .map_err(numerics::Error::from);
         };
-        self.integrated.set(self.integrated.get() + 1);
-        self.steps.add(1, grid.len());
         let shot = self
             .shooting
             .shoot_with(&unknowns, Discretisation::Replay(grid), true)?;
@@ -187,13 +177,7 @@ impl SquareSystem for OnGrid<'_> {
     }
     fn jacobian(&self, x: &DVector<f64>) -> numerics::Result<(DVector<f64>, DMatrix<f64>)> {
         let unknowns = Unknowns::from_slice(x.as_slice());
-        let columns = self.shooting.jacobian_integrations(&unknowns, 0);
         self.steps.check()?;
-        self.integrated.set(self.integrated.get() + 1 + columns);
-        let per = self
-            .grid
-            .map_or(self.steps.fixed(self.shooting.method), |g| g.len());
-        self.steps.add(1 + columns, per);
         self.shooting
             .jacobian_on(&unknowns, &[], self.grid)
             .map(|(shot, j)| (DVector::from_column_slice(&shot.residual), j))
@@ -206,12 +190,12 @@ impl SquareSystem for OnGrid<'_> {
 
 /// Integration steps a solve took and the most it may take: past them every further
 /// integration fails at once ("work budget spent"), so a solve whose shots grow costly
-/// (grids of many steps at extreme binding) ends after a bounded amount of work. A
-/// replay counts its grid's steps, an adaptive shot the steps it took (where it broke
-/// down, all it was allowed if it ran out of them, else one), an RK4 shot its steps.
+/// (grids of many steps at extreme binding) ends after a bounded amount of work. The
+/// shooting counts the steps (and integrations) in the budget's [`Tally`] where it
+/// integrates.
 #[derive(Debug, Default)]
 pub struct Steps {
-    taken: Cell<u64>,
+    tally: Tally,
     most: Option<u64>,
 }
 
@@ -223,44 +207,24 @@ impl Steps {
     /// At most `most` steps.
     pub fn at_most(most: u64) -> Self {
         Steps {
-            taken: Cell::new(0),
+            tally: Tally::new(),
             most: Some(most),
         }
     }
     /// The steps taken.
     pub fn taken(&self) -> u64 {
-        self.taken.get()
+        self.tally.steps()
     }
-    fn add(&self, integrations: u64, steps: usize) {
-        self.taken
-            .set(self.taken.get() + integrations * steps.max(1) as u64);
-    }
-    /// The steps of a shot on the method's own grid (RK4); an adaptive shot's are counted
-    /// from the shot.
-    fn fixed(&self, method: Method) -> usize {
-        match method {
-            Method::Rk4 { steps } => steps,
-            Method::Adaptive { .. } => 1,
-        }
+    /// The integrations made.
+    pub fn integrations(&self) -> u64 {
+        self.tally.integrations()
     }
     /// `Err` once the budget is spent.
     fn check(&self) -> Result<(), EvaluationError> {
         match self.most {
-            Some(most) if self.taken.get() >= most => Err(EvaluationError::WorkSpent { most }),
+            Some(most) if self.tally.steps() >= most => Err(EvaluationError::WorkSpent { most }),
             _ => Ok(()),
         }
-    }
-    /// Count an adaptive shot's steps, from the shot or its error.
-    fn shot(&self, integrations: u64, shot: &Result<Shot, ShootError>) {
-        let steps = match shot {
-            Ok(s) => s.stats.steps + s.stats.rejected,
-            Err(ShootError::Integration {
-                source: crate::numerics::ode::OdeError::TooManySteps { max },
-                ..
-            }) => *max,
-            Err(_) => 1,
-        };
-        self.add(integrations, steps);
     }
 }
 
@@ -305,7 +269,9 @@ pub fn newton_frozen_within(
     chord: Option<&DMatrix<f64>>,
     steps: &Steps,
 ) -> FrozenSolve {
-    let integrated = Cell::new(0u64);
+    // Counted in the budget's tally, from here on.
+    let shooting = &Shooting::counted(shooting.params, shooting.method, &steps.tally);
+    let before = steps.integrations();
     let judged: RefCell<Option<Judged>> = RefCell::new(None);
     let judge = |x: &DVector<f64>| -> numerics::Result<f64> {
         if let Some(j) = &*judged.borrow() {
@@ -315,11 +281,7 @@ pub fn newton_frozen_within(
         }
         let unknowns = Unknowns::from_slice(x.as_slice());
         steps.check()?;
-        let integrations = shooting.best_shot_integrations(&unknowns);
-        integrated.set(integrated.get() + integrations);
-        let shot = shooting.shoot(&unknowns, true);
-        steps.shot(integrations, &shot);
-        let shot = shot?;
+        let shot = shooting.shoot(&unknowns, true)?;
         let r = amax(&shot.residual);
         *judged.borrow_mut() = Some(Judged { x: x.clone(), shot });
         Ok(r)
@@ -332,7 +294,7 @@ pub fn newton_frozen_within(
             .map(|j| j.shot);
         FrozenSolve {
             report,
-            integrations: integrated.get(),
+            integrations: steps.integrations() - before,
             shot,
         }
     };
@@ -370,7 +332,6 @@ pub fn newton_frozen_within(
                     grid: grid.as_deref(),
                     chord,
                     known: known.as_ref().filter(|_| grid.is_some()).map(|r| (x, r)),
-                    integrated: &integrated,
                     steps,
                     judged: &judged,
                 };
@@ -429,10 +390,7 @@ pub fn solve_within(
     steps: &Steps,
 ) -> Result<Solution, SolveError> {
     let start = Instant::now();
-    let shooting = Shooting {
-        params: *params,
-        method: settings.method,
-    };
+    let shooting = Shooting::new(*params, settings.method);
     let FrozenSolve {
         report,
         integrations: integrated,
@@ -457,10 +415,13 @@ pub fn solve_within(
     // The judgement's shot at the result is its evaluation (one more where there is none).
     let (mut solution, evaluated) = match shot {
         Some(shot) => (evaluate_shot(params, &unknowns, settings.method, &shot), 0),
-        None => (
-            evaluate(params, &unknowns, settings.method)?,
-            shooting.best_shot_integrations(&unknowns),
-        ),
+        None => {
+            let tally = Tally::new();
+            let shot =
+                Shooting::counted(*params, settings.method, &tally).shoot(&unknowns, true)?;
+            let solution = evaluate_shot(params, &unknowns, settings.method, &shot);
+            (solution, tally.integrations())
+        }
     };
     solution.work = Work {
         newton_iterations: report.iterations,
@@ -473,10 +434,7 @@ pub fn solve_within(
 
 /// Observables, margins and violations at given unknowns (one shot with trajectory).
 pub fn evaluate(params: &Params, x: &Unknowns, method: Method) -> Result<Solution, ShootError> {
-    let shooting = Shooting {
-        params: *params,
-        method,
-    };
+    let shooting = Shooting::new(*params, method);
     let shot = shooting.shoot(x, true)?;
     Ok(evaluate_shot(params, x, method, &shot))
 }

@@ -17,7 +17,7 @@ pub trait TwoParameterProblem {
     fn dim(&self) -> usize;
     /// F(x; a, b).
     fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>>;
-    /// F and [F_x | F_a | F_b] (n × (n + 2)); forward differences by default.
+    /// F and [F_x | F_a | F_b] (n × (n + 2)); central differences by default.
     fn jacobian(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<(DVector<f64>, DMatrix<f64>)> {
         plane_differences(x, a, b, |x, a, b| self.residual(x, a, b))
     }
@@ -46,7 +46,7 @@ pub trait FreezablePlane {
 pub trait FrozenPlane {
     /// F(x; a, b) on the frozen discretisation.
     fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<DVector<f64>>;
-    /// F and [F_x | F_a | F_b] on it (forward differences by default).
+    /// F and [F_x | F_a | F_b] on it (central differences by default).
     fn jacobian(&self, x: &DVector<f64>, a: f64, b: f64) -> Result<(DVector<f64>, DMatrix<f64>)> {
         plane_differences(x, a, b, |x, a, b| self.residual(x, a, b))
     }

@@ -124,7 +124,7 @@ fn run(
     previous: Option<&Unknowns>,
 ) -> Result<(AccuracyRun, Unknowns), String> {
     let (s, wall_s, from) = tight_solve(p, method, reference, previous)?;
-    let shot = crate::cell::Shooting { params: *p, method }
+    let shot = crate::cell::Shooting::new(*p, method)
         .shoot(&s.unknowns, false)
         .map_err(|e| e.to_string())?;
     let (o, r): (&Observables, &Observables) = (&s.observables, &reference.observables);

@@ -144,3 +144,16 @@ fn every_command_in_the_docs_runs() {
     // page both examples.
     assert!(ran >= 10, "only {ran} commands found in the docs");
 }
+
+/// The library page's example is the shipped example, whole: what it shows is what
+/// `cargo run --release --example bratu` runs.
+#[test]
+fn the_library_pages_example_is_the_shipped_one() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let page = std::fs::read_to_string(root.join("docs/library.md")).unwrap();
+    let example = std::fs::read_to_string(root.join("examples/bratu.rs")).unwrap();
+    assert!(
+        page.contains(&format!("```rust\n{example}```")),
+        "docs/library.md does not show examples/bratu.rs as it is"
+    );
+}

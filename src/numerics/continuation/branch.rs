@@ -15,8 +15,9 @@ pub struct BranchPoint {
     pub tangent: DVector<f64>,
     /// Corrector iterations spent on it.
     pub iterations: u64,
-    /// The engine's [F_x | F_p] there, for points that leave the walk (marks, events, the
-    /// end) where the settings keep them ([`super::SettingsBuilder::keep_jacobians`]): a
+    /// The engine's [F_x | F_p] at (or, for a located monitor event, the corrector's chord
+    /// Jacobian near) the point, for points that leave the walk (marks, events, the end)
+    /// where the settings keep them ([`super::SettingsBuilder::keep_jacobians`]): a
     /// later solve at or near them can start from it instead of differentiating.
     pub jacobian: Option<DMatrix<f64>>,
 }

@@ -8,9 +8,9 @@ use crate::numerics::error::Error;
 
 impl Walker<'_> {
     /// A step from `last_p` failed with `error`: halve it, or say why the branch ends (a
-    /// corrector at the residual's rounding floor twice running from the same point: a
-    /// floor does not move with the step, while one failed line search may be the step's
-    /// own; a step below ds_min ends the branch).
+    /// corrector at the residual's rounding floor a second time from the same point, the
+    /// last accepted one: a floor does not move with the step, while one failed line
+    /// search may be the step's own; a step below ds_min ends the branch).
     pub(super) fn reject(&mut self, ds: &mut f64, last_p: f64, error: Error) -> Option<Stop> {
         let floor = match error.root() {
             Error::NotConverged {

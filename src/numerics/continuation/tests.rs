@@ -618,3 +618,40 @@ fn failures_are_not_successes_and_the_observer_sees_each_point() {
         Err(ContinuationError::Start(Error::Input(_)))
     ));
 }
+
+/// A start outside [p_min, p_max], or of the wrong dimension, cannot start; one on a bound
+/// that heads out of the interval has arrived already.
+#[test]
+fn starts_are_checked_against_the_bounds_and_the_dimension() {
+    let x0 = DVector::from_vec(vec![-1.0, -1.0]);
+    let bounded = ContinuationSettings::builder()
+        .p_min(0.0)
+        .p_max(0.9)
+        .build()
+        .unwrap();
+    for start in [
+        Start::new(x0.clone(), -0.1),
+        Start::new(x0.clone(), 1.0),
+        Start::new(DVector::zeros(3), 0.0),
+        Start::new(x0.clone(), 0.0).tangent(DVector::zeros(2)),
+    ] {
+        assert!(matches!(
+            continuation(&Parabola, start, &bounded, &mut ()),
+            Err(ContinuationError::Start(Error::Input(_)))
+        ));
+    }
+    let arrived = continuation(
+        &Parabola,
+        Start::new(x0.clone(), 0.0).decreasing(),
+        &bounded,
+        &mut (),
+    )
+    .unwrap();
+    assert_eq!(
+        (arrived.stop.clone(), arrived.points.len()),
+        (Stop::Reached, 1)
+    );
+    // Heading inside from the bound it starts on, it walks to the other.
+    let walked = continuation(&Parabola, Start::new(x0, 0.0), &bounded, &mut ()).unwrap();
+    assert_eq!(walked.last().p, 0.9);
+}

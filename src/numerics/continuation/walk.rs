@@ -138,6 +138,17 @@ pub fn continuation<P: ContinuationProblem>(
     settings: &ContinuationSettings,
     observer: &mut dyn Observer,
 ) -> std::result::Result<Branch, ContinuationError> {
+    let n = problem.dim();
+    if start.x.len() != n || start.tangent.as_ref().is_some_and(|t| t.len() != n + 1) {
+        return Err(ContinuationError::Start(Error::Input(
+            "the start's state has not the problem's dimension, or its tangent not one more",
+        )));
+    }
+    if !(start.p >= settings.p_min() && start.p <= settings.p_max()) {
+        return Err(ContinuationError::Start(Error::Input(
+            "the start's parameter lies outside [p_min, p_max]",
+        )));
+    }
     let mut walker = Walker::new(problem, settings);
     let metric = walker.metric;
     let tangent = walker
@@ -151,6 +162,17 @@ pub fn continuation<P: ContinuationProblem>(
         iterations: 0,
         jacobian: None,
     };
+    // A start on a bound that heads out of [p_min, p_max] has arrived already.
+    let outward = |bound: f64, sign: f64| start.p == bound && sign * start.tangent[n] > 0.0;
+    if outward(settings.p_max(), 1.0) || outward(settings.p_min(), -1.0) {
+        return Ok(Branch {
+            marks: marks_at_start(settings, &start),
+            points: vec![start],
+            events: Vec::new(),
+            stop: Stop::Reached,
+            work: walker.work,
+        });
+    }
     let mut monitors_prev = walker
         .monitor_values(&start.x, start.p)
         .map_err(ContinuationError::Start)?;
@@ -170,7 +192,7 @@ pub fn continuation<P: ContinuationProblem>(
     let span = [bound_ahead, settings.p_min(), settings.p_max()]
         .into_iter()
         .map(|b| (b - p0).abs())
-        .find(|d| d.is_finite())
+        .find(|d| d.is_finite() && *d > 0.0)
         .unwrap_or(1.0 + p0.abs());
     let stop = 'walk: loop {
         if points.len() >= settings.max_points() {
@@ -255,6 +277,8 @@ pub fn continuation<P: ContinuationProblem>(
             // Nor does the chord Jacobian extrapolate from before a break.
             walker.chord.forget_before(restarted);
         }
+        // (A residual floor is judged from the new point afresh.)
+        walker.floor_from = None;
         observer.point(&next);
         ds = (ds * step_factor(next.iterations, settings))
             .clamp(settings.ds_min(), settings.ds_max());

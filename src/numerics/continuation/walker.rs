@@ -75,6 +75,12 @@ impl Walker<'_> {
     /// bound's, bound − ‖x‖∞.
     pub(super) fn monitor_values(&self, x: &DVector<f64>, p: f64) -> Result<Vec<f64>> {
         let mut values = self.problem.monitor_values(x, p)?;
+        let declared = self.monitors.len() - usize::from(self.settings.state_bound().is_some());
+        if values.len() != declared {
+            return Err(Error::Input(
+                "monitor_values gave another number of values than monitors() declares",
+            ));
+        }
         if let Some(bound) = self.settings.state_bound() {
             values.push(bound - x.amax());
         }
