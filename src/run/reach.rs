@@ -94,7 +94,7 @@ impl Spent {
         self.iterations += s.work.newton_iterations;
         self.integrations += s.work.shooting_integrations;
     }
-    /// A walk's iterations (its integrations go to `shots` as it runs, arriving or not).
+    /// A walk's iterations (its integrations go to `integrations` as it runs, arriving or not).
     fn walked(&mut self, work: &ContinuationWork) {
         self.iterations += work.newton_iterations;
     }

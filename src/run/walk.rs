@@ -51,8 +51,8 @@ pub(super) fn add_work(t: &mut BranchTiming, w: &ContinuationWork) {
 }
 
 /// The solution at ρ̄_l = `rho_l` (other groups from `params`), by continuation from the
-/// free sphere, with the work. The walk's shooting integrations are added to `shots`,
-/// whether it arrives or not.
+/// free sphere, with the work. The walk's shooting integrations are added to
+/// `integrations`, whether it arrives or not.
 pub fn walk_from_free_sphere(
     params: &Params,
     rho_l: f64,
