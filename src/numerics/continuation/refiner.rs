@@ -19,7 +19,7 @@ pub struct Refiner<'a> {
 
 impl<'a> Refiner<'a> {
     /// A refiner of branches of `problem` computed with `settings`.
-    pub fn new<P: ContinuationProblem>(problem: &'a P, settings: &'a ContinuationSettings) -> Self {
+    pub fn new(problem: &'a dyn ContinuationProblem, settings: &'a ContinuationSettings) -> Self {
         Refiner {
             walker: Walker::new(problem, settings),
         }

@@ -604,6 +604,10 @@ fn failures_are_not_successes_and_the_observer_sees_each_point() {
         .map(|p| p.p)
         .collect();
     assert_eq!(seen, inner);
+    // The same from behind a trait object.
+    let problem: &dyn ContinuationProblem = &Parabola;
+    let dynamic = continuation(problem, start.clone(), &settings, &mut ()).unwrap();
+    assert_eq!(dynamic.points.len(), b.points.len());
     let few = settings.to_builder().max_points(3).build().unwrap();
     match continuation(&Parabola, start.clone(), &few, &mut ()) {
         Err(ContinuationError::Short(b)) => {

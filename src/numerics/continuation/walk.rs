@@ -131,9 +131,10 @@ impl Walker<'_> {
 /// ([`super::SettingsBuilder::p_min`], [`super::SettingsBuilder::p_max`]): complete
 /// where it reached a bound, a terminal event or an asymptote, and otherwise
 /// [`ContinuationError::Short`] with the branch as far as it got. `observer` is told of
-/// each accepted point.
-pub fn continuation<P: ContinuationProblem>(
-    problem: &P,
+/// each accepted point (the start and a landed end are the branch's first and last
+/// points, not observed). A problem behind `&dyn ContinuationProblem` will do.
+pub fn continuation(
+    problem: &dyn ContinuationProblem,
     start: Start,
     settings: &ContinuationSettings,
     observer: &mut dyn Observer,

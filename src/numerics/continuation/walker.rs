@@ -44,12 +44,12 @@ pub(super) struct Walker<'a> {
 }
 
 impl<'a> Walker<'a> {
-    pub(super) fn new<P: ContinuationProblem>(
-        problem: &'a P,
+    pub(super) fn new(
+        problem: &'a dyn ContinuationProblem,
         settings: &'a ContinuationSettings,
     ) -> Self {
         Walker {
-            problem: problem as &dyn ContinuationProblem,
+            problem,
             settings,
             metric: Metric {
                 n: problem.dim(),
