@@ -78,13 +78,18 @@ impl Passed<'_> {
     pub(super) fn contains(&self, p: f64) -> bool {
         let (last, next) = (self.last, self.next);
         let crossing = (last.p - p) * (next.p - p) <= 0.0 && next.p != p || next.p == p;
-        // Arclength of a parameter value, linearly between the two points.
+        crossing && self.arclength_of(p) <= self.limit
+    }
+
+    /// The arclength from `last` of parameter value `p`, linearly between the two points.
+    pub(super) fn arclength_of(&self, p: f64) -> f64 {
+        let (last, next) = (self.last, self.next);
         let w = if next.p != last.p {
             (p - last.p) / (next.p - last.p)
         } else {
             0.0
         };
-        crossing && w * self.metric.along(last, next) <= self.limit
+        w * self.metric.along(last, next)
     }
 }
 

@@ -252,9 +252,27 @@ pub fn continuation(
             metric,
         };
         or_stop!('walk, walker.land_marks(&passed, &mut marks), last.p);
+        // A bound passed before any terminal event (`passed` stops at the first) ends the
+        // branch there: events beyond it are outside [p_min, p_max] and not kept.
         let bound = [settings.p_min(), settings.p_max()]
             .into_iter()
             .find(|&b| b != last.p && passed.contains(b));
+        if let Some(bound) = bound {
+            let at = passed.arclength_of(bound);
+            events.extend(
+                found
+                    .iter()
+                    .filter(|(s, _)| *s <= at)
+                    .map(|(_, e)| e.clone()),
+            );
+            let end = if next.p == bound {
+                next
+            } else {
+                or_stop!('walk, walker.land(&last, &next, bound), last.p)
+            };
+            points.push(end);
+            break Stop::Reached;
+        }
         let before_terminal = terminal.map_or(found.len(), |k| k + 1);
         events.extend(found.iter().take(before_terminal).map(|(_, e)| e.clone()));
         if let Some(k) = terminal {
@@ -263,15 +281,6 @@ pub fn continuation(
                 points.push(point);
             }
             break Stop::Terminal(found[k].1.kind);
-        }
-        if let Some(bound) = bound {
-            let end = if next.p == bound {
-                next
-            } else {
-                or_stop!('walk, walker.land(&last, &next, bound), last.p)
-            };
-            points.push(end);
-            break Stop::Reached;
         }
         monitors_prev = monitors_next;
         if let Some(restarted) = walker.predictor.accept(&metric, &last, &next) {
