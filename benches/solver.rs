@@ -76,7 +76,8 @@ fn bratu(c: &mut Criterion) {
         })
     });
     // N = 1000 round the fold to max u = 6 with the sparse LU behind the linear-solver
-    // hook (dense LU takes about 78 s of processor time for the same branch).
+    // hook, at tol 1e-8: the residual's rounding floor near the fold, about 1e-9 at this
+    // h, lies above the default 1e-10, which no accepted point may miss.
     let problem = problems::BratuFd {
         n: 1000,
         u_max: 6.0,
@@ -85,6 +86,7 @@ fn bratu(c: &mut Criterion) {
         b.iter(|| {
             let settings = ContinuationSettings::builder()
                 .p_max(10.0)
+                .newton_tol(1e-8)
                 .linear_solver(cellad::numerics::linalg::LinearSolver::Sparse)
                 .build()
                 .unwrap();
