@@ -134,11 +134,8 @@ pub(super) fn branch_to<P: ContinuationProblem>(
         .build()?;
     let mut start = Start::new(x0, from).towards(to);
     start.tangent = tangent0;
-    match continuation::continuation(problem, start, &settings, observer) {
-        Ok(b) => Ok(b),
-        Err(ContinuationError::Short(b)) => Ok(*b),
-        Err(ContinuationError::Start(e)) => Err(e),
-    }
+    continuation::continuation(problem, start, &settings, observer)
+        .or_else(ContinuationError::into_branch)
 }
 
 /// Continue `family` from `x0` at `from` to `to` (values) and return the end solution;

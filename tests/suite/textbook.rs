@@ -15,11 +15,9 @@ use nalgebra::DVector;
 fn from_zero(problem: &impl ContinuationProblem, settings: &ContinuationSettings) -> Branch {
     let settings = settings.to_builder().p_max(10.0).build().unwrap();
     let start = Start::new(DVector::zeros(problem.dim()), 0.0);
-    match continuation(problem, start, &settings, &mut ()) {
-        Ok(b) => b,
-        Err(ContinuationError::Short(b)) => *b,
-        Err(e) => panic!("{e}"),
-    }
+    continuation(problem, start, &settings, &mut ())
+        .or_else(ContinuationError::into_branch)
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// The fold of a branch: (λ*, the state there, the points up to it).

@@ -229,6 +229,15 @@ pub enum ContinuationError {
 }
 
 impl ContinuationError {
+    /// The branch as far as it got, or why it could not start: for a caller that reads a
+    /// short branch's stop itself (`continuation(..).or_else(ContinuationError::into_branch)`).
+    pub fn into_branch(self) -> Result<Branch, Error> {
+        match self {
+            ContinuationError::Start(e) => Err(e),
+            ContinuationError::Short(b) => Ok(*b),
+        }
+    }
+
     /// The branch as far as it got, where it started.
     pub fn branch(&self) -> Option<&Branch> {
         match self {

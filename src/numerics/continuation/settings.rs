@@ -269,13 +269,11 @@ impl SettingsBuilder {
         if s.max_points < 2 {
             return Err(out("max_points", s.max_points as f64, ">= 2"));
         }
-        for (name, v) in [("newton.tol", s.newton.tol()), ("event_tol", s.event_tol)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(out(name, v, "finite, > 0"));
-            }
-        }
-        if s.newton.max_iters() == 0 {
-            return Err(out("newton.max_iters", 0.0, ">= 1"));
+        // The corrector's settings, by their own builder's checks (`newton_tol` sets the
+        // tolerance unchecked).
+        s.newton.to_builder().build()?;
+        if !(s.event_tol.is_finite() && s.event_tol > 0.0) {
+            return Err(out("event_tol", s.event_tol, "finite, > 0"));
         }
         if s.p_min.is_nan() || s.p_min == f64::INFINITY {
             return Err(out("p_min", s.p_min, "a number < +inf"));
@@ -304,9 +302,6 @@ impl SettingsBuilder {
         }
         if !(s.shrink > 0.0 && s.shrink <= 1.0) {
             return Err(out("shrink", s.shrink, "(0, 1]"));
-        }
-        if !(s.newton.step_tol() >= 0.0 && s.newton.step_tol().is_finite()) {
-            return Err(out("newton.step_tol", s.newton.step_tol(), "finite, >= 0"));
         }
         Ok(s)
     }

@@ -18,11 +18,9 @@ fn walk<P: ContinuationProblem>(
     let settings = settings.to_builder().ending_at(p0, p_end).build().unwrap();
     let mut start = Start::new(x0, p0).towards(p_end);
     start.tangent = tangent;
-    match continuation(problem, start, &settings, &mut ()) {
-        Ok(b) => b,
-        Err(ContinuationError::Short(b)) => *b,
-        Err(e) => panic!("{e}"),
-    }
+    continuation(problem, start, &settings, &mut ())
+        .or_else(ContinuationError::into_branch)
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// x0² + p − 1 = 0, x1 − x0 = 0: a turning point at x = 0, p = 1.
