@@ -75,10 +75,10 @@ fn bratu(c: &mut Criterion) {
             .unwrap()
         })
     });
-    // N = 1000 round the fold to max u = 6 with the sparse LU behind the linear-solver
-    // hook, at tol 1e-8: the residual's rounding floor near the fold, about 1e-9 at this
-    // h, lies above the default 1e-10, which no accepted point may miss.
-    let problem = problems::BratuFd {
+    // N = 1000 round the fold to max u = 6 at the default settings, with the sparse LU
+    // behind the linear-solver hook, in the form multiplied by h² (whose residual's
+    // rounding floor lies below the default tolerance; divided by h² it is about 1e-10).
+    let problem = problems::BratuFdScaled {
         n: 1000,
         u_max: 6.0,
     };
@@ -86,7 +86,6 @@ fn bratu(c: &mut Criterion) {
         b.iter(|| {
             let settings = ContinuationSettings::builder()
                 .p_max(10.0)
-                .newton_tol(1e-8)
                 .linear_solver(cellad::numerics::linalg::LinearSolver::Sparse)
                 .build()
                 .unwrap();

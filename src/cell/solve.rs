@@ -8,7 +8,7 @@ use super::shooting::{Shot, Unknowns};
 use crate::model::binding::binding_force;
 use crate::model::Params;
 use crate::numerics;
-use crate::numerics::newton::{self, NewtonSettings, SquareSystem};
+use crate::numerics::newton::{self, NewtonSettings, SquareSystem, StoredMatrix};
 use nalgebra::{DMatrix, DVector};
 use std::cell::RefCell;
 use std::f64::consts::PI;
@@ -140,7 +140,7 @@ struct OnGrid<'g> {
     shooting: Shooting<'g>,
     grid: Option<&'g [f64]>,
     /// A Jacobian to iterate with instead of differentiating (a chord).
-    chord: Option<&'g DMatrix<f64>>,
+    chord: Option<&'g StoredMatrix>,
     /// The residual at the point the grid was adapted at (known without integrating).
     known: Option<(&'g DVector<f64>, &'g [f64; UNKNOWNS])>,
     /// The steps taken and the most allowed (see [`Steps`]).
@@ -183,7 +183,7 @@ impl SquareSystem for OnGrid<'_> {
             .map(|(shot, j)| (DVector::from_column_slice(&shot.residual), j))
             .map_err(numerics::Error::from)
     }
-    fn frozen_jacobian(&self) -> Option<&DMatrix<f64>> {
+    fn frozen_jacobian(&self) -> Option<&StoredMatrix> {
         self.chord
     }
 }
@@ -304,7 +304,8 @@ pub fn newton_frozen_within(
             return finish(newton::NewtonReport::converged_at_start(start, r));
         }
     }
-    let rounds = |chord: Option<&DMatrix<f64>>| {
+    let chord = chord.map(|j| StoredMatrix::Dense(j.clone()));
+    let rounds = |chord: Option<&StoredMatrix>| {
         let inner = settings
             .with_broyden(chord.is_some())
             .judged_afterwards(0.5 * settings.tol());
@@ -343,7 +344,7 @@ pub fn newton_frozen_within(
             judge,
         )
     };
-    let report = match chord.map(|j| rounds(Some(j))) {
+    let report = match chord.as_ref().map(|j| rounds(Some(j))) {
         Some(r) if r.converged => r,
         Some(failed) => {
             let mut r = rounds(None);

@@ -6,10 +6,11 @@
 //! step control, marks and events serve unchanged.
 
 use super::error::{Error, Result};
-use super::linalg::{append, LinearSolver};
+use super::linalg::{append, bordered_square, LinearSolver, LuCache};
 use super::newton::{self, NewtonSettings, SquareSystem};
 use super::problem::{ContinuationProblem, Freezable, Frozen, Monitor};
 use nalgebra::{DMatrix, DVector};
+use std::cell::RefCell;
 
 /// F(x; a, b) = 0 with n unknowns and two parameters.
 pub trait TwoParameterProblem {
@@ -347,19 +348,15 @@ pub struct FoldCondition {
 impl FoldCondition {
     fn bordered(&self, fx: &DMatrix<f64>, transpose: bool) -> Result<(DVector<f64>, f64)> {
         let n = fx.nrows();
-        let (m, col, row) = if transpose {
-            (fx.transpose(), &self.gamma, &self.beta)
+        let (col, row) = if transpose {
+            (&self.gamma, &self.beta)
         } else {
-            (fx.clone(), &self.beta, &self.gamma)
+            (&self.beta, &self.gamma)
         };
-        let mut a = DMatrix::zeros(n + 1, n + 1);
-        a.view_mut((0, 0), (n, n)).copy_from(&m);
-        a.view_mut((0, n), (n, 1)).copy_from(col);
-        a.view_mut((n, 0), (1, n)).copy_from(&row.transpose());
+        let a = bordered_square(fx, transpose, col, row, self.solver);
         let mut rhs = DVector::zeros(n + 1);
         rhs[n] = 1.0;
-        let s = self
-            .solver
+        let s = LuCache::new(self.solver)
             .solve(&a, &rhs)
             .ok_or(Error::Singular("bordered system"))?;
         Ok((s.rows(0, n).into(), s[n]))
@@ -456,19 +453,46 @@ fn null_vectors(fx: &DMatrix<f64>, solver: LinearSolver) -> Result<(DVector<f64>
 
 /// A one-parameter problem seen as a two-parameter one whose second parameter does
 /// nothing: the form in which a fold of a branch is refined.
-pub struct OneParameter<'a>(pub &'a dyn ContinuationProblem);
+pub struct OneParameter<'a> {
+    problem: &'a dyn ContinuationProblem,
+    /// The last Jacobian and the point it was taken at: the fold condition's residual
+    /// needs F_x, and its Jacobian needs it again at the same point (a differenced
+    /// Jacobian costs n + 1 residuals).
+    last: RefCell<Option<KeptJacobian>>,
+}
+
+/// (x, a, F, [F_x | F_a | 0]) at the last point differentiated.
+type KeptJacobian = (DVector<f64>, f64, DVector<f64>, DMatrix<f64>);
+
+impl<'a> OneParameter<'a> {
+    /// `problem` with a second parameter that does nothing.
+    pub fn new(problem: &'a dyn ContinuationProblem) -> Self {
+        OneParameter {
+            problem,
+            last: RefCell::new(None),
+        }
+    }
+}
 
 impl TwoParameterProblem for OneParameter<'_> {
     fn dim(&self) -> usize {
-        self.0.dim()
+        self.problem.dim()
     }
     fn residual(&self, x: &DVector<f64>, a: f64, _b: f64) -> Result<DVector<f64>> {
-        self.0.residual(x, a)
+        self.problem.residual(x, a)
     }
     fn jacobian(&self, x: &DVector<f64>, a: f64, _b: f64) -> Result<(DVector<f64>, DMatrix<f64>)> {
-        let (f, j) = self.0.jacobian(x, a)?;
-        let n = j.ncols();
-        Ok((f, j.insert_column(n, 0.0)))
+        if let Some((at, at_a, f, j)) = &*self.last.borrow() {
+            if at == x && *at_a == a {
+                return Ok((f.clone(), j.clone()));
+            }
+        }
+        let (f, j) = self.problem.jacobian(x, a)?;
+        // [F_x | F_a | 0]: F_b vanishes.
+        let mut padded = DMatrix::zeros(j.nrows(), j.ncols() + 1);
+        padded.columns_mut(0, j.ncols()).copy_from(&j);
+        *self.last.borrow_mut() = Some((x.clone(), a, f.clone(), padded.clone()));
+        Ok((f, padded))
     }
 }
 
@@ -507,7 +531,7 @@ pub fn refine_fold(
     settings: &NewtonSettings,
 ) -> Result<(DVector<f64>, f64)> {
     let n = problem.dim();
-    let plane = OneParameter(problem);
+    let plane = OneParameter::new(problem);
     let mut curve = FoldCurve::with_solver(&plane, x, p, 0.0, settings.linear_solver())?;
     // The gradient of g differences the Jacobian along v. Where the Jacobian itself comes
     // from differences (relative error ~1e-8) a step of ~1e-4 balances the two errors.

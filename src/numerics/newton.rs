@@ -11,7 +11,7 @@
 //! whose rounding floor lies above `tol` still converge.
 
 use crate::numerics::error::{Result, SettingsError};
-pub use crate::numerics::linalg::{LinearSolver, LuCache};
+pub use crate::numerics::linalg::{LinearSolver, LuCache, StoredMatrix};
 use argmin::core::{
     CostFunction, Error as ArgminError, Executor, Gradient, Hessian, IterState, Jacobian, Operator,
     Problem, Solver, State, TerminationReason, TerminationStatus, KV,
@@ -28,7 +28,7 @@ pub trait SquareSystem {
     fn jacobian(&self, x: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)>;
     /// A constant Jacobian to use instead of [`SquareSystem::jacobian`] (a chord
     /// iteration), if the system has one.
-    fn frozen_jacobian(&self) -> Option<&DMatrix<f64>> {
+    fn frozen_jacobian(&self) -> Option<&StoredMatrix> {
         None
     }
 }
@@ -220,7 +220,7 @@ pub struct NewtonReport {
     pub stagnated: bool,
     /// The last chord Jacobian, Broyden-updated to `x` (with [`NewtonSettings::broyden`]),
     /// or to the last evaluated iterate where `x` was predicted.
-    pub jacobian: Option<DMatrix<f64>>,
+    pub jacobian: Option<StoredMatrix>,
     /// `x` is the last step's prediction (a solve judged afterwards, `NewtonSettings::judged_afterwards`): its residual was
     /// not evaluated, and `residual_inf` is the contraction's estimate of it.
     pub predicted: bool,
@@ -253,7 +253,7 @@ impl NewtonReport {
 }
 
 /// A Broyden chord Jacobian with the point and residual it was last updated at.
-type Secant = (DVector<f64>, DVector<f64>, DMatrix<f64>);
+type Secant = (DVector<f64>, DVector<f64>, StoredMatrix);
 
 /// Residuals the adapter keeps, by point.
 const KEPT_RESIDUALS: usize = 8;
@@ -316,7 +316,7 @@ impl<'a, S: SquareSystem + ?Sized> Adapter<'a, S> {
 
     /// The chord Jacobian at `x`: the system's constant one, Broyden-updated along the
     /// iterates when asked.
-    fn chord(&self, frozen: &DMatrix<f64>, x: &DVector<f64>) -> DMatrix<f64> {
+    fn chord(&self, frozen: &StoredMatrix, x: &DVector<f64>) -> StoredMatrix {
         if !self.broyden {
             return frozen.clone();
         }
@@ -325,29 +325,31 @@ impl<'a, S: SquareSystem + ?Sized> Adapter<'a, S> {
         let j = match secant.take() {
             None => frozen.clone(),
             Some((at, _, j)) if &at == x => j,
-            Some((at, r_at, mut j)) => {
+            Some((at, r_at, j)) => {
                 // Good Broyden: J += (ΔF − J Δx) Δxᵀ / ΔxᵀΔx.
                 let dx = x - &at;
                 let norm2 = dx.norm_squared();
                 let evaluable = r.iter().chain(r_at.iter()).all(|v| v.abs() < UNEVALUABLE);
                 if norm2 > 0.0 && evaluable {
-                    let update = (&r - &r_at - &j * &dx) / norm2;
-                    j += update * dx.transpose();
+                    let update = (&r - &r_at - j.mul_vec(&dx)) / norm2;
+                    j.rank_one_update(&update, &dx)
+                } else {
+                    j
                 }
-                j
             }
         };
         *secant = Some((x.clone(), r, j.clone()));
         j
     }
 
-    fn jacobian(&self, x: &DVector<f64>) -> Result<DMatrix<f64>, ArgminError> {
+    /// The Jacobian at `x`: the chord where the system has one, else a fresh one.
+    fn jacobian(&self, x: &DVector<f64>) -> Result<StoredMatrix, ArgminError> {
         if let Some(j) = self.system.frozen_jacobian() {
             return Ok(self.chord(j, x));
         }
         if let Some((at, j)) = &*self.last_jacobian.borrow() {
             if at == x {
-                return Ok(j.clone());
+                return Ok(StoredMatrix::Dense(j.clone()));
             }
         }
         self.jacobians.set(self.jacobians.get() + 1);
@@ -360,11 +362,11 @@ impl<'a, S: SquareSystem + ?Sized> Adapter<'a, S> {
         }
         self.remember(x, &r);
         *self.last_jacobian.borrow_mut() = Some((x.clone(), j.clone()));
-        Ok(j)
+        Ok(StoredMatrix::Dense(j))
     }
 
     /// The Broyden-updated chord Jacobian at the solution `x`, if there is one.
-    fn final_chord(&self, x: &DVector<f64>) -> Option<DMatrix<f64>> {
+    fn final_chord(&self, x: &DVector<f64>) -> Option<StoredMatrix> {
         let frozen = self.system.frozen_jacobian()?;
         self.broyden.then(|| self.chord(frozen, x))
     }
@@ -382,7 +384,7 @@ impl<S: SquareSystem + ?Sized> Jacobian for Adapter<'_, S> {
     type Param = DVector<f64>;
     type Jacobian = DMatrix<f64>;
     fn jacobian(&self, x: &Self::Param) -> Result<Self::Jacobian, ArgminError> {
-        Adapter::jacobian(self, x)
+        Ok(Adapter::jacobian(self, x)?.to_dense())
     }
 }
 
@@ -398,7 +400,7 @@ impl<S: SquareSystem + ?Sized> Gradient for Adapter<'_, S> {
     type Param = DVector<f64>;
     type Gradient = DVector<f64>;
     fn gradient(&self, x: &Self::Param) -> Result<Self::Gradient, ArgminError> {
-        let j = Adapter::jacobian(self, x)?;
+        let j = Adapter::jacobian(self, x)?.to_dense();
         Ok(j.transpose() * self.residual(x))
     }
 }
@@ -407,18 +409,18 @@ impl<S: SquareSystem + ?Sized> Hessian for Adapter<'_, S> {
     type Param = DVector<f64>;
     type Hessian = DMatrix<f64>;
     fn hessian(&self, x: &Self::Param) -> Result<Self::Hessian, ArgminError> {
-        let j = Adapter::jacobian(self, x)?;
+        let j = Adapter::jacobian(self, x)?.to_dense();
         Ok(j.transpose() * j)
     }
 }
 
 /// The Newton step −J⁻¹F by LU with partial pivoting (through `cache`); where J is singular (or the LU
 /// step is not finite), the minimum-norm least-squares step by SVD.
-pub fn newton_step(j: &DMatrix<f64>, r: &DVector<f64>, cache: &LuCache) -> Option<DVector<f64>> {
+pub fn newton_step(j: &StoredMatrix, r: &DVector<f64>, cache: &LuCache) -> Option<DVector<f64>> {
     if let Some(step) = cache.solve(j, r) {
         return Some(-step);
     }
-    let svd = j.clone().svd(true, true);
+    let svd = j.to_dense().svd(true, true);
     let largest = svd.singular_values.max();
     let step = svd.solve(r, 1e-14 * largest).ok()?;
     step.iter().all(|v| v.is_finite()).then(|| -step)
@@ -433,8 +435,12 @@ pub trait NewtonStep {
 
 impl<S: SquareSystem + ?Sized> NewtonStep for AdapterRef<'_, '_, S> {
     fn newton_step(&self, x: &DVector<f64>, r: &DVector<f64>) -> Result<DVector<f64>, ArgminError> {
-        let j = Adapter::jacobian(self.0, x)?;
-        newton_step(&j, r, self.0.lu).ok_or_else(|| ArgminError::msg("no Newton step"))
+        let step = match self.0.system.frozen_jacobian() {
+            // A plain chord step needs no copy of the frozen Jacobian.
+            Some(frozen) if !self.0.broyden => newton_step(frozen, r, self.0.lu),
+            _ => newton_step(&Adapter::jacobian(self.0, x)?, r, self.0.lu),
+        };
+        step.ok_or_else(|| ArgminError::msg("no Newton step"))
     }
 }
 
@@ -967,7 +973,7 @@ impl<S: SquareSystem + ?Sized> Jacobian for AdapterRef<'_, '_, S> {
     type Param = DVector<f64>;
     type Jacobian = DMatrix<f64>;
     fn jacobian(&self, x: &Self::Param) -> Result<Self::Jacobian, ArgminError> {
-        Adapter::jacobian(self.0, x)
+        Ok(Adapter::jacobian(self.0, x)?.to_dense())
     }
 }
 impl<S: SquareSystem + ?Sized> CostFunction for AdapterRef<'_, '_, S> {
@@ -1014,13 +1020,13 @@ mod tests {
     /// x = (1, 2) by a chord: F(x) = (x0 − 1 + (x0 − 1)², x1 − 2 + (x1 − 2)²) with the
     /// constant Jacobian `chord`; counts the residuals it evaluates and the points.
     struct Chord {
-        chord: DMatrix<f64>,
+        chord: StoredMatrix,
         points: RefCell<Vec<DVector<f64>>>,
     }
     impl Chord {
         fn new(chord: DMatrix<f64>) -> Self {
             Chord {
-                chord,
+                chord: StoredMatrix::Dense(chord),
                 points: RefCell::new(Vec::new()),
             }
         }
@@ -1037,7 +1043,7 @@ mod tests {
         fn jacobian(&self, _: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
             unreachable!("a chord solve asks for no Jacobian")
         }
-        fn frozen_jacobian(&self) -> Option<&DMatrix<f64>> {
+        fn frozen_jacobian(&self) -> Option<&StoredMatrix> {
             Some(&self.chord)
         }
     }

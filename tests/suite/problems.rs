@@ -12,8 +12,8 @@ use nalgebra::DVector;
 pub const LAMBDA_C: f64 = 3.513830719125161;
 
 /// Bratu's problem u'' + λ eᵘ = 0, u(0) = u(1) = 0, by central differences on `n`
-/// interior points. A terminal monitor ends the upper branch where max u reaches
-/// `u_max`.
+/// interior points: (u_{i−1} − 2u_i + u_{i+1})/h² + λ e^{u_i} = 0. A terminal monitor
+/// ends the upper branch where max u reaches `u_max`.
 pub struct BratuFd {
     /// Interior points.
     pub n: usize,
@@ -21,26 +21,53 @@ pub struct BratuFd {
     pub u_max: f64,
 }
 
-impl ContinuationProblem for BratuFd {
-    fn dim(&self) -> usize {
-        self.n
-    }
-    fn residual(&self, u: &DVector<f64>, lambda: f64) -> Result<DVector<f64>> {
-        let n = self.n;
-        let h2 = 1.0 / ((n + 1) as f64).powi(2);
-        Ok(DVector::from_fn(n, |i, _| {
-            let left = if i == 0 { 0.0 } else { u[i - 1] };
-            let right = if i + 1 == n { 0.0 } else { u[i + 1] };
-            (left - 2.0 * u[i] + right) / h2 + lambda * u[i].exp()
-        }))
-    }
-    fn monitors(&self) -> Vec<Monitor> {
-        vec![Monitor::new("max u below u_max").terminal()]
-    }
-    fn monitor_values(&self, u: &DVector<f64>, _lambda: f64) -> Result<Vec<f64>> {
-        Ok(vec![self.u_max - u.max()])
-    }
+/// [`BratuFd`]'s equations multiplied by h²: u_{i−1} − 2u_i + u_{i+1} + h² λ e^{u_i} = 0.
+/// The same solutions, but the residual's rounding floor is about ε instead of ε/h²
+/// (about 1e-10 at N = 1000, which no solver can go below): the form in which a large N
+/// meets the default tolerance.
+pub struct BratuFdScaled {
+    /// Interior points.
+    pub n: usize,
+    /// The branch ends where max u reaches this.
+    pub u_max: f64,
 }
+
+/// Bratu's difference equations at u: with the second difference divided by h² where
+/// `divided` (the usual form), else multiplied through by h².
+fn bratu_differences(u: &DVector<f64>, lambda: f64, divided: bool) -> DVector<f64> {
+    let n = u.len();
+    let h2 = 1.0 / ((n + 1) as f64).powi(2);
+    DVector::from_fn(n, |i, _| {
+        let left = if i == 0 { 0.0 } else { u[i - 1] };
+        let right = if i + 1 == n { 0.0 } else { u[i + 1] };
+        if divided {
+            (left - 2.0 * u[i] + right) / h2 + lambda * u[i].exp()
+        } else {
+            left - 2.0 * u[i] + right + h2 * lambda * u[i].exp()
+        }
+    })
+}
+
+macro_rules! bratu_by_differences {
+    ($problem:ty, $divided:expr) => {
+        impl ContinuationProblem for $problem {
+            fn dim(&self) -> usize {
+                self.n
+            }
+            fn residual(&self, u: &DVector<f64>, lambda: f64) -> Result<DVector<f64>> {
+                Ok(bratu_differences(u, lambda, $divided))
+            }
+            fn monitors(&self) -> Vec<Monitor> {
+                vec![Monitor::new("max u below u_max").terminal()]
+            }
+            fn monitor_values(&self, u: &DVector<f64>, _lambda: f64) -> Result<Vec<f64>> {
+                Ok(vec![self.u_max - u.max()])
+            }
+        }
+    };
+}
+bratu_by_differences!(BratuFd, true);
+bratu_by_differences!(BratuFdScaled, false);
 
 /// y = (u, u') of Bratu's equation.
 struct BratuOde(f64);

@@ -2,12 +2,13 @@
 //! shooting, and the cusp's fold curve through the cusp. Each problem gives only its
 //! residual; the Jacobian is the engine's finite-difference default.
 
-use crate::problems::{BratuFd, BratuShooting, Cusp, LAMBDA_C};
+use crate::problems::{BratuFd, BratuFdScaled, BratuShooting, Cusp, LAMBDA_C};
 use cellad::numerics::bifurcation::FoldCurve;
 use cellad::numerics::continuation::{
     continuation, Branch, ContinuationError, ContinuationProblem, ContinuationSettings, EventKind,
     Start, Stop,
 };
+use cellad::numerics::linalg::LinearSolver;
 use nalgebra::DVector;
 
 /// The branch from u = 0 at λ = 0 up to at most λ = 10, complete or not (the tests read
@@ -43,13 +44,14 @@ fn assert_order(errors: &[f64], order: f64, within: f64) {
 /// 1e-10 there) lies at the default tolerance 1e-10. Every accepted point meets the
 /// tolerance it was solved to: at 1e-9 the branch goes round the fold with every point
 /// within it; at the default the branch stops short near the fold and says why, with
-/// every point it accepted within 1e-10. (N = 1000, a floor just as near, would
-/// take 78 s of dense LU for the same check.)
+/// every point it accepted within 1e-10.
 #[test]
 fn bratu_by_differences_with_600_points_accepts_only_points_that_meet_the_tolerance() {
     let problem = BratuFd { n: 600, u_max: 1.5 };
+    // The sparse LU: the tolerances are the point here, not the factorisation.
     let loose = ContinuationSettings::builder()
         .newton_tol(1e-9)
+        .linear_solver(LinearSolver::Sparse)
         .build()
         .unwrap();
     let b = from_zero(&problem, &loose);
@@ -68,7 +70,11 @@ fn bratu_by_differences_with_600_points_accepts_only_points_that_meet_the_tolera
     for pt in &b.points {
         assert!(problem.residual(&pt.x, pt.p).unwrap().amax() <= 1e-9);
     }
-    let strict = from_zero(&problem, &ContinuationSettings::default());
+    let strict = ContinuationSettings::builder()
+        .linear_solver(LinearSolver::Sparse)
+        .build()
+        .unwrap();
+    let strict = from_zero(&problem, &strict);
     // It stops short where it cannot meet 1e-10, saying why: the floor, or steps too small
     // with increments of rounding size (the increment test no longer accepts).
     match &strict.stop {
@@ -178,7 +184,6 @@ fn the_cusps_fold_curve_is_tracked_through_the_cusp() {
 /// with N = 100 to the same fold, in the same number of points, to rounding.
 #[test]
 fn the_sparse_linear_solver_walks_the_dense_ones_branch() {
-    use cellad::numerics::linalg::LinearSolver;
     let problem = BratuFd { n: 100, u_max: 1.5 };
     let dense = from_zero(&problem, &ContinuationSettings::default());
     let settings = ContinuationSettings::builder()
@@ -194,5 +199,90 @@ fn the_sparse_linear_solver_walks_the_dense_ones_branch() {
         (lambda_sparse - lambda_dense).abs() < 1e-12,
         "{lambda_sparse} vs {lambda_dense}"
     );
-    assert!((u_sparse - u_dense).amax() < 1e-9);
+    assert!(
+        (&u_sparse - &u_dense).amax() < 1e-9,
+        "{:e} {} {}",
+        (u_sparse - u_dense).amax(),
+        fold(&dense).2,
+        fold(&sparse).2
+    );
+}
+
+/// N = 1000 with the default settings and the sparse LU: in the form whose rounding floor
+/// lies below the default tolerance (multiplied by h²), the branch goes round the fold
+/// at the default 1e-10 and ends at the monitor, every point within tol; the fold is
+/// within O(h²) of the continuous one. (In the form divided by h² an exact Newton stalls
+/// at |F|∞ ≈ 1e-10 at λ = 2.585 and 4e-10 near the fold, so there the default
+/// tolerance cannot be met: the N = 600 test above.)
+#[test]
+fn bratu_with_1000_points_goes_round_its_fold_at_the_default_tolerance() {
+    let problem = BratuFdScaled {
+        n: 1000,
+        u_max: 6.0,
+    };
+    let settings = ContinuationSettings::builder()
+        .linear_solver(LinearSolver::Sparse)
+        .build()
+        .unwrap();
+    let b = from_zero(&problem, &settings);
+    assert_eq!(b.stop, Stop::Terminal(EventKind::Monitor(0)), "{}", b.stop);
+    // One fold, on the step that crosses it. In this scaling F_λ = h² eᵘ is small, so is
+    // the tangent's λ-part near the fold, and the step over the fold's tip ends with a
+    // chord tangent of the wrong sign: the fold test must not rest on it (it once located
+    // this fold on the next step, at λ = 3.51340, 4e-4 below it).
+    assert_eq!(b.folds().count(), 1);
+    let (lambda, _, _) = fold(&b);
+    let discrete = discrete_bratu_fold(1000);
+    // At |F|∞ ≤ 1e-10 with F_λ = O(h²), λ at the fold is fixed to about 1e-7.
+    assert!(
+        (lambda - discrete).abs() < 1e-6,
+        "λ* = {lambda}, {discrete}"
+    );
+    assert!((discrete - LAMBDA_C).abs() < 3e-6, "{discrete}");
+    for pt in &b.points {
+        let r = problem.residual(&pt.x, pt.p).unwrap().amax();
+        assert!(r <= 1e-10, "a point accepted at {r:e}");
+    }
+    // The sparse LU keeps the bordered matrix's factors sparse (threshold pivoting): a
+    // few factorisations per point, each O(N).
+    assert!(b.work.factorisations < 3 * b.points.len() as u64);
+}
+
+/// The fold of Bratu's difference equations on `n` points, independently of the engine:
+/// the recursion u_{i+1} = 2u_i − u_{i−1} − h²λ e^{u_i} from u_0 = 0, u_1 = a, with
+/// λ(a) the root of u_{n+1} = 0 (bisection), maximised over a (golden section).
+fn discrete_bratu_fold(n: usize) -> f64 {
+    let h2 = ((n + 1) as f64).powi(-2);
+    let end = |a: f64, lambda: f64| {
+        let (mut before, mut u) = (0.0f64, a);
+        for _ in 0..n {
+            (before, u) = (u, 2.0 * u - before - h2 * lambda * u.exp());
+        }
+        u
+    };
+    let lambda_of = |a: f64| {
+        let (mut lo, mut hi) = (0.5, 3.6);
+        let positive_at_lo = end(a, lo) > 0.0;
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if (end(a, mid) > 0.0) == positive_at_lo {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    let h = 1.0 / (n + 1) as f64;
+    let (mut lo, mut hi) = (0.5 * h, 8.0 * h);
+    let golden = (5f64.sqrt() - 1.0) / 2.0;
+    for _ in 0..80 {
+        let (x1, x2) = (hi - golden * (hi - lo), lo + golden * (hi - lo));
+        if lambda_of(x1) > lambda_of(x2) {
+            hi = x2
+        } else {
+            lo = x1
+        }
+    }
+    lambda_of(0.5 * (lo + hi))
 }

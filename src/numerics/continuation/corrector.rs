@@ -4,8 +4,8 @@
 //! drives them ([`super::walker`]).
 
 use crate::numerics::error::Result;
-use crate::numerics::linalg::{append, bordered};
-use crate::numerics::linalg::{LinearSolver, LuCache};
+use crate::numerics::linalg::append;
+use crate::numerics::linalg::{LinearSolver, LuCache, StoredMatrix};
 use crate::numerics::newton::SquareSystem;
 use crate::numerics::problem::{ContinuationProblem, Frozen};
 use nalgebra::{DMatrix, DVector};
@@ -25,10 +25,10 @@ pub(super) enum Constraint<'a> {
 
 impl Constraint<'_> {
     /// [F_x | F_p] made square: bordered by tᵀ, or F_x alone.
-    pub(super) fn square(&self, j: DMatrix<f64>, n: usize) -> DMatrix<f64> {
+    pub(super) fn square(&self, j: &StoredMatrix, n: usize) -> StoredMatrix {
         match self {
-            Constraint::Arclength { row, .. } => bordered(j, row),
-            Constraint::Parameter(_) => j.columns(0, n).into(),
+            Constraint::Arclength { row, .. } => j.bordered(row),
+            Constraint::Parameter(_) => j.leading_columns(n),
         }
     }
 
@@ -85,7 +85,7 @@ pub(super) struct Corrector<'a> {
     equations: Equations<'a>,
     constraint: Constraint<'a>,
     n: usize,
-    chord: Option<DMatrix<f64>>,
+    chord: Option<StoredMatrix>,
 }
 
 impl<'a> Corrector<'a> {
@@ -93,7 +93,7 @@ impl<'a> Corrector<'a> {
         equations: Equations<'a>,
         n: usize,
         constraint: Constraint<'a>,
-        jacobian: Option<DMatrix<f64>>,
+        jacobian: Option<&StoredMatrix>,
     ) -> Self {
         let chord = jacobian.map(|j| constraint.square(j, n));
         Corrector {
@@ -114,12 +114,13 @@ impl SquareSystem for Corrector<'_> {
     fn jacobian(&self, z: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
         let (x, p) = self.constraint.point(z, self.n);
         let (f, j) = self.equations.jacobian(&x, p)?;
-        Ok((
-            self.constraint.residual(f, z),
-            self.constraint.square(j, self.n),
-        ))
+        let square = match self.constraint {
+            Constraint::Arclength { row, .. } => crate::numerics::linalg::bordered(&j, row),
+            Constraint::Parameter(_) => j.columns(0, self.n).into(),
+        };
+        Ok((self.constraint.residual(f, z), square))
     }
-    fn frozen_jacobian(&self) -> Option<&DMatrix<f64>> {
+    fn frozen_jacobian(&self) -> Option<&StoredMatrix> {
         self.chord.as_ref()
     }
 }
@@ -128,7 +129,7 @@ impl SquareSystem for Corrector<'_> {
 pub(super) struct Anchor {
     pub(super) arc: f64,
     pub(super) at: DVector<f64>,
-    pub(super) jacobian: DMatrix<f64>,
+    pub(super) jacobian: StoredMatrix,
 }
 
 /// The corrector's Jacobian between points: the chord [F_x | F_p] the next corrector
@@ -138,7 +139,7 @@ pub(super) struct Anchor {
 pub(super) struct Chord {
     /// [F_x | F_p] of an earlier point: the next corrector's chord Jacobian
     /// (Broyden-updated along the way where the settings ask for it).
-    pub(super) jacobian: Option<DMatrix<f64>>,
+    pub(super) jacobian: Option<StoredMatrix>,
     /// The last two freshly computed Jacobians with the arclength where they were taken:
     /// between refreshes the chord Jacobian is their linear extrapolation, so its error
     /// grows with the square of the distance instead of linearly.
@@ -158,7 +159,7 @@ impl Chord {
 
     /// A fresh `jacobian` taken at (x, p), at arclength `arc`: the chord Jacobian, and
     /// the newest anchor.
-    pub(super) fn fresh(&mut self, jacobian: &DMatrix<f64>, x: &DVector<f64>, p: f64, arc: f64) {
+    pub(super) fn fresh(&mut self, jacobian: &StoredMatrix, x: &DVector<f64>, p: f64, arc: f64) {
         self.jacobian = Some(jacobian.clone());
         if self.anchors.len() == 2 {
             self.anchors.remove(0);
@@ -173,25 +174,24 @@ impl Chord {
 
     /// The chord Jacobian expected at arclength `arc`: the linear extrapolation of the
     /// last two fresh Jacobians (the last one alone while there is one).
-    pub(super) fn expected(&self, arc: f64) -> Option<DMatrix<f64>> {
+    pub(super) fn expected(&self, arc: f64) -> Option<StoredMatrix> {
         match self.anchors.as_slice() {
             [] => None,
             [a] => Some(a.jacobian.clone()),
             [.., a, b] => {
-                let (sa, ja, sb, jb) = (&a.arc, &a.jacobian, &b.arc, &b.jacobian);
-                let w = (arc - sa) / (sb - sa);
-                Some(ja + (jb - ja) * w)
+                let w = (arc - a.arc) / (b.arc - a.arc);
+                Some(StoredMatrix::lerp(&a.jacobian, &b.jacobian, w))
             }
         }
     }
 
     /// Take a corrector's Broyden-updated square matrix back as the chord Jacobian.
-    pub(super) fn adopt(&mut self, square: DMatrix<f64>, constraint: Constraint<'_>, n: usize) {
+    pub(super) fn adopt(&mut self, square: StoredMatrix, constraint: Constraint<'_>, n: usize) {
         match constraint {
-            Constraint::Arclength { .. } => self.jacobian = Some(square.rows(0, n).into()),
+            Constraint::Arclength { .. } => self.jacobian = Some(square.leading_rows(n)),
             Constraint::Parameter(_) => {
                 if let Some(j) = &mut self.jacobian {
-                    j.columns_mut(0, n).copy_from(&square);
+                    *j = j.with_leading_columns(&square);
                 }
             }
         }
@@ -207,11 +207,12 @@ impl Chord {
 /// F vanishes at both ends: J += (0 − J dz) dzᵀ / dzᵀdz. Corrector steps are orthogonal to
 /// the tangent, so without it the Jacobian would never learn the branch's direction, and
 /// its null vector, the tangent, would go stale.
-pub(super) fn secant_update(mut j: DMatrix<f64>, dz: &DVector<f64>) -> DMatrix<f64> {
+pub(super) fn secant_update(j: StoredMatrix, dz: &DVector<f64>) -> StoredMatrix {
     let norm2 = dz.norm_squared();
     if norm2 > 0.0 {
-        let update = -(&j * dz) / norm2;
-        j += update * dz.transpose();
+        let update = -j.mul_vec(dz) / norm2;
+        j.rank_one_update(&update, dz)
+    } else {
+        j
     }
-    j
 }

@@ -45,7 +45,7 @@ impl Walker<'_> {
             p,
             tangent,
             iterations: report.iterations,
-            jacobian: self.settings.keep_jacobians().then_some(jac),
+            jacobian: self.settings.keep_jacobians().then(|| jac.to_dense()),
         })
     }
 

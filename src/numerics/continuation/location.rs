@@ -155,16 +155,24 @@ impl Walker<'_> {
         let n = self.problem.dim();
         let (ta, tb, dp) = (last.tangent[n], next.tangent[n], next.p - last.p);
         // Suspect a fold where the tangents disagree in dp/ds, or where the step itself
-        // moved p against either of them.
+        // moved p against either of them, or where `next`'s chord tangent disagrees with
+        // the one the step suggests: the secant's dp/ds is about the mean of its ends',
+        // so 2 secant − t_last estimates t_next without the chord Jacobian (which, stale
+        // after a step over a fold's tip, may keep the sign of the side it came from).
+        let step = append(&next.x, next.p) - append(&last.x, last.p);
+        let secant_dp = self
+            .metric
+            .normalize(step.clone())
+            .map_or(0.0, |unit| unit[n]);
         let differ = |a: f64, b: f64| a != 0.0 && b != 0.0 && (a > 0.0) != (b > 0.0);
-        let suspect = differ(ta, tb) || differ(ta, dp) || differ(tb, dp);
+        let suspect =
+            differ(ta, tb) || differ(ta, dp) || differ(tb, dp) || differ(tb, 2.0 * secant_dp - ta);
         // Near a fold dp/ds is small, and a chord tangent's error can have flipped its
         // sign: there the tangent is computed exactly.
         let near_fold = tb.abs() * (1.0 - self.settings.theta()).sqrt() < NEAR_FOLD;
         if !self.settings.detect_folds() || !(suspect || near_fold) {
             return Ok(None);
         }
-        let step = append(&next.x, next.p) - append(&last.x, last.p);
         let mut accepted_as = None;
         if suspect {
             last.tangent = self.exact_tangent(last, &step)?;
@@ -182,8 +190,9 @@ impl Walker<'_> {
             .and_then(|(x, p)| {
                 let (_, jac) = self.problem.jacobian(&x, p)?;
                 self.work.jacobian_evaluations += 1;
+                let stored = self.settings.newton().linear_solver().store(jac.clone());
                 let tangent = self
-                    .tangent(&jac, &point.tangent)
+                    .tangent(&stored, &point.tangent)
                     .ok_or(Error::Singular("tangent system at the fold"))?;
                 Ok(BranchPoint {
                     x,
@@ -197,9 +206,12 @@ impl Walker<'_> {
         // floor from differenced Jacobians) the located point stands, as located.
         match refined {
             Ok(point) => Located {
+                bracket: match located.converged {
+                    true => located.bracket,
+                    false => (point.p, point.p),
+                },
                 point,
                 converged: true,
-                bracket: located.bracket,
             },
             Err(_) => located,
         }
@@ -207,9 +219,8 @@ impl Walker<'_> {
 
     /// The events between `last` and `next` (monitors `g_last` and `g_next` there), located,
     /// in order of arclength from `last`. `accepted_as` is dp/ds of `last` as it was
-    /// accepted where its exact tangent turned out to have the other sign (a fold on the
-    /// step before, which that step could not see): the fold test then starts from it, and
-    /// the location converges at `last`'s end, from where the refinement finds the fold.
+    /// accepted where its exact tangent turned out to have the other sign: a fold on the
+    /// step before, which that step could not see, refined from `last`.
     pub(super) fn events_between(
         &mut self,
         last: &BranchPoint,
@@ -265,7 +276,7 @@ impl Walker<'_> {
             };
             let mut located = located;
             if self.settings.keep_jacobians() {
-                located.point.jacobian = self.chord.jacobian.clone();
+                located.point.jacobian = self.chord.jacobian.as_ref().map(|j| j.to_dense());
             }
             let s = arclength(&located.point);
             if breaks {
@@ -274,8 +285,25 @@ impl Walker<'_> {
             }
             found.push((s, event(self.monitor_event(i), located, terminal)));
         }
-        let (ta, tb) = (accepted_as.unwrap_or(last.tangent[n]), next.tangent[n]);
-        if self.settings.detect_folds() && ta != 0.0 && (ta > 0.0) != (tb > 0.0) {
+        let (ta, tb) = (last.tangent[n], next.tangent[n]);
+        let differ = |a: f64, b: f64| a != 0.0 && b != 0.0 && (a > 0.0) != (b > 0.0);
+        if self.settings.detect_folds() && accepted_as.is_some() {
+            // A fold on the step before, which that step could not see (`last` was
+            // accepted with a tangent of the other sign): no sign change of the exact
+            // tangents lies on this step to bracket it, so it is refined from `last`, and
+            // reported unconverged at `last` where the refinement fails.
+            let at_last = Located {
+                point: last.clone(),
+                converged: false,
+                bracket: (last.p, last.p),
+            };
+            let located = self.refine_fold(at_last);
+            found.push((
+                arclength(&located.point),
+                event(EventKind::Fold, located, false),
+            ));
+        }
+        if self.settings.detect_folds() && differ(ta, tb) {
             let g = |_: &Walker<'_>, pt: &BranchPoint| Ok(pt.tangent[n]);
             let located = self.locate(last, next, &g, ta, tb, Tangents::Exact)?;
             let located = self.refine_fold(located);

@@ -39,7 +39,8 @@ impl<'a> Refiner<'a> {
         w.predictor = Predictor::default();
         w.chord.anchors.clear();
         if w.chord.jacobian.is_none() {
-            w.chord.jacobian.clone_from(&a.jacobian);
+            let solver = w.settings.newton().linear_solver();
+            w.chord.jacobian = a.jacobian.clone().map(|j| solver.store(j));
         }
         let (za, zb) = (append(&a.x, a.p), append(&b.x, b.p));
         let guess = (&za + &zb) * 0.5 + (&a.tangent - &b.tangent) * (span / 8.0);

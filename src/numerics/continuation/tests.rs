@@ -657,3 +657,47 @@ fn starts_are_checked_against_the_bounds_and_the_dimension() {
     let walked = continuation(&Parabola, Start::new(x0, 0.0), &bounded, &mut ()).unwrap();
     assert_eq!(walked.last().p, 0.9);
 }
+
+/// A fold on the step before, which that step could not see (`last` was accepted with a
+/// tangent of the other sign than its exact one): it is refined from `last` and
+/// reported there, converged, without a search of a step that holds no sign change of
+/// the exact tangents; and not reported where the accepted sign was right.
+#[test]
+fn a_fold_on_the_step_before_is_refined_from_the_last_point() {
+    let settings = ContinuationSettings::default();
+    let mut walker = walker::Walker::new(&Parabola, &settings);
+    // Past the fold at p = 1 (x = 0), heading to x > 0, p falling.
+    let mut point = |x: f64| {
+        let (state, p) = (DVector::from_vec(vec![x, x]), 1.0 - x * x);
+        let direction = DVector::from_vec(vec![1.0, 1.0, -2.0 * x]);
+        let mut pt = BranchPoint {
+            x: state,
+            p,
+            tangent: direction.clone(),
+            iterations: 0,
+            jacobian: None,
+        };
+        pt.tangent = walker.exact_tangent(&pt, &direction).unwrap();
+        pt
+    };
+    let (last, next) = (point(0.05), point(0.2));
+    assert!(last.tangent[2] < 0.0 && next.tangent[2] < 0.0);
+    let monitors = |pt: &BranchPoint| vec![pt.x[0] - 0.5];
+    let (g_last, g_next) = (monitors(&last), monitors(&next));
+    let found = walker
+        .events_between(&last, &next, (&g_last, &g_next), Some(0.3))
+        .unwrap();
+    assert_eq!(found.len(), 1, "{found:?}");
+    let (s, fold) = &found[0];
+    assert_eq!(fold.kind, EventKind::Fold);
+    assert!(fold.converged);
+    assert!((fold.point.p - 1.0).abs() < 1e-12, "{}", fold.point.p);
+    assert!(fold.point.x[0].abs() < 1e-6);
+    assert_eq!(fold.bracket, (fold.point.p, fold.point.p));
+    // Behind `last`: at negative arclength along its tangent.
+    assert!(*s < 0.0);
+    let none = walker
+        .events_between(&last, &next, (&g_last, &g_next), None)
+        .unwrap();
+    assert!(none.is_empty());
+}

@@ -12,10 +12,10 @@ use super::corrector::{secant_update, Chord, Constraint, Corrector, Equations};
 use super::predictor::{Metric, Predictor};
 use super::settings::ContinuationSettings;
 use crate::numerics::error::{Error, Result};
-use crate::numerics::linalg::{append, bordered};
+use crate::numerics::linalg::{append, StoredMatrix};
 use crate::numerics::newton::{self, NewtonReport, Round, SquareSystem};
 use crate::numerics::problem::{ContinuationProblem, Monitor};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 
 /// Where a corrected point's tangent comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -110,9 +110,10 @@ impl Walker<'_> {
         x: &DVector<f64>,
         p: f64,
         arc: f64,
-    ) -> Result<DMatrix<f64>> {
+    ) -> Result<StoredMatrix> {
         let (_, jac) = equations.jacobian(x, p)?;
         self.work.jacobian_evaluations += 1;
+        let jac = self.settings.newton().linear_solver().store(jac);
         self.chord.fresh(&jac, x, p, arc);
         Ok(jac)
     }
@@ -122,11 +123,11 @@ impl Walker<'_> {
     /// did not change, so its factorisation is reused.
     pub(super) fn tangent(
         &self,
-        jac: &DMatrix<f64>,
+        jac: &StoredMatrix,
         previous: &DVector<f64>,
     ) -> Option<DVector<f64>> {
         let n = self.problem.dim();
-        let m = bordered(jac.clone(), &self.metric.weighted(previous));
+        let m = jac.bordered(&self.metric.weighted(previous));
         let mut rhs = DVector::zeros(n + 1);
         rhs[n] = 1.0;
         self.metric.normalize(self.chord.lu.solve(&m, &rhs)?)
@@ -140,6 +141,7 @@ impl Walker<'_> {
     ) -> Result<DVector<f64>> {
         let (_, jac) = self.problem.jacobian(&point.x, point.p)?;
         self.work.jacobian_evaluations += 1;
+        let jac = self.settings.newton().linear_solver().store(jac);
         self.tangent(&jac, direction)
             .ok_or(Error::Singular("tangent system"))
     }
@@ -192,7 +194,7 @@ impl Walker<'_> {
                     None => Equations::Problem(problem),
                 };
                 let mut tried: Option<NewtonReport> = None;
-                let mut chord: Option<DMatrix<f64>> = None;
+                let mut chord: Option<StoredMatrix> = None;
                 for attempt in 0..3 {
                     let jac = match attempt {
                         0 => match self.chord.jacobian.clone() {
@@ -213,7 +215,7 @@ impl Walker<'_> {
                         _ => None,
                     };
                     chord.clone_from(&jac);
-                    let system = Corrector::new(on, n, constraint, jac);
+                    let system = Corrector::new(on, n, constraint, jac.as_ref());
                     let settings = inner(frozen.is_some());
                     let mut r = newton::solve_with(&system, z.clone(), &settings, &self.chord.lu);
                     if let Some(t) = &tried {
