@@ -18,11 +18,25 @@ fn scenes() -> Vec<PathBuf> {
     ]
 }
 
+/// The scenes the kill-and-resume trials run: the ligand branch and a 20 × 20 kink map
+/// (21 jobs), half the time of [`scenes`] for each of the trials.
+fn kill_scenes() -> Vec<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    vec![
+        root.join("sweeps/ligand.json"),
+        root.join("tests/scenes/kink-map-20.json"),
+    ]
+}
+
 fn sweep(out: &Path, resume: bool) -> Command {
+    sweep_of(&scenes(), out, resume)
+}
+
+fn sweep_of(scenes: &[PathBuf], out: &Path, resume: bool) -> Command {
     let mut c = Command::new(BIN);
     c.arg("sweep")
         .arg("--quiet")
-        .args(scenes())
+        .args(scenes)
         .arg("--out")
         .arg(out);
     if resume {
@@ -117,7 +131,9 @@ fn killed_sweeps_resume_to_the_same_bytes() {
     let tmp = tempfile::tempdir().unwrap();
     let reference = tmp.path().join("reference");
     let started = Instant::now();
-    let status = sweep(&reference, false).status().unwrap();
+    let status = sweep_of(&kill_scenes(), &reference, false)
+        .status()
+        .unwrap();
     let took = started.elapsed();
     assert!(status.success());
     let expected = data_files(&reference);
@@ -144,7 +160,7 @@ fn killed_sweeps_resume_to_the_same_bytes() {
         // Interrupt once, or (every third trial) interrupt the resume too.
         let interruptions = if trial % 3 == 2 { 2 } else { 1 };
         for round in 0..interruptions {
-            let mut child = sweep(&out, round > 0).spawn().unwrap();
+            let mut child = sweep_of(&kill_scenes(), &out, round > 0).spawn().unwrap();
             let delay = took.mul_f64(0.05 + 0.9 * random.next());
             std::thread::sleep(delay);
             send(child.id(), signal);
@@ -169,7 +185,7 @@ fn killed_sweeps_resume_to_the_same_bytes() {
             }
             check_consistent(&out, &context);
         }
-        let resumed = sweep(&out, true).output().unwrap();
+        let resumed = sweep_of(&kill_scenes(), &out, true).output().unwrap();
         assert!(
             resumed.status.success(),
             "{context}: resume failed: {}",

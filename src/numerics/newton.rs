@@ -43,6 +43,8 @@ pub struct NewtonSettings {
     max_trust_iters: u64,
     broyden: bool,
     linear_solver: LinearSolver,
+    chord_contraction: f64,
+    predict_contraction: f64,
     /// The result is judged by an evaluation of its own afterwards (a frozen round's
     /// thawed residual): once the observed contraction predicts that the next iterate
     /// meets `tol` with room to spare, it is taken without evaluating the residual there.
@@ -58,6 +60,8 @@ impl Default for NewtonSettings {
             max_trust_iters: 60,
             broyden: false,
             linear_solver: LinearSolver::Dense,
+            chord_contraction: 0.5,
+            predict_contraction: 0.25,
             judged_afterwards: false,
         }
     }
@@ -107,6 +111,17 @@ impl NewtonSettings {
     /// How the Newton systems (and a continuation's bordered systems) are factorised.
     pub fn linear_solver(&self) -> LinearSolver {
         self.linear_solver
+    }
+    /// The largest contraction Θ = ‖F_{k+1}‖∞/‖F_k‖∞ a chord step above `tol` may have
+    /// and go on: a slower chord's Jacobian is stale, and a fresh one is cheaper than
+    /// more chord steps.
+    pub fn chord_contraction(&self) -> f64 {
+        self.chord_contraction
+    }
+    /// In a solve judged afterwards (a frozen round's), the largest contraction at which
+    /// the next iterate is taken unevaluated where Θ‖F‖∞ meets `tol`.
+    pub fn predict_contraction(&self) -> f64 {
+        self.predict_contraction
     }
     /// These settings at tolerance `tol` (unchecked: for values derived from checked ones).
     pub(crate) fn with_tol(mut self, tol: f64) -> Self {
@@ -170,6 +185,17 @@ impl NewtonBuilder {
         self.0.linear_solver = v;
         self
     }
+    /// Chord contraction limit (0.5 by default), in (0, 1).
+    pub fn chord_contraction(mut self, v: f64) -> Self {
+        self.0.chord_contraction = v;
+        self
+    }
+    /// Contraction limit of a predicted last iterate (0.25 by default), in [0, 1): 0
+    /// evaluates every iterate.
+    pub fn predict_contraction(mut self, v: f64) -> Self {
+        self.0.predict_contraction = v;
+        self
+    }
     /// The settings unchecked (for a caller that checks them itself, as the continuation
     /// settings' builder does).
     pub(crate) fn build_unchecked(self) -> NewtonSettings {
@@ -191,6 +217,20 @@ impl NewtonBuilder {
         }
         if s.max_iters == 0 {
             return Err(out("newton.max_iters", 0.0, ">= 1"));
+        }
+        if !(s.chord_contraction > 0.0 && s.chord_contraction < 1.0) {
+            return Err(out(
+                "newton.chord_contraction",
+                s.chord_contraction,
+                "(0, 1)",
+            ));
+        }
+        if !(s.predict_contraction >= 0.0 && s.predict_contraction < 1.0) {
+            return Err(out(
+                "newton.predict_contraction",
+                s.predict_contraction,
+                "[0, 1)",
+            ));
         }
         Ok(s)
     }
@@ -470,15 +510,16 @@ pub struct NewtonLu {
     /// The predicted iterate, its estimated ‖F‖∞, and the last evaluated iterate.
     predicted: Option<Prediction>,
     /// A chord iteration (constant Jacobian): it stops once a step above `tol` contracts
-    /// ‖F‖∞ by less than [`CHORD_CONTRACTION`], or does not decrease it at all, for its
+    /// ‖F‖∞ by less than `chord_contraction`, or does not decrease it at all, for its
     /// Jacobian is then stale and a fresh one is cheaper than more chord steps.
     chord: bool,
+    /// See [`NewtonSettings::chord_contraction`].
+    chord_contraction: f64,
+    /// See [`NewtonSettings::predict_contraction`].
+    predict_contraction: f64,
     /// The chord converged too slowly.
     slow: bool,
 }
-
-/// The largest contraction Θ = ‖F_{k+1}‖∞/‖F_k‖∞ a chord step may have and go on.
-pub const CHORD_CONTRACTION: f64 = 0.5;
 
 /// An iterate taken without evaluating its residual: where the observed contraction
 /// Θ = ‖F_{k+1}‖/‖F_k‖ of a full step puts the next residual, Θ ‖F_{k+1}‖, below the
@@ -489,9 +530,6 @@ struct Prediction {
     residual_inf: f64,
     from: DVector<f64>,
 }
-
-/// Contraction at most this for a prediction (a chord iteration that converges well).
-const PREDICT_CONTRACTION: f64 = 0.25;
 
 impl NewtonLu {
     /// A solver to `tol` with the increment test at `step_tol` (relative to 1 + ‖x‖∞).
@@ -508,20 +546,25 @@ impl NewtonLu {
             predict: false,
             predicted: None,
             chord: false,
+            chord_contraction: 0.5,
+            predict_contraction: 0.25,
             slow: false,
         }
     }
 
-    /// Also take the last iterate unevaluated once the contraction predicts that it
-    /// meets the tolerance (see a solve judged afterwards, `NewtonSettings::judged_afterwards`).
-    pub fn predicting(mut self) -> Self {
+    /// Also take the last iterate unevaluated once the contraction (at most `limit`)
+    /// predicts that it meets the tolerance (see [`NewtonSettings::predict_contraction`]).
+    pub fn predicting(mut self, limit: f64) -> Self {
         self.predict = true;
+        self.predict_contraction = limit;
         self
     }
 
-    /// A chord iteration: stopped once it contracts slowly ([`CHORD_CONTRACTION`]).
-    pub fn as_chord(mut self) -> Self {
+    /// A chord iteration: stopped once a step contracts by less than `limit` (see
+    /// [`NewtonSettings::chord_contraction`]).
+    pub fn as_chord(mut self, limit: f64) -> Self {
         self.chord = true;
+        self.chord_contraction = limit;
         self
     }
 }
@@ -588,13 +631,13 @@ where
             if rt.norm_squared() <= (1.0 - 2.0 * self.armijo * damping) * f0 {
                 let cost = rt.amax();
                 let contraction = cost / r.amax();
-                if self.chord && cost > self.tol && contraction > CHORD_CONTRACTION {
+                if self.chord && cost > self.tol && contraction > self.chord_contraction {
                     self.slow = true;
                 }
                 if self.predict
                     && damping == 1.0
                     && cost > self.tol
-                    && contraction <= PREDICT_CONTRACTION
+                    && contraction <= self.predict_contraction
                     && contraction * cost <= self.tol
                 {
                     let next = problem.problem("Newton step", |p| p.newton_step(&trial, &rt))?;
@@ -671,10 +714,10 @@ fn newton_phase<S: SquareSystem + ?Sized>(
 ) -> Phase {
     let mut solver = NewtonLu::new(settings.step_tol, settings.tol);
     if settings.judged_afterwards {
-        solver = solver.predicting();
+        solver = solver.predicting(settings.predict_contraction);
     }
     if adapter.system.frozen_jacobian().is_some() {
-        solver = solver.as_chord();
+        solver = solver.as_chord(settings.chord_contraction);
     }
     let run = Executor::new(AdapterRef(adapter), solver)
         .configure(|s| {

@@ -11,9 +11,7 @@ use crate::numerics;
 use crate::numerics::continuation::{
     self, BranchPoint, ContinuationSettings, ContinuationWork, SettingsError, Stop,
 };
-use crate::numerics::continuation::{
-    ContinuationError, ContinuationProblem, Observer, Start, STALL_WINDOW,
-};
+use crate::numerics::continuation::{ContinuationError, ContinuationProblem, Observer, Start};
 use crate::results::{At, Boundary, BranchTiming, Failure, Outcome};
 use crate::scene::BranchSpec;
 use nalgebra::DVector;
@@ -162,19 +160,31 @@ pub fn walk(
     .map_err(|e| e.to_string())?;
     match (&b.stop, b.points.last()) {
         (Stop::Reached, Some(end)) => Ok((Unknowns::from_slice(end.x.as_slice()), b.work)),
-        (Stop::OutOfWork { p }, _) => Err(out_of_work(family, &b.points, *p, from, to)),
+        (Stop::OutOfWork { p }, _) => Err(out_of_work(
+            family,
+            &b.points,
+            *p,
+            (from, to),
+            settings.stall_window(),
+        )),
         _ => Err(outcome(family, &b, settings).to_string()),
     }
 }
 
 /// What a walk from `from` to `to` that spent its work budget at coordinate `p` did: it
-/// stalled there (over its last [`STALL_WINDOW`] points the group moved by less than
-/// 1e-3 of the way), or it was still moving.
-fn out_of_work(family: &CellFamily, points: &[BranchPoint], p: f64, from: f64, to: f64) -> String {
+/// stalled there (over its last `window` points the group moved by less than 1e-3 of the
+/// way), or it was still moving.
+fn out_of_work(
+    family: &CellFamily,
+    points: &[BranchPoint],
+    p: f64,
+    (from, to): (f64, f64),
+    window: usize,
+) -> String {
     let name = family.sweep.swept();
     let value = family.value(p);
     let budget = family.budget.unwrap_or(family.steps());
-    let k = points.len().saturating_sub(STALL_WINDOW + 1);
+    let k = points.len().saturating_sub(window + 1);
     let over = points.len() - 1 - k;
     let moved = points.get(k).map_or(0.0, |old| value - family.value(old.p));
     let way = (to - from).abs();

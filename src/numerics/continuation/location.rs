@@ -64,7 +64,7 @@ impl Walker<'_> {
                     .filter(|k| Some(k.2) == side)
                     .map(|(at, z, _)| (at, z))
                     .collect();
-                let guess = interpolate_among(nodes, arc);
+                let guess = interpolate_among(nodes, arc, self.settings.predictor_nodes());
                 let point = self.correct(a, s, guess, tangents)?;
                 let gs = g(self, &point)?;
                 let z = append(&point.x, point.p);
@@ -116,7 +116,9 @@ impl Walker<'_> {
         let g = |z: &DVector<f64>| row.dot(&(z - &anchor));
         let nodes = self.predictor.accepted(a);
         let arc = self.predictor.arc;
-        let on_polynomial = |s: f64| interpolate_among(nodes.clone(), arc + s).map(|z| (g(&z), z));
+        let count = self.settings.predictor_nodes();
+        let on_polynomial =
+            |s: f64| interpolate_among(nodes.clone(), arc + s, count).map(|z| (g(&z), z));
         // The zero of g along the polynomial, from `a` and the linear estimate between
         // the step's ends.
         let (s, miss, guess) = secant_along(on_polynomial, 0.0, total * ga / (ga - gb))?;
@@ -169,7 +171,7 @@ impl Walker<'_> {
             differ(ta, tb) || differ(ta, dp) || differ(tb, dp) || differ(tb, 2.0 * secant_dp - ta);
         // Near a fold dp/ds is small, and a chord tangent's error can have flipped its
         // sign: there the tangent is computed exactly.
-        let near_fold = tb.abs() * (1.0 - self.settings.theta()).sqrt() < NEAR_FOLD;
+        let near_fold = tb.abs() * (1.0 - self.settings.theta()).sqrt() < self.settings.near_fold();
         if !self.settings.detect_folds() || !(suspect || near_fold) {
             return Ok(None);
         }
@@ -314,7 +316,3 @@ impl Walker<'_> {
         Ok(found)
     }
 }
-
-/// The p-part of the unit tangent below which a branch is near a fold and its tangents
-/// are computed from fresh Jacobians.
-pub(super) const NEAR_FOLD: f64 = 0.1;

@@ -36,5 +36,4 @@ pub use branch::{
 };
 pub use refiner::Refiner;
 pub use settings::{ContinuationSettings, SettingsBuilder};
-pub use step_control::STALL_WINDOW;
 pub use walk::{continuation, Observer, Start};

@@ -35,15 +35,12 @@ impl Metric {
     }
 }
 
-/// Accepted points the predictor extrapolates through: four, a cubic in arclength (its
-/// error is O(s⁴); on the shipped scenes it takes 5 % fewer integrations than the
-/// quadratic through three).
-pub(super) const HISTORY: usize = 4;
-
 /// What the predictor remembers of a walk: the last accepted points, the points solved
 /// beyond them on the current step, the events located on it, and the branch's bend.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub(super) struct Predictor {
+    /// Accepted points the polynomial passes through (the settings' `predictor_nodes`).
+    pub(super) nodes: usize,
     /// The branch's curvature vector dt/ds at the last accepted point (z, dt/ds), from
     /// the tangents at its two ends: the predictor's second-order term.
     pub(super) bend: Option<(DVector<f64>, DVector<f64>)>,
@@ -62,6 +59,18 @@ pub(super) struct Predictor {
 }
 
 impl Predictor {
+    /// Nothing remembered; polynomials through `nodes` accepted points.
+    pub(super) fn new(nodes: usize) -> Self {
+        Predictor {
+            nodes,
+            bend: None,
+            history: Vec::new(),
+            probes: Vec::new(),
+            breaks: Vec::new(),
+            arc: 0.0,
+        }
+    }
+
     /// The step from `last` to `next` was solved: `next` becomes a probe.
     pub(super) fn probe(&mut self, metric: &Metric, last: &BranchPoint, next: &BranchPoint) {
         let step = metric.along(last, next);
@@ -111,7 +120,9 @@ impl Predictor {
                     .all(|(b, _)| (at - b).abs() <= scale || (at - b) * (target - b) >= 0.0)
             })
             .collect();
-        let miss = |s: f64| interpolate_among(known.clone(), self.arc + s).map(|z| (z[n] - p, z));
+        let miss = |s: f64| {
+            interpolate_among(known.clone(), self.arc + s, self.nodes).map(|z| (z[n] - p, z))
+        };
         let (_, f1, z) = secant_along(miss, s, s * (1.0 + 1e-3) + 1e-12)?;
         let x: DVector<f64> = z.rows(0, n).into();
         (f1.abs() <= 1e-12 * (1.0 + p.abs()) && x.iter().all(|v| v.is_finite())).then_some(x)
@@ -121,7 +132,7 @@ impl Predictor {
     /// history is full and ends at `z0` (the point the step starts from).
     pub(super) fn extrapolate(&self, z0: &DVector<f64>, arc: f64) -> Option<DVector<f64>> {
         let h = &self.history;
-        (h.len() == HISTORY && h.last().is_some_and(|(_, z)| z == z0)).then(|| lagrange(h, arc))
+        (h.len() == self.nodes && h.last().is_some_and(|(_, z)| z == z0)).then(|| lagrange(h, arc))
     }
 
     /// The start of a corrector at arclength `s` from `from` (at `z0`, with `anchor` the
@@ -180,7 +191,7 @@ impl Predictor {
             self.history.push(event);
         }
         self.history.push((self.arc, append(&next.x, next.p)));
-        if self.history.len() > HISTORY {
+        if self.history.len() > self.nodes {
             self.history.remove(0);
         }
         self.bend = (step > 0.0 && self.history.len() > 2).then(|| {
@@ -212,16 +223,17 @@ pub(super) fn secant_along(
     Some((s1, f1, z))
 }
 
-/// The polynomial through the [`HISTORY`] points of `known` (arclength, z) nearest to
+/// The polynomial through the `count` points of `known` (arclength, z) nearest to
 /// `arc`, each kept only if it is not much closer to a point already taken than to `arc`
 /// (nearly coincident nodes would amplify the points' own solve error); `None` with fewer
 /// than two.
 pub(super) fn interpolate_among(
     mut known: Vec<(f64, DVector<f64>)>,
     arc: f64,
+    count: usize,
 ) -> Option<DVector<f64>> {
     known.sort_by(|a, b| (a.0 - arc).abs().total_cmp(&(b.0 - arc).abs()));
-    let mut nodes: Vec<(f64, DVector<f64>)> = Vec::with_capacity(HISTORY);
+    let mut nodes: Vec<(f64, DVector<f64>)> = Vec::with_capacity(count);
     for (a, z) in known {
         let distance = (a - arc).abs();
         if nodes
@@ -229,7 +241,7 @@ pub(super) fn interpolate_among(
             .all(|(b, _)| (a - b).abs() > 0.0 && (a - b).abs() >= 0.1 * distance)
         {
             nodes.push((a, z));
-            if nodes.len() == HISTORY {
+            if nodes.len() == count {
                 break;
             }
         }

@@ -36,7 +36,7 @@ impl<'a> Refiner<'a> {
         }
         // Each solve stands alone: no history, bend or anchors of another segment (the
         // chord Jacobian carries over).
-        w.predictor = Predictor::default();
+        w.predictor = Predictor::new(w.settings.predictor_nodes());
         w.chord.anchors.clear();
         if w.chord.jacobian.is_none() {
             let solver = w.settings.newton().linear_solver();

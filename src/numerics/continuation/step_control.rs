@@ -34,15 +34,17 @@ impl Walker<'_> {
     }
 }
 
-/// Points over which a branch's progress is judged for runaways and stalls.
-pub const STALL_WINDOW: usize = 50;
-
-/// A runaway or a stall at the end of `points`: over the last [`STALL_WINDOW`] points
+/// A runaway or a stall at the end of `points`: over the last `window` points
 /// (with arclengths `arcs`), p moved by less than 1e-3 of the arclength while the unknown
 /// that moved most grew in size at every point (the state runs off at a limit of p), or
 /// p moved by less than 1e-9 of the branch's span (a crawl).
-pub(super) fn progress_check(points: &[BranchPoint], arcs: &[f64], span: f64) -> Option<Stop> {
-    let k = points.len().checked_sub(STALL_WINDOW + 1)?;
+pub(super) fn progress_check(
+    points: &[BranchPoint],
+    arcs: &[f64],
+    span: f64,
+    window: usize,
+) -> Option<Stop> {
+    let k = points.len().checked_sub(window + 1)?;
     let (old, new) = (&points[k], points.last()?);
     let moved = (new.p - old.p).abs();
     let arc = arcs.last()? - arcs[k];
@@ -50,7 +52,7 @@ pub(super) fn progress_check(points: &[BranchPoint], arcs: &[f64], span: f64) ->
         return Some(Stop::Stalled {
             p: new.p,
             moved,
-            points: STALL_WINDOW,
+            points: window,
         });
     }
     if moved <= 1e-3 * arc {

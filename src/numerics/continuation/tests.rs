@@ -3,6 +3,7 @@
 use super::predictor::{interpolate_among, lagrange, Metric, Predictor};
 use super::*;
 use crate::numerics::error::{Error, Result};
+use crate::numerics::newton::NewtonSettings;
 use crate::numerics::problem::{ContinuationProblem, Monitor};
 use nalgebra::{DMatrix, DVector};
 
@@ -123,7 +124,7 @@ fn interpolation_takes_the_nearest_well_separated_points() {
     // 1e-11.
     known.push((0.3 + 1e-10, curve(0.3 + 1e-10).add_scalar(1e-11)));
     let target = 0.31;
-    let z = interpolate_among(known.clone(), target).unwrap();
+    let z = interpolate_among(known.clone(), target, 4).unwrap();
     assert!(
         (&z - curve(target)).amax() < 1e-10,
         "{}",
@@ -136,7 +137,7 @@ fn interpolation_takes_the_nearest_well_separated_points() {
         .collect();
     assert!((lagrange(&pair, target) - curve(target)).amax() > 1e-6);
     // Fewer than two points: nothing to interpolate.
-    assert!(interpolate_among(known[..1].to_vec(), target).is_none());
+    assert!(interpolate_among(known[..1].to_vec(), target, 4).is_none());
 }
 
 /// A landing starts where the polynomial through the solved points around it
@@ -145,7 +146,7 @@ fn interpolation_takes_the_nearest_well_separated_points() {
 #[test]
 fn a_landing_starts_from_the_interpolated_branch() {
     let event_tol = ContinuationSettings::default().event_tol();
-    let mut predictor = Predictor::default();
+    let mut predictor = Predictor::new(4);
     let point = |p: f64| {
         let x = -(1.0 - p).sqrt();
         DVector::from_vec(vec![x, x, p])
@@ -314,6 +315,14 @@ fn settings_that_cannot_work_are_rejected_not_panicked_on() {
     assert_eq!(rejected(b().event_tol(-1.0).build()), "event_tol");
     assert_eq!(rejected(b().max_points(1).build()), "max_points");
     assert_eq!(rejected(b().marks(vec![f64::INFINITY]).build()), "marks");
+    assert_eq!(rejected(b().predictor_nodes(1).build()), "predictor_nodes");
+    assert_eq!(rejected(b().near_fold(1.0).build()), "near_fold");
+    assert_eq!(rejected(b().stall_window(3).build()), "stall_window");
+    let newton = NewtonSettings::builder;
+    let chord = newton().chord_contraction(1.0).build();
+    assert_eq!(chord.unwrap_err().name, "newton.chord_contraction");
+    let predict = newton().predict_contraction(-0.1).build();
+    assert_eq!(predict.unwrap_err().name, "newton.predict_contraction");
     let s = b().ds(0.05).ds_max(0.5).build().unwrap();
     assert_eq!((s.ds(), s.ds_max()), (0.05, 0.5));
     // A rebuilt copy is checked again.
@@ -355,6 +364,45 @@ fn a_branch_climbing_an_asymptote_stops_as_a_runaway_within_bounded_points() {
         other => panic!("{other}"),
     }
     assert!(b.points.len() < 500, "{} points", b.points.len());
+    // The window over which runaways are judged is a setting: a shorter one stops the
+    // climb sooner.
+    let short = ContinuationSettings::builder()
+        .stall_window(10)
+        .build()
+        .unwrap();
+    let sooner = walk(
+        &Asymptote,
+        DVector::from_element(1, 1.0),
+        0.0,
+        2.0,
+        None,
+        &short,
+    );
+    assert!(
+        matches!(sooner.stop, Stop::Runaway { .. }),
+        "{}",
+        sooner.stop
+    );
+    assert!(sooner.points.len() < b.points.len());
+}
+
+/// The predictor's polynomial degree is a setting: through two points (a secant) or
+/// six, the parabola's fold is found and the marks landed on alike.
+#[test]
+fn the_predictor_order_is_a_setting_and_every_order_finds_the_fold() {
+    for nodes in [2, 6] {
+        let settings = ContinuationSettings::builder()
+            .predictor_nodes(nodes)
+            .build()
+            .unwrap();
+        let b = parabola_branch(&settings);
+        let fold = b.folds().next().expect("a fold");
+        assert!(
+            (fold.point.p - 1.0).abs() < 1e-10,
+            "{nodes} nodes: {}",
+            fold.point.p
+        );
+    }
 }
 
 #[test]

@@ -294,7 +294,7 @@ pub fn continuation(
             .clamp(settings.ds_min(), settings.ds_max());
         points.push(next);
         arcs.push(walker.predictor.arc);
-        if let Some(stop) = progress_check(&points, &arcs, span) {
+        if let Some(stop) = progress_check(&points, &arcs, span, settings.stall_window()) {
             break stop;
         }
     };

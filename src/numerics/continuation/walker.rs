@@ -63,7 +63,7 @@ impl<'a> Walker<'a> {
                 }
                 monitors
             },
-            predictor: Predictor::default(),
+            predictor: Predictor::new(settings.predictor_nodes()),
             chord: Chord::new(settings.newton().linear_solver()),
             floor_from: None,
         }
