@@ -127,7 +127,8 @@ impl<'a> BranchWalk<'a> {
     }
 
     fn settings(&self, detect_folds: bool) -> Result<ContinuationSettings, Failure> {
-        settings_for(self.branch, self.marks.clone(), detect_folds).map_err(Failure::Start)
+        settings_for(self.branch, self.marks.clone(), detect_folds)
+            .map_err(|e| Failure::Start(e.to_string()))
     }
 
     /// A solution branch: from the free sphere itself (a ρ̄_l branch from 0), or from the

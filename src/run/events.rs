@@ -63,7 +63,7 @@ pub(super) fn find_kink(
         )
         .watching(Watch::KINK)
     };
-    let settings = settings_for(branch, Vec::new(), false)?;
+    let settings = settings_for(branch, Vec::new(), false).map_err(|e| e.to_string())?;
     let is_kink = |family: &CellFamily, k: &EventKind| matches!(k, EventKind::Monitor(i) if family.monitor(*i) == Some(CellMonitor::Kink));
     let upward = first_event(
         &family(),
@@ -121,7 +121,7 @@ pub(super) fn find_fold(
     let mut sweep = Sweep::new(*params, a, false);
     sweep.pin(a_to);
     let family = CellFamily::new(sweep, branch.solver.method).watching(Watch::VALIDITY);
-    let settings = settings_for(branch, Vec::new(), true)?;
+    let settings = settings_for(branch, Vec::new(), true).map_err(|e| e.to_string())?;
     let from = params.get(a);
     first_event(
         &family,

@@ -10,7 +10,7 @@ mod start;
 mod walk;
 
 pub use branch::run_branch;
-pub use walk::{corrector_settings, walk, walk_from_free_sphere};
+pub use walk::{corrector_settings, walk, walk_from_free_sphere, OutOfWork, WalkError};
 
 use crate::plan::{jobs, Job, Role};
 use crate::results::{BranchResult, MapResult, SceneResult};

@@ -247,7 +247,7 @@ fn reach(
                 Some(spent.walk_budget(FREE_SPHERE_BUDGET)),
             );
             spent.walk_work(integrations, steps);
-            walked
+            walked.map_err(|e| e.to_string())
         }
         .and_then(|(x, work)| {
             spent.walked(&work);

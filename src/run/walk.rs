@@ -16,6 +16,79 @@ use crate::results::{At, Boundary, BranchTiming, Failure, Outcome};
 use crate::scene::BranchSpec;
 use nalgebra::DVector;
 
+/// Why a walk of a cell family failed, by kind; its text is the sentence the outputs
+/// show.
+#[derive(Debug, thiserror::Error)]
+pub enum WalkError {
+    /// The engine could not walk: a start or settings it refused.
+    #[error(transparent)]
+    Numerics(#[from] numerics::Error),
+    /// The branch's continuation settings were refused.
+    #[error("settings of branch {branch}: {source}")]
+    Settings {
+        /// The branch.
+        branch: String,
+        /// The value refused.
+        #[source]
+        source: SettingsError,
+    },
+    /// The walk stopped short of its end: how, in the cell's terms.
+    #[error("{0}")]
+    Stopped(Outcome),
+    /// The walk spent its work budget: where, and whether it had stalled there.
+    #[error("{0}")]
+    OutOfWork(OutOfWork),
+    /// The walk of ρ̄_l from the free sphere to `to` failed.
+    #[error("continuing rho_l from the free sphere to {}: {source}", Exact(*to))]
+    FromFreeSphere {
+        /// The ρ̄_l it was to reach.
+        to: f64,
+        /// Why it failed.
+        #[source]
+        source: Box<WalkError>,
+    },
+}
+
+/// A walk that spent its work budget at `value` of the swept group `name`, on its way
+/// from `from` to `to`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutOfWork {
+    /// The swept group or SI input.
+    pub name: String,
+    /// Its value where the budget ran out.
+    pub value: f64,
+    /// The budget, in integration steps.
+    pub budget: u64,
+    /// The walk's ends.
+    pub from: f64,
+    /// The walk's ends.
+    pub to: f64,
+    /// Where it had stalled: the group moved by this over the last this many points
+    /// (less than 1e-3 of the way).
+    pub stalled: Option<(f64, usize)>,
+}
+
+impl std::fmt::Display for OutOfWork {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (name, budget) = (&self.name, self.budget);
+        match self.stalled {
+            Some((moved, over)) => write!(
+                f,
+                "the continuation of {name} stalled at {name} = {}: it spent its work budget ({budget} integration steps) while {name} moved by {moved:.2e} over its last {over} points",
+                Exact(self.value)
+            ),
+            None => write!(
+                f,
+                "the continuation of {name} spent its work budget ({budget} integration steps) at {name} = {}, {:.0}% of the way from {} to {}, still moving",
+                Exact(self.value),
+                100.0 * ((self.value - self.from) / (self.to - self.from)).clamp(0.0, 1.0),
+                Exact(self.from),
+                Exact(self.to)
+            ),
+        }
+    }
+}
+
 /// Default continuation settings with the corrector's Newton tolerance in force for
 /// `method` (see [`corrector_newton`]).
 pub fn corrector_settings(
@@ -32,7 +105,7 @@ pub(super) fn settings_for(
     branch: &BranchSpec,
     marks: Vec<f64>,
     detect_folds: bool,
-) -> Result<ContinuationSettings, String> {
+) -> Result<ContinuationSettings, WalkError> {
     branch
         .solver
         .continuation
@@ -40,7 +113,10 @@ pub(super) fn settings_for(
         .marks(marks)
         .detect_folds(detect_folds)
         .build()
-        .map_err(|e| format!("settings of branch {}: {e}", branch.name))
+        .map_err(|source| WalkError::Settings {
+            branch: branch.name.clone(),
+            source,
+        })
 }
 
 pub(super) fn add_work(t: &mut BranchTiming, w: &ContinuationWork) {
@@ -58,7 +134,7 @@ pub fn walk_from_free_sphere(
     settings: &ContinuationSettings,
     on_value: &dyn Fn(f64),
     integrations: &mut u64,
-) -> Result<(Unknowns, ContinuationWork), String> {
+) -> Result<(Unknowns, ContinuationWork), WalkError> {
     let mut steps = 0;
     walk_from_free_sphere_within(
         params,
@@ -84,7 +160,7 @@ pub(super) fn walk_from_free_sphere_within(
     integrations: &mut u64,
     steps: &mut u64,
     budget: Option<u64>,
-) -> Result<(Unknowns, ContinuationWork), String> {
+) -> Result<(Unknowns, ContinuationWork), WalkError> {
     let base = params.with(ParamName::RhoL, 0.0);
     let sphere = Unknowns::free_sphere(&base);
     if rho_l == 0.0 {
@@ -105,11 +181,9 @@ pub(super) fn walk_from_free_sphere_within(
     );
     *integrations += family.integrations();
     *steps += family.steps();
-    walked.map_err(|e| {
-        format!(
-            "continuing rho_l from the free sphere to {}: {e}",
-            Exact(rho_l)
-        )
+    walked.map_err(|e| WalkError::FromFreeSphere {
+        to: rho_l,
+        source: Box::new(e),
     })
 }
 
@@ -148,7 +222,7 @@ pub fn walk(
     tangent0: Option<DVector<f64>>,
     settings: &ContinuationSettings,
     on_value: &dyn Fn(f64),
-) -> Result<(Unknowns, ContinuationWork), String> {
+) -> Result<(Unknowns, ContinuationWork), WalkError> {
     let b = branch_to(
         family,
         x0.to_vector(),
@@ -156,18 +230,17 @@ pub fn walk(
         tangent0,
         settings,
         &mut |pt: &BranchPoint| on_value(family.value(pt.p)),
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     match (&b.stop, b.points.last()) {
         (Stop::Reached, Some(end)) => Ok((Unknowns::from_slice(end.x.as_slice()), b.work)),
-        (Stop::OutOfWork { p }, _) => Err(out_of_work(
+        (Stop::OutOfWork { p }, _) => Err(WalkError::OutOfWork(out_of_work(
             family,
             &b.points,
             *p,
             (from, to),
             settings.stall_window(),
-        )),
-        _ => Err(outcome(family, &b, settings).to_string()),
+        ))),
+        _ => Err(WalkError::Stopped(outcome(family, &b, settings))),
     }
 }
 
@@ -180,27 +253,19 @@ fn out_of_work(
     p: f64,
     (from, to): (f64, f64),
     window: usize,
-) -> String {
-    let name = family.sweep.swept();
+) -> OutOfWork {
     let value = family.value(p);
-    let budget = family.budget.unwrap_or(family.steps());
     let k = points.len().saturating_sub(window + 1);
     let over = points.len() - 1 - k;
     let moved = points.get(k).map_or(0.0, |old| value - family.value(old.p));
     let way = (to - from).abs();
-    if over > 0 && moved.abs() < 1e-3 * way {
-        format!(
-            "the continuation of {name} stalled at {name} = {}: it spent its work budget ({budget} integration steps) while {name} moved by {moved:.2e} over its last {over} points",
-            Exact(value)
-        )
-    } else {
-        format!(
-            "the continuation of {name} spent its work budget ({budget} integration steps) at {name} = {}, {:.0}% of the way from {} to {}, still moving",
-            Exact(value),
-            100.0 * ((value - from) / (to - from)).clamp(0.0, 1.0),
-            Exact(from),
-            Exact(to)
-        )
+    OutOfWork {
+        name: family.sweep.swept().to_string(),
+        value,
+        budget: family.budget.unwrap_or(family.steps()),
+        from,
+        to,
+        stalled: (over > 0 && moved.abs() < 1e-3 * way).then_some((moved, over)),
     }
 }
 
