@@ -2,6 +2,7 @@
 //! reached from it, or a located kink or fold), the continuation, and the branch's points,
 //! events, marks and outcome as typed results.
 
+use super::error::StageError;
 use super::events::{error_estimate, find_fold, find_kink, kink_numbers};
 use super::start::from_free_sphere;
 use super::walk::{add_work, branch_to, outcome, settings_for};
@@ -148,7 +149,7 @@ impl<'a> BranchWalk<'a> {
             (sphere, Some(Unknowns::free_sphere_tangent()))
         } else {
             let x = from_free_sphere(&self.at_from, self.at_from.rho_l, branch, timing)
-                .map_err(Failure::Start)?;
+                .map_err(|e| Failure::Start(e.to_string()))?;
             (x, None)
         };
         let b = branch_to(
@@ -179,7 +180,8 @@ impl<'a> BranchWalk<'a> {
         let settings = self.settings(self.branch.events.fold)?;
         let (x, rho_star) = match &self.branch.start {
             Some(start) => (start.unknowns, start.rho_l),
-            None => find_kink(&self.at_from, self.branch, timing).map_err(Failure::Start)?,
+            None => find_kink(&self.at_from, self.branch, timing)
+                .map_err(|e| Failure::Start(e.to_string()))?,
         };
         let walk = self.tracking();
         let plane = CellPlane {
@@ -203,8 +205,8 @@ impl<'a> BranchWalk<'a> {
         result: &mut BranchResult,
     ) -> Result<(), Failure> {
         let settings = self.settings(false)?;
-        let (x, a_star) =
-            find_fold(&self.at_from, a, a_to, self.branch, timing).map_err(Failure::Start)?;
+        let (x, a_star) = find_fold(&self.at_from, a, a_to, self.branch, timing)
+            .map_err(|e| Failure::Start(e.to_string()))?;
         let walk = self.tracking();
         let plane = CellPlane {
             family: self.family,
@@ -300,7 +302,8 @@ fn record(
     }
     for e in &b.events {
         let s = solution_at(&e.point)?;
-        let kind = event_kind(family, e, &s, &b.points, timing).map_err(Failure::Solve)?;
+        let kind = event_kind(family, e, &s, &b.points, timing)
+            .map_err(|e| Failure::Solve(e.to_string()))?;
         result.events.push(EventRecord {
             kind,
             param: branch.swept(),
@@ -329,8 +332,8 @@ fn record(
             if !branch.full_marks {
                 return Ok((None, Vec::new(), 0));
             }
-            let (estimate, integrations) =
-                error_estimate(s, state_jacobian(pt).as_ref()).map_err(Failure::Solve)?;
+            let (estimate, integrations) = error_estimate(s, state_jacobian(pt).as_ref())
+                .map_err(|e| Failure::Solve(e.to_string()))?;
             let (profile, reshot) = match kept {
                 Some(profile) => (profile, 0),
                 None => (s.profile().map_err(|e| Failure::Solve(e.to_string()))?, 1),
@@ -539,11 +542,13 @@ fn event_kind(
     at: &Solution,
     points: &[BranchPoint],
     timing: &mut BranchTiming,
-) -> Result<CellEvent, String> {
+) -> Result<CellEvent, StageError> {
     Ok(match e.kind {
         continuation::EventKind::Fold => CellEvent::Fold,
         continuation::EventKind::StateBound => {
-            return Err("a state bound, which the cell's walks do not set".into())
+            return Err(StageError::Unexpected(
+                "a state bound, which the cell's walks do not set",
+            ))
         }
         continuation::EventKind::Monitor(i) => match family.monitor(i).expect("declared") {
             CellMonitor::Kink => {

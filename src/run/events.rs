@@ -1,8 +1,9 @@
 //! Finding the event a tracked branch starts from (the saturation kink, a fold), the
 //! one-sided slopes of F̄_ad at a kink, and error estimates at marks.
 
+use super::error::StageError;
 use super::start::{from_free_sphere, reach_otherwise};
-use super::walk::{add_work, branch_to, settings_for};
+use super::walk::{add_work, branch_to, settings_for, WalkError};
 use crate::cell::problem::{CellFamily, CellMonitor, Sweep, Watch};
 use crate::cell::solve::solve_near;
 use crate::cell::solve::{Solution, SolveError};
@@ -27,7 +28,7 @@ fn first_event(
     settings: &continuation::ContinuationSettings,
     is_wanted: impl Fn(&CellFamily, &EventKind) -> bool,
     timing: &mut BranchTiming,
-) -> Result<Result<(Unknowns, f64), Stop>, String> {
+) -> Result<Result<(Unknowns, f64), Stop>, StageError> {
     let b = branch_to(
         family,
         x0.to_vector(),
@@ -36,7 +37,7 @@ fn first_event(
         settings,
         &mut (),
     )
-    .map_err(|e| e.to_string())?;
+    .map_err(WalkError::from)?;
     add_work(timing, &b.work);
     timing.shooting_integrations += family.integrations();
     Ok(match b.events.iter().find(|e| is_wanted(family, &e.kind)) {
@@ -52,7 +53,7 @@ pub(super) fn find_kink(
     params: &Params,
     branch: &BranchSpec,
     timing: &mut BranchTiming,
-) -> Result<(Unknowns, f64), String> {
+) -> Result<(Unknowns, f64), StageError> {
     const SEARCH_TO: f64 = 10.0;
     let base = params.with(ParamName::RhoL, 0.0);
     // A family of its own for each walk: a family counts its shots from its making.
@@ -63,7 +64,7 @@ pub(super) fn find_kink(
         )
         .watching(Watch::KINK)
     };
-    let settings = settings_for(branch, Vec::new(), false).map_err(|e| e.to_string())?;
+    let settings = settings_for(branch, Vec::new(), false)?;
     let is_kink = |family: &CellFamily, k: &EventKind| matches!(k, EventKind::Monitor(i) if family.monitor(*i) == Some(CellMonitor::Kink));
     let upward = first_event(
         &family(),
@@ -79,19 +80,21 @@ pub(super) fn find_kink(
         Ok(found) => return Ok(found),
         // Only a search that went the whole way may say there is none.
         Err(Stop::Reached) => {
-            return Err(format!(
-                "no saturation kink for rho_l in [0, {SEARCH_TO}] at {params}"
-            ))
+            return Err(StageError::NoKink {
+                search_to: SEARCH_TO,
+                params: *params,
+            })
         }
         Err(stop) => stop,
     };
-    let failed = |why: String| {
-        format!(
-            "the search for the saturation kink (rho_l from 0 to {SEARCH_TO} at {params}) stopped before finding one: {up_stop}; {why}"
-        )
+    let failed = |down: StageError| StageError::KinkSearchStopped {
+        search_to: SEARCH_TO,
+        params: *params,
+        up: Box::new(up_stop.clone()),
+        down: Box::new(down),
     };
     let top = reach_otherwise(&base.with(ParamName::RhoL, SEARCH_TO), branch, timing)
-        .map_err(|e| failed(format!("nor at rho_l = {SEARCH_TO}: {e}")))?;
+        .map_err(|e| failed(e.context(format!("nor at rho_l = {SEARCH_TO}"))))?;
     let downward = first_event(
         &family(),
         top,
@@ -103,8 +106,13 @@ pub(super) fn find_kink(
         timing,
     )?;
     downward.map_err(|stop| match stop {
-        Stop::Reached => format!("no saturation kink for rho_l in [0, {SEARCH_TO}] at {params}"),
-        other => failed(format!("down from rho_l = {SEARCH_TO}: {other}")),
+        Stop::Reached => StageError::NoKink {
+            search_to: SEARCH_TO,
+            params: *params,
+        },
+        other => failed(
+            StageError::Stopped(Box::new(other)).context(format!("down from rho_l = {SEARCH_TO}")),
+        ),
     })
 }
 
@@ -116,12 +124,12 @@ pub(super) fn find_fold(
     a_to: f64,
     branch: &BranchSpec,
     timing: &mut BranchTiming,
-) -> Result<(Unknowns, f64), String> {
+) -> Result<(Unknowns, f64), StageError> {
     let x0 = from_free_sphere(params, params.rho_l, branch, timing)?;
     let mut sweep = Sweep::new(*params, a, false);
     sweep.pin(a_to);
     let family = CellFamily::new(sweep, branch.solver.method).watching(Watch::VALIDITY);
-    let settings = settings_for(branch, Vec::new(), true).map_err(|e| e.to_string())?;
+    let settings = settings_for(branch, Vec::new(), true)?;
     let from = params.get(a);
     first_event(
         &family,
@@ -133,18 +141,20 @@ pub(super) fn find_fold(
         |_, k| *k == EventKind::Fold,
         timing,
     )?
-    .map_err(|stop| {
-        let how = match stop {
-            Stop::Reached => "reached its end without turning".to_string(),
-            other => format!("stopped: {other}"),
-        };
-        format!("no fold of the branch in {a} from {from} to {a_to} (it {how}); the model has none there")
+    .map_err(|stop| StageError::NoFold {
+        param: a,
+        from,
+        to: a_to,
+        stop: Box::new(stop),
     })
 }
 
 /// The solution re-solved with the method tightened (tol / 100, or twice the RK4 steps),
 /// with the integrations spent.
-fn tighter_solve(s: &Solution, jacobian: Option<&DMatrix<f64>>) -> Result<(Solution, u64), String> {
+fn tighter_solve(
+    s: &Solution,
+    jacobian: Option<&DMatrix<f64>>,
+) -> Result<(Solution, u64), StageError> {
     let tighter = match s.method {
         Method::Adaptive { tol } => Method::Adaptive {
             tol: (tol / 100.0).max(1e-14),
@@ -158,7 +168,7 @@ fn tighter_solve(s: &Solution, jacobian: Option<&DMatrix<f64>>) -> Result<(Solut
         newton: NewtonSettings::default().with_tol(1e-12),
     };
     let tight = solve_near(&s.params, &s.unknowns, &settings, jacobian)
-        .map_err(|e| format!("error estimate at {}: {e}", s.params))?;
+        .map_err(|e| StageError::from(e).context(format!("error estimate at {}", s.params)))?;
     let integrations = tight.work.shooting_integrations;
     Ok((tight, integrations))
 }
@@ -210,7 +220,7 @@ fn tightening_factor(coarse: Method, tight: Method) -> f64 {
 pub(super) fn error_estimate(
     s: &Solution,
     jacobian: Option<&DMatrix<f64>>,
-) -> Result<(ErrorEstimate, u64), String> {
+) -> Result<(ErrorEstimate, u64), StageError> {
     let (tight, integrations) = tighter_solve(s, jacobian)?;
     let (o, t) = (&s.observables, &tight.observables);
     Ok((
@@ -246,7 +256,7 @@ pub(super) fn kink_numbers(
     p: f64,
     jacobian: Option<&DMatrix<f64>>,
     neighbours: [Option<&BranchPoint>; 2],
-) -> Result<KinkNumbers, String> {
+) -> Result<KinkNumbers, StageError> {
     let v = family.value(p);
     // Relative to the value, with a floor near 0 in the sweep's own units (1 for a group,
     // the base value of an SI input).
@@ -271,7 +281,9 @@ pub(super) fn kink_numbers(
         )
     };
     let failed = |value: f64| {
-        move |e: SolveError| format!("kink slope at {} = {}: {e}", sweep.param, Exact(value))
+        move |e: SolveError| {
+            StageError::from(e).context(format!("kink slope at {} = {}", sweep.param, Exact(value)))
+        }
     };
     let [below, above] = neighbours.map(|nb| nb.map(|pt| (family.value(pt.p), &pt.x)));
     let xk = at.unknowns.to_vector();
@@ -280,7 +292,7 @@ pub(super) fn kink_numbers(
     };
     let side = |d: f64,
                 neighbour: Option<(f64, &DVector<f64>)>|
-     -> Result<[(f64, f64, u64); 2], String> {
+     -> Result<[(f64, f64, u64); 2], StageError> {
         let from_neighbour = neighbour.map(|(value, x)| solve_at(v + d, &along(x, value - v, d)));
         // A neighbour that misleads (past a fold, say): from the kink itself, with the
         // attempt's integrations counted.

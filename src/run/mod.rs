@@ -4,6 +4,7 @@
 
 pub mod accuracy;
 mod branch;
+pub mod error;
 mod events;
 pub mod reach;
 mod start;

@@ -152,6 +152,8 @@ impl std::fmt::Display for ReachError {
     }
 }
 
+impl std::error::Error for ReachError {}
+
 impl From<ReachError> for String {
     fn from(e: ReachError) -> String {
         e.message

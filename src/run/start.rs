@@ -1,8 +1,9 @@
 //! A branch's start at a value of ρ̄_l: by continuation from the free sphere, or, where
 //! that fails, as `solve` reaches a point.
 
+use super::error::StageError;
 use super::reach::solve_reaching_otherwise;
-use super::walk::{add_work, walk_from_free_sphere};
+use super::walk::{add_work, walk_from_free_sphere, WalkError};
 use crate::cell::{SolverSettings, Unknowns};
 use crate::model::{ParamName, Params};
 use crate::numerics::continuation::ContinuationSettings;
@@ -16,14 +17,17 @@ pub(super) fn from_free_sphere(
     rho_l: f64,
     branch: &BranchSpec,
     timing: &mut BranchTiming,
-) -> Result<Unknowns, String> {
+) -> Result<Unknowns, StageError> {
     // The walk to the start is the program's, not the branch the scene asks for: it takes
     // the branch's corrector (method and tolerance) but the default steps, so that a
     // branch asked for in fine steps (or few points) can still be reached.
     let settings = ContinuationSettings::builder()
         .newton(*branch.solver.continuation.newton())
         .build()
-        .map_err(|e| format!("settings of branch {}: {e}", branch.name))?;
+        .map_err(|source| WalkError::Settings {
+            branch: branch.name.clone(),
+            source,
+        })?;
     let walked = walk_from_free_sphere(
         params,
         rho_l,
@@ -41,8 +45,12 @@ pub(super) fn from_free_sphere(
         // grows so slowly with ρ̄_l that the step's hyperplane meets the branch far
         // beyond its end), the start is reached as `solve` reaches a point: directly from
         // the free-sphere guess, or from the original state.
-        Err(walk_error) => reach_otherwise(&params.with(ParamName::RhoL, rho_l), branch, timing)
-            .map_err(|e| format!("{walk_error}; nor otherwise: {e}")),
+        Err(walk) => reach_otherwise(&params.with(ParamName::RhoL, rho_l), branch, timing).map_err(
+            |otherwise| StageError::NorOtherwise {
+                walk: Box::new(walk),
+                otherwise: Box::new(otherwise),
+            },
+        ),
     }
 }
 
@@ -53,12 +61,12 @@ pub(super) fn reach_otherwise(
     target: &Params,
     branch: &BranchSpec,
     timing: &mut BranchTiming,
-) -> Result<Unknowns, String> {
+) -> Result<Unknowns, StageError> {
     let settings = SolverSettings {
         method: branch.solver.method,
         newton: NewtonSettings::default().with_tol(branch.solver.continuation.newton().tol()),
     };
-    let (s, _) = solve_reaching_otherwise(target, &settings).map_err(|e| e.message)?;
+    let (s, _) = solve_reaching_otherwise(target, &settings)?;
     timing.shooting_integrations += s.work.shooting_integrations;
     timing.newton_iterations += s.work.newton_iterations;
     Ok(s.unknowns)
