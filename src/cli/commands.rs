@@ -78,8 +78,8 @@ pub fn accuracy_command(
             kept.join(", ")
         );
     }
-    let report =
-        accuracy::accuracy(params, saved.map(|s| &s.unknowns)).map_err(CliError::Failed)?;
+    let report = accuracy::accuracy(params, saved.map(|s| &s.unknowns))
+        .map_err(|e| CliError::Failed(e.to_string()))?;
     let json = serde_json::to_string_pretty(&report).expect("report serialises") + "\n";
     let svg = output::charts::accuracy_chart(&report).map_err(CliError::Failed)?;
     output::write_atomic(out, "accuracy.json", json.as_bytes())

@@ -2,8 +2,10 @@
 //! adaptive method at tolerances 1e-3 … 1e-12, each compared with a reference solved much
 //! more tightly, with the median wall time per solve.
 
+use super::reach::ReachError;
+use crate::cell::shooting::ShootError;
 use crate::cell::solve::sphere_guess;
-use crate::cell::{solve, Method, Observables, Solution, SolverSettings, Unknowns};
+use crate::cell::{solve, Method, Observables, Solution, SolveError, SolverSettings, Unknowns};
 use crate::model::Params;
 use crate::numerics::newton::NewtonSettings;
 use crate::results::{AccuracyMethod, AccuracyReport, AccuracyRun, FailedRun, SolutionRecord};
@@ -14,6 +16,50 @@ const ROUNDING_FLOOR: f64 = 1e-12;
 /// Runs with fewer steps are pre-asymptotic (a handful of adaptive steps at loose
 /// tolerances) and are left out of order fits.
 const ASYMPTOTIC_STEPS: usize = 16;
+
+/// Why one setting of a method was not measured.
+#[derive(Debug, thiserror::Error)]
+pub enum SettingFailure {
+    /// Its solve failed.
+    #[error(transparent)]
+    Solve(#[from] SolveError),
+    /// Newton did not move from any start (each met the setting's tolerance already).
+    #[error(
+        "not measured: Newton did not move from {0} (it meets this setting's tolerance already)"
+    )]
+    NotMoved(&'static str),
+    /// The shot at its solution, for the step count, failed.
+    #[error(transparent)]
+    Shoot(#[from] ShootError),
+}
+
+/// Why the accuracy report could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum AccuracyError {
+    /// The reference solve failed (directly, or where `solve` reached the point first, by
+    /// that route too).
+    #[error("reference solve: {0} (reach these parameters by a sweep first and start from one of its points: --from SUMMARY --branch NAME --point K)")]
+    Reference(Box<ReferenceFailure>),
+    /// No setting of a method was measured: each one's failure, in order.
+    #[error("{}", .0.iter().map(|(_, why)| why.to_string()).collect::<Vec<_>>().join("; "))]
+    NoneMeasured(Vec<(Method, SettingFailure)>),
+}
+
+/// Why the reference solve failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ReferenceFailure {
+    /// From the guess given, or from where `solve` reached the point.
+    #[error(transparent)]
+    Solve(#[from] SolveError),
+    /// From the free sphere, and `solve` could not reach the point.
+    #[error("{direct}; by continuation: {reach}")]
+    Unreached {
+        /// Why the solve from the free sphere failed.
+        direct: Box<SolveError>,
+        /// Why `solve`'s routes failed.
+        reach: Box<ReachError>,
+    },
+}
 
 fn settings(method: Method, newton_tol: f64) -> SolverSettings {
     SolverSettings {
@@ -40,7 +86,7 @@ fn tight_solve(
     method: Method,
     reference: &Solution,
     previous: Option<&Unknowns>,
-) -> Result<(Solution, f64, &'static str), String> {
+) -> Result<(Solution, f64, &'static str), SettingFailure> {
     // Newton well below the discretisation error where the map allows it: RK4's fixed
     // grid is smooth to rounding; an adaptive map only to about its tolerance.
     let newton_tol = match method {
@@ -57,27 +103,22 @@ fn tight_solve(
         previous.map(|u| ("the setting before", *u)),
         Some(fallback),
     ];
-    let mut why = String::new();
+    let mut why = None;
     for (from, start) in starts.into_iter().flatten() {
         let timed = || {
             let clock = Instant::now();
-            solve(p, &start, &s)
-                .map(|solution| (solution, clock.elapsed().as_secs_f64()))
-                .map_err(|e| format!("{method}: {e}"))
+            solve(p, &start, &s).map(|solution| (solution, clock.elapsed().as_secs_f64()))
         };
         // A solve is deterministic: where the first converges, so do the other four.
         let (mut solution, first) = match timed() {
             Ok(run) => run,
             Err(e) => {
-                why = e;
+                why = Some(SettingFailure::Solve(e));
                 continue;
             }
         };
         if solution.work.newton_iterations == 0 {
-            why = format!(
-                "{method}: not measured: Newton did not move from {from} (it meets this \
-                 setting's tolerance already)"
-            );
+            why = Some(SettingFailure::NotMoved(from));
             continue;
         }
         let mut times = vec![first];
@@ -89,7 +130,7 @@ fn tight_solve(
         times.sort_by(f64::total_cmp);
         return Ok((solution, times[times.len() / 2], from));
     }
-    Err(why)
+    Err(why.expect("the fallback start is always tried"))
 }
 
 /// A guess near the reference: 1 % of the way from it towards the free sphere.
@@ -122,11 +163,9 @@ fn run(
     method: Method,
     reference: &Solution,
     previous: Option<&Unknowns>,
-) -> Result<(AccuracyRun, Unknowns), String> {
+) -> Result<(AccuracyRun, Unknowns), SettingFailure> {
     let (s, wall_s, from) = tight_solve(p, method, reference, previous)?;
-    let shot = crate::cell::Shooting::new(*p, method)
-        .shoot(&s.unknowns, false)
-        .map_err(|e| e.to_string())?;
+    let shot = crate::cell::Shooting::new(*p, method).shoot(&s.unknowns, false)?;
     let (o, r): (&Observables, &Observables) = (&s.observables, &reference.observables);
     let (steps, tol) = match method {
         Method::Rk4 { steps } => (Some(steps), None),
@@ -153,7 +192,7 @@ fn measure(
     p: &Params,
     methods: impl Iterator<Item = Method>,
     reference: &Solution,
-) -> Result<(Vec<AccuracyRun>, Vec<FailedRun>), String> {
+) -> Result<(Vec<AccuracyRun>, Vec<FailedRun>), AccuracyError> {
     let (mut runs, mut failed) = (Vec::new(), Vec::new());
     let mut previous = None;
     for method in methods {
@@ -162,27 +201,24 @@ fn measure(
                 runs.push(r);
                 previous = Some(unknowns);
             }
-            Err(why) => {
-                let setting = method.to_string();
-                let why = why
-                    .strip_prefix(&format!("{setting}: "))
-                    .map_or(why.clone(), str::to_string);
-                failed.push(FailedRun { setting, why })
-            }
+            Err(why) => failed.push((method, why)),
         }
     }
     if runs.is_empty() {
-        return Err(failed
-            .into_iter()
-            .map(|f| f.why)
-            .collect::<Vec<_>>()
-            .join("; "));
+        return Err(AccuracyError::NoneMeasured(failed));
     }
+    let failed = failed
+        .into_iter()
+        .map(|(method, why)| FailedRun {
+            setting: method.to_string(),
+            why: why.to_string(),
+        })
+        .collect();
     Ok((runs, failed))
 }
 
 /// Measure both methods at `p`.
-pub fn accuracy(p: &Params, guess: Option<&Unknowns>) -> Result<AccuracyReport, String> {
+pub fn accuracy(p: &Params, guess: Option<&Unknowns>) -> Result<AccuracyReport, AccuracyError> {
     let reference_method = Method::Adaptive { tol: 1e-14 };
     let tight = |start: &Unknowns| {
         solve(p, start, &settings(reference_method, 1e-10))
@@ -191,19 +227,17 @@ pub fn accuracy(p: &Params, guess: Option<&Unknowns>) -> Result<AccuracyReport, 
     // From the guess given, else the free sphere, else as `solve` reaches it (by
     // continuation, where Newton does not converge from the free sphere).
     let reference = match guess {
-        Some(g) => tight(g).map_err(|e| e.to_string()),
+        Some(g) => tight(g).map_err(ReferenceFailure::Solve),
         None => tight(&sphere_guess(p)).or_else(|direct| {
             super::reach::solve_reaching(p, &SolverSettings::default())
-                .map_err(|e| format!("{direct}; by continuation: {e}"))
-                .and_then(|(s, _)| tight(&s.unknowns).map_err(|e| e.to_string()))
+                .map_err(|reach| ReferenceFailure::Unreached {
+                    direct: Box::new(direct),
+                    reach: Box::new(reach),
+                })
+                .and_then(|(s, _)| tight(&s.unknowns).map_err(ReferenceFailure::Solve))
         }),
     }
-    .map_err(|e| {
-        format!(
-            "reference solve: {e} (reach these parameters by a sweep first and start from \
-             one of its points: --from SUMMARY --branch NAME --point K)"
-        )
-    })?;
+    .map_err(|e| AccuracyError::Reference(Box::new(e)))?;
     let rk4 = measure(
         p,
         (0..8).map(|k| Method::Rk4 { steps: 25 << k }),
