@@ -57,7 +57,8 @@ pub struct Saved {
 
 /// Point `point` of branch `branch` in the summary.json `file`.
 pub fn load_saved(file: &std::path::Path, branch: &str, point: usize) -> Result<Saved, CliError> {
-    let saved = cellad::scene::saved::load_point(file, branch, point).map_err(CliError::Input)?;
+    let saved = cellad::scene::saved::load_point(file, branch, point)
+        .map_err(|e| CliError::Input(e.to_string()))?;
     Ok(Saved {
         params: saved.params,
         si: saved.si,

@@ -2,9 +2,87 @@
 //! read back as its groups and the eight unknowns (which its observables determine).
 
 use crate::cell::Unknowns;
-use crate::model::{ParamName, Params, SiParams};
+use crate::input::ReadError;
+use crate::model::{ParamName, Params, ParamsError, SiError, SiParams};
 use std::f64::consts::PI;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// Why a saved point could not be read: the file, and what is wrong with it.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {problem}", file.display())]
+pub struct SavedPointError {
+    /// The summary.json.
+    pub file: PathBuf,
+    /// What is wrong.
+    pub problem: Box<SavedPointProblem>,
+}
+
+/// What is wrong with a saved point's file.
+#[derive(Debug, thiserror::Error)]
+pub enum SavedPointProblem {
+    /// The file could not be read.
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    /// It is not JSON of a summary's shape.
+    #[error("not a summary.json: {0}")]
+    NotJson(#[from] serde_json::Error),
+    /// It is JSON, but not a summary this program wrote (a scene file, say).
+    #[error("not a summary.json of cellad-cont (it has no \"program\"; a scene file is not one: give the summary.json its sweep wrote)")]
+    NotSummary,
+    /// It has no branch of that name.
+    #[error("no branch {branch:?} ({})", match names.is_empty() {
+        true => "it has no branches, only maps".to_string(),
+        false => format!("there are {}", names.join(", ")),
+    })]
+    NoBranch {
+        /// The branch asked for.
+        branch: String,
+        /// The branches it has.
+        names: Vec<String>,
+    },
+    /// The branch has no point of that index.
+    #[error("branch {branch} has {points} points; --point {index} is not one of 0 ..= {}", points.saturating_sub(1))]
+    NoPoint {
+        /// The branch.
+        branch: String,
+        /// Its points.
+        points: usize,
+        /// The index asked for.
+        index: usize,
+    },
+    /// The point lacks a value it needs.
+    #[error("point {index} of branch {branch} has no {key}")]
+    Missing {
+        /// The point.
+        index: usize,
+        /// Its branch.
+        branch: String,
+        /// The key.
+        key: String,
+    },
+    /// Its groups are not an admissible set.
+    #[error(transparent)]
+    Params(#[from] ParamsError),
+    /// Its SI inputs cannot be used.
+    #[error("point {index} of branch {branch}: {source}")]
+    Si {
+        /// The point.
+        index: usize,
+        /// Its branch.
+        branch: String,
+        /// Why.
+        #[source]
+        source: SiError,
+    },
+    /// Its groups are not those of its SI inputs.
+    #[error("point {index} of branch {branch}: its params are not the groups of its si.inputs")]
+    NotOneState {
+        /// The point.
+        index: usize,
+        /// Its branch.
+        branch: String,
+    },
+}
 
 /// A point of an earlier result.
 #[derive(Debug, Clone, PartialEq)]
@@ -58,59 +136,68 @@ struct SiEntry {
 
 /// Point `index` of branch `branch` in the summary.json at `path`: its groups, SI
 /// inputs (in an SI scene) and unknowns. Errors name the file and what is missing.
-pub fn load_point(path: &Path, branch: &str, index: usize) -> Result<SavedPoint, String> {
-    let shown = path.display();
-    let text = crate::input::read_text(path, crate::input::MAX_RESULT_BYTES)
-        .map_err(|e| format!("{shown}: {e}"))?;
-    let summary: SummaryFile =
-        serde_json::from_str(&text).map_err(|e| format!("{shown}: not a summary.json: {e}"))?;
+pub fn load_point(path: &Path, branch: &str, index: usize) -> Result<SavedPoint, SavedPointError> {
+    read_point(path, branch, index).map_err(|problem| SavedPointError {
+        file: path.to_path_buf(),
+        problem: Box::new(problem),
+    })
+}
+
+fn read_point(path: &Path, branch: &str, index: usize) -> Result<SavedPoint, SavedPointProblem> {
+    let text = crate::input::read_text(path, crate::input::MAX_RESULT_BYTES)?;
+    let summary: SummaryFile = serde_json::from_str(&text)?;
     if summary.program.is_none() {
-        return Err(format!(
-            "{shown}: not a summary.json of cellad-cont (it has no \"program\"; a scene file is not one: give the summary.json its sweep wrote)"
-        ));
+        return Err(SavedPointProblem::NotSummary);
     }
     let branches = &summary.branches;
-    let b = branches.iter().find(|b| b.name == branch).ok_or_else(|| {
-        let names: Vec<&str> = branches.iter().map(|b| b.name.as_str()).collect();
-        match names.is_empty() {
-            true => format!("{shown}: no branch {branch:?} (it has no branches, only maps)"),
-            false => format!(
-                "{shown}: no branch {branch:?} (there are {})",
-                names.join(", ")
-            ),
-        }
-    })?;
+    let b =
+        branches
+            .iter()
+            .find(|b| b.name == branch)
+            .ok_or_else(|| SavedPointProblem::NoBranch {
+                branch: branch.to_string(),
+                names: branches.iter().map(|b| b.name.clone()).collect(),
+            })?;
     let points = &b.points;
-    let point = points.get(index).ok_or_else(|| {
-        format!(
-            "{shown}: branch {branch} has {} points; --point {index} is not one of 0 ..= {}",
-            points.len(),
-            points.len().saturating_sub(1)
-        )
-    })?;
-    let missing = |key: &str| format!("{shown}: point {index} of branch {branch} has no {key}");
+    let point = points
+        .get(index)
+        .ok_or_else(|| SavedPointProblem::NoPoint {
+            branch: branch.to_string(),
+            points: points.len(),
+            index,
+        })?;
+    let missing = |key: &str| SavedPointProblem::Missing {
+        index,
+        branch: branch.to_string(),
+        key: key.to_string(),
+    };
     let number = |v: Option<f64>, key: &str| v.ok_or_else(|| missing(key));
     let mut params = Params::default();
     for name in ParamName::ALL {
         let v = point.params.get(name.as_str()).copied();
         params.set(name, v.ok_or_else(|| missing(&format!("params.{name}")))?);
     }
-    params.validate().map_err(|e| format!("{shown}: {e}"))?;
+    params.validate()?;
     let si = match &point.si {
         None => None,
         Some(SiEntry { inputs: si }) => {
             let groups = si
                 .checked_groups()
-                .map_err(|e| format!("{shown}: point {index} of branch {branch}: {e}"))?;
+                .map_err(|source| SavedPointProblem::Si {
+                    index,
+                    branch: branch.to_string(),
+                    source,
+                })?;
             let close = ParamName::ALL.iter().all(|&n| {
                 let (a, b) = (groups.get(n), params.get(n));
                 (a - b).abs() <= 1e-12 * a.abs().max(b.abs())
             });
             if !close {
                 // The groups must be the SI inputs' own, or the point is not one state.
-                return Err(format!(
-                    "{shown}: point {index} of branch {branch}: its params are not the groups of its si.inputs"
-                ));
+                return Err(SavedPointProblem::NotOneState {
+                    index,
+                    branch: branch.to_string(),
+                });
             }
             Some(*si)
         }
