@@ -220,15 +220,16 @@ impl Walker<'_> {
     }
 
     /// The events between `last` and `next` (monitors `g_last` and `g_next` there), located,
-    /// in order of arclength from `last`. `accepted_as` is dp/ds of `last` as it was
-    /// accepted where its exact tangent turned out to have the other sign: a fold on the
-    /// step before, which that step could not see, refined from `last`.
+    /// in order of arclength from `last`. `step_before` is the point before `last` where
+    /// `last`'s exact tangent turned out to have the other sign than the one it was
+    /// accepted with: a fold on the step between them, which that step could not see,
+    /// refined from `last`.
     pub(super) fn events_between(
         &mut self,
         last: &BranchPoint,
         next: &BranchPoint,
         (g_last, g_next): (&[f64], &[f64]),
-        accepted_as: Option<f64>,
+        step_before: Option<&BranchPoint>,
     ) -> Result<Vec<(f64, Event)>> {
         let n = self.problem.dim();
         let metric = self.metric;
@@ -289,17 +290,21 @@ impl Walker<'_> {
         }
         let (ta, tb) = (last.tangent[n], next.tangent[n]);
         let differ = |a: f64, b: f64| a != 0.0 && b != 0.0 && (a > 0.0) != (b > 0.0);
-        if self.settings.detect_folds() && accepted_as.is_some() {
+        if let (true, Some(before)) = (self.settings.detect_folds(), step_before) {
             // A fold on the step before, which that step could not see (`last` was
             // accepted with a tangent of the other sign): no sign change of the exact
-            // tangents lies on this step to bracket it, so it is refined from `last`, and
-            // reported unconverged at `last` where the refinement fails.
-            let at_last = Located {
+            // tangents lies on this step to bracket it, so it is refined from `last`. The
+            // refinement goes to the nearest fold; one it finds ahead of `last` is this
+            // step's (found below by its sign change), so the fold behind is then
+            // reported unconverged at `last`, bracketed by the step before.
+            let at_last = || Located {
                 point: last.clone(),
                 converged: false,
-                bracket: (last.p, last.p),
+                bracket: (before.p.min(last.p), before.p.max(last.p)),
             };
-            let located = self.refine_fold(at_last);
+            let refined = self.refine_fold(at_last());
+            let behind = refined.converged && arclength(&refined.point) < 0.0;
+            let located = if behind { refined } else { at_last() };
             found.push((
                 arclength(&located.point),
                 event(EventKind::Fold, located, false),

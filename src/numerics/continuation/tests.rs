@@ -716,11 +716,10 @@ fn a_fold_on_the_step_before_is_refined_from_the_last_point() {
     let mut walker = walker::Walker::new(&Parabola, &settings);
     // Past the fold at p = 1 (x = 0), heading to x > 0, p falling.
     let mut point = |x: f64| {
-        let (state, p) = (DVector::from_vec(vec![x, x]), 1.0 - x * x);
         let direction = DVector::from_vec(vec![1.0, 1.0, -2.0 * x]);
         let mut pt = BranchPoint {
-            x: state,
-            p,
+            x: DVector::from_vec(vec![x, x]),
+            p: 1.0 - x * x,
             tangent: direction.clone(),
             iterations: 0,
             jacobian: None,
@@ -728,12 +727,12 @@ fn a_fold_on_the_step_before_is_refined_from_the_last_point() {
         pt.tangent = walker.exact_tangent(&pt, &direction).unwrap();
         pt
     };
-    let (last, next) = (point(0.05), point(0.2));
+    let (before, last, next) = (point(-0.1), point(0.05), point(0.2));
     assert!(last.tangent[2] < 0.0 && next.tangent[2] < 0.0);
     let monitors = |pt: &BranchPoint| vec![pt.x[0] - 0.5];
     let (g_last, g_next) = (monitors(&last), monitors(&next));
     let found = walker
-        .events_between(&last, &next, (&g_last, &g_next), Some(0.3))
+        .events_between(&last, &next, (&g_last, &g_next), Some(&before))
         .unwrap();
     assert_eq!(found.len(), 1, "{found:?}");
     let (s, fold) = &found[0];
@@ -748,4 +747,58 @@ fn a_fold_on_the_step_before_is_refined_from_the_last_point() {
         .events_between(&last, &next, (&g_last, &g_next), None)
         .unwrap();
     assert!(none.is_empty());
+}
+
+/// x³ − 0.01 x − p = 0 (and a copy of x): two folds close together, at x = ±0.0577.
+struct TwoFolds;
+impl ContinuationProblem for TwoFolds {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>> {
+        Ok(DVector::from_vec(vec![
+            x[0].powi(3) - 0.01 * x[0] - p,
+            x[1] - x[0],
+        ]))
+    }
+}
+
+/// Where the refinement of a fold on the step before goes to the fold ahead instead (the
+/// nearer one), that fold is not reported twice: it is this step's, found by its sign
+/// change, and the fold behind is reported unconverged at `last`, bracketed by the step
+/// before.
+#[test]
+fn a_fold_on_the_step_before_is_not_taken_for_the_one_ahead() {
+    let settings = ContinuationSettings::default();
+    let mut walker = walker::Walker::new(&TwoFolds, &settings);
+    let mut point = |x: f64| {
+        let direction = DVector::from_vec(vec![1.0, 1.0, 3.0 * x * x - 0.01]);
+        let mut pt = BranchPoint {
+            x: DVector::from_vec(vec![x, x]),
+            p: x.powi(3) - 0.01 * x,
+            tangent: direction.clone(),
+            iterations: 0,
+            jacobian: None,
+        };
+        pt.tangent = walker.exact_tangent(&pt, &direction).unwrap();
+        pt
+    };
+    // Before the lower fold, between the folds (nearer the upper), beyond the upper.
+    let (before, last, next) = (point(-0.1), point(0.02), point(0.2));
+    let found = walker
+        .events_between(&last, &next, (&[], &[]), Some(&before))
+        .unwrap();
+    let folds: Vec<&Event> = found.iter().map(|(_, e)| e).collect();
+    assert_eq!(folds.len(), 2, "{folds:?}");
+    let upper = 0.01f64.sqrt() / 3f64.sqrt();
+    let ahead: Vec<_> = folds.iter().filter(|e| e.converged).collect();
+    assert_eq!(ahead.len(), 1, "{folds:?}");
+    assert!(
+        (ahead[0].point.x[0] - upper).abs() < 1e-6,
+        "{:?}",
+        ahead[0].point
+    );
+    let behind = folds.iter().find(|e| !e.converged).unwrap();
+    assert_eq!(behind.point.x[0], 0.02);
+    assert_eq!(behind.bracket, (before.p.min(last.p), before.p.max(last.p)));
 }

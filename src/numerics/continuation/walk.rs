@@ -216,6 +216,11 @@ pub fn continuation(
             // The branch keeps the confirmed tangent, not the one it was accepted with.
             stored.tangent.clone_from(&last.tangent);
         }
+        // A tangent accepted with the wrong sign: a fold on the step before `last` (the
+        // start has none before it; a start's tangent may be the caller's).
+        let step_before = accepted_as
+            .and_then(|_| points.len().checked_sub(2))
+            .map(|k| points[k].clone());
         walker.predictor.probe(&metric, &last, &next);
         let monitors_next = or_stop!('walk, walker.monitor_values(&next.x, next.p), last.p);
         // A start outside the region a terminal monitor bounds, whose first step stays
@@ -240,7 +245,7 @@ pub fn continuation(
         }
         let found = or_stop!(
             'walk,
-            walker.events_between(&last, &next, (&monitors_prev, &monitors_next), accepted_as),
+            walker.events_between(&last, &next, (&monitors_prev, &monitors_next), step_before.as_ref()),
             last.p
         );
         let terminal = found.iter().position(|(_, e)| e.terminal);
