@@ -81,7 +81,8 @@ pub fn accuracy_command(
     let report = accuracy::accuracy(params, saved.map(|s| &s.unknowns))
         .map_err(|e| CliError::Failed(e.to_string()))?;
     let json = serde_json::to_string_pretty(&report).expect("report serialises") + "\n";
-    let svg = output::charts::accuracy_chart(&report).map_err(CliError::Failed)?;
+    let svg =
+        output::charts::accuracy_chart(&report).map_err(|e| CliError::Failed(e.to_string()))?;
     output::write_atomic(out, "accuracy.json", json.as_bytes())
         .and_then(|_| output::write_atomic(out, "accuracy.svg", svg.as_bytes()))
         .map_err(|e| CliError::Failed(format!("writing {}: {e}", out.display())))?;

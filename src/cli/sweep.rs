@@ -672,7 +672,7 @@ fn finish_run(
         .iter()
         .enumerate()
     {
-        let files = output::files(result).map_err(CliError::Failed)?;
+        let files = output::files(result).map_err(|e| CliError::Failed(e.to_string()))?;
         let dir = shared.outs[s].dir.clone();
         if !shared.still_ours(s) {
             // Another run may be writing there: its files and journal are left alone.

@@ -182,7 +182,7 @@ pub const SUMMARY: &str = "summary.json";
 
 /// The files of a scene result, as (name, contents), in a fixed order: data, then the
 /// charts the scene asks for, then summary.json listing them all.
-pub fn files(result: &SceneResult) -> Result<Vec<(String, String)>, String> {
+pub fn files(result: &SceneResult) -> Result<Vec<(String, String)>, charts::ChartError> {
     let mut files = data_files_but_summary(result);
     files.extend(charts::scene_charts(result)?);
     Ok(with_summary(result, files))

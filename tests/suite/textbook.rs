@@ -105,8 +105,8 @@ fn bratu_folds_converge_to_the_continuous_fold_at_second_order_in_1_over_n() {
 
 #[test]
 fn the_residual_floor_stops_a_branch_and_is_named() {
-    // At tol 1e-13 without the increment test, N = 1000 cannot be solved: |F| rounds to
-    // about 1e-10. The branch must stop and say so, not crawl: a floor is taken for one
+    // At tol 1e-13 without the increment test, N = 600 cannot be solved: |F| rounds to
+    // about 4e-11 (ε|u|/h² grows as N²). The branch must stop and say so, not crawl: a floor is taken for one
     // where a second solve from the same point stops at it (a single failed line search
     // may be the step's own), so after a halving or two.
     let newton = ContinuationSettings::default().newton().to_builder();
@@ -115,10 +115,7 @@ fn the_residual_floor_stops_a_branch_and_is_named() {
         .build()
         .unwrap();
     let b = from_zero(
-        &BratuFd {
-            n: 1000,
-            u_max: 1.5,
-        },
+        &BratuFd { n: 600, u_max: 1.5 },
         &settings,
     );
     match b.stop {

@@ -1,12 +1,14 @@
 //! The accuracy report's chart: error against run time per solve.
 
 use super::overlay::{Frame, LegendEntry, Overlay};
-use super::{draw_err, draw_mesh, few_decades, log_ticks, without_repeated_texts, PALETTE, SIZE};
+use super::{
+    draw_err, draw_mesh, few_decades, log_ticks, without_repeated_texts, ChartError, PALETTE, SIZE,
+};
 use crate::results::{AccuracyMethod, AccuracyReport};
 use plotters::prelude::*;
 
 /// Error of F̄_ad against wall time per solve, log–log, one line per method.
-pub fn accuracy_chart(r: &AccuracyReport) -> Result<String, String> {
+pub fn accuracy_chart(r: &AccuracyReport) -> Result<String, ChartError> {
     let floor = 1e-16;
     let pts = |m: &AccuracyMethod| -> Vec<(f64, f64)> {
         m.runs
@@ -84,5 +86,8 @@ pub fn accuracy_chart(r: &AccuracyReport) -> Result<String, String> {
             return Ok(overlay.finish(without_repeated_texts(&svg)));
         }
     }
-    Err("the accuracy chart: no room for the legend".into())
+    Err(ChartError::NoRoom {
+        chart: "the accuracy chart".into(),
+        part: "the legend",
+    })
 }

@@ -5,8 +5,8 @@ use super::overlay::{Frame, LegendEntry, Overlay};
 use super::{
     caption, caption_height, draw_caption, draw_err, draw_mesh, extent, few_decades, label_width,
     linear_ticks, log_span, log_ticks, log_y_labels, log_y_ticks, padded, swept_symbol,
-    swept_value, tick, title_font, without_repeated_texts, y_label_width, Reading, Svg, SweptAxis,
-    PALETTE, SIZE,
+    swept_value, tick, title_font, without_repeated_texts, y_label_width, ChartError, Reading, Svg,
+    SweptAxis, PALETTE, SIZE,
 };
 use crate::cell::problem::Companion;
 use crate::cell::{Curve, Quantity};
@@ -72,7 +72,7 @@ pub fn response_chart(
     result: &SceneResult,
     branches: &[&BranchResult],
     obs: Curve,
-) -> Result<String, String> {
+) -> Result<String, ChartError> {
     let param = branches[0].param;
     let log = branches[0].log;
     let records = || branches.iter().flat_map(|b| b.points.iter());
@@ -201,7 +201,10 @@ pub fn response_chart(
             return Ok(overlay.finish(without_repeated_texts(&svg)));
         }
     }
-    Err(format!("{title}: no room for the legend"))
+    Err(ChartError::NoRoom {
+        chart: title.to_string(),
+        part: "the legend",
+    })
 }
 
 /// What a response chart shows: its axes' readings, title, caption and printed values.
@@ -223,7 +226,7 @@ fn curves_on<X, Y>(
     ranges: ((f64, f64, bool), (f64, f64, bool)),
     branches: &[&BranchResult],
     view: &View<'_>,
-) -> Result<Option<Overlay>, String>
+) -> Result<Option<Overlay>, ChartError>
 where
     X: AsRangedCoord<Value = f64>,
     X::CoordDescType: ValueFormatter<f64>,

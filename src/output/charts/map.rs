@@ -3,7 +3,7 @@
 use super::overlay::{Frame, Overlay, Rect};
 use super::{
     caption, caption_height, draw_caption, draw_err, extent, linear_ticks, log10_ticks, tick,
-    title_font, Svg, SweptAxis, SIZE,
+    title_font, ChartError, Svg, SweptAxis, SIZE,
 };
 use crate::cell::Curve;
 use crate::format::prefixed;
@@ -107,7 +107,7 @@ fn axis_label(log: bool, range: &Range<f64>) -> impl Fn(&f64) -> String {
 }
 
 /// A parameter map as a heat map with a colour bar; cells without a value are grey.
-pub fn map_chart(result: &SceneResult, m: &MapResult) -> Result<String, String> {
+pub fn map_chart(result: &SceneResult, m: &MapResult) -> Result<String, ChartError> {
     let map = &m.map;
     // In an SI scene the values are SI, shown with a prefix chosen for their size.
     let unit = map.si.and(map.quantity.si_unit());
@@ -180,7 +180,7 @@ fn draw_heat_cells(
     scale: &ColourScale,
     title: &str,
     overlay: &mut Overlay,
-) -> Result<(), String> {
+) -> Result<(), ChartError> {
     let map = &m.map;
     let axis = |a: &crate::scene::Axis| SweptAxis::of(a.swept(), a.values.iter().copied());
     let (xa, ya) = (axis(&map.x), axis(&map.y));
@@ -285,7 +285,7 @@ fn draw_colour_bar(
     bar: &Svg<'_>,
     scale: &ColourScale,
     overlay: &mut Overlay,
-) -> Result<(), String> {
+) -> Result<(), ChartError> {
     let (lo, hi) = (scale.lo, scale.hi);
     let mut chart = ChartBuilder::on(bar)
         .margin_top(54)

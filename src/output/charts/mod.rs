@@ -468,7 +468,7 @@ fn draw_mesh<'a, X, Y>(
     y_ticks: &dyn Fn(&f64) -> String,
     few_decades: (bool, bool),
     y_labels: Option<usize>,
-) -> Result<(), String>
+) -> Result<(), ChartError>
 where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
@@ -498,7 +498,7 @@ where
 }
 
 /// The caption under a chart (the fixed parameters), on two lines where it is long.
-fn draw_caption(area: &Svg<'_>, text: String, left: i32, font_size: u32) -> Result<(), String> {
+fn draw_caption(area: &Svg<'_>, text: String, left: i32, font_size: u32) -> Result<(), ChartError> {
     let width = area.dim_in_pixel().0;
     for (k, line) in caption_lines(&text, font_size, width)
         .into_iter()
@@ -516,12 +516,29 @@ fn draw_caption(area: &Svg<'_>, text: String, left: i32, font_size: u32) -> Resu
     Ok(())
 }
 
-fn draw_err<E: std::fmt::Display>(e: E) -> String {
-    format!("drawing failed: {e}")
+/// A chart that could not be drawn.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ChartError {
+    /// The drawing backend failed: its error, in words (plotters' error types are generic
+    /// over their backend).
+    #[error("drawing failed: {0}")]
+    Drawing(String),
+    /// The layout found no room for a part of the chart.
+    #[error("{chart}: no room for {part}")]
+    NoRoom {
+        /// The chart.
+        chart: String,
+        /// What found no room.
+        part: &'static str,
+    },
+}
+
+fn draw_err<E: std::fmt::Display>(e: E) -> ChartError {
+    ChartError::Drawing(e.to_string())
 }
 
 /// All charts a scene asks for, as (file name, SVG).
-pub fn scene_charts(result: &SceneResult) -> Result<Vec<(String, String)>, String> {
+pub fn scene_charts(result: &SceneResult) -> Result<Vec<(String, String)>, ChartError> {
     let mut files = Vec::new();
     let groups = branch_groups(result);
     let single = groups.len() == 1;

@@ -4,7 +4,7 @@
 use super::overlay::{Frame, LegendEntry, Overlay};
 use super::{
     branch_caption, caption_height, draw_caption, draw_err, draw_mesh, extent, linear_ticks,
-    padded, swept_symbol, swept_value, tick, title_font, y_label_width, PALETTE, SIZE,
+    padded, swept_symbol, swept_value, tick, title_font, y_label_width, ChartError, PALETTE, SIZE,
 };
 use crate::cell::Profile;
 use crate::format::prefixed;
@@ -48,7 +48,7 @@ fn profile_unit(quantity: Profile, si: &ProfileSi) -> Option<(&'static str, f64)
 }
 
 /// Cell shapes h̄ against ±ū at every mark of a branch, with the substrate, at equal scale.
-pub fn shape_chart(result: &SceneResult, b: &BranchResult) -> Result<String, String> {
+pub fn shape_chart(result: &SceneResult, b: &BranchResult) -> Result<String, ChartError> {
     // In SI: lengths in m, prefixed for the largest; else in units of 2r₀.
     let metres = |m: &MarkRecord| profile_si(m).map_or(1.0, |s| s.length);
     let si = result.scene.si.is_some();
@@ -79,7 +79,10 @@ pub fn shape_chart(result: &SceneResult, b: &BranchResult) -> Result<String, Str
             return Ok(svg);
         }
     }
-    Err(format!("{}: no room for the legend of the shapes", b.name))
+    Err(ChartError::NoRoom {
+        chart: b.name.clone(),
+        part: "the legend of the shapes",
+    })
 }
 
 /// The shape chart at half-width `umax`; none where the legend finds no free place.
@@ -91,7 +94,7 @@ fn shape_at(
     hmax: f64,
     scale: &dyn Fn(&MarkRecord) -> f64,
     (si, unit): (bool, &str),
-) -> Result<Option<String>, String> {
+) -> Result<Option<String>, ChartError> {
     // Equal scaling: the plotting area's aspect ratio matches the data ranges.
     let plot_h = 460.0;
     let plot_w = plot_h * (2.0 * umax) / (hmax - hmin);
@@ -178,7 +181,7 @@ pub fn profile_chart(
     result: &SceneResult,
     b: &BranchResult,
     quantity: Profile,
-) -> Result<String, String> {
+) -> Result<String, ChartError> {
     // In SI: heights in m and densities in SI, prefixed for the largest values.
     let si = result.scene.si.is_some();
     let raw_scale = |m: &MarkRecord| -> (f64, f64) {
@@ -273,7 +276,10 @@ pub fn profile_chart(
             return Ok(svg);
         }
     }
-    Err(format!("{title}: no room for the legend"))
+    Err(ChartError::NoRoom {
+        chart: title.to_string(),
+        part: "the legend",
+    })
 }
 
 /// The texts of a profile chart.
@@ -291,7 +297,7 @@ fn profile_at(
     y: std::ops::Range<f64>,
     lines: &[(String, Vec<(f64, f64)>)],
     text: &ProfileText<'_>,
-) -> Result<Option<String>, String> {
+) -> Result<Option<String>, ChartError> {
     let mut svg = String::new();
     let overlay = {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
