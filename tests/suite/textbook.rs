@@ -114,10 +114,7 @@ fn the_residual_floor_stops_a_branch_and_is_named() {
         .newton(newton.tol(1e-13).step_tol(0.0).build().unwrap())
         .build()
         .unwrap();
-    let b = from_zero(
-        &BratuFd { n: 600, u_max: 1.5 },
-        &settings,
-    );
+    let b = from_zero(&BratuFd { n: 600, u_max: 1.5 }, &settings);
     match b.stop {
         Stop::ResidualFloor { residual, .. } => assert!(residual > 1e-13 && residual < 1e-8),
         other => panic!("stopped with {other}"),
