@@ -61,21 +61,45 @@ pub(super) enum Equations<'a> {
 
 impl Equations<'_> {
     fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>> {
-        match self {
+        let f = match self {
             Equations::Problem(q) => q.residual(x, p),
             Equations::Frozen(q) => q.residual(x, p),
-        }
+        }?;
+        checked_shape(x.len(), &f, None)?;
+        Ok(f)
     }
     pub(super) fn jacobian(
         &self,
         x: &DVector<f64>,
         p: f64,
     ) -> Result<(DVector<f64>, DMatrix<f64>)> {
-        match self {
+        let (f, j) = match self {
             Equations::Problem(q) => q.jacobian(x, p),
             Equations::Frozen(q) => q.jacobian(x, p),
-        }
+        }?;
+        checked_shape(x.len(), &f, Some(&j))?;
+        Ok((f, j))
     }
+}
+
+/// A problem's residual has n components and its [F_x | F_p] is n × (n + 1), or the
+/// linear algebra downstream would panic: a problem that breaks this is refused here.
+pub(super) fn checked_shape(
+    n: usize,
+    f: &DVector<f64>,
+    jacobian: Option<&DMatrix<f64>>,
+) -> Result<()> {
+    if f.len() != n {
+        return Err(crate::numerics::Error::Input(
+            "the residual has another number of components than dim()",
+        ));
+    }
+    if jacobian.is_some_and(|j| j.shape() != (n, n + 1)) {
+        return Err(crate::numerics::Error::Input(
+            "the Jacobian [F_x | F_p] is not dim() × (dim() + 1)",
+        ));
+    }
+    Ok(())
 }
 
 /// The corrector's square system on some equations. With a `chord` Jacobian it is a

@@ -802,3 +802,34 @@ fn a_fold_on_the_step_before_is_not_taken_for_the_one_ahead() {
     assert_eq!(behind.point.x[0], 0.02);
     assert_eq!(behind.bracket, (before.p.min(last.p), before.p.max(last.p)));
 }
+
+/// A problem whose residual or Jacobian has the wrong shape is refused with a named
+/// error, never a panic in the linear algebra: at the start where the engine takes the
+/// tangent, and on the first corrector where the caller gives one.
+#[test]
+fn a_problem_of_the_wrong_shape_is_refused_not_panicked_on() {
+    struct Wrong;
+    impl ContinuationProblem for Wrong {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>> {
+            Ok(DVector::from_vec(vec![x[0] - p, x[1], 0.0]))
+        }
+    }
+    let settings = ContinuationSettings::builder().p_max(1.0).build().unwrap();
+    let start = Start::new(DVector::zeros(2), 0.0);
+    match continuation(&Wrong, start.clone(), &settings, &mut ()) {
+        Err(ContinuationError::Start(e)) => assert!(e.to_string().contains("dim()"), "{e}"),
+        other => panic!("{other:?}"),
+    }
+    let mut given = start;
+    given.tangent = Some(DVector::from_vec(vec![1.0, 0.0, 1.0]));
+    match continuation(&Wrong, given, &settings, &mut ()) {
+        Err(ContinuationError::Short(b)) => {
+            assert!(b.stop.to_string().contains("dim()"), "{}", b.stop)
+        }
+        Err(ContinuationError::Start(e)) => assert!(e.to_string().contains("dim()"), "{e}"),
+        Ok(b) => panic!("{}", b.stop),
+    }
+}

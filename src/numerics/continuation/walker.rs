@@ -139,8 +139,9 @@ impl Walker<'_> {
         point: &BranchPoint,
         direction: &DVector<f64>,
     ) -> Result<DVector<f64>> {
-        let (_, jac) = self.problem.jacobian(&point.x, point.p)?;
+        let (f, jac) = self.problem.jacobian(&point.x, point.p)?;
         self.work.jacobian_evaluations += 1;
+        super::corrector::checked_shape(point.x.len(), &f, Some(&jac))?;
         let jac = self.settings.newton().linear_solver().store(jac);
         self.tangent(&jac, direction)
             .ok_or(Error::Singular("tangent system"))
