@@ -6,7 +6,7 @@
 //! step control, marks and events serve unchanged.
 
 use super::error::{Error, Result};
-use super::linalg::{append, bordered_square, LinearSolver, LuCache};
+use super::linalg::{append, bordered_square, LinearSolver};
 use super::newton::{self, NewtonSettings, SquareSystem};
 use super::problem::{ContinuationProblem, Freezable, Frozen, Monitor};
 use nalgebra::{DMatrix, DVector};
@@ -356,8 +356,9 @@ impl FoldCondition {
         let a = bordered_square(fx, transpose, col, row, self.solver);
         let mut rhs = DVector::zeros(n + 1);
         rhs[n] = 1.0;
-        let s = LuCache::new(self.solver)
-            .solve(&a, &rhs)
+        let s = self
+            .solver
+            .solve_stored(&a, &rhs)
             .ok_or(Error::Singular("bordered system"))?;
         Ok((s.rows(0, n).into(), s[n]))
     }

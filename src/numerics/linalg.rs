@@ -40,18 +40,13 @@ pub enum LinearSolver {
 }
 
 impl LinearSolver {
-    /// The factors of `m`, `None` where it is singular.
+    /// The factors of `m`, `None` where it is singular, not square or empty.
     fn factorise(self, m: &StoredMatrix) -> Option<Factors> {
-        if m.nrows() == 0 || m.nrows() != m.ncols() {
-            return None;
-        }
         match (self, m) {
-            (LinearSolver::Dense, StoredMatrix::Dense(d)) => Some(Factors::Dense(d.clone().lu())),
+            (_, StoredMatrix::Dense(d)) => self.factorise_dense(d),
+            _ if m.nrows() == 0 || m.nrows() != m.ncols() => None,
             (LinearSolver::Dense, StoredMatrix::Sparse(s)) => {
                 Some(Factors::Dense(s.to_dense().lu()))
-            }
-            (LinearSolver::Sparse, StoredMatrix::Dense(d)) => {
-                SparseLu::new(&SparseMatrix::from_dense(d)).map(|lu| Factors::Sparse(Box::new(lu)))
             }
             (LinearSolver::Sparse, StoredMatrix::Sparse(s)) => {
                 SparseLu::new(s).map(|lu| Factors::Sparse(Box::new(lu)))
@@ -59,10 +54,28 @@ impl LinearSolver {
         }
     }
 
+    /// [`LinearSolver::factorise`] of a dense matrix, without a stored copy of it.
+    fn factorise_dense(self, d: &DMatrix<f64>) -> Option<Factors> {
+        if d.nrows() == 0 || !d.is_square() {
+            return None;
+        }
+        match self {
+            LinearSolver::Dense => Some(Factors::Dense(d.clone().lu())),
+            LinearSolver::Sparse => {
+                SparseLu::new(&SparseMatrix::from_dense(d)).map(|lu| Factors::Sparse(Box::new(lu)))
+            }
+        }
+    }
+
     /// x with m x = rhs (`None` where m is singular, not square, empty, or the result is
     /// not finite).
     pub fn solve(self, m: &DMatrix<f64>, rhs: &DVector<f64>) -> Option<DVector<f64>> {
-        self.factorise(&self.store(m.clone()))?.solve(rhs)
+        self.factorise_dense(m)?.solve(rhs)
+    }
+
+    /// [`LinearSolver::solve`] with a stored matrix.
+    pub fn solve_stored(self, m: &StoredMatrix, rhs: &DVector<f64>) -> Option<DVector<f64>> {
+        self.factorise(m)?.solve(rhs)
     }
 
     /// `m` stored as this solver factorises it: as it is for dense LU, its nonzeros for

@@ -190,18 +190,16 @@ impl Walker<'_> {
         let point = &located.point;
         let refined = refine_fold(self.problem, &point.x, point.p, self.settings.newton())
             .and_then(|(x, p)| {
-                let (_, jac) = self.problem.jacobian(&x, p)?;
-                self.work.jacobian_evaluations += 1;
-                let stored = self.settings.newton().linear_solver().store(jac.clone());
+                let jac = self.exact_jacobian(&x, p)?;
                 let tangent = self
-                    .tangent(&stored, &point.tangent)
+                    .tangent(&jac, &point.tangent)
                     .ok_or(Error::Singular("tangent system at the fold"))?;
                 Ok(BranchPoint {
                     x,
                     p,
                     tangent,
                     iterations: point.iterations,
-                    jacobian: self.settings.keep_jacobians().then_some(jac),
+                    jacobian: self.settings.keep_jacobians().then(|| jac.to_dense()),
                 })
             });
         // Where the refinement does not converge (its fold condition may have a noise

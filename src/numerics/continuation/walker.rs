@@ -133,16 +133,21 @@ impl Walker<'_> {
         self.metric.normalize(self.chord.lu.solve(&m, &rhs)?)
     }
 
+    /// A fresh [F_x | F_p] of the problem at (x, p), stored for the linear solver (and,
+    /// unlike [`Walker::refresh`]'s, not made the chord Jacobian).
+    pub(super) fn exact_jacobian(&mut self, x: &DVector<f64>, p: f64) -> Result<StoredMatrix> {
+        let (_, jac) = Equations::Problem(self.problem).jacobian(x, p)?;
+        self.work.jacobian_evaluations += 1;
+        Ok(self.settings.newton().linear_solver().store(jac))
+    }
+
     /// The tangent at a branch point from a fresh Jacobian, oriented along `direction`.
     pub(super) fn exact_tangent(
         &mut self,
         point: &BranchPoint,
         direction: &DVector<f64>,
     ) -> Result<DVector<f64>> {
-        let (f, jac) = self.problem.jacobian(&point.x, point.p)?;
-        self.work.jacobian_evaluations += 1;
-        super::corrector::checked_shape(point.x.len(), &f, Some(&jac))?;
-        let jac = self.settings.newton().linear_solver().store(jac);
+        let jac = self.exact_jacobian(&point.x, point.p)?;
         self.tangent(&jac, direction)
             .ok_or(Error::Singular("tangent system"))
     }
