@@ -402,7 +402,7 @@ fn what_a_kill_leaves_of_a_journal_is_cleared() {
 #[test]
 fn a_half_cleared_earlier_output_with_a_journal_is_resumed_from_nothing() {
     // A fresh run over a complete output starts its journal before it removes the
-    // earlier files (`begin` in cli/sweep.rs), so a kill in between leaves this state:
+    // earlier files (`begin` in cli/sweep/mod.rs), so a kill in between leaves this state:
     // the new run's empty journal beside an earlier summary that says complete, with
     // files missing. The resume computes the scene rather than trusting that summary.
     let tmp = tempfile::tempdir().unwrap();

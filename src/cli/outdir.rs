@@ -34,6 +34,112 @@ impl Kind {
     }
 }
 
+/// Why an output directory was not taken. The run changes nothing; every kind is bad
+/// input to the command line (exit code 2).
+#[derive(Debug, thiserror::Error)]
+pub enum DirRefused {
+    /// The file system's root.
+    #[error("refusing to write into {dir}: choose a directory of its own with --out")]
+    Root {
+        /// The directory as given.
+        dir: String,
+    },
+    /// A file, not a directory.
+    #[error("{dir} is not a directory: choose another --out")]
+    NotADirectory {
+        /// The path as given.
+        dir: String,
+    },
+    /// It could not be created.
+    #[error("cannot create output directory {dir}: {source}")]
+    Create {
+        /// The directory as given.
+        dir: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// Its lock file could not be made or written.
+    #[error("output directory {dir} is not writable: {source}")]
+    NotWritable {
+        /// The directory as given.
+        dir: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// Something else sits where the lock file goes.
+    #[error(
+        "{lock} is {what}, not a lock file of cellad-cont: remove it, or choose another --out"
+    )]
+    NotALock {
+        /// The lock file's path.
+        lock: String,
+        /// What is there instead.
+        what: &'static str,
+    },
+    /// Another run holds the lock.
+    #[error("{}; wait for it or choose another --out", busy(*.owner, dir))]
+    Busy {
+        /// The directory as given.
+        dir: String,
+        /// The holder's process id, where its lock file names one.
+        owner: Option<u32>,
+    },
+    /// The lock could not be taken for another reason.
+    #[error("cannot lock output directory {dir}{}", .source.as_ref().map(|e| format!(": {e}")).unwrap_or_default())]
+    Lock {
+        /// The directory as given.
+        dir: String,
+        /// The system's reason, where it gave one.
+        source: Option<std::io::Error>,
+    },
+    /// Its entries could not be listed.
+    #[error("cannot read output directory {dir}: {source}")]
+    Read {
+        /// The directory as given.
+        dir: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// It holds something, but no earlier output of this program.
+    #[error("output directory {dir} is not empty and holds no earlier cellad-cont output (summary.json or accuracy.json): choose another --out")]
+    NotEmpty {
+        /// The directory as given.
+        dir: String,
+    },
+    /// It holds the other command's output.
+    #[error("output directory {dir} holds {}, not {}: choose another --out", .found.what(), .wanted.what())]
+    OtherKind {
+        /// The directory as given.
+        dir: String,
+        /// What it holds.
+        found: Kind,
+        /// What this run writes.
+        wanted: Kind,
+    },
+    /// This run would overwrite a file no run of this program recorded.
+    #[error("{dir}/{name} was not written by cellad-cont, and this run would overwrite it: move it or choose another --out")]
+    WouldOverwrite {
+        /// The directory as given.
+        dir: String,
+        /// The file's name.
+        name: String,
+    },
+}
+
+/// Who holds the lock of `dir`, in words.
+fn busy(owner: Option<u32>, dir: &str) -> String {
+    match owner {
+        Some(pid) => format!("another run (process {pid}) is writing to {dir}"),
+        None => format!("another run is writing to {dir}"),
+    }
+}
+
+impl From<DirRefused> for CliError {
+    fn from(e: DirRefused) -> Self {
+        CliError::Input(e.to_string())
+    }
+}
+
 /// An output directory taken for one run: created if needed, locked against a second
 /// run, and released (lock removed) when dropped.
 pub struct OutputDir {
@@ -56,21 +162,21 @@ const LOCK: &str = ".cellad-cont.lock";
 
 impl OutputDir {
     /// Take `dir` for a run of `kind` that writes the files `planned` (by name).
-    fn take(dir: &Path, kind: Kind, planned: &[String]) -> Result<OutputDir, String> {
-        let shown = dir.display();
+    fn take(dir: &Path, kind: Kind, planned: &[String]) -> Result<OutputDir, DirRefused> {
+        let shown = dir.display().to_string();
         if dir.canonicalize().is_ok_and(|c| c.parent().is_none()) {
-            return Err(format!(
-                "refusing to write into {shown}: choose a directory of its own with --out"
-            ));
+            return Err(DirRefused::Root { dir: shown });
         }
         let existed = dir.exists();
         if existed && !dir.is_dir() {
-            return Err(format!("{shown} is not a directory: choose another --out"));
+            return Err(DirRefused::NotADirectory { dir: shown });
         }
-        std::fs::create_dir_all(dir)
-            .map_err(|e| format!("cannot create output directory {shown}: {e}"))?;
+        std::fs::create_dir_all(dir).map_err(|source| DirRefused::Create {
+            dir: shown.clone(),
+            source,
+        })?;
         let lock = dir.join(LOCK);
-        let held = match acquire(&lock, &shown.to_string()) {
+        let held = match acquire(&lock, &shown) {
             Ok(held) => held,
             Err(e) => {
                 if !existed {
@@ -166,14 +272,15 @@ pub fn still_locked(path: &Path, id: LockId) -> bool {
 }
 
 /// Lock the lock file `path` (made if missing) for this process, or say who holds it.
-fn acquire(path: &Path, shown: &str) -> Result<File, String> {
+fn acquire(path: &Path, shown: &str) -> Result<File, DirRefused> {
     use std::os::unix::fs::OpenOptionsExt as _;
-    let not_writable = |e: std::io::Error| format!("output directory {shown} is not writable: {e}");
-    let not_a_lock = |what: &str| {
-        format!(
-            "{} is {what}, not a lock file of cellad-cont: remove it, or choose another --out",
-            path.display()
-        )
+    let not_writable = |source: std::io::Error| DirRefused::NotWritable {
+        dir: shown.to_string(),
+        source,
+    };
+    let not_a_lock = |what: &'static str| DirRefused::NotALock {
+        lock: path.display().to_string(),
+        what,
     };
     for _ in 0..8 {
         // Never through a link (a planted link would have the run truncate its target),
@@ -206,18 +313,16 @@ fn acquire(path: &Path, shown: &str) -> Result<File, String> {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
                 let owner = read_text(path, 64).unwrap_or_default();
-                let owner = owner.trim();
-                let who = if owner.is_empty() {
-                    "another run".to_string()
-                } else {
-                    format!("another run (process {owner})")
-                };
-                return Err(format!(
-                    "{who} is writing to {shown}; wait for it or choose another --out"
-                ));
+                return Err(DirRefused::Busy {
+                    dir: shown.to_string(),
+                    owner: owner.trim().parse().ok(),
+                });
             }
             Err(std::fs::TryLockError::Error(e)) => {
-                return Err(format!("cannot lock output directory {shown}: {e}"))
+                return Err(DirRefused::Lock {
+                    dir: shown.to_string(),
+                    source: Some(e),
+                })
             }
         }
         // The owner before may have removed the file between our open and our lock: a
@@ -230,7 +335,10 @@ fn acquire(path: &Path, shown: &str) -> Result<File, String> {
             .map_err(not_writable)?;
         return Ok(file);
     }
-    Err(format!("cannot lock output directory {shown}"))
+    Err(DirRefused::Lock {
+        dir: shown.to_string(),
+        source: None,
+    })
 }
 
 /// Remove this program's temporary files in `dir` (see
@@ -277,10 +385,13 @@ fn inspect(
     dir: &Path,
     kind: Kind,
     planned: &[String],
-) -> Result<(Option<Vec<String>>, Vec<String>), String> {
-    let shown = dir.display();
+) -> Result<(Option<Vec<String>>, Vec<String>), DirRefused> {
+    let shown = dir.display().to_string();
     let mut names: Vec<String> = std::fs::read_dir(dir)
-        .map_err(|e| format!("cannot read output directory {shown}: {e}"))?
+        .map_err(|source| DirRefused::Read {
+            dir: shown.clone(),
+            source,
+        })?
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
         // The lock, the journal, what a killed run left of a journal or of a write.
@@ -311,16 +422,14 @@ fn inspect(
         if names.is_empty() {
             return Ok((None, names));
         }
-        return Err(format!(
-            "output directory {shown} is not empty and holds no earlier cellad-cont output (summary.json or accuracy.json): choose another --out"
-        ));
+        return Err(DirRefused::NotEmpty { dir: shown });
     };
     if found != kind {
-        return Err(format!(
-            "output directory {shown} holds {}, not {}: choose another --out",
-            found.what(),
-            kind.what()
-        ));
+        return Err(DirRefused::OtherKind {
+            dir: shown,
+            found,
+            wanted: kind,
+        });
     }
     let mut own: Vec<String> = match found {
         // A summary lists every file its run wrote; the journal what an interrupted run
@@ -347,9 +456,10 @@ fn inspect(
     own.dedup();
     let foreign: Vec<String> = names.into_iter().filter(|n| !own.contains(n)).collect();
     if let Some(name) = planned.iter().find(|p| foreign.contains(p)) {
-        return Err(format!(
-            "{shown}/{name} was not written by cellad-cont, and this run would overwrite it: move it or choose another --out"
-        ));
+        return Err(DirRefused::WouldOverwrite {
+            dir: shown,
+            name: name.clone(),
+        });
     }
     Ok((Some(own), foreign))
 }
@@ -407,7 +517,7 @@ pub fn prepare_dirs(
         let files = planned.get(i).map_or(&[][..], |p| p.as_slice());
         match OutputDir::take(d, kind, files) {
             Ok(t) => taken.push(t),
-            Err(message) => {
+            Err(refused) => {
                 for t in taken.into_iter().rev() {
                     let (dir, created) = (t.dir.clone(), t.created);
                     drop(t);
@@ -415,7 +525,7 @@ pub fn prepare_dirs(
                         let _ = std::fs::remove_dir(dir);
                     }
                 }
-                return Err(CliError::Input(message));
+                return Err(refused.into());
             }
         }
     }

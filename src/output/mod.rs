@@ -61,16 +61,45 @@ pub fn temporary_name(name: &str, pid: u32) -> String {
 /// of up to ten digits.
 const TEMPORARY_EXTRA: usize = TEMPORARY_PREFIX.len() + 10 + ".".len() + ".tmp".len();
 
+/// Why a scene's files cannot be written as named: found from the scene alone, before
+/// anything is computed.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum FileNameError {
+    /// The scene's name, which names its output directory, is too long for a file name.
+    #[error("name: {bytes} bytes, but the scene's output directory is named after it, and a file name may have at most {MAX_FILE_NAME}: shorten it")]
+    SceneNameTooLong {
+        /// Its length in bytes.
+        bytes: usize,
+    },
+    /// A file's name, with the temporary name it is written under first, is too long.
+    #[error("{what} would be written to {name:.40}… of {} bytes, through a temporary file of up to {} (a file name may have at most {MAX_FILE_NAME}): shorten the name by {}", .name.len(), .name.len() + TEMPORARY_EXTRA, .name.len() + TEMPORARY_EXTRA - MAX_FILE_NAME)]
+    TooLong {
+        /// What the file holds, in words.
+        what: String,
+        /// Its name.
+        name: String,
+    },
+    /// Two files would have one name.
+    #[error("{second} and {first} would both be written to {name}: rename one")]
+    Clash {
+        /// What the file planned first holds.
+        first: String,
+        /// What the file planned second holds.
+        second: String,
+        /// The name both would have.
+        name: String,
+    },
+}
+
 /// The files a scene will write, by name, from the scene alone: every branch is assumed
 /// to reach its marks. Two files with one name, or a name too long for the file system
 /// (with the temporary name it is written under first), are reported before anything
 /// is computed.
-pub fn check_file_names(scene: &Scene) -> Result<Vec<String>, String> {
+pub fn check_file_names(scene: &Scene) -> Result<Vec<String>, FileNameError> {
     if scene.name.len() > MAX_FILE_NAME {
-        return Err(format!(
-            "name: {} bytes, but the scene's output directory is named after it, and a file name may have at most {MAX_FILE_NAME}: shorten it",
-            scene.name.len()
-        ));
+        return Err(FileNameError::SceneNameTooLong {
+            bytes: scene.name.len(),
+        });
     }
     let mut planned: Vec<(String, String)> = vec![
         ("summary.json".into(), "the summary".into()),
@@ -116,17 +145,17 @@ pub fn check_file_names(scene: &Scene) -> Result<Vec<String>, String> {
     }
     for (i, (name, what)) in planned.iter().enumerate() {
         if name.len() + TEMPORARY_EXTRA > MAX_FILE_NAME {
-            return Err(format!(
-                "{what} would be written to {name:.40}… of {} bytes, through a temporary file of up to {} (a file name may have at most {MAX_FILE_NAME}): shorten the name by {}",
-                name.len(),
-                name.len() + TEMPORARY_EXTRA,
-                name.len() + TEMPORARY_EXTRA - MAX_FILE_NAME
-            ));
+            return Err(FileNameError::TooLong {
+                what: what.clone(),
+                name: name.clone(),
+            });
         }
         if let Some((_, first)) = planned[..i].iter().find(|(other, _)| other == name) {
-            return Err(format!(
-                "{what} and {first} would both be written to {name}: rename one"
-            ));
+            return Err(FileNameError::Clash {
+                first: first.clone(),
+                second: what.clone(),
+                name: name.clone(),
+            });
         }
     }
     Ok(planned.into_iter().map(|(name, _)| name).collect())

@@ -6,7 +6,7 @@ use super::error::StageError;
 use super::events::{error_estimate, find_fold, find_kink, kink_numbers};
 use super::start::from_free_sphere;
 use super::walk::{add_work, branch_to, outcome, settings_for};
-use crate::cell::problem::{CellFamily, CellMonitor, CellPlane, Sweep, Watch};
+use crate::cell::problem::{CellFamily, CellMonitor, CellPlane, EvaluationError, Sweep, Watch};
 use crate::cell::shooting::UNKNOWNS;
 use crate::cell::solve::Solution;
 use crate::cell::Unknowns;
@@ -164,8 +164,7 @@ impl<'a> BranchWalk<'a> {
         let mut b = b;
         let refined = refine_for_drawing(family, &branch.drawn, &mut b, &settings);
         add_work(timing, &refined);
-        let solution_at =
-            |pt: &BranchPoint| family.evaluate(&pt.x, pt.p).map_err(|e| e.to_string());
+        let solution_at = |pt: &BranchPoint| family.evaluate(&pt.x, pt.p);
         record(family, branch, &b, &settings, &solution_at, timing, result)
     }
 
@@ -263,12 +262,11 @@ impl TrackWalk<'_> {
 }
 
 /// The solution at a point (x, a; b) of a tracked curve.
-fn plane_solution(plane: &CellPlane, pt: &BranchPoint) -> Result<Solution, String> {
+fn plane_solution(plane: &CellPlane, pt: &BranchPoint) -> Result<Solution, EvaluationError> {
     let x: DVector<f64> = pt.x.rows(0, UNKNOWNS).into();
     plane
         .family
         .evaluate_at(&plane.params_at(pt.x[UNKNOWNS], pt.p), &x)
-        .map_err(|e| e.to_string())
 }
 
 /// Turn a computed branch into records: points, events (with kink slopes on solution
@@ -278,13 +276,13 @@ fn record(
     branch: &BranchSpec,
     b: &continuation::Branch,
     settings: &ContinuationSettings,
-    solution_at: &dyn Fn(&BranchPoint) -> Result<Solution, String>,
+    solution_at: &dyn Fn(&BranchPoint) -> Result<Solution, EvaluationError>,
     timing: &mut BranchTiming,
     result: &mut BranchResult,
 ) -> Result<(), Failure> {
     add_work(timing, &b.work);
     let solution_at = |pt: &BranchPoint| -> Result<Solution, Failure> {
-        let mut s = solution_at(pt).map_err(Failure::Solve)?;
+        let mut s = solution_at(pt).map_err(|e| Failure::Solve(e.to_string()))?;
         s.work.newton_iterations = pt.iterations;
         Ok(s)
     };

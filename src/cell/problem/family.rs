@@ -1,86 +1,18 @@
-//! The cell as a [`ContinuationProblem`]: one swept group (optionally in its logarithm,
-//! optionally with a companion group moving in proportion), the saturation kink
-//! ρ̄_B − ρ̄_l as a monitor, and the validity margins of MODEL.md §7 as terminal monitors.
+//! CellFamily: the cell as a ContinuationProblem, with every point's kept shot, its
+//! solution evaluated on demand, its monitors declared to the engine, and its frozen grids.
 
-pub use super::error::EvaluationError;
-use super::observables::{profile, ProfileRow, Violation, PROFILE_CONTACT_SAMPLES};
-use super::shooting::{Discretisation, Method, ParamPath, Shooting, Tally};
-use super::shooting::{Shot, ShotEnd, Unknowns, UNKNOWNS};
-use super::solve::{evaluate_shot, Solution};
+use super::{CellMonitor, EvaluationError, FrozenGrid, Sweep, Watch};
+use crate::cell::observables::{profile, ProfileRow, Violation, PROFILE_CONTACT_SAMPLES};
+use crate::cell::shooting::{Discretisation, Method, ParamPath, Shooting, Tally};
+use crate::cell::shooting::{Shot, ShotEnd, Unknowns, UNKNOWNS};
+use crate::cell::solve::{evaluate_shot, Solution};
+use crate::model::SiName;
 use crate::model::{ParamName, Params};
-use crate::model::{SiAxis, SiName, SiParams, Swept};
 use crate::numerics;
-use crate::numerics::bifurcation::{FreezablePlane, FrozenPlane, TwoParameterProblem};
 use crate::numerics::problem::{ContinuationProblem, Freezable, Frozen, Monitor};
 use nalgebra::{DMatrix, DVector};
 use std::cell::{OnceCell, RefCell};
 use std::collections::HashMap;
-
-/// Which of the cell's monitors a family watches.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Watch {
-    /// The saturation kink (an event).
-    pub kink: bool,
-    /// The validity margins and the contact's resolution (the admissible region's bounds).
-    pub validity: bool,
-}
-
-impl Watch {
-    /// Every monitor.
-    pub const ALL: Watch = Watch {
-        kink: true,
-        validity: true,
-    };
-    /// None: a walk that only has to arrive.
-    pub const NOTHING: Watch = Watch {
-        kink: false,
-        validity: false,
-    };
-    /// The kink alone.
-    pub const KINK: Watch = Watch {
-        kink: true,
-        validity: false,
-    };
-    /// The admissible region's bounds alone.
-    pub const VALIDITY: Watch = Watch {
-        kink: false,
-        validity: true,
-    };
-}
-
-/// A group that moves in proportion to the swept one (value = ratio × swept value).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Companion {
-    /// The companion group.
-    pub param: ParamName,
-    /// companion = ratio × swept.
-    pub ratio: f64,
-}
-
-/// What a monitor of the cell branch watches (declared to the engine as a
-/// [`Monitor`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum CellMonitor {
-    /// ρ̄_B − ρ̄_l: the saturation switch.
-    Kink,
-    /// A validity margin.
-    Validity(Violation),
-    /// Resolution of the contact: log10(‖∂r/∂δ‖∞ δ / (10 tol)). Positive while changing the
-    /// contact angle by its own size changes the residual by more than ten times the Newton
-    /// tolerance; as the contact shrinks to a point the residual depends on it only at
-    /// O(δ²), the Jacobian turns singular (the free sphere's fold-like point contact), and
-    /// below this bound δ is no longer determined by the equations.
-    ContactVanishing,
-}
-
-/// A frozen grid and the point (with its residual) it was adapted at.
-#[derive(Debug, Clone)]
-struct FrozenGrid {
-    grid: Vec<f64>,
-    x: DVector<f64>,
-    params: Params,
-    residual: DVector<f64>,
-}
 
 /// An evaluated point: its solution and the adaptive shot there, with its trajectories
 /// (for a Jacobian at the point, whose base shot is then known, and for a profile).
@@ -103,109 +35,6 @@ fn key(x: &DVector<f64>, params: &Params) -> Vec<u64> {
 
 /// Contact angles above this are resolvable whatever the tolerance (checked cheaply).
 const RESOLVED_CONTACT: f64 = 1e-3;
-
-/// How a family's continuation coordinate maps to the seven groups: one swept group,
-/// optionally in its logarithm, optionally with a companion moving in proportion.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Sweep {
-    /// All groups but the swept one (and its companion).
-    pub base: Params,
-    /// The swept group.
-    pub param: ParamName,
-    /// Continue in ln(value).
-    pub log: bool,
-    /// A group moving in proportion.
-    pub companion: Option<Companion>,
-    /// Where an SI input is swept instead (`param` is then the first group it enters):
-    /// the groups follow from the SI inputs at each value, and a linear coordinate is the
-    /// value in units of [`SiAxis::unit_value`].
-    pub si: Option<SiAxis>,
-    /// Values given by the user (from, to, marks): in log coordinates exp(ln v) need not
-    /// round back to v, so these coordinates map back to their values exactly.
-    pinned: Vec<(f64, f64)>,
-}
-
-impl Sweep {
-    /// `param` swept from `base`, linearly or in its logarithm.
-    pub fn new(base: Params, param: ParamName, log: bool) -> Self {
-        Sweep {
-            base,
-            param,
-            log,
-            companion: None,
-            si: None,
-            pinned: Vec::new(),
-        }
-    }
-
-    /// An SI input swept from `axis.base`, linearly or in its logarithm; `groups` are the
-    /// groups at the base.
-    pub fn si(axis: SiAxis, log: bool) -> Self {
-        let param = axis.name.groups()[0];
-        Sweep {
-            si: Some(axis),
-            ..Sweep::new(axis.base.groups(), param, log)
-        }
-    }
-
-    /// The size of one unit of the swept value: 1 for a group, the SI input's
-    /// [`SiAxis::unit_value`] for an SI sweep.
-    pub fn unit_value(&self) -> f64 {
-        self.si.as_ref().map_or(1.0, |a| a.unit_value())
-    }
-
-    /// What is swept.
-    pub fn swept(&self) -> Swept {
-        match &self.si {
-            Some(axis) => Swept::Si(axis.name),
-            None => Swept::Group(self.param),
-        }
-    }
-
-    /// The SI inputs at coordinate `p`, for an SI sweep.
-    pub fn si_at(&self, p: f64) -> Option<SiParams> {
-        self.si.as_ref().map(|axis| axis.inputs_at(self.value(p)))
-    }
-
-    /// Make `value`'s coordinate map back to exactly `value`.
-    pub fn pin(&mut self, value: f64) {
-        self.pinned.push((self.coordinate(value), value));
-    }
-
-    /// Parameter value at continuation coordinate `p`.
-    pub fn value(&self, p: f64) -> f64 {
-        if let Some(&(_, v)) = self.pinned.iter().find(|(c, _)| *c == p) {
-            return v;
-        }
-        match (&self.si, self.log) {
-            (_, true) => p.exp(),
-            (Some(axis), false) => p * axis.unit_value(),
-            (None, false) => p,
-        }
-    }
-
-    /// Continuation coordinate of a parameter value.
-    pub fn coordinate(&self, value: f64) -> f64 {
-        match (&self.si, self.log) {
-            (_, true) => value.ln(),
-            (Some(axis), false) => value / axis.unit_value(),
-            (None, false) => value,
-        }
-    }
-
-    /// The seven groups at coordinate `p`.
-    pub fn params_at(&self, p: f64) -> Params {
-        let v = self.value(p);
-        if let Some(axis) = &self.si {
-            return axis.groups_at(v);
-        }
-        let mut params = self.base.with(self.param, v);
-        if let Some(c) = self.companion {
-            params.set(c.param, c.ratio * v);
-        }
-        params
-    }
-}
 
 /// A one-parameter family of cell problems.
 #[derive(Debug)]
@@ -245,7 +74,7 @@ impl CellFamily {
             evaluated: Default::default(),
             tally: Tally::new(),
             budget: None,
-            tol: super::solve::effective_tol(
+            tol: crate::cell::solve::effective_tol(
                 crate::numerics::newton::NewtonSettings::default().tol(),
                 method,
             ),
@@ -380,7 +209,7 @@ impl CellFamily {
     }
 
     /// The residual at `params` and `x`, on a frozen grid if given.
-    fn residual_on(
+    pub(super) fn residual_on(
         &self,
         params: &Params,
         x: &DVector<f64>,
@@ -426,7 +255,7 @@ impl CellFamily {
 
     /// Residual and [F_x | one column per path] at `params` and `x`, on a frozen grid if
     /// given.
-    fn jacobian_on(
+    pub(super) fn jacobian_on(
         &self,
         params: &Params,
         x: &DVector<f64>,
@@ -450,7 +279,7 @@ impl CellFamily {
     /// fixed, and where `x` cannot be shot). The adaptive shot there is the point's
     /// evaluation: where the corrector converges at its start (or a later round starts
     /// there), the judgement and the records find it made.
-    fn frozen_at(&self, params: &Params, x: &DVector<f64>) -> Option<FrozenGrid> {
+    pub(super) fn frozen_at(&self, params: &Params, x: &DVector<f64>) -> Option<FrozenGrid> {
         if !self.method.replays() {
             return None;
         }
@@ -575,7 +404,7 @@ impl CellFamily {
 
 impl CellFamily {
     /// The monitors declared to the engine, in the order of [`CellFamily::monitor_values`].
-    fn declared(&self) -> Vec<Monitor> {
+    pub(super) fn declared(&self) -> Vec<Monitor> {
         (self.monitors.iter().enumerate())
             .map(|(i, m)| {
                 let declared = Monitor::new(m.to_string());
@@ -589,16 +418,6 @@ impl CellFamily {
                 }
             })
             .collect()
-    }
-}
-
-impl std::fmt::Display for CellMonitor {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            CellMonitor::Kink => f.write_str("the saturation kink"),
-            CellMonitor::Validity(v) => write!(f, "validity: {}", v.name()),
-            CellMonitor::ContactVanishing => f.write_str("the contact's resolution"),
-        }
     }
 }
 
@@ -666,103 +485,10 @@ impl Frozen for FamilyOnGrid<'_> {
     }
 }
 
-/// The cell with a second free group `a` (linear) besides the family's swept group `b` (the
-/// family's coordinate): the [`TwoParameterProblem`] on which kinks and folds are tracked.
-/// It shares the family's evaluation cache, monitors and shot count.
-#[derive(Debug)]
-pub struct CellPlane {
-    /// The family in the tracking parameter b (its monitors watch the tracked curve).
-    pub family: CellFamily,
-    /// The free group a.
-    pub a: ParamName,
-}
-
-impl CellPlane {
-    /// The seven groups at a and at coordinate b.
-    pub fn params_at(&self, a: f64, b: f64) -> Params {
-        self.family.params_at(b).with(self.a, a)
-    }
-
-    fn jacobian_on(
-        &self,
-        x: &DVector<f64>,
-        a: f64,
-        b: f64,
-        frozen: Option<&FrozenGrid>,
-    ) -> Result<(DVector<f64>, DMatrix<f64>), EvaluationError> {
-        let (sweep, free) = (&self.family.sweep, self.a);
-        let along_a = |q: f64| sweep.params_at(b).with(free, q);
-        let along_b = |q: f64| sweep.params_at(q).with(free, a);
-        let paths: [ParamPath<'_>; 2] = [(a, &along_a), (b, &along_b)];
-        self.family
-            .jacobian_on(&self.params_at(a, b), x, &paths, frozen)
-    }
-}
-
-impl TwoParameterProblem for CellPlane {
-    fn dim(&self) -> usize {
-        UNKNOWNS
-    }
-    fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> numerics::Result<DVector<f64>> {
-        Ok(self.family.residual_on(&self.params_at(a, b), x, None)?)
-    }
-    fn jacobian(
-        &self,
-        x: &DVector<f64>,
-        a: f64,
-        b: f64,
-    ) -> numerics::Result<(DVector<f64>, DMatrix<f64>)> {
-        Ok(self.jacobian_on(x, a, b, None)?)
-    }
-    fn monitors(&self) -> Vec<Monitor> {
-        self.family.declared()
-    }
-    fn monitor_values(&self, x: &DVector<f64>, a: f64, b: f64) -> numerics::Result<Vec<f64>> {
-        Ok(self.family.monitor_values_at(&self.params_at(a, b), x)?)
-    }
-    fn freezable(&self) -> Option<&dyn FreezablePlane> {
-        self.family
-            .method
-            .replays()
-            .then_some(self as &dyn FreezablePlane)
-    }
-}
-
-impl FreezablePlane for CellPlane {
-    fn freeze(&self, x: &DVector<f64>, a: f64, b: f64) -> Option<Box<dyn FrozenPlane + '_>> {
-        let grid = self.family.frozen_at(&self.params_at(a, b), x)?;
-        Some(Box::new(PlaneOnGrid { plane: self, grid }))
-    }
-}
-
-/// A [`CellPlane`] on a step grid frozen at one point.
-struct PlaneOnGrid<'a> {
-    plane: &'a CellPlane,
-    grid: FrozenGrid,
-}
-
-impl FrozenPlane for PlaneOnGrid<'_> {
-    fn residual(&self, x: &DVector<f64>, a: f64, b: f64) -> numerics::Result<DVector<f64>> {
-        let p = self.plane;
-        Ok(p.family
-            .residual_on(&p.params_at(a, b), x, Some(&self.grid))?)
-    }
-    fn jacobian(
-        &self,
-        x: &DVector<f64>,
-        a: f64,
-        b: f64,
-    ) -> numerics::Result<(DVector<f64>, DMatrix<f64>)> {
-        Ok(self.plane.jacobian_on(x, a, b, Some(&self.grid))?)
-    }
-    fn residual_at_freeze(&self) -> Option<DVector<f64>> {
-        Some(self.grid.residual.clone())
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
     use crate::cell::solve::{solve, sphere_guess};
     use std::f64::consts::PI;
 

@@ -2,23 +2,24 @@
 //! files written as it finishes, so an interrupted sweep leaves a consistent directory and
 //! can be resumed to the same bytes.
 
-use super::outdir::{prepare_dirs, remove_temporaries, still_locked, Kind, LockId, OutputDir};
+use super::outdir::{prepare_dirs, remove_temporaries, Kind, OutputDir};
 use super::progress::Bars;
 use super::CliError;
-use cellad::cell::Quantity;
-use cellad::format::{prefixed, significant, with_unit, Exact};
-use cellad::model::Swept;
 use cellad::output;
 use cellad::output::journal::{Found, JobId, Journal};
-use cellad::results::{BranchResult, CellEvent, SceneResult};
+use cellad::results::BranchResult;
 use cellad::run::Progress as _;
 use cellad::run::{assemble, run_jobs};
 use cellad::scene::Scene;
 use std::collections::HashMap;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+
+mod lines;
+mod recorder;
+
+use lines::{branch_line, note, warn_cut_rows};
+use recorder::{catch_signals, lock, watch_signals, Recorder, SceneOut, Shared};
 
 /// Load and validate every scene before anything is computed or written: each with the
 /// names of the files it will write.
@@ -90,297 +91,6 @@ fn starts_outside(paths: &[PathBuf], scenes: &[Scene], dirs: &[PathBuf]) -> Resu
     Ok(())
 }
 
-/// `v` to the digits its uncertainty `u` leaves known (the last one at u's order), or to
-/// ten significant digits where it has none.
-fn known_digits(v: f64, u: Option<f64>) -> String {
-    let digits = match u.filter(|u| *u > 0.0 && v != 0.0) {
-        Some(u) => (v.abs().log10().floor() - u.log10().floor() + 1.0).clamp(3.0, 15.0) as usize,
-        None => 10,
-    };
-    significant(v, digits, 1e-3)
-}
-
-/// The summary line of a branch (in SI where the branch is).
-fn branch_line(scene: &SceneResult, b: &BranchResult) -> String {
-    let kinks: Vec<String> = b
-        .kinks()
-        .map(|e| {
-            let uncertainty = match e.kind {
-                CellEvent::Kink { uncertainty, .. } => uncertainty,
-                _ => None,
-            };
-            match (&e.solution.si, b.param) {
-                (Some(si), Swept::Si(n)) => {
-                    // The value and its uncertainty in the value's prefixed unit.
-                    let (factor, unit) = prefixed(n.unit(), e.value);
-                    let u = uncertainty.map(|u| u / factor);
-                    format!(
-                        "; kink at {} = {} {unit}{} (F_ad = {})",
-                        b.param,
-                        known_digits(e.value / factor, u),
-                        u.map_or(String::new(), |u| {
-                            format!(" ± {} {unit}", significant(u, 1, 1e-3))
-                        }),
-                        si.values
-                            .get(Quantity::FAd)
-                            .map_or("?".into(), |f| with_unit(f, "N"))
-                    )
-                }
-                _ => format!(
-                    "; kink at {} = {}{} (F_ad = {})",
-                    b.param,
-                    known_digits(e.value, uncertainty),
-                    uncertainty.map_or(String::new(), |u| format!(" ± {u:.0e}")),
-                    significant(e.solution.observables.f_ad, 8, 1e-3)
-                ),
-            }
-        })
-        .collect();
-    format!(
-        "{}/{}: {} points, {}{} [{:.2} s]",
-        scene.scene.name,
-        b.name,
-        b.points.len(),
-        b.outcome,
-        kinks.concat(),
-        b.timing.wall_s
-    )
-}
-
-/// A scene's output directory during a run.
-struct SceneOut {
-    dir: PathBuf,
-    journal: Option<Journal>,
-    /// Contents last written, by file name: a flush rewrites only what changed.
-    written: HashMap<String, String>,
-    /// When the data files were last brought up to date (none: not yet).
-    flushed: Option<Instant>,
-    /// Whether jobs finished since (their journal entries are written; the data files
-    /// follow at the next flush, or on an interrupt).
-    dirty: bool,
-    /// The file names the journal records as this run's.
-    owned: Vec<String>,
-}
-
-/// The data files of a running scene are brought up to date at most this often: each
-/// finished job is journaled at once, so nothing is lost in between, and a map with
-/// fast rows does not spend its time rewriting its summary.
-const FLUSH_EVERY: Duration = Duration::from_millis(200);
-
-/// What the workers and the signal handler share. Every write happens under its lock, so
-/// a signal never cuts one short.
-struct Shared {
-    /// The scenes that run (not those a resume found complete).
-    scenes: Vec<Scene>,
-    /// For each job of the run: its scene, and its index among that scene's jobs.
-    place: Vec<(usize, usize)>,
-    /// For each job of the run: what its journal entry says it is.
-    ids: Vec<JobId>,
-    results: Vec<Option<BranchResult>>,
-    outs: Vec<SceneOut>,
-    /// The lock files of every output directory taken, those of scenes a resume found
-    /// complete included.
-    locks: Vec<(PathBuf, LockId)>,
-    /// For each scene that runs: its lock file and the identity of the file it locked.
-    own_locks: Vec<(PathBuf, LockId)>,
-    /// What went wrong with the run's files while it ran (a journal entry or data file
-    /// that could not be written, a file that vanished): the run then fails, whatever it
-    /// computed.
-    lost: Vec<String>,
-}
-
-impl Shared {
-    /// Job `i` finished: journal it and bring its scene's data files up to date.
-    fn finished(&mut self, i: usize, result: &BranchResult) {
-        self.results[i] = Some(result.clone());
-        let s = self.place[i].0;
-        // Not into a journal that may be another run's, once the lock is not this run's.
-        let ours = self.still_ours(s);
-        let journaled = match &self.outs[s].journal {
-            Some(j) if ours => j.record(&self.ids[i], result).map_err(|e| {
-                std::io::Error::new(e.kind(), format!("journal entry of {}: {e}", self.ids[i]))
-            }),
-            _ => Ok(()),
-        };
-        let due = self.outs[s]
-            .flushed
-            .is_none_or(|t| t.elapsed() >= FLUSH_EVERY);
-        self.outs[s].dirty = true;
-        let written = journaled.and_then(|_| if due { self.flush(s) } else { Ok(()) });
-        if let Err(e) = written {
-            self.lose(s, e.to_string());
-        }
-    }
-
-    /// Whether scene `s`'s lock file is still the one this run locked.
-    fn still_ours(&self, s: usize) -> bool {
-        let (lock, id) = &self.own_locks[s];
-        still_locked(lock, *id)
-    }
-
-    /// Something went wrong with scene `s`'s files: say so once, and fail at the end.
-    fn lose(&mut self, s: usize, what: String) {
-        let what = format!("{}: {what}", self.outs[s].dir.display());
-        if self.lost.is_empty() {
-            let _ = writeln!(
-                std::io::stderr(),
-                "error: {what}; the run goes on, but it will not report success"
-            );
-        }
-        self.lost.push(what);
-    }
-
-    /// Bring scene `s`'s data files up to date with the jobs finished so far.
-    fn flush(&mut self, s: usize) -> std::io::Result<()> {
-        let partial = self.scene_result(s);
-        self.write(s, output::data_files(&partial))?;
-        self.outs[s].flushed = Some(Instant::now());
-        self.outs[s].dirty = false;
-        Ok(())
-    }
-
-    /// Scene `s` as far as it has been computed.
-    fn scene_result(&self, s: usize) -> SceneResult {
-        let results: Vec<Option<BranchResult>> = self
-            .place
-            .iter()
-            .zip(&self.results)
-            .filter(|((scene, _), _)| *scene == s)
-            .map(|(_, r)| r.clone())
-            .collect();
-        assemble(std::slice::from_ref(&self.scenes[s]), &results).remove(0)
-    }
-
-    /// Write those of `files` that changed into scene `s`'s directory, summary.json last,
-    /// after the journal has recorded their names. A file written before that is gone
-    /// (removed by someone else) is written again, and reported as lost; where the lock
-    /// file is no longer the one this run locked, nothing is written, and that is lost.
-    fn write(&mut self, s: usize, files: Vec<(String, String)>) -> std::io::Result<()> {
-        if !self.still_ours(s) {
-            // Another run may have got in: this one writes nothing more there.
-            let what = format!(
-                "its lock file {} was removed or replaced while it ran, so another run may be writing there: it wrote nothing more",
-                self.own_locks[s].0.display()
-            );
-            self.lose(s, what);
-            return Ok(());
-        }
-        let out = &mut self.outs[s];
-        let vanished: Vec<String> = out
-            .written
-            .keys()
-            .filter(|name| !out.dir.join(name).is_file())
-            .cloned()
-            .collect();
-        for name in &vanished {
-            out.written.remove(name);
-        }
-        let new: Vec<String> = files
-            .iter()
-            .map(|(name, _)| name.clone())
-            .filter(|name| !out.owned.contains(name))
-            .collect();
-        let mut unrecorded = None;
-        if !new.is_empty() {
-            let mut owned = out.owned.clone();
-            owned.extend(new);
-            if let Some(Err(e)) = out.journal.as_ref().map(|j| j.own(&owned)) {
-                unrecorded = Some(format!("the journal's list of files: {e}"));
-            }
-            out.owned = owned;
-        }
-        let changed: Vec<(String, String)> = files
-            .into_iter()
-            .filter(|(name, text)| out.written.get(name) != Some(text))
-            .collect();
-        output::write_scene(&out.dir, &changed)?;
-        out.written.extend(changed);
-        if let Some(what) = unrecorded {
-            self.lose(s, what);
-        }
-        if !vanished.is_empty() {
-            self.lose(
-                s,
-                format!(
-                    "{} vanished while the run was writing (written again)",
-                    vanished.join(", ")
-                ),
-            );
-        }
-        Ok(())
-    }
-
-    /// On a signal: write what finished since the last flush, and leave no temporary
-    /// file and no lock behind.
-    fn abandon(&mut self) {
-        for s in 0..self.outs.len() {
-            if self.outs[s].dirty {
-                let _ = self.flush(s);
-            }
-        }
-        let pid = std::process::id();
-        for out in &self.outs {
-            remove_temporaries(&out.dir, Some(pid));
-            remove_temporaries(&Journal::dir_of(&out.dir), Some(pid));
-        }
-        // Only those still this run's: a lock file another run made is that run's.
-        for (lock, _) in self.locks.iter().filter(|(l, id)| still_locked(l, *id)) {
-            let _ = std::fs::remove_file(lock);
-        }
-    }
-}
-
-/// Records each finished job (under the shared lock) besides showing progress.
-struct Recorder<'a> {
-    bars: &'a Bars,
-    shared: &'a Mutex<Shared>,
-}
-
-impl cellad::run::Progress for Recorder<'_> {
-    fn point(&self, index: usize, value: f64) {
-        self.bars.point(index, value);
-    }
-    fn finish(&self, index: usize, result: &BranchResult) {
-        self.bars.finish(index, result);
-        lock(self.shared).finished(index, result);
-    }
-}
-
-/// The shared state, even where a worker panicked while holding it.
-fn lock(shared: &Mutex<Shared>) -> std::sync::MutexGuard<'_, Shared> {
-    shared.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-/// SIGINT and SIGTERM caught from here on: one that arrives while the run is prepared
-/// waits for [`watch_signals`] instead of ending the process with its locks in place.
-fn catch_signals() -> Result<signal_hook::iterator::Signals, CliError> {
-    use signal_hook::consts::{SIGINT, SIGTERM};
-    signal_hook::iterator::Signals::new([SIGINT, SIGTERM])
-        .map_err(|e| CliError::Failed(format!("cannot watch for interrupts: {e}")))
-}
-
-/// On SIGINT or SIGTERM: wait for any write in progress, remove temporaries and locks,
-/// say how to resume, and exit with 128 + the signal. What finished is already on disk.
-fn watch_signals(
-    mut signals: signal_hook::iterator::Signals,
-    shared: Arc<Mutex<Shared>>,
-    resume: String,
-) {
-    std::thread::spawn(move || {
-        if let Some(signal) = signals.forever().next() {
-            let mut shared = lock(&shared);
-            shared.abandon();
-            let done = shared.results.iter().filter(|r| r.is_some()).count();
-            let _ = writeln!(
-                std::io::stderr(),
-                "\ninterrupted: {done} of {} jobs had finished and are on disk; continue with: {resume}",
-                shared.results.len()
-            );
-            std::process::exit(128 + signal);
-        }
-    });
-}
-
 /// What `dir`'s summary says of a complete run: none where there is no complete summary;
 /// else whether it is of `scene` (the same program on the same scene, to the last value:
 /// an edited scene of the same name is another scene), and the files it names that are
@@ -410,11 +120,6 @@ enum Begin {
     Resumed(Journal, Vec<(usize, BranchResult)>),
     /// Nothing to do: the directory holds the complete run.
     Complete,
-}
-
-/// Say `line` on stderr.
-fn note(line: &str) {
-    let _ = writeln!(std::io::stderr(), "note: {line}");
 }
 
 /// Prepare scene `scene`'s directory (whose run writes the files `planned`): a fresh
@@ -724,25 +429,4 @@ fn resume_command(paths: &[PathBuf], out: Option<&Path>) -> String {
     }
     words.push("--resume".into());
     words.join(" ")
-}
-
-/// Say on stderr which map rows stopped before the end of their axis.
-fn warn_cut_rows(result: &SceneResult) {
-    for m in &result.maps {
-        let cut: Vec<String> = output::cut_rows(m)
-            .map(|(y, outcome)| format!("{} = {}: {outcome}", m.map.y.swept(), Exact(y)))
-            .collect();
-        if !cut.is_empty() {
-            let _ = writeln!(
-                std::io::stderr(),
-                "warning: {}/{}: {} of {} rows stopped before the end of {} (summary.json, rows_cut_short): {}",
-                result.scene.name,
-                m.map.name,
-                cut.len(),
-                m.rows.len(),
-                m.map.x.swept(),
-                cut.join("; ")
-            );
-        }
-    }
 }

@@ -1,0 +1,459 @@
+//! Unknowns → residual: the two-segment shooting problem of MODEL.md §6.
+//!
+//! The top segment runs from the top pole to the shielding front φ_s; it is shielded, so
+//! it is the exact spherical cap of [`ShieldedCap`] and needs no integration. The bottom
+//! segment runs from the contact front φ_c up to
+//! φ_s in ψ = π − φ (exposed). The segments meet at φ_s, where the five membrane states
+//! must be continuous; continuity there is equivalent to continuity at π/2, and neither
+//! segment then contains the shielding discontinuity. The ligand/receptor switch of
+//! min() is a located mode change of the bottom segment.
+
+use crate::model::binding::Supply;
+use crate::model::equations::{idx, FreeMembrane, ShieldedCap, Side, STATE_DIM};
+use crate::model::Params;
+use crate::numerics::ode::{self, Node, OdeError, OdeStats, OdeSystem, Stepping, Tolerances};
+use std::f64::consts::{FRAC_PI_2, PI};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+mod jacobian;
+mod method;
+mod unknowns;
+
+pub use jacobian::{ParamPath, INTEGRATED_UNKNOWNS};
+pub use method::{Method, MethodError};
+pub use unknowns::{Unknowns, UNKNOWNS};
+
+/// Why the shooting map could not be evaluated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ShootError {
+    /// The unknowns leave the domain where the segments are defined.
+    #[error("unknowns out of domain: {0}")]
+    Domain(&'static str),
+    /// An integration failed.
+    #[error("{side} segment: {source}")]
+    Integration {
+        /// Which segment.
+        side: Side,
+        /// The integrator's error.
+        source: OdeError,
+    },
+}
+
+/// The bottom segment as an ODE system in s = ln ψ, with the min() switch as its modes.
+///
+/// The bottom pole ψ = 0 is a regular singular point (terms in 1/sin ψ); explicit
+/// Runge–Kutta steps that are not small against ψ lose order there. In s = ln ψ the
+/// system dy/ds = ψ f(ψ, y) is regular, so RK4 keeps order 4 for any contact size and
+/// the boundary layer of width δ at the contact front is resolved by construction.
+struct SegmentSystem(FreeMembrane);
+
+impl OdeSystem<STATE_DIM> for SegmentSystem {
+    type Mode = Supply;
+    fn rhs(&self, mode: Supply, s: f64, y: &[f64; STATE_DIM]) -> [f64; STATE_DIM] {
+        let psi = s.exp();
+        let mut d = self.0.rhs(mode, psi, y);
+        for v in &mut d {
+            *v *= psi;
+        }
+        d
+    }
+    fn switching(&self, mode: Supply, y: &[f64; STATE_DIM]) -> Option<f64> {
+        if self.0.side == Side::Top {
+            return None; // shielded: no binding, the switch is irrelevant
+        }
+        let excess = y[idx::DENSITY] - self.0.params.rho_l;
+        Some(match mode {
+            Supply::LigandLimited => excess,
+            Supply::ReceptorLimited => -excess,
+        })
+    }
+    fn next_mode(&self, mode: Supply) -> Supply {
+        match mode {
+            Supply::LigandLimited => Supply::ReceptorLimited,
+            Supply::ReceptorLimited => Supply::LigandLimited,
+        }
+    }
+}
+
+/// A trajectory node of the cell ODE.
+pub type CellNode = Node<STATE_DIM, Supply>;
+
+/// The result of one shot: residual, end states and optionally the trajectories.
+#[derive(Debug, Clone)]
+pub struct Shot {
+    /// The eight residuals.
+    pub residual: [f64; UNKNOWNS],
+    /// Top segment end state at φ_s.
+    pub top_end: [f64; STATE_DIM],
+    /// Bottom segment end state at φ_s.
+    pub bottom_end: [f64; STATE_DIM],
+    /// Supply mode in force at the bottom segment's end.
+    pub bottom_mode: Supply,
+    /// Step grid of the bottom segment, for replay.
+    pub grid: Vec<f64>,
+    /// Trajectories (top cap sampled from φ = 0, bottom from ψ = δ), if kept.
+    pub nodes: Option<(Vec<CellNode>, Vec<CellNode>)>,
+    /// Integration work (the top cap is closed-form).
+    pub stats: OdeStats,
+    /// The bottom segment's largest scaled step error estimate ([`ode::Segment::max_error`]):
+    /// a replayed grid with at most 1 is as fine as the adaptive method would accept.
+    pub max_error: f64,
+}
+
+impl Shot {
+    /// Whether every step passed the adaptive method's own error test
+    /// ([`Shot::max_error`] at most 1): a replayed grid that does is as fine as the
+    /// adaptive method would choose at this point, so its shot may stand as the point's
+    /// evaluation.
+    pub fn passes_error_test(&self) -> bool {
+        self.max_error <= 1.0
+    }
+
+    /// What Jacobian columns are differenced against.
+    pub fn end(&self) -> ShotEnd {
+        ShotEnd {
+            residual: self.residual,
+            bottom: self.bottom_end,
+            mode: self.bottom_mode,
+        }
+    }
+}
+
+/// A shot's residual and the bottom segment's end (state and supply mode): what a
+/// Jacobian's columns are differenced against. The columns of the unknowns the bottom
+/// segment does not depend on need nothing else.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShotEnd {
+    /// The eight residuals.
+    pub residual: [f64; UNKNOWNS],
+    /// Bottom segment end state at φ_s.
+    pub bottom: [f64; STATE_DIM],
+    /// Supply mode in force there.
+    pub mode: Supply,
+}
+
+/// The integrations a shooting map makes and their steps, counted where it makes them
+/// (atomically: a Jacobian's columns are integrated in parallel). A replay or an RK4 shot
+/// counts its grid's steps, an adaptive shot the steps it took and rejected (all it was
+/// allowed where it ran out of them, one where it broke down).
+#[derive(Debug, Default)]
+pub struct Tally {
+    integrations: AtomicU64,
+    steps: AtomicU64,
+}
+
+impl Tally {
+    /// Nothing counted yet.
+    pub const fn new() -> Self {
+        Tally {
+            integrations: AtomicU64::new(0),
+            steps: AtomicU64::new(0),
+        }
+    }
+    /// Integrations made.
+    pub fn integrations(&self) -> u64 {
+        self.integrations.load(Ordering::Relaxed)
+    }
+    /// Their integration steps.
+    pub fn steps(&self) -> u64 {
+        self.steps.load(Ordering::Relaxed)
+    }
+    fn record(&self, steps: usize) {
+        self.integrations.fetch_add(1, Ordering::Relaxed);
+        self.steps.fetch_add(steps as u64, Ordering::Relaxed);
+    }
+}
+
+/// Where an uncounted shooting map counts.
+static UNCOUNTED: Tally = Tally::new();
+
+/// The shooting map at fixed parameters, counting its integrations in a [`Tally`].
+#[derive(Debug, Clone, Copy)]
+pub struct Shooting<'t> {
+    /// The seven groups.
+    pub params: Params,
+    /// Integration method.
+    pub method: Method,
+    tally: &'t Tally,
+}
+
+impl Shooting<'static> {
+    /// The map at `params` with `method`, its integrations not counted.
+    pub fn new(params: Params, method: Method) -> Self {
+        Shooting {
+            params,
+            method,
+            tally: &UNCOUNTED,
+        }
+    }
+}
+
+impl<'t> Shooting<'t> {
+    /// The map at `params` with `method`, counting its integrations in `tally`.
+    pub fn counted(params: Params, method: Method, tally: &'t Tally) -> Self {
+        Shooting {
+            params,
+            method,
+            tally,
+        }
+    }
+}
+
+impl Shooting<'_> {
+    /// Evaluate the shooting map: the top cap in closed form, the bottom segment
+    /// integrated (or, for a point contact without any binding force, the exact cap too).
+    pub fn shoot(&self, x: &Unknowns, keep_nodes: bool) -> Result<Shot, ShootError> {
+        self.shoot_with(x, Discretisation::Best, keep_nodes)
+    }
+
+    /// [`Shooting::shoot`] with the bottom segment's discretisation chosen.
+    pub fn shoot_with(
+        &self,
+        x: &Unknowns,
+        discretisation: Discretisation<'_>,
+        keep_nodes: bool,
+    ) -> Result<Shot, ShootError> {
+        let p = &self.params;
+        check_domain(x)?;
+        let bottom_sys = SegmentSystem(FreeMembrane {
+            params: *p,
+            pressure_km: x.pressure_km,
+            side: Side::Bottom,
+        });
+        let method = self.method;
+        fn stepping(method: Method, grid: Option<&[f64]>) -> Stepping<'_> {
+            let tol = match method {
+                Method::Rk4 { steps } => return Stepping::Rk4 { steps },
+                Method::Adaptive { tol } => Tolerances {
+                    rtol: tol,
+                    atol: tol,
+                },
+            };
+            match grid {
+                Some(g) => Stepping::Replay(g, tol),
+                None => Stepping::Adaptive(tol),
+            }
+        }
+
+        let (cap, top_end) = self.top_cap(x)?;
+
+        if self.closed_bottom(x) && discretisation == Discretisation::Best {
+            return self.two_caps(x, cap, top_end, keep_nodes);
+        }
+        let replay = match discretisation {
+            Discretisation::Replay(grid) => Some(grid),
+            _ => None,
+        };
+        let (psi0, start) = x.contact().start(p, x.pressure_km);
+        if !(PI - x.shielding_front > psi0) {
+            return Err(ShootError::Domain(
+                "shielding front at or below the contact front",
+            ));
+        }
+        let integrated = ode::integrate(
+            &bottom_sys,
+            Supply::at(x.density_bottom, p.rho_l),
+            psi0.ln(),
+            start,
+            (PI - x.shielding_front).ln(),
+            stepping(method, replay),
+            keep_nodes,
+        );
+        self.tally.record(match (replay, method, &integrated) {
+            (Some(grid), _, _) => grid.len().saturating_sub(1).max(1),
+            (None, Method::Rk4 { steps }, _) => steps,
+            (None, Method::Adaptive { .. }, Ok(b)) => b.stats.steps + b.stats.rejected,
+            (None, Method::Adaptive { .. }, Err(OdeError::TooManySteps { max })) => *max,
+            (None, Method::Adaptive { .. }, Err(_)) => 1,
+        });
+        let mut bottom = integrated.map_err(|source| ShootError::Integration {
+            side: Side::Bottom,
+            source,
+        })?;
+        // Hand out nodes in ψ, pinned exactly at both ends.
+        if let Some(nodes) = &mut bottom.nodes {
+            for n in nodes.iter_mut() {
+                n.t = n.t.exp();
+            }
+            if let Some(first) = nodes.first_mut() {
+                first.t = psi0;
+            }
+            if let Some(last) = nodes.last_mut() {
+                last.t = PI - x.shielding_front;
+            }
+        }
+
+        let residual = matching_residual(&top_end, &bottom.end);
+        let nodes = bottom
+            .nodes
+            .map(|b| (cap_nodes(&cap, x.shielding_front, false), b));
+        Ok(Shot {
+            residual,
+            top_end,
+            bottom_end: bottom.end,
+            bottom_mode: bottom.mode,
+            grid: bottom.grid,
+            nodes,
+            stats: bottom.stats,
+            max_error: bottom.max_error,
+        })
+    }
+
+    /// The closed-form top cap of `x` and its state at the shielding front.
+    fn top_cap(&self, x: &Unknowns) -> Result<(ShieldedCap, [f64; STATE_DIM]), ShootError> {
+        let cap = ShieldedCap::new(
+            &self.params,
+            x.height_top,
+            x.stretch_top,
+            x.density_top,
+            x.pressure_km,
+        )
+        .ok_or(ShootError::Domain(
+            "no shielded cap: tension or pressure not positive",
+        ))?;
+        let end = cap.state(x.shielding_front).ok_or(ShootError::Domain(
+            "shielding front beyond the end of the cap",
+        ))?;
+        Ok((cap, end))
+    }
+
+    /// Point contact without binding: the bottom obeys the shielded equations too, so it
+    /// is a cap from the bottom pole (mirrored in height).
+    fn two_caps(
+        &self,
+        x: &Unknowns,
+        top: ShieldedCap,
+        top_end: [f64; STATE_DIM],
+        keep_nodes: bool,
+    ) -> Result<Shot, ShootError> {
+        let bottom = ShieldedCap::new(
+            &self.params,
+            0.0,
+            x.stretch_bottom,
+            x.density_bottom,
+            x.pressure_km,
+        )
+        .ok_or(ShootError::Domain(
+            "no bottom cap: tension or pressure not positive",
+        ))?;
+        let psi_end = PI - x.shielding_front;
+        let mut bottom_end = bottom.state(psi_end).ok_or(ShootError::Domain(
+            "shielding front beyond the end of the bottom cap",
+        ))?;
+        bottom_end[idx::HEIGHT] = -bottom_end[idx::HEIGHT];
+        let nodes = keep_nodes.then(|| {
+            (
+                cap_nodes(&top, x.shielding_front, false),
+                cap_nodes(&bottom, psi_end, true),
+            )
+        });
+        Ok(Shot {
+            residual: matching_residual(&top_end, &bottom_end),
+            top_end,
+            bottom_end,
+            bottom_mode: Supply::ReceptorLimited,
+            grid: Vec::new(),
+            nodes,
+            stats: OdeStats::default(),
+            max_error: 0.0,
+        })
+    }
+}
+
+impl Shooting<'_> {
+    /// The adaptive step grid at `x`, to freeze the discretisation of the solves that
+    /// follow (`None` for RK4, whose grid is fixed anyway, and where `x` cannot be shot).
+    pub fn grid_at(&self, x: &Unknowns) -> Option<Vec<f64>> {
+        match self.method {
+            Method::Rk4 { .. } => None,
+            Method::Adaptive { .. } => self
+                .shoot_with(x, Discretisation::Integrated, false)
+                .ok()
+                .map(|s| s.grid)
+                .filter(|g| !g.is_empty()),
+        }
+    }
+
+    /// A frozen grid this method can replay.
+    fn replayable<'g>(&self, frozen: Option<&'g [f64]>) -> Option<&'g [f64]> {
+        frozen.filter(|g| self.method.replays() && !g.is_empty())
+    }
+
+    /// Residual on a frozen grid (or the adaptive one where there is none).
+    pub fn residual_on(
+        &self,
+        x: &Unknowns,
+        frozen: Option<&[f64]>,
+    ) -> Result<[f64; UNKNOWNS], ShootError> {
+        let d = match self.replayable(frozen) {
+            Some(g) => Discretisation::Replay(g),
+            None => Discretisation::Best,
+        };
+        Ok(self.shoot_with(x, d, false)?.residual)
+    }
+}
+
+/// Points at which the closed-form cap is sampled for profiles.
+const CAP_SAMPLES: usize = 48;
+
+fn cap_nodes(cap: &ShieldedCap, end: f64, mirrored: bool) -> Vec<CellNode> {
+    (0..=CAP_SAMPLES)
+        .filter_map(|k| {
+            let t = end * k as f64 / CAP_SAMPLES as f64;
+            cap.state(t).map(|mut y| {
+                if mirrored {
+                    y[idx::HEIGHT] = -y[idx::HEIGHT];
+                }
+                Node {
+                    t,
+                    y,
+                    mode: Supply::ReceptorLimited,
+                }
+            })
+        })
+        .collect()
+}
+
+/// Discretisation of the bottom segment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Discretisation<'a> {
+    /// Closed form where exact, otherwise the method's own stepping.
+    Best,
+    /// Always integrate with the method's own stepping.
+    Integrated,
+    /// Replay a recorded step grid (adaptive method only).
+    Replay(&'a [f64]),
+}
+
+/// The eight residuals of MODEL.md §6 from the two segment end states at φ_s.
+fn matching_residual(t: &[f64; STATE_DIM], b: &[f64; STATE_DIM]) -> [f64; UNKNOWNS] {
+    [
+        t[idx::RADIUS] - b[idx::RADIUS],
+        t[idx::HEIGHT] - b[idx::HEIGHT],
+        t[idx::STRETCH] - b[idx::STRETCH],
+        t[idx::ANGLE] - (PI - b[idx::ANGLE]),
+        t[idx::DENSITY] - b[idx::DENSITY],
+        (t[idx::VOLUME] + b[idx::VOLUME]) / (PI / 6.0) - 1.0,
+        t[idx::RECEPTORS] + b[idx::RECEPTORS] - 1.0,
+        t[idx::ANGLE] - FRAC_PI_2,
+    ]
+}
+
+fn check_domain(x: &Unknowns) -> Result<(), ShootError> {
+    if !x.to_array().iter().all(|v| v.is_finite()) {
+        return Err(ShootError::Domain("non-finite unknown"));
+    }
+    if x.contact_angle < 0.0 {
+        return Err(ShootError::Domain("contact front beyond the bottom pole"));
+    }
+    if !(x.shielding_front > 0.0 && x.shielding_front < PI - x.contact_angle) {
+        return Err(ShootError::Domain("shielding front outside (0, φ_c)"));
+    }
+    if x.stretch_bottom <= 0.0 || x.stretch_top <= 0.0 {
+        return Err(ShootError::Domain("non-positive pole stretch"));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests;
