@@ -257,11 +257,7 @@ fn nodes_with_side<'a>(
 }
 
 fn local(p: &Params, x: &Unknowns, side: Side, n: &CellNode) -> (f64, Dilation) {
-    let m = FreeMembrane {
-        params: *p,
-        pressure_km: x.pressure_km,
-        side,
-    };
+    let m = FreeMembrane::at(p, x.pressure_km, side);
     let l = m.local(n.mode, n.t, &n.y);
     (l.hoop, l.dilation)
 }

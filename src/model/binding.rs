@@ -1,5 +1,7 @@
 //! Charge–induced-dipole binding force with Debye shielding (MODEL.md §3).
 
+use crate::numerics::dual::Scalar;
+
 /// Which side of ρ̄_rl = min(ρ̄, ρ̄_l) is active: the switch between them is the saturation kink.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Supply {
@@ -20,7 +22,7 @@ impl Supply {
     }
 
     /// Bound density ρ̄_rl on this side of the switch (each side continued smoothly past it).
-    pub fn bound_density(self, rho: f64, rho_l: f64) -> f64 {
+    pub fn bound_density<T: Scalar>(self, rho: T, rho_l: T) -> T {
         match self {
             Supply::ReceptorLimited => rho,
             Supply::LigandLimited => rho_l,
@@ -30,15 +32,15 @@ impl Supply {
 
 /// f̄_b per unit bound density at height h̄ above the contact plane:
 /// (K̄r̄ + 1)((K̄r̄ + 1)² + 1) e^{−2K̄r̄} / r̄⁵ with r̄ = h̄ + h̄₀.
-pub fn force_per_bond(kappa: f64, h0: f64, h: f64) -> f64 {
+pub fn force_per_bond<T: Scalar>(kappa: T, h0: T, h: T) -> T {
     let r = h + h0;
     let kr1 = kappa * r + 1.0;
     let r2 = r * r;
-    kr1 * (kr1 * kr1 + 1.0) * (-2.0 * kappa * r).exp() / (r2 * r2 * r)
+    kr1 * (kr1 * kr1 + 1.0) * (kappa * -2.0 * r).exp() / (r2 * r2 * r)
 }
 
 /// f̄_b at height h̄ for bound density ρ̄_rl.
-pub fn binding_force(kappa: f64, h0: f64, h: f64, bound_density: f64) -> f64 {
+pub fn binding_force<T: Scalar>(kappa: T, h0: T, h: T, bound_density: T) -> T {
     bound_density * force_per_bond(kappa, h0, h)
 }
 

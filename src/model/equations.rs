@@ -10,9 +10,14 @@
 //! Pressures and forces are carried in the finite units K_m/R (`pressure_km` = P0 p̄_f),
 //! which stay well conditioned as P0 → 0 (MODEL.md §5).
 
+//!
+//! Everything here is written over [`Scalar`]: with `f64` it computes values, with a dual
+//! number their exact derivatives too (branches are taken on the values).
+
 use super::binding::{binding_force, Supply};
 use super::membrane::{hoop_stretch, Dilation};
-use super::params::Params;
+use super::params::{Groups, Params};
+use crate::numerics::dual::Scalar;
 use std::f64::consts::PI;
 
 /// Length of the integrated state vector.
@@ -71,46 +76,57 @@ impl Side {
 
 /// The free membrane of one segment at fixed parameters and fluid pressure.
 #[derive(Debug, Clone, Copy)]
-pub struct FreeMembrane {
+pub struct FreeMembrane<T = f64> {
     /// The seven groups.
-    pub params: Params,
+    pub groups: Groups<T>,
     /// Fluid pressure P0 p̄_f in units of K_m/R.
-    pub pressure_km: f64,
+    pub pressure_km: T,
     /// Which segment.
     pub side: Side,
 }
 
 /// Derived quantities at one point of the free membrane.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Local {
+pub struct Local<T = f64> {
     /// Hoop stretch μ.
-    pub hoop: f64,
+    pub hoop: T,
     /// J, J_sp, J_e.
-    pub dilation: Dilation,
+    pub dilation: Dilation<T>,
     /// Tension σ̄.
-    pub tension: f64,
+    pub tension: T,
     /// Binding force f̄_b (zero where shielded).
-    pub binding: f64,
+    pub binding: T,
 }
 
 impl FreeMembrane {
+    /// The membrane at `params` (values).
+    pub fn at(params: &Params, pressure_km: f64, side: Side) -> Self {
+        FreeMembrane {
+            groups: params.groups(),
+            pressure_km,
+            side,
+        }
+    }
+}
+
+impl<T: Scalar> FreeMembrane<T> {
     /// Local quantities at pole distance `q` on the given side of the min() switch.
-    pub fn local(&self, supply: Supply, q: f64, y: &[f64; STATE_DIM]) -> Local {
+    pub fn local(&self, supply: Supply, q: T, y: &[T; STATE_DIM]) -> Local<T> {
         self.local_at(supply, q.sin(), y)
     }
 
     /// [`FreeMembrane::local`] with sin q given (the right-hand side has it already).
-    fn local_at(&self, supply: Supply, sin_q: f64, y: &[f64; STATE_DIM]) -> Local {
-        let p = &self.params;
+    fn local_at(&self, supply: Supply, sin_q: T, y: &[T; STATE_DIM]) -> Local<T> {
+        let p = &self.groups;
         let stretch = y[idx::STRETCH];
-        let hoop = if sin_q < POLE_EPS {
+        let hoop = if sin_q.re() < POLE_EPS {
             stretch // μ → λ at a pole
         } else {
             hoop_stretch(p.r0, y[idx::RADIUS], sin_q)
         };
         let dilation = Dilation::new(p.zeta, stretch, hoop, y[idx::DENSITY]);
         let binding = match self.side {
-            Side::Top => 0.0,
+            Side::Top => T::constant(0.0),
             Side::Bottom => binding_force(
                 p.kappa,
                 p.h0,
@@ -127,8 +143,8 @@ impl FreeMembrane {
     }
 
     /// d y / d q, with q the distance from this segment's pole.
-    pub fn rhs(&self, supply: Supply, q: f64, y: &[f64; STATE_DIM]) -> [f64; STATE_DIM] {
-        let p = &self.params;
+    pub fn rhs(&self, supply: Supply, q: T, y: &[T; STATE_DIM]) -> [T; STATE_DIM] {
+        let p = &self.groups;
         let s = self.side.sign();
         let (sin_q, cos_q) = q.sin_cos();
         let Local {
@@ -143,11 +159,13 @@ impl FreeMembrane {
         let density = y[idx::DENSITY];
 
         // Normal load: fluid pressure and the normal component −f̄_b cos τ of the binding force.
-        let normal_load = self.pressure_km - s * p.gamma * binding * cos_t;
-        let density_rate = s * p.gamma3 * stretch * binding * sin_t;
-        let (angle_rate, hoop_rate) = if sin_q < POLE_EPS {
+        // (Constants multiply from the right, in the order of the f64 code before: the
+        // values are bit for bit what they were.)
+        let normal_load = self.pressure_km - p.gamma * s * binding * cos_t;
+        let density_rate = p.gamma3 * s * stretch * binding * sin_t;
+        let (angle_rate, hoop_rate) = if sin_q.re() < POLE_EPS {
             // sin τ / sin φ → τ'(0) and μ' → 0 at a pole (even in q).
-            (stretch * normal_load / (2.0 * tension), 0.0)
+            (stretch * normal_load / (tension * 2.0), T::constant(0.0))
         } else {
             let hoop_curvature = sin_t / sin_q;
             (
@@ -160,12 +178,12 @@ impl FreeMembrane {
         let arc = stretch / p.r0; // d(arc length)/dq
         [
             arc * cos_t,
-            -s * arc * sin_t,
+            arc * -s * sin_t,
             stretch_rate,
             angle_rate,
             density_rate,
-            PI * radius * radius * arc * sin_t,
-            2.0 / p.r0 * density * radius * stretch,
+            radius * PI * radius * arc * sin_t,
+            p.r0.recip_times(2.0) * density * radius * stretch,
             p.gamma * binding * cos_t * cos_t * 2.0 * PI * radius * arc,
         ]
     }
@@ -173,24 +191,24 @@ impl FreeMembrane {
 
 /// The flat contact region φ ∈ [φ_c, π] in closed form (MODEL.md §5).
 #[derive(Debug, Clone, Copy)]
-pub struct ContactRegion {
+pub struct ContactRegion<T = f64> {
     /// Stretch at the bottom pole λ_B (J_B = λ_B²).
-    pub stretch: f64,
+    pub stretch: T,
     /// Uniform receptor density ρ̄_B.
-    pub density: f64,
+    pub density: T,
     /// Contact angle δ = π − φ_c, measured from the bottom pole.
-    pub angle: f64,
+    pub angle: T,
 }
 
 impl ContactRegion {
     /// Radius of the contact ū_c = (2λ_B/r̄₀) cos(φ_c/2) = (2λ_B/r̄₀) sin(δ/2).
     pub fn radius(&self, p: &Params) -> f64 {
-        2.0 * self.stretch / p.r0 * (0.5 * self.angle).sin()
+        self.radius_of(&p.groups())
     }
 
     /// Binding force on the contact, f̄_b(h̄ = 0, min(ρ̄_B, ρ̄_l)).
     pub fn binding(&self, p: &Params) -> f64 {
-        binding_force(p.kappa, p.h0, 0.0, self.density.min(p.rho_l))
+        self.binding_of(&p.groups())
     }
 
     /// Contact pressure in units of K_m/R: P0 p̄_c = P0 p̄_f + γ̄ f̄_b(0, ρ̄_B).
@@ -201,17 +219,44 @@ impl ContactRegion {
     /// State at the contact front, the start of the bottom segment, including the
     /// contact's share of receptor number (ρ̄_B ū_c²) and of the binding force.
     pub fn edge_state(&self, p: &Params) -> [f64; STATE_DIM] {
-        let radius = self.radius(p);
-        let area = PI * radius * radius;
-        let mut y = [0.0; STATE_DIM];
+        self.edge_state_of(&p.groups())
+    }
+
+    /// Start of the bottom segment: see [`ContactRegion::start_of`].
+    pub fn start(&self, p: &Params, pressure_km: f64) -> (f64, [f64; STATE_DIM]) {
+        self.start_of(&p.groups(), pressure_km)
+    }
+}
+
+impl<T: Scalar> ContactRegion<T> {
+    /// [`ContactRegion::radius`] over any scalar.
+    pub fn radius_of(&self, p: &Groups<T>) -> T {
+        self.stretch * 2.0 / p.r0 * (self.angle * 0.5).sin()
+    }
+
+    /// [`ContactRegion::binding`] over any scalar: the side of min() is the value's.
+    pub fn binding_of(&self, p: &Groups<T>) -> T {
+        let bound = if self.density.re() <= p.rho_l.re() {
+            self.density
+        } else {
+            p.rho_l
+        };
+        binding_force(p.kappa, p.h0, T::constant(0.0), bound)
+    }
+
+    /// [`ContactRegion::edge_state`] over any scalar.
+    pub fn edge_state_of(&self, p: &Groups<T>) -> [T; STATE_DIM] {
+        let radius = self.radius_of(p);
+        let area = radius * PI * radius;
+        let mut y = [T::constant(0.0); STATE_DIM];
         y[idx::RADIUS] = radius;
-        y[idx::HEIGHT] = 0.0;
-        y[idx::STRETCH] = self.stretch * (0.5 * self.angle).cos();
-        y[idx::ANGLE] = 0.0;
+        y[idx::HEIGHT] = T::constant(0.0);
+        y[idx::STRETCH] = self.stretch * (self.angle * 0.5).cos();
+        y[idx::ANGLE] = T::constant(0.0);
         y[idx::DENSITY] = self.density;
-        y[idx::VOLUME] = 0.0;
+        y[idx::VOLUME] = T::constant(0.0);
         y[idx::RECEPTORS] = self.density * radius * radius;
-        y[idx::BINDING] = p.gamma * self.binding(p) * area;
+        y[idx::BINDING] = p.gamma * self.binding_of(p) * area;
         y
     }
 }
@@ -234,7 +279,7 @@ mod tests {
     fn sphere_is_a_fixed_shape_of_the_rhs() {
         let p = Params::default().with(crate::model::ParamName::RhoL, 0.0);
         let m = FreeMembrane {
-            params: p,
+            groups: p.groups(),
             pressure_km: p.p0(),
             side: Side::Top,
         };
@@ -256,7 +301,7 @@ mod tests {
         let pressure = 0.9 * p.p0();
         let cap = ShieldedCap::new(&p, 0.97, 1.52, 0.98, pressure).unwrap();
         let m = FreeMembrane {
-            params: p,
+            groups: p.groups(),
             pressure_km: pressure,
             side: Side::Top,
         };
@@ -315,19 +360,19 @@ mod tests {
 /// map φ to τ by 1 − cos τ = J (1 − cos φ) / (r̄₀ R_c)². This is the exact solution of the
 /// top equations from the pole, so no 0/0 start is integrated at all.
 #[derive(Debug, Clone, Copy)]
-pub struct ShieldedCap {
+pub struct ShieldedCap<T = f64> {
     /// h̄_T.
-    pub height_top: f64,
+    pub height_top: T,
     /// λ_T.
-    pub stretch_top: f64,
+    pub stretch_top: T,
     /// ρ̄_T.
-    pub density: f64,
+    pub density: T,
     /// Uniform J = λ_T².
-    pub dilation: f64,
+    pub dilation: T,
     /// Cap radius R_c.
-    pub radius: f64,
+    pub radius: T,
     /// r̄₀.
-    r0: f64,
+    r0: T,
 }
 
 impl ShieldedCap {
@@ -339,9 +384,22 @@ impl ShieldedCap {
         density: f64,
         pressure_km: f64,
     ) -> Option<Self> {
+        Self::of(&p.groups(), height_top, stretch_top, density, pressure_km)
+    }
+}
+
+impl<T: Scalar> ShieldedCap<T> {
+    /// [`ShieldedCap::new`] over any scalar.
+    pub fn of(
+        p: &Groups<T>,
+        height_top: T,
+        stretch_top: T,
+        density: T,
+        pressure_km: T,
+    ) -> Option<Self> {
         let dilation = stretch_top * stretch_top;
         let tension = Dilation::new(p.zeta, stretch_top, stretch_top, density).tension();
-        if !(tension > 0.0 && pressure_km > 0.0) {
+        if !(tension.re() > 0.0 && pressure_km.re() > 0.0) {
             return None;
         }
         Some(ShieldedCap {
@@ -349,37 +407,37 @@ impl ShieldedCap {
             stretch_top,
             density,
             dilation,
-            radius: 2.0 * tension / (p.r0 * pressure_km),
+            radius: tension * 2.0 / (p.r0 * pressure_km),
             r0: p.r0,
         })
     }
 
     /// State (with quadratures from the pole) at polar angle φ; `None` past the cap's end.
-    pub fn state(&self, phi: f64) -> Option<[f64; STATE_DIM]> {
+    pub fn state(&self, phi: T) -> Option<[T; STATE_DIM]> {
         let rc = self.radius;
-        let half = (0.5 * phi).sin();
+        let half = (phi * 0.5).sin();
         // w = 1 − cos τ, computed without cancellation.
         let w = self.dilation * 2.0 * half * half / (self.r0 * rc).powi(2);
-        if !(w <= 2.0) {
+        if !(w.re() <= 2.0) {
             return None;
         }
-        let sin_t = (w * (2.0 - w)).sqrt();
-        let cos_t = 1.0 - w;
+        let sin_t = (w * w.rsub(2.0)).sqrt();
+        let cos_t = w.rsub(1.0);
         let u = rc * sin_t;
-        let stretch = if phi == 0.0 {
+        let stretch = if phi.re() == 0.0 {
             self.stretch_top
         } else {
             self.dilation * phi.sin() / (self.r0 * u)
         };
-        let mut y = [0.0; STATE_DIM];
+        let mut y = [T::constant(0.0); STATE_DIM];
         y[idx::RADIUS] = u;
         y[idx::HEIGHT] = self.height_top - rc * w;
         y[idx::STRETCH] = stretch;
         y[idx::ANGLE] = sin_t.atan2(cos_t);
         y[idx::DENSITY] = self.density;
-        y[idx::VOLUME] = PI * rc.powi(3) * w * w * (1.0 - w / 3.0);
-        y[idx::RECEPTORS] = 2.0 * self.density * rc * rc * w;
-        y[idx::BINDING] = 0.0;
+        y[idx::VOLUME] = rc.powi(3) * PI * w * w * (w / 3.0).rsub(1.0);
+        y[idx::RECEPTORS] = self.density * 2.0 * rc * rc * w;
+        y[idx::BINDING] = T::constant(0.0);
         Some(y)
     }
 }
@@ -387,30 +445,30 @@ impl ShieldedCap {
 /// Pole distance at which a point-contact bottom segment (δ = 0) starts from its series.
 pub const BOTTOM_SERIES_START: f64 = 1e-7;
 
-impl ContactRegion {
+impl<T: Scalar> ContactRegion<T> {
     /// Start of the bottom segment: (ψ, state). For a finite contact this is the contact
     /// front in closed form; for a point contact (δ = 0) it is the two-term series of the
     /// regular solution at ψ = [`BOTTOM_SERIES_START`] (neglected terms O(ψ²) relative in λ
     /// and ρ̄, O(ψ³) in the others), so no step ever starts on the 0/0 pole.
-    pub fn start(&self, p: &Params, pressure_km: f64) -> (f64, [f64; STATE_DIM]) {
-        if self.angle > 0.0 {
-            return (self.angle, self.edge_state(p));
+    pub fn start_of(&self, p: &Groups<T>, pressure_km: T) -> (T, [T; STATE_DIM]) {
+        if self.angle.re() > 0.0 {
+            return (self.angle, self.edge_state_of(p));
         }
         let psi = BOTTOM_SERIES_START;
         let (lb, rho) = (self.stretch, self.density);
         let tension = Dilation::new(p.zeta, lb, lb, rho).tension();
-        let f0 = self.binding(p);
-        let curvature = lb * (pressure_km + p.gamma * f0) / (2.0 * tension);
+        let f0 = self.binding_of(p);
+        let curvature = lb * (pressure_km + p.gamma * f0) / (tension * 2.0);
         let slope = lb / p.r0;
-        let mut y = [0.0; STATE_DIM];
+        let mut y = [T::constant(0.0); STATE_DIM];
         y[idx::RADIUS] = slope * psi;
-        y[idx::HEIGHT] = 0.5 * slope * curvature * psi * psi;
+        y[idx::HEIGHT] = slope * 0.5 * curvature * psi * psi;
         y[idx::STRETCH] = lb;
         y[idx::ANGLE] = curvature * psi;
-        y[idx::DENSITY] = rho - 0.5 * p.gamma3 * lb * f0 * curvature * psi * psi;
-        y[idx::VOLUME] = 0.25 * PI * slope.powi(3) * curvature * psi.powi(4);
+        y[idx::DENSITY] = rho - p.gamma3 * 0.5 * lb * f0 * curvature * psi * psi;
+        y[idx::VOLUME] = slope.powi(3) * (0.25 * PI) * curvature * psi.powi(4);
         y[idx::RECEPTORS] = rho * slope * slope * psi * psi;
-        y[idx::BINDING] = PI * p.gamma * f0 * slope * slope * psi * psi;
-        (psi, y)
+        y[idx::BINDING] = p.gamma * PI * f0 * slope * slope * psi * psi;
+        (T::constant(psi), y)
     }
 }

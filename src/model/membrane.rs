@@ -1,21 +1,26 @@
 //! Constitutive law of the fluid-like membrane with receptor-induced dilation (MODEL.md §2).
+//!
+//! Written over [`Scalar`], so that the same law gives values (`f64`) or values with
+//! their derivatives (a dual number).
+
+use crate::numerics::dual::Scalar;
 
 /// Local kinematics and tension derived from the stretches and the receptor density.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Dilation {
+pub struct Dilation<T = f64> {
     /// Total areal dilation J = λ μ (reference → spatial).
-    pub total: f64,
+    pub total: T,
     /// Spontaneous dilation caused by receptors, J_sp = 1 + ζ̄ J ρ̄.
-    pub spontaneous: f64,
+    pub spontaneous: T,
     /// Elastic dilation J_e = J / J_sp.
-    pub elastic: f64,
+    pub elastic: T,
 }
 
-impl Dilation {
+impl<T: Scalar> Dilation<T> {
     /// Dilations from meridional stretch λ, hoop stretch μ and density ρ̄.
-    pub fn new(zeta: f64, lambda: f64, mu: f64, rho: f64) -> Self {
+    pub fn new(zeta: T, lambda: T, mu: T, rho: T) -> Self {
         let total = lambda * mu;
-        let spontaneous = 1.0 + zeta * total * rho;
+        let spontaneous = zeta * total * rho + 1.0;
         Dilation {
             total,
             spontaneous,
@@ -24,18 +29,18 @@ impl Dilation {
     }
 
     /// Isotropic membrane tension σ̄ = dψ̄/dJ_e = 2 (J_e − 1) (the "membrane pressure" p̄_m).
-    pub fn tension(&self) -> f64 {
+    pub fn tension(&self) -> T {
         tension(self.elastic)
     }
 }
 
 /// σ̄ = 2 (J_e − 1) for the strain energy ψ̄ = (J_e − 1)².
-pub fn tension(elastic_dilation: f64) -> f64 {
-    2.0 * (elastic_dilation - 1.0)
+pub fn tension<T: Scalar>(elastic_dilation: T) -> T {
+    (elastic_dilation - 1.0) * 2.0
 }
 
 /// Hoop stretch μ = r̄₀ ū / sin φ away from the poles.
-pub fn hoop_stretch(r0: f64, u: f64, sin_pole_distance: f64) -> f64 {
+pub fn hoop_stretch<T: Scalar>(r0: T, u: T, sin_pole_distance: T) -> T {
     r0 * u / sin_pole_distance
 }
 

@@ -9,5 +9,5 @@ pub mod membrane;
 pub mod params;
 pub mod units;
 
-pub use params::{ParamName, Params, ParamsError, ORIGINAL_GAMMA};
+pub use params::{Groups, ParamName, Params, ParamsError, ORIGINAL_GAMMA};
 pub use units::{Scales, SiAxis, SiError, SiName, SiParams, Swept};

@@ -137,6 +137,43 @@ pub struct Params {
     pub rho_l: f64,
 }
 
+/// The seven groups as numbers of type `T`: values (`f64`), or values with their
+/// derivatives (a dual number seeded where a sensitivity is wanted). The equations are
+/// written over these.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Groups<T> {
+    /// r̄₀.
+    pub r0: T,
+    /// ζ̄.
+    pub zeta: T,
+    /// K̄.
+    pub kappa: T,
+    /// γ̄.
+    pub gamma: T,
+    /// γ₃.
+    pub gamma3: T,
+    /// h̄₀.
+    pub h0: T,
+    /// ρ̄_l.
+    pub rho_l: T,
+}
+
+impl Params {
+    /// The groups as constants of `T`.
+    pub fn groups<T: crate::numerics::dual::Scalar>(&self) -> Groups<T> {
+        let c = T::constant;
+        Groups {
+            r0: c(self.r0),
+            zeta: c(self.zeta),
+            kappa: c(self.kappa),
+            gamma: c(self.gamma),
+            gamma3: c(self.gamma3),
+            h0: c(self.h0),
+            rho_l: c(self.rho_l),
+        }
+    }
+}
+
 impl fmt::Display for Params {
     /// "r0 = 3, zeta = 0.5, …": every group by its scene name.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

@@ -3,6 +3,7 @@
 
 pub mod bifurcation;
 pub mod continuation;
+pub mod dual;
 pub mod error;
 pub mod events;
 pub mod linalg;

@@ -6,7 +6,8 @@ use super::{
     Shot, ShotEnd, Unknowns, UNKNOWNS,
 };
 use crate::model::equations::{FreeMembrane, Side};
-use crate::model::Params;
+use crate::model::{Groups, Params};
+use crate::numerics::dual::{Dual, Scalar};
 use crate::numerics::ode::OdeSystem;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -50,6 +51,8 @@ impl Shooting<'_> {
     }
 
     /// [`Shooting::jacobian`] on a given (frozen) step grid, or on the base shot's own.
+    /// (The engine still uses these differences; [`Shooting::exact_jacobian_on`] gives the
+    /// exact Jacobian of the same map.)
     pub fn jacobian_on(
         &self,
         x: &Unknowns,
@@ -154,15 +157,12 @@ impl Shooting<'_> {
         moved[j] += step;
         let moved = Unknowns::from_slice(&moved);
         check_domain(&moved)?;
-        let (_, top) = self.top_cap(&moved)?;
+        let (_, top) = self.top_cap(&moved, &self.params.groups())?;
         let mut bottom = base.bottom;
         if j == Unknowns::SHIELDING_FRONT {
             let psi_end = PI - x.shielding_front;
-            let bottom_sys = SegmentSystem(FreeMembrane {
-                params: self.params,
-                pressure_km: x.pressure_km,
-                side: Side::Bottom,
-            });
+            let bottom_sys =
+                SegmentSystem(FreeMembrane::at(&self.params, x.pressure_km, Side::Bottom));
             // dt₁/dφ_s = −1/ψ_end.
             let rate = bottom_sys.rhs(base.mode, psi_end.ln(), &base.bottom);
             for (b, r) in bottom.iter_mut().zip(rate) {
@@ -194,3 +194,195 @@ pub(super) fn fd_step(value: f64) -> f64 {
 
 /// A parameter path for a Jacobian column: the current value and the groups at a value.
 pub type ParamPath<'a> = (f64, &'a (dyn Fn(f64) -> Params + Sync));
+
+/// The directions of an exact Jacobian's dual numbers in the bottom segment's shot: the
+/// unknowns the integration depends on (λ_B, ρ̄_B and δ through its start, the pressure
+/// through its equations, φ_s through its end), then the parameter paths. The top cap's
+/// own unknowns (h̄_T, λ_T, ρ̄_T) enter only the closed-form cap and are differentiated
+/// there, apart.
+const BOTTOM_DIRECTIONS: [usize; 5] = [
+    Unknowns::STRETCH_BOTTOM,
+    Unknowns::DENSITY_BOTTOM,
+    Unknowns::CONTACT_ANGLE,
+    Unknowns::PRESSURE_KM,
+    Unknowns::SHIELDING_FRONT,
+];
+
+/// The top cap's own unknowns, differentiated in the closed form alone.
+const TOP_DIRECTIONS: [usize; 3] = [
+    Unknowns::HEIGHT_TOP,
+    Unknowns::STRETCH_TOP,
+    Unknowns::DENSITY_TOP,
+];
+
+/// The most parameter paths one integration with sensitivities carries: more are taken
+/// two by two (each pass integrating again). Every width is a copy of the integrator, so
+/// the widths are few.
+const PATHS_PER_PASS: usize = 2;
+
+/// The most directions of one pass.
+const WIDEST: usize = BOTTOM_DIRECTIONS.len() + PATHS_PER_PASS;
+
+/// The groups' derivatives along a parameter path at its value: a fourth-order central
+/// difference of the path (the paths are closed forms: linear, exponential, power laws of
+/// SI inputs), with an error near 1e-12 relative.
+fn path_rate((value, path): &ParamPath<'_>) -> [f64; 7] {
+    let h = 1e-3 * value.abs().max(1e-2);
+    let at = |v: f64| {
+        let p = path(v);
+        [p.r0, p.zeta, p.kappa, p.gamma, p.gamma3, p.h0, p.rho_l]
+    };
+    let (a, b, c, d) = (
+        at(value + 2.0 * h),
+        at(value + h),
+        at(value - h),
+        at(value - 2.0 * h),
+    );
+    std::array::from_fn(|i| (-a[i] + 8.0 * b[i] - 8.0 * c[i] + d[i]) / (12.0 * h))
+}
+
+impl Shooting<'_> {
+    /// Residual and exact Jacobian with respect to the unknowns, followed by one column per
+    /// parameter path, on a given (frozen) step grid or on the base shot's own: the
+    /// derivative of the same discrete map that [`Shooting::jacobian_on`] differences
+    /// (steps as fixed fractions of the interval, a mode switch moving with the state), by
+    /// integrating the state with its sensitivities in dual numbers. One integration
+    /// (two paths at a time), instead of one per integrated column.
+    pub fn exact_jacobian_on(
+        &self,
+        x: &Unknowns,
+        paths: &[ParamPath<'_>],
+        frozen: Option<&[f64]>,
+    ) -> Result<(Shot, DMatrix<f64>), ShootError> {
+        let discretisation = match self.replayable(frozen) {
+            Some(g) => Discretisation::Replay(g),
+            None => Discretisation::Integrated,
+        };
+        self.exact_jacobian_with(x, paths, discretisation)
+    }
+
+    /// [`Shooting::exact_jacobian_on`] on the shot `discretisation` gives; at a point
+    /// contact without binding the columns differentiate the closed-form caps (as the
+    /// differences do), the base shot is integrated all the same.
+    fn exact_jacobian_with(
+        &self,
+        x: &Unknowns,
+        paths: &[ParamPath<'_>],
+        discretisation: Discretisation<'_>,
+    ) -> Result<(Shot, DMatrix<f64>), ShootError> {
+        let columns = UNKNOWNS + paths.len();
+        let mut jac = DMatrix::zeros(UNKNOWNS, columns);
+        // At a point contact without binding the bottom is a closed-form cap for any λ_B,
+        // ρ̄_B and pressure: the unknowns' columns differentiate it (as the differences
+        // do), the paths' the integrated shot (binding switched on by a path is not in
+        // the closed form).
+        let closed = self.closed_bottom(x);
+        if closed {
+            let (_, derivatives) = self.sensitivities::<5>(x, &[], Discretisation::Best)?;
+            for (i, row) in derivatives.iter().enumerate() {
+                for (k, &j) in BOTTOM_DIRECTIONS.iter().enumerate() {
+                    jac[(i, j)] = row[k];
+                }
+            }
+        }
+        let mut base = None;
+        let chunks: Vec<&[ParamPath<'_>]> = if paths.is_empty() {
+            vec![&[]]
+        } else {
+            paths.chunks(PATHS_PER_PASS).collect()
+        };
+        for (c, chunk) in chunks.iter().enumerate() {
+            let (shot, derivatives) = match chunk.len() {
+                0 => self.sensitivities::<5>(x, chunk, discretisation)?,
+                1 => self.sensitivities::<6>(x, chunk, discretisation)?,
+                _ => self.sensitivities::<7>(x, chunk, discretisation)?,
+            };
+            for (i, row) in derivatives.iter().enumerate() {
+                if c == 0 && !closed {
+                    for (k, &j) in BOTTOM_DIRECTIONS.iter().enumerate() {
+                        jac[(i, j)] = row[k];
+                    }
+                }
+                for k in 0..chunk.len() {
+                    jac[(i, UNKNOWNS + c * PATHS_PER_PASS + k)] = row[BOTTOM_DIRECTIONS.len() + k];
+                }
+            }
+            base.get_or_insert(shot);
+        }
+        let base = base.expect("one pass at least");
+        // The top cap's own unknowns, in its closed form against the bottom's end.
+        let bottom = base.bottom_end.map(Dual::<3>::constant);
+        let mut seeded = x.to_array().map(Dual::<3>::constant);
+        for (k, &j) in TOP_DIRECTIONS.iter().enumerate() {
+            seeded[j] = Dual::variable(seeded[j].value, k);
+        }
+        let (_, top) = self.top_cap(&Unknowns::from_array(seeded), &self.params.groups())?;
+        let residual = matching_residual(&top, &bottom);
+        for (i, r) in residual.iter().enumerate() {
+            for (k, &j) in TOP_DIRECTIONS.iter().enumerate() {
+                jac[(i, j)] = r.derivatives[k];
+            }
+        }
+        // At a point contact the residual moves with δ as δ² log δ: its column is zero
+        // (the series start does not depend on δ, nor do the closed-form caps).
+        Ok((base, jac))
+    }
+
+    /// One shot with sensitivities along [`BOTTOM_DIRECTIONS`] and the paths `paths`
+    /// (`K` = 5 + their number): the shot's values and, per residual, its derivatives.
+    fn sensitivities<const K: usize>(
+        &self,
+        x: &Unknowns,
+        paths: &[ParamPath<'_>],
+        discretisation: Discretisation<'_>,
+    ) -> Result<(Shot, [[f64; WIDEST]; UNKNOWNS]), ShootError> {
+        let mut seeded = x.to_array().map(Dual::<K>::constant);
+        for (k, &j) in BOTTOM_DIRECTIONS.iter().enumerate() {
+            seeded[j] = Dual::variable(seeded[j].value, k);
+        }
+        let p = &self.params;
+        let values = [p.r0, p.zeta, p.kappa, p.gamma, p.gamma3, p.h0, p.rho_l];
+        let mut groups: [Dual<K>; 7] = values.map(Dual::constant);
+        for (k, path) in paths.iter().enumerate() {
+            let rate = path_rate(path);
+            for (g, r) in groups.iter_mut().zip(rate) {
+                g.derivatives[BOTTOM_DIRECTIONS.len() + k] = r;
+            }
+        }
+        let [r0, zeta, kappa, gamma, gamma3, h0, rho_l] = groups;
+        let groups = Groups {
+            r0,
+            zeta,
+            kappa,
+            gamma,
+            gamma3,
+            h0,
+            rho_l,
+        };
+        let shot = self.shoot_over(
+            &Unknowns::from_array(seeded),
+            &groups,
+            discretisation,
+            false,
+        )?;
+        let derivatives = shot.residual.map(|r| {
+            let mut row = [0.0; WIDEST];
+            row[..K].copy_from_slice(&r.derivatives);
+            row
+        });
+        let value = |a: [Dual<K>; UNKNOWNS]| a.map(|v| v.value);
+        Ok((
+            Shot {
+                residual: value(shot.residual),
+                top_end: value(shot.top_end),
+                bottom_end: value(shot.bottom_end),
+                bottom_mode: shot.bottom_mode,
+                grid: shot.grid,
+                nodes: None,
+                stats: shot.stats,
+                max_error: shot.max_error,
+            },
+            derivatives,
+        ))
+    }
+}

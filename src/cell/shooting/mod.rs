@@ -10,7 +10,8 @@
 
 use crate::model::binding::Supply;
 use crate::model::equations::{idx, FreeMembrane, ShieldedCap, Side, STATE_DIM};
-use crate::model::Params;
+use crate::model::{Groups, Params};
+use crate::numerics::dual::Scalar;
 use crate::numerics::ode::{self, Node, OdeError, OdeStats, OdeSystem, Stepping, Tolerances};
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -45,23 +46,23 @@ pub enum ShootError {
 /// Runge–Kutta steps that are not small against ψ lose order there. In s = ln ψ the
 /// system dy/ds = ψ f(ψ, y) is regular, so RK4 keeps order 4 for any contact size and
 /// the boundary layer of width δ at the contact front is resolved by construction.
-struct SegmentSystem(FreeMembrane);
+struct SegmentSystem<T = f64>(FreeMembrane<T>);
 
-impl OdeSystem<STATE_DIM> for SegmentSystem {
+impl<T: Scalar> OdeSystem<STATE_DIM, T> for SegmentSystem<T> {
     type Mode = Supply;
-    fn rhs(&self, mode: Supply, s: f64, y: &[f64; STATE_DIM]) -> [f64; STATE_DIM] {
+    fn rhs(&self, mode: Supply, s: T, y: &[T; STATE_DIM]) -> [T; STATE_DIM] {
         let psi = s.exp();
         let mut d = self.0.rhs(mode, psi, y);
         for v in &mut d {
-            *v *= psi;
+            *v = *v * psi;
         }
         d
     }
-    fn switching(&self, mode: Supply, y: &[f64; STATE_DIM]) -> Option<f64> {
+    fn switching(&self, mode: Supply, y: &[T; STATE_DIM]) -> Option<T> {
         if self.0.side == Side::Top {
             return None; // shielded: no binding, the switch is irrelevant
         }
-        let excess = y[idx::DENSITY] - self.0.params.rho_l;
+        let excess = y[idx::DENSITY] - self.0.groups.rho_l;
         Some(match mode {
             Supply::LigandLimited => excess,
             Supply::ReceptorLimited => -excess,
@@ -76,23 +77,27 @@ impl OdeSystem<STATE_DIM> for SegmentSystem {
 }
 
 /// A trajectory node of the cell ODE.
-pub type CellNode = Node<STATE_DIM, Supply>;
+pub type CellNode<T = f64> = Node<STATE_DIM, Supply, T>;
 
-/// The result of one shot: residual, end states and optionally the trajectories.
+/// A shot's trajectories: the top cap's nodes and the bottom segment's.
+pub type Trajectories<T = f64> = (Vec<CellNode<T>>, Vec<CellNode<T>>);
+
+/// The result of one shot: residual, end states and optionally the trajectories (over a
+/// dual scalar, with their derivatives).
 #[derive(Debug, Clone)]
-pub struct Shot {
+pub struct Shot<T = f64> {
     /// The eight residuals.
-    pub residual: [f64; UNKNOWNS],
+    pub residual: [T; UNKNOWNS],
     /// Top segment end state at φ_s.
-    pub top_end: [f64; STATE_DIM],
+    pub top_end: [T; STATE_DIM],
     /// Bottom segment end state at φ_s.
-    pub bottom_end: [f64; STATE_DIM],
+    pub bottom_end: [T; STATE_DIM],
     /// Supply mode in force at the bottom segment's end.
     pub bottom_mode: Supply,
     /// Step grid of the bottom segment, for replay.
     pub grid: Vec<f64>,
     /// Trajectories (top cap sampled from φ = 0, bottom from ψ = δ), if kept.
-    pub nodes: Option<(Vec<CellNode>, Vec<CellNode>)>,
+    pub nodes: Option<Trajectories<T>>,
     /// Integration work (the top cap is closed-form).
     pub stats: OdeStats,
     /// The bottom segment's largest scaled step error estimate ([`ode::Segment::max_error`]):
@@ -213,10 +218,25 @@ impl Shooting<'_> {
         discretisation: Discretisation<'_>,
         keep_nodes: bool,
     ) -> Result<Shot, ShootError> {
-        let p = &self.params;
-        check_domain(x)?;
+        self.shoot_over(x, &self.params.groups(), discretisation, keep_nodes)
+    }
+
+    /// [`Shooting::shoot_with`] over any scalar: over a dual one the shot carries the
+    /// derivatives of the discrete map along the directions `x` and `groups` are seeded
+    /// with (its values are the `f64` shot's, bit for bit). `groups` are this map's
+    /// parameters with their directions.
+    pub fn shoot_over<T: Scalar>(
+        &self,
+        x: &Unknowns<T>,
+        groups: &Groups<T>,
+        discretisation: Discretisation<'_>,
+        keep_nodes: bool,
+    ) -> Result<Shot<T>, ShootError> {
+        let p = groups;
+        let values = x.values();
+        check_domain(&values)?;
         let bottom_sys = SegmentSystem(FreeMembrane {
-            params: *p,
+            groups: *groups,
             pressure_km: x.pressure_km,
             side: Side::Bottom,
         });
@@ -235,27 +255,27 @@ impl Shooting<'_> {
             }
         }
 
-        let (cap, top_end) = self.top_cap(x)?;
+        let (cap, top_end) = self.top_cap(x, groups)?;
 
-        if self.closed_bottom(x) && discretisation == Discretisation::Best {
-            return self.two_caps(x, cap, top_end, keep_nodes);
+        if self.closed_bottom(&values) && discretisation == Discretisation::Best {
+            return self.two_caps(x, groups, cap, top_end, keep_nodes);
         }
         let replay = match discretisation {
             Discretisation::Replay(grid) => Some(grid),
             _ => None,
         };
-        let (psi0, start) = x.contact().start(p, x.pressure_km);
-        if !(PI - x.shielding_front > psi0) {
+        let (psi0, start) = x.contact_of().start_of(p, x.pressure_km);
+        if !(PI - values.shielding_front > psi0.re()) {
             return Err(ShootError::Domain(
                 "shielding front at or below the contact front",
             ));
         }
         let integrated = ode::integrate(
             &bottom_sys,
-            Supply::at(x.density_bottom, p.rho_l),
+            Supply::at(values.density_bottom, p.rho_l.re()),
             psi0.ln(),
             start,
-            (PI - x.shielding_front).ln(),
+            x.shielding_front.rsub(PI).ln(),
             stepping(method, replay),
             keep_nodes,
         );
@@ -279,7 +299,7 @@ impl Shooting<'_> {
                 first.t = psi0;
             }
             if let Some(last) = nodes.last_mut() {
-                last.t = PI - x.shielding_front;
+                last.t = x.shielding_front.rsub(PI);
             }
         }
 
@@ -300,9 +320,13 @@ impl Shooting<'_> {
     }
 
     /// The closed-form top cap of `x` and its state at the shielding front.
-    fn top_cap(&self, x: &Unknowns) -> Result<(ShieldedCap, [f64; STATE_DIM]), ShootError> {
-        let cap = ShieldedCap::new(
-            &self.params,
+    fn top_cap<T: Scalar>(
+        &self,
+        x: &Unknowns<T>,
+        groups: &Groups<T>,
+    ) -> Result<(ShieldedCap<T>, [T; STATE_DIM]), ShootError> {
+        let cap = ShieldedCap::of(
+            groups,
             x.height_top,
             x.stretch_top,
             x.density_top,
@@ -319,16 +343,17 @@ impl Shooting<'_> {
 
     /// Point contact without binding: the bottom obeys the shielded equations too, so it
     /// is a cap from the bottom pole (mirrored in height).
-    fn two_caps(
+    fn two_caps<T: Scalar>(
         &self,
-        x: &Unknowns,
-        top: ShieldedCap,
-        top_end: [f64; STATE_DIM],
+        x: &Unknowns<T>,
+        groups: &Groups<T>,
+        top: ShieldedCap<T>,
+        top_end: [T; STATE_DIM],
         keep_nodes: bool,
-    ) -> Result<Shot, ShootError> {
-        let bottom = ShieldedCap::new(
-            &self.params,
-            0.0,
+    ) -> Result<Shot<T>, ShootError> {
+        let bottom = ShieldedCap::of(
+            groups,
+            T::constant(0.0),
             x.stretch_bottom,
             x.density_bottom,
             x.pressure_km,
@@ -336,7 +361,7 @@ impl Shooting<'_> {
         .ok_or(ShootError::Domain(
             "no bottom cap: tension or pressure not positive",
         ))?;
-        let psi_end = PI - x.shielding_front;
+        let psi_end = x.shielding_front.rsub(PI);
         let mut bottom_end = bottom.state(psi_end).ok_or(ShootError::Domain(
             "shielding front beyond the end of the bottom cap",
         ))?;
@@ -396,7 +421,7 @@ impl Shooting<'_> {
 /// Points at which the closed-form cap is sampled for profiles.
 const CAP_SAMPLES: usize = 48;
 
-fn cap_nodes(cap: &ShieldedCap, end: f64, mirrored: bool) -> Vec<CellNode> {
+fn cap_nodes<T: Scalar>(cap: &ShieldedCap<T>, end: T, mirrored: bool) -> Vec<CellNode<T>> {
     (0..=CAP_SAMPLES)
         .filter_map(|k| {
             let t = end * k as f64 / CAP_SAMPLES as f64;
@@ -426,12 +451,12 @@ pub enum Discretisation<'a> {
 }
 
 /// The eight residuals of MODEL.md §6 from the two segment end states at φ_s.
-fn matching_residual(t: &[f64; STATE_DIM], b: &[f64; STATE_DIM]) -> [f64; UNKNOWNS] {
+fn matching_residual<T: Scalar>(t: &[T; STATE_DIM], b: &[T; STATE_DIM]) -> [T; UNKNOWNS] {
     [
         t[idx::RADIUS] - b[idx::RADIUS],
         t[idx::HEIGHT] - b[idx::HEIGHT],
         t[idx::STRETCH] - b[idx::STRETCH],
-        t[idx::ANGLE] - (PI - b[idx::ANGLE]),
+        t[idx::ANGLE] - b[idx::ANGLE].rsub(PI),
         t[idx::DENSITY] - b[idx::DENSITY],
         (t[idx::VOLUME] + b[idx::VOLUME]) / (PI / 6.0) - 1.0,
         t[idx::RECEPTORS] + b[idx::RECEPTORS] - 1.0,

@@ -227,3 +227,155 @@ fn replayed_forward_jacobian_matches_central_differences() {
         }
     }
 }
+
+/// The exact Jacobian against central differences of the same discrete map (each
+/// moved shot replays the base's grid as fractions, RK4 its equal steps; a switch is
+/// located again), at points around solutions of every kind: receptor- and
+/// ligand-limited, with the supply switching along the segment, a point contact with
+/// binding (the series start), the free sphere (closed-form caps), with both methods;
+/// 500 points in all, each unknown moved at random by up to 1e-3 relative. They agree to
+/// 1e-7 relative (and the differences' rounding), except adaptive shots through a switch
+/// (1e-5: see below).
+#[test]
+fn the_exact_jacobian_is_the_derivative_of_the_discrete_map() {
+    let gamma = 2.0 * PI * 1e-4;
+    let base = Params::default().with(ParamName::Gamma, gamma);
+    let mut rng = crate::numerics::dual::tests::Lcg(0x5eed_cafe);
+    let mut states: Vec<(Params, Unknowns, &str)> = Vec::new();
+    for rho_l in [0.05, 0.3, 1.0, 2.0] {
+        let (x, s) = solved(base.with(ParamName::RhoL, rho_l));
+        states.push((s.params, x, "solution"));
+    }
+    // The supply switches along the segment where ρ̄ crosses ρ̄_l there: with receptors
+    // this mobile (γ₃ = 0.3) ρ̄ varies along it, and ρ̄_l is put amid its range.
+    for k in 0..4 {
+        let (p, x, _) = states[k];
+        let mobile = p.with(ParamName::Gamma3, 0.3);
+        let Ok(shot) = Shooting::new(mobile, Method::default()).shoot(&x, true) else {
+            continue;
+        };
+        let bottom = &shot.nodes.as_ref().unwrap().1;
+        let density = |n: &CellNode| n.y[idx::DENSITY];
+        let lo = bottom.iter().map(density).fold(f64::INFINITY, f64::min);
+        let hi = bottom.iter().map(density).fold(0.0, f64::max);
+        states.push((
+            mobile.with(ParamName::RhoL, 0.5 * (lo + hi)),
+            x,
+            "switching",
+        ));
+    }
+    let point = base.with(ParamName::RhoL, 0.5);
+    states.push((point, Unknowns::free_sphere(&point), "point contact"));
+    let free = base.with(ParamName::RhoL, 0.0);
+    states.push((free, Unknowns::free_sphere(&free), "free sphere"));
+    let mut switched = 0;
+    let mut near_grid = 0;
+    let mut checked = 0;
+    for (k, (p, x0, what)) in states.iter().enumerate() {
+        for method in [Method::Adaptive { tol: 1e-10 }, Method::Rk4 { steps: 400 }] {
+            let shooting = Shooting::new(*p, method);
+            let path = |v: f64| p.with(ParamName::RhoL, v);
+            let log_path = |v: f64| p.with(ParamName::Kappa, v.exp());
+            let paths: [ParamPath<'_>; 2] = [(p.rho_l, &path), (p.kappa.ln(), &log_path)];
+            for trial in 0..25 {
+                let mut xa = x0.to_array();
+                if trial > 0 && x0.contact_angle > 0.0 {
+                    for v in &mut xa {
+                        *v *= 1.0 + 1e-3 * (2.0 * rng.uniform() - 1.0);
+                    }
+                }
+                let x = Unknowns::from_slice(&xa);
+                let Ok((shot, jac)) = shooting.exact_jacobian_on(&x, &paths, None) else {
+                    continue;
+                };
+                switched += usize::from(shot.stats.switches > 0);
+                if let (Method::Rk4 { steps }, true) = (method, shot.stats.switches > 0) {
+                    // RK4's map is not differentiable where the switch crosses one of its
+                    // fixed grid points (the step it splits changes): a point whose switch
+                    // lies within the differences' reach of one is left out.
+                    let nodes = shooting.shoot(&x, true).unwrap().nodes.unwrap().1;
+                    let s = |n: &CellNode| n.t.ln();
+                    let (first, last) = (s(&nodes[0]), s(nodes.last().unwrap()));
+                    let at_switch = nodes.windows(2).find(|w| w[0].mode != w[1].mode).unwrap();
+                    let fraction = (s(&at_switch[0]) - first) / (last - first) * steps as f64;
+                    if (fraction - fraction.round()).abs() < 1e-2 {
+                        near_grid += 1;
+                        continue;
+                    }
+                }
+                let grid = shot.grid.clone();
+                let replay = |xm: &Unknowns, p: &Params| {
+                    let s = Shooting::new(*p, method);
+                    let d = match (method, s.closed_bottom(xm)) {
+                        (_, true) => Discretisation::Best,
+                        (Method::Adaptive { .. }, _) => Discretisation::Replay(&grid),
+                        (Method::Rk4 { .. }, _) => Discretisation::Integrated,
+                    };
+                    s.shoot_with(xm, d, false).unwrap().residual
+                };
+                for j in 0..UNKNOWNS + paths.len() {
+                    if j == Unknowns::CONTACT_ANGLE && x.contact_angle == 0.0 {
+                        // δ² log δ: zero derivative, no central difference.
+                        assert!(jac.column(j).iter().all(|&v| v == 0.0));
+                        continue;
+                    }
+                    // The residual moved by d along column j.
+                    let moved = |d: f64| {
+                        if j < UNKNOWNS {
+                            let mut m = xa;
+                            m[j] += d;
+                            replay(&Unknowns::from_slice(&m), p)
+                        } else {
+                            let (v, path) = paths[j - UNKNOWNS];
+                            replay(&x, &path(v + d))
+                        }
+                    };
+                    let at = if j < UNKNOWNS {
+                        xa[j]
+                    } else {
+                        paths[j - UNKNOWNS].0
+                    };
+                    // Central differences at h and h/2, extrapolated (Richardson): error
+                    // O(h⁴) (the tension's 1/σ̄ makes the residual's fifth derivative in
+                    // λ some 1e5 times its first), rounding near 1e-11.
+                    let h = 1e-4 * at.abs().max(1e-2);
+                    let difference = |h: f64| {
+                        let (plus, minus) = (moved(h), moved(-h));
+                        std::array::from_fn::<f64, UNKNOWNS, _>(|i| {
+                            (plus[i] - minus[i]) / (2.0 * h)
+                        })
+                    };
+                    let (coarse, fine) = (difference(h), difference(0.5 * h));
+                    let central: Vec<f64> = (0..UNKNOWNS)
+                        .map(|i| (4.0 * fine[i] - coarse[i]) / 3.0)
+                        .collect();
+                    let scale = central.iter().fold(1e-6_f64, |m, v| m.max(v.abs()));
+                    // The differences' own rounding: a residual rounded to about 3e-13
+                    // (an integration's), divided by the step.
+                    let noise = 3e-13 / h;
+                    // An adaptive shot whose supply switches records the switch as a grid
+                    // point, and its replay meets the switch again just beside that point:
+                    // the replayed map then differs from the adaptive run's in its
+                    // derivative by the integration's accuracy (a few 1e-6 relative
+                    // here). The ode module's notes say what removes it.
+                    let relative = match (method, shot.stats.switches > 0) {
+                        (Method::Adaptive { .. }, true) => 1e-5,
+                        _ => 1e-7,
+                    };
+                    for i in 0..UNKNOWNS {
+                        assert!(
+                            (central[i] - jac[(i, j)]).abs() <= relative * scale + noise,
+                            "state {k} ({what}), {method:?}, trial {trial}: J[{i},{j}] = {} exact, {} central",
+                            jac[(i, j)],
+                            central[i]
+                        );
+                    }
+                }
+                checked += 1;
+            }
+        }
+    }
+    assert!(near_grid <= 5, "{near_grid} points left out");
+    assert!(checked >= 400, "{checked} points checked");
+    assert!(switched >= 20, "only {switched} shots switched supply");
+}

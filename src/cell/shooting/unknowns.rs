@@ -2,6 +2,7 @@
 
 use crate::model::equations::ContactRegion;
 use crate::model::Params;
+use crate::numerics::dual::Scalar;
 use nalgebra::DVector;
 use std::f64::consts::FRAC_PI_2;
 
@@ -10,24 +11,65 @@ pub const UNKNOWNS: usize = 8;
 
 /// The eight unknowns. Internally the contact front is carried as δ = π − φ_c and the
 /// fluid pressure as P0 p̄_f: both stay well conditioned where φ_c → π and P0 → 0.
+///
+/// Over a dual scalar they carry the directions a sensitivity is taken along.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Unknowns {
+pub struct Unknowns<T = f64> {
     /// λ_B, stretch at the bottom pole (contact).
-    pub stretch_bottom: f64,
+    pub stretch_bottom: T,
     /// ρ̄_B, receptor density on the contact.
-    pub density_bottom: f64,
+    pub density_bottom: T,
     /// h̄_T, height of the top pole.
-    pub height_top: f64,
+    pub height_top: T,
     /// λ_T, stretch at the top pole.
-    pub stretch_top: f64,
+    pub stretch_top: T,
     /// ρ̄_T, receptor density at the top pole.
-    pub density_top: f64,
+    pub density_top: T,
     /// δ = π − φ_c, the contact front measured from the bottom pole (0: point contact).
-    pub contact_angle: f64,
+    pub contact_angle: T,
     /// P0 p̄_f, fluid pressure in units of K_m/R.
-    pub pressure_km: f64,
+    pub pressure_km: T,
     /// φ_s, the shielding front.
-    pub shielding_front: f64,
+    pub shielding_front: T,
+}
+
+impl<T: Scalar> Unknowns<T> {
+    /// The contact region these unknowns describe, over their scalar.
+    pub fn contact_of(&self) -> ContactRegion<T> {
+        ContactRegion {
+            stretch: self.stretch_bottom,
+            density: self.density_bottom,
+            angle: self.contact_angle,
+        }
+    }
+
+    /// The values alone.
+    pub fn values(&self) -> Unknowns {
+        Unknowns {
+            stretch_bottom: self.stretch_bottom.re(),
+            density_bottom: self.density_bottom.re(),
+            height_top: self.height_top.re(),
+            stretch_top: self.stretch_top.re(),
+            density_top: self.density_top.re(),
+            contact_angle: self.contact_angle.re(),
+            pressure_km: self.pressure_km.re(),
+            shielding_front: self.shielding_front.re(),
+        }
+    }
+
+    /// From an array in the order of the indices.
+    pub fn from_array(x: [T; UNKNOWNS]) -> Self {
+        Unknowns {
+            stretch_bottom: x[Unknowns::STRETCH_BOTTOM],
+            density_bottom: x[Unknowns::DENSITY_BOTTOM],
+            height_top: x[Unknowns::HEIGHT_TOP],
+            stretch_top: x[Unknowns::STRETCH_TOP],
+            density_top: x[Unknowns::DENSITY_TOP],
+            contact_angle: x[Unknowns::CONTACT_ANGLE],
+            pressure_km: x[Unknowns::PRESSURE_KM],
+            shielding_front: x[Unknowns::SHIELDING_FRONT],
+        }
+    }
 }
 
 impl Unknowns {

@@ -12,21 +12,24 @@
 //! the initial state and of both end points, which is what a finite-difference Jacobian
 //! of a shooting map needs.
 
+use super::dual::Scalar;
 use super::events;
 use std::fmt::Debug;
 use steps::{dp5_step_no_error, dp5_with_error, rk4_step};
 
 mod steps;
 
-/// A system of `N` first-order ODEs with optional modes.
-pub trait OdeSystem<const N: usize> {
+/// A system of `N` first-order ODEs with optional modes, over the scalar `T`: `f64`, or
+/// a [`Dual`](super::dual::Dual) whose integration carries the derivatives of the discrete
+/// map along (the steps' lengths too, where they depend on the end points).
+pub trait OdeSystem<const N: usize, T: Scalar = f64> {
     /// The smooth pieces of a piecewise-smooth right-hand side.
     type Mode: Copy + PartialEq + Debug;
     /// dy/dt in the given mode.
-    fn rhs(&self, mode: Self::Mode, t: f64, y: &[f64; N]) -> [f64; N];
+    fn rhs(&self, mode: Self::Mode, t: T, y: &[T; N]) -> [T; N];
     /// Switching function of `mode`: non-negative while the mode holds; `None` if the mode
     /// never ends.
-    fn switching(&self, _mode: Self::Mode, _y: &[f64; N]) -> Option<f64> {
+    fn switching(&self, _mode: Self::Mode, _y: &[T; N]) -> Option<T> {
         None
     }
     /// The mode that follows `mode` after its switching function crossed zero.
@@ -62,11 +65,11 @@ pub enum Stepping<'a> {
 
 /// One stored point of a trajectory.
 #[derive(Debug, Clone, Copy)]
-pub struct Node<const N: usize, M> {
+pub struct Node<const N: usize, M, T = f64> {
     /// Independent variable.
-    pub t: f64,
+    pub t: T,
     /// State.
-    pub y: [f64; N],
+    pub y: [T; N],
     /// Mode in force from this point on.
     pub mode: M,
 }
@@ -86,9 +89,9 @@ pub struct OdeStats {
 
 /// Result of integrating one segment.
 #[derive(Debug, Clone)]
-pub struct Segment<const N: usize, M> {
+pub struct Segment<const N: usize, M, T = f64> {
     /// State at the end point.
-    pub end: [f64; N],
+    pub end: [T; N],
     /// Mode at the end point.
     pub mode: M,
     /// Work done.
@@ -96,7 +99,7 @@ pub struct Segment<const N: usize, M> {
     /// Accepted step grid as fractions of the interval (for [`Stepping::Replay`]).
     pub grid: Vec<f64>,
     /// Every accepted node, if requested.
-    pub nodes: Option<Vec<Node<N, M>>>,
+    pub nodes: Option<Vec<Node<N, M, T>>>,
     /// The largest scaled error estimate of a step (RMS of error / (atol + rtol |y|)):
     /// at most 1 where every step would have passed the adaptive method's test (always,
     /// for the adaptive method itself), 0 for RK4, which estimates none.
@@ -132,15 +135,22 @@ pub enum OdeError {
 pub const MAX_STEPS: usize = 200_000;
 
 /// Integrate `sys` from (`t0`, `y0`) in `mode` to exactly `t1` (> `t0`).
-pub fn integrate<const N: usize, S: OdeSystem<N>>(
+///
+/// Over a [`Dual`](super::dual::Dual) scalar the result's derivatives are those of the
+/// discrete map: the steps are fixed fractions of the interval (a replayed grid, RK4's
+/// equal steps, or the adaptive method's accepted ones), so their lengths follow the end
+/// points, and a located mode switch moves with the state (its derivative by the
+/// implicit function theorem on the switching function). Step sizes, error estimates
+/// and switches are chosen on the values alone.
+pub fn integrate<const N: usize, T: Scalar, S: OdeSystem<N, T>>(
     sys: &S,
     mode: S::Mode,
-    t0: f64,
-    y0: [f64; N],
-    t1: f64,
+    t0: T,
+    y0: [T; N],
+    t1: T,
     stepping: Stepping<'_>,
     keep_nodes: bool,
-) -> Result<Segment<N, S::Mode>, OdeError> {
+) -> Result<Segment<N, S::Mode, T>, OdeError> {
     let mut run = Run {
         sys,
         t: t0,
@@ -168,10 +178,10 @@ pub fn integrate<const N: usize, S: OdeSystem<N>>(
                 Stepping::Adaptive(_) => 0,
             },
     };
-    if !(run.span > 0.0) {
+    if !(run.span.re() > 0.0) {
         return Ok(run.finish());
     }
-    check_finite(&y0, t0)?;
+    check_finite(&y0, t0.re())?;
     match stepping {
         Stepping::Rk4 { steps } => {
             let steps = steps.max(1);
@@ -194,7 +204,7 @@ pub fn integrate<const N: usize, S: OdeSystem<N>>(
                 };
                 run.replay_step(target, tol, &mut k1)?;
             }
-            if run.t < t1 {
+            if run.t.re() < t1.re() {
                 run.replay_step(t1, tol, &mut k1)?;
             }
         }
@@ -203,26 +213,26 @@ pub fn integrate<const N: usize, S: OdeSystem<N>>(
     Ok(run.finish())
 }
 
-struct Run<'s, const N: usize, S: OdeSystem<N>> {
+struct Run<'s, const N: usize, T: Scalar, S: OdeSystem<N, T>> {
     sys: &'s S,
-    t: f64,
-    y: [f64; N],
+    t: T,
+    y: [T; N],
     mode: S::Mode,
     stats: OdeStats,
     grid: Vec<f64>,
-    nodes: Option<Vec<Node<N, S::Mode>>>,
-    t0: f64,
-    span: f64,
+    nodes: Option<Vec<Node<N, S::Mode, T>>>,
+    t0: T,
+    span: T,
     max_error: f64,
     /// The hang guard: [`MAX_STEPS`] beyond the steps given.
     max_steps: usize,
 }
 
-type StepFn<const N: usize, S> =
-    fn(&S, <S as OdeSystem<N>>::Mode, f64, &[f64; N], f64, &mut usize) -> [f64; N];
+type StepFn<const N: usize, T, S> =
+    fn(&S, <S as OdeSystem<N, T>>::Mode, T, &[T; N], T, &mut usize) -> [T; N];
 
-impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
-    fn finish(self) -> Segment<N, S::Mode> {
+impl<const N: usize, T: Scalar, S: OdeSystem<N, T>> Run<'_, N, T, S> {
+    fn finish(self) -> Segment<N, S::Mode, T> {
         Segment {
             end: self.y,
             mode: self.mode,
@@ -233,8 +243,14 @@ impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
         }
     }
 
-    fn accept(&mut self, t: f64, y: [f64; N]) -> Result<(), OdeError> {
-        check_finite(&y, t)?;
+    /// Accept the step to `t`. (A located switch is a point of the grid too, `on_grid`
+    /// true everywhere for now: a replay meets it again just before or just after that
+    /// point, so the replayed map's derivative is not the adaptive run's at a switch, to
+    /// the integration's accuracy. Leaving switches out of the grid makes them agree, but
+    /// a replay must then judge the step it splits by its pieces, as the adaptive run
+    /// did: the next change.)
+    fn accept_step(&mut self, t: T, y: [T; N], on_grid: bool) -> Result<(), OdeError> {
+        check_finite(&y, t.re())?;
         self.t = t;
         self.y = y;
         self.stats.steps += 1;
@@ -243,7 +259,10 @@ impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
                 max: self.max_steps,
             });
         }
-        self.grid.push(((t - self.t0) / self.span).min(1.0));
+        if on_grid {
+            self.grid
+                .push(((t.re() - self.t0.re()) / self.span.re()).min(1.0));
+        }
         if let Some(nodes) = &mut self.nodes {
             nodes.push(Node {
                 t,
@@ -255,7 +274,7 @@ impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
     }
 
     /// Step to `target`, splitting the step at mode switches.
-    fn fixed_step(&mut self, target: f64, step: StepFn<N, S>) -> Result<(), OdeError> {
+    fn fixed_step(&mut self, target: T, step: StepFn<N, T, S>) -> Result<(), OdeError> {
         self.split_step(target, step, |run, h| {
             step(
                 run.sys,
@@ -274,18 +293,18 @@ impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
     /// Returns whether the step ended at `target` by `advance` (not at a switch).
     fn split_step(
         &mut self,
-        target: f64,
-        locate: StepFn<N, S>,
-        mut advance: impl FnMut(&mut Self, f64) -> [f64; N],
+        target: T,
+        locate: StepFn<N, T, S>,
+        mut advance: impl FnMut(&mut Self, T) -> [T; N],
     ) -> Result<bool, OdeError> {
         loop {
             let h = target - self.t;
             let y1 = advance(self, h);
             match self.locate_switch(&y1, h, locate) {
-                None => return self.accept(target, y1).map(|_| true),
+                None => return self.accept_step(target, y1, true).map(|_| true),
                 Some((h_event, y_event)) => {
                     self.switch_at(h_event, y_event)?;
-                    if self.t >= target {
+                    if self.t.re() >= target.re() {
                         return Ok(false);
                     }
                 }
@@ -295,8 +314,8 @@ impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
 
     /// Accept the located switch `h_event` into the step, at state `y_event`, and change
     /// mode there.
-    fn switch_at(&mut self, h_event: f64, y_event: [f64; N]) -> Result<(), OdeError> {
-        self.accept(self.t + h_event, y_event)?;
+    fn switch_at(&mut self, h_event: T, y_event: [T; N]) -> Result<(), OdeError> {
+        self.accept_step(self.t + h_event, y_event, true)?;
         self.mode = self.sys.next_mode(self.mode);
         self.stats.switches += 1;
         Ok(())
@@ -307,9 +326,9 @@ impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
     /// switches as [`Run::fixed_step`] does.
     fn replay_step(
         &mut self,
-        target: f64,
+        target: T,
         tol: Tolerances,
-        k1: &mut Option<[f64; N]>,
+        k1: &mut Option<[T; N]>,
     ) -> Result<(), OdeError> {
         let mut end_rate = None;
         let whole = self.split_step(target, dp5_step_no_error, |run, h| {
@@ -345,45 +364,85 @@ impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
 
     /// If the mode's switching function goes negative over the step of length `h` that
     /// ends in `y1`, find the crossing: the shortest step length whose end is past it.
-    fn locate_switch(
-        &mut self,
-        y1: &[f64; N],
-        h: f64,
-        step: StepFn<N, S>,
-    ) -> Option<(f64, [f64; N])> {
-        let g0 = self.sys.switching(self.mode, &self.y)?.max(0.0);
-        let g1 = self.sys.switching(self.mode, y1)?;
+    fn locate_switch(&mut self, y1: &[T; N], h: T, step: StepFn<N, T, S>) -> Option<(T, [T; N])> {
+        let g0 = self.sys.switching(self.mode, &self.y)?.re().max(0.0);
+        let g1 = self.sys.switching(self.mode, y1)?.re();
         if g1 >= 0.0 {
             return None;
         }
-        // Illinois on g(step(h')) over [0, h], down to rounding of the step length.
-        let width = 4.0 * f64::EPSILON * (self.t.abs() + h.abs());
+        // Illinois on g(step(h')) over [0, h], down to rounding of the step length. (Over
+        // a dual scalar the trial steps carry derivatives too: a switch is located once
+        // per shot, a few percent of its work.)
+        let width = 4.0 * f64::EPSILON * (self.t.re().abs() + h.re().abs());
         let (sys, mode, t, y) = (self.sys, self.mode, self.t, self.y);
         let evaluations = &mut self.stats.evaluations;
         let (bracket, _) = events::illinois(
             (0.0, g0),
-            (h, g1),
+            (h.re(), g1),
             60,
             |c| {
-                let yc = step(sys, mode, t, &y, c, evaluations);
+                let yc = step(sys, mode, t, &y, T::constant(c), evaluations);
                 match sys.switching(mode, &yc) {
-                    Some(g) if g.is_finite() => Ok((g, yc)),
+                    Some(g) if g.re().is_finite() => Ok((g.re(), yc)),
                     // The end past the crossing found so far stands.
                     _ => Err(()),
                 }
             },
             |b| b.width() <= width || b.b.1 == 0.0,
         );
-        Some((bracket.b.0, bracket.b_data.unwrap_or(*y1)))
+        let h_event = bracket.b.0;
+        if !T::DERIVATIVES {
+            return Some((T::constant(h_event), bracket.b_data.unwrap_or(*y1)));
+        }
+        // The switch moves with the state: g(step(h*)) = 0 gives dh* = −dg / (∂g/∂h),
+        // with dg the derivative of g at the fixed step h*, and ∂g/∂h the switching
+        // function's rate along the step's end (of the discrete step, by a central
+        // difference of its value: it enters only through the switch's place).
+        let at = |c: T, evaluations: &mut usize| step(sys, mode, t, &y, c, evaluations);
+        let y_fixed = if h_event == h.re() {
+            *y1
+        } else {
+            at(T::constant(h_event), evaluations)
+        };
+        let g_fixed = sys.switching(mode, &y_fixed)?;
+        let dh = 1e-6 * h_event.abs().max(f64::EPSILON);
+        let g_plus = sys
+            .switching(mode, &at(T::constant(h_event + dh), evaluations))?
+            .re();
+        let g_minus = sys
+            .switching(mode, &at(T::constant(h_event - dh), evaluations))?
+            .re();
+        let rate = (g_plus - g_minus) / (2.0 * dh);
+        if !(rate.is_finite() && rate != 0.0) {
+            return Some((T::constant(h_event), y_fixed));
+        }
+        // h* as a dual: its value, and the derivatives of −(g − g(h*)) / rate.
+        let moved = (g_fixed - g_fixed.re()) * (-1.0 / rate) + h_event;
+        Some((moved, at(moved, evaluations)))
     }
 
-    fn adaptive(&mut self, t1: f64, tol: Tolerances) -> Result<(), OdeError> {
-        let mut h = initial_step(self.span);
+    fn adaptive(&mut self, t1: T, tol: Tolerances) -> Result<(), OdeError> {
+        // Step lengths are chosen on the values; each accepted step is the fraction of
+        // the interval it covers (as a replay of the grid steps it), so over a dual
+        // scalar its length follows the end points.
+        let span = self.span.re();
+        let mut h = initial_step(span);
         let mut k1 = self.sys.rhs(self.mode, self.t, &self.y);
         self.stats.evaluations += 1;
-        while self.t < t1 {
-            let last = self.t + h >= t1 - 1e-12 * self.span;
-            let h_try = if last { t1 - self.t } else { h };
+        while self.t.re() < t1.re() {
+            let last = self.t.re() + h >= t1.re() - 1e-12 * span;
+            let h_try = match (last, T::DERIVATIVES) {
+                (true, _) => t1 - self.t,
+                (false, false) => T::constant(h),
+                // The step's end as the fraction of the interval it reaches, which is what
+                // a replay of the grid steps to: its value t + h, its derivatives those
+                // of t₀ + fraction × span.
+                (false, true) => {
+                    let end = self.t.re() + h;
+                    let fraction = (end - self.t0.re()) / span;
+                    (self.t0 + self.span * fraction).with_value(end) - self.t
+                }
+            };
             let (y1, k7, err) = dp5_with_error(
                 self.sys,
                 self.mode,
@@ -401,23 +460,23 @@ impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
                 } else {
                     0.1
                 };
-                h = h_try * shrink;
-                if h < 1e-14 * (1.0 + self.t.abs()) {
-                    return Err(OdeError::StepTooSmall { t: self.t });
+                h = h_try.re() * shrink;
+                if h < 1e-14 * (1.0 + self.t.re().abs()) {
+                    return Err(OdeError::StepTooSmall { t: self.t.re() });
                 }
                 continue;
             }
             let target = if last { t1 } else { self.t + h_try };
             match self.locate_switch(&y1, h_try, dp5_step_no_error) {
                 None => {
-                    self.accept(target, y1)?;
+                    self.accept_step(target, y1, true)?;
                     k1 = k7;
                 }
                 Some((h_event, y_event)) => {
                     self.switch_at(h_event, y_event)?;
                     k1 = self.sys.rhs(self.mode, self.t, &self.y);
                     self.stats.evaluations += 1;
-                    if last && h_event >= h_try {
+                    if last && h_event.re() >= h_try.re() {
                         break;
                     }
                 }
@@ -427,7 +486,7 @@ impl<const N: usize, S: OdeSystem<N>> Run<'_, N, S> {
             } else {
                 5.0
             };
-            h = h_try * grow;
+            h = h_try.re() * grow;
         }
         Ok(())
     }
@@ -437,8 +496,8 @@ fn initial_step(span: f64) -> f64 {
     1e-3 * span
 }
 
-fn check_finite<const N: usize>(y: &[f64; N], t: f64) -> Result<(), OdeError> {
-    if y.iter().all(|v| v.is_finite()) {
+fn check_finite<const N: usize, T: Scalar>(y: &[T; N], t: f64) -> Result<(), OdeError> {
+    if y.iter().all(|v| v.re().is_finite()) {
         Ok(())
     } else {
         Err(OdeError::NonFinite { t })
@@ -564,6 +623,83 @@ mod tests {
             .unwrap();
             assert!(t.max_error > 1.0, "rtol {rtol}: {}", t.max_error);
             assert_eq!(t.end, r.end);
+        }
+    }
+}
+
+#[cfg(test)]
+mod sensitivity_tests {
+    use super::*;
+    use crate::numerics::dual::{Dual, Scalar};
+
+    /// y' = −2y (fast) while y > c, then y' = −y + sin t: a kink at the switch, which
+    /// depends on the state and on c.
+    struct Kinked<T> {
+        c: T,
+    }
+    impl<T: Scalar> OdeSystem<1, T> for Kinked<T> {
+        type Mode = bool;
+        fn rhs(&self, fast: bool, t: T, y: &[T; 1]) -> [T; 1] {
+            if fast {
+                [y[0] * -2.0 + self.c * 0.0]
+            } else {
+                [-y[0] + t.sin() * 0.1 + self.c * 0.3]
+            }
+        }
+        fn switching(&self, fast: bool, y: &[T; 1]) -> Option<T> {
+            fast.then(|| y[0] - self.c)
+        }
+        fn next_mode(&self, _: bool) -> bool {
+            false
+        }
+    }
+
+    #[test]
+    fn a_switch_moves_with_the_state_in_the_derivative() {
+        for stepping in [
+            Stepping::Rk4 { steps: 7 },
+            Stepping::Adaptive(Tolerances {
+                rtol: 1e-4,
+                atol: 1e-4,
+            }),
+        ] {
+            let run = |y0: Dual<2>, c: Dual<2>, s: Stepping<'_>| {
+                integrate(
+                    &Kinked { c },
+                    true,
+                    Dual::constant(0.0),
+                    [y0],
+                    Dual::constant(2.0),
+                    s,
+                    false,
+                )
+                .unwrap()
+            };
+            let seg = run(Dual::variable(1.0, 0), Dual::variable(0.4, 1), stepping);
+            assert_eq!(seg.stats.switches, 1);
+            let replay = match stepping {
+                Stepping::Adaptive(tol) => Stepping::Replay(&seg.grid, tol),
+                s => s,
+            };
+            let plain = |y0: f64, c: f64| {
+                integrate(&Kinked { c }, true, 0.0, [y0], 2.0, replay, false)
+                    .unwrap()
+                    .end[0]
+            };
+            let h = 1e-5;
+            let d_y0 = (plain(1.0 + h, 0.4) - plain(1.0 - h, 0.4)) / (2.0 * h);
+            let d_c = (plain(1.0, 0.4 + h) - plain(1.0, 0.4 - h)) / (2.0 * h);
+            let exact = seg.end[0].derivatives;
+            // RK4's steps are fixed fractions and its map is the derivative's to
+            // rounding. An adaptive run records its switch as a grid point, where the
+            // replay meets the switch again just beside it: they differ by the
+            // integration's accuracy (see `accept_step`).
+            let bound = match stepping {
+                Stepping::Rk4 { .. } => 1e-8,
+                _ => 1e-5,
+            };
+            assert!((exact[0] - d_y0).abs() < bound, "{exact:?} {d_y0}");
+            assert!((exact[1] - d_c).abs() < bound, "{exact:?} {d_c}");
         }
     }
 }

@@ -2,17 +2,18 @@
 //! and without its error estimate (its tableau, FSAL).
 
 use super::{OdeSystem, Tolerances};
+use crate::numerics::dual::Scalar;
 
 /// y + h Σ a_j k_j.
-pub(super) fn combine<const N: usize>(
-    y: &[f64; N],
-    h: f64,
-    terms: &[(f64, &[f64; N])],
-) -> [f64; N] {
+pub(super) fn combine<const N: usize, T: Scalar>(
+    y: &[T; N],
+    h: T,
+    terms: &[(f64, &[T; N])],
+) -> [T; N] {
     let mut out = *y;
     for (a, k) in terms {
         if *a != 0.0 {
-            let ha = h * a;
+            let ha = h * *a;
             for i in 0..N {
                 out[i] += ha * k[i];
             }
@@ -21,17 +22,17 @@ pub(super) fn combine<const N: usize>(
     out
 }
 
-pub(super) fn rk4_step<const N: usize, S: OdeSystem<N>>(
+pub(super) fn rk4_step<const N: usize, T: Scalar, S: OdeSystem<N, T>>(
     sys: &S,
     mode: S::Mode,
-    t: f64,
-    y: &[f64; N],
-    h: f64,
+    t: T,
+    y: &[T; N],
+    h: T,
     evals: &mut usize,
-) -> [f64; N] {
+) -> [T; N] {
     let k1 = sys.rhs(mode, t, y);
-    let k2 = sys.rhs(mode, t + 0.5 * h, &combine(y, h, &[(0.5, &k1)]));
-    let k3 = sys.rhs(mode, t + 0.5 * h, &combine(y, h, &[(0.5, &k2)]));
+    let k2 = sys.rhs(mode, t + h * 0.5, &combine(y, h, &[(0.5, &k1)]));
+    let k3 = sys.rhs(mode, t + h * 0.5, &combine(y, h, &[(0.5, &k2)]));
     let k4 = sys.rhs(mode, t + h, &combine(y, h, &[(1.0, &k3)]));
     *evals += 4;
     combine(
@@ -84,29 +85,29 @@ pub(super) const E: [f64; 7] = [
 
 /// The six stages of a DP5 step from `k1`; returns the fifth-order solution and stages.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn dp5_stages<const N: usize, S: OdeSystem<N>>(
+pub(super) fn dp5_stages<const N: usize, T: Scalar, S: OdeSystem<N, T>>(
     sys: &S,
     mode: S::Mode,
-    t: f64,
-    y: &[f64; N],
-    k1: &[f64; N],
-    h: f64,
+    t: T,
+    y: &[T; N],
+    k1: &[T; N],
+    h: T,
     evals: &mut usize,
-) -> ([f64; N], [[f64; N]; 6]) {
-    let k2 = sys.rhs(mode, t + C[1] * h, &combine(y, h, &[(A21, k1)]));
+) -> ([T; N], [[T; N]; 6]) {
+    let k2 = sys.rhs(mode, t + h * C[1], &combine(y, h, &[(A21, k1)]));
     let k3 = sys.rhs(
         mode,
-        t + C[2] * h,
+        t + h * C[2],
         &combine(y, h, &[(A3[0], k1), (A3[1], &k2)]),
     );
     let k4 = sys.rhs(
         mode,
-        t + C[3] * h,
+        t + h * C[3],
         &combine(y, h, &[(A4[0], k1), (A4[1], &k2), (A4[2], &k3)]),
     );
     let k5 = sys.rhs(
         mode,
-        t + C[4] * h,
+        t + h * C[4],
         &combine(
             y,
             h,
@@ -143,14 +144,14 @@ pub(super) fn dp5_stages<const N: usize, S: OdeSystem<N>>(
     (y1, [*k1, k2, k3, k4, k5, k6])
 }
 
-pub(super) fn dp5_step_no_error<const N: usize, S: OdeSystem<N>>(
+pub(super) fn dp5_step_no_error<const N: usize, T: Scalar, S: OdeSystem<N, T>>(
     sys: &S,
     mode: S::Mode,
-    t: f64,
-    y: &[f64; N],
-    h: f64,
+    t: T,
+    y: &[T; N],
+    h: T,
     evals: &mut usize,
-) -> [f64; N] {
+) -> [T; N] {
     let k1 = sys.rhs(mode, t, y);
     *evals += 1;
     dp5_stages(sys, mode, t, y, &k1, h, evals).0
@@ -158,29 +159,30 @@ pub(super) fn dp5_step_no_error<const N: usize, S: OdeSystem<N>>(
 
 /// A DP5 step with its scaled RMS error estimate; also returns f(y1) (FSAL).
 #[allow(clippy::too_many_arguments)]
-pub(super) fn dp5_with_error<const N: usize, S: OdeSystem<N>>(
+pub(super) fn dp5_with_error<const N: usize, T: Scalar, S: OdeSystem<N, T>>(
     sys: &S,
     mode: S::Mode,
-    t: f64,
-    y: &[f64; N],
-    k1: &[f64; N],
-    h: f64,
+    t: T,
+    y: &[T; N],
+    k1: &[T; N],
+    h: T,
     tol: Tolerances,
     evals: &mut usize,
-) -> ([f64; N], [f64; N], f64) {
+) -> ([T; N], [T; N], f64) {
     let (y1, k) = dp5_stages(sys, mode, t, y, k1, h, evals);
     let k7 = sys.rhs(mode, t + h, &y1);
     *evals += 1;
+    // The error estimate judges the values alone.
     let mut sum = 0.0;
     for i in 0..N {
-        let e = h
-            * (E[0] * k[0][i]
-                + E[2] * k[2][i]
-                + E[3] * k[3][i]
-                + E[4] * k[4][i]
-                + E[5] * k[5][i]
-                + E[6] * k7[i]);
-        let scale = tol.atol + tol.rtol * y[i].abs().max(y1[i].abs());
+        let e = h.re()
+            * (E[0] * k[0][i].re()
+                + E[2] * k[2][i].re()
+                + E[3] * k[3][i].re()
+                + E[4] * k[4][i].re()
+                + E[5] * k[5][i].re()
+                + E[6] * k7[i].re());
+        let scale = tol.atol + tol.rtol * y[i].re().abs().max(y1[i].re().abs());
         sum += (e / scale).powi(2);
     }
     (y1, k7, (sum / N as f64).sqrt())
