@@ -407,10 +407,16 @@ fn a_start_inside_the_output_is_refused() {
         Some(0)
     );
     let scene = tmp.path().join("self.json");
+    // The branch starts at the point's own ρ̄_l, read back from the summary.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let rho_l = summary["branches"][0]["points"][17]["params"]["rho_l"]
+        .as_f64()
+        .unwrap();
     std::fs::write(
         &scene,
         format!(
-            r#"{{"name": "self", "params": {{"gamma": 6.283185307179586e-4, "rho_l": 0.5104324077641068}},
+            r#"{{"name": "self", "params": {{"gamma": 6.283185307179586e-4, "rho_l": {rho_l:?}}},
                "branches": [{{"name": "b", "param": "gamma", "from": 6.283185307179586e-4, "to": 1e-3,
                  "start": {{"from": "{}", "branch": "rho_l", "point": 17}}}}]}}"#,
             out.join("summary.json").display()

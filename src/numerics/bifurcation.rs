@@ -443,7 +443,18 @@ fn null_vectors(fx: &DMatrix<f64>, solver: LinearSolver) -> Result<(DVector<f64>
     match (left, right) {
         (Some(l), Some(r)) if finite(&l) && finite(&r) => Ok((l.normalize(), r.normalize())),
         _ => {
-            let svd = fx.clone().svd(true, true);
+            if !fx.iter().all(|v| v.is_finite()) {
+                return Err(Error::Singular("matrix with entries that are not finite"));
+            }
+            let svd = fx
+                .clone()
+                .try_svd(
+                    true,
+                    true,
+                    f64::EPSILON,
+                    crate::numerics::newton::SVD_ITERATIONS,
+                )
+                .ok_or(Error::Singular("matrix whose SVD did not converge"))?;
             let k = svd.singular_values.imin();
             let u = svd.u.ok_or(Error::Singular("matrix whose SVD failed"))?;
             let vt = svd.v_t.ok_or(Error::Singular("matrix whose SVD failed"))?;

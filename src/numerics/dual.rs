@@ -62,6 +62,22 @@ pub trait Scalar:
     fn atan2(self, x: Self) -> Self;
     /// The number `value` with this one's derivatives: for `f64`, `value` itself.
     fn with_value(self, value: f64) -> Self;
+    /// y + h Σ a_j k_j, the Runge–Kutta stage combination, in this order of operations on
+    /// the values (so that values are bit for bit the `f64` ones); a type may compute its
+    /// derivatives more cheaply, factored as dy + dh Σ a_j k_j + h Σ a_j dk_j.
+    #[inline(always)]
+    fn combine<const N: usize>(y: &[Self; N], h: Self, terms: &[(f64, &[Self; N])]) -> [Self; N] {
+        let mut out = *y;
+        for (a, k) in terms {
+            if *a != 0.0 {
+                let ha = h * *a;
+                for i in 0..N {
+                    out[i] += ha * k[i];
+                }
+            }
+        }
+        out
+    }
     /// `c − self` for a constant c.
     fn rsub(self, c: f64) -> Self {
         -self + c
@@ -279,6 +295,30 @@ impl<const K: usize> MulAssign<f64> for Dual<K> {
 
 impl<const K: usize> Scalar for Dual<K> {
     const DERIVATIVES: bool = true;
+    #[inline(always)]
+    fn combine<const N: usize>(y: &[Self; N], h: Self, terms: &[(f64, &[Self; N])]) -> [Self; N] {
+        let mut out = *y;
+        for i in 0..N {
+            // The value as f64 computes it; the derivatives factored.
+            let mut value = y[i].value;
+            let mut sum = 0.0;
+            let mut derivatives = [0.0; K];
+            for (a, k) in terms {
+                if *a != 0.0 {
+                    value += (h.value * *a) * k[i].value;
+                    sum += *a * k[i].value;
+                    for (d, e) in derivatives.iter_mut().zip(k[i].derivatives) {
+                        *d += *a * e;
+                    }
+                }
+            }
+            for (k, d) in derivatives.iter_mut().enumerate() {
+                *d = y[i].derivatives[k] + h.derivatives[k] * sum + h.value * *d;
+            }
+            out[i] = Dual { value, derivatives };
+        }
+        out
+    }
     #[inline(always)]
     fn constant(value: f64) -> Self {
         Dual {

@@ -261,6 +261,21 @@ impl Shooting<'_> {
         self.exact_jacobian_with(x, paths, discretisation)
     }
 
+    /// [`Shooting::exact_jacobian_on`] for a caller that made the adaptive shot at `x`
+    /// already: on its `grid` replayed (RK4: its own steps).
+    pub fn exact_jacobian_adapted(
+        &self,
+        x: &Unknowns,
+        paths: &[ParamPath<'_>],
+        grid: &[f64],
+    ) -> Result<DMatrix<f64>, ShootError> {
+        let discretisation = match self.method {
+            Method::Adaptive { .. } => Discretisation::Replay(grid),
+            Method::Rk4 { .. } => Discretisation::Integrated,
+        };
+        Ok(self.exact_jacobian_with(x, paths, discretisation)?.1)
+    }
+
     /// [`Shooting::exact_jacobian_on`] on the shot `discretisation` gives; at a point
     /// contact without binding the columns differentiate the closed-form caps (as the
     /// differences do), the base shot is integrated all the same.
@@ -325,6 +340,10 @@ impl Shooting<'_> {
         }
         // At a point contact the residual moves with δ as δ² log δ: its column is zero
         // (the series start does not depend on δ, nor do the closed-form caps).
+        if !jac.iter().all(|v| v.is_finite()) {
+            // Finite values, derivatives overflowing (γ₃ = 1e300, say).
+            return Err(ShootError::Domain("derivatives of the residual not finite"));
+        }
         Ok((base, jac))
     }
 

@@ -144,6 +144,7 @@ pub struct ShotEnd {
 #[derive(Debug, Default)]
 pub struct Tally {
     integrations: AtomicU64,
+    sensitivity_integrations: AtomicU64,
     steps: AtomicU64,
 }
 
@@ -152,19 +153,29 @@ impl Tally {
     pub const fn new() -> Self {
         Tally {
             integrations: AtomicU64::new(0),
+            sensitivity_integrations: AtomicU64::new(0),
             steps: AtomicU64::new(0),
         }
     }
-    /// Integrations made.
+    /// Integrations made of the state alone.
     pub fn integrations(&self) -> u64 {
         self.integrations.load(Ordering::Relaxed)
+    }
+    /// Integrations made of the state with its sensitivities (each costs a few plain
+    /// ones: the benchmark measures how many).
+    pub fn sensitivity_integrations(&self) -> u64 {
+        self.sensitivity_integrations.load(Ordering::Relaxed)
     }
     /// Their integration steps.
     pub fn steps(&self) -> u64 {
         self.steps.load(Ordering::Relaxed)
     }
-    fn record(&self, steps: usize) {
-        self.integrations.fetch_add(1, Ordering::Relaxed);
+    fn record(&self, steps: usize, sensitivities: bool) {
+        let counter = match sensitivities {
+            true => &self.sensitivity_integrations,
+            false => &self.integrations,
+        };
+        counter.fetch_add(1, Ordering::Relaxed);
         self.steps.fetch_add(steps as u64, Ordering::Relaxed);
     }
 }
@@ -279,13 +290,14 @@ impl Shooting<'_> {
             stepping(method, replay),
             keep_nodes,
         );
-        self.tally.record(match (replay, method, &integrated) {
+        let steps = match (replay, method, &integrated) {
             (Some(grid), _, _) => grid.len().saturating_sub(1).max(1),
             (None, Method::Rk4 { steps }, _) => steps,
             (None, Method::Adaptive { .. }, Ok(b)) => b.stats.steps + b.stats.rejected,
             (None, Method::Adaptive { .. }, Err(OdeError::TooManySteps { max })) => *max,
             (None, Method::Adaptive { .. }, Err(_)) => 1,
-        });
+        };
+        self.tally.record(steps, T::DERIVATIVES);
         let mut bottom = integrated.map_err(|source| ShootError::Integration {
             side: Side::Bottom,
             source,

@@ -138,6 +138,20 @@ fn at_the_free_sphere_the_jacobian_integrates_only_its_parameter_column() {
     assert_eq!(measured(bound_shooting.params, &bound, true), 1 + 5);
     let point = Unknowns::free_sphere(&bound_shooting.params);
     assert_eq!(measured(bound_shooting.params, &point, true), 1 + 4);
+    // The exact Jacobian integrates once with sensitivities (two paths a pass), counted
+    // apart from the plain integrations: none at a contact, one at the free sphere (its
+    // base shot: the columns differentiate the closed-form caps and one integration).
+    let exact = |p: Params, x: &Unknowns, paths: usize| {
+        let tally = Tally::new();
+        let shooting = Shooting::counted(p, Method::default(), &tally);
+        let path = |q: f64| p.with(ParamName::RhoL, q);
+        let all: Vec<ParamPath<'_>> = (0..paths).map(|_| (p.rho_l, &path as _)).collect();
+        shooting.exact_jacobian_on(x, &all, None).unwrap();
+        (tally.integrations(), tally.sensitivity_integrations())
+    };
+    assert_eq!(exact(bound_shooting.params, &bound, 1), (0, 1));
+    assert_eq!(exact(bound_shooting.params, &bound, 3), (0, 2));
+    assert_eq!(exact(p, &x, 1), (0, 1));
     let shooting = Shooting::new(p, Method::default());
     let (base, jac) = shooting.jacobian(&x, &[(0.0, &path)]).unwrap();
     assert!(jac
@@ -378,4 +392,27 @@ fn the_exact_jacobian_is_the_derivative_of_the_discrete_map() {
     assert!(near_grid <= 5, "{near_grid} points left out");
     assert!(checked >= 400, "{checked} points checked");
     assert!(switched >= 20, "only {switched} shots switched supply");
+}
+
+/// Values finite, derivatives not: at the free sphere with receptors this mobile
+/// (γ₃ = 1e300) the residual's derivative along ρ̄_l overflows, and the exact Jacobian says
+/// so instead of handing a NaN to the linear algebra (whose SVD would never return).
+#[test]
+fn derivatives_that_overflow_are_refused() {
+    let p = Params::default()
+        .with(ParamName::Gamma, 2.0 * PI * 1e-4)
+        .with(ParamName::Gamma3, 1e300)
+        .with(ParamName::RhoL, 0.0);
+    let x = Unknowns::free_sphere(&p);
+    let shooting = Shooting::new(p, Method::default());
+    let shot = shooting.shoot(&x, false).unwrap();
+    assert!(shot.residual.iter().all(|r| r.is_finite()));
+    let path = |v: f64| p.with(ParamName::RhoL, v);
+    let e = shooting
+        .exact_jacobian_on(&x, &[(0.0, &path)], None)
+        .unwrap_err();
+    assert_eq!(
+        e,
+        ShootError::Domain("derivatives of the residual not finite")
+    );
 }

@@ -166,13 +166,22 @@ impl<S: SquareSystem + ?Sized> Hessian for Adapter<'_, S> {
     }
 }
 
+/// The most sweeps an SVD may take (nalgebra's default is unbounded): far above the few
+/// dozen a matrix of finite entries needs.
+pub(crate) const SVD_ITERATIONS: usize = 10_000;
+
 /// The Newton step −J⁻¹F by LU with partial pivoting (through `cache`); where J is singular (or the LU
 /// step is not finite), the minimum-norm least-squares step by SVD.
 pub fn newton_step(j: &StoredMatrix, r: &DVector<f64>, cache: &LuCache) -> Option<DVector<f64>> {
     if let Some(step) = cache.solve(j, r) {
         return Some(-step);
     }
-    let svd = j.to_dense().svd(true, true);
+    // nalgebra's SVD iterates for ever on a matrix with a NaN: bounded, and refused.
+    let dense = j.to_dense();
+    if !dense.iter().chain(r.iter()).all(|v| v.is_finite()) {
+        return None;
+    }
+    let svd = dense.try_svd(true, true, f64::EPSILON, SVD_ITERATIONS)?;
     let largest = svd.singular_values.max();
     let step = svd.solve(r, 1e-14 * largest).ok()?;
     step.iter().all(|v| v.is_finite()).then(|| -step)

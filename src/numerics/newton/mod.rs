@@ -18,6 +18,7 @@ mod solver;
 
 use crate::numerics::error::{Result, SettingsError};
 pub use crate::numerics::linalg::{LinearSolver, LuCache, StoredMatrix};
+pub(crate) use adapter::SVD_ITERATIONS;
 pub use adapter::{newton_step, NewtonStep};
 use adapter::{Adapter, AdapterRef};
 use argmin::core::{

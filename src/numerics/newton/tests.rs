@@ -139,3 +139,15 @@ fn converges_from_afar() {
     assert!(r.converged, "{r:?}");
     assert!((r.x[0] - 1.0).abs() < 1e-10 && (r.x[1] - 1.0).abs() < 1e-10);
 }
+
+/// A Jacobian with a NaN (a problem whose derivatives overflowed) gets no step, at once:
+/// nalgebra's unbounded SVD would iterate on it for ever.
+#[test]
+fn a_jacobian_that_is_not_finite_gets_no_step_and_no_hang() {
+    let mut j = DMatrix::<f64>::zeros(3, 3);
+    j[(0, 0)] = f64::NAN;
+    j[(1, 1)] = 1.0;
+    let r = DVector::from_element(3, 1.0);
+    let stored = StoredMatrix::Dense(j);
+    assert!(newton_step(&stored, &r, &LuCache::default()).is_none());
+}

@@ -4,22 +4,14 @@
 use super::{OdeSystem, Tolerances};
 use crate::numerics::dual::Scalar;
 
-/// y + h Σ a_j k_j.
+/// y + h Σ a_j k_j (see [`Scalar::combine`]).
+#[inline(always)]
 pub(super) fn combine<const N: usize, T: Scalar>(
     y: &[T; N],
     h: T,
     terms: &[(f64, &[T; N])],
 ) -> [T; N] {
-    let mut out = *y;
-    for (a, k) in terms {
-        if *a != 0.0 {
-            let ha = h * *a;
-            for i in 0..N {
-                out[i] += ha * k[i];
-            }
-        }
-    }
-    out
+    T::combine(y, h, terms)
 }
 
 pub(super) fn rk4_step<const N: usize, T: Scalar, S: OdeSystem<N, T>>(
