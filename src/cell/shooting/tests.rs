@@ -248,8 +248,7 @@ fn replayed_forward_jacobian_matches_central_differences() {
 /// ligand-limited, with the supply switching along the segment, a point contact with
 /// binding (the series start), the free sphere (closed-form caps), with both methods;
 /// 500 points in all, each unknown moved at random by up to 1e-3 relative. They agree to
-/// 1e-7 relative (and the differences' rounding), except adaptive shots through a switch
-/// (1e-5: see below).
+/// 1e-7 relative (and the differences' rounding).
 #[test]
 fn the_exact_jacobian_is_the_derivative_of_the_discrete_map() {
     let gamma = 2.0 * PI * 1e-4;
@@ -367,15 +366,7 @@ fn the_exact_jacobian_is_the_derivative_of_the_discrete_map() {
                     // The differences' own rounding: a residual rounded to about 3e-13
                     // (an integration's), divided by the step.
                     let noise = 3e-13 / h;
-                    // An adaptive shot whose supply switches records the switch as a grid
-                    // point, and its replay meets the switch again just beside that point:
-                    // the replayed map then differs from the adaptive run's in its
-                    // derivative by the integration's accuracy (a few 1e-6 relative
-                    // here). The ode module's notes say what removes it.
-                    let relative = match (method, shot.stats.switches > 0) {
-                        (Method::Adaptive { .. }, true) => 1e-5,
-                        _ => 1e-7,
-                    };
+                    let relative = 1e-7;
                     for i in 0..UNKNOWNS {
                         assert!(
                             (central[i] - jac[(i, j)]).abs() <= relative * scale + noise,

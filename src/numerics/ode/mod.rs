@@ -243,12 +243,11 @@ impl<const N: usize, T: Scalar, S: OdeSystem<N, T>> Run<'_, N, T, S> {
         }
     }
 
-    /// Accept the step to `t`. (A located switch is a point of the grid too, `on_grid`
-    /// true everywhere for now: a replay meets it again just before or just after that
-    /// point, so the replayed map's derivative is not the adaptive run's at a switch, to
-    /// the integration's accuracy. Leaving switches out of the grid makes them agree, but
-    /// a replay must then judge the step it splits by its pieces, as the adaptive run
-    /// did: the next change.)
+    /// Accept the step to `t`. A located switch (`on_grid` false) is no point of the
+    /// grid: a replay locates it again inside the step that holds it, so the replayed map
+    /// stays smooth as the switch moves, and is the adaptive run's (were the switch a grid
+    /// point, a moved switch would land just before or just after it, on a step of
+    /// rounding length).
     fn accept_step(&mut self, t: T, y: [T; N], on_grid: bool) -> Result<(), OdeError> {
         check_finite(&y, t.re())?;
         self.t = t;
@@ -315,51 +314,63 @@ impl<const N: usize, T: Scalar, S: OdeSystem<N, T>> Run<'_, N, T, S> {
     /// Accept the located switch `h_event` into the step, at state `y_event`, and change
     /// mode there.
     fn switch_at(&mut self, h_event: T, y_event: [T; N]) -> Result<(), OdeError> {
-        self.accept_step(self.t + h_event, y_event, true)?;
+        self.accept_step(self.t + h_event, y_event, false)?;
         self.mode = self.sys.next_mode(self.mode);
         self.stats.switches += 1;
         Ok(())
     }
 
     /// One replayed DP5 step to `target` with its error estimate (`k1`: f at the step's
-    /// start where the last step ended there, first same as last), split at mode
-    /// switches as [`Run::fixed_step`] does.
+    /// start where the last step ended there, first same as last), split at a mode
+    /// switch located inside it. Each piece taken is judged: the piece up to the switch
+    /// (the adaptive run took it as the accepted part of a step it judged), then the rest.
     fn replay_step(
         &mut self,
         target: T,
         tol: Tolerances,
         k1: &mut Option<[T; N]>,
     ) -> Result<(), OdeError> {
-        let mut end_rate = None;
-        let whole = self.split_step(target, dp5_step_no_error, |run, h| {
+        let judged = |e: f64| if e.is_finite() { e } else { f64::INFINITY };
+        loop {
+            let h = target - self.t;
             let start = match k1.take() {
                 Some(k) => k,
                 None => {
-                    run.stats.evaluations += 1;
-                    run.sys.rhs(run.mode, run.t, &run.y)
+                    self.stats.evaluations += 1;
+                    self.sys.rhs(self.mode, self.t, &self.y)
                 }
             };
             let (y1, k7, err) = dp5_with_error(
-                run.sys,
-                run.mode,
-                run.t,
-                &run.y,
+                self.sys,
+                self.mode,
+                self.t,
+                &self.y,
                 &start,
                 h,
                 tol,
-                &mut run.stats.evaluations,
+                &mut self.stats.evaluations,
             );
-            // As in the adaptive method, a step split at a switch is judged whole.
-            run.max_error = run
-                .max_error
-                .max(if err.is_finite() { err } else { f64::INFINITY });
-            end_rate = Some(k7);
-            y1
-        })?;
-        if whole {
-            *k1 = end_rate;
+            let Some((h_event, y_event)) = self.locate_switch(&y1, h, dp5_step_no_error) else {
+                self.max_error = self.max_error.max(judged(err));
+                *k1 = Some(k7);
+                return self.accept_step(target, y1, true);
+            };
+            let (_, _, piece) = dp5_with_error(
+                self.sys,
+                self.mode,
+                self.t,
+                &self.y,
+                &start,
+                h_event,
+                tol,
+                &mut self.stats.evaluations,
+            );
+            self.max_error = self.max_error.max(judged(piece));
+            self.switch_at(h_event, y_event)?;
+            if self.t.re() >= target.re() {
+                return Ok(());
+            }
         }
-        Ok(())
     }
 
     /// If the mode's switching function goes negative over the step of length `h` that
@@ -690,16 +701,11 @@ mod sensitivity_tests {
             let d_y0 = (plain(1.0 + h, 0.4) - plain(1.0 - h, 0.4)) / (2.0 * h);
             let d_c = (plain(1.0, 0.4 + h) - plain(1.0, 0.4 - h)) / (2.0 * h);
             let exact = seg.end[0].derivatives;
-            // RK4's steps are fixed fractions and its map is the derivative's to
-            // rounding. An adaptive run records its switch as a grid point, where the
-            // replay meets the switch again just beside it: they differ by the
-            // integration's accuracy (see `accept_step`).
-            let bound = match stepping {
-                Stepping::Rk4 { .. } => 1e-8,
-                _ => 1e-5,
-            };
-            assert!((exact[0] - d_y0).abs() < bound, "{exact:?} {d_y0}");
-            assert!((exact[1] - d_c).abs() < bound, "{exact:?} {d_c}");
+            // Both methods' steps are fixed fractions of the interval (the adaptive run's
+            // as its replay takes them, the switch off the grid): the derivative is the
+            // map's to rounding.
+            assert!((exact[0] - d_y0).abs() < 1e-8, "{exact:?} {d_y0}");
+            assert!((exact[1] - d_c).abs() < 1e-8, "{exact:?} {d_c}");
         }
     }
 }
