@@ -495,7 +495,7 @@ fn data_files_hold_numbers_exactly_and_briefly() {
 
 #[test]
 fn a_kink_is_printed_to_the_digits_its_uncertainty_leaves_known() {
-    // γ̄* ≈ 9.5e-6 ± 7e-12: the last digit printed sits at the uncertainty's order.
+    // γ̄* ≈ 9.5e-6 ± 1e-10: the last digit printed sits at the uncertainty's order.
     let dir = tempfile::tempdir().unwrap();
     let o = swept(Path::new("sweeps/binding.json"), dir.path());
     let out = String::from_utf8_lossy(&o.stdout);
@@ -504,8 +504,18 @@ fn a_kink_is_printed_to_the_digits_its_uncertainty_leaves_known() {
         .find(|l| l.contains("kink at gamma = "))
         .unwrap();
     let rest = line.split("kink at gamma = ").nth(1).unwrap();
-    let (value, rest) = rest.split_once(" ± ").unwrap();
-    let uncertainty: f64 = rest.split_whitespace().next().unwrap().parse().unwrap();
+    let (value, _) = rest.split_once(" ± ").unwrap();
+    // The uncertainty itself, not as printed (9.6e-11 prints as 1e-10).
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
+    let kink = summary["branches"][0]["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["kind"] == "kink")
+        .unwrap();
+    let uncertainty = kink["uncertainty"].as_f64().unwrap();
     let v: f64 = value.parse().unwrap();
     let mantissa = value.split('e').next().unwrap().replace(['.', '-'], "");
     let digits = mantissa.trim_start_matches('0').len() as f64;
