@@ -1,5 +1,7 @@
 //! Speed of one solve, of the ligand figure job (branch 0 → 2 with the kink located), of
-//! the 40 × 40 maps of issue 10, and of Bratu's problem by differences.
+//! the 40 × 40 maps of issue 10, of Bratu's problem by differences, and of one shot
+//! against its exact and its difference Jacobian (what an integration with
+//! sensitivities costs in plain integrations).
 //! `cargo bench --features bench` runs them; the README quotes the results. Each prints the work it
 //! measures (points, shooting integrations) once before timing.
 
@@ -99,5 +101,33 @@ fn bratu(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(solver, single_solve, ligand_branch, maps, bratu);
+/// One shot of the shooting map at a solution with a contact (ρ̄_l = 0.5), its exact
+/// Jacobian (one integration with sensitivities along five unknowns and one parameter
+/// path) and its forward-difference Jacobian (six integrations, in parallel).
+fn jacobians(c: &mut Criterion) {
+    use cellad::cell::shooting::{Discretisation, ParamPath, Shooting};
+    use cellad::cell::Method;
+    let p = Params::default()
+        .with(ParamName::Gamma, 2.0 * std::f64::consts::PI * 1e-4)
+        .with(ParamName::RhoL, 0.5);
+    let x = solve(&p, &sphere_guess(&p), &SolverSettings::default())
+        .unwrap()
+        .unknowns;
+    let shooting = Shooting::new(p, Method::default());
+    let path = |v: f64| p.with(ParamName::RhoL, v);
+    let paths: [ParamPath<'_>; 1] = [(p.rho_l, &path)];
+    let mut group = c.benchmark_group("shooting at rho_l = 0.5");
+    group.bench_function("one shot", |b| {
+        b.iter(|| shooting.shoot_with(black_box(&x), Discretisation::Integrated, false))
+    });
+    group.bench_function("exact Jacobian (one integration with sensitivities)", |b| {
+        b.iter(|| shooting.exact_jacobian_on(black_box(&x), &paths, None))
+    });
+    group.bench_function("forward-difference Jacobian (six integrations)", |b| {
+        b.iter(|| shooting.jacobian_on(black_box(&x), &paths, None))
+    });
+    group.finish();
+}
+
+criterion_group!(solver, single_solve, ligand_branch, maps, bratu, jacobians);
 criterion_main!(solver);
