@@ -301,6 +301,16 @@ fn the_exact_jacobian_is_the_derivative_of_the_discrete_map() {
                 let Ok((shot, jac)) = shooting.exact_jacobian_on(&x, &paths, None) else {
                     continue;
                 };
+                // The values of the shot with sensitivities are the plain shot's, bit for
+                // bit (the adaptive run's steps too).
+                let plain = shooting
+                    .shoot_with(&x, Discretisation::Integrated, false)
+                    .unwrap();
+                assert_eq!(
+                    shot.residual, plain.residual,
+                    "state {k} ({what}), {method:?}"
+                );
+                assert_eq!(shot.grid, plain.grid);
                 switched += usize::from(shot.stats.switches > 0);
                 if let (Method::Rk4 { steps }, true) = (method, shot.stats.switches > 0) {
                     // RK4's map is not differentiable where the switch crosses one of its

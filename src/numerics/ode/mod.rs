@@ -446,12 +446,11 @@ impl<const N: usize, T: Scalar, S: OdeSystem<N, T>> Run<'_, N, T, S> {
                 (true, _) => t1 - self.t,
                 (false, false) => T::constant(h),
                 // The step's end as the fraction of the interval it reaches, which is what
-                // a replay of the grid steps to: its value t + h, its derivatives those
-                // of t₀ + fraction × span.
+                // a replay of the grid steps to: the step's value h (as on f64), its
+                // derivatives those of t₀ + fraction × span − t.
                 (false, true) => {
-                    let end = self.t.re() + h;
-                    let fraction = (end - self.t0.re()) / span;
-                    (self.t0 + self.span * fraction).with_value(end) - self.t
+                    let fraction = (self.t.re() + h - self.t0.re()) / span;
+                    (self.t0 + self.span * fraction - self.t).with_value(h)
                 }
             };
             let (y1, k7, err) = dp5_with_error(
