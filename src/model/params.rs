@@ -158,19 +158,25 @@ pub struct Groups<T> {
     pub rho_l: T,
 }
 
+impl<T> Groups<T> {
+    /// Each group as `group(name)` gives it.
+    pub fn from_fn(group: impl Fn(ParamName) -> T) -> Self {
+        Groups {
+            r0: group(ParamName::R0),
+            zeta: group(ParamName::Zeta),
+            kappa: group(ParamName::Kappa),
+            gamma: group(ParamName::Gamma),
+            gamma3: group(ParamName::Gamma3),
+            h0: group(ParamName::H0),
+            rho_l: group(ParamName::RhoL),
+        }
+    }
+}
+
 impl Params {
     /// The groups as constants of `T`.
     pub fn groups<T: crate::numerics::dual::Scalar>(&self) -> Groups<T> {
-        let c = T::constant;
-        Groups {
-            r0: c(self.r0),
-            zeta: c(self.zeta),
-            kappa: c(self.kappa),
-            gamma: c(self.gamma),
-            gamma3: c(self.gamma3),
-            h0: c(self.h0),
-            rho_l: c(self.rho_l),
-        }
+        Groups::from_fn(|name| T::constant(self.get(name)))
     }
 }
 

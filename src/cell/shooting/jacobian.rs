@@ -6,7 +6,7 @@ use super::{
     Shot, ShotEnd, Unknowns, UNKNOWNS,
 };
 use crate::model::equations::{FreeMembrane, Side};
-use crate::model::{Groups, Params};
+use crate::model::{Groups, ParamName, Params};
 use crate::numerics::dual::{Dual, Scalar};
 use crate::numerics::ode::OdeSystem;
 use nalgebra::DMatrix;
@@ -223,14 +223,15 @@ const PATHS_PER_PASS: usize = 2;
 /// The most directions of one pass.
 const WIDEST: usize = BOTTOM_DIRECTIONS.len() + PATHS_PER_PASS;
 
-/// The groups' derivatives along a parameter path at its value: a fourth-order central
-/// difference of the path (the paths are closed forms: linear, exponential, power laws of
-/// SI inputs), with an error near 1e-12 relative.
+/// The groups' derivatives along a parameter path at its value, in the order of
+/// [`ParamName::ALL`]: a fourth-order central difference of the path (the paths are closed
+/// forms: linear, exponential, power laws of SI inputs), with an error near 1e-12
+/// relative.
 fn path_rate((value, path): &ParamPath<'_>) -> [f64; 7] {
     let h = 1e-3 * value.abs().max(1e-2);
     let at = |v: f64| {
         let p = path(v);
-        [p.r0, p.zeta, p.kappa, p.gamma, p.gamma3, p.h0, p.rho_l]
+        ParamName::ALL.map(|name| p.get(name))
     };
     let (a, b, c, d) = (
         at(value + 2.0 * h),
@@ -259,21 +260,6 @@ impl Shooting<'_> {
             None => Discretisation::Integrated,
         };
         self.exact_jacobian_with(x, paths, discretisation)
-    }
-
-    /// [`Shooting::exact_jacobian_on`] for a caller that made the adaptive shot at `x`
-    /// already: on its `grid` replayed (RK4: its own steps).
-    pub fn exact_jacobian_adapted(
-        &self,
-        x: &Unknowns,
-        paths: &[ParamPath<'_>],
-        grid: &[f64],
-    ) -> Result<DMatrix<f64>, ShootError> {
-        let discretisation = match self.method {
-            Method::Adaptive { .. } => Discretisation::Replay(grid),
-            Method::Rk4 { .. } => Discretisation::Integrated,
-        };
-        Ok(self.exact_jacobian_with(x, paths, discretisation)?.1)
     }
 
     /// [`Shooting::exact_jacobian_on`] on the shot `discretisation` gives; at a point
@@ -359,25 +345,18 @@ impl Shooting<'_> {
         for (k, &j) in BOTTOM_DIRECTIONS.iter().enumerate() {
             seeded[j] = Dual::variable(seeded[j].value, k);
         }
-        let p = &self.params;
-        let values = [p.r0, p.zeta, p.kappa, p.gamma, p.gamma3, p.h0, p.rho_l];
-        let mut groups: [Dual<K>; 7] = values.map(Dual::constant);
-        for (k, path) in paths.iter().enumerate() {
-            let rate = path_rate(path);
-            for (g, r) in groups.iter_mut().zip(rate) {
-                g.derivatives[BOTTOM_DIRECTIONS.len() + k] = r;
+        let rates: Vec<[f64; 7]> = paths.iter().map(path_rate).collect();
+        let groups = Groups::from_fn(|name| {
+            let i = ParamName::ALL
+                .iter()
+                .position(|&n| n == name)
+                .expect("a group");
+            let mut group = Dual::constant(self.params.get(name));
+            for (k, rate) in rates.iter().enumerate() {
+                group.derivatives[BOTTOM_DIRECTIONS.len() + k] = rate[i];
             }
-        }
-        let [r0, zeta, kappa, gamma, gamma3, h0, rho_l] = groups;
-        let groups = Groups {
-            r0,
-            zeta,
-            kappa,
-            gamma,
-            gamma3,
-            h0,
-            rho_l,
-        };
+            group
+        });
         let shot = self.shoot_over(
             &Unknowns::from_array(seeded),
             &groups,

@@ -45,16 +45,20 @@ impl<T: Scalar> Unknowns<T> {
 
     /// The values alone.
     pub fn values(&self) -> Unknowns {
-        Unknowns {
-            stretch_bottom: self.stretch_bottom.re(),
-            density_bottom: self.density_bottom.re(),
-            height_top: self.height_top.re(),
-            stretch_top: self.stretch_top.re(),
-            density_top: self.density_top.re(),
-            contact_angle: self.contact_angle.re(),
-            pressure_km: self.pressure_km.re(),
-            shielding_front: self.shielding_front.re(),
-        }
+        Unknowns::from_array(self.to_array().map(T::re))
+    }
+
+    /// As an array (order of the indices).
+    pub fn to_array(&self) -> [T; UNKNOWNS] {
+        let mut a = [self.stretch_bottom; UNKNOWNS];
+        a[Unknowns::DENSITY_BOTTOM] = self.density_bottom;
+        a[Unknowns::HEIGHT_TOP] = self.height_top;
+        a[Unknowns::STRETCH_TOP] = self.stretch_top;
+        a[Unknowns::DENSITY_TOP] = self.density_top;
+        a[Unknowns::CONTACT_ANGLE] = self.contact_angle;
+        a[Unknowns::PRESSURE_KM] = self.pressure_km;
+        a[Unknowns::SHIELDING_FRONT] = self.shielding_front;
+        a
     }
 
     /// From an array in the order of the indices.
@@ -121,32 +125,9 @@ impl Unknowns {
         DVector::from_column_slice(&self.to_array())
     }
 
-    /// As an array (order of the fields).
-    pub fn to_array(&self) -> [f64; UNKNOWNS] {
-        let mut a = [0.0; UNKNOWNS];
-        a[Self::STRETCH_BOTTOM] = self.stretch_bottom;
-        a[Self::DENSITY_BOTTOM] = self.density_bottom;
-        a[Self::HEIGHT_TOP] = self.height_top;
-        a[Self::STRETCH_TOP] = self.stretch_top;
-        a[Self::DENSITY_TOP] = self.density_top;
-        a[Self::CONTACT_ANGLE] = self.contact_angle;
-        a[Self::PRESSURE_KM] = self.pressure_km;
-        a[Self::SHIELDING_FRONT] = self.shielding_front;
-        a
-    }
-
-    /// From a vector or slice (order of the fields).
+    /// From a vector or slice (order of the fields; a longer one's first eight).
     pub fn from_slice(x: &[f64]) -> Self {
-        Unknowns {
-            stretch_bottom: x[Self::STRETCH_BOTTOM],
-            density_bottom: x[Self::DENSITY_BOTTOM],
-            height_top: x[Self::HEIGHT_TOP],
-            stretch_top: x[Self::STRETCH_TOP],
-            density_top: x[Self::DENSITY_TOP],
-            contact_angle: x[Self::CONTACT_ANGLE],
-            pressure_km: x[Self::PRESSURE_KM],
-            shielding_front: x[Self::SHIELDING_FRONT],
-        }
+        Unknowns::from_array(std::array::from_fn(|i| x[i]))
     }
 
     /// The direction in which the solution leaves the free sphere as ρ̄_l grows from 0, as
@@ -166,10 +147,6 @@ impl Unknowns {
 
     /// The contact region these unknowns describe.
     pub fn contact(&self) -> ContactRegion {
-        ContactRegion {
-            stretch: self.stretch_bottom,
-            density: self.density_bottom,
-            angle: self.contact_angle,
-        }
+        self.contact_of()
     }
 }

@@ -651,7 +651,7 @@ mod sensitivity_tests {
         type Mode = bool;
         fn rhs(&self, fast: bool, t: T, y: &[T; 1]) -> [T; 1] {
             if fast {
-                [y[0] * -2.0 + self.c * 0.0]
+                [y[0] * -2.0]
             } else {
                 [-y[0] + t.sin() * 0.1 + self.c * 0.3]
             }
