@@ -73,6 +73,11 @@ enum Command {
         /// Print one JSON object instead of a table.
         #[arg(long)]
         json: bool,
+        /// Also give every observable's derivative and elasticity (d ln y / d ln p) with
+        /// respect to every group (every SI input with --si), from the exact Jacobian of
+        /// the shooting; on the saturation kink, both one-sided sets.
+        #[arg(long)]
+        sensitivities: bool,
         #[command(flatten)]
         from: FromPoint,
     },
@@ -127,12 +132,20 @@ fn run(args: Args) -> Result<String, CliError> {
             steps,
             tol,
             json,
+            sensitivities,
             from,
         } => {
             let method = cli::method_from_args(&method, steps, tol)?;
             let saved = from.load()?;
             let (params, si) = cli::state_from(saved.as_ref(), &sets, &si)?;
-            cli::solve_command(&params, si.as_ref(), method, json, saved.as_ref())
+            cli::solve_command(
+                &params,
+                si.as_ref(),
+                method,
+                json,
+                sensitivities,
+                saved.as_ref(),
+            )
         }
         Command::Groups { si, json } => {
             let (si, groups) = cli::si_from_sets(&si)?;

@@ -94,6 +94,7 @@ fn axis_branch(
         },
         track: map.of_kink.then_some(Track::Kink),
         full_marks: false,
+        sensitivities: false,
         drawn: Vec::new(),
         start: None,
     })

@@ -5,6 +5,7 @@ pub mod error;
 pub mod observables;
 pub mod problem;
 pub mod quantity;
+pub mod sensitivity;
 pub mod shooting;
 pub mod solve;
 

@@ -3,10 +3,11 @@
 //! the validity conditions of §7 as signed margins, and the profiles along φ.
 
 use super::shooting::{CellNode, Shot, Unknowns};
-use crate::model::binding::binding_force;
-use crate::model::equations::{idx, FreeMembrane, Side};
+use crate::model::binding::{binding_force, Supply};
+use crate::model::equations::{idx, ContactRegion, FreeMembrane, Side};
 use crate::model::membrane::Dilation;
-use crate::model::Params;
+use crate::model::{Groups, Params};
+use crate::numerics::dual::Scalar;
 use serde::Serialize;
 use std::f64::consts::PI;
 
@@ -209,36 +210,74 @@ impl ProfileRow {
     pub const HEADER: &'static str = "phi,u,h,lambda,mu,tau,rho,f_b,J,J_sp,J_e";
 }
 
+/// The number of physical observables, [`super::Quantity::OBSERVABLES`].
+pub const PHYSICAL: usize = 13;
+
+/// The physical observables, in the order of [`super::Quantity::OBSERVABLES`], as the
+/// closed forms of the unknowns and the groups they are, over any scalar: over a dual one
+/// they carry their derivatives along the directions `x` and `groups` are seeded with.
+/// `supply` holds the contact's binding on one side of min(ρ̄_B, ρ̄_l) (`None`: its values'
+/// side).
+pub fn physical<T: Scalar>(
+    groups: &Groups<T>,
+    x: &Unknowns<T>,
+    supply: Option<Supply>,
+) -> [T; PHYSICAL] {
+    let g = groups;
+    let r2 = g.r0 * g.r0;
+    // P0 = p_f0 R / K_m, as Params::p0 computes it.
+    let p0 = g.r0.recip_times(8.0) * (r2 / (g.zeta * r2 + 4.0) - 1.0);
+    let contact = ContactRegion {
+        supply,
+        ..x.contact_of()
+    };
+    let u_c = contact.radius_of(g);
+    let p_c_km = x.pressure_km + g.gamma * contact.binding_of(g);
+    let f_ad_km = p_c_km * PI * u_c * u_c;
+    let tension =
+        Dilation::new(g.zeta, x.stretch_bottom, x.stretch_bottom, x.density_bottom).tension();
+    [
+        f_ad_km / p0,
+        f_ad_km,
+        x.pressure_km / p0,
+        p_c_km / p0,
+        tension,
+        x.height_top,
+        u_c,
+        x.contact_angle.rsub(PI),
+        x.shielding_front,
+        x.density_bottom,
+        x.density_top,
+        x.stretch_bottom,
+        x.stretch_top,
+    ]
+}
+
 /// Observables of a converged shot (taken with nodes).
 pub fn observables(p: &Params, x: &Unknowns, shot: &Shot) -> Observables {
     let p0 = p.p0();
-    let contact = x.contact();
-    let u_c = contact.radius(p);
-    let p_c_km = contact.pressure_km(p, x.pressure_km);
-    let f_ad_km = p_c_km * PI * u_c * u_c;
-    let bottom_dilation =
-        Dilation::new(p.zeta, x.stretch_bottom, x.stretch_bottom, x.density_bottom);
-    let tension = bottom_dilation.tension();
+    let [f_ad, f_ad_km, p_f, p_c, p_m, height, u_c, phi_c, phi_s, rho_b, rho_t, lambda_b, lambda_t] =
+        physical(&p.groups(), x, None);
     let binding_km = shot.top_end[idx::BINDING] + shot.bottom_end[idx::BINDING];
     let tension_spread = shot.nodes.as_ref().map_or(0.0, |(top, bottom)| {
         nodes_with_side(top, bottom)
-            .map(|(side, n)| (local(p, x, side, n).1.tension() - tension).abs())
+            .map(|(side, n)| (local(p, x, side, n).1.tension() - p_m).abs())
             .fold(0.0, f64::max)
     });
     Observables {
-        f_ad: f_ad_km / p0,
+        f_ad,
         f_ad_km,
-        p_f: x.pressure_km / p0,
-        p_c: p_c_km / p0,
-        p_m: tension,
-        height: x.height_top,
+        p_f,
+        p_c,
+        p_m,
+        height,
         u_c,
-        phi_c: PI - x.contact_angle,
-        phi_s: x.shielding_front,
-        rho_b: x.density_bottom,
-        rho_t: x.density_top,
-        lambda_b: x.stretch_bottom,
-        lambda_t: x.stretch_top,
+        phi_c,
+        phi_s,
+        rho_b,
+        rho_t,
+        lambda_b,
+        lambda_t,
         residual: shot.residual.iter().fold(0.0, |m, r| m.max(r.abs())),
         force_balance_error: (f_ad_km - binding_km).abs() / p0,
         volume_error: shot.residual[5].abs(),

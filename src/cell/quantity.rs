@@ -70,10 +70,11 @@ impl Quantity {
     ];
 
     /// The physical observables (the first thirteen of [`Quantity::ALL`]).
-    pub const OBSERVABLES: &'static [Quantity] = Quantity::ALL.split_at(13).0;
+    pub const OBSERVABLES: &'static [Quantity] =
+        Quantity::ALL.split_at(super::observables::PHYSICAL).0;
 
     /// The identity checks every correct solution satisfies.
-    pub const CHECKS: &'static [Quantity] = Quantity::ALL.split_at(13).1;
+    pub const CHECKS: &'static [Quantity] = Quantity::ALL.split_at(super::observables::PHYSICAL).1;
 
     /// The columns of a branch's CSV: all but the tension spread, an integrator
     /// diagnostic that the JSON records carry.

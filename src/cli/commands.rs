@@ -2,7 +2,7 @@
 
 use super::outdir::{prepare_dirs, Kind};
 use super::CliError;
-use cellad::cell::{Method, SolverSettings};
+use cellad::cell::{sensitivity, Method, SolverSettings};
 use cellad::model::{Params, SiParams};
 use cellad::output::{self, table};
 use cellad::run::{accuracy, reach};
@@ -15,6 +15,7 @@ pub fn solve_command(
     si: Option<&SiParams>,
     method: Method,
     json: bool,
+    with_sensitivities: bool,
     saved: Option<&super::Saved>,
 ) -> Result<String, CliError> {
     let settings = SolverSettings {
@@ -40,13 +41,35 @@ pub fn solve_command(
         })?,
     };
     drop(spinner);
+    let sensitivities =
+        with_sensitivities.then(|| sensitivity::sides(&solution, si).map(|(sets, _)| sets));
     let output = if json {
         let mut v = table::solve_json(&solution, si);
         v["route"] = route.to_string().into();
+        match &sensitivities {
+            Some(Ok(sets)) => {
+                v["sensitivities"] = serde_json::to_value(sets).expect("sensitivities serialise")
+            }
+            Some(Err(e)) => v["sensitivities"] = serde_json::json!({ "error": e.to_string() }),
+            None => {}
+        }
         v.to_string()
     } else {
-        format!("{}  reached {route}\n", table::solve_table(&solution, si))
+        let sets = match &sensitivities {
+            Some(Ok(sets)) => table::sensitivities_table(sets),
+            _ => String::new(),
+        };
+        format!(
+            "{}  reached {route}\n{sets}",
+            table::solve_table(&solution, si)
+        )
     };
+    if let Some(Err(e)) = sensitivities {
+        return Err(CliError::Invalid {
+            output,
+            why: e.to_string(),
+        });
+    }
     if solution.is_valid() {
         return Ok(output);
     }

@@ -1,9 +1,11 @@
 //! Charge–induced-dipole binding force with Debye shielding (MODEL.md §3).
 
 use crate::numerics::dual::Scalar;
+use serde::{Deserialize, Serialize};
 
 /// Which side of ρ̄_rl = min(ρ̄, ρ̄_l) is active: the switch between them is the saturation kink.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Supply {
     /// ρ̄ ≤ ρ̄_l: every receptor finds a ligand, the force follows the receptors.
     ReceptorLimited,
@@ -12,6 +14,14 @@ pub enum Supply {
 }
 
 impl Supply {
+    /// Its name in output files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Supply::ReceptorLimited => "receptor_limited",
+            Supply::LigandLimited => "ligand_limited",
+        }
+    }
+
     /// The side of min() that holds at density `rho` (ties are receptor-limited).
     pub fn at(rho: f64, rho_l: f64) -> Supply {
         if rho > rho_l {

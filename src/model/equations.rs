@@ -198,6 +198,10 @@ pub struct ContactRegion<T = f64> {
     pub density: T,
     /// Contact angle δ = π − φ_c, measured from the bottom pole.
     pub angle: T,
+    /// The side of min(ρ̄_B, ρ̄_l) the contact's binding takes: `None` for the side its
+    /// values are on; a side, to differentiate one side of the kink ρ̄_B = ρ̄_l (each
+    /// side's law continued smoothly past it).
+    pub supply: Option<Supply>,
 }
 
 impl ContactRegion {
@@ -234,13 +238,17 @@ impl<T: Scalar> ContactRegion<T> {
         self.stretch * 2.0 / p.r0 * (self.angle * 0.5).sin()
     }
 
-    /// [`ContactRegion::binding`] over any scalar: the side of min() is the value's.
+    /// The side of min(ρ̄_B, ρ̄_l) the contact is on: [`ContactRegion::supply`] where it is
+    /// set, else the values' side (ties are receptor-limited).
+    pub fn supply_of(&self, p: &Groups<T>) -> Supply {
+        self.supply
+            .unwrap_or_else(|| Supply::at(self.density.re(), p.rho_l.re()))
+    }
+
+    /// [`ContactRegion::binding`] over any scalar, on the side [`ContactRegion::supply_of`]
+    /// gives.
     pub fn binding_of(&self, p: &Groups<T>) -> T {
-        let bound = if self.density.re() <= p.rho_l.re() {
-            self.density
-        } else {
-            p.rho_l
-        };
+        let bound = self.supply_of(p).bound_density(self.density, p.rho_l);
         binding_force(p.kappa, p.h0, T::constant(0.0), bound)
     }
 
@@ -344,6 +352,7 @@ mod tests {
             stretch: 1.6,
             density: 1.2,
             angle: 0.3,
+            supply: None,
         };
         let y = c.edge_state(&p);
         // μ from the edge state equals λ_B / sin(φ_c/2), so J = λ_B² there.

@@ -130,6 +130,7 @@ pub fn timing_json(result: &SceneResult) -> String {
             "wall_s": b.timing.wall_s,
             "newton_iterations": b.timing.newton_iterations,
             "shooting_integrations": b.timing.shooting_integrations,
+            "sensitivity_integrations": b.timing.sensitivity_integrations,
             "integrations_per_point": b.timing.shooting_integrations as f64 / b.points.len().max(1) as f64,
             "rejected_steps": b.timing.rejected_steps,
         })).collect::<Vec<_>>(),
@@ -256,6 +257,64 @@ pub fn profile_csv(rows: &[ProfileRow], si: Option<&crate::model::SiParams>) -> 
             let _ = write!(s, ",{}", si.map(cell).join(","));
         }
         s.push('\n');
+    }
+    s
+}
+
+/// The points of a branch that carry sensitivities, in order: each mark (`mark0`, …), then
+/// each kink (`kink`, `kink1`, …), with the swept value there and the record.
+pub fn sensitivity_points(
+    b: &BranchResult,
+) -> Vec<(String, f64, &crate::results::SensitivityRecord)> {
+    let marks = b.marks.iter().enumerate().filter_map(|(k, m)| {
+        m.sensitivities
+            .as_ref()
+            .map(|s| (format!("mark{k}"), m.value, s))
+    });
+    let kinks = b
+        .events
+        .iter()
+        .filter_map(|e| e.sensitivities.as_ref().map(|s| (e.value, s)))
+        .enumerate()
+        .map(|(k, (value, s))| {
+            let at = if k == 0 {
+                "kink".to_string()
+            } else {
+                format!("kink{k}")
+            };
+            (at, value, s)
+        });
+    marks.chain(kinks).collect()
+}
+
+/// A branch's sensitivities as one long table, a row per point, side, observable and
+/// input: `at,value,side,quantity,input,input_value,observable_value,derivative,elasticity`
+/// (`side` empty off the kink; `elasticity` empty where the observable or the input is
+/// zero). A point without sensitivities (a point contact) has no rows: summary.json says
+/// why.
+pub fn sensitivity_csv(b: &BranchResult) -> String {
+    let mut s = String::from(
+        "at,value,side,quantity,input,input_value,observable_value,derivative,elasticity\n",
+    );
+    for (at, value, record) in sensitivity_points(b) {
+        for set in record.sets() {
+            let side = set.side.map_or("", |side| side.name());
+            for o in &set.observables {
+                for (k, input) in set.inputs.iter().enumerate() {
+                    let _ = writeln!(
+                        s,
+                        "{at},{},{side},{},{},{},{},{},{}",
+                        cell(value),
+                        o.quantity.name(),
+                        input.input.name(),
+                        cell(input.value),
+                        cell(o.value),
+                        cell(o.derivatives[k]),
+                        o.elasticity(k).map_or(String::new(), cell)
+                    );
+                }
+            }
+        }
     }
     s
 }

@@ -12,6 +12,7 @@ use crate::cell::observables::Violation;
 use crate::cell::problem::Companion;
 use crate::cell::{ProfileRow, Unknowns};
 use crate::model::{ParamName, Swept};
+use crate::results::SensitivityRecord;
 use crate::results::{
     At, Boundary, BranchResult, BranchTiming, CellEvent, ErrorEstimate, EventRecord, Failure,
     MarkRecord, Outcome, SettingsRecord, SolutionRecord, Tracked,
@@ -284,6 +285,8 @@ struct MarkEntry {
     solution: SolutionRecord,
     profile: Vec<ProfileRow>,
     unknowns: Vec<f64>,
+    #[serde(default)]
+    sensitivities: Option<SensitivityRecord>,
 }
 
 /// An event, kind and all.
@@ -295,6 +298,8 @@ struct EventEntry {
     converged: bool,
     bracket: [f64; 2],
     solution: SolutionRecord,
+    #[serde(default)]
+    sensitivities: Option<SensitivityRecord>,
 }
 
 /// An outcome by its parts (summary.json has only its sentence).
@@ -357,6 +362,7 @@ impl JobRecord {
                     converged: e.converged,
                     bracket: e.bracket,
                     solution: e.solution.clone(),
+                    sensitivities: e.sensitivities.clone(),
                 })
                 .collect(),
             marks: b
@@ -368,6 +374,7 @@ impl JobRecord {
                     solution: m.solution.clone(),
                     profile: m.profile.clone(),
                     unknowns: m.unknowns.to_array().to_vec(),
+                    sensitivities: m.sensitivities.clone(),
                 })
                 .collect(),
             outcome: match &b.outcome {
@@ -408,6 +415,7 @@ impl JobRecord {
                 solution: m.solution,
                 profile: m.profile,
                 unknowns: Unknowns::from_slice(&m.unknowns),
+                sensitivities: m.sensitivities,
             });
         }
         let outcome = match self.outcome {
@@ -445,6 +453,7 @@ impl JobRecord {
                     converged: e.converged,
                     bracket: e.bracket,
                     solution: e.solution,
+                    sensitivities: e.sensitivities,
                 })
                 .collect(),
             marks,
@@ -462,7 +471,7 @@ mod tests {
     /// Every result comes back to the bit, SI values, events and marks included.
     #[test]
     fn entries_read_back_exactly() {
-        let text = r#"{"name": "j", "si": {},
+        let text = r#"{"name": "j", "si": {}, "sensitivities": true,
             "branches": [{"name": "b", "param": "rho_l", "from": 0, "to": 2e17, "marks": [5e16]},
                          {"name": "k", "param": "debye_length", "from": 1e-6, "to": 1e-8, "log": true}]}"#;
         let scene = crate::scene::parse(text, "j.json").unwrap();
@@ -490,6 +499,24 @@ mod tests {
         assert_eq!(entries.len(), 2);
         let branches = &results[0].branches;
         assert!(!branches[0].events.is_empty() && !branches[0].marks.is_empty());
+        // Sensitivities to the SI inputs at the mark, and both sides at the kink.
+        assert_eq!(
+            branches[0].marks[0]
+                .sensitivities
+                .as_ref()
+                .unwrap()
+                .sets()
+                .len(),
+            1
+        );
+        let kink = branches[0]
+            .events
+            .iter()
+            .find(|e| e.sensitivities.is_some());
+        assert_eq!(
+            kink.unwrap().sensitivities.as_ref().unwrap().sets().len(),
+            2
+        );
         for ((_, back), original) in entries.iter().zip(&results[0].branches) {
             assert!(original.points.iter().all(|p| p.si.is_some()));
             assert_eq!(format!("{back:?}"), format!("{original:?}"));

@@ -7,7 +7,10 @@ mod data;
 pub mod journal;
 pub mod table;
 
-pub use data::{branch_csv, cut_rows, map_csv, profile_csv, summary_json, timing_json};
+pub use data::{
+    branch_csv, cut_rows, map_csv, profile_csv, sensitivity_csv, sensitivity_points, summary_json,
+    timing_json,
+};
 
 use crate::cell::{Curve, Profile};
 use crate::model::Swept;
@@ -38,6 +41,16 @@ pub fn curve_file(curve: Curve, param: Swept, single: bool) -> String {
     } else {
         format!("{curve}-{param}.svg")
     }
+}
+
+/// File name of a branch's sensitivities CSV.
+pub fn sensitivity_file(branch: &str) -> String {
+    format!("{branch}-sensitivities.csv")
+}
+
+/// File name of a branch's elasticity chart.
+pub fn elasticity_chart_file(branch: &str) -> String {
+    format!("{branch}-elasticities.svg")
 }
 
 /// File name of a profile chart of a branch.
@@ -113,6 +126,16 @@ pub fn check_file_names(scene: &Scene) -> Result<Vec<String>, FileNameError> {
                 format!("mark {k} of branch {}", b.name),
             ));
         }
+        if b.sensitivities {
+            planned.push((
+                sensitivity_file(&b.name),
+                format!("the sensitivities of branch {}", b.name),
+            ));
+            planned.push((
+                elasticity_chart_file(&b.name),
+                format!("the elasticity chart of branch {}", b.name),
+            ));
+        }
         if !b.marks.is_empty() {
             for p in &scene.profiles {
                 planned.push((
@@ -184,6 +207,9 @@ fn data_files_but_summary(result: &SceneResult) -> Vec<(String, String)> {
     let mut files = vec![("timing.json".to_string(), timing_json(result))];
     for b in &result.branches {
         files.push((csv_file(&b.name), branch_csv(b)));
+        if result.scene.sensitivities {
+            files.push((sensitivity_file(&b.name), sensitivity_csv(b)));
+        }
         for (k, m) in b.marks.iter().enumerate() {
             files.push((
                 profile_file(&b.name, k),

@@ -1,6 +1,7 @@
 //! Tables and JSON that `solve` and `accuracy` print.
 
 use crate::cell::quantity::SiValues;
+use crate::cell::sensitivity::Sensitivities;
 use crate::cell::{Observables, Quantity, Solution};
 use crate::format::with_unit;
 use crate::model::{ParamName, Params, SiName, SiParams};
@@ -171,6 +172,45 @@ pub fn accuracy_table(r: &AccuracyReport) -> String {
         }
         for f in &m.failed {
             out.push_str(&format!("  {}: no solution ({})\n", f.setting, f.why));
+        }
+    }
+    out
+}
+
+/// The sensitivities of a solution as two tables, observables by inputs: the elasticities
+/// ∂ln y/∂ln p (blank where y or p is zero), then the derivatives dy/dp.
+pub fn sensitivities_table(sets: &[Sensitivities]) -> String {
+    let mut out = String::new();
+    for set in sets {
+        let side = set.side.map_or(String::new(), |s| {
+            format!(", {} side of the kink", s.name())
+        });
+        let header: String = set
+            .inputs
+            .iter()
+            .map(|i| format!(" {:>11}", i.input.name()))
+            .collect();
+        out.push_str(&format!(
+            "elasticities d ln y / d ln p{side}\n  {:<10}{header}\n",
+            ""
+        ));
+        for o in &set.observables {
+            let row: String = (0..set.inputs.len())
+                .map(|k| match o.elasticity(k) {
+                    Some(e) => format!(" {e:>11.4e}"),
+                    None => format!(" {:>11}", ""),
+                })
+                .collect();
+            out.push_str(&format!("  {:<10}{row}\n", o.quantity.name()));
+        }
+        out.push_str(&format!("derivatives dy/dp{side}\n  {:<10}{header}\n", ""));
+        for o in &set.observables {
+            let row: String = o
+                .derivatives
+                .iter()
+                .map(|d| format!(" {d:>11.4e}"))
+                .collect();
+            out.push_str(&format!("  {:<10}{row}\n", o.quantity.name()));
         }
     }
     out

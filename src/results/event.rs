@@ -77,6 +77,8 @@ pub struct EventRecord {
     pub bracket: [f64; 2],
     /// The solution there.
     pub solution: SolutionRecord,
+    /// At a kink of a scene that asks for them, both one-sided sets of sensitivities.
+    pub sensitivities: Option<super::SensitivityRecord>,
 }
 
 impl fmt::Display for EventRecord {
@@ -104,6 +106,8 @@ struct EventJson<'a> {
     uncertainty: Option<f64>,
     #[serde(flatten)]
     solution: &'a SolutionRecord,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    sensitivities: Option<&'a super::SensitivityRecord>,
 }
 
 impl Serialize for EventRecord {
@@ -128,6 +132,7 @@ impl Serialize for EventRecord {
             slope_above: slopes.map(|s| s.1),
             uncertainty,
             solution: &self.solution,
+            sensitivities: self.sensitivities.as_ref(),
         }
         .serialize(s)
     }

@@ -33,6 +33,43 @@ pub struct ErrorEstimate {
     pub p_f: f64,
 }
 
+/// The sensitivities at a mark or kink of a scene that asks for them: one set, both
+/// one-sided sets at a kink (receptor-limited first), or why there are none (`{"error":
+/// why}`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum SensitivityRecord {
+    /// The sets.
+    Sets(Vec<crate::cell::sensitivity::Sensitivities>),
+    /// Why there are none.
+    Missing {
+        /// The reason.
+        error: String,
+    },
+}
+
+impl SensitivityRecord {
+    /// The record of a computation's outcome.
+    pub fn of(
+        outcome: crate::cell::sensitivity::Counted<Vec<crate::cell::sensitivity::Sensitivities>>,
+    ) -> Self {
+        match outcome {
+            Ok((sets, _)) => SensitivityRecord::Sets(sets),
+            Err(e) => SensitivityRecord::Missing {
+                error: e.to_string(),
+            },
+        }
+    }
+
+    /// The sets (none where they are missing).
+    pub fn sets(&self) -> &[crate::cell::sensitivity::Sensitivities] {
+        match self {
+            SensitivityRecord::Sets(sets) => sets,
+            SensitivityRecord::Missing { .. } => &[],
+        }
+    }
+}
+
 /// A mark with its observables and profile.
 #[derive(Debug, Clone, Serialize)]
 pub struct MarkRecord {
@@ -41,6 +78,9 @@ pub struct MarkRecord {
     /// Estimated error of the observables (not made for map rows).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error_estimate: Option<ErrorEstimate>,
+    /// Sensitivities, where the scene asks for them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sensitivities: Option<SensitivityRecord>,
     /// The solution there.
     #[serde(flatten)]
     pub solution: SolutionRecord,
@@ -59,8 +99,12 @@ pub struct BranchTiming {
     pub wall_s: f64,
     /// Newton iterations (corrector, landing, event location, prelude).
     pub newton_iterations: u64,
-    /// Shooting integrations.
+    /// Shooting integrations (plain, of the state alone).
     pub shooting_integrations: u64,
+    /// Integrations of the state with its sensitivities (exact Jacobians, a scene's
+    /// sensitivities), counted apart: each costs a few plain ones.
+    #[serde(default)]
+    pub sensitivity_integrations: u64,
     /// Rejected continuation steps.
     pub rejected_steps: u64,
 }
@@ -275,6 +319,7 @@ mod tests {
             converged: true,
             bracket: [0.98, 0.98],
             solution: record(),
+            sensitivities: None,
         };
         let v = serde_json::to_value(&kink).unwrap();
         let keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();

@@ -7,6 +7,7 @@ use super::events::{error_estimate, find_fold, find_kink, kink_numbers};
 use super::start::from_free_sphere;
 use super::walk::{add_work, branch_to, outcome, settings_for};
 use crate::cell::problem::{CellFamily, CellMonitor, CellPlane, EvaluationError, Sweep, Watch};
+use crate::cell::sensitivity;
 use crate::cell::shooting::UNKNOWNS;
 use crate::cell::solve::Solution;
 use crate::cell::Unknowns;
@@ -17,7 +18,7 @@ use crate::numerics::continuation::{
 };
 use crate::results::{
     At, BranchResult, BranchTiming, CellEvent, EventRecord, Failure, MarkRecord, Outcome,
-    SettingsRecord, SolutionRecord, Tracked,
+    SensitivityRecord, SettingsRecord, SolutionRecord, Tracked,
 };
 use crate::scene::{BranchSpec, Drawn, Track};
 use nalgebra::DVector;
@@ -298,11 +299,25 @@ fn record(
     for pt in &b.points {
         result.points.push(record_of(&solution_at(pt)?, pt.p));
     }
+    // The SI inputs at a point of an SI branch, for its sensitivities.
+    let si_of = |s: &Solution, p: f64| {
+        family.sweep.si_at(p).map(|mut si| {
+            si.rho_l = s.params.rho_l * si.rho_r0;
+            si
+        })
+    };
     for e in &b.events {
         let s = solution_at(&e.point)?;
         let kind = event_kind(family, e, &s, &b.points, timing)
             .map_err(|e| Failure::Solve(e.to_string()))?;
+        let sensitivities =
+            (branch.sensitivities && matches!(kind, CellEvent::Kink { .. })).then(|| {
+                let sides = sensitivity::both_sides(&s, si_of(&s, e.point.p).as_ref());
+                timing.sensitivity_integrations += sides.as_ref().map_or(0, |(_, n)| *n);
+                SensitivityRecord::of(sides)
+            });
         result.events.push(EventRecord {
+            sensitivities,
             kind,
             param: branch.swept(),
             value: family.value(e.point.p),
@@ -323,27 +338,44 @@ fn record(
         .iter()
         .map(|(_, _, s)| branch.full_marks.then(|| family.kept_profile(s)).flatten())
         .collect();
+    let mark_si: Vec<_> = at_marks.iter().map(|(_, pt, s)| si_of(s, pt.p)).collect();
     let extras = at_marks
         .par_iter()
         .zip(kept)
-        .map(|((_, pt, s), kept)| {
+        .zip(mark_si)
+        .map(|(((_, pt, s), kept), si)| {
             if !branch.full_marks {
-                return Ok((None, Vec::new(), 0));
+                return Ok((None, Vec::new(), 0, None));
             }
             let (estimate, integrations) = error_estimate(s, state_jacobian(pt).as_ref())
                 .map_err(|e| Failure::Solve(e.to_string()))?;
+            let sensitivities = branch
+                .sensitivities
+                .then(|| sensitivity::sides(s, si.as_ref()));
             let (profile, reshot) = match kept {
                 Some(profile) => (profile, 0),
                 None => (s.profile().map_err(|e| Failure::Solve(e.to_string()))?, 1),
             };
-            Ok((Some(estimate), profile, integrations + reshot))
+            Ok((
+                Some(estimate),
+                profile,
+                integrations + reshot,
+                sensitivities,
+            ))
         })
         .collect::<Result<Vec<_>, Failure>>()?;
-    for ((i, pt, s), (error_estimate, profile, integrations)) in at_marks.into_iter().zip(extras) {
+    for ((i, pt, s), (error_estimate, profile, integrations, sensitivities)) in
+        at_marks.into_iter().zip(extras)
+    {
         timing.shooting_integrations += integrations;
+        timing.sensitivity_integrations += sensitivities
+            .as_ref()
+            .and_then(|outcome| outcome.as_ref().ok())
+            .map_or(0, |(_, n)| *n);
         result.marks.push(MarkRecord {
             value: branch.marks[i],
             error_estimate,
+            sensitivities: sensitivities.map(SensitivityRecord::of),
             profile,
             unknowns: s.unknowns,
             solution: record_of(&s, pt.p),
@@ -562,6 +594,7 @@ fn event_kind(
                 let neighbours = [nearest(true), nearest(false)];
                 let k = kink_numbers(family, at, e.point.p, jacobian.as_ref(), neighbours)?;
                 timing.shooting_integrations += k.integrations;
+                timing.sensitivity_integrations += k.sensitivity_integrations;
                 CellEvent::Kink {
                     slope_below: k.slope_below,
                     slope_above: k.slope_above,

@@ -5,10 +5,12 @@ use super::error::StageError;
 use super::start::{from_free_sphere, reach_otherwise};
 use super::walk::{add_work, branch_to, settings_for, WalkError};
 use crate::cell::problem::{CellFamily, CellMonitor, Sweep, Watch};
+use crate::cell::sensitivity;
 use crate::cell::solve::solve_near;
 use crate::cell::solve::{Solution, SolveError};
 use crate::cell::{Method, SolverSettings, Unknowns};
 use crate::format::Exact;
+use crate::model::binding::Supply;
 use crate::model::{ParamName, Params};
 use crate::numerics::continuation::{self, BranchPoint, EventKind, Stop};
 use crate::numerics::newton::NewtonSettings;
@@ -242,21 +244,59 @@ pub(super) struct KinkNumbers {
     /// How far the kink may lie from its located value (see
     /// [`crate::results::CellEvent::Kink`]).
     pub uncertainty: Option<f64>,
-    /// Integrations spent.
+    /// Plain integrations spent.
     pub integrations: u64,
+    /// Integrations with sensitivities spent.
+    pub sensitivity_integrations: u64,
 }
 
-/// At a kink at coordinate `p`: the one-sided slopes of F_ad and of the test function
-/// g = ρ̄_B − ρ̄_l (second-order one-sided differences from solves at two points on each
-/// side), and the kink's uncertainty, g's error over its smaller slope. g's error is its
-/// value at the located point plus its change under a tighter integration.
-pub(super) fn kink_numbers(
+/// The kink's one-sided slopes from the exact sensitivities on each side, no side solves:
+/// [(dF̄_ad/dv, dg/dv) below, the same above] and the integrations with sensitivities
+/// spent, with g = ρ̄_B − ρ̄_l and v the swept value. The receptor-limited side (g < 0)
+/// lies below where g grows with v. None where the sides cannot be told apart (g's slopes
+/// differ in sign: a fold at the kink) or the sensitivities fail (a singular Jacobian).
+///
+/// Each side's slope is the limit at the kink. On the ligand-limited side a band of the
+/// free membrane next to the contact, where ρ̄ > ρ̄_l still, grows as √|g| (ρ̄ is largest at
+/// the contact front), so F̄_ad there moves as a + b Δv + c |Δv|^{3/2}: a difference over a
+/// finite step Δv (the earlier versions' 1e-4 relative) misses the limit b by O(√Δv).
+fn exact_kink_slopes(sweep: &Sweep, at: &Solution, p: f64) -> Option<([(f64, f64); 2], u64)> {
+    let path = |c: f64| sweep.params_at(c);
+    let dv_dp = sensitivity::rate_of(&|c| sweep.value(c), p);
+    let rho_l = ParamName::ALL.iter().position(|&n| n == ParamName::RhoL)?;
+    let side = |supply: Supply| -> Option<((f64, f64), u64)> {
+        let d = sensitivity::along_paths(at, &[(p, &path)], Some(supply)).ok()?;
+        let g = d.unknowns[0][Unknowns::DENSITY_BOTTOM] - d.groups[0][rho_l];
+        Some(((d.observables[0][0] / dv_dp, g / dv_dp), d.integrations))
+    };
+    let (receptor, ligand) = rayon::join(
+        || side(Supply::ReceptorLimited),
+        || side(Supply::LigandLimited),
+    );
+    let ((receptor, n_receptor), (ligand, n_ligand)) = (receptor?, ligand?);
+    // Transversal: g crosses zero the same way on both sides.
+    if !(receptor.1 * ligand.1 > 0.0 && dv_dp.is_finite() && dv_dp != 0.0) {
+        return None;
+    }
+    let slopes = if receptor.1 > 0.0 {
+        [receptor, ligand]
+    } else {
+        [ligand, receptor]
+    };
+    Some((slopes, n_receptor + n_ligand))
+}
+
+/// The kink's one-sided slopes by differences, where [`exact_kink_slopes`] has none:
+/// second-order one-sided differences from solves at two points on each side, over a
+/// relative 1e-4 of the value; [(dF̄_ad/dv, dg/dv) below, the same above] and the
+/// integrations spent.
+fn difference_slopes(
     family: &CellFamily,
     at: &Solution,
     p: f64,
     jacobian: Option<&DMatrix<f64>>,
     neighbours: [Option<&BranchPoint>; 2],
-) -> Result<KinkNumbers, StageError> {
+) -> Result<([(f64, f64); 2], u64), StageError> {
     let v = family.value(p);
     // Relative to the value, with a floor near 0 in the sweep's own units (1 for a group,
     // the base value of an SI input).
@@ -265,12 +305,10 @@ pub(super) fn kink_numbers(
         method: family.method,
         ..Default::default()
     };
-    let test = |s: &Solution| s.unknowns.density_bottom - s.params.rho_l;
     // Each side's two solves in turn: the first from the line through the kink and the
     // branch point nearest it on that side (where there is one), the second from the line
-    // through the kink and the first, which misses it by O(ε²) instead of O(ε). The
-    // sides, and the tighter solve, run in parallel (the sweep, unlike the family with its
-    // caches, is shared freely).
+    // through the kink and the first, which misses it by O(ε²) instead of O(ε). The sides
+    // run in parallel (the sweep, unlike the family with its caches, is shared freely).
     let sweep = &family.sweep;
     let solve_at = |value: f64, guess: &Unknowns| {
         solve_near(
@@ -316,31 +354,60 @@ pub(super) fn kink_numbers(
             (&near, near_integrations),
             (&far, far.work.shooting_integrations),
         ]
-        .map(|(s, n)| (s.observables.f_ad, test(s), n)))
+        .map(|(s, n)| (s.observables.f_ad, kink_test(s), n)))
     };
-    let ((below, above), tight) = rayon::join(
-        || rayon::join(|| side(-eps, below), || side(eps, above)),
+    let (below, above) = rayon::join(|| side(-eps, below), || side(eps, above));
+    let (below, above) = (below?, above?);
+    let integrations = below.iter().chain(&above).map(|(_, _, n)| n).sum();
+    let at_kink = (at.observables.f_ad, kink_test(at));
+    let below = (
+        (3.0 * at_kink.0 - 4.0 * below[0].0 + below[1].0) / (2.0 * eps),
+        (3.0 * at_kink.1 - 4.0 * below[0].1 + below[1].1) / (2.0 * eps),
+    );
+    let above = (
+        (-3.0 * at_kink.0 + 4.0 * above[0].0 - above[1].0) / (2.0 * eps),
+        (-3.0 * at_kink.1 + 4.0 * above[0].1 - above[1].1) / (2.0 * eps),
+    );
+    Ok(([below, above], integrations))
+}
+
+/// The kink's test function g = ρ̄_B − ρ̄_l.
+fn kink_test(s: &Solution) -> f64 {
+    s.unknowns.density_bottom - s.params.rho_l
+}
+
+/// At a kink at coordinate `p`: the one-sided slopes of F_ad and of the test function
+/// g = ρ̄_B − ρ̄_l, exact from the sensitivities on each side ([`exact_kink_slopes`]; by
+/// differences of side solves where they fail), and the kink's uncertainty, g's error over
+/// its smaller slope. g's error is its value at the located point plus its change under a
+/// tighter integration.
+pub(super) fn kink_numbers(
+    family: &CellFamily,
+    at: &Solution,
+    p: f64,
+    jacobian: Option<&DMatrix<f64>>,
+    neighbours: [Option<&BranchPoint>; 2],
+) -> Result<KinkNumbers, StageError> {
+    let sweep = &family.sweep;
+    let (exact, tight) = rayon::join(
+        || exact_kink_slopes(sweep, at, p),
         || tighter_solve(at, jacobian),
     );
-    let (below, above) = (below?, above?);
-    let solved = [below[0], below[1], above[0], above[1]];
-    let mut integrations: u64 = solved.iter().map(|(_, _, n)| n).sum();
-    let one_sided = |f0: f64, [b1, b2, a1, a2]: [f64; 4]| {
-        (
-            (3.0 * f0 - 4.0 * b1 + b2) / (2.0 * eps),
-            (-3.0 * f0 + 4.0 * a1 - a2) / (2.0 * eps),
-        )
+    let (slopes, mut integrations, sensitivity_integrations) = match exact {
+        Some((slopes, n)) => (slopes, 0, n),
+        None => {
+            let (slopes, n) = difference_slopes(family, at, p, jacobian, neighbours)?;
+            (slopes, n, 0)
+        }
     };
-    let pick = |k: fn(&(f64, f64, u64)) -> f64| [0, 1, 2, 3].map(|i| k(&solved[i]));
-    let (slope_below, slope_above) = one_sided(at.observables.f_ad, pick(|s| s.0));
-    let g0 = test(at);
-    let (g_below, g_above) = one_sided(g0, pick(|s| s.1));
+    let [(slope_below, g_below), (slope_above, g_above)] = slopes;
+    let g0 = kink_test(at);
     let uncertainty = tight.ok().and_then(|(t, n)| {
         integrations += n;
         // The tighter solve has an error of its own: where errors fall as (tol)^α, the
         // located value's is at most |Δg| / (1 − r^−α) for a tightening by r.
         let error = g0.abs()
-            + (test(&t) - g0).abs() * tightening_factor(at.method, t.method)
+            + (kink_test(&t) - g0).abs() * tightening_factor(at.method, t.method)
             + jacobian.map_or(0.0, |j| {
                 residual_noise(j, at.observables.residual + t.observables.residual)
             });
@@ -353,5 +420,6 @@ pub(super) fn kink_numbers(
         slope_above,
         uncertainty,
         integrations,
+        sensitivity_integrations,
     })
 }

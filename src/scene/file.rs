@@ -177,6 +177,10 @@ pub struct SceneFile {
     /// comparison.
     #[serde(default)]
     pub references: Vec<ReferenceFile>,
+    /// Give every observable's sensitivity to every group (SI input in an SI scene) at
+    /// the marks and kinks of the branches: in summary.json, a CSV and elasticity charts.
+    #[serde(default)]
+    pub sensitivities: bool,
 }
 
 /// One axis of a parameter map in a scene file.

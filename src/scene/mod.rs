@@ -132,6 +132,9 @@ pub struct BranchSpec {
     /// Whether marks carry their profiles and error estimates (map rows need only the
     /// values).
     pub full_marks: bool,
+    /// Whether marks and kinks carry their sensitivities (the scene's `sensitivities`;
+    /// never for a map row).
+    pub sensitivities: bool,
     /// The curves its charts draw (the scene's `curves`; none for a map row): the branch
     /// is sampled finely enough to draw them.
     pub drawn: Vec<Drawn>,
@@ -184,6 +187,8 @@ pub struct Scene {
     pub maps: Vec<Map>,
     /// Printed values to compare with.
     pub references: Vec<Reference>,
+    /// Whether the branches' marks and kinks carry sensitivities.
+    pub sensitivities: bool,
 }
 
 /// A rejected scene: one line naming the file, the key path and the problem.

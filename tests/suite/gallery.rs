@@ -92,13 +92,20 @@ fn shipped_scenes_run_and_draw_what_they_ask_for() {
         let charts = files.iter().filter(|(n, _)| n.ends_with(".svg")).count();
         let marked: Vec<_> = r.branches.iter().filter(|b| !b.marks.is_empty()).collect();
         // Curves are drawn for the scene's branches (one parameter each here), profiles per
-        // marked branch, and one chart per map.
+        // marked branch, one chart per map, and where the scene asks for sensitivities an
+        // elasticity chart per branch.
         let curve_groups = usize::from(!r.branches.is_empty());
+        let elasticity_charts = if r.scene.sensitivities {
+            r.branches.len()
+        } else {
+            0
+        };
         assert_eq!(
             charts,
             r.scene.curves.len() * curve_groups
                 + r.scene.profiles.len() * marked.len()
-                + r.maps.len(),
+                + r.maps.len()
+                + elasticity_charts,
             "{}: charts nobody asked for",
             r.scene.name
         );

@@ -17,6 +17,7 @@ mod maps;
 mod output_dir;
 mod problems;
 mod reach_property;
+mod sensitivity;
 mod si;
 mod solver;
 mod sweep;

@@ -227,7 +227,7 @@ const WIDEST: usize = BOTTOM_DIRECTIONS.len() + PATHS_PER_PASS;
 /// [`ParamName::ALL`]: a fourth-order central difference of the path (the paths are closed
 /// forms: linear, exponential, power laws of SI inputs), with an error near 1e-12
 /// relative.
-fn path_rate((value, path): &ParamPath<'_>) -> [f64; 7] {
+pub fn path_rate((value, path): &ParamPath<'_>) -> [f64; 7] {
     let h = 1e-3 * value.abs().max(1e-2);
     let at = |v: f64| {
         let p = path(v);

@@ -9,7 +9,7 @@
 //! min() is a located mode change of the bottom segment.
 
 use crate::model::binding::Supply;
-use crate::model::equations::{idx, FreeMembrane, ShieldedCap, Side, STATE_DIM};
+use crate::model::equations::{idx, ContactRegion, FreeMembrane, ShieldedCap, Side, STATE_DIM};
 use crate::model::{Groups, Params};
 use crate::numerics::dual::Scalar;
 use crate::numerics::ode::{self, Node, OdeError, OdeStats, OdeSystem, Stepping, Tolerances};
@@ -20,7 +20,7 @@ mod jacobian;
 mod method;
 mod unknowns;
 
-pub use jacobian::{ParamPath, INTEGRATED_UNKNOWNS};
+pub use jacobian::{path_rate, ParamPath, INTEGRATED_UNKNOWNS};
 pub use method::{Method, MethodError};
 pub use unknowns::{Unknowns, UNKNOWNS};
 
@@ -190,6 +190,9 @@ pub struct Shooting<'t> {
     pub params: Params,
     /// Integration method.
     pub method: Method,
+    /// The side of min(ρ̄_B, ρ̄_l) the contact is held on (`None`: its values' side); see
+    /// [`Shooting::on_side`].
+    pub contact_supply: Option<Supply>,
     tally: &'t Tally,
 }
 
@@ -199,6 +202,7 @@ impl Shooting<'static> {
         Shooting {
             params,
             method,
+            contact_supply: None,
             tally: &UNCOUNTED,
         }
     }
@@ -210,8 +214,20 @@ impl<'t> Shooting<'t> {
         Shooting {
             params,
             method,
+            contact_supply: None,
             tally,
         }
+    }
+
+    /// The same map with the contact on side `supply` of min(ρ̄_B, ρ̄_l), whatever side its
+    /// values are on: at the saturation kink ρ̄_B = ρ̄_l, each side's derivative. The
+    /// contact's binding takes that side, and the bottom segment starts on it (and switches
+    /// at once where its density leaves that side): with a weak drift γ₃ the segment's
+    /// density stays within O(γ₃) of ρ̄_B over its whole length, so it is on the contact's
+    /// side too.
+    pub fn on_side(mut self, supply: Supply) -> Self {
+        self.contact_supply = Some(supply);
+        self
     }
 }
 
@@ -275,7 +291,11 @@ impl Shooting<'_> {
             Discretisation::Replay(grid) => Some(grid),
             _ => None,
         };
-        let (psi0, start) = x.contact_of().start_of(p, x.pressure_km);
+        let contact = ContactRegion {
+            supply: self.contact_supply,
+            ..x.contact_of()
+        };
+        let (psi0, start) = contact.start_of(p, x.pressure_km);
         if !(PI - values.shielding_front > psi0.re()) {
             return Err(ShootError::Domain(
                 "shielding front at or below the contact front",
@@ -283,7 +303,7 @@ impl Shooting<'_> {
         }
         let integrated = ode::integrate(
             &bottom_sys,
-            Supply::at(values.density_bottom, p.rho_l.re()),
+            contact.supply_of(p),
             psi0.ln(),
             start,
             x.shielding_front.rsub(PI).ln(),

@@ -40,6 +40,7 @@ impl<T: Scalar> Unknowns<T> {
             stretch: self.stretch_bottom,
             density: self.density_bottom,
             angle: self.contact_angle,
+            supply: None,
         }
     }
 

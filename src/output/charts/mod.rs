@@ -5,12 +5,14 @@
 
 mod accuracy;
 mod curves;
+mod elasticities;
 mod map;
 pub mod overlay;
 mod profiles;
 
 pub use accuracy::accuracy_chart;
 pub use curves::response_chart;
+pub use elasticities::elasticity_chart;
 pub use map::map_chart;
 pub use profiles::{profile_chart, shape_chart};
 
@@ -555,6 +557,14 @@ pub fn scene_charts(result: &SceneResult) -> Result<Vec<(String, String)>, Chart
                 _ => profile_chart(result, b, *profile)?,
             };
             files.push((super::profile_chart_file(&b.name, *profile), svg));
+        }
+    }
+    if result.scene.sensitivities {
+        for b in &result.branches {
+            files.push((
+                super::elasticity_chart_file(&b.name),
+                elasticity_chart(result, b)?,
+            ));
         }
     }
     for m in &result.maps {

@@ -111,6 +111,7 @@ pub(super) fn validate_branch(
         events: b.events,
         track,
         full_marks: true,
+        sensitivities: false,
         drawn: Vec::new(),
         start,
     })

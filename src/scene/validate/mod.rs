@@ -80,7 +80,11 @@ pub(super) fn validate(raw: SceneFile) -> Result<Scene, String> {
                 log: raw.log_curves.contains(&curve),
             })
             .collect();
-        branches.push(BranchSpec { drawn, ..branch });
+        branches.push(BranchSpec {
+            drawn,
+            sensitivities: raw.sensitivities,
+            ..branch
+        });
     }
     let mut maps: Vec<Map> = Vec::new();
     for (i, m) in raw.maps.iter().enumerate() {
@@ -117,6 +121,7 @@ pub(super) fn validate(raw: SceneFile) -> Result<Scene, String> {
         profiles: raw.profiles,
         maps,
         references,
+        sensitivities: raw.sensitivities,
     })
 }
 
