@@ -275,6 +275,22 @@ impl CellFamily {
         Ok((DVector::from_column_slice(&shot.residual), jac))
     }
 
+    /// Residual and the exact [F_x | one column per path] at `params` and `x` (see
+    /// [`Shooting::exact_jacobian_on`]), on a frozen grid if given.
+    pub(super) fn exact_jacobian_on(
+        &self,
+        params: &Params,
+        x: &DVector<f64>,
+        paths: &[ParamPath<'_>],
+        frozen: Option<&FrozenGrid>,
+    ) -> Result<(DVector<f64>, DMatrix<f64>), EvaluationError> {
+        let shooting = self.checked(params)?;
+        let unknowns = Unknowns::from_slice(x.as_slice());
+        let (shot, jac) =
+            shooting.exact_jacobian_on(&unknowns, paths, frozen.map(|f| f.grid.as_slice()))?;
+        Ok((DVector::from_column_slice(&shot.residual), jac))
+    }
+
     /// The step grid adapted at `params` and `x`, frozen (`None` for RK4, whose grid is
     /// fixed, and where `x` cannot be shot). The adaptive shot there is the point's
     /// evaluation: where the corrector converges at its start (or a later round starts

@@ -39,7 +39,7 @@ impl CellPlane {
         let along_b = |q: f64| sweep.params_at(q).with(free, a);
         let paths: [ParamPath<'_>; 2] = [(a, &along_a), (b, &along_b)];
         self.family
-            .jacobian_on(&self.params_at(a, b), x, &paths, frozen)
+            .exact_jacobian_on(&self.params_at(a, b), x, &paths, frozen)
     }
 }
 
