@@ -108,6 +108,59 @@ fn group_sensitivities_are_the_derivatives_of_full_solves() {
     }
 }
 
+/// With a weak drift (γ₃ = 1e-8) the free membrane's density stays within about 1e-8 of
+/// ρ̄_B, and on the ligand-limited side just below the kink the supply switch along the
+/// segment is grazed: moved with the state, it blew the derivatives up (F̄_ad's
+/// elasticity to ρ̄_l came out −25.8 instead of 0.93 with RK4 at 400 steps, −0.03 at
+/// another point, 0.893 with the adaptive default). Checked against differences of
+/// full solves at tol 1e-13 over a quarter of the distance to the kink (RK4's fixed grid
+/// makes F̄_ad rough there at 5e-8 relative as the grazed switch sweeps across its grid
+/// points), and on the receptor-limited side just past it.
+#[test]
+fn a_grazed_supply_switch_leaves_the_sensitivities_finite_and_right() {
+    let reference = Method::Adaptive { tol: 1e-13 };
+    let weak = Params {
+        gamma: 2.0 * std::f64::consts::PI * 1e-7,
+        gamma3: 1e-8,
+        ..Params::default()
+    };
+    let rho_l = cellad::model::ParamName::RhoL;
+    // The kink lies at ρ̄_l* = ρ̄_B of the saturated solution.
+    let saturated =
+        cellad::run::reach::solve_reaching(&weak.with(rho_l, 2.0), &settings(reference))
+            .unwrap()
+            .0;
+    let kink = saturated.unknowns.density_bottom;
+    for distance in [-1e-6, 7.8e-7] {
+        let p = weak.with(rho_l, kink - distance);
+        let truth = cellad::run::reach::solve_reaching(&p, &settings(reference))
+            .unwrap()
+            .0;
+        let h = 0.25 * distance.abs();
+        let at = |v: f64| solve_at(&p.with(rho_l, v), &truth, reference);
+        let (up, down) = (at(p.rho_l + h), at(p.rho_l - h));
+        let difference = (up.observables.f_ad - down.observables.f_ad) / (2.0 * h);
+        let scale = truth.observables.f_ad / p.rho_l;
+        for method in [RK4, Method::default(), reference] {
+            let base = solve_at(&p, &truth, method);
+            let (sets, _) = sensitivity::sides(&base, None).unwrap();
+            let k = sets[0].input_index(Input::Group(rho_l)).unwrap();
+            let exact = sets[0].observables[0].derivatives[k];
+            assert!(
+                (difference - exact).abs() < 3e-2 * scale,
+                "{method}, {distance:e} from the kink: exact {exact:e}, differences {difference:e}"
+            );
+            // Ligand-limited (below the kink) F̄_ad grows about as fast as ρ̄_l; saturated,
+            // not at all.
+            if distance > 0.0 {
+                assert!(exact > 0.5 * scale, "{exact:e}");
+            } else {
+                assert!(exact.abs() < 1e-6 * scale, "{exact:e}");
+            }
+        }
+    }
+}
+
 /// The SI inputs, observables in SI units included (whose scales move with the inputs too).
 #[test]
 fn si_sensitivities_are_the_derivatives_of_full_solves() {

@@ -162,7 +162,7 @@ impl Shooting<'_> {
         if j == Unknowns::SHIELDING_FRONT {
             let psi_end = PI - x.shielding_front;
             let bottom_sys =
-                SegmentSystem(FreeMembrane::at(&self.params, x.pressure_km, Side::Bottom));
+                SegmentSystem::new(FreeMembrane::at(&self.params, x.pressure_km, Side::Bottom));
             // dt₁/dφ_s = −1/ψ_end.
             let rate = bottom_sys.rhs(base.mode, psi_end.ln(), &base.bottom);
             for (b, r) in bottom.iter_mut().zip(rate) {

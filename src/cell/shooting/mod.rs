@@ -46,27 +46,58 @@ pub enum ShootError {
 /// Runge–Kutta steps that are not small against ψ lose order there. In s = ln ψ the
 /// system dy/ds = ψ f(ψ, y) is regular, so RK4 keeps order 4 for any contact size and
 /// the boundary layer of width δ at the contact front is resolved by construction.
-struct SegmentSystem<T = f64>(FreeMembrane<T>);
+/// The change of ρ̄ over the step holding a supply switch below which the switch is
+/// grazed ([`OdeSystem::grazing`]), relative to max(1, ρ̄_l).
+const GRAZED_DENSITY_CHANGE: f64 = 1e-6;
+
+struct SegmentSystem<T = f64> {
+    membrane: FreeMembrane<T>,
+    /// Receptor-limited over the whole segment, whatever its density: the receptor-limited
+    /// side of the kink, where ρ̄ ≤ ρ̄_B ≤ ρ̄_l everywhere (ρ̄ is largest at the contact
+    /// front), continued to points just past it.
+    receptor_limited: bool,
+}
+
+impl<T> SegmentSystem<T> {
+    /// The segment with the min() switch as its modes.
+    fn new(membrane: FreeMembrane<T>) -> Self {
+        SegmentSystem {
+            membrane,
+            receptor_limited: false,
+        }
+    }
+}
 
 impl<T: Scalar> OdeSystem<STATE_DIM, T> for SegmentSystem<T> {
     type Mode = Supply;
     fn rhs(&self, mode: Supply, s: T, y: &[T; STATE_DIM]) -> [T; STATE_DIM] {
         let psi = s.exp();
-        let mut d = self.0.rhs(mode, psi, y);
+        let mut d = self.membrane.rhs(mode, psi, y);
         for v in &mut d {
             *v = *v * psi;
         }
         d
     }
     fn switching(&self, mode: Supply, y: &[T; STATE_DIM]) -> Option<T> {
-        if self.0.side == Side::Top {
-            return None; // shielded: no binding, the switch is irrelevant
+        if self.membrane.side == Side::Top || self.receptor_limited {
+            // Shielded: no binding, the switch is irrelevant; or held receptor-limited.
+            return None;
         }
-        let excess = y[idx::DENSITY] - self.0.groups.rho_l;
+        let excess = y[idx::DENSITY] - self.membrane.groups.rho_l;
         Some(match mode {
             Supply::LigandLimited => excess,
             Supply::ReceptorLimited => -excess,
         })
+    }
+    fn grazing(&self) -> Option<f64> {
+        // min(ρ̄, ρ̄_l) is continuous: the binding force has a kink at the switch, no jump.
+        // Near the kink ρ̄ leaves ρ̄_l only slowly (ρ̄ is largest at the contact front, and
+        // with a weak drift it hardly varies): a switch where ρ̄ changes by less than
+        // 1e-6 over the step moves by more than the step under a change of ρ̄_l of 1e-6
+        // (a user's difference, a Newton step), and stays where it is in derivatives.
+        // Moved, it adds RK4's local error times dh*/dρ̄_l: F̄_ad's ρ̄_l-derivative came out
+        // −7e-3 instead of 2.6e-4 at γ₃ = 1e-8, where ρ̄ changes by 3e-8 a step.
+        Some(GRAZED_DENSITY_CHANGE * self.membrane.groups.rho_l.re().max(1.0))
     }
     fn next_mode(&self, mode: Supply) -> Supply {
         match mode {
@@ -221,10 +252,11 @@ impl<'t> Shooting<'t> {
 
     /// The same map with the contact on side `supply` of min(ρ̄_B, ρ̄_l), whatever side its
     /// values are on: at the saturation kink ρ̄_B = ρ̄_l, each side's derivative. The
-    /// contact's binding takes that side, and the bottom segment starts on it (and switches
-    /// at once where its density leaves that side): with a weak drift γ₃ the segment's
-    /// density stays within O(γ₃) of ρ̄_B over its whole length, so it is on the contact's
-    /// side too.
+    /// contact's binding takes that side, and so does the bottom segment: receptor-limited
+    /// throughout on that side (ρ̄ ≤ ρ̄_B everywhere), and on the ligand-limited side it
+    /// starts ligand-limited and switches where ρ̄ falls below ρ̄_l (at once, at the kink
+    /// itself). With a weak drift γ₃ the segment's density stays within O(γ₃) of ρ̄_B over
+    /// its whole length, so the segment's side matters as much as the contact's.
     pub fn on_side(mut self, supply: Supply) -> Self {
         self.contact_supply = Some(supply);
         self
@@ -262,11 +294,14 @@ impl Shooting<'_> {
         let p = groups;
         let values = x.values();
         check_domain(&values)?;
-        let bottom_sys = SegmentSystem(FreeMembrane {
-            groups: *groups,
-            pressure_km: x.pressure_km,
-            side: Side::Bottom,
-        });
+        let bottom_sys = SegmentSystem {
+            membrane: FreeMembrane {
+                groups: *groups,
+                pressure_km: x.pressure_km,
+                side: Side::Bottom,
+            },
+            receptor_limited: self.contact_supply == Some(Supply::ReceptorLimited),
+        };
         let method = self.method;
         fn stepping(method: Method, grid: Option<&[f64]>) -> Stepping<'_> {
             let tol = match method {

@@ -36,6 +36,16 @@ pub trait OdeSystem<const N: usize, T: Scalar = f64> {
     fn next_mode(&self, mode: Self::Mode) -> Self::Mode {
         mode
     }
+    /// For a right-hand side continuous across its switches (a kink, as of a min(),
+    /// rather than a jump): the change of the switching function over the step that holds
+    /// a switch below which the switch is *grazed*, and a derivative leaves it where it
+    /// is. Where the right-hand side is continuous, the switch's place changes the
+    /// solution only through the discretisation; moved with the state (dh* = −dg/(∂g/∂h))
+    /// a grazed switch would amplify that term by 1/(∂g/∂h), a derivative true only for
+    /// perturbations far below any tolerance. `None` (the default): every switch moves.
+    fn grazing(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// Error tolerances of the adaptive method.
@@ -424,7 +434,10 @@ impl<const N: usize, T: Scalar, S: OdeSystem<N, T>> Run<'_, N, T, S> {
             .switching(mode, &at(T::constant(h_event - dh), evaluations))?
             .re();
         let rate = (g_plus - g_minus) / (2.0 * dh);
-        if !(rate.is_finite() && rate != 0.0) {
+        let grazed = sys
+            .grazing()
+            .is_some_and(|least| (rate * h.re()).abs() < least);
+        if !(rate.is_finite() && rate != 0.0) || grazed {
             return Some((T::constant(h_event), y_fixed));
         }
         // h* as a dual: its value, and the derivatives of −(g − g(h*)) / rate.

@@ -4,7 +4,7 @@
 //! a reader sees at once which parameter dominates.
 
 use super::{branch_caption, caption_height, draw_caption, draw_err, si_symbol, symbol};
-use super::{tick, title_font, ChartError, PALETTE, SIZE};
+use super::{swept_value, tick, title_font, ChartError, PALETTE, SIZE};
 use crate::cell::sensitivity::{Input, Sensitivities};
 use crate::cell::{Curve, Quantity};
 use crate::format::significant;
@@ -19,6 +19,11 @@ const PANEL_FRAME: u32 = 84;
 
 /// Width of a character of a value label (11 px sans-serif), an upper estimate.
 const LABEL_CHAR: f64 = 6.6;
+
+/// Width of a character of a legend title (14 px sans-serif), an upper estimate; where
+/// the legend starts.
+const LEGEND_CHAR: f64 = 8.4;
+const LEGEND_LEFT: i32 = 60;
 
 /// Height of one input's row: a bar per observable in 80 % of it.
 fn row_height(bars: usize) -> u32 {
@@ -52,11 +57,9 @@ pub fn elasticity_chart(result: &SceneResult, b: &BranchResult) -> Result<String
     let mut panels: Vec<(String, &Sensitivities)> = Vec::new();
     let mut missing: Vec<String> = Vec::new();
     for (at, value, record) in sensitivity_points(b) {
-        let place = format!("{at}, {} = {}", b.param, significant(value, 6, 1e-3));
-        if record.sets().is_empty() {
-            if let crate::results::SensitivityRecord::Missing { error } = record {
-                missing.push(format!("{place}: {error}"));
-            }
+        let place = format!("{at}, {} = {}", b.param, swept_value(b.param, value));
+        if let crate::results::SensitivityRecord::Missing { error } = record {
+            missing.push(format!("{place}: {error}"));
         }
         for set in record.sets() {
             let side = set.side.map_or(String::new(), |s| {
@@ -69,17 +72,33 @@ pub fn elasticity_chart(result: &SceneResult, b: &BranchResult) -> Result<String
         "{}: elasticities ∂ln y/∂ln p along {}",
         result.scene.name, b.name
     );
+    // Points without sensitivities are named under the chart, with the reason.
     let mut caption = branch_caption(&result.scene, b);
-    if panels.is_empty() {
-        caption = match missing.is_empty() {
-            true => format!("no marks and no kink on this branch. {caption}"),
-            false => format!("{}. {caption}", missing.join("; ")),
-        };
+    if !missing.is_empty() {
+        caption = format!("none at {}. {caption}", missing.join("; "));
+    } else if panels.is_empty() {
+        caption = format!("no marks and no kink on this branch. {caption}");
     }
     let row = row_height(quantities.len());
     let rows_of = |set: &Sensitivities| set.inputs.len() as u32;
     let caption_h = caption_height(&caption, 14, SIZE.0);
-    let legend_h = 36;
+    // The legend: a swatch and a title per observable, wrapped into rows.
+    let mut legend: Vec<(i32, i32)> = Vec::new();
+    let (mut x, mut y) = (LEGEND_LEFT, 0);
+    // In an SI scene the observables with units are SI ones, and their elasticities too.
+    let legend_title = |q: &Quantity| match result.scene.si {
+        Some(_) => super::si_title(Curve::Of(*q)),
+        None => q.title(),
+    };
+    for q in &quantities {
+        let width = 34 + (LEGEND_CHAR * legend_title(q).chars().count() as f64).ceil() as i32;
+        if x > LEGEND_LEFT && x + width > SIZE.0 as i32 - 10 {
+            (x, y) = (LEGEND_LEFT, y + 22);
+        }
+        legend.push((x, y));
+        x += width;
+    }
+    let legend_h = 36 + legend.last().map_or(0, |l| l.1) as u32;
     let height = 50
         + legend_h
         + panels
@@ -100,16 +119,19 @@ pub fn elasticity_chart(result: &SceneResult, b: &BranchResult) -> Result<String
                 .pos(Pos::new(HPos::Center, VPos::Top)),
         ))
         .map_err(draw_err)?;
-        // The legend: one swatch per observable.
-        let mut x = 60;
-        for (k, q) in quantities.iter().enumerate() {
+        for (k, (q, &(x, y))) in quantities.iter().zip(&legend).enumerate() {
             let colour = PALETTE[k % PALETTE.len()];
-            root.draw(&Rectangle::new([(x, 56), (x + 18, 68)], colour.filled()))
-                .map_err(draw_err)?;
-            let label = q.title();
-            root.draw(&Text::new(label, (x + 24, 55), ("sans-serif", 14)))
-                .map_err(draw_err)?;
-            x += 34 + 7 * label.chars().count() as i32;
+            root.draw(&Rectangle::new(
+                [(x, 56 + y), (x + 18, 68 + y)],
+                colour.filled(),
+            ))
+            .map_err(draw_err)?;
+            root.draw(&Text::new(
+                legend_title(q),
+                (x + 24, 55 + y),
+                ("sans-serif", 14),
+            ))
+            .map_err(draw_err)?;
         }
         let mut top = 50 + legend_h;
         for (panel_title, set) in &panels {
@@ -184,16 +206,20 @@ fn draw_panel(
         .map_err(draw_err)?;
         for (j, q) in quantities.iter().enumerate() {
             let Some(e) = of(*q, k) else { continue };
+            // A bar too short to see is left out; its value is still written.
             let colour = PALETTE[j % PALETTE.len()];
             // F̄_ad's bar on top of its row.
             let y1 = base + 0.9 - 0.8 * j as f64 / bars;
             let y0 = base + 0.9 - 0.8 * (j + 1) as f64 / bars;
-            chart
-                .draw_series(std::iter::once(Rectangle::new(
-                    [(0.0, y0), (e, y1)],
-                    colour.filled(),
-                )))
-                .map_err(draw_err)?;
+            let (zero, _) = chart.backend_coord(&(0.0, y0));
+            if chart.backend_coord(&(e, y0)).0 != zero {
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(0.0, y0), (e, y1)],
+                        colour.filled(),
+                    )))
+                    .map_err(draw_err)?;
+            }
             // The value beside the bar's end, outside it; start-anchored either side (a
             // label left of a negative bar starts its estimated width before the end).
             let (ex, ey) = chart.backend_coord(&(e, 0.5 * (y0 + y1)));
