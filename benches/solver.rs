@@ -103,16 +103,16 @@ fn bratu(c: &mut Criterion) {
 
 /// One shot of the shooting map at a solution with a contact (ρ̄_l = 0.5), its exact
 /// Jacobian (one integration with sensitivities along five unknowns and one parameter
-/// path) and its forward-difference Jacobian (six integrations, in parallel).
+/// path), its forward-difference Jacobian (six integrations, in parallel), and a user's
+/// sensitivities there (seven paths, two per integration).
 fn jacobians(c: &mut Criterion) {
     use cellad::cell::shooting::{Discretisation, ParamPath, Shooting};
     use cellad::cell::Method;
     let p = Params::default()
         .with(ParamName::Gamma, 2.0 * std::f64::consts::PI * 1e-4)
         .with(ParamName::RhoL, 0.5);
-    let x = solve(&p, &sphere_guess(&p), &SolverSettings::default())
-        .unwrap()
-        .unknowns;
+    let solution = solve(&p, &sphere_guess(&p), &SolverSettings::default()).unwrap();
+    let x = solution.unknowns;
     let shooting = Shooting::new(p, Method::default());
     let path = |v: f64| p.with(ParamName::RhoL, v);
     let paths: [ParamPath<'_>; 1] = [(p.rho_l, &path)];
@@ -126,6 +126,10 @@ fn jacobians(c: &mut Criterion) {
     group.bench_function("forward-difference Jacobian (six integrations)", |b| {
         b.iter(|| shooting.jacobian_on(black_box(&x), &paths, None))
     });
+    group.bench_function(
+        "every observable's sensitivity to the seven groups (four passes)",
+        |b| b.iter(|| cellad::cell::sensitivity::sensitivities(black_box(&solution), None, None)),
+    );
     group.finish();
 }
 
