@@ -40,16 +40,16 @@ pub enum ShootError {
     },
 }
 
+/// The change of ρ̄ over the step holding a supply switch below which the switch is
+/// grazed ([`OdeSystem::grazing`]), relative to max(1, ρ̄_l).
+const GRAZED_DENSITY_CHANGE: f64 = 1e-6;
+
 /// The bottom segment as an ODE system in s = ln ψ, with the min() switch as its modes.
 ///
 /// The bottom pole ψ = 0 is a regular singular point (terms in 1/sin ψ); explicit
 /// Runge–Kutta steps that are not small against ψ lose order there. In s = ln ψ the
 /// system dy/ds = ψ f(ψ, y) is regular, so RK4 keeps order 4 for any contact size and
 /// the boundary layer of width δ at the contact front is resolved by construction.
-/// The change of ρ̄ over the step holding a supply switch below which the switch is
-/// grazed ([`OdeSystem::grazing`]), relative to max(1, ρ̄_l).
-const GRAZED_DENSITY_CHANGE: f64 = 1e-6;
-
 struct SegmentSystem<T = f64> {
     membrane: FreeMembrane<T>,
     /// Receptor-limited over the whole segment, whatever its density: the receptor-limited
