@@ -9,7 +9,9 @@
 
 use super::observables::{self, PHYSICAL};
 use super::quantity::Quantity;
-use super::shooting::{path_rate, ParamPath, ShootError, Shooting, Tally, Unknowns, UNKNOWNS};
+use super::shooting::{
+    central_rate, path_rate, ParamPath, ShootError, Shooting, Tally, Unknowns, UNKNOWNS,
+};
 use super::solve::Solution;
 use crate::model::binding::Supply;
 use crate::model::{Groups, ParamName, Params, SiName, SiParams};
@@ -272,10 +274,8 @@ pub fn along_paths(
         // (dx/dv, dgroups/dv) in one dual direction.
         let rates = path_rate(path);
         let seeded = std::array::from_fn(|i| Dual::<1>::new(xs[i], [dx_dv[(i, k)]]));
-        let groups = Groups::from_fn(|name| {
-            let i = ParamName::ALL.iter().position(|&n| n == name).unwrap_or(0);
-            Dual::<1>::new(params.get(name), [rates[i]])
-        });
+        let groups =
+            Groups::from_fn(|name| Dual::<1>::new(params.get(name), [rates[name.index()]]));
         let y = observables::physical(&groups, &Unknowns::from_array(seeded), side);
         out.unknowns.push(std::array::from_fn(|i| dx_dv[(i, k)]));
         out.groups.push(rates);
@@ -285,12 +285,10 @@ pub fn along_paths(
     Ok(out)
 }
 
-/// The derivative of a closed form `f` at `value` (a coordinate of order one): a
-/// fourth-order central difference, good to about 1e-12 relative (as [`path_rate`]).
+/// The derivative of a closed form `f` at `value` (a coordinate of order one), by
+/// [`central_rate`].
 pub fn rate_of(f: &dyn Fn(f64) -> f64, value: f64) -> f64 {
-    let h = 1e-3 * value.abs().max(1e-2);
-    (-f(value + 2.0 * h) + 8.0 * f(value + h) - 8.0 * f(value - h) + f(value - 2.0 * h))
-        / (12.0 * h)
+    central_rate(value, |c| [f(c)])[0]
 }
 
 /// How close ρ̄_B must be to ρ̄_l, relative to max(1, ρ̄_l), for a solution to count as at

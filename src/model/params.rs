@@ -36,6 +36,11 @@ impl ParamName {
         ParamName::RhoL,
     ];
 
+    /// Its place in [`ParamName::ALL`].
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
     /// The name used in scene files and on the command line.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -309,6 +314,13 @@ impl Params {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn each_name_indexes_its_place_in_all() {
+        for (k, name) in ParamName::ALL.into_iter().enumerate() {
+            assert_eq!(name.index(), k);
+        }
+    }
 
     #[test]
     fn default_is_valid_and_p0_positive() {

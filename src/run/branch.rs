@@ -289,23 +289,16 @@ fn record(
     };
     // In SI where the branch sweeps an SI input: its inputs at each point (ρ_l from the
     // point's ρ̄_l, which a tracked kink leaves free).
-    let record_of = |s: &Solution, p: f64| {
-        let si = family.sweep.si_at(p).map(|mut si| {
-            si.rho_l = s.params.rho_l * si.rho_r0;
-            si
-        });
-        SolutionRecord::new(s).with_si(si.as_ref())
-    };
-    for pt in &b.points {
-        result.points.push(record_of(&solution_at(pt)?, pt.p));
-    }
-    // The SI inputs at a point of an SI branch, for its sensitivities.
     let si_of = |s: &Solution, p: f64| {
         family.sweep.si_at(p).map(|mut si| {
             si.rho_l = s.params.rho_l * si.rho_r0;
             si
         })
     };
+    let record_of = |s: &Solution, p: f64| SolutionRecord::new(s).with_si(si_of(s, p).as_ref());
+    for pt in &b.points {
+        result.points.push(record_of(&solution_at(pt)?, pt.p));
+    }
     for e in &b.events {
         let s = solution_at(&e.point)?;
         let kind = event_kind(family, e, &s, &b.points, timing)

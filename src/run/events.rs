@@ -263,10 +263,9 @@ pub(super) struct KinkNumbers {
 fn exact_kink_slopes(sweep: &Sweep, at: &Solution, p: f64) -> Option<([(f64, f64); 2], u64)> {
     let path = |c: f64| sweep.params_at(c);
     let dv_dp = sensitivity::rate_of(&|c| sweep.value(c), p);
-    let rho_l = ParamName::ALL.iter().position(|&n| n == ParamName::RhoL)?;
     let side = |supply: Supply| -> Option<((f64, f64), u64)> {
         let d = sensitivity::along_paths(at, &[(p, &path)], Some(supply)).ok()?;
-        let g = d.unknowns[0][Unknowns::DENSITY_BOTTOM] - d.groups[0][rho_l];
+        let g = d.unknowns[0][Unknowns::DENSITY_BOTTOM] - d.groups[0][ParamName::RhoL.index()];
         Some(((d.observables[0][0] / dv_dp, g / dv_dp), d.integrations))
     };
     let (receptor, ligand) = rayon::join(

@@ -228,16 +228,22 @@ const WIDEST: usize = BOTTOM_DIRECTIONS.len() + PATHS_PER_PASS;
 /// forms: linear, exponential, power laws of SI inputs), with an error near 1e-12
 /// relative.
 pub fn path_rate((value, path): &ParamPath<'_>) -> [f64; 7] {
-    let h = 1e-3 * value.abs().max(1e-2);
-    let at = |v: f64| {
+    central_rate(*value, |v| {
         let p = path(v);
         ParamName::ALL.map(|name| p.get(name))
-    };
+    })
+}
+
+/// The derivative of each of the `N` components of a closed form `f` at `value` (a
+/// coordinate of order one): a fourth-order central difference with the step
+/// 1e-3 max(|value|, 1e-2), good to about 1e-12 relative.
+pub fn central_rate<const N: usize>(value: f64, f: impl Fn(f64) -> [f64; N]) -> [f64; N] {
+    let h = 1e-3 * value.abs().max(1e-2);
     let (a, b, c, d) = (
-        at(value + 2.0 * h),
-        at(value + h),
-        at(value - h),
-        at(value - 2.0 * h),
+        f(value + 2.0 * h),
+        f(value + h),
+        f(value - h),
+        f(value - 2.0 * h),
     );
     std::array::from_fn(|i| (-a[i] + 8.0 * b[i] - 8.0 * c[i] + d[i]) / (12.0 * h))
 }
@@ -347,10 +353,7 @@ impl Shooting<'_> {
         }
         let rates: Vec<[f64; 7]> = paths.iter().map(path_rate).collect();
         let groups = Groups::from_fn(|name| {
-            let i = ParamName::ALL
-                .iter()
-                .position(|&n| n == name)
-                .expect("a group");
+            let i = name.index();
             let mut group = Dual::constant(self.params.get(name));
             for (k, rate) in rates.iter().enumerate() {
                 group.derivatives[BOTTOM_DIRECTIONS.len() + k] = rate[i];

@@ -20,7 +20,7 @@ mod jacobian;
 mod method;
 mod unknowns;
 
-pub use jacobian::{path_rate, ParamPath, INTEGRATED_UNKNOWNS};
+pub use jacobian::{central_rate, path_rate, ParamPath, INTEGRATED_UNKNOWNS};
 pub use method::{Method, MethodError};
 pub use unknowns::{Unknowns, UNKNOWNS};
 
