@@ -499,7 +499,9 @@ impl TwoParameterProblem for OneParameter<'_> {
                 return Ok((f.clone(), j.clone()));
             }
         }
-        let (f, j) = self.problem.jacobian(x, a)?;
+        // The fold condition's gradient differences this Jacobian: the exact one, where
+        // the problem has it.
+        let (f, j) = self.problem.exact_jacobian(x, a)?;
         // [F_x | F_a | 0]: F_b vanishes.
         let mut padded = DMatrix::zeros(j.nrows(), j.ncols() + 1);
         padded.columns_mut(0, j.ncols()).copy_from(&j);

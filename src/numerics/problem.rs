@@ -1,6 +1,6 @@
 //! The problem the numerical methods are generic over: F(x, p) = 0 with n unknowns and
 //! one parameter. A problem gives its residual; everything else is an optional hook with
-//! a default: its Jacobian (forward differences), declared monitors, a discretisation
+//! a default: its Jacobian (forward differences), an exact one where it has it, declared monitors, a discretisation
 //! that adapts to the point ([`Freezable`]), a work budget.
 
 use super::error::{Error, Result};
@@ -16,6 +16,13 @@ pub trait ContinuationProblem {
     /// residual (step √ε max(|v|, 1) per component), so a problem needs only its residual.
     fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>)> {
         forward_differences(x, p, |x, p| self.residual(x, p))
+    }
+    /// F and [F_x | F_p] as exactly as the problem can give them (e.g. from an
+    /// integration with sensitivities), for where the Jacobian's own accuracy matters more
+    /// than its cost: tangents near a fold, the fold's refinement. Chord iterations keep
+    /// [`ContinuationProblem::jacobian`]. The default is that Jacobian.
+    fn exact_jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>)> {
+        self.jacobian(x, p)
     }
     /// The monitored test functions, declared once: an event is a sign change of one.
     /// Their values come from [`ContinuationProblem::monitor_values`], in this order.

@@ -375,6 +375,7 @@ fn record(
         });
     }
     timing.shooting_integrations += family.integrations();
+    timing.sensitivity_integrations += family.sensitivity_integrations();
     family.forget_evaluations();
     result.outcome = outcome(family, b, settings);
     Ok(())

@@ -122,6 +122,12 @@ impl CellFamily {
         self.tally.integrations()
     }
 
+    /// Integrations with sensitivities made so far (exact Jacobians: tangents near
+    /// folds, fold refinement).
+    pub fn sensitivity_integrations(&self) -> u64 {
+        self.tally.sensitivity_integrations()
+    }
+
     /// Integration steps taken so far (see [`CellFamily::budget`]).
     pub fn steps(&self) -> u64 {
         self.tally.steps()
@@ -450,6 +456,16 @@ impl ContinuationProblem for CellFamily {
         let sweep = &self.sweep;
         let path = |q: f64| sweep.params_at(q);
         Ok(self.jacobian_on(&self.params_at(p), x, &[(p, &path)], None)?)
+    }
+
+    fn exact_jacobian(
+        &self,
+        x: &DVector<f64>,
+        p: f64,
+    ) -> numerics::Result<(DVector<f64>, DMatrix<f64>)> {
+        let sweep = &self.sweep;
+        let path = |q: f64| sweep.params_at(q);
+        Ok(self.exact_jacobian_on(&self.params_at(p), x, &[(p, &path)], None)?)
     }
 
     fn monitors(&self) -> Vec<Monitor> {

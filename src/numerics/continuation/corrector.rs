@@ -84,7 +84,11 @@ impl Equations<'_> {
 
 /// A problem's residual has n components and its [F_x | F_p] is n × (n + 1), or the
 /// linear algebra downstream would panic: a problem that breaks this is refused here.
-fn checked_shape(n: usize, f: &DVector<f64>, jacobian: Option<&DMatrix<f64>>) -> Result<()> {
+pub(super) fn checked_shape(
+    n: usize,
+    f: &DVector<f64>,
+    jacobian: Option<&DMatrix<f64>>,
+) -> Result<()> {
     if f.len() != n {
         return Err(crate::numerics::Error::Input(
             "the residual has another number of components than dim()",

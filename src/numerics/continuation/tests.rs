@@ -240,6 +240,78 @@ fn follows_a_fold_locates_it_and_lands_on_marks() {
     }
 }
 
+/// The parabola with a coarse chord Jacobian (forward differences with step 1e-3, so
+/// its F_x = 2 x0 + 1e-3 is singular at x0 = −5e-4, not at the fold) and an analytic exact
+/// one, counted.
+struct CoarseParabola {
+    exact_calls: std::cell::Cell<u64>,
+}
+impl ContinuationProblem for CoarseParabola {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn residual(&self, x: &DVector<f64>, p: f64) -> Result<DVector<f64>> {
+        Parabola.residual(x, p)
+    }
+    fn jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>)> {
+        let f = self.residual(x, p)?;
+        let mut j = DMatrix::zeros(2, 3);
+        for k in 0..3 {
+            let (mut moved, mut q) = (x.clone(), p);
+            match k {
+                2 => q += 1e-3,
+                _ => moved[k] += 1e-3,
+            }
+            j.set_column(k, &((self.residual(&moved, q)? - &f) / 1e-3));
+        }
+        Ok((f, j))
+    }
+    fn exact_jacobian(&self, x: &DVector<f64>, p: f64) -> Result<(DVector<f64>, DMatrix<f64>)> {
+        self.exact_calls.set(self.exact_calls.get() + 1);
+        Parabola.jacobian(x, p)
+    }
+}
+
+/// Tangents near a fold and the fold's refinement take the problem's exact Jacobian, the
+/// chord iterations its ordinary one: with a coarse ordinary Jacobian the branch still
+/// goes round the fold, and the fold lands where the exact F_x is singular (x0 = 0,
+/// p = 1), not where the coarse one is (x0 = −5e-4, p = 1 − 2.5e-7).
+#[test]
+fn the_fold_is_refined_on_the_exact_jacobian_where_the_problem_has_one() {
+    let problem = CoarseParabola {
+        exact_calls: std::cell::Cell::new(0),
+    };
+    let settings = ContinuationSettings::builder()
+        .ds(0.1)
+        .ds_max(0.2)
+        .max_points(60)
+        .build()
+        .unwrap();
+    let b = walk(
+        &problem,
+        DVector::from_vec(vec![-1.0, -1.0]),
+        0.0,
+        2.0,
+        None,
+        &settings,
+    );
+    let fold = b
+        .events
+        .iter()
+        .find(|e| e.kind == EventKind::Fold)
+        .expect("fold found");
+    assert!(fold.converged);
+    assert!((fold.point.p - 1.0).abs() < 1e-12, "{}", fold.point.p);
+    assert!(fold.point.x[0].abs() < 1e-8, "{}", fold.point.x[0]);
+    assert!(problem.exact_calls.get() > 0);
+    // Every point is on the branch to the Newton tolerance, the coarse chord Jacobian
+    // notwithstanding, and the branch continues past the fold.
+    for pt in &b.points {
+        assert!((pt.x[0] * pt.x[0] + pt.p - 1.0).abs() < 1e-9, "{pt:?}");
+    }
+    assert!(b.points.iter().any(|pt| pt.x[0] > 0.5));
+}
+
 /// The parabola with a terminal monitor: the branch must stop exactly where x0 = -0.5
 /// (p = 0.75), before reaching the end value.
 struct Bounded;

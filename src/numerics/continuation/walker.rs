@@ -133,10 +133,12 @@ impl Walker<'_> {
         self.metric.normalize(self.chord.lu.solve(&m, &rhs)?)
     }
 
-    /// A fresh [F_x | F_p] of the problem at (x, p), stored for the linear solver (and,
-    /// unlike [`Walker::refresh`]'s, not made the chord Jacobian).
+    /// The problem's exact [F_x | F_p] at (x, p) ([`ContinuationProblem::exact_jacobian`]),
+    /// stored for the linear solver (and, unlike [`Walker::refresh`]'s, not made the chord
+    /// Jacobian).
     pub(super) fn exact_jacobian(&mut self, x: &DVector<f64>, p: f64) -> Result<StoredMatrix> {
-        let (_, jac) = Equations::Problem(self.problem).jacobian(x, p)?;
+        let (f, jac) = self.problem.exact_jacobian(x, p)?;
+        super::corrector::checked_shape(x.len(), &f, Some(&jac))?;
         self.work.jacobian_evaluations += 1;
         Ok(self.settings.newton().linear_solver().store(jac))
     }
