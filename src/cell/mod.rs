@@ -1,6 +1,7 @@
 //! The adhesion model as a numerical problem: the two-segment shooting map with its
 //! eight unknowns, observables and identities of a solution, and the continuation problems.
 
+pub mod bending;
 pub mod error;
 pub mod observables;
 pub mod problem;

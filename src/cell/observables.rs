@@ -86,6 +86,9 @@ pub enum Violation {
     /// stops a branch. (Summaries of earlier versions call it `force_balance_unresolved`.)
     #[serde(alias = "force_balance_unresolved")]
     AccuracyNotMet,
+    /// With bending (MODEL.md §11): the substrate's line reaction on the contact edge
+    /// pulls (q̄ < 0), so the membrane next to the edge would pass through the substrate.
+    EdgeReactionNegative,
 }
 
 impl std::fmt::Display for Violation {
@@ -103,6 +106,9 @@ impl std::fmt::Display for Violation {
             Violation::AccuracyNotMet => {
                 "the identities miss the requested accuracy: the estimated error exceeds its bound"
             }
+            Violation::EdgeReactionNegative => {
+                "the line reaction at the contact edge pulls the membrane down"
+            }
         })
     }
 }
@@ -118,6 +124,7 @@ impl Violation {
             Violation::ShieldingFrontBelowContact => "shielding_front_below_contact",
             Violation::ContactBeyondPole => "contact_beyond_pole",
             Violation::AccuracyNotMet => "accuracy_not_met",
+            Violation::EdgeReactionNegative => "edge_reaction_negative",
         }
     }
 

@@ -2,10 +2,10 @@
 
 use super::outdir::{prepare_dirs, Kind};
 use super::CliError;
-use cellad::cell::{sensitivity, Method, SolverSettings};
+use cellad::cell::{sensitivity, Method, SolverSettings, Violation};
 use cellad::model::{Params, SiParams};
 use cellad::output::{self, table};
-use cellad::run::{accuracy, reach};
+use cellad::run::{accuracy, bending, reach};
 use std::path::Path;
 
 /// `cellad-cont solve`: one solution, from a saved point where one is given (else, or
@@ -22,6 +22,9 @@ pub fn solve_command(
         method,
         ..Default::default()
     };
+    if params.kappa_b != 0.0 {
+        return bending_solve(params, &settings, json, with_sensitivities);
+    }
     let from_saved = saved.and_then(|s| {
         cellad::cell::solve(params, &s.unknowns, &settings)
             .ok()
@@ -70,11 +73,15 @@ pub fn solve_command(
             why: e.to_string(),
         });
     }
-    if solution.is_valid() {
+    judged(output, &solution.violations)
+}
+
+/// The printed `output`, or where `violations` are found, it with an error naming them.
+fn judged(output: String, violations: &[Violation]) -> Result<String, CliError> {
+    if violations.is_empty() {
         return Ok(output);
     }
-    let why: Vec<String> = solution
-        .violations
+    let why: Vec<String> = violations
         .iter()
         .map(|v| format!("{v} ({})", v.name()))
         .collect();
@@ -82,6 +89,50 @@ pub fn solve_command(
         output,
         why: format!("the solution is not valid: {}", why.join("; ")),
     })
+}
+
+/// `solve` with κ̄_b > 0 (MODEL.md §11): the fluid solution at the same groups, then the
+/// bending one ([`bending::solve_bending`]); printed beside each other.
+fn bending_solve(
+    params: &Params,
+    settings: &SolverSettings,
+    json: bool,
+    with_sensitivities: bool,
+) -> Result<String, CliError> {
+    if with_sensitivities {
+        return Err(CliError::Input(
+            "--sensitivities: not supported with bending (kappa_b > 0) yet".into(),
+        ));
+    }
+    let spinner = super::progress::Spinner::new();
+    let outcome = bending::solve_bending(params, settings);
+    drop(spinner);
+    let (b, fluid) = match outcome.map_err(CliError::Failed)? {
+        bending::BendingOutcome::FreeSphere(sphere) => {
+            let note = "the free sphere: without binding it solves the shape equation for every \
+                        kappa_b (C = 4, G = 0), with a point contact and no edge";
+            return Ok(if json {
+                let mut v = table::solve_json(&sphere, None);
+                v["params"]["kappa_b"] = params.kappa_b.into();
+                v["route"] = note.into();
+                v.to_string()
+            } else {
+                format!("{}  {note}\n", table::solve_table(&sphere, None))
+            });
+        }
+        bending::BendingOutcome::Solved { bending, fluid } => (bending, fluid),
+    };
+    let tol = settings.method.accuracy();
+    let rows = b
+        .profile(tol)
+        .map_err(|e| CliError::Failed(e.to_string()))?;
+    let violations = b.violations(&rows, tol);
+    let output = if json {
+        table::bending_json(&b, &fluid, &violations).to_string()
+    } else {
+        table::bending_table(&b, &fluid, &violations)
+    };
+    judged(output, &violations)
 }
 
 /// `cellad-cont accuracy`: error against run time at one parameter set (its reference

@@ -1,8 +1,9 @@
-//! The physics of the adhesion model (MODEL.md §1–§5) and nothing numerical.
+//! The physics of the adhesion model (MODEL.md §1–§5, and §11: bending) and nothing numerical.
 //!
 //! Everything here is a pure function of the dimensionless groups and the local
 //! membrane state (and `units`, the SI inputs and scales of §10); integrators, shooting and continuation live elsewhere.
 
+pub mod bending;
 pub mod binding;
 pub mod equations;
 pub mod membrane;

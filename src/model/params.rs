@@ -22,6 +22,9 @@ pub enum ParamName {
     H0,
     /// ρ̄_l: ligand density on the substrate.
     RhoL,
+    /// κ̄_b: bending stiffness (MODEL.md §11); 0, the default, is the fluid model. Not one
+    /// of [`ParamName::ALL`], the fluid model's seven.
+    KappaB,
 }
 
 impl ParamName {
@@ -36,7 +39,19 @@ impl ParamName {
         ParamName::RhoL,
     ];
 
-    /// Its place in [`ParamName::ALL`].
+    /// Every parameter a scene or `--set` may name: the seven groups and κ̄_b.
+    pub const EVERY: [ParamName; 8] = [
+        ParamName::R0,
+        ParamName::Zeta,
+        ParamName::Kappa,
+        ParamName::Gamma,
+        ParamName::Gamma3,
+        ParamName::H0,
+        ParamName::RhoL,
+        ParamName::KappaB,
+    ];
+
+    /// Its place in [`ParamName::EVERY`] (in [`ParamName::ALL`], for the seven groups).
     pub fn index(self) -> usize {
         self as usize
     }
@@ -51,6 +66,7 @@ impl ParamName {
             ParamName::Gamma3 => "gamma3",
             ParamName::H0 => "h0",
             ParamName::RhoL => "rho_l",
+            ParamName::KappaB => "kappa_b",
         }
     }
 
@@ -64,12 +80,13 @@ impl ParamName {
             ParamName::Gamma3 => "receptor drift γ₃",
             ParamName::H0 => "contact gap h̄₀",
             ParamName::RhoL => "ligand density ρ̄_l",
+            ParamName::KappaB => "bending stiffness κ̄_b",
         }
     }
 
     /// Parse a CLI / scene name.
     pub fn parse(name: &str) -> Option<ParamName> {
-        ParamName::ALL.into_iter().find(|p| p.as_str() == name)
+        ParamName::EVERY.into_iter().find(|p| p.as_str() == name)
     }
 
     /// The allowed range in words, for error messages.
@@ -122,8 +139,8 @@ pub enum ParamsError {
     },
 }
 
-/// The seven dimensionless groups of MODEL.md §1.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// The seven dimensionless groups of MODEL.md §1, and κ̄_b of §11.
+#[derive(Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Params {
     /// r̄₀ = 2r₀/R.
@@ -140,6 +157,33 @@ pub struct Params {
     pub h0: f64,
     /// ρ̄_l = ρ_l / ρ_r0.
     pub rho_l: f64,
+    /// κ̄_b = κ_b / (K_m (2r₀)²), the bending stiffness (MODEL.md §11). 0 is the fluid
+    /// model, and is left out of output, so that files of fluid runs are as they were.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub kappa_b: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+impl fmt::Debug for Params {
+    /// As derived, but without κ̄_b where it is 0: a scene's fingerprint hashes its debug
+    /// form, and a fluid scene's stays what it was before κ̄_b existed.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let mut d = f.debug_struct("Params");
+        d.field("r0", &self.r0)
+            .field("zeta", &self.zeta)
+            .field("kappa", &self.kappa)
+            .field("gamma", &self.gamma)
+            .field("gamma3", &self.gamma3)
+            .field("h0", &self.h0)
+            .field("rho_l", &self.rho_l);
+        if self.kappa_b != 0.0 {
+            d.field("kappa_b", &self.kappa_b);
+        }
+        d.finish()
+    }
 }
 
 /// The seven groups as numbers of type `T`: values (`f64`), or values with their
@@ -186,11 +230,14 @@ impl Params {
 }
 
 impl fmt::Display for Params {
-    /// "r0 = 3, zeta = 0.5, …": every group by its scene name.
+    /// "r0 = 3, zeta = 0.5, …": every group by its scene name, and κ̄_b where it is not 0.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         for (k, name) in ParamName::ALL.iter().enumerate() {
             let sep = if k == 0 { "" } else { ", " };
             write!(f, "{sep}{name} = {}", Exact(self.get(*name)))?;
+        }
+        if self.kappa_b != 0.0 {
+            write!(f, ", kappa_b = {}", Exact(self.kappa_b))?;
         }
         Ok(())
     }
@@ -212,6 +259,7 @@ impl Default for Params {
             gamma3: 1e-5,
             h0: 0.35,
             rho_l: 1.0,
+            kappa_b: 0.0,
         }
     }
 }
@@ -227,6 +275,7 @@ impl Params {
             ParamName::Gamma3 => self.gamma3,
             ParamName::H0 => self.h0,
             ParamName::RhoL => self.rho_l,
+            ParamName::KappaB => self.kappa_b,
         }
     }
 
@@ -240,6 +289,7 @@ impl Params {
             ParamName::Gamma3 => &mut self.gamma3,
             ParamName::H0 => &mut self.h0,
             ParamName::RhoL => &mut self.rho_l,
+            ParamName::KappaB => &mut self.kappa_b,
         };
         // −0 is 0: keep it out of output.
         *slot = if value == 0.0 { 0.0 } else { value };
@@ -259,7 +309,7 @@ impl Params {
 
     /// Check every group against MODEL.md §1; the first violation is returned.
     pub fn validate(&self) -> Result<(), ParamsError> {
-        for name in ParamName::ALL {
+        for name in ParamName::EVERY {
             let value = self.get(name);
             let ok = value.is_finite()
                 && match name {
@@ -317,9 +367,10 @@ mod tests {
 
     #[test]
     fn each_name_indexes_its_place_in_all() {
-        for (k, name) in ParamName::ALL.into_iter().enumerate() {
+        for (k, name) in ParamName::EVERY.into_iter().enumerate() {
             assert_eq!(name.index(), k);
         }
+        assert_eq!(ParamName::ALL, ParamName::EVERY[..7]);
     }
 
     #[test]
@@ -355,7 +406,7 @@ mod tests {
 
     #[test]
     fn non_finite_and_negative_are_rejected() {
-        for name in ParamName::ALL {
+        for name in ParamName::EVERY {
             for bad in [f64::NAN, f64::INFINITY, -1.0] {
                 let err = Params::default().with(name, bad).validate().unwrap_err();
                 assert!(

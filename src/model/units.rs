@@ -249,6 +249,7 @@ fn made_of(e: &ParamsError) -> &'static str {
             ParamName::Gamma3 => " (gamma3 = M R C/(D (2 r0)^5): from M, R, C, D, r0)",
             ParamName::H0 => " (h0 = h0/(2 r0): from h0 and r0)",
             ParamName::RhoL => " (rho_l = rho_l/rho_r0)",
+            ParamName::KappaB => " (kappa_b = bending_modulus/(K_m (2 r0)^2))",
         },
         _ => "",
     }
@@ -325,6 +326,7 @@ impl SiParams {
             gamma3: self.m * self.big_r * self.c / (self.d * d5),
             h0: self.h0 / d,
             rho_l: self.rho_l / self.rho_r0,
+            kappa_b: 0.0,
         }
     }
 

@@ -1,8 +1,9 @@
 //! Tables and JSON that `solve` and `accuracy` print.
 
+use crate::cell::bending::BendingSolution;
 use crate::cell::quantity::SiValues;
 use crate::cell::sensitivity::Sensitivities;
-use crate::cell::{Observables, Quantity, Solution};
+use crate::cell::{Observables, Quantity, Solution, Violation};
 use crate::format::with_unit;
 use crate::model::{ParamName, Params, SiName, SiParams};
 use crate::results::{AccuracyReport, SolutionRecord};
@@ -214,4 +215,136 @@ pub fn sensitivities_table(sets: &[Sensitivities]) -> String {
         }
     }
     out
+}
+
+/// One observable of a bending solution: its name, value, the fluid model's value at the
+/// same groups (where it has one) and what it is.
+fn bending_rows(
+    b: &BendingSolution,
+    fluid: &Observables,
+) -> Vec<(&'static str, f64, Option<f64>, &'static str)> {
+    let o = &b.observables;
+    vec![
+        (
+            "F_ad",
+            o.f_ad,
+            Some(fluid.f_ad),
+            "adhesion force F̄_ad (line reaction included)",
+        ),
+        ("F_ad_km", o.f_ad_km, Some(fluid.f_ad_km), "F̄_ad·P0"),
+        ("p_f", o.p_f, Some(fluid.p_f), "fluid pressure p̄_f"),
+        ("p_c", o.p_c, Some(fluid.p_c), "contact pressure p̄_c"),
+        ("p_m", o.p_m, Some(fluid.p_m), "membrane tension σ̄"),
+        ("height", o.height, Some(fluid.height), "height h̄_T"),
+        ("u_c", o.u_c, Some(fluid.u_c), "contact radius ū_c"),
+        ("phi_c", o.phi_c, Some(fluid.phi_c), "contact edge φ_c"),
+        ("phi_s", o.phi_s, Some(fluid.phi_s), "shielding front φ_s"),
+        (
+            "rho_b",
+            o.rho_b,
+            Some(fluid.rho_b),
+            "contact receptor density ρ̄_B",
+        ),
+        (
+            "rho_t",
+            o.rho_t,
+            Some(fluid.rho_t),
+            "top receptor density ρ̄_T",
+        ),
+        (
+            "lambda_b",
+            o.lambda_b,
+            Some(fluid.lambda_b),
+            "contact stretch λ_B",
+        ),
+        (
+            "lambda_t",
+            o.lambda_t,
+            Some(fluid.lambda_t),
+            "top stretch λ_T",
+        ),
+        (
+            "edge_reaction",
+            o.edge_reaction,
+            None,
+            "line reaction q̄ = −κ̄_b G_c",
+        ),
+        (
+            "edge_curvature_rate",
+            o.edge_curvature_rate,
+            None,
+            "G_c = dC/ds̄ at the edge",
+        ),
+        (
+            "top_curvature",
+            o.top_curvature,
+            None,
+            "curvature C_T at the top pole",
+        ),
+        ("bending_energy", o.bending_energy, None, "∫ (κ̄_b/2) C² dā"),
+        ("boundary_layer", o.boundary_layer, None, "ℓ = √(κ̄_b/σ̄)"),
+    ]
+}
+
+/// A bending solution as a table, the fluid model's values beside.
+pub fn bending_table(b: &BendingSolution, fluid: &Solution, violations: &[Violation]) -> String {
+    let mut out = String::from("parameters\n");
+    for name in ParamName::EVERY {
+        out.push_str(&format!(
+            "  {:<8} {:>14.6e}   {}\n",
+            name.as_str(),
+            b.params.get(name),
+            name.description()
+        ));
+    }
+    out.push_str(&format!(
+        "solution with bending {:>31}\n",
+        "fluid (kappa_b = 0)"
+    ));
+    for (name, value, at_zero, title) in bending_rows(b, &fluid.observables) {
+        let beside = at_zero.map_or(String::new(), |v| format!("{v:>18.12}"));
+        out.push_str(&format!(
+            "  {name:<20} {value:>18.12} {beside:>18}   {title}\n"
+        ));
+    }
+    let o = &b.observables;
+    out.push_str("checks\n");
+    for (name, value) in [
+        ("residual", o.residual),
+        ("force_balance_error", o.force_balance_error),
+        ("volume_error", o.volume_error),
+        ("receptor_error", o.receptor_error),
+    ] {
+        out.push_str(&format!("  {name:<20} {value:>10.2e}\n"));
+    }
+    let validity = if violations.is_empty() {
+        "valid".to_string()
+    } else {
+        let names: Vec<&str> = violations.iter().map(|v| v.name()).collect();
+        format!("INVALID: {}", names.join(", "))
+    };
+    out.push_str(&format!(
+        "  {validity}; {} pieces ({} above the shielding front), {} Newton iterations\n",
+        b.layout.pieces(),
+        b.layout.top,
+        b.newton_iterations
+    ));
+    out
+}
+
+/// A bending solution as JSON: `params` (κ̄_b included), its observables, the fluid
+/// model's at the same groups (`fluid`), `layout`, `valid` and `violations`.
+pub fn bending_json(
+    b: &BendingSolution,
+    fluid: &Solution,
+    violations: &[Violation],
+) -> serde_json::Value {
+    let mut v = serde_json::to_value(b.observables).expect("observables serialise");
+    v["params"] = serde_json::to_value(b.params).expect("params serialise");
+    v["fluid"] = serde_json::to_value(SolutionRecord::new(fluid)).expect("records serialise");
+    v["layout"] = serde_json::to_value(b.layout).expect("layout serialises");
+    v["newton_iterations"] = json!(b.newton_iterations);
+    v["valid"] = json!(violations.is_empty());
+    v["violations"] = json!(violations.iter().map(|v| v.name()).collect::<Vec<_>>());
+    v
 }

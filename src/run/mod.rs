@@ -3,6 +3,7 @@
 //! thread count. Map rows run after their columns, which give their starting points.
 
 pub mod accuracy;
+pub mod bending;
 mod branch;
 pub mod error;
 mod events;

@@ -169,6 +169,7 @@ fn random_solves_never_panic_or_return_nan() {
             gamma3: 10f64.powf(r.uniform(-9.0, -2.0)),
             h0: r.uniform(0.05, 1.0),
             rho_l: r.uniform(0.0, 3.0),
+            kappa_b: 0.0,
         };
         if p.validate().is_err() {
             continue;

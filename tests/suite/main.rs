@@ -6,6 +6,7 @@
 mod common;
 
 mod accuracy;
+mod bending;
 mod charts;
 mod cli_reach;
 mod cli_solve;

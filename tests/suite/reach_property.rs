@@ -30,6 +30,7 @@ fn case(seed: u64, i: u64) -> Params {
         gamma3: r.log(1e-10, 1e-1),
         h0: r.log(1e-2, 2.0),
         rho_l: r.log(1e-3, 10.0),
+        kappa_b: 0.0,
     }
 }
 

@@ -161,6 +161,22 @@ pub fn integrate<const N: usize, T: Scalar, S: OdeSystem<N, T>>(
     stepping: Stepping<'_>,
     keep_nodes: bool,
 ) -> Result<Segment<N, S::Mode, T>, OdeError> {
+    integrate_at_most(sys, mode, t0, y0, t1, stepping, keep_nodes, MAX_STEPS)
+}
+
+/// [`integrate`] with at most `max_steps` steps beyond those it was given (instead of
+/// [`MAX_STEPS`]): a caller whose guesses may be far off bounds the work one costs.
+#[allow(clippy::too_many_arguments)]
+pub fn integrate_at_most<const N: usize, T: Scalar, S: OdeSystem<N, T>>(
+    sys: &S,
+    mode: S::Mode,
+    t0: T,
+    y0: [T; N],
+    t1: T,
+    stepping: Stepping<'_>,
+    keep_nodes: bool,
+    max_steps: usize,
+) -> Result<Segment<N, S::Mode, T>, OdeError> {
     let mut run = Run {
         sys,
         t: t0,
@@ -181,7 +197,7 @@ pub fn integrate<const N: usize, T: Scalar, S: OdeSystem<N, T>>(
         t0,
         span: t1 - t0,
         max_error: 0.0,
-        max_steps: MAX_STEPS
+        max_steps: max_steps
             + match stepping {
                 Stepping::Rk4 { steps } => steps,
                 Stepping::Replay(grid, _) => grid.len(),

@@ -52,6 +52,7 @@ fn symbol(p: ParamName) -> &'static str {
         ParamName::Gamma3 => "γ₃",
         ParamName::H0 => "h̄₀",
         ParamName::RhoL => "ρ̄_l",
+        ParamName::KappaB => "κ̄_b",
     }
 }
 

@@ -124,6 +124,12 @@ pub(super) fn swept(
     name: &str,
     at: &str,
 ) -> Result<(ParamName, Option<SiAxis>), String> {
+    if ParamName::parse(name) == Some(ParamName::KappaB) {
+        return Err(format!(
+            "{at}.param = {name:?}: branches and maps in kappa_b are not supported yet; \
+             `cellad-cont solve --set kappa_b=VALUE` solves one point with it"
+        ));
+    }
     match si {
         None => ParamName::parse(name).map(|p| (p, None)).ok_or_else(|| {
             let allowed: Vec<&str> = ParamName::ALL.iter().map(|p| p.as_str()).collect();

@@ -38,6 +38,13 @@ pub(super) fn validate(raw: SceneFile) -> Result<Scene, String> {
         ),
         e => format!("params: {e}"),
     })?;
+    if params.kappa_b != 0.0 {
+        return Err(format!(
+            "params.kappa_b = {}: scenes with bending are not supported yet; \
+             `cellad-cont solve --set kappa_b=VALUE` solves one point with it",
+            Exact(params.kappa_b)
+        ));
+    }
     if raw.branches.is_empty() && raw.maps.is_empty() {
         return Err("branches: at least one branch (or map) is required".into());
     }

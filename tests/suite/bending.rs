@@ -1,0 +1,314 @@
+//! Bending stiffness (MODEL.md §11): the shape equation, the pole series, the force
+//! carried along the profile, the global force balance, the limit κ̄_b → 0 and its
+//! rates, the monotone response, the Jacobian, and the command line.
+
+use crate::common::run;
+use cellad::cell::bending::{
+    solve_from_fluid, solve_problem, BendingProblem, BendingSolution, Layout,
+};
+use cellad::cell::{Solution, SolverSettings};
+use cellad::model::bending::{bidx, BendingMembrane, BENDING_DIM};
+use cellad::model::binding::Supply;
+use cellad::model::{ParamName, Params};
+use cellad::numerics::newton::SquareSystem;
+use nalgebra::DVector;
+use std::f64::consts::PI;
+use std::sync::OnceLock;
+
+const TOL: f64 = 1e-10;
+
+/// The fluid solution at the original state (ρ̄_l = 1), solved once.
+fn fluid() -> &'static Solution {
+    static FLUID: OnceLock<Solution> = OnceLock::new();
+    FLUID.get_or_init(|| {
+        cellad::run::reach::solve_reaching(&Params::default(), &SolverSettings::default())
+            .unwrap()
+            .0
+    })
+}
+
+fn bending(kappa_b: f64) -> BendingSolution {
+    solve_from_fluid(fluid(), kappa_b, TOL).unwrap_or_else(|e| panic!("kappa_b = {kappa_b}: {e}"))
+}
+
+/// The inflated sphere (ū = ½ sin φ, λ = r̄₀/2, τ = φ, C = 4, G = 0, p̄_f = 1) makes every
+/// rate its own derivative, for every κ̄_b: the bending term vanishes on a sphere, and
+/// σ̄ C = r̄₀ P0 is the Laplace law.
+#[test]
+fn the_free_sphere_solves_the_shape_equation_for_every_kappa_b() {
+    let p = Params::default().with(ParamName::RhoL, 0.0);
+    for kappa_b in [1e-6, 1e-3, 1.0, 1e3] {
+        for shielded in [true, false] {
+            let m = BendingMembrane {
+                groups: p.groups(),
+                kappa_b,
+                pressure_km: p.p0(),
+                shielded,
+            };
+            for phi in [0.1f64, 0.7, 1.5, 2.4, 3.0] {
+                let mut y = [0.0; BENDING_DIM];
+                y[bidx::RADIUS] = 0.5 * phi.sin();
+                y[bidx::HEIGHT] = 0.5 * (1.0 + phi.cos());
+                y[bidx::STRETCH] = 0.5 * p.r0;
+                y[bidx::ANGLE] = phi;
+                y[bidx::DENSITY] = 1.0;
+                y[bidx::CURVATURE] = 4.0;
+                // min(ρ̄, ρ̄_l) = 0: the ligand-limited side.
+                let d = m.rates(Supply::at(1.0, p.rho_l), phi, &y);
+                let expected = [0.5 * phi.cos(), -0.5 * phi.sin(), 0.0, 1.0, 0.0, 0.0, 0.0];
+                for (k, e) in expected.iter().enumerate() {
+                    // G's rate carries 1/κ̄_b times the Laplace law's rounding.
+                    let slack = if k == bidx::CURVATURE_RATE {
+                        1e-14 / kappa_b
+                    } else {
+                        1e-14
+                    };
+                    assert!(
+                        (d[k] - e).abs() <= slack.max(1e-14),
+                        "kappa_b = {kappa_b}, phi = {phi}, state {k}: {} against {e}",
+                        d[k]
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Every solution meets the global force balance of §7 with the line reaction in F̄_ad,
+/// to solver precision, and its other identities; the edge is C² (C = 0 there) with a
+/// line reaction that pushes (q̄ > 0), and the tension is uniform.
+#[test]
+fn force_balance_and_identities_hold_with_the_line_reaction() {
+    for kappa_b in [1e-4, 1.3e-3, 1e-2] {
+        let s = bending(kappa_b);
+        let o = &s.observables;
+        assert!(o.force_balance_error < 1e-10, "{kappa_b}: {o:?}");
+        assert!(o.residual <= TOL, "{kappa_b}: {o:?}");
+        assert!(o.volume_error < 1e-12 && o.receptor_error < 1e-12, "{o:?}");
+        assert!(o.edge_reaction > 0.0, "{o:?}");
+        // Without the line reaction F̄_ad would miss the balance by its whole share.
+        let share = 2.0 * PI * o.u_c * o.edge_reaction / (s.params.r0 * s.params.p0());
+        assert!(
+            share > 1e3 * o.force_balance_error * (1.0 + o.f_ad_km),
+            "{share}"
+        );
+        let rows = s.profile(TOL).unwrap();
+        let edge = rows.last().unwrap();
+        assert!(
+            (edge.phi - o.phi_c).abs() < 1e-14 && edge.curvature.abs() < 1e-9,
+            "{edge:?}"
+        );
+        let (lo, hi) = rows.iter().fold((f64::MAX, f64::MIN), |(lo, hi), r| {
+            (lo.min(r.tension), hi.max(r.tension))
+        });
+        assert!(hi - lo < 1e-9, "tension spread {}", hi - lo);
+        assert!(
+            s.violations(&rows, TOL).is_empty(),
+            "{:?}",
+            s.violations(&rows, TOL)
+        );
+    }
+}
+
+/// The vertical force carried across every parallel circle, computed from the local
+/// state (N_s, G), equals the load above it (the pressure on the disc less the binding
+/// force), along the whole profile.
+#[test]
+fn the_force_carried_across_every_parallel_circle_matches_its_load() {
+    for kappa_b in [1e-4, 1e-2] {
+        let rows = bending(kappa_b).profile(TOL).unwrap();
+        let scale = rows
+            .iter()
+            .map(|r| r.carried_load.abs())
+            .fold(0.0, f64::max);
+        for r in &rows {
+            assert!(
+                (r.carried_force - r.carried_load).abs() <= 1e-9 * scale,
+                "kappa_b = {kappa_b} at phi = {}: {} against {}",
+                r.phi,
+                r.carried_force,
+                r.carried_load
+            );
+        }
+        assert!(rows.len() > 50);
+    }
+}
+
+/// The top pole's series start does not limit the accuracy: moved threefold either way
+/// (its first neglected term changing by 3⁶), the solution stays where it was to the
+/// tolerance.
+#[test]
+fn moving_the_series_start_does_not_move_the_solution() {
+    let s = bending(1.3e-3);
+    for factor in [1.0 / 3.0, 3.0] {
+        let layout = Layout {
+            start: s.layout.start * factor,
+            ..s.layout
+        };
+        let problem = BendingProblem::new(
+            s.params,
+            s.kappa_b,
+            0.0,
+            layout,
+            s.observables.boundary_layer,
+            TOL,
+        );
+        // At the old solution the residual is already within the tolerance.
+        assert!(problem.adapt(&s.unknowns).unwrap().amax() < 10.0 * TOL);
+        let (x, r, _) = solve_problem(&problem, s.unknowns.clone(), TOL).unwrap();
+        assert!(r.amax() <= TOL);
+        let moved = (&x - &s.unknowns).amax();
+        assert!(
+            moved < 1e-9,
+            "factor {factor}: the unknowns moved by {moved}"
+        );
+    }
+}
+
+/// As κ̄_b → 0 every observable tends to the fluid model's: F̄_ad and p̄_f at O(κ̄_b), the
+/// contact radius at O(√κ̄_b) (ū_c ≈ ū_c⁰ − ℓ), the line reaction as √κ̄_b, and h̄_T
+/// faster than MODEL.md §11 says. The rates are measured between κ̄_b = 1e-5 and 1e-4.
+#[test]
+fn the_fluid_model_is_the_limit_at_the_predicted_rates() {
+    let f = &fluid().observables;
+    let (a, b) = (bending(1e-5), bending(1e-4));
+    let order = |fa: f64, fb: f64| (fb.abs() / fa.abs()).log10();
+    let (oa, ob) = (&a.observables, &b.observables);
+    let rates = [
+        ("F_ad", order(oa.f_ad - f.f_ad, ob.f_ad - f.f_ad), 1.0),
+        ("p_f", order(oa.p_f - f.p_f, ob.p_f - f.p_f), 1.0),
+        ("u_c", order(oa.u_c - f.u_c, ob.u_c - f.u_c), 0.5),
+        (
+            "edge_reaction",
+            order(oa.edge_reaction, ob.edge_reaction),
+            0.5,
+        ),
+    ];
+    for (name, measured, predicted) in rates {
+        assert!(
+            (measured - predicted).abs() < 0.1,
+            "{name}: order {measured}, predicted {predicted}"
+        );
+    }
+    // h̄_T moves at a higher order than MODEL.md §11 predicts (O(κ̄_b)): by 3.5e-6 at
+    // 1e-5 and 2.6e-4 at 1e-4, local order 1.9 (2.6 between 3e-6 and 1e-5): an O(κ̄_b)
+    // term, if any, is far smaller than the next (see docs/numerics.md).
+    let h = order(oa.height - f.height, ob.height - f.height);
+    assert!((1.5..3.0).contains(&h), "height: order {h}");
+    // The contact shrinks by the layer's width.
+    for s in [&a, &b] {
+        let shrink = f.u_c - s.observables.u_c;
+        let layer = s.observables.boundary_layer;
+        assert!(
+            (shrink / layer - 1.0).abs() < 0.1,
+            "{shrink} against {layer}"
+        );
+    }
+}
+
+/// A stiffer membrane deforms less: h̄_T rises towards 1 and ū_c falls, monotonically.
+#[test]
+fn a_stiffer_membrane_deforms_less() {
+    let f = &fluid().observables;
+    let mut last = (f.height, f.u_c, f.f_ad);
+    for kappa_b in [1e-5, 1e-4, 1e-3, 3e-3, 1e-2] {
+        let o = bending(kappa_b).observables;
+        assert!(o.height > last.0 && o.height < 1.0, "{kappa_b}: {o:?}");
+        assert!(o.u_c < last.1 && o.f_ad < last.2, "{kappa_b}: {o:?}");
+        last = (o.height, o.u_c, o.f_ad);
+    }
+}
+
+/// The Jacobian, which integrates only the pieces each unknown moves, equals central
+/// differences of the whole residual on the same frozen grids.
+#[test]
+fn the_jacobian_is_that_of_the_whole_residual() {
+    let s = bending(1.3e-3);
+    let problem = s.problem(TOL);
+    let x = s.unknowns.clone() + DVector::from_fn(s.unknowns.len(), |i, _| 1e-6 * (i as f64).sin());
+    problem.adapt(&x).unwrap();
+    let (_, jac) = problem.jacobian(&x).unwrap();
+    let n = x.len();
+    let mut worst: f64 = 0.0;
+    for k in 0..n {
+        let h = 1e-6 * x[k].abs().max(1.0);
+        let (mut up, mut down) = (x.clone(), x.clone());
+        up[k] += h;
+        down[k] -= h;
+        let column =
+            (problem.residual(&up).unwrap() - problem.residual(&down).unwrap()) / (2.0 * h);
+        let scale = column.amax().max(1.0);
+        worst = worst.max((jac.column(k) - &column).amax() / scale);
+    }
+    // A missed dependency would leave a whole column wrong (a difference of order 1);
+    // forward against central differences of an ill-conditioned map agree to 1e-5.
+    assert!(worst < 1e-4, "worst column differs by {worst}");
+}
+
+#[test]
+fn the_command_line_solves_with_bending_beside_the_fluid_model() {
+    let (code, stdout, stderr) = run(&["solve", "--json", "--set", "kappa_b=1.3e-3"]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["params"]["kappa_b"], 1.3e-3);
+    assert_eq!(v["valid"], true);
+    let (f_ad, fluid_f_ad) = (
+        v["f_ad"].as_f64().unwrap(),
+        v["fluid"]["F_ad"].as_f64().unwrap(),
+    );
+    assert!(
+        f_ad < fluid_f_ad && v["edge_reaction"].as_f64().unwrap() > 0.0,
+        "{v}"
+    );
+    // No binding: the free sphere, exactly, for any κ̄_b.
+    let (code, stdout, _) = run(&[
+        "solve",
+        "--json",
+        "--set",
+        "kappa_b=0.5",
+        "--set",
+        "rho_l=0",
+    ]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(
+        (v["F_ad"].as_f64(), v["height"].as_f64()),
+        (Some(0.0), Some(1.0))
+    );
+    // Bad input: one line naming it, exit 2.
+    let (code, _, stderr) = run(&["solve", "--set", "kappa_b=-1"]);
+    assert_eq!(code, 2);
+    assert!(
+        stderr.contains("kappa_b") && stderr.contains(">= 0"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn scenes_with_bending_are_refused_by_name_until_they_are_supported() {
+    let dir = std::env::temp_dir().join(format!("cellad-bending-scene-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (scene, named) in [
+        (
+            r#"{"name": "b", "params": {"kappa_b": 1e-3}, "branches": [{"name": "r", "param": "rho_l", "from": 0, "to": 1}]}"#,
+            "params.kappa_b",
+        ),
+        (
+            r#"{"name": "b", "branches": [{"name": "k", "param": "kappa_b", "from": 1e-6, "to": 1}]}"#,
+            "kappa_b",
+        ),
+    ] {
+        let path = dir.join("b.json");
+        std::fs::write(&path, scene).unwrap();
+        let out = dir.join("out");
+        let o = crate::common::sweep(&path, &out).output().unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{stderr}");
+        assert!(
+            stderr.contains(named) && stderr.contains("not supported yet"),
+            "{stderr}"
+        );
+        assert!(!out.join("b").exists());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
