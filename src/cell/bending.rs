@@ -617,9 +617,9 @@ impl BendingSolution {
                     if failures > MAX_HALVINGS || dt < MIN_HOMOTOPY_STEP {
                         let o = &current.observables;
                         return Err(BendingError(format!(
-                            "the continuation to {target} stalled at kappa_b = {:.6e}, \
-                             where the contact radius is {:.3e} (boundary layer {:.3e}): {e}",
-                            current.kappa_b, o.u_c, o.boundary_layer
+                            "the continuation to {target} stalled at {}, where the contact \
+                             radius is {:.3e} (boundary layer {:.3e}): {e}",
+                            current.params, o.u_c, o.boundary_layer
                         )));
                     }
                 }
