@@ -23,7 +23,7 @@ pub fn solve_command(
         ..Default::default()
     };
     if params.kappa_b != 0.0 {
-        return bending_solve(params, &settings, json, with_sensitivities);
+        return bending_solve(params, si, &settings, json, with_sensitivities);
     }
     let from_saved = saved.and_then(|s| {
         cellad::cell::solve(params, &s.unknowns, &settings)
@@ -95,6 +95,7 @@ fn judged(output: String, violations: &[Violation]) -> Result<String, CliError> 
 /// bending one ([`bending::solve_bending`]); printed beside each other.
 fn bending_solve(
     params: &Params,
+    si: Option<&SiParams>,
     settings: &SolverSettings,
     json: bool,
     with_sensitivities: bool,
@@ -127,10 +128,22 @@ fn bending_solve(
         .profile(tol)
         .map_err(|e| CliError::Failed(e.to_string()))?;
     let violations = b.violations(&rows, tol);
-    let output = if json {
-        table::bending_json(&b, &fluid, &violations).to_string()
-    } else {
-        table::bending_table(&b, &fluid, &violations)
+    // With SI inputs the inputs, groups and scales are given; the observables stay in
+    // groups (not yet in SI with bending).
+    let output = match (json, si) {
+        (true, si) => {
+            let mut v = table::bending_json(&b, &fluid, &violations);
+            if let Some(si) = si {
+                table::add_si(&mut v, si, None);
+            }
+            v.to_string()
+        }
+        (false, Some(si)) => format!(
+            "{}(observables in groups: SI output with bending is not there yet)\n{}",
+            table::groups_table(si, params),
+            table::bending_table(&b, &fluid, &violations)
+        ),
+        (false, None) => table::bending_table(&b, &fluid, &violations),
     };
     judged(output, &violations)
 }

@@ -174,7 +174,7 @@ pub fn si_from_sets(sets: &[String]) -> Result<(SiParams, Params), CliError> {
 /// `--si NAME=VALUE` assignments on `base`, checked (with their groups).
 fn si_on(base: SiParams, sets: &[String]) -> Result<(SiParams, Params), CliError> {
     let mut si = base;
-    let allowed = SiName::ALL.map(|n| n.as_str());
+    let allowed = SiName::EVERY.map(|n| n.as_str());
     once_each("si", sets)?;
     for set in sets {
         let (input, v) = assignment("si", set, "SI input", SiName::parse, &allowed)?;

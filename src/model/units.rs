@@ -43,6 +43,10 @@ pub enum SiName {
     /// Ligand density on the substrate.
     #[serde(rename = "rho_l")]
     RhoL,
+    /// Bending modulus κ_b of the membrane (MODEL.md §11); 0, the default, is the fluid
+    /// model. Not one of [`SiName::ALL`], the fluid model's eleven.
+    #[serde(rename = "bending_modulus")]
+    BendingModulus,
 }
 
 impl SiName {
@@ -61,6 +65,22 @@ impl SiName {
         SiName::RhoL,
     ];
 
+    /// Every SI input `--si` or a scene may name: the eleven and the bending modulus.
+    pub const EVERY: [SiName; 12] = [
+        SiName::R,
+        SiName::R0,
+        SiName::H0,
+        SiName::KM,
+        SiName::C,
+        SiName::RhoR0,
+        SiName::ReceptorArea,
+        SiName::DebyeLength,
+        SiName::D,
+        SiName::M,
+        SiName::RhoL,
+        SiName::BendingModulus,
+    ];
+
     /// The name in scenes and on the command line.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -75,6 +95,7 @@ impl SiName {
             SiName::D => "D",
             SiName::M => "M",
             SiName::RhoL => "rho_l",
+            SiName::BendingModulus => "bending_modulus",
         }
     }
 
@@ -88,6 +109,7 @@ impl SiName {
             SiName::ReceptorArea => "m²",
             SiName::D => "m²/s",
             SiName::M => "m/(N s)",
+            SiName::BendingModulus => "J",
         }
     }
 
@@ -105,18 +127,19 @@ impl SiName {
             SiName::D => "receptor diffusivity D",
             SiName::M => "receptor mobility M",
             SiName::RhoL => "ligand density ρ_l",
+            SiName::BendingModulus => "bending modulus κ_b",
         }
     }
 
     /// The SI name called `name`.
     pub fn parse(name: &str) -> Option<SiName> {
-        SiName::ALL.into_iter().find(|n| n.as_str() == name)
+        SiName::EVERY.into_iter().find(|n| n.as_str() == name)
     }
 
     /// The allowed range, in words.
     pub fn allowed(self) -> &'static str {
         match self {
-            SiName::RhoL => "finite and >= 0",
+            SiName::RhoL | SiName::BendingModulus => "finite and >= 0",
             _ => "finite and > 0",
         }
     }
@@ -126,9 +149,9 @@ impl SiName {
         use ParamName as G;
         match self {
             SiName::R => &[G::R0, G::Gamma, G::Gamma3],
-            SiName::R0 => &[G::R0, G::Kappa, G::H0, G::Gamma, G::Gamma3],
+            SiName::R0 => &[G::R0, G::Kappa, G::H0, G::Gamma, G::Gamma3, G::KappaB],
             SiName::H0 => &[G::H0],
-            SiName::KM => &[G::Gamma],
+            SiName::KM => &[G::Gamma, G::KappaB],
             SiName::C => &[G::Gamma, G::Gamma3],
             SiName::RhoR0 => &[G::Zeta, G::Gamma, G::RhoL],
             SiName::ReceptorArea => &[G::Zeta],
@@ -136,6 +159,7 @@ impl SiName {
             SiName::D => &[G::Gamma3],
             SiName::M => &[G::Gamma3],
             SiName::RhoL => &[G::RhoL],
+            SiName::BendingModulus => &[G::KappaB],
         }
     }
 }
@@ -147,7 +171,7 @@ impl fmt::Display for SiName {
 }
 
 /// A cell's physical properties in SI units.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SiParams {
     /// Reference radius R (m).
@@ -177,6 +201,37 @@ pub struct SiParams {
     pub m: f64,
     /// Ligand density ρ_l (m⁻²).
     pub rho_l: f64,
+    /// Bending modulus κ_b (J); 0 (the fluid model) is left out of output, so that files
+    /// of fluid runs are as they were.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub bending_modulus: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+impl fmt::Debug for SiParams {
+    /// As derived, but without the bending modulus where it is 0: an SI scene's
+    /// fingerprint hashes its debug form.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let mut d = f.debug_struct("SiParams");
+        d.field("big_r", &self.big_r)
+            .field("r0", &self.r0)
+            .field("h0", &self.h0)
+            .field("k_m", &self.k_m)
+            .field("c", &self.c)
+            .field("rho_r0", &self.rho_r0)
+            .field("receptor_area", &self.receptor_area)
+            .field("debye_length", &self.debye_length)
+            .field("d", &self.d)
+            .field("m", &self.m)
+            .field("rho_l", &self.rho_l);
+        if self.bending_modulus != 0.0 {
+            d.field("bending_modulus", &self.bending_modulus);
+        }
+        d.finish()
+    }
 }
 
 impl Default for SiParams {
@@ -194,6 +249,7 @@ impl Default for SiParams {
             d: 1e-14,
             m: 1e3,
             rho_l: 1e17,
+            bending_modulus: 0.0,
         }
     }
 }
@@ -306,6 +362,7 @@ impl SiParams {
             SiName::D => &mut self.d,
             SiName::M => &mut self.m,
             SiName::RhoL => &mut self.rho_l,
+            SiName::BendingModulus => &mut self.bending_modulus,
         }
     }
 
@@ -326,7 +383,7 @@ impl SiParams {
             gamma3: self.m * self.big_r * self.c / (self.d * d5),
             h0: self.h0 / d,
             rho_l: self.rho_l / self.rho_r0,
-            kappa_b: 0.0,
+            kappa_b: self.bending_modulus / (self.k_m * d * d),
         }
     }
 
@@ -350,16 +407,17 @@ impl SiParams {
             d: self.d,
             m: groups.gamma3 * self.d * d5 / (big_r * c),
             rho_l: groups.rho_l * self.rho_r0,
+            bending_modulus: groups.kappa_b * self.k_m * d * d,
         }
     }
 
     /// Check the inputs (finite, positive; ρ_l ≥ 0), P0 > 0 in their terms, and the
     /// groups they give; return the groups.
     pub fn checked_groups(&self) -> Result<Params, SiError> {
-        for name in SiName::ALL {
+        for name in SiName::EVERY {
             let value = self.get(name);
             let ok = value.is_finite()
-                && if name == SiName::RhoL {
+                && if matches!(name, SiName::RhoL | SiName::BendingModulus) {
                     value >= 0.0
                 } else {
                     value > 0.0
@@ -423,8 +481,9 @@ impl SiParams {
 
 impl fmt::Display for SiParams {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let parts: Vec<String> = SiName::ALL
+        let parts: Vec<String> = SiName::EVERY
             .iter()
+            .filter(|n| **n != SiName::BendingModulus || self.bending_modulus != 0.0)
             .map(|n| format!("{n} = {} {}", Exact(self.get(*n)), n.unit()))
             .collect();
         f.write_str(&parts.join(", "))
@@ -549,9 +608,11 @@ mod tests {
             d: 3e-14,
             m: 2e3,
             rho_l: 5e16,
+            bending_modulus: 4e-20,
         };
         let g = s.groups();
         let d = 22e-9;
+        assert!(close(g.kappa_b, 4e-20 / (0.3 * d * d)));
         assert!(close(g.r0, d / 7e-9));
         assert!(close(g.zeta, 2e-18 * 2e17));
         assert!(close(g.kappa, d / 5e-7));
@@ -572,9 +633,11 @@ mod tests {
 
     #[test]
     fn si_to_groups_to_si_round_trips() {
-        let s = SiParams::default().with(SiName::RhoL, 3e16);
+        let s = SiParams::default()
+            .with(SiName::RhoL, 3e16)
+            .with(SiName::BendingModulus, 8e-20);
         let back = s.with_groups(&s.groups());
-        for n in SiName::ALL {
+        for n in SiName::EVERY {
             assert!(
                 (back.get(n) - s.get(n)).abs() <= 1e-14 * s.get(n).abs(),
                 "{n}: {} -> {}",
@@ -583,9 +646,9 @@ mod tests {
             );
         }
         // And groups → SI → groups.
-        let g = Params::default();
+        let g = Params::default().with(ParamName::KappaB, 1e-3);
         let again = SiParams::default().with_groups(&g).groups();
-        for n in ParamName::ALL {
+        for n in ParamName::EVERY {
             assert!(
                 (again.get(n) - g.get(n)).abs() <= 1e-14 * g.get(n).abs(),
                 "{n}"
@@ -595,11 +658,11 @@ mod tests {
 
     #[test]
     fn each_input_moves_exactly_the_groups_it_enters() {
-        let s = SiParams::default();
+        let s = SiParams::default().with(SiName::BendingModulus, 8e-20);
         let g = s.groups();
-        for n in SiName::ALL {
+        for n in SiName::EVERY {
             let moved = s.with(n, s.get(n) * 1.1).groups();
-            for p in ParamName::ALL {
+            for p in ParamName::EVERY {
                 let changed = moved.get(p) != g.get(p);
                 assert_eq!(
                     changed,
@@ -614,8 +677,12 @@ mod tests {
 
     #[test]
     fn bad_inputs_name_the_input_and_uninflated_cells_the_si_causes() {
-        for n in SiName::ALL {
-            let bad = if n == SiName::RhoL { -1.0 } else { 0.0 };
+        for n in SiName::EVERY {
+            let bad = if matches!(n, SiName::RhoL | SiName::BendingModulus) {
+                -1.0
+            } else {
+                0.0
+            };
             let e = SiParams::default()
                 .with(n, bad)
                 .checked_groups()

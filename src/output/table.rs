@@ -31,6 +31,9 @@ pub fn add_si(v: &mut serde_json::Value, si: &SiParams, observables: Option<&Obs
         "r0": groups.r0, "zeta": groups.zeta, "kappa": groups.kappa, "gamma": groups.gamma,
         "gamma3": groups.gamma3, "h0": groups.h0, "rho_l": groups.rho_l,
     });
+    if groups.kappa_b != 0.0 {
+        v["groups"]["kappa_b"] = json!(groups.kappa_b);
+    }
     v["scales"] = json!({
         "length": scales.length,
         "pressure": scales.pressure,
@@ -44,7 +47,11 @@ pub fn add_si(v: &mut serde_json::Value, si: &SiParams, observables: Option<&Obs
 /// The SI inputs, the groups they give and the scales back to SI (`groups`).
 pub fn groups_table(si: &SiParams, groups: &Params) -> String {
     let mut out = String::from("SI inputs\n");
-    for n in SiName::ALL {
+    let bending = groups.kappa_b != 0.0;
+    let inputs = SiName::EVERY
+        .into_iter()
+        .filter(|n| bending || *n != SiName::BendingModulus);
+    for n in inputs {
         out.push_str(&format!(
             "  {:<14} {:>14.6e} {:<8}  {}\n",
             n.as_str(),
@@ -54,7 +61,10 @@ pub fn groups_table(si: &SiParams, groups: &Params) -> String {
         ));
     }
     out.push_str("groups\n");
-    for name in ParamName::ALL {
+    let names = ParamName::EVERY
+        .into_iter()
+        .filter(|n| bending || *n != ParamName::KappaB);
+    for name in names {
         out.push_str(&format!(
             "  {:<8} {:>14.6e}   {}\n",
             name.as_str(),

@@ -284,6 +284,29 @@ fn the_command_line_solves_with_bending_beside_the_fluid_model() {
     );
 }
 
+/// 20 k_BT in SI is κ̄_b = κ_b/(K_m (2r₀)²) = 1.3696e-3 at the physical state, and the
+/// solve with it is the solve with that group.
+#[test]
+fn the_bending_modulus_in_si_is_the_group_kappa_b() {
+    let (code, stdout, stderr) = run(&["solve", "--json", "--si", "bending_modulus=8.56e-20"]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let kappa_b = v["groups"]["kappa_b"].as_f64().unwrap();
+    assert!(
+        (kappa_b - 8.56e-20 / (0.1 * 25e-9 * 25e-9)).abs() < 1e-15,
+        "{kappa_b}"
+    );
+    assert_eq!(v["params"]["kappa_b"].as_f64(), Some(kappa_b));
+    assert_eq!(v["inputs"]["bending_modulus"], 8.56e-20);
+    assert!(v["edge_reaction"].as_f64().unwrap() > 0.0);
+    // Without it the SI inputs and groups are as they were: no bending_modulus, no kappa_b.
+    let (_, stdout, _) = run(&["groups", "--json"]);
+    assert!(
+        !stdout.contains("bending_modulus") && !stdout.contains("kappa_b"),
+        "{stdout}"
+    );
+}
+
 #[test]
 fn scenes_with_bending_are_refused_by_name_until_they_are_supported() {
     let dir = std::env::temp_dir().join(format!("cellad-bending-scene-{}", std::process::id()));
@@ -296,6 +319,14 @@ fn scenes_with_bending_are_refused_by_name_until_they_are_supported() {
         (
             r#"{"name": "b", "branches": [{"name": "k", "param": "kappa_b", "from": 1e-6, "to": 1}]}"#,
             "kappa_b",
+        ),
+        (
+            r#"{"name": "b", "si": {"bending_modulus": 8.56e-20}, "branches": [{"name": "r", "param": "rho_l", "from": 0, "to": 1e17}]}"#,
+            "si.bending_modulus",
+        ),
+        (
+            r#"{"name": "b", "si": {}, "branches": [{"name": "k", "param": "bending_modulus", "from": 1e-21, "to": 1e-19}]}"#,
+            "bending_modulus",
         ),
     ] {
         let path = dir.join("b.json");

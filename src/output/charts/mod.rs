@@ -70,6 +70,7 @@ fn si_symbol(n: SiName) -> &'static str {
         SiName::D => "D",
         SiName::M => "M",
         SiName::RhoL => "ρ_l",
+        SiName::BendingModulus => "κ_b",
     }
 }
 

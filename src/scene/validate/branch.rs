@@ -124,9 +124,11 @@ pub(super) fn swept(
     name: &str,
     at: &str,
 ) -> Result<(ParamName, Option<SiAxis>), String> {
-    if ParamName::parse(name) == Some(ParamName::KappaB) {
+    if ParamName::parse(name) == Some(ParamName::KappaB)
+        || SiName::parse(name) == Some(SiName::BendingModulus)
+    {
         return Err(format!(
-            "{at}.param = {name:?}: branches and maps in kappa_b are not supported yet; \
+            "{at}.param = {name:?}: branches and maps in the bending stiffness are not supported yet; \
              `cellad-cont solve --set kappa_b=VALUE` solves one point with it"
         ));
     }

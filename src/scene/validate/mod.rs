@@ -39,10 +39,13 @@ pub(super) fn validate(raw: SceneFile) -> Result<Scene, String> {
         e => format!("params: {e}"),
     })?;
     if params.kappa_b != 0.0 {
+        let given = match &si {
+            Some(si) => format!("si.bending_modulus = {}", Exact(si.bending_modulus)),
+            None => format!("params.kappa_b = {}", Exact(params.kappa_b)),
+        };
         return Err(format!(
-            "params.kappa_b = {}: scenes with bending are not supported yet; \
-             `cellad-cont solve --set kappa_b=VALUE` solves one point with it",
-            Exact(params.kappa_b)
+            "{given}: scenes with bending are not supported yet; \
+             `cellad-cont solve --set kappa_b=VALUE` solves one point with it"
         ));
     }
     if raw.branches.is_empty() && raw.maps.is_empty() {
