@@ -343,3 +343,21 @@ fn scenes_with_bending_are_refused_by_name_until_they_are_supported() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The adaptive method's order holds with bending: against a solve at tol 1e-12, F̄_ad's
+/// error falls by at least 5 per decade of tol (measured: about 17), and stays within
+/// 10 tol of it, from tol 1e-6 to 1e-10.
+#[test]
+fn errors_fall_with_the_tolerance_at_the_adaptive_methods_order() {
+    let reference = solve_from_fluid(fluid(), 1.3e-3, 1e-12).unwrap().observables;
+    let mut last: Option<f64> = None;
+    for tol in [1e-6, 1e-7, 1e-8, 1e-9, 1e-10] {
+        let o = solve_from_fluid(fluid(), 1.3e-3, tol).unwrap().observables;
+        let error = (o.f_ad - reference.f_ad).abs();
+        assert!(error <= 10.0 * tol, "tol {tol:e}: error {error:e}");
+        if let Some(before) = last {
+            assert!(error * 5.0 <= before, "tol {tol:e}: {error:e} after {before:e}");
+        }
+        last = Some(error);
+    }
+}
