@@ -170,7 +170,13 @@ impl BendingProblem {
         self.grids.read().unwrap_or_else(|e| e.into_inner())
     }
 
-    fn set_grids(&self, grids: Option<Vec<Vec<f64>>>) {
+    /// The grids frozen by the last [`BendingProblem::adapt`] (`None`: none).
+    pub fn grids(&self) -> Option<Vec<Vec<f64>>> {
+        self.frozen().clone()
+    }
+
+    /// Freeze these grids (one per piece), or none.
+    pub fn set_grids(&self, grids: Option<Vec<Vec<f64>>>) {
         *self.grids.write().unwrap_or_else(|e| e.into_inner()) = grids;
     }
 
@@ -501,7 +507,9 @@ pub struct BendingObservables {
 }
 
 impl BendingSolution {
-    fn of(
+    /// The solution `x` of `problem` (its adaptive residual `residual`), with its
+    /// observables.
+    pub fn of(
         problem: &BendingProblem,
         x: DVector<f64>,
         residual: &DVector<f64>,

@@ -349,15 +349,149 @@ fn scenes_with_bending_are_refused_by_name_until_they_are_supported() {
 /// 10 tol of it, from tol 1e-6 to 1e-10.
 #[test]
 fn errors_fall_with_the_tolerance_at_the_adaptive_methods_order() {
-    let reference = solve_from_fluid(fluid(), 1.3e-3, 1e-12).unwrap().observables;
+    let reference = solve_from_fluid(fluid(), 1.3e-3, 1e-12)
+        .unwrap()
+        .observables;
     let mut last: Option<f64> = None;
     for tol in [1e-6, 1e-7, 1e-8, 1e-9, 1e-10] {
         let o = solve_from_fluid(fluid(), 1.3e-3, tol).unwrap().observables;
         let error = (o.f_ad - reference.f_ad).abs();
         assert!(error <= 10.0 * tol, "tol {tol:e}: error {error:e}");
         if let Some(before) = last {
-            assert!(error * 5.0 <= before, "tol {tol:e}: {error:e} after {before:e}");
+            assert!(
+                error * 5.0 <= before,
+                "tol {tol:e}: {error:e} after {before:e}"
+            );
         }
         last = Some(error);
     }
+}
+
+/// A walk of `family` from `solution` (at coordinate `from`) towards `to`, with the
+/// engine's default settings; the branch however it stopped.
+fn walk(
+    family: &cellad::cell::problem::BendingFamily,
+    solution: &BendingSolution,
+    from: f64,
+    to: f64,
+) -> cellad::numerics::continuation::Branch {
+    use cellad::numerics::continuation::{continuation, ContinuationSettings, Start};
+    let settings = ContinuationSettings::builder()
+        .ending_at(from, to)
+        .build()
+        .unwrap();
+    let start = Start::new(solution.unknowns.clone(), from).towards(to);
+    continuation(family, start, &settings, &mut ())
+        .or_else(|e| e.into_branch())
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// A branch in κ̄_b (in its logarithm) at ρ̄_l = 1, walked by the pseudo-arclength engine
+/// on a fixed layout: the saturation kink is crossed and located (ρ̄_B = ρ̄_l there), F̄_ad
+/// falls all along, and the branch ends where the contact becomes too small to resolve,
+/// short of its end, with the contact a hundredth of the fluid one's.
+#[test]
+fn a_branch_in_kappa_b_crosses_the_kink_and_ends_at_the_small_contact_limit() {
+    use cellad::cell::problem::BendingFamily;
+    let s = bending(1e-3);
+    let family = BendingFamily {
+        base: s.params,
+        param: ParamName::KappaB,
+        log: true,
+        layout: s.layout,
+        layer: s.observables.boundary_layer,
+        tol: TOL,
+    };
+    let b = walk(
+        &family,
+        &s,
+        family.coordinate(1e-3),
+        family.coordinate(5e-2),
+    );
+    let kinks: Vec<_> = b
+        .events
+        .iter()
+        .filter(|e| {
+            e.kind == cellad::numerics::continuation::EventKind::Monitor(BendingFamily::KINK)
+        })
+        .collect();
+    assert_eq!(kinks.len(), 1, "{:?}", b.events);
+    let at = family
+        .solution_at(&kinks[0].point.x, kinks[0].point.p)
+        .unwrap();
+    assert!(
+        kinks[0].converged && (at.observables.rho_b - 1.0).abs() < 1e-9,
+        "{:?}",
+        at.observables
+    );
+    assert!((8e-3..1.2e-2).contains(&at.kappa_b), "{}", at.kappa_b);
+    let forces: Vec<f64> = b
+        .points
+        .iter()
+        .map(|pt| family.solution_at(&pt.x, pt.p).unwrap().observables.f_ad)
+        .collect();
+    assert!(forces.windows(2).all(|w| w[1] <= w[0] + 1e-12));
+    assert!(!b.stop.is_complete(), "{}", b.stop);
+    let last = b.points.last().unwrap();
+    let end = family.solution_at(&last.x, last.p).unwrap();
+    assert!(
+        end.kappa_b > 0.02 && end.observables.u_c < 5e-3,
+        "{:?}",
+        end.observables
+    );
+}
+
+/// A branch down in ρ̄_l at 20 k_BT: its kink lies where the saturated solution's ρ̄_B is
+/// (ρ̄_l* = ρ̄_B at ρ̄_l = ∞, MODEL.md §7, with bending too), with its F̄_ad, and the branch
+/// ends at the small-contact limit below ρ̄_l = 0.1.
+#[test]
+fn a_ligand_branch_with_bending_has_its_kink_at_the_saturated_density() {
+    use cellad::cell::problem::BendingFamily;
+    let kappa_b = 1.3696e-3;
+    let saturated = {
+        let params = Params::default().with(ParamName::RhoL, 2.0);
+        let fluid = cellad::run::reach::solve_reaching(&params, &SolverSettings::default())
+            .unwrap()
+            .0;
+        solve_from_fluid(&fluid, kappa_b, TOL).unwrap()
+    };
+    let s = saturated
+        .continue_to(
+            &Params {
+                rho_l: 1.2,
+                ..saturated.params
+            },
+            TOL,
+        )
+        .unwrap();
+    let family = BendingFamily {
+        base: s.params,
+        param: ParamName::RhoL,
+        log: false,
+        layout: s.layout,
+        layer: s.observables.boundary_layer,
+        tol: TOL,
+    };
+    let b = walk(&family, &s, 1.2, 0.02);
+    let kink = b
+        .events
+        .iter()
+        .find(|e| e.kind == cellad::numerics::continuation::EventKind::Monitor(BendingFamily::KINK))
+        .expect("the kink");
+    let at = family.solution_at(&kink.point.x, kink.point.p).unwrap();
+    let o = &saturated.observables;
+    assert!(
+        (kink.point.p - o.rho_b).abs() < 1e-8,
+        "{} against {}",
+        kink.point.p,
+        o.rho_b
+    );
+    assert!(
+        (at.observables.f_ad - o.f_ad).abs() < 1e-8,
+        "{:?}",
+        at.observables
+    );
+    assert!(!b.stop.is_complete(), "{}", b.stop);
+    let last = b.points.last().unwrap();
+    assert!(last.p < 0.1, "{}", last.p);
 }

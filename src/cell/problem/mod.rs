@@ -7,10 +7,12 @@ use super::observables::Violation;
 use crate::model::{ParamName, Params};
 use nalgebra::DVector;
 
+mod bending;
 mod family;
 mod plane;
 mod sweep;
 
+pub use bending::BendingFamily;
 pub use family::CellFamily;
 pub use plane::CellPlane;
 pub use sweep::Sweep;
