@@ -1,4 +1,5 @@
 //! Speed of one solve, of the ligand figure job (branch 0 → 2 with the kink located), of
+//! bending's solve and ligand branch at 20 k_BT, of
 //! the 40 × 40 maps of issue 10, of Bratu's problem by differences, and of one shot
 //! against its exact and its difference Jacobian (what an integration with
 //! sensitivities costs in plain integrations).
@@ -133,5 +134,56 @@ fn jacobians(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(solver, single_solve, ligand_branch, maps, bratu, jacobians);
+/// Bending (MODEL.md §11) at 20 k_BT: one solve from the fluid solution (the homotopy
+/// in the edge curvature), and the ligand branch from ρ̄_l = 1.2 down to where the
+/// contact can no longer be resolved (the kink located on the way), against the fluid
+/// ligand branch above.
+fn bending(c: &mut Criterion) {
+    use cellad::cell::bending::solve_from_fluid;
+    use cellad::cell::problem::BendingFamily;
+    let kappa_b = 1.3696e-3;
+    let fluid = cellad::run::reach::solve_reaching(
+        &Params::default().with(ParamName::RhoL, 1.2),
+        &SolverSettings::default(),
+    )
+    .unwrap()
+    .0;
+    let start = solve_from_fluid(&fluid, kappa_b, 1e-10).unwrap();
+    let family = BendingFamily {
+        base: start.params,
+        param: ParamName::RhoL,
+        log: false,
+        layout: start.layout,
+        layer: start.observables.boundary_layer,
+        tol: 1e-10,
+    };
+    let settings = ContinuationSettings::builder()
+        .ending_at(1.2, 0.02)
+        .build()
+        .unwrap();
+    let branch = || {
+        let begin = Start::new(start.unknowns.clone(), 1.2).towards(0.02);
+        continuation(&family, begin, &settings, &mut ())
+            .or_else(|e| e.into_branch())
+            .unwrap()
+    };
+    let once = branch();
+    println!(
+        "bending ligand branch: {} points, {} pieces, stop: {}",
+        once.points.len(),
+        start.layout.pieces(),
+        once.stop
+    );
+    let mut group = c.benchmark_group("bending at 20 kBT");
+    group.sample_size(10);
+    group.bench_function("solve at rho_l = 1.2 from the fluid solution", |b| {
+        b.iter(|| solve_from_fluid(black_box(&fluid), kappa_b, 1e-10).unwrap())
+    });
+    group.bench_function("ligand branch 1.2 -> small-contact limit, the kink located", |b| {
+        b.iter(branch)
+    });
+    group.finish();
+}
+
+criterion_group!(solver, single_solve, ligand_branch, maps, bratu, jacobians, bending);
 criterion_main!(solver);
