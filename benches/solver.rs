@@ -179,11 +179,20 @@ fn bending(c: &mut Criterion) {
     group.bench_function("solve at rho_l = 1.2 from the fluid solution", |b| {
         b.iter(|| solve_from_fluid(black_box(&fluid), kappa_b, 1e-10).unwrap())
     });
-    group.bench_function("ligand branch 1.2 -> small-contact limit, the kink located", |b| {
-        b.iter(branch)
-    });
+    group.bench_function(
+        "ligand branch 1.2 -> small-contact limit, the kink located",
+        |b| b.iter(branch),
+    );
     group.finish();
 }
 
-criterion_group!(solver, single_solve, ligand_branch, maps, bratu, jacobians, bending);
+criterion_group!(
+    solver,
+    single_solve,
+    ligand_branch,
+    maps,
+    bratu,
+    jacobians,
+    bending
+);
 criterion_main!(solver);

@@ -47,18 +47,19 @@ impl FromPoint {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Solve the eight-unknown shooting problem at one parameter set.
+    /// Solve the eight-unknown shooting problem at one parameter set (with kappa_b > 0,
+    /// the bending problem of MODEL.md §11, beside the fluid solution).
     Solve {
-        /// Set a parameter: NAME=VALUE with NAME one of r0 zeta kappa gamma gamma3 h0 rho_l.
-        /// The rest keep the original state: r0 = 3, zeta = 0.5, kappa = 0.025,
+        /// Set a parameter: NAME=VALUE with NAME one of r0 zeta kappa gamma gamma3 h0 rho_l
+        /// kappa_b. The rest keep the original state: r0 = 3, zeta = 0.5, kappa = 0.025,
         /// gamma = 2 pi 1e-4 (the value the published curves need; the printed 1e-4 is
-        /// one --set away), gamma3 = 1e-5, h0 = 0.35, rho_l = 1.
+        /// one --set away), gamma3 = 1e-5, h0 = 0.35, rho_l = 1, kappa_b = 0 (no bending).
         #[arg(long = "set", value_name = "NAME=VALUE")]
         sets: Vec<String>,
         /// Set an SI input instead (MODEL.md §10; the rest keep the thesis' physical
         /// state, or those of a saved SI point): NAME=VALUE with NAME one of R r0 h0 K_m
-        /// C rho_r0 receptor_area debye_length D M rho_l, in SI units. Results are then
-        /// also given in SI.
+        /// C rho_r0 receptor_area debye_length D M rho_l bending_modulus, in SI units.
+        /// Results are then also given in SI (with bending: the inputs and groups).
         #[arg(long = "si", value_name = "NAME=VALUE", conflicts_with = "sets")]
         si: Vec<String>,
         /// Integration method: rk4 (fixed steps) or adaptive (Dormand-Prince 5(4)).

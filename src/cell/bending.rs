@@ -457,12 +457,15 @@ pub struct BendingSolution {
     pub newton_iterations: u64,
 }
 
-/// What a solution with bending reports.
+/// What a solution with bending reports (serialised by the fluid observables' names
+/// where it shares them: `F_ad`, `rho_B`, …).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct BendingObservables {
     /// F̄_ad, the line reaction's share included (units p_f0 (2r₀)²).
+    #[serde(rename = "F_ad")]
     pub f_ad: f64,
     /// F̄_ad·P0.
+    #[serde(rename = "F_ad_km")]
     pub f_ad_km: f64,
     /// p̄_f.
     pub p_f: f64,
@@ -479,12 +482,16 @@ pub struct BendingObservables {
     /// φ_s.
     pub phi_s: f64,
     /// ρ̄_B.
+    #[serde(rename = "rho_B")]
     pub rho_b: f64,
     /// ρ̄_T.
+    #[serde(rename = "rho_T")]
     pub rho_t: f64,
     /// λ_B.
+    #[serde(rename = "lambda_B")]
     pub lambda_b: f64,
     /// λ_T.
+    #[serde(rename = "lambda_T")]
     pub lambda_t: f64,
     /// q̄ = −κ̄_b G_c, the substrate's line reaction on the edge (units K_m; > 0 pushes up).
     pub edge_reaction: f64,
@@ -849,15 +856,19 @@ impl Samples {
         layer: f64,
         stretch_top: f64,
     ) -> Result<Layout, BendingError> {
-        let count = |length: f64| ((length / (PIECE_LENGTHS * layer)).ceil() as usize).max(1);
-        let top = count(self.arclength(r0, 0.0, fronts.0));
-        let bottom = count(self.arclength(r0, fronts.0, fronts.1));
-        if top + bottom > MAX_PIECES {
+        // Counted in floating point: a vanishing layer needs more pieces than a usize holds.
+        let count = |length: f64| (length / (PIECE_LENGTHS * layer)).ceil().max(1.0);
+        let (top, bottom) = (
+            count(self.arclength(r0, 0.0, fronts.0)),
+            count(self.arclength(r0, fronts.0, fronts.1)),
+        );
+        if !(top + bottom <= MAX_PIECES as f64) {
             return Err(BendingError(format!(
-                "kappa_b too small to resolve: its boundary layer (width {layer:.2e}) needs {} pieces, more than {MAX_PIECES}",
+                "kappa_b too small to resolve: its boundary layer (width {layer:.2e}) needs {:.3e} pieces, more than {MAX_PIECES}",
                 top + bottom
             )));
         }
+        let (top, bottom) = (top as usize, bottom as usize);
         let start = (START_IN_LAYERS * layer).min(1e-3) * r0 / stretch_top;
         Ok(Layout { start, top, bottom })
     }

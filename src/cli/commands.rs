@@ -105,6 +105,12 @@ fn bending_solve(
             "--sensitivities: not supported with bending (kappa_b > 0) yet".into(),
         ));
     }
+    if !matches!(settings.method, Method::Adaptive { .. }) {
+        return Err(CliError::Input(
+            "--method rk4: not supported with bending (kappa_b > 0) yet; the adaptive method is"
+                .into(),
+        ));
+    }
     let spinner = super::progress::Spinner::new();
     let outcome = bending::solve_bending(params, settings);
     drop(spinner);

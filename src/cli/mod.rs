@@ -154,7 +154,7 @@ fn once_each(flag: &str, sets: &[String]) -> Result<(), CliError> {
 /// Apply `NAME=VALUE` assignments to `base` and validate.
 pub fn apply_sets(base: Params, sets: &[String]) -> Result<Params, CliError> {
     let mut p = base;
-    let allowed = ParamName::ALL.map(|p| p.as_str());
+    let allowed = ParamName::EVERY.map(|p| p.as_str());
     once_each("set", sets)?;
     for set in sets {
         let (param, v) = assignment("set", set, "parameter", ParamName::parse, &allowed)?;

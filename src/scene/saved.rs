@@ -50,6 +50,16 @@ pub enum SavedPointProblem {
         /// The index asked for.
         index: usize,
     },
+    /// The point has bending (not taken as a start yet).
+    #[error("point {index} of branch {branch} has kappa_b = {kappa_b}: starting from a point with bending is not supported yet; give its groups with --set kappa_b=VALUE instead")]
+    Bending {
+        /// The point.
+        index: usize,
+        /// The branch.
+        branch: String,
+        /// Its κ̄_b.
+        kappa_b: f64,
+    },
     /// The point lacks a value it needs.
     #[error("point {index} of branch {branch} has no {key}")]
     Missing {
@@ -172,6 +182,17 @@ fn read_point(path: &Path, branch: &str, index: usize) -> Result<SavedPoint, Sav
         key: key.to_string(),
     };
     let number = |v: Option<f64>, key: &str| v.ok_or_else(|| missing(key));
+    if let Some(&kappa_b) = point
+        .params
+        .get(ParamName::KappaB.as_str())
+        .filter(|k| **k != 0.0)
+    {
+        return Err(SavedPointProblem::Bending {
+            index,
+            branch: branch.to_string(),
+            kappa_b,
+        });
+    }
     let mut params = Params::default();
     for name in ParamName::ALL {
         let v = point.params.get(name.as_str()).copied();

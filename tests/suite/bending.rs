@@ -206,7 +206,10 @@ fn the_fluid_model_is_the_limit_at_the_predicted_rates() {
     }
 }
 
-/// A stiffer membrane deforms less: h̄_T rises towards 1 and ū_c falls, monotonically.
+/// A stiffer membrane deforms less at the original state: from κ̄_b = 1e-5 on, h̄_T rises
+/// towards 1 and ū_c and F̄_ad fall, monotonically. (Below κ̄_b = 2e-6 h̄_T first dips
+/// below the fluid value, by less than 1e-7; at strong binding bending raises F̄_ad: see
+/// docs/numerics.md.)
 #[test]
 fn a_stiffer_membrane_deforms_less() {
     let f = &fluid().observables;
@@ -253,7 +256,7 @@ fn the_command_line_solves_with_bending_beside_the_fluid_model() {
     assert_eq!(v["params"]["kappa_b"], 1.3e-3);
     assert_eq!(v["valid"], true);
     let (f_ad, fluid_f_ad) = (
-        v["f_ad"].as_f64().unwrap(),
+        v["F_ad"].as_f64().unwrap(),
         v["fluid"]["F_ad"].as_f64().unwrap(),
     );
     assert!(
@@ -327,6 +330,14 @@ fn scenes_with_bending_are_refused_by_name_until_they_are_supported() {
         (
             r#"{"name": "b", "si": {}, "branches": [{"name": "k", "param": "bending_modulus", "from": 1e-21, "to": 1e-19}]}"#,
             "bending_modulus",
+        ),
+        (
+            r#"{"name": "b", "branches": [{"name": "r", "param": "rho_l", "from": 0.1, "to": 0.5, "companion": {"param": "kappa_b", "ratio": 0.01}}]}"#,
+            "companion.param",
+        ),
+        (
+            r#"{"name": "b", "branches": [{"name": "k", "param": "kappa", "from": 0.025, "to": 1, "track": "fold", "fold_param": "kappa_b", "fold_to": 0.01}]}"#,
+            "fold_param",
         ),
     ] {
         let path = dir.join("b.json");
@@ -494,4 +505,38 @@ fn a_ligand_branch_with_bending_has_its_kink_at_the_saturated_density() {
     assert!(!b.stop.is_complete(), "{}", b.stop);
     let last = b.points.last().unwrap();
     assert!(last.p < 0.1, "{}", last.p);
+}
+
+/// Where bending is not supported yet, the command line says so by name with exit 2:
+/// RK4, and a saved point that has κ̄_b; a layer too thin to resolve fails with exit 1
+/// and the number of pieces it would need.
+#[test]
+fn what_bending_does_not_support_yet_is_refused_by_name() {
+    let (code, _, stderr) = run(&["solve", "--set", "kappa_b=1e-3", "--method", "rk4"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("rk4") && stderr.contains("bending"),
+        "{stderr}"
+    );
+    let (code, _, stderr) = run(&["solve", "--set", "kappa_b=1e-300"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(
+        stderr.contains("too small to resolve") && stderr.contains("e149 pieces"),
+        "{stderr}"
+    );
+    // A summary whose point carries κ̄_b (as a later version's would).
+    let text = std::fs::read_to_string("output/ligand/summary.json").unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["branches"][0]["points"][5]["params"]["kappa_b"] = serde_json::json!(1e-3);
+    let path =
+        std::env::temp_dir().join(format!("cellad-bending-saved-{}.json", std::process::id()));
+    std::fs::write(&path, v.to_string()).unwrap();
+    let file = path.to_str().unwrap();
+    let (code, _, stderr) = run(&["solve", "--from", file, "--branch", "rho_l", "--point", "5"]);
+    std::fs::remove_file(&path).unwrap();
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("kappa_b = 0.001") && stderr.contains("not supported yet"),
+        "{stderr}"
+    );
 }

@@ -127,10 +127,7 @@ pub(super) fn swept(
     if ParamName::parse(name) == Some(ParamName::KappaB)
         || SiName::parse(name) == Some(SiName::BendingModulus)
     {
-        return Err(format!(
-            "{at}.param = {name:?}: branches and maps in the bending stiffness are not supported yet; \
-             `cellad-cont solve --set kappa_b=VALUE` solves one point with it"
-        ));
+        return Err(format!("{at}.param = {name:?}: {BENDING_NOT_YET}"));
     }
     match si {
         None => ParamName::parse(name).map(|p| (p, None)).ok_or_else(|| {
@@ -249,6 +246,10 @@ pub(super) fn fit_first_step(
     })
 }
 
+/// Why a scene may not name the bending stiffness anywhere yet.
+pub(super) const BENDING_NOT_YET: &str = "scenes with bending (kappa_b, bending_modulus) are \
+    not supported yet; `cellad-cont solve --set kappa_b=VALUE` solves one point with it";
+
 pub(super) fn validate_companion(
     b: &BranchFile,
     param: ParamName,
@@ -261,6 +262,11 @@ pub(super) fn validate_companion(
     if si {
         return Err(format!(
             "{at}.companion: not available in an SI scene (an SI input moves every group it enters by itself)"
+        ));
+    }
+    if c.param == ParamName::KappaB {
+        return Err(format!(
+            "{at}.companion.param = \"kappa_b\": {BENDING_NOT_YET}"
         ));
     }
     if c.param == param {
@@ -291,6 +297,9 @@ pub(super) fn validate_track(
 ) -> Result<Option<Track>, String> {
     let fold_keys =
         |k: &str| format!("{at}.{k}: fold_param and fold_to go with \"track\": \"fold\"");
+    if b.fold_param == Some(ParamName::KappaB) {
+        return Err(format!("{at}.fold_param = \"kappa_b\": {BENDING_NOT_YET}"));
+    }
     match (b.track, b.fold_param, b.fold_to) {
         (None, None, None) => Ok(None),
         (None, _, _) => Err(fold_keys("fold_param")),

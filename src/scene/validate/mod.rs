@@ -43,10 +43,7 @@ pub(super) fn validate(raw: SceneFile) -> Result<Scene, String> {
             Some(si) => format!("si.bending_modulus = {}", Exact(si.bending_modulus)),
             None => format!("params.kappa_b = {}", Exact(params.kappa_b)),
         };
-        return Err(format!(
-            "{given}: scenes with bending are not supported yet; \
-             `cellad-cont solve --set kappa_b=VALUE` solves one point with it"
-        ));
+        return Err(format!("{given}: {}", branch::BENDING_NOT_YET));
     }
     if raw.branches.is_empty() && raw.maps.is_empty() {
         return Err("branches: at least one branch (or map) is required".into());
