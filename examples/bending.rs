@@ -3,7 +3,9 @@
 //! (ρ̄_l = 2, past the kink: there ρ̄_B < ρ̄_l, and ρ̄_l* = ρ̄_B, F̄_ad* = F̄_ad). A lipid
 //! membrane's 20 k_BT is κ̄_b = 1.37e-3 for the cells of MODEL.md §10.
 //!
-//! `cargo run --release --example bending` prints the README's table.
+//! `cargo run --release --example bending` prints the README's table and writes its
+//! chart, output/bending/response.svg (F̄_ad, ū_c and h̄_T against κ̄_b at ρ̄_l = 1,
+//! relative to the fluid model's).
 
 use cellad::cell::bending::BendingSolution;
 use cellad::cell::{Solution, SolverSettings};
@@ -55,6 +57,7 @@ fn main() {
             o.f_ad, o.height, o.u_c, o.edge_reaction, so.rho_b, so.f_ad
         );
     }
+    chart(&f);
     // Down in ρ̄_l at 20 k_BT: the contact shrinks until it can no longer be resolved.
     let start = bending_at(&at(1.0, TWENTY_KT));
     let mut last = start;
@@ -73,4 +76,54 @@ fn main() {
             }
         }
     }
+}
+
+/// F̄_ad, ū_c and h̄_T against κ̄_b from 1e-5 to 1.6e-2 at ρ̄_l = 1 (continued from one
+/// κ̄_b to the next), each over its fluid value, with 20 k_BT and the kink marked.
+fn chart(fluid: &Solution) {
+    let f = &fluid.observables;
+    let values: Vec<f64> = (0..=32)
+        .map(|k| 1e-5 * 10f64.powf(k as f64 * 3.2 / 32.0))
+        .collect();
+    let mut s = bending_at(&Params {
+        kappa_b: values[0],
+        ..fluid.params
+    });
+    let mut rows = Vec::new();
+    for &kappa_b in &values {
+        s = s
+            .continue_to(
+                &Params {
+                    kappa_b,
+                    ..s.params
+                },
+                1e-10,
+            )
+            .unwrap_or_else(|e| panic!("{e}"));
+        let o = &s.observables;
+        rows.push((kappa_b, o.f_ad / f.f_ad, o.u_c / f.u_c, o.height / f.height));
+    }
+    let curve = |name: &str, pick: fn(&(f64, f64, f64, f64)) -> f64| {
+        (
+            name.to_string(),
+            rows.iter().map(|r| (r.0, pick(r))).collect(),
+        )
+    };
+    let svg = cellad::output::charts::bending_chart(
+        "bending at the original state, ρ̄_l = 1",
+        &[
+            curve("F̄_ad / F̄_ad(fluid)", |r| r.1),
+            curve("ū_c / ū_c(fluid)", |r| r.2),
+            curve("h̄_T / h̄_T(fluid)", |r| r.3),
+        ],
+        &[
+            (TWENTY_KT, "20 k_BT (κ̄_b = 1.37e-3)".to_string()),
+            (9.8162e-3, "kink: ρ̄_B = ρ̄_l (κ̄_b* = 9.82e-3)".to_string()),
+        ],
+    )
+    .unwrap();
+    let dir = std::path::Path::new("output/bending");
+    std::fs::create_dir_all(dir).unwrap();
+    cellad::output::write_atomic(dir, "response.svg", svg.as_bytes()).unwrap();
+    println!("wrote output/bending/response.svg");
 }

@@ -4,6 +4,7 @@
 //! common style; each kind of chart has its own file.
 
 mod accuracy;
+mod bending;
 mod curves;
 mod elasticities;
 mod map;
@@ -11,6 +12,7 @@ pub mod overlay;
 mod profiles;
 
 pub use accuracy::accuracy_chart;
+pub use bending::{bending_chart, RelativeCurve};
 pub use curves::response_chart;
 pub use elasticities::elasticity_chart;
 pub use map::map_chart;
