@@ -15,7 +15,11 @@ pub struct BendingFamily {
     pub base: Params,
     /// The swept parameter (a group, or κ̄_b).
     pub param: ParamName,
-    /// Whether the coordinate is the parameter's natural logarithm.
+    /// Whether the coordinate is the parameter's natural logarithm. Walk κ̄_b in its
+    /// logarithm: on a linear coordinate the engine takes G_c's fast growth (as
+    /// κ̄_b^(−1/2) and faster as the contact shrinks) for a runaway, and a branch from
+    /// 1e-3 at the original state stopped at 0.0168, "unknown 9 runs off", where the
+    /// logarithmic one goes on to 0.0232 (found by a review).
     pub log: bool,
     /// The pieces, fixed along the branch: choose them for its smallest boundary layer.
     pub layout: Layout,
