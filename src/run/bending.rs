@@ -8,10 +8,9 @@ use crate::cell::{Method, Solution, SolverSettings};
 use crate::model::Params;
 use crate::run::reach::solve_reaching;
 
-/// Below this κ̄_b the homotopy from the fluid solution is tried first; above it, and
-/// where it fails, the solution is continued in κ̄_b from here. (At the original state
-/// the homotopy reaches κ̄_b = 1e-2 directly and fails at 3e-2, where the contact has
-/// shrunk to a tenth of the fluid one's.)
+/// A stiff membrane whose homotopy fails is reached from here, by continuation in κ̄_b.
+/// (At the original state the homotopy reaches κ̄_b = 1e-2 directly and fails at 3e-2,
+/// where the contact has shrunk to a tenth of the fluid one's.)
 pub const SOFT_KAPPA_B: f64 = 1e-3;
 
 /// What a bending solve gives: the solution, and the fluid solution at the same groups
@@ -43,17 +42,45 @@ pub fn solve_bending(target: &Params, settings: &SolverSettings) -> Result<Bendi
         return Ok(BendingOutcome::FreeSphere(Box::new(fluid)));
     }
     let tol = tol.max(Method::ACCURACY_FLOOR);
-    let direct = || solve_from_fluid(&fluid, target.kappa_b, tol);
-    let through_soft = |first: BendingError| -> Result<BendingSolution, BendingError> {
-        let soft = solve_from_fluid(&fluid, target.kappa_b.min(SOFT_KAPPA_B), tol)
-            .map_err(|e| BendingError(format!("{first}; from kappa_b = {SOFT_KAPPA_B}: {e}")))?;
-        soft.continue_to(target, tol)
-    };
-    let bending = match target.kappa_b <= SOFT_KAPPA_B {
-        true => direct(),
-        false => direct().or_else(through_soft),
+    let kappa_b = target.kappa_b;
+    // Where the homotopy at κ̄_b itself fails, from a softer membrane (whose layer the
+    // fluid solution is nearer to), continued in κ̄_b: a tenth, a hundredth, and
+    // SOFT_KAPPA_B for a stiff one. (At γ̄ = 0.1 the homotopy fails at 3e-4 and holds
+    // at 1e-4.)
+    let mut softer = vec![kappa_b / 10.0, kappa_b / 100.0];
+    if kappa_b > SOFT_KAPPA_B {
+        softer.insert(0, SOFT_KAPPA_B);
     }
-    .map_err(|e| e.0)?;
+    let (mut first, mut last): (Option<BendingError>, Option<BendingError>) = (None, None);
+    let mut found = None;
+    for from in std::iter::once(kappa_b).chain(softer) {
+        let attempt = solve_from_fluid(&fluid, from, tol).and_then(|s| match from == kappa_b {
+            true => Ok(s),
+            false => s.continue_to(target, tol),
+        });
+        match attempt {
+            Ok(s) => {
+                found = Some(s);
+                break;
+            }
+            Err(e) => match first {
+                None => first = Some(e),
+                Some(_) => last = Some(e),
+            },
+        }
+    }
+    let bending: BendingSolution = match found {
+        Some(s) => s,
+        None => {
+            let first = first.map_or(String::new(), |e| e.0);
+            let last = last.map_or(String::new(), |e| e.0);
+            return Err(format!(
+                "{first}; from a softer membrane (kappa_b/10, kappa_b/100{}) continued in \
+                 kappa_b, the last attempt: {last}",
+                if kappa_b > SOFT_KAPPA_B { ", 1e-3" } else { "" }
+            ));
+        }
+    };
     Ok(BendingOutcome::Solved {
         bending: Box::new(bending),
         fluid: Box::new(fluid),

@@ -540,3 +540,32 @@ fn what_bending_does_not_support_yet_is_refused_by_name() {
         "{stderr}"
     );
 }
+
+/// Where the homotopy at κ̄_b itself fails (γ̄ = 0.1, κ̄_b = 3e-4: it stalls), the solve
+/// goes through a softer membrane and continues in κ̄_b. There, at strong binding, bending
+/// raises the adhesion force above the fluid model's and widens the contact.
+#[test]
+fn a_failed_homotopy_is_rescued_through_a_softer_membrane() {
+    use cellad::run::bending::{solve_bending, BendingOutcome};
+    let p = Params {
+        kappa_b: 3e-4,
+        ..Params::default().with(ParamName::Gamma, 0.1)
+    };
+    let fluid_params = Params { kappa_b: 0.0, ..p };
+    let fluid = cellad::run::reach::solve_reaching(&fluid_params, &SolverSettings::default())
+        .unwrap()
+        .0;
+    assert!(
+        solve_from_fluid(&fluid, 3e-4, TOL).is_err(),
+        "the homotopy alone fails here"
+    );
+    let Ok(BendingOutcome::Solved { bending, fluid }) =
+        solve_bending(&p, &SolverSettings::default())
+    else {
+        panic!("no bending solution")
+    };
+    let (o, f) = (&bending.observables, &fluid.observables);
+    assert_eq!(bending.kappa_b, 3e-4);
+    assert!(o.force_balance_error < 1e-10 && o.residual < 1e-9, "{o:?}");
+    assert!(o.f_ad > f.f_ad && o.u_c > f.u_c, "{o:?} against {f:?}");
+}
