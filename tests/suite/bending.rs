@@ -450,6 +450,12 @@ fn a_branch_in_kappa_b_crosses_the_kink_and_ends_at_the_small_contact_limit() {
         "{:?}",
         end.observables
     );
+    let named = family.small_contact(&b).expect("the small-contact limit");
+    assert!(
+        (named.value - end.kappa_b).abs() < 1e-15 * end.kappa_b,
+        "{named}"
+    );
+    assert!(named.to_string().contains("too small to resolve"));
 }
 
 /// A branch down in ρ̄_l at 20 k_BT: its kink lies where the saturated solution's ρ̄_B is
@@ -505,6 +511,11 @@ fn a_ligand_branch_with_bending_has_its_kink_at_the_saturated_density() {
     assert!(!b.stop.is_complete(), "{}", b.stop);
     let last = b.points.last().unwrap();
     assert!(last.p < 0.1, "{}", last.p);
+    let named = family.small_contact(&b).expect("the small-contact limit");
+    assert_eq!(named.value, last.p);
+    // A branch that reached its end did not end at the small contact.
+    let short = walk(&family, &s, 1.2, 0.9);
+    assert!(short.stop.is_complete() && family.small_contact(&short).is_none());
 }
 
 /// Where bending is not supported yet, the command line says so by name with exit 2:

@@ -5,9 +5,35 @@
 use crate::cell::bending::{BendingProblem, BendingSolution, Layout, DENSITY_BOTTOM, EDGE_RATE};
 use crate::model::{ParamName, Params};
 use crate::numerics;
+use crate::numerics::continuation::Branch;
 use crate::numerics::newton::SquareSystem;
 use crate::numerics::problem::{evaluation, ContinuationProblem, Freezable, Frozen, Monitor};
 use nalgebra::{DMatrix, DVector};
+
+/// A contact below this fraction of the boundary layer's width is small: see
+/// [`BendingFamily::small_contact`].
+pub const SMALL_CONTACT: f64 = 0.1;
+
+/// Where a branch ended at the small-contact limit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SmallContact {
+    /// The swept parameter's value at the last point.
+    pub value: f64,
+    /// ū_c there.
+    pub contact_radius: f64,
+    /// ℓ there.
+    pub boundary_layer: f64,
+}
+
+impl std::fmt::Display for SmallContact {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the contact became too small to resolve at {} (contact radius {:.3e}, boundary layer {:.3e})",
+            self.value, self.contact_radius, self.boundary_layer
+        )
+    }
+}
 
 /// A family of bending problems along `param` on one layout.
 pub struct BendingFamily {
@@ -61,6 +87,28 @@ impl BendingFamily {
             self.layer,
             self.tol,
         )
+    }
+
+    /// How a branch of this family ended, if it ended at the small-contact limit: it
+    /// stopped short of its end (the corrector at the residual's floor, or its step
+    /// below the least), at a point whose contact is far inside the boundary layer
+    /// (ū_c < [`SMALL_CONTACT`] ℓ), where the contact's size is set by the logarithm of
+    /// ℓ/ū_c (MODEL.md §11) and shrinks exponentially along the branch.
+    pub fn small_contact(&self, branch: &Branch) -> Option<SmallContact> {
+        use crate::numerics::continuation::Stop;
+        if !matches!(
+            branch.stop,
+            Stop::StepTooSmall { .. } | Stop::ResidualFloor { .. }
+        ) {
+            return None;
+        }
+        let last = branch.points.last()?;
+        let o = self.solution_at(&last.x, last.p).ok()?.observables;
+        (o.u_c < SMALL_CONTACT * o.boundary_layer).then_some(SmallContact {
+            value: if self.log { last.p.exp() } else { last.p },
+            contact_radius: o.u_c,
+            boundary_layer: o.boundary_layer,
+        })
     }
 
     /// The solution at a branch point, with its observables (adapted there).
