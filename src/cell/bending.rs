@@ -5,9 +5,8 @@
 //! C_T and G_c, then the seven matched states (ū, h̄, λ, τ, ρ̄, C, G) at every interior
 //! node. The free membrane [φ₀, φ_c] is cut into pieces: `top` pieces between equal
 //! fractions of φ_s (shielded; the first from φ₀) and `bottom` equal pieces of
-//! [φ_s, φ_c], so the shielding front
-//! is a node and the right-hand side's jump there falls between pieces. φ₀ is the top
-//! pole's series start ([`TopPole::start`]).
+//! [φ_s, φ_c], so the shielding front is a node and the right-hand side's jump there
+//! falls between pieces. φ₀ is the top pole's series start ([`TopPole::start`]).
 //!
 //! **Residuals**: each piece's end state minus the next node's (the last piece's: the
 //! contact edge, [`edge_state`]), G's weighted by ℓ (G ~ C/ℓ in the layer); the volume
@@ -15,7 +14,7 @@
 //!
 //! **Why pieces.** The linearised shape equation has modes growing as exp(s̄/ℓ), with
 //! ℓ = √(κ̄_b/σ̄): over a shot of arclength L a perturbation grows by exp(L/ℓ), and two
-//! segments lose all digits at κ̄_b ≲ 1e-3. Pieces of at most [`PIECE_LENGTHS`] ℓ of
+//! segments stall at a residual of 1e-9 at κ̄_b = 1e-3 (MODEL.md §11). Pieces of at most [`PIECE_LENGTHS`] ℓ of
 //! arclength keep every shot's growth below exp(2).
 //!
 //! **The first solution** ([`solve_from_fluid`]): the fluid solution at the same groups,

@@ -1,7 +1,7 @@
 //! A solution with bending at any admissible point: the fluid solution there (reached
 //! as `solve` reaches one), then the homotopy in the edge curvature
-//! ([`crate::cell::bending::solve_from_fluid`]); where that fails at a stiff membrane,
-//! through a softer one and a continuation in κ̄_b.
+//! ([`crate::cell::bending::solve_from_fluid`]); where that fails, through a softer
+//! membrane and a continuation in κ̄_b.
 
 use crate::cell::bending::{solve_from_fluid, BendingError, BendingSolution};
 use crate::cell::{Method, Solution, SolverSettings};
