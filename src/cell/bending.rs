@@ -285,6 +285,12 @@ impl BendingProblem {
 
     /// Adapt every piece's grid at `x` and freeze them; the adaptive residual there.
     pub fn adapt(&self, x: &DVector<f64>) -> Result<DVector<f64>, BendingError> {
+        self.adapted(x).map(|a| a.residual)
+    }
+
+    /// [`BendingProblem::adapt`], keeping the pieces' adaptive end states too (a
+    /// solution's observables are sums of their quadratures).
+    pub fn adapted(&self, x: &DVector<f64>) -> Result<Adapted, BendingError> {
         self.set_grids(None);
         let segments: Vec<Segment<BENDING_DIM, Supply>> = (0..self.layout.pieces())
             .into_par_iter()
@@ -292,7 +298,10 @@ impl BendingProblem {
             .collect::<Result<_, _>>()?;
         let ends: Vec<_> = segments.iter().map(|s| s.end).collect();
         self.set_grids(Some(segments.into_iter().map(|s| s.grid).collect()));
-        Ok(self.assemble(x, &ends))
+        Ok(Adapted {
+            residual: self.assemble(x, &ends),
+            ends,
+        })
     }
 
     /// The residual from the pieces' ends.
@@ -391,16 +400,26 @@ const MAX_HALVINGS: usize = 6;
 /// The smallest step of the edge curvature's homotopy, relative to where it starts.
 const MIN_HOMOTOPY_STEP: f64 = 1e-3;
 
+/// A point's adaptive evaluation: the residual and every piece's end state.
+#[derive(Debug, Clone)]
+pub struct Adapted {
+    /// The residual on the adapted grids.
+    pub residual: DVector<f64>,
+    /// Every piece's end state (membrane states and quadratures) there.
+    pub ends: Vec<[f64; BENDING_DIM]>,
+}
+
 /// Newton solves on frozen grids before the adaptive residual is judged.
 const ROUNDS: usize = 4;
 
 /// Solve the problem from `x0`: Newton on the grids adapted at the round's start, until
-/// the adaptive residual meets `tol`. The solution and its adaptive residual.
+/// the adaptive residual meets `tol`. The solution, its adaptive evaluation and the
+/// Newton iterations.
 pub fn solve_problem(
     problem: &BendingProblem,
     x0: DVector<f64>,
     tol: f64,
-) -> Result<(DVector<f64>, DVector<f64>, u64), BendingError> {
+) -> Result<(DVector<f64>, Adapted, u64), BendingError> {
     // A step of a homotopy or a continuation that does not converge quickly is better
     // shortened: few iterations, no trust region.
     let settings = NewtonSettings::corrector()
@@ -412,8 +431,8 @@ pub fn solve_problem(
     let mut x = x0;
     let mut iterations = 0;
     for _ in 0..ROUNDS {
-        let adaptive = problem.adapt(&x)?;
-        if adaptive.amax() <= tol {
+        let adaptive = problem.adapted(&x)?;
+        if adaptive.residual.amax() <= tol {
             return Ok((x, adaptive, iterations));
         }
         let report = newton::solve(problem, x.clone(), &settings);
@@ -426,13 +445,13 @@ pub fn solve_problem(
         }
         x = report.x;
     }
-    let adaptive = problem.adapt(&x)?;
-    if adaptive.amax() <= tol {
+    let adaptive = problem.adapted(&x)?;
+    if adaptive.residual.amax() <= tol {
         Ok((x, adaptive, iterations))
     } else {
         Err(BendingError(format!(
             "the bending solve's adaptive residual stayed at {:.2e} (tolerance {tol:e})",
-            adaptive.amax()
+            adaptive.residual.amax()
         )))
     }
 }
@@ -513,21 +532,18 @@ pub struct BendingObservables {
 }
 
 impl BendingSolution {
-    /// The solution `x` of `problem` (its adaptive residual `residual`), with its
+    /// The solution `x` of `problem` (its adaptive evaluation `adapted`), with its
     /// observables.
     pub fn of(
         problem: &BendingProblem,
         x: DVector<f64>,
-        residual: &DVector<f64>,
+        adapted: &Adapted,
         iterations: u64,
     ) -> Result<Self, BendingError> {
         let p = &problem.params;
         let g = &problem.groups;
         let p0 = p.p0();
-        let ends = {
-            problem.set_grids(None);
-            problem.ends(&x)?
-        };
+        let Adapted { residual, ends } = adapted;
         let edge = problem.edge(&x);
         let u_c = edge[bidx::RADIUS];
         let contact_binding = binding_force(g.kappa, g.h0, 0.0, x[DENSITY_BOTTOM].min(g.rho_l));
@@ -681,8 +697,8 @@ impl BendingSolution {
         globals[EDGE_RATE] *= (self.kappa_b / params.kappa_b).sqrt();
         let guess = samples.unknowns(layout, globals);
         let problem = BendingProblem::new(*params, params.kappa_b, 0.0, layout, layer, tol);
-        let (x, residual, iterations) = solve_problem(&problem, guess, tol)?;
-        BendingSolution::of(&problem, x, &residual, iterations)
+        let (x, adapted, iterations) = solve_problem(&problem, guess, tol)?;
+        BendingSolution::of(&problem, x, &adapted, iterations)
     }
 
     /// The validity conditions of MODEL.md §7 with the edge reaction of §11, judged on
@@ -894,13 +910,13 @@ impl Samples {
 }
 
 /// Step the edge curvature from `from` to 0, halving a step that fails; the last
-/// problem, its solution and adaptive residual.
+/// problem, its solution and adaptive evaluation.
 fn homotopy(
     make: &dyn Fn(f64) -> BendingProblem,
     x: DVector<f64>,
     from: f64,
     tol: f64,
-) -> Result<(BendingProblem, DVector<f64>, DVector<f64>, u64), BendingError> {
+) -> Result<(BendingProblem, DVector<f64>, Adapted, u64), BendingError> {
     let mut problem = make(from);
     let (mut x, mut residual, mut iterations) = solve_problem(&problem, x, tol)?;
     let (mut edge, mut step, mut halvings) = (from, from / 2.0, 0);
@@ -997,6 +1013,6 @@ pub fn solve_from_fluid(
         ],
     );
     let make = |edge: f64| BendingProblem::new(p, kappa_b, edge, layout, layer, tol);
-    let (problem, x, residual, iterations) = homotopy(&make, x, c_out, tol)?;
-    BendingSolution::of(&problem, x, &residual, iterations)
+    let (problem, x, adapted, iterations) = homotopy(&make, x, c_out, tol)?;
+    BendingSolution::of(&problem, x, &adapted, iterations)
 }

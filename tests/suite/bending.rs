@@ -156,7 +156,7 @@ fn moving_the_series_start_does_not_move_the_solution() {
         // At the old solution the residual is already within the tolerance.
         assert!(problem.adapt(&s.unknowns).unwrap().amax() < 10.0 * TOL);
         let (x, r, _) = solve_problem(&problem, s.unknowns.clone(), TOL).unwrap();
-        assert!(r.amax() <= TOL);
+        assert!(r.residual.amax() <= TOL);
         let moved = (&x - &s.unknowns).amax();
         assert!(
             moved < 1e-9,

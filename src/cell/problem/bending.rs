@@ -114,8 +114,8 @@ impl BendingFamily {
     /// The solution at a branch point, with its observables (adapted there).
     pub fn solution_at(&self, x: &DVector<f64>, p: f64) -> Result<BendingSolution, String> {
         let problem = self.problem_at(p);
-        let residual = problem.adapt(x).map_err(|e| e.0)?;
-        BendingSolution::of(&problem, x.clone(), &residual, 0).map_err(|e| e.0)
+        let adapted = problem.adapted(x).map_err(|e| e.0)?;
+        BendingSolution::of(&problem, x.clone(), &adapted, 0).map_err(|e| e.0)
     }
 }
 
