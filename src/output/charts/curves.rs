@@ -3,10 +3,10 @@
 
 use super::overlay::{Frame, LegendEntry, Overlay};
 use super::{
-    caption, caption_height, draw_caption, draw_err, draw_mesh, extent, few_decades, label_width,
-    linear_ticks, log_span, log_ticks, log_y_labels, log_y_ticks, padded, swept_symbol,
-    swept_value, tick, title_font, without_repeated_texts, y_label_width, ChartError, Reading, Svg,
-    SweptAxis, PALETTE, SIZE,
+    caption, caption_height, draw_caption, draw_err, draw_mesh, extent, few_decades, first_fitting,
+    label_width, linear_ticks, log_span, log_ticks, log_y_labels, log_y_ticks, padded,
+    swept_symbol, swept_value, tick, title_font, without_repeated_texts, y_label_width, ChartError,
+    Reading, Svg, SweptAxis, PALETTE, SIZE,
 };
 use crate::cell::problem::Companion;
 use crate::cell::{Curve, Quantity};
@@ -149,9 +149,8 @@ pub fn response_chart(
         log_y,
     };
     // Where the legend finds no free corner, the y axis grows headroom for it.
-    let mut svg = String::new();
-    for headroom in [0.0, 0.3, 0.7, 1.2] {
-        svg.clear();
+    first_fitting(&[0.0, 0.3, 0.7, 1.2], &title, "the legend", |headroom| {
+        let mut svg = String::new();
         let y = if log_y {
             // Padded and given headroom by factors, as the axis draws them.
             let (lo, hi) = log_padded(ylo, yhi);
@@ -197,13 +196,7 @@ pub fn response_chart(
             root.present().map_err(draw_err)?;
             overlay
         };
-        if let Some(overlay) = overlay {
-            return Ok(overlay.finish(without_repeated_texts(&svg)));
-        }
-    }
-    Err(ChartError::NoRoom {
-        chart: title.to_string(),
-        part: "the legend",
+        Ok(overlay.map(|overlay| overlay.finish(without_repeated_texts(&svg))))
     })
 }
 

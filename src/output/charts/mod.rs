@@ -522,6 +522,26 @@ fn draw_caption(area: &Svg<'_>, text: String, left: i32, font_size: u32) -> Resu
     Ok(())
 }
 
+/// The first drawing that finds room for its `part`: `draw` at each of `settings` in
+/// turn (more headroom on an axis, a wider one), `Some` once it fits; else
+/// [`ChartError::NoRoom`].
+fn first_fitting(
+    settings: &[f64],
+    chart: &str,
+    part: &'static str,
+    mut draw: impl FnMut(f64) -> Result<Option<String>, ChartError>,
+) -> Result<String, ChartError> {
+    for &setting in settings {
+        if let Some(svg) = draw(setting)? {
+            return Ok(svg);
+        }
+    }
+    Err(ChartError::NoRoom {
+        chart: chart.to_string(),
+        part,
+    })
+}
+
 /// A chart that could not be drawn.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ChartError {

@@ -3,8 +3,9 @@
 
 use super::overlay::{Frame, LegendEntry, Overlay};
 use super::{
-    branch_caption, caption_height, draw_caption, draw_err, draw_mesh, extent, linear_ticks,
-    padded, swept_symbol, swept_value, tick, title_font, y_label_width, ChartError, PALETTE, SIZE,
+    branch_caption, caption_height, draw_caption, draw_err, draw_mesh, extent, first_fitting,
+    linear_ticks, padded, swept_symbol, swept_value, tick, title_font, y_label_width, ChartError,
+    PALETTE, SIZE,
 };
 use crate::cell::Profile;
 use crate::format::prefixed;
@@ -73,16 +74,12 @@ pub fn shape_chart(result: &SceneResult, b: &BranchResult) -> Result<String, Cha
         * 1.08;
     let hmin = -0.08 * reference;
     // Wider, where the legend finds no free corner.
-    for widen in [1.45, 1.8, 2.3, 3.0] {
-        let umax = widest * widen;
-        if let Some(svg) = shape_at(result, b, umax, hmin, hmax, &scale, (si, &unit))? {
-            return Ok(svg);
-        }
-    }
-    Err(ChartError::NoRoom {
-        chart: b.name.clone(),
-        part: "the legend of the shapes",
-    })
+    first_fitting(
+        &[1.45, 1.8, 2.3, 3.0],
+        &b.name,
+        "the legend of the shapes",
+        |widen| shape_at(result, b, widest * widen, hmin, hmax, &scale, (si, &unit)),
+    )
 }
 
 /// The shape chart at half-width `umax`; none where the legend finds no free place.
@@ -269,16 +266,10 @@ pub fn profile_chart(
         y_title: &y_title,
     };
     // Where the legend finds no free corner, the y axis grows headroom for it.
-    for headroom in [0.0, 0.3, 0.7, 1.2] {
+    first_fitting(&[0.0, 0.3, 0.7, 1.2], &title, "the legend", |headroom| {
         let y = padded(ylo, yhi);
         let y = y.start..y.end + headroom * (y.end - y.start);
-        if let Some(svg) = profile_at(padded(xlo, xhi), y, &lines, &text)? {
-            return Ok(svg);
-        }
-    }
-    Err(ChartError::NoRoom {
-        chart: title.to_string(),
-        part: "the legend",
+        profile_at(padded(xlo, xhi), y, &lines, &text)
     })
 }
 
