@@ -664,25 +664,10 @@ impl BendingSolution {
     fn step_to(&self, params: &Params, tol: f64) -> Result<BendingSolution, BendingError> {
         let g: Groups<f64> = params.groups();
         let rows = self.profile(tol)?;
-        let mut samples = Samples(
+        let samples = Samples::of(
             rows.iter()
-                .map(|r| {
-                    (
-                        r.phi,
-                        [
-                            r.u,
-                            r.h,
-                            r.lambda,
-                            r.tau,
-                            r.rho,
-                            r.curvature,
-                            r.curvature_rate,
-                        ],
-                    )
-                })
-                .collect(),
+                .map(|r| (&r.membrane, r.curvature, r.curvature_rate)),
         );
-        samples.0.dedup_by(|a, b| a.0 == b.0);
         let x = &self.unknowns;
         let tension = self.observables.p_m;
         let layer = (params.kappa_b / tension).sqrt();
@@ -710,7 +695,7 @@ impl BendingSolution {
         // Next to the edge h̄ rises as the cube of the distance (C = 0 there): a row a
         // rounding error below the substrate is not a violation.
         let floor = -tol;
-        let free = rows.iter().filter(|r| r.phi < o.phi_c);
+        let free = rows.iter().map(|r| &r.membrane).filter(|r| r.phi < o.phi_c);
         let mut v = Vec::new();
         if !(o.p_m > 0.0) {
             v.push(Violation::TensionNotPositive);
@@ -721,7 +706,10 @@ impl BendingSolution {
         if free.clone().any(|r| r.u <= 0.0) {
             v.push(Violation::RadiusNotPositive);
         }
-        if rows.iter().any(|r| 1.0 - zeta * r.j_e * r.rho <= 0.0) {
+        if rows
+            .iter()
+            .any(|r| 1.0 - zeta * r.membrane.j_e * r.membrane.rho <= 0.0)
+        {
             v.push(Violation::ReceptorDilationSaturated);
         }
         if o.phi_s >= o.phi_c {
@@ -767,17 +755,19 @@ impl BendingSolution {
                 let carried_load =
                     r0 * (binding_before + node.y[bidx::BINDING] - x[PRESSURE_KM] * PI * u * u);
                 rows.push(BendingRow {
-                    phi: node.t,
-                    u,
-                    h: node.y[bidx::HEIGHT],
-                    lambda: node.y[bidx::STRETCH],
-                    mu: l.hoop,
-                    tau: node.y[bidx::ANGLE],
-                    rho: node.y[bidx::DENSITY],
-                    f_b: l.binding,
-                    j: l.dilation.total,
-                    j_sp: l.dilation.spontaneous,
-                    j_e: l.dilation.elastic,
+                    membrane: ProfileRow {
+                        phi: node.t,
+                        u,
+                        h: node.y[bidx::HEIGHT],
+                        lambda: node.y[bidx::STRETCH],
+                        mu: l.hoop,
+                        tau: node.y[bidx::ANGLE],
+                        rho: node.y[bidx::DENSITY],
+                        f_b: l.binding,
+                        j: l.dilation.total,
+                        j_sp: l.dilation.spontaneous,
+                        j_e: l.dilation.elastic,
+                    },
                     tension: l.tension,
                     curvature: node.y[bidx::CURVATURE],
                     c_s: l.meridional,
@@ -793,31 +783,12 @@ impl BendingSolution {
     }
 }
 
-/// One row of a bending profile.
+/// One row of a bending profile: the fluid profile's columns, and bending's own.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct BendingRow {
-    /// φ.
-    pub phi: f64,
-    /// ū.
-    pub u: f64,
-    /// h̄.
-    pub h: f64,
-    /// λ.
-    pub lambda: f64,
-    /// μ.
-    pub mu: f64,
-    /// τ.
-    pub tau: f64,
-    /// ρ̄.
-    pub rho: f64,
-    /// f̄_b.
-    pub f_b: f64,
-    /// J.
-    pub j: f64,
-    /// J_sp.
-    pub j_sp: f64,
-    /// J_e.
-    pub j_e: f64,
+    /// φ, the state, f̄_b and the dilations, as a fluid profile has them.
+    #[serde(flatten)]
+    pub membrane: ProfileRow,
     /// σ̄ (uniform on a solution).
     pub tension: f64,
     /// C = c_s + c_φ.
@@ -840,6 +811,17 @@ pub struct BendingRow {
 struct Samples(Vec<(f64, [f64; MATCHED])>);
 
 impl Samples {
+    /// From a profile's rows with C and G beside each, at increasing φ (a φ repeated
+    /// where two pieces meet, once).
+    fn of<'a>(rows: impl Iterator<Item = (&'a ProfileRow, f64, f64)>) -> Samples {
+        let mut samples = Samples(
+            rows.map(|(r, c, g)| (r.phi, [r.u, r.h, r.lambda, r.tau, r.rho, c, g]))
+                .collect(),
+        );
+        samples.0.dedup_by(|a, b| a.0 == b.0);
+        samples
+    }
+
     /// Linear interpolation at φ (clamped to the samples' range).
     fn at(&self, phi: f64) -> [f64; MATCHED] {
         let rows = &self.0;
@@ -979,12 +961,7 @@ pub fn solve_from_fluid(
     // difference of it along the arclength.
     let curvature =
         |r: &ProfileRow| g.r0 * (u.pressure_km - g.gamma * r.f_b * r.tau.cos()) / tension;
-    let mut samples = Samples(
-        rows.iter()
-            .map(|r| (r.phi, [r.u, r.h, r.lambda, r.tau, r.rho, curvature(r), 0.0]))
-            .collect(),
-    );
-    samples.0.dedup_by(|a, b| a.0 == b.0);
+    let mut samples = Samples::of(rows.iter().map(|r| (r, curvature(r), 0.0)));
     let rate_at = |phi: f64| {
         let (a, b) = ((phi - 1e-4).max(0.0), (phi + 1e-4).min(phi_c));
         let c = |q: f64| samples.at(q)[bidx::CURVATURE];

@@ -95,7 +95,7 @@ fn force_balance_and_identities_hold_with_the_line_reaction() {
         let rows = s.profile(TOL).unwrap();
         let edge = rows.last().unwrap();
         assert!(
-            (edge.phi - o.phi_c).abs() < 1e-14 && edge.curvature.abs() < 1e-9,
+            (edge.membrane.phi - o.phi_c).abs() < 1e-14 && edge.curvature.abs() < 1e-9,
             "{edge:?}"
         );
         let (lo, hi) = rows.iter().fold((f64::MAX, f64::MIN), |(lo, hi), r| {
@@ -125,7 +125,7 @@ fn the_force_carried_across_every_parallel_circle_matches_its_load() {
             assert!(
                 (r.carried_force - r.carried_load).abs() <= 1e-9 * scale,
                 "kappa_b = {kappa_b} at phi = {}: {} against {}",
-                r.phi,
+                r.membrane.phi,
                 r.carried_force,
                 r.carried_load
             );
