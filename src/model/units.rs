@@ -632,6 +632,12 @@ mod tests {
     }
 
     #[test]
+    fn the_fluid_inputs_are_every_input_but_the_bending_modulus() {
+        assert_eq!(SiName::ALL, SiName::EVERY[..11]);
+        assert_eq!(SiName::EVERY[11], SiName::BendingModulus);
+    }
+
+    #[test]
     fn si_to_groups_to_si_round_trips() {
         let s = SiParams::default()
             .with(SiName::RhoL, 3e16)
