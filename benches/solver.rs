@@ -150,12 +150,11 @@ fn bending(c: &mut Criterion) {
     .0;
     let start = solve_from_fluid(&fluid, kappa_b, 1e-10).unwrap();
     let family = BendingFamily {
-        base: start.params,
-        param: ParamName::RhoL,
-        log: false,
+        sweep: cellad::cell::problem::Sweep::new(start.params, ParamName::RhoL, false),
         layout: start.layout,
-        layer: start.observables.boundary_layer,
+        layer: start.terms().boundary_layer,
         tol: 1e-10,
+        on_kink: false,
     };
     let settings = ContinuationSettings::builder()
         .ending_at(1.2, 0.02)

@@ -4,7 +4,7 @@
 //! membrane's 20 k_BT is κ̄_b = 1.37e-3 for the cells of MODEL.md §10.
 //!
 //! `cargo run --release --example bending` prints the README's table and writes its
-//! chart, output/bending/response.svg (F̄_ad, ū_c and h̄_T against κ̄_b at ρ̄_l = 1,
+//! chart, output/examples/bending.svg (F̄_ad, ū_c and h̄_T against κ̄_b at ρ̄_l = 1,
 //! relative to the fluid model's).
 
 use cellad::cell::bending::BendingSolution;
@@ -54,7 +54,12 @@ fn main() {
         };
         println!(
             "| {label} | {:.4} | {:.4} | {:.4} | {:.4} | {:.5} | {:.4} |",
-            o.f_ad, o.height, o.u_c, o.edge_reaction, so.rho_b, so.f_ad
+            o.f_ad,
+            o.height,
+            o.u_c,
+            b.terms().edge_reaction,
+            so.rho_b,
+            so.f_ad
         );
     }
     chart(&f);
@@ -66,7 +71,9 @@ fn main() {
             Ok(s) => {
                 println!(
                     "rho_l = {rho_l}: F_ad = {:.4e}, u_c = {:.4e}, edge reaction {:.4}",
-                    s.observables.f_ad, s.observables.u_c, s.observables.edge_reaction
+                    s.observables.f_ad,
+                    s.observables.u_c,
+                    s.terms().edge_reaction
                 );
                 last = s;
             }
@@ -122,8 +129,8 @@ fn chart(fluid: &Solution) {
         ],
     )
     .unwrap();
-    let dir = std::path::Path::new("output/bending");
+    let dir = std::path::Path::new("output/examples");
     std::fs::create_dir_all(dir).unwrap();
-    cellad::output::write_atomic(dir, "response.svg", svg.as_bytes()).unwrap();
-    println!("wrote output/bending/response.svg");
+    cellad::output::write_atomic(dir, "bending.svg", svg.as_bytes()).unwrap();
+    println!("wrote output/examples/bending.svg");
 }

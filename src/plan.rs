@@ -97,6 +97,7 @@ fn axis_branch(
         sensitivities: false,
         drawn: Vec::new(),
         start: None,
+        kappa_b: None,
     })
 }
 

@@ -23,12 +23,12 @@
 //! edge curvature C_e is a homotopy: solved first at C_e = C_out, then stepped to 0
 //! (halving a step that fails). Every member of the homotopy keeps the force balance.
 
-use crate::cell::observables::{ProfileRow, Violation};
+use crate::cell::observables::{BendingTerms, Observables, ProfileRow, Violation};
 use crate::cell::shooting::Method;
 use crate::cell::solve::Solution;
 use crate::model::bending::{bidx, edge_state, BendingMembrane, TopPole, BENDING_DIM, MATCHED};
 use crate::model::binding::{binding_force, Supply};
-use crate::model::membrane::Dilation;
+use crate::model::membrane::{hoop_stretch, Dilation};
 use crate::model::{Groups, Params};
 use crate::numerics;
 use crate::numerics::newton::{self, NewtonSettings, SquareSystem};
@@ -61,6 +61,27 @@ pub const CURVATURE_TOP: usize = 8;
 pub const EDGE_RATE: usize = 9;
 /// The unknowns besides the nodes'.
 pub const GLOBALS: usize = 10;
+
+/// The unknowns' names, in words: the globals, then a node's state (for all of its
+/// seven).
+pub const UNKNOWN_NAMES: [&str; GLOBALS + 1] = [
+    "the stretch at the bottom lambda_B",
+    "the receptor density on the contact rho_B",
+    "the height h_T",
+    "the stretch at the top lambda_T",
+    "the receptor density at the top rho_T",
+    "the contact edge phi_c",
+    "the fluid pressure P0 p_f",
+    "the shielding front phi_s",
+    "the curvature at the top C_T",
+    "the curvature rate at the edge G_c",
+    "a matching node's state",
+];
+
+/// The name of unknown `i` (see [`UNKNOWN_NAMES`]).
+pub fn unknown_name(i: usize) -> &'static str {
+    UNKNOWN_NAMES[i.min(GLOBALS)]
+}
 
 /// The longest piece, in boundary-layer widths ℓ of arclength.
 pub const PIECE_LENGTHS: f64 = 2.0;
@@ -192,6 +213,14 @@ impl BendingProblem {
     }
 
     /// The contact edge's matched state at `x`.
+    /// ū_c and ℓ at `x`, in closed form (the edge's state, σ̄ at the top pole).
+    pub fn contact_and_layer(&self, x: &DVector<f64>) -> (f64, f64) {
+        let g = &self.groups;
+        let tension =
+            Dilation::new(g.zeta, x[STRETCH_TOP], x[STRETCH_TOP], x[DENSITY_TOP]).tension();
+        (self.edge(x)[bidx::RADIUS], (self.kappa_b / tension).sqrt())
+    }
+
     fn edge(&self, x: &DVector<f64>) -> [f64; MATCHED] {
         edge_state(
             &self.groups,
@@ -469,66 +498,11 @@ pub struct BendingSolution {
     /// The unknowns.
     #[serde(skip)]
     pub unknowns: DVector<f64>,
-    /// Observables and identities.
-    pub observables: BendingObservables,
+    /// Observables and identities, as the fluid model's (its names, its force balance
+    /// error in F̄_ad's units), with the bending terms.
+    pub observables: Observables,
     /// Newton iterations, the homotopy's included.
     pub newton_iterations: u64,
-}
-
-/// What a solution with bending reports (serialised by the fluid observables' names
-/// where it shares them: `F_ad`, `rho_B`, …).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct BendingObservables {
-    /// F̄_ad, the line reaction's share included (units p_f0 (2r₀)²).
-    #[serde(rename = "F_ad")]
-    pub f_ad: f64,
-    /// F̄_ad·P0.
-    #[serde(rename = "F_ad_km")]
-    pub f_ad_km: f64,
-    /// p̄_f.
-    pub p_f: f64,
-    /// p̄_c, the contact pressure.
-    pub p_c: f64,
-    /// σ̄ at the top pole.
-    pub p_m: f64,
-    /// h̄_T.
-    pub height: f64,
-    /// ū_c, the contact radius.
-    pub u_c: f64,
-    /// φ_c.
-    pub phi_c: f64,
-    /// φ_s.
-    pub phi_s: f64,
-    /// ρ̄_B.
-    #[serde(rename = "rho_B")]
-    pub rho_b: f64,
-    /// ρ̄_T.
-    #[serde(rename = "rho_T")]
-    pub rho_t: f64,
-    /// λ_B.
-    #[serde(rename = "lambda_B")]
-    pub lambda_b: f64,
-    /// λ_T.
-    #[serde(rename = "lambda_T")]
-    pub lambda_t: f64,
-    /// q̄ = −κ̄_b G_c, the substrate's line reaction on the edge (units K_m; > 0 pushes up).
-    pub edge_reaction: f64,
-    /// G_c = dC/ds̄ at the edge.
-    pub edge_curvature_rate: f64,
-    /// C_T, the curvature at the top pole.
-    pub top_curvature: f64,
-    /// ∫ (κ̄_b/2) C² dā over the free membrane (units K_m (2r₀)²).
-    pub bending_energy: f64,
-    /// ℓ = √(κ̄_b/σ̄), the boundary layer's width.
-    pub boundary_layer: f64,
-    /// ‖residual‖∞ (adaptive).
-    pub residual: f64,
-    /// |F̄_ad·P0 − ∫ γ̄ f̄_b cos²τ dā| / (1 + |F̄_ad·P0|), the line reaction in F̄_ad.
-    pub force_balance_error: f64,
-    /// |V̄/(π/6) − 1|.
-    pub volume_error: f64,
-    /// |N − 1|.
-    pub receptor_error: f64,
 }
 
 impl BendingSolution {
@@ -559,11 +533,26 @@ impl BendingSolution {
             ends.iter().map(|e| e[bidx::RECEPTORS]).sum::<f64>() + x[DENSITY_BOTTOM] * u_c * u_c;
         let tension =
             Dilation::new(g.zeta, x[STRETCH_TOP], x[STRETCH_TOP], x[DENSITY_TOP]).tension();
+        // σ̄ is a first integral: its spread over the pieces' ends (the nodes and the edge).
+        let tension_at = |phi: f64, y: &[f64; BENDING_DIM]| {
+            let hoop = hoop_stretch(g.r0, y[bidx::RADIUS], phi.sin());
+            Dilation::new(g.zeta, y[bidx::STRETCH], hoop, y[bidx::DENSITY]).tension()
+        };
+        let tension_spread = ends
+            .iter()
+            .enumerate()
+            .map(|(i, end)| {
+                let (_, phi) = problem
+                    .layout
+                    .interval(i, x[SHIELDING_FRONT], x[CONTACT_FRONT]);
+                (tension_at(phi, end) - tension).abs()
+            })
+            .fold(0.0, f64::max);
         Ok(BendingSolution {
             params: *p,
             kappa_b: problem.kappa_b,
             layout: problem.layout,
-            observables: BendingObservables {
+            observables: Observables {
                 f_ad,
                 f_ad_km,
                 p_f,
@@ -577,19 +566,42 @@ impl BendingSolution {
                 rho_t: x[DENSITY_TOP],
                 lambda_b: x[STRETCH_BOTTOM],
                 lambda_t: x[STRETCH_TOP],
-                edge_reaction,
-                edge_curvature_rate: x[EDGE_RATE],
-                top_curvature: x[CURVATURE_TOP],
-                bending_energy: ends.iter().map(|e| e[bidx::ENERGY]).sum(),
-                boundary_layer: (problem.kappa_b / tension).sqrt(),
                 residual: residual.amax(),
-                force_balance_error: (f_ad_km - binding).abs() / (1.0 + f_ad_km.abs()),
+                // In F̄_ad's units, as the fluid model's.
+                force_balance_error: (f_ad_km - binding).abs() / p0,
                 volume_error: (volume / (PI / 6.0) - 1.0).abs(),
                 receptor_error: (receptors - 1.0).abs(),
+                tension_spread,
+                bending: Some(BendingTerms {
+                    edge_reaction,
+                    edge_curvature_rate: x[EDGE_RATE],
+                    top_curvature: x[CURVATURE_TOP],
+                    bending_energy: ends.iter().map(|e| e[bidx::ENERGY]).sum(),
+                    boundary_layer: (problem.kappa_b / tension).sqrt(),
+                }),
             },
             unknowns: x,
             newton_iterations: iterations,
         })
+    }
+
+    /// What only bending has: the line reaction, the curvatures, the energy, ℓ.
+    pub fn terms(&self) -> BendingTerms {
+        self.observables
+            .bending
+            .expect("a bending solution's observables have bending terms")
+    }
+
+    /// The solution's estimated error, as the fluid model's
+    /// ([`Observables::estimated_error`]).
+    pub fn estimated_error(&self) -> f64 {
+        self.observables.estimated_error(self.params.p0())
+    }
+
+    /// The bound its estimated error meets at the integrator's tolerance `tol`, as the
+    /// fluid model's ([`Method::identity_bound`]).
+    pub fn error_bound(tol: f64) -> f64 {
+        Method::Adaptive { tol }.identity_bound()
     }
 
     /// The problem this solves (at C_e = 0), to re-integrate or continue from.
@@ -599,7 +611,7 @@ impl BendingSolution {
             self.kappa_b,
             0.0,
             self.layout,
-            self.observables.boundary_layer,
+            self.terms().boundary_layer,
             tol,
         )
     }
@@ -649,7 +661,9 @@ impl BendingSolution {
                         return Err(BendingError(format!(
                             "the continuation to {target} stalled at {}, where the contact \
                              radius is {:.3e} (boundary layer {:.3e}): {e}",
-                            current.params, o.u_c, o.boundary_layer
+                            current.params,
+                            o.u_c,
+                            current.terms().boundary_layer
                         )));
                     }
                 }
@@ -662,6 +676,24 @@ impl BendingSolution {
     /// One solve at `params` from this solution, interpolated onto the layout for the
     /// boundary layer there.
     fn step_to(&self, params: &Params, tol: f64) -> Result<BendingSolution, BendingError> {
+        let layer = (params.kappa_b / self.observables.p_m).sqrt();
+        self.step_on(params, layer, tol)
+    }
+
+    /// This solution solved again on the layout for a boundary layer of width `layer`
+    /// (a branch going towards a thinner layer lays its pieces out for the thinnest).
+    pub fn on_layer(&self, layer: f64, tol: f64) -> Result<BendingSolution, BendingError> {
+        self.step_on(&self.params, layer, tol)
+    }
+
+    /// One solve at `params` from this solution, interpolated onto the layout for a
+    /// boundary layer of width `layer`.
+    fn step_on(
+        &self,
+        params: &Params,
+        layer: f64,
+        tol: f64,
+    ) -> Result<BendingSolution, BendingError> {
         let g: Groups<f64> = params.groups();
         let rows = self.profile(tol)?;
         let samples = Samples::of(
@@ -669,8 +701,6 @@ impl BendingSolution {
                 .map(|r| (&r.membrane, r.curvature, r.curvature_rate)),
         );
         let x = &self.unknowns;
-        let tension = self.observables.p_m;
-        let layer = (params.kappa_b / tension).sqrt();
         let layout = samples.layout(
             g.r0,
             (x[SHIELDING_FRONT], x[CONTACT_FRONT]),
@@ -718,18 +748,13 @@ impl BendingSolution {
         if o.phi_c > PI {
             v.push(Violation::ContactBeyondPole);
         }
-        if o.edge_reaction < 0.0 {
+        if self.terms().edge_reaction < 0.0 {
             v.push(Violation::EdgeReactionNegative);
         }
         let bound = Method::Adaptive { tol }.identity_bound();
-        let worst = [
-            o.residual,
-            o.force_balance_error,
-            o.volume_error,
-            o.receptor_error,
-        ]
-        .into_iter()
-        .fold(0.0, f64::max);
+        let worst = [self.estimated_error(), o.volume_error, o.receptor_error]
+            .into_iter()
+            .fold(0.0, f64::max);
         if !(worst <= bound) {
             v.push(Violation::AccuracyNotMet);
         }
@@ -784,7 +809,7 @@ impl BendingSolution {
 }
 
 /// One row of a bending profile: the fluid profile's columns, and bending's own.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct BendingRow {
     /// φ, the state, f̄_b and the dilations, as a fluid profile has them.
     #[serde(flatten)]

@@ -51,6 +51,26 @@ pub struct Observables {
     pub receptor_error: f64,
     /// max |σ̄ − σ̄_B| along the membrane (σ̄ is a first integral).
     pub tension_spread: f64,
+    /// What only a membrane with bending stiffness has (MODEL.md §11); `None` for the
+    /// fluid model, whose records then read exactly as before.
+    pub bending: Option<BendingTerms>,
+}
+
+/// The observables of a solution with bending beyond the fluid model's
+/// ([`super::Quantity::BENDING`], in its order).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BendingTerms {
+    /// q̄ = −κ̄_b G_c, the substrate's line reaction on the contact edge (units K_m;
+    /// > 0 pushes the membrane up).
+    pub edge_reaction: f64,
+    /// G_c = dC/ds̄ at the edge.
+    pub edge_curvature_rate: f64,
+    /// C_T, the curvature at the top pole.
+    pub top_curvature: f64,
+    /// ∫ (κ̄_b/2) C² dā over the free membrane (units K_m (2r₀)²).
+    pub bending_energy: f64,
+    /// ℓ = √(κ̄_b/σ̄), the bending boundary layer's width (units 2r₀).
+    pub boundary_layer: f64,
 }
 
 impl Observables {
@@ -290,6 +310,7 @@ pub fn observables(p: &Params, x: &Unknowns, shot: &Shot) -> Observables {
         volume_error: shot.residual[5].abs(),
         receptor_error: shot.residual[6].abs(),
         tension_spread,
+        bending: None,
     }
 }
 

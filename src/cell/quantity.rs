@@ -44,6 +44,16 @@ pub enum Quantity {
     ReceptorError,
     /// Spread of the constant tension along the membrane.
     TensionSpread,
+    /// q̄, the line reaction at the contact edge (bending only).
+    EdgeReaction,
+    /// G_c, the curvature's rate at the edge (bending only).
+    EdgeCurvatureRate,
+    /// C_T, the curvature at the top pole (bending only).
+    TopCurvature,
+    /// The bending energy (bending only).
+    BendingEnergy,
+    /// ℓ, the boundary layer's width (bending only).
+    BoundaryLayer,
 }
 
 impl Quantity {
@@ -76,6 +86,16 @@ impl Quantity {
     /// The identity checks every correct solution satisfies.
     pub const CHECKS: &'static [Quantity] = Quantity::ALL.split_at(super::observables::PHYSICAL).1;
 
+    /// What only a solution with bending has ([`super::observables::BendingTerms`]): in
+    /// records after [`Quantity::ALL`], and only where the solution has bending.
+    pub const BENDING: [Quantity; 5] = [
+        Quantity::EdgeReaction,
+        Quantity::EdgeCurvatureRate,
+        Quantity::TopCurvature,
+        Quantity::BendingEnergy,
+        Quantity::BoundaryLayer,
+    ];
+
     /// The columns of a branch's CSV: all but the tension spread, an integrator
     /// diagnostic that the JSON records carry.
     pub const TABULATED: &'static [Quantity] = Quantity::ALL.split_at(17).0;
@@ -101,6 +121,11 @@ impl Quantity {
             Quantity::VolumeError => "volume_error",
             Quantity::ReceptorError => "receptor_error",
             Quantity::TensionSpread => "tension_spread",
+            Quantity::EdgeReaction => "edge_reaction",
+            Quantity::EdgeCurvatureRate => "edge_curvature_rate",
+            Quantity::TopCurvature => "top_curvature",
+            Quantity::BendingEnergy => "bending_energy",
+            Quantity::BoundaryLayer => "boundary_layer",
         }
     }
 
@@ -125,6 +150,11 @@ impl Quantity {
             Quantity::VolumeError => "volume error |V̄/(π/6) − 1|",
             Quantity::ReceptorError => "receptor number error |N − 1|",
             Quantity::TensionSpread => "tension spread max |σ̄ − σ̄_B|",
+            Quantity::EdgeReaction => "line reaction at the edge q̄ [K_m]",
+            Quantity::EdgeCurvatureRate => "curvature rate at the edge G_c [1/(2r₀)²]",
+            Quantity::TopCurvature => "curvature at the top pole C_T [1/(2r₀)]",
+            Quantity::BendingEnergy => "bending energy [K_m (2r₀)²]",
+            Quantity::BoundaryLayer => "boundary layer ℓ = √(κ̄_b/σ̄) [2r₀]",
         }
     }
 
@@ -149,6 +179,11 @@ impl Quantity {
             Quantity::PM => "N/m",
             Quantity::Height | Quantity::UC => "m",
             Quantity::RhoB | Quantity::RhoT => "m⁻²",
+            Quantity::EdgeReaction => "N/m",
+            Quantity::EdgeCurvatureRate => "m⁻²",
+            Quantity::TopCurvature => "m⁻¹",
+            Quantity::BendingEnergy => "J",
+            Quantity::BoundaryLayer => "m",
             _ => return None,
         })
     }
@@ -162,19 +197,35 @@ impl Quantity {
             Quantity::PM => si.k_m,
             Quantity::Height | Quantity::UC => scales.length,
             Quantity::RhoB | Quantity::RhoT => si.rho_r0,
+            // q̄ is in K_m; the energy in K_m (2r₀)²; C and G in powers of 1/(2r₀).
+            Quantity::EdgeReaction => si.k_m,
+            Quantity::EdgeCurvatureRate => scales.length.powi(-2),
+            Quantity::TopCurvature => scales.length.recip(),
+            Quantity::BendingEnergy => si.k_m * scales.length.powi(2),
+            Quantity::BoundaryLayer => scales.length,
             _ => return None,
         })
     }
 
-    /// Its value in `o`.
+    /// Its value in `o` (NaN for a bending quantity of a fluid solution, which has none).
     pub fn of(self, o: &Observables) -> f64 {
         let mut o = *o;
-        *self.slot(&mut o)
+        self.slot(&mut o).map_or(f64::NAN, |v| *v)
     }
 
-    /// Its field in `o`.
-    fn slot(self, o: &mut Observables) -> &mut f64 {
-        match self {
+    /// Its field in `o`, where `o` has it.
+    fn slot(self, o: &mut Observables) -> Option<&mut f64> {
+        if let Some(b) = o.bending.as_mut() {
+            match self {
+                Quantity::EdgeReaction => return Some(&mut b.edge_reaction),
+                Quantity::EdgeCurvatureRate => return Some(&mut b.edge_curvature_rate),
+                Quantity::TopCurvature => return Some(&mut b.top_curvature),
+                Quantity::BendingEnergy => return Some(&mut b.bending_energy),
+                Quantity::BoundaryLayer => return Some(&mut b.boundary_layer),
+                _ => {}
+            }
+        }
+        Some(match self {
             Quantity::FAd => &mut o.f_ad,
             Quantity::FAdKm => &mut o.f_ad_km,
             Quantity::PF => &mut o.p_f,
@@ -193,12 +244,20 @@ impl Quantity {
             Quantity::VolumeError => &mut o.volume_error,
             Quantity::ReceptorError => &mut o.receptor_error,
             Quantity::TensionSpread => &mut o.tension_spread,
-        }
+            Quantity::EdgeReaction
+            | Quantity::EdgeCurvatureRate
+            | Quantity::TopCurvature
+            | Quantity::BendingEnergy
+            | Quantity::BoundaryLayer => return None,
+        })
     }
 
     /// The quantity called `name`.
     pub fn parse(name: &str) -> Option<Quantity> {
-        Quantity::ALL.into_iter().find(|q| q.name() == name)
+        Quantity::ALL
+            .into_iter()
+            .chain(Quantity::BENDING)
+            .find(|q| q.name() == name)
     }
 }
 
@@ -232,7 +291,22 @@ macro_rules! named_serde {
     };
 }
 
-named_serde!(Quantity, Quantity::ALL);
+/// Every quantity's name, for the error that lists them.
+const QUANTITY_NAMES: [Quantity; 23] = {
+    let mut all = [Quantity::FAd; 23];
+    let mut k = 0;
+    while k < 23 {
+        all[k] = if k < 18 {
+            Quantity::ALL[k]
+        } else {
+            Quantity::BENDING[k - 18]
+        };
+        k += 1;
+    }
+    all
+};
+
+named_serde!(Quantity, QUANTITY_NAMES);
 
 /// What a response curve or a map shows: a quantity of the solution, or the ligand
 /// density (which a tracked kink leaves free: there it is ρ̄_l*).
@@ -253,12 +327,17 @@ impl Curve {
         }
     }
 
-    /// Every curve, in the order of [`Quantity::ALL`] and then ρ̄_l.
-    pub const ALL: [Curve; 19] = {
-        let mut all = [Curve::LigandDensity; 19];
+    /// Every curve, in the order of [`Quantity::ALL`], then ρ̄_l, then
+    /// [`Quantity::BENDING`] (drawn where a solution has bending).
+    pub const ALL: [Curve; 24] = {
+        let mut all = [Curve::LigandDensity; 24];
         let mut k = 0;
         while k < 18 {
             all[k] = Curve::Of(Quantity::ALL[k]);
+            k += 1;
+        }
+        while k < 23 {
+            all[k + 1] = Curve::Of(Quantity::BENDING[k - 18]);
             k += 1;
         }
         all
@@ -377,16 +456,20 @@ named_serde!(Profile, Profile::ALL);
 impl Serialize for Observables {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeMap;
-        let mut map = s.serialize_map(Some(Quantity::ALL.len()))?;
-        for q in Quantity::ALL {
+        let bending: &[Quantity] = match self.bending {
+            Some(_) => &Quantity::BENDING,
+            None => &[],
+        };
+        let mut map = s.serialize_map(Some(Quantity::ALL.len() + bending.len()))?;
+        for q in Quantity::ALL.iter().chain(bending) {
             map.serialize_entry(q.name(), &q.of(self))?;
         }
         map.end()
     }
 }
 
-/// Read back from the names [`Quantity`] gives: every quantity must be present; other keys
-/// are skipped.
+/// Read back from the names [`Quantity`] gives: every quantity of [`Quantity::ALL`] must
+/// be present, and those of [`Quantity::BENDING`] all or none; other keys are skipped.
 impl<'de> Deserialize<'de> for Observables {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         struct Visitor;
@@ -399,12 +482,20 @@ impl<'de> Deserialize<'de> for Observables {
                 self,
                 mut map: A,
             ) -> Result<Observables, A::Error> {
-                let mut o = Observables::default();
-                let mut seen = [false; Quantity::ALL.len()];
+                let mut o = Observables {
+                    bending: Some(Default::default()),
+                    ..Default::default()
+                };
+                let names: Vec<Quantity> =
+                    Quantity::ALL.into_iter().chain(Quantity::BENDING).collect();
+                let mut seen = vec![false; names.len()];
                 while let Some(key) = map.next_key::<String>()? {
-                    match Quantity::ALL.iter().position(|q| q.name() == key) {
+                    match names.iter().position(|q| q.name() == key) {
                         Some(i) => {
-                            *Quantity::ALL[i].slot(&mut o) = map.next_value()?;
+                            let value = map.next_value()?;
+                            if let Some(slot) = names[i].slot(&mut o) {
+                                *slot = value;
+                            }
                             seen[i] = true;
                         }
                         None => {
@@ -412,9 +503,17 @@ impl<'de> Deserialize<'de> for Observables {
                         }
                     }
                 }
-                match seen.iter().position(|s| !s) {
-                    Some(i) => Err(serde::de::Error::missing_field(Quantity::ALL[i].name())),
-                    None => Ok(o),
+                let (fluid, bending) = seen.split_at(Quantity::ALL.len());
+                if let Some(i) = fluid.iter().position(|s| !s) {
+                    return Err(serde::de::Error::missing_field(Quantity::ALL[i].name()));
+                }
+                match (bending.iter().all(|s| *s), bending.iter().any(|s| *s)) {
+                    (true, _) => Ok(o),
+                    (false, false) => Ok(Observables { bending: None, ..o }),
+                    (false, true) => {
+                        let i = bending.iter().position(|s| !s).expect("one is missing");
+                        Err(serde::de::Error::missing_field(Quantity::BENDING[i].name()))
+                    }
                 }
             }
         }
@@ -441,6 +540,10 @@ mod tests {
         names.sort();
         names.dedup();
         assert_eq!(names.len(), Curve::ALL.len());
+        for q in Quantity::BENDING {
+            assert_eq!(Quantity::parse(q.name()), Some(q));
+            assert!(!Quantity::ALL.contains(&q) && q.si_unit().is_some());
+        }
         assert_eq!(Quantity::OBSERVABLES.len() + Quantity::CHECKS.len(), 18);
         assert!(!Quantity::TABULATED.contains(&Quantity::TensionSpread));
     }
@@ -496,9 +599,14 @@ impl SiValues {
     /// The SI values of `o` at inputs `si`.
     pub fn of(o: &Observables, si: &SiParams) -> SiValues {
         let scales = si.scales();
+        let bending: &[Quantity] = match o.bending {
+            Some(_) => &Quantity::BENDING,
+            None => &[],
+        };
         SiValues(
             Quantity::SI
                 .iter()
+                .chain(bending)
                 .filter_map(|q| Some((*q, q.of(o) * q.si_scale(si, &scales)?)))
                 .collect(),
         )

@@ -134,22 +134,21 @@ fn bending_solve(
         .profile(tol)
         .map_err(|e| CliError::Failed(e.to_string()))?;
     let violations = b.violations(&rows, tol);
-    // With SI inputs the inputs, groups and scales are given; the observables stay in
-    // groups (not yet in SI with bending).
+    // With SI inputs, the inputs, groups and scales, and the observables in SI.
     let output = match (json, si) {
         (true, si) => {
-            let mut v = table::bending_json(&b, &fluid, &violations);
+            let mut v = table::bending_json(&b, &fluid, &violations, tol);
             if let Some(si) = si {
-                table::add_si(&mut v, si, None);
+                table::add_si(&mut v, si, Some(&b.observables));
             }
             v.to_string()
         }
         (false, Some(si)) => format!(
-            "{}(observables in groups: SI output with bending is not there yet)\n{}",
+            "{}{}",
             table::groups_table(si, params),
-            table::bending_table(&b, &fluid, &violations)
+            table::bending_table(&b, &fluid, &violations, Some(si))
         ),
-        (false, None) => table::bending_table(&b, &fluid, &violations),
+        (false, None) => table::bending_table(&b, &fluid, &violations, None),
     };
     judged(output, &violations)
 }

@@ -143,25 +143,33 @@ pub fn timing_json(result: &SceneResult) -> String {
 pub fn branch_csv(b: &BranchResult) -> String {
     let mut s = String::new();
     let si = b.points.iter().any(|r| r.si.is_some());
+    let bending = b.points.iter().any(|r| r.observables.bending.is_some());
     let mut header: Vec<String> = ParamName::ALL
         .iter()
         .map(|p| p.as_str().to_string())
         .chain(Quantity::TABULATED.iter().map(|q| q.name().to_string()))
         .chain(["valid".to_string()])
         .collect();
+    if bending {
+        // κ̄_b and bending's observables after the fluid columns, which stay as they are.
+        header.push(ParamName::KappaB.as_str().to_string());
+        header.extend(Quantity::BENDING.iter().map(|q| q.name().to_string()));
+    }
     if si {
         if let Swept::Si(n) = b.param {
             header.push(format!("{n} [{}]", n.unit()));
         }
+        let bending: &[Quantity] = if bending { &Quantity::BENDING } else { &[] };
         header.extend(
             Quantity::SI
                 .iter()
+                .chain(bending)
                 .filter_map(|q| Some(format!("{} [{}]", q.name(), q.si_unit()?))),
         );
     }
     let _ = writeln!(s, "{}", header.join(","));
     for r in &b.points {
-        write_record(&mut s, r, si.then_some(b.param));
+        write_record(&mut s, r, si.then_some(b.param), bending);
     }
     s
 }
@@ -172,7 +180,7 @@ fn cell(v: f64) -> String {
     Exact(v).to_string()
 }
 
-fn write_record(s: &mut String, r: &SolutionRecord, si: Option<Swept>) {
+fn write_record(s: &mut String, r: &SolutionRecord, si: Option<Swept>, bending: bool) {
     let mut cells: Vec<String> = ParamName::ALL
         .iter()
         .map(|p| cell(r.params.get(*p)))
@@ -183,11 +191,16 @@ fn write_record(s: &mut String, r: &SolutionRecord, si: Option<Swept>) {
         )
         .chain([r.valid.to_string()])
         .collect();
+    let bending: &[Quantity] = if bending { &Quantity::BENDING } else { &[] };
+    if !bending.is_empty() {
+        cells.push(cell(r.params.kappa_b));
+        cells.extend(bending.iter().map(|q| cell(q.of(&r.observables))));
+    }
     if let Some(swept) = si {
         if let Swept::Si(_) = swept {
             cells.push(cell(r.swept_value(swept)));
         }
-        cells.extend(Quantity::SI.iter().map(|q| {
+        cells.extend(Quantity::SI.iter().chain(bending).map(|q| {
             r.si.as_ref()
                 .and_then(|s| s.values.get(*q))
                 .map_or(String::new(), cell)
@@ -255,6 +268,38 @@ pub fn profile_csv(rows: &[ProfileRow], si: Option<&crate::model::SiParams>) -> 
         if let Some((length, density, binding)) = scales {
             let si = [r.u * length, r.h * length, r.rho * density, r.f_b * binding];
             let _ = write!(s, ",{}", si.map(cell).join(","));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// A profile with bending: the fluid profile's columns (and SI columns) of
+/// [`profile_csv`], then σ̄, C, c_s, c_φ, G and the vertical force carried across the
+/// parallel circle with the load it carries.
+pub fn bending_profile_csv(
+    rows: &[crate::cell::bending::BendingRow],
+    si: Option<&crate::model::SiParams>,
+) -> String {
+    let membrane: Vec<ProfileRow> = rows.iter().map(|r| r.membrane).collect();
+    let fluid = profile_csv(&membrane, si);
+    let mut s = String::new();
+    for (k, line) in fluid.lines().enumerate() {
+        s.push_str(line);
+        match k.checked_sub(1).map(|i| &rows[i]) {
+            None => s.push_str(",tension,C,c_s,c_phi,G,carried_force,carried_load"),
+            Some(r) => {
+                let extra = [
+                    r.tension,
+                    r.curvature,
+                    r.c_s,
+                    r.c_phi,
+                    r.curvature_rate,
+                    r.carried_force,
+                    r.carried_load,
+                ];
+                let _ = write!(s, ",{}", extra.map(cell).join(","));
+            }
         }
         s.push('\n');
     }

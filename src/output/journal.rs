@@ -287,6 +287,8 @@ struct MarkEntry {
     unknowns: Vec<f64>,
     #[serde(default)]
     sensitivities: Option<SensitivityRecord>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    bending_profile: Vec<crate::cell::bending::BendingRow>,
 }
 
 /// An event, kind and all.
@@ -316,7 +318,15 @@ enum BoundaryEntry {
     Invalid(Violation),
     ContactVanished,
     OutsideDomain,
-    Runaway { unknown: String, from: f64, to: f64 },
+    Runaway {
+        unknown: String,
+        from: f64,
+        to: f64,
+    },
+    SmallContact {
+        contact_radius: f64,
+        boundary_layer: f64,
+    },
 }
 
 /// One finished job.
@@ -375,6 +385,7 @@ impl JobRecord {
                     profile: m.profile.clone(),
                     unknowns: m.unknowns.to_array().to_vec(),
                     sensitivities: m.sensitivities.clone(),
+                    bending_profile: m.bending_profile.clone(),
                 })
                 .collect(),
             outcome: match &b.outcome {
@@ -385,6 +396,13 @@ impl JobRecord {
                         Boundary::Invalid(v) => BoundaryEntry::Invalid(v),
                         Boundary::ContactVanished => BoundaryEntry::ContactVanished,
                         Boundary::OutsideDomain => BoundaryEntry::OutsideDomain,
+                        Boundary::SmallContact {
+                            contact_radius,
+                            boundary_layer,
+                        } => BoundaryEntry::SmallContact {
+                            contact_radius,
+                            boundary_layer,
+                        },
                         Boundary::Runaway { unknown, from, to } => BoundaryEntry::Runaway {
                             unknown: unknown.to_string(),
                             from,
@@ -416,6 +434,7 @@ impl JobRecord {
                 profile: m.profile,
                 unknowns: Unknowns::from_slice(&m.unknowns),
                 sensitivities: m.sensitivities,
+                bending_profile: m.bending_profile,
             });
         }
         let outcome = match self.outcome {
@@ -426,8 +445,18 @@ impl JobRecord {
                     BoundaryEntry::Invalid(v) => Boundary::Invalid(v),
                     BoundaryEntry::ContactVanished => Boundary::ContactVanished,
                     BoundaryEntry::OutsideDomain => Boundary::OutsideDomain,
+                    BoundaryEntry::SmallContact {
+                        contact_radius,
+                        boundary_layer,
+                    } => Boundary::SmallContact {
+                        contact_radius,
+                        boundary_layer,
+                    },
                     BoundaryEntry::Runaway { unknown, from, to } => Boundary::Runaway {
-                        unknown: Unknowns::NAMES.into_iter().find(|n| *n == unknown)?,
+                        unknown: Unknowns::NAMES
+                            .into_iter()
+                            .chain(crate::cell::bending::UNKNOWN_NAMES)
+                            .find(|n| *n == unknown)?,
                         from,
                         to,
                     },

@@ -8,8 +8,8 @@ pub mod journal;
 pub mod table;
 
 pub use data::{
-    branch_csv, cut_rows, map_csv, profile_csv, sensitivity_csv, sensitivity_points, summary_json,
-    timing_json,
+    bending_profile_csv, branch_csv, cut_rows, map_csv, profile_csv, sensitivity_csv,
+    sensitivity_points, summary_json, timing_json,
 };
 
 use crate::cell::{Curve, Profile};
@@ -211,10 +211,12 @@ fn data_files_but_summary(result: &SceneResult) -> Vec<(String, String)> {
             files.push((sensitivity_file(&b.name), sensitivity_csv(b)));
         }
         for (k, m) in b.marks.iter().enumerate() {
-            files.push((
-                profile_file(&b.name, k),
-                profile_csv(&m.profile, m.solution.si.as_ref().map(|s| &s.inputs)),
-            ));
+            let si = m.solution.si.as_ref().map(|s| &s.inputs);
+            let csv = match m.bending_profile.is_empty() {
+                true => profile_csv(&m.profile, si),
+                false => bending_profile_csv(&m.bending_profile, si),
+            };
+            files.push((profile_file(&b.name, k), csv));
         }
     }
     for m in &result.maps {

@@ -233,7 +233,7 @@ fn bending_rows(
     b: &BendingSolution,
     fluid: &Observables,
 ) -> Vec<(&'static str, f64, Option<f64>, &'static str)> {
-    let o = &b.observables;
+    let (o, t) = (&b.observables, b.terms());
     vec![
         (
             "F_ad",
@@ -275,29 +275,35 @@ fn bending_rows(
         ),
         (
             "edge_reaction",
-            o.edge_reaction,
+            t.edge_reaction,
             None,
             "line reaction q̄ = −κ̄_b G_c",
         ),
         (
             "edge_curvature_rate",
-            o.edge_curvature_rate,
+            t.edge_curvature_rate,
             None,
             "G_c = dC/ds̄ at the edge",
         ),
         (
             "top_curvature",
-            o.top_curvature,
+            t.top_curvature,
             None,
             "curvature C_T at the top pole",
         ),
-        ("bending_energy", o.bending_energy, None, "∫ (κ̄_b/2) C² dā"),
-        ("boundary_layer", o.boundary_layer, None, "ℓ = √(κ̄_b/σ̄)"),
+        ("bending_energy", t.bending_energy, None, "∫ (κ̄_b/2) C² dā"),
+        ("boundary_layer", t.boundary_layer, None, "ℓ = √(κ̄_b/σ̄)"),
     ]
 }
 
-/// A bending solution as a table, the fluid model's values beside.
-pub fn bending_table(b: &BendingSolution, fluid: &Solution, violations: &[Violation]) -> String {
+/// A bending solution as a table, the fluid model's values beside; with SI inputs, its
+/// observables in SI after.
+pub fn bending_table(
+    b: &BendingSolution,
+    fluid: &Solution,
+    violations: &[Violation],
+    si: Option<&SiParams>,
+) -> String {
     let mut out = String::from("parameters\n");
     for name in ParamName::EVERY {
         out.push_str(&format!(
@@ -339,6 +345,20 @@ pub fn bending_table(b: &BendingSolution, fluid: &Solution, violations: &[Violat
         b.layout.top,
         b.newton_iterations
     ));
+    if let Some(si) = si {
+        out.push_str(
+            "in SI units
+",
+        );
+        for (q, v) in SiValues::of(&b.observables, si).0 {
+            let unit = q.si_unit().unwrap_or("");
+            out.push_str(&format!(
+                "  {:<20} {v:>14.6e} {unit}
+",
+                q.name()
+            ));
+        }
+    }
     out
 }
 
@@ -348,13 +368,11 @@ pub fn bending_json(
     b: &BendingSolution,
     fluid: &Solution,
     violations: &[Violation],
+    tol: f64,
 ) -> serde_json::Value {
-    let mut v = serde_json::to_value(b.observables).expect("observables serialise");
-    v["params"] = serde_json::to_value(b.params).expect("params serialise");
+    let record = SolutionRecord::of_bending(b, violations.to_vec(), tol);
+    let mut v = serde_json::to_value(record).expect("records serialise");
     v["fluid"] = serde_json::to_value(SolutionRecord::new(fluid)).expect("records serialise");
     v["layout"] = serde_json::to_value(b.layout).expect("layout serialises");
-    v["newton_iterations"] = json!(b.newton_iterations);
-    v["valid"] = json!(violations.is_empty());
-    v["violations"] = json!(violations.iter().map(|v| v.name()).collect::<Vec<_>>());
     v
 }

@@ -35,6 +35,9 @@ pub enum CellEvent {
     },
     /// The contact shrinks to a point the residual no longer resolves.
     ContactVanished,
+    /// With bending: the contact has shrunk to a tenth of the boundary layer's width,
+    /// past which it shrinks exponentially (MODEL.md §11) and a branch stops.
+    SmallContact,
 }
 
 impl CellEvent {
@@ -45,6 +48,7 @@ impl CellEvent {
             CellEvent::Fold => "fold",
             CellEvent::Invalid { .. } => "invalid",
             CellEvent::ContactVanished => "contact_vanished",
+            CellEvent::SmallContact => "small_contact",
         }
     }
 }
@@ -56,6 +60,7 @@ impl fmt::Display for CellEvent {
             CellEvent::Fold => f.write_str("fold"),
             CellEvent::Invalid { condition } => write!(f, "validity boundary ({condition})"),
             CellEvent::ContactVanished => f.write_str("vanishing contact"),
+            CellEvent::SmallContact => f.write_str("small-contact limit"),
         }
     }
 }
@@ -119,7 +124,9 @@ impl Serialize for EventRecord {
                 slope_above,
                 uncertainty,
             } => (None, Some((slope_below, slope_above)), uncertainty),
-            CellEvent::Fold | CellEvent::ContactVanished => (None, None, None),
+            CellEvent::Fold | CellEvent::ContactVanished | CellEvent::SmallContact => {
+                (None, None, None)
+            }
         };
         EventJson {
             kind: self.kind.name(),

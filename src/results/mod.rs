@@ -87,9 +87,14 @@ pub struct MarkRecord {
     /// The profile along φ (written as CSV, not in JSON; empty for map rows).
     #[serde(skip)]
     pub profile: Vec<ProfileRow>,
-    /// The unknowns there (a warm start for other branches).
+    /// The unknowns there (a warm start for other branches; zeros at a mark with
+    /// bending, from which nothing starts).
     #[serde(skip)]
     pub unknowns: crate::cell::Unknowns,
+    /// With bending, the profile with its bending columns (written as the mark's CSV in
+    /// place of `profile`, whose rows it embeds).
+    #[serde(skip)]
+    pub bending_profile: Vec<crate::cell::bending::BendingRow>,
 }
 
 /// Work and time of one branch (kept apart from the data: timings vary run to run).

@@ -30,6 +30,15 @@ pub enum Boundary {
     ContactVanished,
     /// The groups leave the model's domain: P0 reaches 0.
     OutsideDomain,
+    /// With bending: the contact has shrunk far inside the boundary layer (MODEL.md §11),
+    /// where its radius falls exponentially along the branch and the pieces no longer
+    /// resolve it.
+    SmallContact {
+        /// ū_c at the last point.
+        contact_radius: f64,
+        /// ℓ there.
+        boundary_layer: f64,
+    },
     /// The swept group approaches a limit while an unknown of the solution grows without
     /// bound.
     Runaway {
@@ -52,6 +61,15 @@ impl fmt::Display for Boundary {
             Boundary::OutsideDomain => f.write_str(
                 "the groups leave the model's domain: P0 reaches 0 (r0^2 (1 - zeta) = 4), \
                  where the sphere is no longer inflated",
+            ),
+            Boundary::SmallContact {
+                contact_radius,
+                boundary_layer,
+            } => write!(
+                f,
+                "the contact became too small: its radius is down to \
+                 {contact_radius:.3e}, a tenth of the bending boundary layer's width \
+                 {boundary_layer:.3e} (or less), and shrinks exponentially from here"
             ),
             Boundary::Runaway { unknown, from, to } => write!(
                 f,

@@ -66,6 +66,27 @@ impl SolutionRecord {
         }
     }
 
+    /// Record of a solution with bending at the integrator's tolerance `tol`, its
+    /// `violations` judged on its profile
+    /// ([`crate::cell::bending::BendingSolution::violations`]).
+    pub fn of_bending(
+        b: &crate::cell::bending::BendingSolution,
+        violations: Vec<Violation>,
+        tol: f64,
+    ) -> Self {
+        SolutionRecord {
+            params: b.params,
+            converged: true,
+            valid: violations.is_empty(),
+            violations,
+            observables: b.observables,
+            estimated_error: b.estimated_error(),
+            error_bound: crate::cell::bending::BendingSolution::error_bound(tol),
+            newton_iterations: b.newton_iterations,
+            si: None,
+        }
+    }
+
     /// The record with its SI values at inputs `si`, if given.
     pub fn with_si(mut self, si: Option<&SiParams>) -> Self {
         self.si = si.map(|si| SiRecord {

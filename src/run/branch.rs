@@ -85,6 +85,10 @@ fn compute_branch(
     timing: &mut BranchTiming,
     result: &mut BranchResult,
 ) -> Result<(), Failure> {
+    if branch.bending(params) {
+        let params = branch.params(params);
+        return super::bending_branch::bending_branch(&params, branch, on_value, timing, result);
+    }
     let walk = BranchWalk::new(params, branch);
     match branch.track {
         None => walk.solution_branch(on_value, timing, result),
@@ -163,7 +167,13 @@ impl<'a> BranchWalk<'a> {
         )
         .map_err(|e| Failure::Start(e.to_string()))?;
         let mut b = b;
-        let refined = refine_for_drawing(family, &branch.drawn, &mut b, &settings);
+        let evaluate = |x: &DVector<f64>, p: f64| {
+            family
+                .evaluate(x, p)
+                .ok()
+                .map(|s| (s.params, s.observables))
+        };
+        let refined = refine_for_drawing(family, &evaluate, &branch.drawn, &mut b, &settings);
         add_work(timing, &refined);
         let solution_at = |pt: &BranchPoint| family.evaluate(&pt.x, pt.p);
         record(family, branch, &b, &settings, &solution_at, timing, result)
@@ -372,6 +382,7 @@ fn record(
             profile,
             unknowns: s.unknowns,
             solution: record_of(&s, pt.p),
+            bending_profile: Vec::new(),
         });
     }
     timing.shooting_integrations += family.integrations();
@@ -380,6 +391,10 @@ fn record(
     result.outcome = outcome(family, b, settings);
     Ok(())
 }
+
+/// A branch point's groups and observables, where it can be evaluated (for drawing).
+pub(super) type Evaluate<'a> =
+    dyn Fn(&DVector<f64>, f64) -> Option<(Params, crate::cell::Observables)> + 'a;
 
 /// How closely the polyline through a drawn branch follows it: no point may lie farther
 /// than this from the chord between its neighbours, with the swept coordinate and each
@@ -397,8 +412,9 @@ const MOST_DRAWN_POINTS: usize = 200;
 /// units (F̄_ad as P0 → 0, say) can turn sharply within one step. Each added point is
 /// solved like any other (see [`continuation::Refiner`]); one that fails is left out.
 /// Points either side of an event are not tested across it: a kink is a corner.
-fn refine_for_drawing(
-    family: &CellFamily,
+pub(super) fn refine_for_drawing(
+    family: &dyn ContinuationProblem,
+    evaluate: &Evaluate,
     drawn: &[Drawn],
     b: &mut continuation::Branch,
     settings: &ContinuationSettings,
@@ -423,7 +439,7 @@ fn refine_for_drawing(
     let mut failed: Vec<(f64, f64)> = Vec::new();
     let mut added = 0;
     while added < MOST_DRAWN_POINTS {
-        let coarse = coarse_segments(family, drawn, &vertices, settings.newton().tol());
+        let coarse = coarse_segments(evaluate, drawn, &vertices, settings.newton().tol());
         let mut split: Vec<(usize, BranchPoint)> = Vec::new();
         for k in coarse {
             let (a, c) = (&vertices[k].0, &vertices[k + 1].0);
@@ -461,7 +477,7 @@ fn refine_for_drawing(
 /// would otherwise be refined on its solves' noise. Vertices whose solution cannot be
 /// evaluated, events, and values a log axis cannot show (≤ 0) are not tested.
 fn coarse_segments(
-    family: &CellFamily,
+    evaluate: &Evaluate,
     drawn: &[Drawn],
     vertices: &[(BranchPoint, bool)],
     tol: f64,
@@ -472,12 +488,12 @@ fn coarse_segments(
     let values: Vec<Option<Vec<Drawable>>> = vertices
         .iter()
         .map(|(pt, _)| {
-            let s = family.evaluate(&pt.x, pt.p).ok()?;
+            let (params, observables) = evaluate(&pt.x, pt.p)?;
             Some(
                 drawn
                     .iter()
                     .map(|d| {
-                        let v = d.curve.of(&s.params, &s.observables);
+                        let v = d.curve.of(&params, &observables);
                         let noise = 10.0 * tol * v.abs().max(1.0);
                         match d.log {
                             true => (v > 0.0).then(|| (v.ln(), noise / v)),

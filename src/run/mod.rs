@@ -4,6 +4,7 @@
 
 pub mod accuracy;
 pub mod bending;
+mod bending_branch;
 mod branch;
 pub mod error;
 mod events;

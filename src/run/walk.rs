@@ -395,6 +395,39 @@ pub(super) fn outcome(
                 },
             },
         },
+        _ => engine_outcome(b, settings, &at, &|unknown| {
+            Unknowns::NAMES
+                .get(unknown)
+                .copied()
+                .unwrap_or("an unknown")
+        }),
+    }
+}
+
+/// How a continuation ended where the stop says it all, whatever the problem: the
+/// engine's own stops, with `at` giving the swept value at a coordinate and
+/// `unknown_name` naming an unknown. (The problem's own monitors and its start are its
+/// caller's to tell.)
+pub(super) fn engine_outcome(
+    b: &continuation::Branch,
+    settings: &ContinuationSettings,
+    at: &dyn Fn(f64) -> At,
+    unknown_name: &dyn Fn(usize) -> &'static str,
+) -> Outcome {
+    let last = b.points.last().map(|pt| at(pt.p));
+    match &b.stop {
+        Stop::Reached => Outcome::Reached,
+        Stop::Terminal(kind) => Outcome::Failed {
+            at: last,
+            why: Failure::Solve(format!("{kind} ended the branch unexpectedly")),
+        },
+        Stop::StepTooSmall { p, error } => Outcome::Failed {
+            at: Some(at(*p)),
+            why: Failure::StepTooSmall {
+                ds_min: settings.ds_min(),
+                reason: error.to_string(),
+            },
+        },
         Stop::TooManyPoints => Outcome::Failed {
             at: last,
             why: Failure::MaxPoints(settings.max_points()),
@@ -407,10 +440,7 @@ pub(super) fn outcome(
         } => Outcome::Stopped {
             at: at(*p),
             why: Boundary::Runaway {
-                unknown: Unknowns::NAMES
-                    .get(*unknown)
-                    .copied()
-                    .unwrap_or("an unknown"),
+                unknown: unknown_name(*unknown),
                 from: *from,
                 to: *to,
             },
@@ -418,7 +448,7 @@ pub(super) fn outcome(
         Stop::Stalled { p, moved, points } => Outcome::Failed {
             at: Some(at(*p)),
             why: Failure::Stalled {
-                moved: family.value(*p) - family.value(*p - *moved),
+                moved: at(*p).value - at(*p - *moved).value,
                 points: *points,
             },
         },

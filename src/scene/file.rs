@@ -101,6 +101,12 @@ pub struct BranchFile {
     /// Start from a point of an earlier sweep instead of reaching the start from the free
     /// sphere.
     pub start: Option<StartFile>,
+    /// The bending stiffness κ̄_b of this branch alone (default: the scene's), so that
+    /// one scene can hold branches with and without bending.
+    pub kappa_b: Option<f64>,
+    /// In an SI scene: the bending modulus κ_b (J) of this branch alone (default: the
+    /// scene's).
+    pub bending_modulus: Option<f64>,
 }
 
 /// A value printed in the source, to draw on a response curve: points, a level, or the

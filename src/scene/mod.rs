@@ -104,7 +104,7 @@ pub struct BranchSolver {
 }
 
 /// A validated branch.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct BranchSpec {
     /// Unique name within the scene.
     pub name: String,
@@ -141,6 +141,36 @@ pub struct BranchSpec {
     /// A solution to start from instead of reaching the start from the free sphere (a map
     /// row warm-started from its column).
     pub start: Option<Start>,
+    /// The branch's own κ̄_b, where it sets one (in an SI scene: from its own bending
+    /// modulus, which its SI axis also carries).
+    pub kappa_b: Option<f64>,
+}
+
+/// As derived, but `kappa_b` is left out where the branch sets none, so that the
+/// fingerprints of scenes without bending stay what they were.
+impl std::fmt::Debug for BranchSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut d = f.debug_struct("BranchSpec");
+        d.field("name", &self.name)
+            .field("param", &self.param)
+            .field("si", &self.si)
+            .field("from", &self.from)
+            .field("to", &self.to)
+            .field("log", &self.log)
+            .field("marks", &self.marks)
+            .field("companion", &self.companion)
+            .field("solver", &self.solver)
+            .field("events", &self.events)
+            .field("track", &self.track)
+            .field("full_marks", &self.full_marks)
+            .field("sensitivities", &self.sensitivities)
+            .field("drawn", &self.drawn)
+            .field("start", &self.start);
+        if let Some(k) = self.kappa_b {
+            d.field("kappa_b", &k);
+        }
+        d.finish()
+    }
 }
 
 /// A known solution at a branch's start values.
@@ -244,6 +274,20 @@ pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
 }
 
 impl BranchSpec {
+    /// The groups it runs at, from the scene's `params`: with its own κ̄_b where it sets
+    /// one.
+    pub fn params(&self, params: &Params) -> Params {
+        match self.kappa_b {
+            Some(k) => params.with(ParamName::KappaB, k),
+            None => *params,
+        }
+    }
+
+    /// Whether it is a branch with bending (κ̄_b > 0 at its groups, or κ̄_b swept).
+    pub fn bending(&self, params: &Params) -> bool {
+        self.params(params).kappa_b > 0.0 || self.param == ParamName::KappaB
+    }
+
     /// What it sweeps.
     pub fn swept(&self) -> Swept {
         match &self.si {

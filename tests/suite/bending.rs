@@ -82,16 +82,16 @@ fn force_balance_and_identities_hold_with_the_line_reaction() {
     for kappa_b in [1e-4, 1.3e-3, 1e-2] {
         let s = bending(kappa_b);
         let o = &s.observables;
-        assert!(o.force_balance_error < 1e-10, "{kappa_b}: {o:?}");
+        // Relative to 1 + |F̄_ad·P0|, in the finite units of F̄_ad·P0.
+        let balance = o.force_balance_error * s.params.p0() / (1.0 + o.f_ad_km.abs());
+        assert!(balance < 1e-10, "{kappa_b}: {o:?}");
         assert!(o.residual <= TOL, "{kappa_b}: {o:?}");
         assert!(o.volume_error < 1e-12 && o.receptor_error < 1e-12, "{o:?}");
-        assert!(o.edge_reaction > 0.0, "{o:?}");
+        let edge_reaction = s.terms().edge_reaction;
+        assert!(edge_reaction > 0.0, "{o:?}");
         // Without the line reaction F̄_ad would miss the balance by its whole share.
-        let share = 2.0 * PI * o.u_c * o.edge_reaction / (s.params.r0 * s.params.p0());
-        assert!(
-            share > 1e3 * o.force_balance_error * (1.0 + o.f_ad_km),
-            "{share}"
-        );
+        let share = 2.0 * PI * o.u_c * edge_reaction / (s.params.r0 * s.params.p0());
+        assert!(share > 1e3 * o.force_balance_error, "{share}");
         let rows = s.profile(TOL).unwrap();
         let edge = rows.last().unwrap();
         assert!(
@@ -150,7 +150,7 @@ fn moving_the_series_start_does_not_move_the_solution() {
             s.kappa_b,
             0.0,
             layout,
-            s.observables.boundary_layer,
+            s.terms().boundary_layer,
             TOL,
         );
         // At the old solution the residual is already within the tolerance.
@@ -180,7 +180,7 @@ fn the_fluid_model_is_the_limit_at_the_predicted_rates() {
         ("u_c", order(oa.u_c - f.u_c, ob.u_c - f.u_c), 0.5),
         (
             "edge_reaction",
-            order(oa.edge_reaction, ob.edge_reaction),
+            order(a.terms().edge_reaction, b.terms().edge_reaction),
             0.5,
         ),
     ];
@@ -198,7 +198,7 @@ fn the_fluid_model_is_the_limit_at_the_predicted_rates() {
     // The contact shrinks by the layer's width.
     for s in [&a, &b] {
         let shrink = f.u_c - s.observables.u_c;
-        let layer = s.observables.boundary_layer;
+        let layer = s.terms().boundary_layer;
         assert!(
             (shrink / layer - 1.0).abs() < 0.1,
             "{shrink} against {layer}"
@@ -310,45 +310,72 @@ fn the_bending_modulus_in_si_is_the_group_kappa_b() {
     );
 }
 
+/// What a scene with bending may not have yet, or may not have at all, is refused with
+/// exit 2 and one line naming the key, before anything is written.
 #[test]
-fn scenes_with_bending_are_refused_by_name_until_they_are_supported() {
+fn what_scenes_with_bending_may_not_have_is_refused_by_key() {
     let dir = std::env::temp_dir().join(format!("cellad-bending-scene-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
+    let map = r#""maps": [{"name": "m", "of": "solution", "quantity": "F_ad", "x": {"param": "rho_l", "from": 0, "to": 1, "n": 3}, "y": {"param": "kappa", "from": 0.02, "to": 0.03, "n": 3}}]"#;
     for (scene, named) in [
         (
-            r#"{"name": "b", "params": {"kappa_b": 1e-3}, "branches": [{"name": "r", "param": "rho_l", "from": 0, "to": 1}]}"#,
-            "params.kappa_b",
+            format!(r#"{{"name": "b", "params": {{"kappa_b": 1e-3}}, "branches": [], {map}}}"#),
+            ["params.kappa_b", "maps with bending"],
         ),
         (
-            r#"{"name": "b", "branches": [{"name": "k", "param": "kappa_b", "from": 1e-6, "to": 1}]}"#,
-            "kappa_b",
+            r#"{"name": "b", "branches": [], "maps": [{"name": "m", "of": "solution", "quantity": "F_ad", "x": {"param": "rho_l", "from": 0, "to": 1, "n": 3}, "y": {"param": "kappa_b", "from": 1e-4, "to": 1e-3, "n": 3}}]}"#.into(),
+            ["maps[0].y.param", "maps with bending"],
         ),
         (
-            r#"{"name": "b", "si": {"bending_modulus": 8.56e-20}, "branches": [{"name": "r", "param": "rho_l", "from": 0, "to": 1e17}]}"#,
-            "si.bending_modulus",
+            r#"{"name": "b", "branches": [{"name": "k", "param": "kappa_b", "from": 1e-6, "to": 1}]}"#.into(),
+            ["branches[0].log", "logarithmic"],
         ),
         (
-            r#"{"name": "b", "si": {}, "branches": [{"name": "k", "param": "bending_modulus", "from": 1e-21, "to": 1e-19}]}"#,
-            "bending_modulus",
+            r#"{"name": "b", "solver": {"method": "rk4"}, "branches": [{"name": "k", "param": "kappa_b", "from": 1e-6, "to": 1, "log": true}]}"#.into(),
+            ["solver.method", "adaptive"],
         ),
         (
-            r#"{"name": "b", "branches": [{"name": "r", "param": "rho_l", "from": 0.1, "to": 0.5, "companion": {"param": "kappa_b", "ratio": 0.01}}]}"#,
-            "companion.param",
+            r#"{"name": "b", "params": {"kappa_b": 1e-3}, "branches": [{"name": "k", "param": "kappa", "from": 0.02, "to": 0.03, "track": "fold", "fold_param": "gamma", "fold_to": 1}]}"#.into(),
+            ["branches[0].track", "tracked folds are not supported with bending"],
         ),
         (
-            r#"{"name": "b", "branches": [{"name": "k", "param": "kappa", "from": 0.025, "to": 1, "track": "fold", "fold_param": "kappa_b", "fold_to": 0.01}]}"#,
-            "fold_param",
+            r#"{"name": "b", "branches": [{"name": "k", "param": "kappa_b", "from": 1e-3, "to": 0.1, "log": true, "track": "kink", "marks": [0]}]}"#.into(),
+            ["branches[0].marks", "kappa_b = 0"],
+        ),
+        (
+            r#"{"name": "b", "sensitivities": true, "branches": [{"name": "r", "param": "rho_l", "from": 1, "to": 2, "kappa_b": 1e-3}]}"#.into(),
+            ["sensitivities", "bending"],
+        ),
+        (
+            r#"{"name": "b", "branches": [{"name": "r", "param": "rho_l", "from": 1, "to": 2, "bending_modulus": 1e-19}]}"#.into(),
+            ["branches[0].bending_modulus", "SI"],
+        ),
+        (
+            r#"{"name": "b", "si": {}, "branches": [{"name": "r", "param": "rho_l", "from": 1e16, "to": 2e17, "kappa_b": 1e-3}]}"#.into(),
+            ["branches[0].kappa_b", "bending_modulus"],
+        ),
+        (
+            r#"{"name": "b", "branches": [{"name": "r", "param": "rho_l", "from": 1, "to": 2, "kappa_b": -1}]}"#.into(),
+            ["branches[0].kappa_b = -1", "allowed range"],
+        ),
+        (
+            r#"{"name": "b", "branches": [{"name": "r", "param": "rho_l", "from": 0.1, "to": 0.5, "companion": {"param": "kappa_b", "ratio": 0.01}}]}"#.into(),
+            ["companion.param", "not supported with bending"],
+        ),
+        (
+            r#"{"name": "b", "branches": [{"name": "k", "param": "kappa", "from": 0.025, "to": 1, "track": "fold", "fold_param": "kappa_b", "fold_to": 0.01}]}"#.into(),
+            ["fold_param", "not supported with bending"],
         ),
     ] {
         let path = dir.join("b.json");
-        std::fs::write(&path, scene).unwrap();
+        std::fs::write(&path, &scene).unwrap();
         let out = dir.join("out");
         let o = crate::common::sweep(&path, &out).output().unwrap();
         let stderr = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{stderr}");
+        assert_eq!(o.status.code(), Some(2), "{scene}: {stderr}");
         assert!(
-            stderr.contains(named) && stderr.contains("not supported yet"),
-            "{stderr}"
+            named.iter().all(|n| stderr.contains(n)) && stderr.lines().count() == 1,
+            "{scene}: {stderr}"
         );
         assert!(!out.join("b").exists());
     }
@@ -399,19 +426,18 @@ fn walk(
 
 /// A branch in κ̄_b (in its logarithm) at ρ̄_l = 1, walked by the pseudo-arclength engine
 /// on a fixed layout: the saturation kink is crossed and located (ρ̄_B = ρ̄_l there), F̄_ad
-/// falls all along, and the branch ends where the contact becomes too small to resolve,
-/// short of its end, with the contact a hundredth of the fluid one's.
+/// falls all along, and the branch ends at the small-contact limit (ū_c = 0.1 ℓ, a
+/// terminal event), short of its end.
 #[test]
 fn a_branch_in_kappa_b_crosses_the_kink_and_ends_at_the_small_contact_limit() {
     use cellad::cell::problem::BendingFamily;
     let s = bending(1e-3);
     let family = BendingFamily {
-        base: s.params,
-        param: ParamName::KappaB,
-        log: true,
+        sweep: cellad::cell::problem::Sweep::new(s.params, ParamName::KappaB, true),
         layout: s.layout,
-        layer: s.observables.boundary_layer,
+        layer: s.terms().boundary_layer,
         tol: TOL,
+        on_kink: false,
     };
     let b = walk(
         &family,
@@ -442,11 +468,16 @@ fn a_branch_in_kappa_b_crosses_the_kink_and_ends_at_the_small_contact_limit() {
         .map(|pt| family.solution_at(&pt.x, pt.p).unwrap().observables.f_ad)
         .collect();
     assert!(forces.windows(2).all(|w| w[1] <= w[0] + 1e-12));
-    assert!(!b.stop.is_complete(), "{}", b.stop);
+    let limit = cellad::numerics::continuation::Stop::Terminal(
+        cellad::numerics::continuation::EventKind::Monitor(BendingFamily::SMALL_CONTACT_LIMIT),
+    );
+    assert_eq!(b.stop, limit, "{}", b.stop);
     let last = b.points.last().unwrap();
     let end = family.solution_at(&last.x, last.p).unwrap();
+    // Past the kink, with the contact a tenth of the boundary layer.
+    let ratio = end.observables.u_c / end.terms().boundary_layer;
     assert!(
-        end.kappa_b > 0.02 && end.observables.u_c < 5e-3,
+        end.kappa_b > 0.0099 && (ratio - 0.1).abs() < 1e-6,
         "{:?}",
         end.observables
     );
@@ -455,12 +486,12 @@ fn a_branch_in_kappa_b_crosses_the_kink_and_ends_at_the_small_contact_limit() {
         (named.value - end.kappa_b).abs() < 1e-15 * end.kappa_b,
         "{named}"
     );
-    assert!(named.to_string().contains("too small to resolve"));
+    assert!(named.to_string().contains("too small"));
 }
 
 /// A branch down in ρ̄_l at 20 k_BT: its kink lies where the saturated solution's ρ̄_B is
 /// (ρ̄_l* = ρ̄_B at ρ̄_l = ∞, MODEL.md §7, with bending too), with its F̄_ad, and the branch
-/// ends at the small-contact limit below ρ̄_l = 0.1.
+/// ends at the small-contact limit below ρ̄_l = 0.2.
 #[test]
 fn a_ligand_branch_with_bending_has_its_kink_at_the_saturated_density() {
     use cellad::cell::problem::BendingFamily;
@@ -482,12 +513,11 @@ fn a_ligand_branch_with_bending_has_its_kink_at_the_saturated_density() {
         )
         .unwrap();
     let family = BendingFamily {
-        base: s.params,
-        param: ParamName::RhoL,
-        log: false,
+        sweep: cellad::cell::problem::Sweep::new(s.params, ParamName::RhoL, false),
         layout: s.layout,
-        layer: s.observables.boundary_layer,
+        layer: s.terms().boundary_layer,
         tol: TOL,
+        on_kink: false,
     };
     let b = walk(&family, &s, 1.2, 0.02);
     let kink = b
@@ -508,9 +538,12 @@ fn a_ligand_branch_with_bending_has_its_kink_at_the_saturated_density() {
         "{:?}",
         at.observables
     );
-    assert!(!b.stop.is_complete(), "{}", b.stop);
+    let limit = cellad::numerics::continuation::Stop::Terminal(
+        cellad::numerics::continuation::EventKind::Monitor(BendingFamily::SMALL_CONTACT_LIMIT),
+    );
+    assert_eq!(b.stop, limit, "{}", b.stop);
     let last = b.points.last().unwrap();
-    assert!(last.p < 0.1, "{}", last.p);
+    assert!(last.p < 0.2, "{}", last.p);
     let named = family.small_contact(&b).expect("the small-contact limit");
     assert_eq!(named.value, last.p);
     // A branch that reached its end did not end at the small contact.
@@ -577,6 +610,223 @@ fn a_failed_homotopy_is_rescued_through_a_softer_membrane() {
     };
     let (o, f) = (&bending.observables, &fluid.observables);
     assert_eq!(bending.kappa_b, 3e-4);
-    assert!(o.force_balance_error < 1e-10 && o.residual < 1e-9, "{o:?}");
+    assert!(bending.estimated_error() < 1e-9, "{o:?}");
     assert!(o.f_ad > f.f_ad && o.u_c > f.u_c, "{o:?} against {f:?}");
+}
+
+/// `sweep` of `scene` into `out`, which must succeed: its summary.json.
+fn summary_of(scene: &std::path::Path, out: &std::path::Path) -> serde_json::Value {
+    let o = crate::common::sweep(scene, out).output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+/// The shipped ligand scene with bending, through the command line: the bending branch
+/// crosses the kink where `solve` puts the saturated ρ̄_B, its mark agrees with `solve`
+/// at the same groups, every point balances its forces with the line reaction, its mark's
+/// profile carries the load it must, and it ends at the named small-contact limit
+/// (ū_c = 0.1 ℓ). The fluid branch beside it keeps the fluid columns.
+#[test]
+fn the_ligand_scene_with_bending_crosses_the_kink_and_ends_at_the_small_contact_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let summary = summary_of(std::path::Path::new("sweeps/bending-ligand.json"), &out);
+    let branch = &summary["branches"][1];
+    assert_eq!(branch["name"], "bending");
+    let kappa_b = 1.3696e-3;
+    let solved = |rho_l: f64| -> serde_json::Value {
+        let (code, stdout, stderr) = run(&[
+            "solve",
+            "--json",
+            "--set",
+            "gamma=6.283185307179586e-4",
+            "--set",
+            &format!("kappa_b={kappa_b}"),
+            "--set",
+            &format!("rho_l={rho_l}"),
+        ]);
+        assert_eq!(code, 0, "{stderr}");
+        serde_json::from_str(&stdout).unwrap()
+    };
+    // Above the kink the solution is receptor-limited: ρ̄_l* is its ρ̄_B.
+    let saturated = solved(2.0)["rho_B"].as_f64().unwrap();
+    let kink = branch["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["kind"] == "kink")
+        .expect("a kink");
+    let at = kink["value"].as_f64().unwrap();
+    assert!((at - saturated).abs() < 1e-8, "{at} against {saturated}");
+    assert!(kink["uncertainty"].as_f64().unwrap() < 1e-8, "{kink}");
+    assert!(kink["slope_below"].as_f64().unwrap() > 0.1);
+    assert!(kink["slope_above"].as_f64().unwrap().abs() < 1e-6, "{kink}");
+    let mark = &branch["marks"][0];
+    let direct = solved(1.0);
+    for key in ["F_ad", "height", "u_c", "edge_reaction"] {
+        let (a, b) = (mark[key].as_f64().unwrap(), direct[key].as_f64().unwrap());
+        assert!((a - b).abs() < 1e-8, "{key}: {a} against {b}");
+    }
+    for p in branch["points"].as_array().unwrap() {
+        assert_eq!(p["valid"], true, "{p}");
+        assert!(p["estimated_error"].as_f64().unwrap() < 1e-9, "{p}");
+    }
+    let last = branch["events"].as_array().unwrap().last().unwrap();
+    assert_eq!(last["kind"], "small_contact");
+    let ratio = last["u_c"].as_f64().unwrap() / last["boundary_layer"].as_f64().unwrap();
+    assert!((ratio - 0.1).abs() < 1e-6, "{ratio}");
+    assert!(
+        branch["stop"].as_str().unwrap().contains("too small"),
+        "{}",
+        branch["stop"]
+    );
+    let profile = std::fs::read_to_string(out.join("bending-mark0.csv")).unwrap();
+    let header: Vec<&str> = profile.lines().next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (force, load) = (column("carried_force"), column("carried_load"));
+    for line in profile.lines().skip(1) {
+        let v: Vec<f64> = line.split(',').map(|c| c.parse().unwrap()).collect();
+        assert!((v[force] - v[load]).abs() < 1e-8, "{line}");
+    }
+    let fluid = std::fs::read_to_string(out.join("fluid.csv")).unwrap();
+    let ligand = std::fs::read_to_string("output/ligand/rho_l.csv").unwrap();
+    assert_eq!(fluid.lines().next(), ligand.lines().next());
+    let bending = std::fs::read_to_string(out.join("bending.csv")).unwrap();
+    assert!(bending
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with(",valid,kappa_b,edge_reaction,edge_curvature_rate,top_curvature,bending_energy,boundary_layer"));
+}
+
+/// A branch in κ̄_b (log) through a scene: larger κ̄_b resists deformation, h̄_T rising
+/// and ū_c falling monotonically along the whole branch; the kink is crossed where the
+/// direct branch puts it; a mark at κ̄_b = 0 is the fluid solution.
+#[test]
+fn a_scene_branch_in_kappa_b_is_monotone_and_marks_the_fluid_model_at_zero() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("k.json");
+    std::fs::write(&scene, r#"{"name": "k", "params": {"gamma": 6.283185307179586e-4, "rho_l": 1.0},
+            "branches": [{"name": "k", "param": "kappa_b", "from": 1e-3, "to": 1.0, "log": true, "marks": [0.0, 2e-3]}],
+            "curves": ["height"]}"#).unwrap();
+    let summary = summary_of(&scene, &dir.path().join("out"));
+    let b = &summary["branches"][0];
+    let points = b["points"].as_array().unwrap();
+    let series =
+        |key: &str| -> Vec<f64> { points.iter().map(|p| p[key].as_f64().unwrap()).collect() };
+    let (height, u_c) = (series("height"), series("u_c"));
+    assert!(points.len() > 10);
+    assert!(height.windows(2).all(|w| w[1] > w[0]), "{height:?}");
+    assert!(u_c.windows(2).all(|w| w[1] < w[0]), "{u_c:?}");
+    let kink = b["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["kind"] == "kink")
+        .expect("the kink");
+    assert!(
+        (kink["value"].as_f64().unwrap() - 9.8162e-3).abs() < 1e-6,
+        "{kink}"
+    );
+    let fluid_mark = &b["marks"][0];
+    assert_eq!(fluid_mark["value"], 0.0);
+    assert!(fluid_mark.get("edge_reaction").is_none());
+    let fluid = fluid();
+    assert!((fluid_mark["F_ad"].as_f64().unwrap() - fluid.observables.f_ad).abs() < 1e-9);
+    assert!(
+        b["stop"].as_str().unwrap().contains("too small"),
+        "{}",
+        b["stop"]
+    );
+}
+
+/// The kink tracked in κ̄_b: on its curve ρ̄_l* is the solution's own ρ̄_B, at 20 k_BT it
+/// lies where `solve` puts the saturated ρ̄_B, and it crosses ρ̄_l* = 1 where the κ̄_b
+/// branch at ρ̄_l = 1 has its kink (9.8162e-3): three computations that agree.
+#[test]
+fn the_kink_tracked_in_kappa_b_agrees_with_the_branches_through_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("k.json");
+    std::fs::write(&scene, r#"{"name": "k", "params": {"gamma": 6.283185307179586e-4},
+            "branches": [{"name": "k", "track": "kink", "param": "kappa_b", "from": 1e-3, "to": 1.0, "log": true, "marks": [1.3696e-3]}],
+            "curves": ["rho_l"]}"#).unwrap();
+    let summary = summary_of(&scene, &dir.path().join("out"));
+    let b = &summary["branches"][0];
+    assert_eq!(b["track"], "kink");
+    let points = b["points"].as_array().unwrap();
+    for p in points {
+        let (rho_l, rho_b) = (
+            p["params"]["rho_l"].as_f64().unwrap(),
+            p["rho_B"].as_f64().unwrap(),
+        );
+        assert_eq!(rho_l, rho_b, "{p}");
+        assert_eq!(p["valid"], true);
+    }
+    let (code, stdout, stderr) = run(&[
+        "solve",
+        "--json",
+        "--set",
+        "gamma=6.283185307179586e-4",
+        "--set",
+        "kappa_b=1.3696e-3",
+        "--set",
+        "rho_l=2",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let saturated: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let mark = &b["marks"][0];
+    let (on_curve, direct) = (
+        mark["params"]["rho_l"].as_f64().unwrap(),
+        saturated["rho_B"].as_f64().unwrap(),
+    );
+    assert!(
+        (on_curve - direct).abs() < 1e-8,
+        "{on_curve} against {direct}"
+    );
+    let f_direct = saturated["F_ad"].as_f64().unwrap();
+    assert!((mark["F_ad"].as_f64().unwrap() - f_direct).abs() < 1e-8);
+    // Where ρ̄_l* crosses 1, by linear interpolation between the points either side.
+    let value = |p: &serde_json::Value| p["params"]["kappa_b"].as_f64().unwrap();
+    let rho = |p: &serde_json::Value| p["params"]["rho_l"].as_f64().unwrap();
+    let k = points
+        .windows(2)
+        .find(|w| (rho(&w[0]) - 1.0) * (rho(&w[1]) - 1.0) <= 0.0)
+        .expect("rho_l* crosses 1");
+    let t = (1.0 - rho(&k[0])) / (rho(&k[1]) - rho(&k[0]));
+    let crossing = value(&k[0]) + t * (value(&k[1]) - value(&k[0]));
+    assert!((crossing - 9.8162e-3).abs() < 2e-6, "{crossing}");
+}
+
+/// A branch whose boundary layer thins (a kink tracked in ζ̄ at 20 k_BT: ℓ falls from
+/// 0.10 to 0.03 as σ̄ grows) is laid out afresh on the way and reaches its end, every
+/// point valid; on one layout it stalled at the residual's floor near ζ̄ = 0.124.
+#[test]
+fn a_branch_whose_layer_thins_is_laid_out_afresh_and_reaches_its_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("z.json");
+    std::fs::write(
+        &scene,
+        r#"{"name": "z", "params": {"gamma": 6.283185307179586e-4, "kappa_b": 1.3696e-3},
+            "branches": [{"name": "z", "track": "kink", "param": "zeta", "from": 0.5, "to": 0.1}],
+            "curves": ["rho_l"]}"#,
+    )
+    .unwrap();
+    let summary = summary_of(&scene, &dir.path().join("out"));
+    let b = &summary["branches"][0];
+    assert_eq!(b["stop"], "reached");
+    let points = b["points"].as_array().unwrap();
+    let layer = |p: &serde_json::Value| p["boundary_layer"].as_f64().unwrap();
+    let (first, last) = (&points[0], points.last().unwrap());
+    assert!(
+        layer(first) > 3.0 * layer(last),
+        "{} to {}",
+        layer(first),
+        layer(last)
+    );
+    assert_eq!(last["params"]["zeta"], 0.1);
+    for p in points {
+        assert_eq!(p["valid"], true, "{p}");
+        assert_eq!(p["params"]["rho_l"], p["rho_B"]);
+    }
 }

@@ -4,7 +4,7 @@
 use cellad::cell::observables::Violation;
 use cellad::cell::{Curve, Quantity};
 use cellad::output;
-use cellad::results::{CellEvent, Outcome};
+use cellad::results::{Boundary, CellEvent, Outcome};
 use cellad::run::{run_scenes, Silent};
 use std::path::Path;
 
@@ -110,10 +110,31 @@ fn shipped_scenes_run_and_draw_what_they_ask_for() {
             r.scene.name
         );
         for (b, spec) in r.branches.iter().zip(&r.scene.branches) {
-            assert_eq!(b.outcome, Outcome::Reached, "{}/{}", r.scene.name, b.name);
+            // A branch with bending ends at the small-contact limit (MODEL.md §11), and
+            // lands the marks before it (and a κ̄_b branch's fluid mark at 0).
+            let landed = match (spec.bending(&r.scene.params), &b.outcome) {
+                (false, outcome) => {
+                    assert_eq!(*outcome, Outcome::Reached, "{}/{}", r.scene.name, b.name);
+                    spec.marks.len()
+                }
+                (true, Outcome::Stopped { at, why }) => {
+                    assert!(
+                        matches!(why, Boundary::SmallContact { .. }),
+                        "{}/{}: {why}",
+                        r.scene.name,
+                        b.name
+                    );
+                    let (lo, hi) = (spec.from.min(at.value), spec.from.max(at.value));
+                    spec.marks
+                        .iter()
+                        .filter(|m| (lo..=hi).contains(*m) || **m == 0.0)
+                        .count()
+                }
+                (true, outcome) => panic!("{}/{}: {outcome}", r.scene.name, b.name),
+            };
             assert_eq!(
                 b.marks.len(),
-                spec.marks.len(),
+                landed,
                 "{}/{}: marks landed",
                 r.scene.name,
                 b.name
@@ -143,7 +164,8 @@ fn shipped_scenes_run_and_draw_what_they_ask_for() {
             );
             assert_eq!(
                 c.invalid > 0,
-                events(|k| matches!(k, CellEvent::Invalid { .. })) > 0,
+                // (The small-contact limit is drawn with the same cross.)
+                events(|k| matches!(k, CellEvent::Invalid { .. } | CellEvent::SmallContact)) > 0,
                 "{}/{obs}: invalid markers",
                 r.scene.name
             );

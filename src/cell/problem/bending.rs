@@ -3,6 +3,7 @@
 //! ρ̄_B − ρ̄_l as a monitor, and the line reaction q̄ ≥ 0 as a terminal one.
 
 use crate::cell::bending::{BendingProblem, BendingSolution, Layout, DENSITY_BOTTOM, EDGE_RATE};
+use crate::cell::problem::Sweep;
 use crate::model::{ParamName, Params};
 use crate::numerics;
 use crate::numerics::continuation::Branch;
@@ -13,6 +14,11 @@ use nalgebra::{DMatrix, DVector};
 /// A contact below this fraction of the boundary layer's width is small: see
 /// [`BendingFamily::small_contact`].
 pub const SMALL_CONTACT: f64 = 0.1;
+
+/// The fraction of the layout's boundary layer below which a branch is laid out afresh:
+/// see [`BendingFamily::LAYOUT_LIMIT`]. (A tracked kink in ζ̄ at 20 k_BT, where ℓ falls
+/// from 0.10 to 0.03, stalled at the residual's floor on its first layout.)
+pub const THIN_LAYER: f64 = 0.7;
 
 /// Where a branch ended at the small-contact limit.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -29,30 +35,31 @@ impl std::fmt::Display for SmallContact {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "the contact became too small to resolve at {} (contact radius {:.3e}, boundary layer {:.3e})",
+            "the contact became too small at {} (contact radius {:.3e}, boundary layer {:.3e})",
             self.value, self.contact_radius, self.boundary_layer
         )
     }
 }
 
-/// A family of bending problems along `param` on one layout.
+/// A family of bending problems along one parameter on one layout.
 pub struct BendingFamily {
-    /// The groups (κ̄_b included) away from the swept one.
-    pub base: Params,
-    /// The swept parameter (a group, or κ̄_b).
-    pub param: ParamName,
-    /// Whether the coordinate is the parameter's natural logarithm. Walk κ̄_b in its
-    /// logarithm: on a linear coordinate the engine takes G_c's fast growth (as
-    /// κ̄_b^(−1/2) and faster as the contact shrinks) for a runaway, and a branch from
-    /// 1e-3 at the original state stopped at 0.0168, "unknown 9 runs off", where the
-    /// logarithmic one goes on to 0.0232 (found by a review).
-    pub log: bool,
+    /// The swept parameter (a group, κ̄_b, or an SI input) and the groups (κ̄_b
+    /// included) away from it. Walk κ̄_b in its logarithm: on a linear coordinate the
+    /// engine takes G_c's fast growth (as κ̄_b^(−1/2) and faster as the contact shrinks)
+    /// for a runaway, and a branch from 1e-3 at the original state stopped at 0.0168,
+    /// "unknown 9 runs off", where the logarithmic one goes on to 0.0232 (found by a
+    /// review).
+    pub sweep: Sweep,
     /// The pieces, fixed along the branch: choose them for its smallest boundary layer.
     pub layout: Layout,
     /// ℓ, the weight of G's residuals.
     pub layer: f64,
     /// The integrator's tolerance.
     pub tol: f64,
+    /// Whether the family is the saturation kink's curve: ρ̄_l is left free and set to
+    /// ρ̄_B (the unknowns' own), so that every point has ρ̄_B = ρ̄_l (MODEL.md §7). There
+    /// min(ρ̄_B, ρ̄_l) = ρ̄_B on the contact, and the system stays square and smooth.
+    pub on_kink: bool,
 }
 
 impl BendingFamily {
@@ -60,25 +67,48 @@ impl BendingFamily {
     pub const KINK: usize = 0;
     /// Index of the line reaction's sign among them (terminal).
     pub const EDGE_REACTION: usize = 1;
+    /// Index of the small-contact limit ū_c = [`SMALL_CONTACT`] ℓ among them (terminal):
+    /// past it the contact shrinks exponentially and the steps with it, so the branch
+    /// stops there rather than crawl on.
+    pub const SMALL_CONTACT_LIMIT: usize = 2;
+    /// Index of the layout's limit among them (terminal): the boundary layer has thinned
+    /// to [`THIN_LAYER`] of the width the pieces were laid out for, and the branch must
+    /// be laid out afresh to go on (its caller does so).
+    pub const LAYOUT_LIMIT: usize = 3;
 
-    /// The groups at coordinate `p`.
+    /// The groups at coordinate `p` (on the kink's curve, ρ̄_l is a point's own: see
+    /// [`BendingFamily::params_for`]).
     pub fn params_at(&self, p: f64) -> Params {
-        let value = if self.log { p.exp() } else { p };
-        self.base.with(self.param, value)
+        self.sweep.params_at(p)
+    }
+
+    /// The groups at a point `x` at coordinate `p`: on the kink's curve with ρ̄_l = ρ̄_B.
+    pub fn params_for(&self, x: &DVector<f64>, p: f64) -> Params {
+        let params = self.params_at(p);
+        match self.on_kink {
+            true => params.with(ParamName::RhoL, x[DENSITY_BOTTOM]),
+            false => params,
+        }
     }
 
     /// The coordinate of a value of the parameter.
     pub fn coordinate(&self, value: f64) -> f64 {
-        if self.log {
-            value.ln()
-        } else {
-            value
-        }
+        self.sweep.coordinate(value)
     }
 
-    /// The problem at coordinate `p` (C = 0 at the edge).
-    pub fn problem_at(&self, p: f64) -> BendingProblem {
-        let params = self.params_at(p);
+    /// The parameter's value at coordinate `p`.
+    pub fn value(&self, p: f64) -> f64 {
+        self.sweep.value(p)
+    }
+
+    /// The problem for point `x` at coordinate `p` (C = 0 at the edge; on the kink's
+    /// curve, at ρ̄_l = ρ̄_B of `x`).
+    pub fn problem_for(&self, x: &DVector<f64>, p: f64) -> BendingProblem {
+        self.problem_with(self.params_for(x, p))
+    }
+
+    /// The problem at `params` on the family's layout.
+    fn problem_with(&self, params: Params) -> BendingProblem {
         BendingProblem::new(
             params,
             params.kappa_b,
@@ -95,25 +125,29 @@ impl BendingFamily {
     /// (ū_c < [`SMALL_CONTACT`] ℓ), where the contact's size is set by the logarithm of
     /// ℓ/ū_c (MODEL.md §11) and shrinks exponentially along the branch.
     pub fn small_contact(&self, branch: &Branch) -> Option<SmallContact> {
-        use crate::numerics::continuation::Stop;
+        use crate::numerics::continuation::{EventKind, Stop};
         if !matches!(
             branch.stop,
-            Stop::StepTooSmall { .. } | Stop::ResidualFloor { .. }
+            Stop::StepTooSmall { .. }
+                | Stop::ResidualFloor { .. }
+                | Stop::Terminal(EventKind::Monitor(Self::SMALL_CONTACT_LIMIT))
         ) {
             return None;
         }
         let last = branch.points.last()?;
-        let o = self.solution_at(&last.x, last.p).ok()?.observables;
-        (o.u_c < SMALL_CONTACT * o.boundary_layer).then_some(SmallContact {
-            value: if self.log { last.p.exp() } else { last.p },
+        let s = self.solution_at(&last.x, last.p).ok()?;
+        let (o, layer) = (s.observables, s.terms().boundary_layer);
+        // (At the terminal event ū_c = 0.1 ℓ to the event's tolerance.)
+        (o.u_c < (1.0 + 1e-6) * SMALL_CONTACT * layer).then_some(SmallContact {
+            value: self.value(last.p),
             contact_radius: o.u_c,
-            boundary_layer: o.boundary_layer,
+            boundary_layer: layer,
         })
     }
 
     /// The solution at a branch point, with its observables (adapted there).
     pub fn solution_at(&self, x: &DVector<f64>, p: f64) -> Result<BendingSolution, String> {
-        let problem = self.problem_at(p);
+        let problem = self.problem_for(x, p);
         let adapted = problem.adapted(x).map_err(|e| e.0)?;
         BendingSolution::of(&problem, x.clone(), &adapted, 0).map_err(|e| e.0)
     }
@@ -125,7 +159,7 @@ impl ContinuationProblem for BendingFamily {
     }
 
     fn residual(&self, x: &DVector<f64>, p: f64) -> numerics::Result<DVector<f64>> {
-        self.problem_at(p).adapt(x).map_err(evaluation)
+        self.problem_for(x, p).adapt(x).map_err(evaluation)
     }
 
     fn jacobian(&self, x: &DVector<f64>, p: f64) -> numerics::Result<(DVector<f64>, DMatrix<f64>)> {
@@ -134,12 +168,15 @@ impl ContinuationProblem for BendingFamily {
     }
 
     fn monitors(&self) -> Vec<Monitor> {
-        // ρ̄_B − ρ̄_l is affine in (x, p) unless p is ln ρ̄_l.
+        // ρ̄_B − ρ̄_l is affine in (x, p) unless p is ln ρ̄_l (or an SI input, or moves
+        // a companion).
         let n = self.dim();
         let kink = Monitor::new("the saturation kink rho_B - rho_l").nonsmooth();
-        let kink = match (self.param, self.log) {
-            (ParamName::RhoL, true) => kink,
-            (param, _) => {
+        let sweep = &self.sweep;
+        let plain = sweep.si.is_none() && sweep.companion.is_none();
+        let kink = match (sweep.param, sweep.log, plain) {
+            (ParamName::RhoL, true, _) | (_, _, false) => kink,
+            (param, _, true) => {
                 let mut row = DVector::zeros(n + 1);
                 row[DENSITY_BOTTOM] = 1.0;
                 if param == ParamName::RhoL {
@@ -151,14 +188,24 @@ impl ContinuationProblem for BendingFamily {
         vec![
             kink,
             Monitor::new("the line reaction q = -kappa_b G_c").terminal(),
+            Monitor::new("the small-contact limit u_c = 0.1 l").terminal(),
+            Monitor::new("the layout's limit: l at 0.7 of the laid-out width").terminal(),
         ]
     }
 
     fn monitor_values(&self, x: &DVector<f64>, p: f64) -> numerics::Result<Vec<f64>> {
-        let params = self.params_at(p);
+        let params = self.params_for(x, p);
+        let (u_c, layer) = self.problem_with(params).contact_and_layer(x);
         Ok(vec![
-            x[DENSITY_BOTTOM] - params.rho_l,
+            // (On the kink's curve it is 0 throughout: a constant that never changes sign.)
+            if self.on_kink {
+                1.0
+            } else {
+                x[DENSITY_BOTTOM] - params.rho_l
+            },
             -params.kappa_b * x[EDGE_RATE],
+            u_c / layer - SMALL_CONTACT,
+            layer / self.layer - THIN_LAYER,
         ])
     }
 
@@ -169,7 +216,7 @@ impl ContinuationProblem for BendingFamily {
 
 impl BendingFamily {
     fn frozen(&self, x: &DVector<f64>, p: f64) -> numerics::Result<OnGrids<'_>> {
-        let problem = self.problem_at(p);
+        let problem = self.problem_for(x, p);
         let residual = problem.adapt(x).map_err(evaluation)?;
         let grids = problem
             .grids()
@@ -198,8 +245,8 @@ struct OnGrids<'a> {
 }
 
 impl OnGrids<'_> {
-    fn problem(&self, p: f64) -> BendingProblem {
-        let problem = self.family.problem_at(p);
+    fn problem(&self, params: Params) -> BendingProblem {
+        let problem = self.family.problem_with(params);
         problem.set_grids(Some(self.grids.clone()));
         problem
     }
@@ -207,14 +254,25 @@ impl OnGrids<'_> {
 
 impl Frozen for OnGrids<'_> {
     fn residual(&self, x: &DVector<f64>, p: f64) -> numerics::Result<DVector<f64>> {
-        self.problem(p).residual(x)
+        self.problem(self.family.params_for(x, p)).residual(x)
     }
 
-    /// [F_x | F_p]: the problem's own Jacobian, and a forward difference in p.
+    /// [F_x | F_p]: the problem's own Jacobian, and a forward difference in p; on the
+    /// kink's curve ρ̄_l follows ρ̄_B, so ρ̄_B's column gains F's forward difference in
+    /// ρ̄_l.
     fn jacobian(&self, x: &DVector<f64>, p: f64) -> numerics::Result<(DVector<f64>, DMatrix<f64>)> {
-        let (f, jx) = self.problem(p).jacobian(x)?;
+        let params = self.family.params_for(x, p);
+        let (f, mut jx) = self.problem(params).jacobian(x)?;
         let h = f64::EPSILON.sqrt() * p.abs().max(1.0);
-        let fp = (self.problem(p + h).residual(x)? - &f) / h;
+        let fp = (self.problem(self.family.params_for(x, p + h)).residual(x)? - &f) / h;
+        if self.family.on_kink {
+            let rho_l = params.rho_l;
+            let h = f64::EPSILON.sqrt() * rho_l.abs().max(1.0);
+            let moved = self.problem(params.with(ParamName::RhoL, rho_l + h));
+            let f_rho = (moved.residual(x)? - &f) / h;
+            let mut column = jx.column_mut(DENSITY_BOTTOM);
+            column += f_rho;
+        }
         let n = f.len();
         let mut j = DMatrix::zeros(n, n + 1);
         j.columns_mut(0, n).copy_from(&jx);

@@ -12,7 +12,7 @@ mod family;
 mod plane;
 mod sweep;
 
-pub use bending::{BendingFamily, SmallContact, SMALL_CONTACT};
+pub use bending::{BendingFamily, SmallContact, SMALL_CONTACT, THIN_LAYER};
 pub use family::CellFamily;
 pub use plane::CellPlane;
 pub use sweep::Sweep;

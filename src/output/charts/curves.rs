@@ -34,6 +34,7 @@ fn event_label(e: &EventRecord, reading: &Reading) -> String {
         CellEvent::Kink { .. } => format!("kink: {at}"),
         CellEvent::Fold => format!("fold: {at}"),
         CellEvent::ContactVanished => format!("contact vanished: {at}"),
+        CellEvent::SmallContact => format!("contact too small: {at}"),
         CellEvent::Invalid { condition } => format!("invalid ({}): {at}", condition.name()),
     }
 }
@@ -46,6 +47,13 @@ fn early_end(b: &BranchResult) -> Option<String> {
         Outcome::Stopped { at, why } => match why {
             Boundary::Runaway { .. } => (at, "runs off".to_string()),
             Boundary::OutsideDomain => (at, "P0 reaches 0".to_string()),
+            // Its event marks it, where the limit was located as one.
+            Boundary::SmallContact { .. }
+                if b.events.iter().any(|e| e.kind == CellEvent::SmallContact) =>
+            {
+                return None
+            }
+            Boundary::SmallContact { .. } => (at, "contact too small".to_string()),
             Boundary::Invalid(_) | Boundary::ContactVanished => return None,
         },
         Outcome::Failed { at: Some(at), why } => {
@@ -309,7 +317,9 @@ where
             match e.kind {
                 CellEvent::Kink { .. } => overlay.kink(at),
                 CellEvent::Fold => overlay.fold(at),
-                CellEvent::Invalid { .. } | CellEvent::ContactVanished => overlay.cross(at),
+                CellEvent::Invalid { .. }
+                | CellEvent::ContactVanished
+                | CellEvent::SmallContact => overlay.cross(at),
             }
             labels.push((at, event_label(e, reading)));
         }

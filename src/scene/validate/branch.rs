@@ -17,7 +17,21 @@ pub(super) fn validate_branch(
     at: &str,
 ) -> Result<BranchSpec, String> {
     let key = |k: &str| format!("{at}.{k}");
-    let (param, si) = swept(si, &b.param, at)?;
+    let (param, mut si) = swept(si, &b.param, at)?;
+    let kappa_b = own_bending(b, si.as_mut(), at)?;
+    let params = &match kappa_b {
+        Some(k) => params.with(ParamName::KappaB, k),
+        None => *params,
+    };
+    let bending = params.kappa_b > 0.0 || param == ParamName::KappaB;
+    if param == ParamName::KappaB && !b.log {
+        return Err(format!(
+            "{}: a branch in {} must be logarithmic (\"log\": true): on a linear coordinate \
+             the curvature rate's growth as kappa_b^(-1/2) reads as a runaway",
+            key("log"),
+            b.param
+        ));
+    }
     for (k, v) in [("from", b.from), ("to", b.to)] {
         if !v.is_finite() {
             return Err(format!("{} = {}: must be finite", key(k), Exact(v)));
@@ -56,7 +70,9 @@ pub(super) fn validate_branch(
     }
     let (lo, hi) = (b.from.min(b.to), b.from.max(b.to));
     for (k, &m) in b.marks.iter().enumerate() {
-        if !(m >= lo && m <= hi) {
+        // A branch in κ̄_b may mark κ̄_b = 0: the fluid model at its groups.
+        let fluid = param == ParamName::KappaB && m == 0.0;
+        if !(fluid || (m >= lo && m <= hi)) {
             return Err(format!(
                 "{}[{k}] = {}: allowed range is [{}, {}] (between from and to)",
                 key("marks"),
@@ -92,6 +108,38 @@ pub(super) fn validate_branch(
     let length = (coordinate(b.to) - coordinate(b.from)).abs();
     let solver = fit_first_step(solver, b, scene_solver, at, length, &unit)?;
     let track = validate_track(params, b, param, companion, si.is_some(), at)?;
+    if bending {
+        if !matches!(solver.method, crate::cell::Method::Adaptive { .. }) {
+            return Err(format!(
+                "{}: bending needs the adaptive method (\"method\": \"adaptive\")",
+                if b.solver.as_ref().is_some_and(|s| s.method.is_some()) {
+                    key("solver.method")
+                } else {
+                    "solver.method".into()
+                }
+            ));
+        }
+        if b.track == Some(TrackFile::Fold) {
+            return Err(format!(
+                "{}: tracked folds are {BENDING_NOT_YET}",
+                key("track")
+            ));
+        }
+        if b.track.is_some() && b.marks.contains(&0.0) && param == ParamName::KappaB {
+            return Err(format!(
+                "{}: a tracked kink's mark at kappa_b = 0 (the fluid model) is not supported; \
+                 track the fluid kink in a scene of its own",
+                key("marks")
+            ));
+        }
+        if b.start.is_some() {
+            return Err(format!(
+                "{}: a branch with bending starts from its own solve at its start values, \
+                 not from a saved point",
+                key("start")
+            ));
+        }
+    }
     let start = match &b.start {
         None => None,
         Some(file) => Some(saved_start(&groups_at(b.from), track, file, at)?),
@@ -114,7 +162,41 @@ pub(super) fn validate_branch(
         sensitivities: false,
         drawn: Vec::new(),
         start,
+        kappa_b,
     })
+}
+
+/// A branch's own bending stiffness, checked: `kappa_b` in a group scene, or
+/// `bending_modulus` in an SI scene (which then also goes into its SI axis's inputs).
+fn own_bending(b: &BranchFile, si: Option<&mut SiAxis>, at: &str) -> Result<Option<f64>, String> {
+    let check = |k: &str, v: f64| {
+        if v.is_finite() && v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(format!(
+                "{at}.{k} = {}: allowed range is finite, >= 0",
+                Exact(v)
+            ))
+        }
+    };
+    match (si, b.kappa_b, b.bending_modulus) {
+        (_, None, None) => Ok(None),
+        (None, Some(k), None) => check("kappa_b", k).map(Some),
+        (None, _, Some(_)) => Err(format!(
+            "{at}.bending_modulus: an SI input, for an SI scene; in a scene of groups give kappa_b"
+        )),
+        (Some(_), Some(_), _) => Err(format!(
+            "{at}.kappa_b: in an SI scene give the branch's bending_modulus (J)"
+        )),
+        (Some(axis), None, Some(m)) => {
+            axis.base.bending_modulus = check("bending_modulus", m)?;
+            let groups = axis
+                .base
+                .checked_groups()
+                .map_err(|e| format!("{at}.bending_modulus = {}: gives {e}", Exact(m)))?;
+            Ok(Some(groups.kappa_b))
+        }
+    }
 }
 
 /// What a branch or map axis named `name` sweeps: its group, or (in an SI scene) its SI
@@ -124,14 +206,9 @@ pub(super) fn swept(
     name: &str,
     at: &str,
 ) -> Result<(ParamName, Option<SiAxis>), String> {
-    if ParamName::parse(name) == Some(ParamName::KappaB)
-        || SiName::parse(name) == Some(SiName::BendingModulus)
-    {
-        return Err(format!("{at}.param = {name:?}: {BENDING_NOT_YET}"));
-    }
     match si {
         None => ParamName::parse(name).map(|p| (p, None)).ok_or_else(|| {
-            let allowed: Vec<&str> = ParamName::ALL.iter().map(|p| p.as_str()).collect();
+            let allowed: Vec<&str> = ParamName::EVERY.iter().map(|p| p.as_str()).collect();
             format!(
                 "{at}.param = {name:?}: allowed are {} (or give \"si\" and sweep an SI input)",
                 allowed.join(", ")
@@ -148,7 +225,7 @@ pub(super) fn swept(
                 )
             })
             .ok_or_else(|| {
-                let allowed: Vec<&str> = SiName::ALL.iter().map(|n| n.as_str()).collect();
+                let allowed: Vec<&str> = SiName::EVERY.iter().map(|n| n.as_str()).collect();
                 format!(
                     "{at}.param = {name:?}: in an SI scene a branch sweeps an SI input: allowed are {}",
                     allowed.join(", ")
@@ -246,9 +323,13 @@ pub(super) fn fit_first_step(
     })
 }
 
-/// Why a scene may not name the bending stiffness anywhere yet.
-pub(super) const BENDING_NOT_YET: &str = "scenes with bending (kappa_b, bending_modulus) are \
-    not supported yet; `cellad-cont solve --set kappa_b=VALUE` solves one point with it";
+/// Where a scene may not name the bending stiffness yet.
+pub(super) const BENDING_NOT_YET: &str = "not supported with bending (kappa_b, bending_modulus) \
+    yet: sweep kappa_b itself, or any group at a fixed kappa_b";
+
+/// Why a scene with bending may not have maps yet.
+pub(super) const MAPS_NOT_YET: &str = "maps with bending (kappa_b, bending_modulus) are not \
+    supported yet: give branches";
 
 pub(super) fn validate_companion(
     b: &BranchFile,

@@ -38,12 +38,12 @@ pub(super) fn validate(raw: SceneFile) -> Result<Scene, String> {
         ),
         e => format!("params: {e}"),
     })?;
-    if params.kappa_b != 0.0 {
+    if params.kappa_b != 0.0 && !raw.maps.is_empty() {
         let given = match &si {
             Some(si) => format!("si.bending_modulus = {}", Exact(si.bending_modulus)),
             None => format!("params.kappa_b = {}", Exact(params.kappa_b)),
         };
-        return Err(format!("{given}: {}", branch::BENDING_NOT_YET));
+        return Err(format!("{given}: {}", branch::MAPS_NOT_YET));
     }
     if raw.branches.is_empty() && raw.maps.is_empty() {
         return Err("branches: at least one branch (or map) is required".into());
@@ -57,6 +57,12 @@ pub(super) fn validate(raw: SceneFile) -> Result<Scene, String> {
             None => validate_branch(&params, None, &scene_solver, b, &at)?,
             Some(si) => validate_branch(&params, Some(si), &scene_solver, b, &at)?,
         };
+        if raw.sensitivities && branch.bending(&params) {
+            return Err(format!(
+                "sensitivities: not available with bending yet (branch {i}, {:?}, has kappa_b > 0)",
+                branch.name
+            ));
+        }
         if branches.iter().any(|x| x.name == branch.name) {
             return Err(format!(
                 "branches[{i}].name = {:?}: branch names must be unique",
@@ -236,6 +242,13 @@ pub(super) fn validate_axis(
     at: &str,
 ) -> Result<Axis, String> {
     let (param, axis) = swept(si, &a.param, at)?;
+    if param == ParamName::KappaB {
+        return Err(format!(
+            "{at}.param = {:?}: {}",
+            a.param,
+            branch::MAPS_NOT_YET
+        ));
+    }
     if of_kink && param == ParamName::RhoL {
         return Err(format!(
             "{at}.param = {}: a kink map has rho_l free",
