@@ -94,7 +94,7 @@ const START_IN_LAYERS: f64 = 0.02;
 
 /// How the free membrane is cut: the series start φ₀ and the numbers of pieces above and
 /// below the shielding front.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Layout {
     /// φ₀, where the top pole's series hands over to the integration.
     pub start: f64,
@@ -485,6 +485,29 @@ pub fn solve_problem(
     }
 }
 
+/// What a solution with bending needs to be taken up again at known groups (a map row
+/// from its column's mark): its unknowns on its layout.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+pub struct BendingStart {
+    /// The unknowns.
+    pub unknowns: Vec<f64>,
+    /// The pieces they are on.
+    pub layout: Layout,
+}
+
+impl BendingStart {
+    /// The solution at `params` from these unknowns, judged at `tol` (where they solve
+    /// the problem there; else the reason).
+    pub fn solution(&self, params: &Params, tol: f64) -> Result<BendingSolution, BendingError> {
+        let x = DVector::from_vec(self.unknowns.clone());
+        let probe = BendingProblem::new(*params, params.kappa_b, 0.0, self.layout, 1.0, tol);
+        let (_, layer) = probe.contact_and_layer(&x);
+        let problem = BendingProblem::new(*params, params.kappa_b, 0.0, self.layout, layer, tol);
+        let (x, adapted, iterations) = solve_problem(&problem, x, tol)?;
+        BendingSolution::of(&problem, x, &adapted, iterations)
+    }
+}
+
 /// A solution with bending, its observables and identities.
 #[derive(Debug, Clone, Serialize)]
 pub struct BendingSolution {
@@ -583,6 +606,14 @@ impl BendingSolution {
             unknowns: x,
             newton_iterations: iterations,
         })
+    }
+
+    /// What takes this solution up again ([`BendingStart`]).
+    pub fn start(&self) -> BendingStart {
+        BendingStart {
+            unknowns: self.unknowns.as_slice().to_vec(),
+            layout: self.layout,
+        }
     }
 
     /// What only bending has: the line reaction, the curvatures, the energy, ℓ.

@@ -289,6 +289,8 @@ struct MarkEntry {
     sensitivities: Option<SensitivityRecord>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     bending_profile: Vec<crate::cell::bending::BendingRow>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    bending_start: Option<crate::cell::bending::BendingStart>,
 }
 
 /// An event, kind and all.
@@ -386,6 +388,7 @@ impl JobRecord {
                     unknowns: m.unknowns.to_array().to_vec(),
                     sensitivities: m.sensitivities.clone(),
                     bending_profile: m.bending_profile.clone(),
+                    bending_start: m.bending_start.clone(),
                 })
                 .collect(),
             outcome: match &b.outcome {
@@ -435,6 +438,7 @@ impl JobRecord {
                 unknowns: Unknowns::from_slice(&m.unknowns),
                 sensitivities: m.sensitivities,
                 bending_profile: m.bending_profile,
+                bending_start: m.bending_start,
             });
         }
         let outcome = match self.outcome {

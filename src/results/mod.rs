@@ -95,6 +95,9 @@ pub struct MarkRecord {
     /// place of `profile`, whose rows it embeds).
     #[serde(skip)]
     pub bending_profile: Vec<crate::cell::bending::BendingRow>,
+    /// With bending, what takes the solution up again (a map row starts from it).
+    #[serde(skip)]
+    pub bending_start: Option<crate::cell::bending::BendingStart>,
 }
 
 /// Work and time of one branch (kept apart from the data: timings vary run to run).

@@ -70,11 +70,31 @@ pub(super) fn bending_branch(
         method: branch.solver.method,
         ..Default::default()
     };
-    let (start, fluid) = match branch.track {
-        Some(_) => saturated(&at_from, &settings)?,
-        None => solved(&at_from, &settings)?,
+    // A map row takes up its column's mark; else the solve at the start values.
+    let taken_up = branch.start.as_ref().and_then(|s| s.bending.as_ref());
+    let (start, fluid) = match (taken_up, branch.track) {
+        (Some(start), track) => {
+            // (On the kink's curve ρ̄_l is the start's own ρ̄_B.)
+            let groups = match track {
+                Some(_) => at_from.with(ParamName::RhoL, start.unknowns[DENSITY_BOTTOM]),
+                None => at_from,
+            };
+            let s = start
+                .solution(&groups, tol)
+                .map_err(|e| Failure::Start(e.0))?;
+            (s, None)
+        }
+        (None, Some(_)) => {
+            let (s, fluid) = saturated(&at_from, &settings)?;
+            (s, Some(fluid))
+        }
+        (None, None) => {
+            let (s, fluid) = solved(&at_from, &settings)?;
+            (s, Some(fluid))
+        }
     };
-    timing.newton_iterations += start.newton_iterations + fluid.work.newton_iterations;
+    timing.newton_iterations +=
+        start.newton_iterations + fluid.as_ref().map_or(0, |f| f.work.newton_iterations);
     let walked = Walked {
         branch,
         sweep: &sweep,
@@ -84,6 +104,15 @@ pub(super) fn bending_branch(
     // A κ̄_b branch's mark at 0 is the fluid solution at its groups.
     if branch.param == ParamName::KappaB {
         for (i, _) in branch.marks.iter().enumerate().filter(|(_, m)| **m == 0.0) {
+            let fluid = match &fluid {
+                Some(f) => f.clone(),
+                None => {
+                    let groups = at_from.with(ParamName::KappaB, 0.0);
+                    super::reach::solve_reaching(&groups, &settings)
+                        .map_err(|e| Failure::Start(e.to_string()))?
+                        .0
+                }
+            };
             result.marks.push(walked.fluid_mark(i, &fluid)?);
         }
     }
@@ -350,6 +379,7 @@ impl Walked<'_> {
                     &[0.0; crate::cell::shooting::UNKNOWNS],
                 ),
                 bending_profile: rows,
+                bending_start: Some(s.start()),
             });
         }
         Ok(())
@@ -407,6 +437,7 @@ impl Walked<'_> {
             profile,
             unknowns: fluid.unknowns,
             bending_profile: Vec::new(),
+            bending_start: None,
         })
     }
 

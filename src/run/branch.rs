@@ -383,6 +383,7 @@ fn record(
             unknowns: s.unknowns,
             solution: record_of(&s, pt.p),
             bending_profile: Vec::new(),
+            bending_start: None,
         });
     }
     timing.shooting_integrations += family.integrations();

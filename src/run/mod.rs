@@ -97,6 +97,7 @@ fn start_of(column: &BranchResult, row: usize) -> Option<Start> {
         from: None,
         unknowns: mark.unknowns,
         rho_l: mark.solution.params.rho_l,
+        bending: mark.bending_start.clone(),
     })
 }
 

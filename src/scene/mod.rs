@@ -182,6 +182,8 @@ pub struct Start {
     pub unknowns: crate::cell::Unknowns,
     /// ρ̄_l there (for a tracked kink: ρ̄_l*, which the branch leaves free).
     pub rho_l: f64,
+    /// With bending, the solution there (the fluid `unknowns` are then unused).
+    pub bending: Option<crate::cell::bending::BendingStart>,
 }
 
 /// A curve as a chart draws it: against the swept value, on a linear or a logarithmic y

@@ -319,12 +319,12 @@ fn what_scenes_with_bending_may_not_have_is_refused_by_key() {
     let map = r#""maps": [{"name": "m", "of": "solution", "quantity": "F_ad", "x": {"param": "rho_l", "from": 0, "to": 1, "n": 3}, "y": {"param": "kappa", "from": 0.02, "to": 0.03, "n": 3}}]"#;
     for (scene, named) in [
         (
-            format!(r#"{{"name": "b", "params": {{"kappa_b": 1e-3}}, "branches": [], {map}}}"#),
-            ["params.kappa_b", "maps with bending"],
+            format!(r#"{{"name": "b", "params": {{"kappa_b": 1e-3}}, "solver": {{"method": "rk4"}}, "branches": [], {map}}}"#),
+            ["solver.method", "maps[0] has bending"],
         ),
         (
             r#"{"name": "b", "branches": [], "maps": [{"name": "m", "of": "solution", "quantity": "F_ad", "x": {"param": "rho_l", "from": 0, "to": 1, "n": 3}, "y": {"param": "kappa_b", "from": 1e-4, "to": 1e-3, "n": 3}}]}"#.into(),
-            ["maps[0].y.param", "maps with bending"],
+            ["maps[0].y.log", "logarithmic"],
         ),
         (
             r#"{"name": "b", "branches": [{"name": "k", "param": "kappa_b", "from": 1e-6, "to": 1}]}"#.into(),
@@ -829,4 +829,67 @@ fn a_branch_whose_layer_thins_is_laid_out_afresh_and_reaches_its_end() {
         assert_eq!(p["valid"], true, "{p}");
         assert_eq!(p["params"]["rho_l"], p["rho_B"]);
     }
+}
+
+/// A map over ρ̄_l × κ̄_b: every value agrees with `solve` at its groups, the rows at
+/// large κ̄_b stop at the small-contact limit (their values left empty beyond it), and
+/// the saturation line is the kink tracked in κ̄_b.
+#[test]
+fn a_map_over_rho_l_and_kappa_b_agrees_with_solve_and_ends_rows_at_the_small_contact() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("m.json");
+    std::fs::write(
+        &scene,
+        r#"{"name": "m", "params": {"gamma": 6.283185307179586e-4}, "branches": [],
+            "maps": [{"name": "f", "of": "solution", "quantity": "F_ad",
+              "x": {"param": "rho_l", "from": 2.0, "to": 0.2, "n": 4},
+              "y": {"param": "kappa_b", "from": 1e-3, "to": 1e-2, "n": 3, "log": true}}]}"#,
+    )
+    .unwrap();
+    let summary = summary_of(&scene, &dir.path().join("out"));
+    let map = &summary["maps"][0];
+    let xs: Vec<f64> = serde_json::from_value(map["x"]["values"].clone()).unwrap();
+    let ys: Vec<f64> = serde_json::from_value(map["y"]["values"].clone()).unwrap();
+    let values: Vec<Vec<Option<f64>>> = serde_json::from_value(map["values"].clone()).unwrap();
+    let solve = |rho_l: f64, kappa_b: f64| -> f64 {
+        let (code, stdout, stderr) = run(&[
+            "solve",
+            "--json",
+            "--set",
+            "gamma=6.283185307179586e-4",
+            "--set",
+            &format!("kappa_b={kappa_b}"),
+            "--set",
+            &format!("rho_l={rho_l}"),
+        ]);
+        assert_eq!(code, 0, "{stderr}");
+        let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+        v["F_ad"].as_f64().unwrap()
+    };
+    for (r, &y) in ys.iter().enumerate() {
+        for (c, &x) in xs.iter().enumerate() {
+            if let Some(v) = values[r][c] {
+                let direct = solve(x, y);
+                assert!(
+                    (v - direct).abs() < 1e-8,
+                    "({x}, {y}): {v} against {direct}"
+                );
+            }
+        }
+    }
+    // At κ̄_b = 1e-2 the contact at ρ̄_l = 0.2 is far below a tenth of ℓ.
+    assert!(values[2][3].is_none() && values[0].iter().all(|v| v.is_some()));
+    let cut = map["rows_cut_short"].as_array().unwrap();
+    assert!(cut
+        .iter()
+        .any(|r| r["y"] == 1e-2 && r["stop"].as_str().unwrap().contains("too small")));
+    let line = map["saturation"]["points"].as_array().unwrap();
+    let at = |k: f64| -> f64 {
+        line.iter()
+            .find(|p| p[0].as_f64().unwrap() == k)
+            .map(|p| p[1].as_f64().unwrap())
+            .expect("the line at a mark")
+    };
+    // ρ̄_l* at κ̄_b = 1e-3: 0.99229 in the README's table (from the saturated solve).
+    assert!((at(1e-3) - 0.99229).abs() < 1e-5, "{}", at(1e-3));
 }

@@ -345,7 +345,21 @@ fn log10_ticks(range: &Range<f64>) -> impl Fn(&f64) -> String {
     let step = ((range.end - range.start) / 10.0).abs();
     let relative = 10f64.powf(step) - 1.0;
     let digits = (1.0 - relative.max(1e-12).log10().floor()).clamp(2.0, 8.0) as usize;
-    move |v: &f64| significant(10f64.powf(*v), digits, 1e-2)
+    // A tick whose rounded label would sit more than 0.4 px (of an axis of about 400 px)
+    // off it stays an unlabelled mark: over one decade 10^-2.9 would read 0.0013 where
+    // it is 0.00126, and longer labels crowd the axis title; decades and the like stay.
+    let slack = 0.4 / 400.0 * (range.end - range.start).abs();
+    move |v: &f64| {
+        let label = significant(10f64.powf(*v), digits, 1e-2);
+        let close = label
+            .parse::<f64>()
+            .is_ok_and(|shown| (shown.log10() - v).abs() <= slack);
+        if close {
+            label
+        } else {
+            String::new()
+        }
+    }
 }
 
 /// Tick labels for a log axis over [lo, hi] (values, not their logarithms). plotters

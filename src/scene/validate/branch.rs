@@ -282,6 +282,7 @@ pub(super) fn saved_start(
         from: Some(file.from.clone()),
         unknowns,
         rho_l: saved.rho_l,
+        bending: None,
     })
 }
 
@@ -326,10 +327,6 @@ pub(super) fn fit_first_step(
 /// Where a scene may not name the bending stiffness yet.
 pub(super) const BENDING_NOT_YET: &str = "not supported with bending (kappa_b, bending_modulus) \
     yet: sweep kappa_b itself, or any group at a fixed kappa_b";
-
-/// Why a scene with bending may not have maps yet.
-pub(super) const MAPS_NOT_YET: &str = "maps with bending (kappa_b, bending_modulus) are not \
-    supported yet: give branches";
 
 pub(super) fn validate_companion(
     b: &BranchFile,

@@ -38,13 +38,6 @@ pub(super) fn validate(raw: SceneFile) -> Result<Scene, String> {
         ),
         e => format!("params: {e}"),
     })?;
-    if params.kappa_b != 0.0 && !raw.maps.is_empty() {
-        let given = match &si {
-            Some(si) => format!("si.bending_modulus = {}", Exact(si.bending_modulus)),
-            None => format!("params.kappa_b = {}", Exact(params.kappa_b)),
-        };
-        return Err(format!("{given}: {}", branch::MAPS_NOT_YET));
-    }
     if raw.branches.is_empty() && raw.maps.is_empty() {
         return Err("branches: at least one branch (or map) is required".into());
     }
@@ -223,13 +216,20 @@ fn validate_map(
     }
     let x = validate_axis(params, si, &m.x, of_kink, &format!("{at}.x"))?;
     let y = validate_axis(params, si, &m.y, of_kink, &format!("{at}.y"))?;
+    let solver = merge_solver(scene_solver, None).map_err(|e| format!("solver.{e}"))?;
+    let bending = params.kappa_b > 0.0 || [&x, &y].iter().any(|a| a.param == ParamName::KappaB);
+    if bending && !matches!(solver.method, Method::Adaptive { .. }) {
+        return Err(format!(
+            "solver.method: {at} has bending, which needs the adaptive method (\"method\": \"adaptive\")"
+        ));
+    }
     Ok(Map {
         name: m.name.clone(),
         of_kink,
         quantity: m.quantity,
         x,
         y,
-        solver: merge_solver(scene_solver, None).map_err(|e| format!("solver.{e}"))?,
+        solver,
         si: si.copied(),
     })
 }
@@ -242,11 +242,10 @@ pub(super) fn validate_axis(
     at: &str,
 ) -> Result<Axis, String> {
     let (param, axis) = swept(si, &a.param, at)?;
-    if param == ParamName::KappaB {
+    if param == ParamName::KappaB && !a.log {
         return Err(format!(
-            "{at}.param = {:?}: {}",
-            a.param,
-            branch::MAPS_NOT_YET
+            "{at}.log: a map axis in {} must be logarithmic (\"log\": true), as a branch in it",
+            a.param
         ));
     }
     if of_kink && param == ParamName::RhoL {
