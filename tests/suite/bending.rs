@@ -614,6 +614,23 @@ fn a_failed_homotopy_is_rescued_through_a_softer_membrane() {
     assert!(o.f_ad > f.f_ad && o.u_c > f.u_c, "{o:?} against {f:?}");
 }
 
+/// `solve --json` with bending at the shipped scenes' state (γ̄ = 2π·1e-4), which must
+/// succeed: its JSON.
+fn solved_at(kappa_b: f64, rho_l: f64) -> serde_json::Value {
+    let (code, stdout, stderr) = run(&[
+        "solve",
+        "--json",
+        "--set",
+        "gamma=6.283185307179586e-4",
+        "--set",
+        &format!("kappa_b={kappa_b}"),
+        "--set",
+        &format!("rho_l={rho_l}"),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    serde_json::from_str(&stdout).unwrap()
+}
+
 /// `sweep` of `scene` into `out`, which must succeed: its summary.json.
 fn summary_of(scene: &std::path::Path, out: &std::path::Path) -> serde_json::Value {
     let o = crate::common::sweep(scene, out).output().unwrap();
@@ -634,21 +651,7 @@ fn the_ligand_scene_with_bending_crosses_the_kink_and_ends_at_the_small_contact_
     let summary = summary_of(std::path::Path::new("sweeps/bending-ligand.json"), &out);
     let branch = &summary["branches"][1];
     assert_eq!(branch["name"], "bending");
-    let kappa_b = 1.3696e-3;
-    let solved = |rho_l: f64| -> serde_json::Value {
-        let (code, stdout, stderr) = run(&[
-            "solve",
-            "--json",
-            "--set",
-            "gamma=6.283185307179586e-4",
-            "--set",
-            &format!("kappa_b={kappa_b}"),
-            "--set",
-            &format!("rho_l={rho_l}"),
-        ]);
-        assert_eq!(code, 0, "{stderr}");
-        serde_json::from_str(&stdout).unwrap()
-    };
+    let solved = |rho_l: f64| solved_at(1.3696e-3, rho_l);
     // Above the kink the solution is receptor-limited: ρ̄_l* is its ρ̄_B.
     let saturated = solved(2.0)["rho_B"].as_f64().unwrap();
     let kink = branch["events"]
@@ -763,18 +766,7 @@ fn the_kink_tracked_in_kappa_b_agrees_with_the_branches_through_it() {
         assert_eq!(rho_l, rho_b, "{p}");
         assert_eq!(p["valid"], true);
     }
-    let (code, stdout, stderr) = run(&[
-        "solve",
-        "--json",
-        "--set",
-        "gamma=6.283185307179586e-4",
-        "--set",
-        "kappa_b=1.3696e-3",
-        "--set",
-        "rho_l=2",
-    ]);
-    assert_eq!(code, 0, "{stderr}");
-    let saturated: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let saturated = solved_at(1.3696e-3, 2.0);
     let mark = &b["marks"][0];
     let (on_curve, direct) = (
         mark["params"]["rho_l"].as_f64().unwrap(),
@@ -851,21 +843,7 @@ fn a_map_over_rho_l_and_kappa_b_agrees_with_solve_and_ends_rows_at_the_small_con
     let xs: Vec<f64> = serde_json::from_value(map["x"]["values"].clone()).unwrap();
     let ys: Vec<f64> = serde_json::from_value(map["y"]["values"].clone()).unwrap();
     let values: Vec<Vec<Option<f64>>> = serde_json::from_value(map["values"].clone()).unwrap();
-    let solve = |rho_l: f64, kappa_b: f64| -> f64 {
-        let (code, stdout, stderr) = run(&[
-            "solve",
-            "--json",
-            "--set",
-            "gamma=6.283185307179586e-4",
-            "--set",
-            &format!("kappa_b={kappa_b}"),
-            "--set",
-            &format!("rho_l={rho_l}"),
-        ]);
-        assert_eq!(code, 0, "{stderr}");
-        let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
-        v["F_ad"].as_f64().unwrap()
-    };
+    let solve = |rho_l: f64, kappa_b: f64| solved_at(kappa_b, rho_l)["F_ad"].as_f64().unwrap();
     for (r, &y) in ys.iter().enumerate() {
         for (c, &x) in xs.iter().enumerate() {
             if let Some(v) = values[r][c] {
