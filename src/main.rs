@@ -160,13 +160,6 @@ fn run(args: Args) -> Result<String, CliError> {
         } => {
             let saved = from.load()?;
             let (params, _) = cli::state_from(saved.as_ref(), &sets, &si)?;
-            if params.kappa_b != 0.0 {
-                return Err(cli::CliError::Input(
-                    "--set kappa_b: accuracy with bending is not supported yet; \
-                     `cellad-cont solve --set kappa_b=VALUE` solves one point with it"
-                        .into(),
-                ));
-            }
             cli::accuracy_command(&params, &out, saved.as_ref())
         }
         Command::Sweep {

@@ -161,6 +161,9 @@ pub struct BendingProblem {
     pub tol: f64,
     /// Step grids of the pieces, frozen for a Newton round (`None`: adaptive).
     grids: RwLock<Option<Vec<Vec<f64>>>>,
+    /// Classical RK4 with this many equal steps on every piece instead of the adaptive
+    /// method (for the order of accuracy, `accuracy`); `None`: adaptive at `tol`.
+    pub rk4_steps: Option<usize>,
 }
 
 impl BendingProblem {
@@ -182,6 +185,25 @@ impl BendingProblem {
             layer,
             tol,
             grids: RwLock::new(None),
+            rk4_steps: None,
+        }
+    }
+
+    /// The problem integrated by RK4 with `steps` equal steps on every piece.
+    pub fn with_rk4(mut self, steps: usize) -> Self {
+        self.rk4_steps = Some(steps);
+        self
+    }
+
+    /// Integration steps over all pieces on the grids the last
+    /// [`BendingProblem::adapt`] froze (RK4: its steps on every piece).
+    pub fn steps(&self) -> usize {
+        match self.rk4_steps {
+            Some(n) => n * self.layout.pieces(),
+            None => self
+                .frozen()
+                .as_ref()
+                .map_or(0, |g| g.iter().map(Vec::len).sum()),
         }
     }
 
@@ -292,9 +314,10 @@ impl BendingProblem {
         } else {
             Supply::at(y0[bidx::DENSITY], self.groups.rho_l)
         };
-        let stepping = match grid {
-            Some(g) => Stepping::Replay(g, self.tolerances()),
-            None => Stepping::Adaptive(self.tolerances()),
+        let stepping = match (self.rk4_steps, grid) {
+            (Some(steps), _) => Stepping::Rk4 { steps },
+            (None, Some(g)) => Stepping::Replay(g, self.tolerances()),
+            (None, None) => Stepping::Adaptive(self.tolerances()),
         };
         integrate_at_most(&membrane, mode, a, y0, b, stepping, keep, PIECE_STEPS)
             .map_err(|e| BendingError(format!("piece {i}: {e}")))

@@ -170,8 +170,11 @@ pub fn accuracy_command(
             kept.join(", ")
         );
     }
-    let report = accuracy::accuracy(params, saved.map(|s| &s.unknowns))
-        .map_err(|e| CliError::Failed(e.to_string()))?;
+    let report = match params.kappa_b > 0.0 {
+        true => accuracy::bending_accuracy(params),
+        false => accuracy::accuracy(params, saved.map(|s| &s.unknowns)),
+    }
+    .map_err(|e| CliError::Failed(e.to_string()))?;
     let json = serde_json::to_string_pretty(&report).expect("report serialises") + "\n";
     let svg =
         output::charts::accuracy_chart(&report).map_err(|e| CliError::Failed(e.to_string()))?;

@@ -151,8 +151,11 @@ pub fn solve_table(s: &Solution, si: Option<&SiParams>) -> String {
 /// The accuracy report as a table.
 pub fn accuracy_table(r: &AccuracyReport) -> String {
     let mut out = format!(
-        "reference (adaptive, tol 1e-14): F_ad = {:.15}, height = {:.15}, p_f = {:.15}\n",
-        r.reference.observables.f_ad, r.reference.observables.height, r.reference.observables.p_f
+        "reference (adaptive, tol {:e}): F_ad = {:.15}, height = {:.15}, p_f = {:.15}\n",
+        r.reference_tol,
+        r.reference.observables.f_ad,
+        r.reference.observables.height,
+        r.reference.observables.p_f
     );
     for m in &r.methods {
         out.push_str(&format!(

@@ -60,8 +60,11 @@ pub struct FailedRun {
 /// The whole report.
 #[derive(Debug, Clone, Serialize)]
 pub struct AccuracyReport {
-    /// The reference solution (adaptive, tol 1e-14, Newton to 1e-12).
+    /// The reference solution (adaptive at `reference_tol`, Newton to 1e-12).
     pub reference: SolutionRecord,
+    /// Its tolerance: 1e-14; with bending 1e-12 (printed, not in accuracy.json).
+    #[serde(skip)]
+    pub reference_tol: f64,
     /// The methods.
     pub methods: Vec<AccuracyMethod>,
 }

@@ -51,6 +51,9 @@ pub enum ReferenceFailure {
     /// From the guess given, or from where `solve` reached the point.
     #[error(transparent)]
     Solve(#[from] SolveError),
+    /// With bending: the solve at the reference tolerance.
+    #[error("with bending: {0}")]
+    Bending(String),
     /// From the free sphere, and `solve` could not reach the point.
     #[error("{direct}; by continuation: {reach}")]
     Unreached {
@@ -251,7 +254,168 @@ pub fn accuracy(p: &Params, guess: Option<&Unknowns>) -> Result<AccuracyReport, 
         &reference,
     )?;
     Ok(AccuracyReport {
+        reference_tol: 1e-14,
         reference: SolutionRecord::new(&reference),
+        methods: vec![
+            AccuracyMethod {
+                method: "rk4",
+                observed_order: fit_order(&rk4.0),
+                runs: rk4.0,
+                failed: rk4.1,
+            },
+            AccuracyMethod {
+                method: "adaptive",
+                observed_order: fit_order(&adaptive.0),
+                runs: adaptive.0,
+                failed: adaptive.1,
+            },
+        ],
+    })
+}
+
+/// The error against run time with bending (κ̄_b > 0 in `p`): the reference solved at tol
+/// 1e-12 (the finest the bending solve takes: at 1e-13 its residual's floor lies above
+/// the frozen rounds' target), the adaptive method at tol 1e-4 … 1e-11, each a whole
+/// solve from the fluid solution (the homotopy included, as `solve` makes it), and RK4 at
+/// 25·2^k equal steps on every piece of the reference's layout, from the reference's
+/// unknowns with Newton to 1e-12. Integration steps are summed over the pieces.
+pub fn bending_accuracy(p: &Params) -> Result<AccuracyReport, AccuracyError> {
+    use super::bending::{solve_bending, BendingOutcome};
+    use crate::cell::bending::{solve_problem, BendingProblem, BendingSolution};
+    const REFERENCE_TOL: f64 = 1e-12;
+    let solved = |tol: f64| -> Result<BendingSolution, String> {
+        let settings = SolverSettings {
+            method: Method::Adaptive { tol },
+            ..Default::default()
+        };
+        match solve_bending(p, &settings)? {
+            BendingOutcome::Solved { bending, .. } => Ok(*bending),
+            BendingOutcome::FreeSphere(_) => Err(
+                "without binding (rho_l = 0 or gamma = 0) the solution is the free sphere, \
+                 whatever the method"
+                    .into(),
+            ),
+        }
+    };
+    let reference = solved(REFERENCE_TOL)
+        .map_err(|e| AccuracyError::Reference(Box::new(ReferenceFailure::Bending(e))))?;
+    let errors = |s: &BendingSolution| {
+        let (o, r) = (&s.observables, &reference.observables);
+        (
+            (o.f_ad - r.f_ad).abs(),
+            (o.height - r.height).abs(),
+            (o.p_f - r.p_f).abs(),
+        )
+    };
+    let run_of = |s: &BendingSolution, method: Method, wall_s: f64, from, steps| {
+        let (error_f_ad, error_height, error_p_f) = errors(s);
+        let (rk4, tol) = match method {
+            Method::Rk4 { steps } => (Some(steps), None),
+            Method::Adaptive { tol } => (None, Some(tol)),
+        };
+        AccuracyRun {
+            steps: rk4,
+            tol,
+            wall_s,
+            from,
+            newton_iterations: s.newton_iterations,
+            integration_steps: steps,
+            error_f_ad,
+            error_height,
+            error_p_f,
+        }
+    };
+    let median = |mut times: Vec<f64>| {
+        times.sort_by(f64::total_cmp);
+        times[times.len() / 2]
+    };
+    let mut adaptive = (Vec::new(), Vec::new());
+    for k in 4..=11 {
+        let method = Method::Adaptive {
+            tol: 10f64.powi(-k),
+        };
+        let tol = method.accuracy();
+        let mut times = Vec::new();
+        let mut last = None;
+        for _ in 0..3 {
+            let clock = Instant::now();
+            match solved(tol) {
+                Ok(s) => {
+                    times.push(clock.elapsed().as_secs_f64());
+                    last = Some(s);
+                }
+                Err(why) => {
+                    adaptive.1.push(FailedRun {
+                        setting: method.to_string(),
+                        why,
+                    });
+                    break;
+                }
+            }
+        }
+        if let (Some(s), 3) = (last, times.len()) {
+            let problem = s.problem(tol);
+            let steps = problem.adapt(&s.unknowns).map_or(0, |_| problem.steps());
+            adaptive.0.push(run_of(
+                &s,
+                method,
+                median(times),
+                "the fluid solution",
+                steps,
+            ));
+        }
+    }
+    let mut rk4 = (Vec::new(), Vec::new());
+    for k in 0..7 {
+        let steps = 25 << k;
+        let method = Method::Rk4 { steps };
+        let problem = BendingProblem::new(
+            reference.params,
+            reference.kappa_b,
+            0.0,
+            reference.layout,
+            reference.terms().boundary_layer,
+            REFERENCE_TOL,
+        )
+        .with_rk4(steps);
+        let mut times = Vec::new();
+        let mut outcome = None;
+        for _ in 0..3 {
+            let clock = Instant::now();
+            let solved = solve_problem(&problem, reference.unknowns.clone(), REFERENCE_TOL)
+                .and_then(|(x, adapted, n)| BendingSolution::of(&problem, x, &adapted, n));
+            times.push(clock.elapsed().as_secs_f64());
+            outcome = Some(solved);
+        }
+        match outcome.expect("three solves") {
+            // A setting fine enough that the reference meets its tolerance measures nothing.
+            Ok(s) if s.newton_iterations == 0 => rk4.1.push(FailedRun {
+                setting: method.to_string(),
+                why: SettingFailure::NotMoved("the reference").to_string(),
+            }),
+            Ok(s) => rk4.0.push(run_of(
+                &s,
+                method,
+                median(times),
+                "the reference",
+                problem.steps(),
+            )),
+            Err(e) => rk4.1.push(FailedRun {
+                setting: method.to_string(),
+                why: e.0,
+            }),
+        }
+    }
+    if adaptive.0.is_empty() && rk4.0.is_empty() {
+        return Err(AccuracyError::Reference(Box::new(
+            ReferenceFailure::Bending("no setting of either method was measured".into()),
+        )));
+    }
+    let rows = reference.profile(REFERENCE_TOL).unwrap_or_default();
+    let violations = reference.violations(&rows, REFERENCE_TOL);
+    Ok(AccuracyReport {
+        reference_tol: REFERENCE_TOL,
+        reference: SolutionRecord::of_bending(&reference, violations, REFERENCE_TOL),
         methods: vec![
             AccuracyMethod {
                 method: "rk4",

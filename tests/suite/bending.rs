@@ -871,3 +871,55 @@ fn a_map_over_rho_l_and_kappa_b_agrees_with_solve_and_ends_rows_at_the_small_con
     // ρ̄_l* at κ̄_b = 1e-3: 0.99229 in the README's table (from the saturated solve).
     assert!((at(1e-3) - 0.99229).abs() < 1e-5, "{}", at(1e-3));
 }
+
+/// `accuracy` with bending: RK4 on every piece converges at its order (4 in the number of
+/// steps: measured 4.17) and the adaptive method's error falls with its tolerance, each
+/// against a reference at tol 1e-12 whose tolerance the table names.
+#[test]
+fn accuracy_with_bending_measures_both_methods_orders() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("acc");
+    let (code, stdout, stderr) = run(&[
+        "accuracy",
+        "--set",
+        "gamma=6.283185307179586e-4",
+        "--set",
+        "kappa_b=1.3696e-3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(
+        stdout.starts_with("reference (adaptive, tol 1e-12)"),
+        "{stdout}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("accuracy.json")).unwrap()).unwrap();
+    assert!(report["reference"]["edge_reaction"].as_f64().unwrap() > 0.0);
+    let method = |name: &str| {
+        report["methods"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|m| m["method"] == name)
+            .unwrap()
+            .clone()
+    };
+    let rk4 = method("rk4")["observed_order"].as_f64().unwrap();
+    assert!((3.7..4.6).contains(&rk4), "RK4 order {rk4}");
+    let adaptive = method("adaptive");
+    let error_at = |tol: f64| {
+        adaptive["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["tol"].as_f64() == Some(tol))
+            .map(|r| r["error_F_ad"].as_f64().unwrap())
+            .unwrap()
+    };
+    let decades = (error_at(1e-5) / error_at(1e-10)).log10();
+    assert!(
+        decades > 0.7 * 5.0,
+        "{decades} decades of error over 5 of tol"
+    );
+}
