@@ -161,7 +161,7 @@ fn bending(c: &mut Criterion) {
         .build()
         .unwrap();
     let branch = || {
-        let begin = Start::new(start.unknowns.clone(), 1.2).towards(0.02);
+        let begin = Start::new(family.point(&start.unknowns), 1.2).towards(0.02);
         continuation(&family, begin, &settings, &mut ())
             .or_else(|e| e.into_branch())
             .unwrap()

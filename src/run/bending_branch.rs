@@ -100,7 +100,15 @@ pub(super) fn bending_branch(
         sweep: &sweep,
         tol,
     };
-    let segments = walked.segments(start, (p_from, p_to), on_value)?;
+    // The segments walked, and why the walk broke off, if it did: what was walked is
+    // recorded either way.
+    let mut segments = Vec::new();
+    let broke_off = walked
+        .segments(start, (p_from, p_to), on_value, &mut segments)
+        .err();
+    if segments.is_empty() {
+        return Err(broke_off.expect("no segment walked without a reason"));
+    }
     // A κ̄_b branch's mark at 0 is the fluid solution at its groups.
     if branch.param == ParamName::KappaB {
         for (i, _) in branch.marks.iter().enumerate().filter(|(_, m)| **m == 0.0) {
@@ -128,7 +136,16 @@ pub(super) fn bending_branch(
             .unwrap_or(usize::MAX)
     });
     let (family, b, _) = segments.last().expect("one segment at least");
-    result.outcome = walked.outcome(family, b);
+    result.outcome = match broke_off {
+        None => walked.outcome(family, b),
+        Some(why) => Outcome::Failed {
+            at: b.points.last().map(|pt| At {
+                param: branch.swept(),
+                value: family.value(pt.p),
+            }),
+            why,
+        },
+    };
     Ok(())
 }
 
@@ -197,16 +214,18 @@ impl Walked<'_> {
         cuts
     }
 
-    /// Walk from `start` over the segments; the last one is where the branch stopped.
+    /// Walk from `start` over the segments into `segments`; the last one is where the
+    /// branch stopped. `Err` where a segment could not be started (its relayout, its
+    /// settings, its first point): the segments before it stand.
     fn segments(
         &self,
         start: BendingSolution,
         (from, to): (f64, f64),
         on_value: &dyn Fn(f64),
-    ) -> Result<Vec<Segment>, Failure> {
+        segments: &mut Vec<Segment>,
+    ) -> Result<(), Failure> {
         let solve_error = |e: crate::cell::bending::BendingError| Failure::Solve(e.0);
         let mut current = start;
-        let mut segments: Vec<Segment> = Vec::new();
         let mut a = from;
         let cuts = self.cuts((from, to));
         let (mut k, mut relayouts) = (0, 0);
@@ -248,7 +267,7 @@ impl Walked<'_> {
                 .map_err(|e| Failure::Start(e.to_string()))?;
             let walked = branch_to(
                 &family,
-                current.unknowns.clone(),
+                family.point(&current.unknowns),
                 (a, b),
                 None,
                 &settings,
@@ -292,7 +311,7 @@ impl Walked<'_> {
                 _ => break,
             }
         }
-        Ok(segments)
+        Ok(())
     }
 
     /// The SI inputs at coordinate `p` of an SI branch, ρ_l from ρ̄_l there.
@@ -403,7 +422,7 @@ impl Walked<'_> {
             BendingProblem::new(s.params, s.kappa_b, 0.0, family.layout, family.layer, tight);
         // A tighter solve stopped by rounding before its tolerance leaves the mark
         // without an estimate (the branch goes on).
-        let Ok((x, adapted, _)) = solve_problem(&problem, pt.x.clone(), tight) else {
+        let Ok((x, adapted, _)) = solve_problem(&problem, family.state(&pt.x), tight) else {
             return Ok(None);
         };
         let Ok(t) = BendingSolution::of(&problem, x, &adapted, 0) else {
@@ -453,12 +472,12 @@ impl Walked<'_> {
     ) -> Result<CellEvent, Failure> {
         let h = KINK_STEP * pt.p.abs().max(1.0);
         let solve = |p: f64| -> Result<(f64, f64), Failure> {
-            let problem = family.problem_for(&pt.x, p);
+            let problem = family.problem_for(&family.state(&pt.x), p);
             let failed = |e: crate::cell::bending::BendingError| {
                 Failure::Solve(format!("a kink slope: {}", e.0))
             };
             let (x, adapted, _) =
-                solve_problem(&problem, pt.x.clone(), self.tol).map_err(failed)?;
+                solve_problem(&problem, family.state(&pt.x), self.tol).map_err(failed)?;
             let rho_l = problem.params.rho_l;
             let t = BendingSolution::of(&problem, x, &adapted, 0).map_err(failed)?;
             Ok((t.observables.f_ad, t.unknowns[DENSITY_BOTTOM] - rho_l))

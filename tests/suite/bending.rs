@@ -359,6 +359,26 @@ fn what_scenes_with_bending_may_not_have_is_refused_by_key() {
             ["branches[0].kappa_b = -1", "allowed range"],
         ),
         (
+            r#"{"name": "b", "branches": [{"name": "r", "param": "rho_l", "from": 0, "to": 1}], "curves": ["edge_reaction"]}"#.into(),
+            ["curves[0] = edge_reaction", "does not have"],
+        ),
+        (
+            r#"{"name": "b", "branches": [], "maps": [{"name": "m", "of": "solution", "quantity": "top_curvature", "x": {"param": "rho_l", "from": 0.5, "to": 1, "n": 3}, "y": {"param": "zeta", "from": 0.1, "to": 0.5, "n": 3}}]}"#.into(),
+            ["maps[0].quantity = top_curvature", "does not have"],
+        ),
+        (
+            r#"{"name": "b", "params": {"kappa_b": 1e-3}, "branches": [{"name": "r", "param": "rho_l", "from": 0, "to": 1}]}"#.into(),
+            ["branches[0].from", "free sphere"],
+        ),
+        (
+            r#"{"name": "b", "params": {"kappa_b": 1e-3, "rho_l": 0}, "branches": [{"name": "k", "param": "kappa", "from": 0.02, "to": 1}]}"#.into(),
+            ["params.rho_l", "free sphere"],
+        ),
+        (
+            r#"{"name": "b", "branches": [{"name": "k", "param": "kappa_b", "from": 1e-3, "to": 3e-3, "log": true, "kappa_b": 5e-2}]}"#.into(),
+            ["branches[0].kappa_b", "cannot also fix its own"],
+        ),
+        (
             r#"{"name": "b", "branches": [{"name": "r", "param": "rho_l", "from": 0.1, "to": 0.5, "companion": {"param": "kappa_b", "ratio": 0.01}}]}"#.into(),
             ["companion.param", "not supported with bending"],
         ),
@@ -418,7 +438,7 @@ fn walk(
         .ending_at(from, to)
         .build()
         .unwrap();
-    let start = Start::new(solution.unknowns.clone(), from).towards(to);
+    let start = Start::new(family.point(&solution.unknowns), from).towards(to);
     continuation(family, start, &settings, &mut ())
         .or_else(|e| e.into_branch())
         .unwrap_or_else(|e| panic!("{e}"))
@@ -631,6 +651,15 @@ fn solved_at(kappa_b: f64, rho_l: f64) -> serde_json::Value {
     serde_json::from_str(&stdout).unwrap()
 }
 
+/// `sweep` of a scene's text (written to a file of a fresh directory), which must
+/// succeed: its summary.json.
+fn sweep_text(text: &str) -> serde_json::Value {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("scene.json");
+    std::fs::write(&scene, text).unwrap();
+    summary_of(&scene, &dir.path().join("out"))
+}
+
 /// `sweep` of `scene` into `out`, which must succeed: its summary.json.
 fn summary_of(scene: &std::path::Path, out: &std::path::Path) -> serde_json::Value {
     let o = crate::common::sweep(scene, out).output().unwrap();
@@ -745,14 +774,14 @@ fn a_scene_branch_in_kappa_b_is_monotone_and_marks_the_fluid_model_at_zero() {
 }
 
 /// The kink tracked in κ̄_b: on its curve ρ̄_l* is the solution's own ρ̄_B, at 20 k_BT it
-/// lies where `solve` puts the saturated ρ̄_B, and it crosses ρ̄_l* = 1 where the κ̄_b
-/// branch at ρ̄_l = 1 has its kink (9.8162e-3): three computations that agree.
+/// lies where `solve` puts the saturated ρ̄_B, and it passes ρ̄_l* = 1 where the κ̄_b
+/// branch at ρ̄_l = 1 has its kink (9.816207e-3): three computations that agree.
 #[test]
 fn the_kink_tracked_in_kappa_b_agrees_with_the_branches_through_it() {
     let dir = tempfile::tempdir().unwrap();
     let scene = dir.path().join("k.json");
     std::fs::write(&scene, r#"{"name": "k", "params": {"gamma": 6.283185307179586e-4},
-            "branches": [{"name": "k", "track": "kink", "param": "kappa_b", "from": 1e-3, "to": 1.0, "log": true, "marks": [1.3696e-3]}],
+            "branches": [{"name": "k", "track": "kink", "param": "kappa_b", "from": 1e-3, "to": 1.0, "log": true, "marks": [1.3696e-3, 0.009816207]}],
             "curves": ["rho_l"]}"#).unwrap();
     let summary = summary_of(&scene, &dir.path().join("out"));
     let b = &summary["branches"][0];
@@ -778,16 +807,10 @@ fn the_kink_tracked_in_kappa_b_agrees_with_the_branches_through_it() {
     );
     let f_direct = saturated["F_ad"].as_f64().unwrap();
     assert!((mark["F_ad"].as_f64().unwrap() - f_direct).abs() < 1e-8);
-    // Where ρ̄_l* crosses 1, by linear interpolation between the points either side.
-    let value = |p: &serde_json::Value| p["params"]["kappa_b"].as_f64().unwrap();
-    let rho = |p: &serde_json::Value| p["params"]["rho_l"].as_f64().unwrap();
-    let k = points
-        .windows(2)
-        .find(|w| (rho(&w[0]) - 1.0) * (rho(&w[1]) - 1.0) <= 0.0)
-        .expect("rho_l* crosses 1");
-    let t = (1.0 - rho(&k[0])) / (rho(&k[1]) - rho(&k[0]));
-    let crossing = value(&k[0]) + t * (value(&k[1]) - value(&k[0]));
-    assert!((crossing - 9.8162e-3).abs() < 2e-6, "{crossing}");
+    // At the κ̄_b branch's kink at ρ̄_l = 1 (κ̄_b* = 0.009816207 ± 1e-9), ρ̄_l* = 1.
+    let at_kink = &b["marks"][1];
+    let rho = at_kink["params"]["rho_l"].as_f64().unwrap();
+    assert!((rho - 1.0).abs() < 1e-7, "{rho}");
 }
 
 /// A branch whose boundary layer thins (a kink tracked in ζ̄ at 20 k_BT: ℓ falls from
@@ -795,16 +818,11 @@ fn the_kink_tracked_in_kappa_b_agrees_with_the_branches_through_it() {
 /// point valid; on one layout it stalled at the residual's floor near ζ̄ = 0.124.
 #[test]
 fn a_branch_whose_layer_thins_is_laid_out_afresh_and_reaches_its_end() {
-    let dir = tempfile::tempdir().unwrap();
-    let scene = dir.path().join("z.json");
-    std::fs::write(
-        &scene,
+    let summary = sweep_text(
         r#"{"name": "z", "params": {"gamma": 6.283185307179586e-4, "kappa_b": 1.3696e-3},
             "branches": [{"name": "z", "track": "kink", "param": "zeta", "from": 0.5, "to": 0.1}],
             "curves": ["rho_l"]}"#,
-    )
-    .unwrap();
-    let summary = summary_of(&scene, &dir.path().join("out"));
+    );
     let b = &summary["branches"][0];
     assert_eq!(b["stop"], "reached");
     let points = b["points"].as_array().unwrap();
@@ -828,17 +846,12 @@ fn a_branch_whose_layer_thins_is_laid_out_afresh_and_reaches_its_end() {
 /// the saturation line is the kink tracked in κ̄_b.
 #[test]
 fn a_map_over_rho_l_and_kappa_b_agrees_with_solve_and_ends_rows_at_the_small_contact() {
-    let dir = tempfile::tempdir().unwrap();
-    let scene = dir.path().join("m.json");
-    std::fs::write(
-        &scene,
+    let summary = sweep_text(
         r#"{"name": "m", "params": {"gamma": 6.283185307179586e-4}, "branches": [],
             "maps": [{"name": "f", "of": "solution", "quantity": "F_ad",
               "x": {"param": "rho_l", "from": 2.0, "to": 0.2, "n": 4},
               "y": {"param": "kappa_b", "from": 1e-3, "to": 1e-2, "n": 3, "log": true}}]}"#,
-    )
-    .unwrap();
-    let summary = summary_of(&scene, &dir.path().join("out"));
+    );
     let map = &summary["maps"][0];
     let xs: Vec<f64> = serde_json::from_value(map["x"]["values"].clone()).unwrap();
     let ys: Vec<f64> = serde_json::from_value(map["y"]["values"].clone()).unwrap();
@@ -922,4 +935,37 @@ fn accuracy_with_bending_measures_both_methods_orders() {
         decades > 0.7 * 5.0,
         "{decades} decades of error over 5 of tol"
     );
+}
+
+/// A branch in h̄₀ at κ̄_b = 1e-3 reaches h̄₀ = 0.15, where `solve` has valid solutions:
+/// while the nodes' G ruled the arclength norm, the engine's runaway test took G_c's
+/// growth for a runaway and stopped it at h̄₀ = 0.175 (found by a review).
+#[test]
+fn a_branch_in_the_gap_is_not_stopped_by_the_curvature_rates_growth() {
+    let summary = sweep_text(
+        r#"{"name": "h", "params": {"gamma": 6.283185307179586e-4, "kappa_b": 1e-3},
+            "branches": [{"name": "h", "param": "h0", "from": 0.35, "to": 0.15, "marks": [0.17]}]}"#,
+    );
+    let b = &summary["branches"][0];
+    assert_eq!(b["stop"], "reached");
+    let direct = {
+        let (code, stdout, stderr) = run(&[
+            "solve",
+            "--json",
+            "--set",
+            "gamma=6.283185307179586e-4",
+            "--set",
+            "kappa_b=1e-3",
+            "--set",
+            "h0=0.17",
+        ]);
+        assert_eq!(code, 0, "{stderr}");
+        serde_json::from_str::<serde_json::Value>(&stdout).unwrap()
+    };
+    let mark = &b["marks"][0];
+    let (a, d) = (
+        mark["F_ad"].as_f64().unwrap(),
+        direct["F_ad"].as_f64().unwrap(),
+    );
+    assert!((a - d).abs() < 1e-8 * d, "{a} against {d}");
 }

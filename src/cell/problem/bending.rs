@@ -2,8 +2,11 @@
 //! κ̄_b (in its logarithm where asked) swept on a fixed layout, the saturation kink
 //! ρ̄_B − ρ̄_l as a monitor, and the line reaction q̄ ≥ 0 as a terminal one.
 
-use crate::cell::bending::{BendingProblem, BendingSolution, Layout, DENSITY_BOTTOM, EDGE_RATE};
+use crate::cell::bending::{
+    BendingProblem, BendingSolution, Layout, DENSITY_BOTTOM, EDGE_RATE, GLOBALS,
+};
 use crate::cell::problem::Sweep;
+use crate::model::bending::{bidx, MATCHED};
 use crate::model::{ParamName, Params};
 use crate::numerics;
 use crate::numerics::continuation::Branch;
@@ -145,11 +148,50 @@ impl BendingFamily {
         })
     }
 
-    /// The solution at a branch point, with its observables (adapted there).
-    pub fn solution_at(&self, x: &DVector<f64>, p: f64) -> Result<BendingSolution, String> {
-        let problem = self.problem_for(x, p);
-        let adapted = problem.adapted(x).map_err(|e| e.0)?;
-        BendingSolution::of(&problem, x.clone(), &adapted, 0).map_err(|e| e.0)
+    /// The solution at a branch point `z` (see [`BendingFamily::state`]), with its
+    /// observables (adapted there).
+    pub fn solution_at(&self, z: &DVector<f64>, p: f64) -> Result<BendingSolution, String> {
+        let x = self.state(z);
+        let problem = self.problem_for(&x, p);
+        let adapted = problem.adapted(&x).map_err(|e| e.0)?;
+        BendingSolution::of(&problem, x, &adapted, 0).map_err(|e| e.0)
+    }
+
+    /// Each unknown's scale in the engine's coordinates: G's (the edge's G_c and every
+    /// node's) times ℓ, the rest 1. G grows as 1/ℓ (and faster as the contact shrinks),
+    /// and unscaled it ruled the arclength norm: a branch in κ̄_b from 1e-5 took 148
+    /// points for its first half-decade.
+    fn scale(&self) -> DVector<f64> {
+        let mut scale = DVector::from_element(self.dim(), 1.0);
+        scale[EDGE_RATE] = self.layer;
+        for j in 0..self.layout.pieces() - 1 {
+            scale[GLOBALS + MATCHED * j + bidx::CURVATURE_RATE] = self.layer;
+        }
+        scale
+    }
+
+    /// The engine's point of unknowns `x` (G scaled by ℓ): what a branch starts from.
+    pub fn point(&self, x: &DVector<f64>) -> DVector<f64> {
+        x.component_mul(&self.scale())
+    }
+
+    /// The unknowns at the engine's point `z` (the inverse of [`BendingFamily::point`]).
+    pub fn state(&self, z: &DVector<f64>) -> DVector<f64> {
+        z.component_div(&self.scale())
+    }
+
+    /// A Jacobian [F_x | F_p] as the engine's [F_z | F_p].
+    fn in_engine_coordinates(
+        &self,
+        (f, mut j): (DVector<f64>, DMatrix<f64>),
+    ) -> (DVector<f64>, DMatrix<f64>) {
+        for (k, s) in self.scale().iter().enumerate() {
+            if *s != 1.0 {
+                let mut column = j.column_mut(k);
+                column /= *s;
+            }
+        }
+        (f, j)
     }
 }
 
@@ -158,13 +200,14 @@ impl ContinuationProblem for BendingFamily {
         self.layout.dim()
     }
 
-    fn residual(&self, x: &DVector<f64>, p: f64) -> numerics::Result<DVector<f64>> {
-        self.problem_for(x, p).adapt(x).map_err(evaluation)
+    fn residual(&self, z: &DVector<f64>, p: f64) -> numerics::Result<DVector<f64>> {
+        let x = self.state(z);
+        self.problem_for(&x, p).adapt(&x).map_err(evaluation)
     }
 
-    fn jacobian(&self, x: &DVector<f64>, p: f64) -> numerics::Result<(DVector<f64>, DMatrix<f64>)> {
-        let frozen = self.frozen(x, p)?;
-        frozen.jacobian(x, p)
+    fn jacobian(&self, z: &DVector<f64>, p: f64) -> numerics::Result<(DVector<f64>, DMatrix<f64>)> {
+        let frozen = self.frozen(z, p)?;
+        frozen.jacobian(z, p)
     }
 
     fn monitors(&self) -> Vec<Monitor> {
@@ -193,7 +236,8 @@ impl ContinuationProblem for BendingFamily {
         ]
     }
 
-    fn monitor_values(&self, x: &DVector<f64>, p: f64) -> numerics::Result<Vec<f64>> {
+    fn monitor_values(&self, z: &DVector<f64>, p: f64) -> numerics::Result<Vec<f64>> {
+        let x = &self.state(z);
         let params = self.params_for(x, p);
         let (u_c, layer) = self.problem_with(params).contact_and_layer(x);
         Ok(vec![
@@ -215,9 +259,10 @@ impl ContinuationProblem for BendingFamily {
 }
 
 impl BendingFamily {
-    fn frozen(&self, x: &DVector<f64>, p: f64) -> numerics::Result<OnGrids<'_>> {
-        let problem = self.problem_for(x, p);
-        let residual = problem.adapt(x).map_err(evaluation)?;
+    fn frozen(&self, z: &DVector<f64>, p: f64) -> numerics::Result<OnGrids<'_>> {
+        let x = self.state(z);
+        let problem = self.problem_for(&x, p);
+        let residual = problem.adapt(&x).map_err(evaluation)?;
         let grids = problem
             .grids()
             .ok_or(numerics::Error::Input("no grids to freeze"))?;
@@ -253,14 +298,16 @@ impl OnGrids<'_> {
 }
 
 impl Frozen for OnGrids<'_> {
-    fn residual(&self, x: &DVector<f64>, p: f64) -> numerics::Result<DVector<f64>> {
+    fn residual(&self, z: &DVector<f64>, p: f64) -> numerics::Result<DVector<f64>> {
+        let x = &self.family.state(z);
         self.problem(self.family.params_for(x, p)).residual(x)
     }
 
     /// [F_x | F_p]: the problem's own Jacobian, and a forward difference in p; on the
     /// kink's curve ρ̄_l follows ρ̄_B, so ρ̄_B's column gains F's forward difference in
     /// ρ̄_l.
-    fn jacobian(&self, x: &DVector<f64>, p: f64) -> numerics::Result<(DVector<f64>, DMatrix<f64>)> {
+    fn jacobian(&self, z: &DVector<f64>, p: f64) -> numerics::Result<(DVector<f64>, DMatrix<f64>)> {
+        let x = &self.family.state(z);
         let params = self.family.params_for(x, p);
         let (f, mut jx) = self.problem(params).jacobian(x)?;
         let h = f64::EPSILON.sqrt() * p.abs().max(1.0);
@@ -277,7 +324,7 @@ impl Frozen for OnGrids<'_> {
         let mut j = DMatrix::zeros(n, n + 1);
         j.columns_mut(0, n).copy_from(&jx);
         j.set_column(n, &fp);
-        Ok((f, j))
+        Ok(self.family.in_engine_coordinates((f, j)))
     }
 
     fn residual_at_freeze(&self) -> Option<DVector<f64>> {

@@ -359,9 +359,10 @@ fn through_events<'a>(b: &'a BranchResult, axis: &SweptAxis) -> Vec<&'a Solution
     out
 }
 
-/// Whether a y axis, log or not, has a place for `v`: a log axis only for finite v > 0.
+/// Whether a y axis, log or not, has a place for `v`: a finite one, and on a log axis
+/// v > 0. (A quantity a solution lacks is NaN: validation keeps those off the charts.)
 fn on_axis(log: bool, v: f64) -> bool {
-    !log || (v > 0.0 && v.is_finite())
+    v.is_finite() && (!log || v > 0.0)
 }
 
 /// Whether a printed value can be drawn on a log axis (all its values > 0).

@@ -24,6 +24,18 @@ pub(super) fn validate_branch(
         None => *params,
     };
     let bending = params.kappa_b > 0.0 || param == ParamName::KappaB;
+    if param == ParamName::KappaB && kappa_b.is_some() {
+        let own = if si.is_some() {
+            "bending_modulus"
+        } else {
+            "kappa_b"
+        };
+        return Err(format!(
+            "{}: the branch sweeps {}, so it cannot also fix its own",
+            key(own),
+            b.param
+        ));
+    }
     if param == ParamName::KappaB && !b.log {
         return Err(format!(
             "{}: a branch in {} must be logarithmic (\"log\": true): on a linear coordinate \
@@ -109,6 +121,23 @@ pub(super) fn validate_branch(
     let solver = fit_first_step(solver, b, scene_solver, at, length, &unit)?;
     let track = validate_track(params, b, param, companion, si.is_some(), at)?;
     if bending {
+        // No branch with bending starts at the free sphere: its point contact has no edge.
+        let start = groups_at(b.from);
+        if start.gamma * start.rho_l == 0.0 && b.track.is_none() {
+            let key = match param {
+                ParamName::RhoL | ParamName::Gamma => key("from"),
+                _ if si.is_some() => "si".to_string(),
+                _ if start.rho_l == 0.0 => "params.rho_l".to_string(),
+                _ => "params.gamma".to_string(),
+            };
+            return Err(format!(
+                "{key}: the branch starts at rho_l = {}, gamma = {}, the free sphere, whose \
+                 point contact has no edge for bending to start from (MODEL.md §11): start \
+                 where there is binding, and walk towards 0",
+                Exact(start.rho_l),
+                Exact(start.gamma)
+            ));
+        }
         if !matches!(solver.method, crate::cell::Method::Adaptive { .. }) {
             return Err(format!(
                 "{}: bending needs the adaptive method (\"method\": \"adaptive\")",

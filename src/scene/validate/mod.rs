@@ -103,6 +103,21 @@ pub(super) fn validate(raw: SceneFile) -> Result<Scene, String> {
         }
         maps.push(validate_map(&params, si.as_ref(), &scene_solver, m, &at)?);
     }
+    // A quantity only bending has is drawn only where every branch has it (a fluid
+    // branch has none to draw).
+    for (k, c) in raw.curves.iter().enumerate() {
+        let Curve::Of(q) = c else { continue };
+        if !crate::cell::Quantity::BENDING.contains(q) {
+            continue;
+        }
+        if let Some(fluid) = branches.iter().find(|b| !b.bending(&params)) {
+            return Err(format!(
+                "curves[{k}] = {c}: a quantity of bending (kappa_b > 0), which branch {:?} \
+                 does not have: draw it in a scene whose branches all have bending",
+                fluid.name
+            ));
+        }
+    }
     for (i, c) in raw.log_curves.iter().enumerate() {
         if !raw.curves.contains(c) {
             return Err(format!(
@@ -218,6 +233,14 @@ fn validate_map(
     let y = validate_axis(params, si, &m.y, of_kink, &format!("{at}.y"))?;
     let solver = merge_solver(scene_solver, None).map_err(|e| format!("solver.{e}"))?;
     let bending = params.kappa_b > 0.0 || [&x, &y].iter().any(|a| a.param == ParamName::KappaB);
+    if let Curve::Of(q) = m.quantity {
+        if crate::cell::Quantity::BENDING.contains(&q) && !bending {
+            return Err(format!(
+                "{at}.quantity = {q}: a quantity of bending (kappa_b > 0), which this map \
+                 does not have"
+            ));
+        }
+    }
     if bending && !matches!(solver.method, Method::Adaptive { .. }) {
         return Err(format!(
             "solver.method: {at} has bending, which needs the adaptive method (\"method\": \"adaptive\")"
