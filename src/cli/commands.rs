@@ -4,12 +4,15 @@ use super::outdir::{prepare_dirs, Kind};
 use super::CliError;
 use cellad::cell::{sensitivity, Method, SolverSettings, Violation};
 use cellad::model::{Params, SiParams};
+use cellad::output::table::point_json;
 use cellad::output::{self, table};
-use cellad::run::{accuracy, bending, reach};
+use cellad::results::{Point, FREE_SPHERE_ROUTE};
+use cellad::run::accuracy;
+use cellad::run::point::{solve_point, PointError};
 use std::path::Path;
 
 /// `cellad-cont solve`: one solution, from a saved point where one is given (else, or
-/// where that fails, as [`reach::solve_reaching`] finds it); prints JSON or a table.
+/// where that fails, as [`cellad::run::reach::solve_reaching`] finds it); prints JSON or a table.
 pub fn solve_command(
     params: &Params,
     si: Option<&SiParams>,
@@ -22,52 +25,86 @@ pub fn solve_command(
         method,
         ..Default::default()
     };
-    if params.kappa_b != 0.0 {
-        return bending_solve(params, si, &settings, json, with_sensitivities);
+    if params.kappa_b != 0.0 && with_sensitivities {
+        return Err(CliError::Input(
+            "--sensitivities: not supported with bending (kappa_b > 0) yet".into(),
+        ));
     }
-    let from_saved = saved.and_then(|s| {
-        cellad::cell::solve(params, &s.unknowns, &settings)
-            .ok()
-            .map(|solution| (solution, format!("from {}", s.label)))
-    });
     let spinner = super::progress::Spinner::new();
-    let (solution, route) = match from_saved {
-        Some(found) => found,
-        None => reach::solve_reaching_with(params, &settings, &|param, value| {
-            spinner.point(param, value)
-        })
-        .map(|(s, route)| (s, route.to_string()))
-        .map_err(|e| {
-            CliError::Failed(format!(
-                "{e} (neither from the free-sphere guess nor by continuation)"
-            ))
-        })?,
-    };
+    let point = solve_point(
+        params,
+        &settings,
+        saved.map(|s| (&s.unknowns, s.label.as_str())),
+        &|param, value| spinner.point(param, value),
+    )
+    .map_err(|e| match e {
+        PointError::Input(why) => CliError::Input(why),
+        PointError::Failed(why) => CliError::Failed(why),
+    })?;
     drop(spinner);
-    let sensitivities =
-        with_sensitivities.then(|| sensitivity::sides(&solution, si).map(|(sets, _)| sets));
+    let output = match (&point, json) {
+        (Point::Fluid { solution, route }, _) if with_sensitivities => {
+            return with_sensitivities_of(solution, route, si, json)
+        }
+        (_, true) => point_json(&point, si).to_string(),
+        (Point::Fluid { solution, route }, false) => {
+            format!("{}  reached {route}\n", table::solve_table(solution, si))
+        }
+        (Point::FreeSphere { sphere, .. }, false) => {
+            format!(
+                "{}  {FREE_SPHERE_ROUTE}\n",
+                table::solve_table(sphere, None)
+            )
+        }
+        (
+            Point::Bending {
+                bending,
+                fluid,
+                violations,
+                ..
+            },
+            false,
+        ) => match si {
+            Some(si) => format!(
+                "{}{}",
+                table::groups_table(si, params),
+                table::bending_table(bending, fluid, violations, Some(si))
+            ),
+            None => table::bending_table(bending, fluid, violations, None),
+        },
+    };
+    judged(output, point.violations())
+}
+
+/// A fluid solution printed with its sensitivities (`--sensitivities`).
+fn with_sensitivities_of(
+    solution: &cellad::cell::Solution,
+    route: &str,
+    si: Option<&SiParams>,
+    json: bool,
+) -> Result<String, CliError> {
+    let sensitivities = sensitivity::sides(solution, si).map(|(sets, _)| sets);
     let output = if json {
-        let mut v = table::solve_json(&solution, si);
+        let mut v = table::solve_json(solution, si);
         v["route"] = route.to_string().into();
         match &sensitivities {
-            Some(Ok(sets)) => {
+            Ok(sets) => {
                 v["sensitivities"] = serde_json::to_value(sets).expect("sensitivities serialise")
             }
-            Some(Err(e)) => v["sensitivities"] = serde_json::json!({ "error": e.to_string() }),
-            None => {}
+            Err(e) => v["sensitivities"] = serde_json::json!({ "error": e.to_string() }),
         }
         v.to_string()
     } else {
         let sets = match &sensitivities {
-            Some(Ok(sets)) => table::sensitivities_table(sets),
+            Ok(sets) => table::sensitivities_table(sets),
             _ => String::new(),
         };
         format!(
             "{}  reached {route}\n{sets}",
-            table::solve_table(&solution, si)
+            table::solve_table(solution, si)
         )
     };
-    if let Some(Err(e)) = sensitivities {
+    if let Err(e) = sensitivities {
         return Err(CliError::Invalid {
             output,
             why: e.to_string(),
@@ -89,68 +126,6 @@ fn judged(output: String, violations: &[Violation]) -> Result<String, CliError> 
         output,
         why: format!("the solution is not valid: {}", why.join("; ")),
     })
-}
-
-/// `solve` with κ̄_b > 0 (MODEL.md §11): the fluid solution at the same groups, then the
-/// bending one ([`bending::solve_bending`]); printed beside each other.
-fn bending_solve(
-    params: &Params,
-    si: Option<&SiParams>,
-    settings: &SolverSettings,
-    json: bool,
-    with_sensitivities: bool,
-) -> Result<String, CliError> {
-    if with_sensitivities {
-        return Err(CliError::Input(
-            "--sensitivities: not supported with bending (kappa_b > 0) yet".into(),
-        ));
-    }
-    if !matches!(settings.method, Method::Adaptive { .. }) {
-        return Err(CliError::Input(
-            "--method rk4: not supported with bending (kappa_b > 0) yet; the adaptive method is"
-                .into(),
-        ));
-    }
-    let spinner = super::progress::Spinner::new();
-    let outcome = bending::solve_bending(params, settings);
-    drop(spinner);
-    let (b, fluid) = match outcome.map_err(CliError::Failed)? {
-        bending::BendingOutcome::FreeSphere(sphere) => {
-            let note = "the free sphere: without binding it solves the shape equation for every \
-                        kappa_b (C = 4, G = 0), with a point contact and no edge";
-            return Ok(if json {
-                let mut v = table::solve_json(&sphere, None);
-                v["params"]["kappa_b"] = params.kappa_b.into();
-                v["route"] = note.into();
-                v.to_string()
-            } else {
-                format!("{}  {note}\n", table::solve_table(&sphere, None))
-            });
-        }
-        bending::BendingOutcome::Solved { bending, fluid } => (bending, fluid),
-    };
-    let tol = settings.method.accuracy();
-    let rows = b
-        .profile(tol)
-        .map_err(|e| CliError::Failed(e.to_string()))?;
-    let violations = b.violations(&rows, tol);
-    // With SI inputs, the inputs, groups and scales, and the observables in SI.
-    let output = match (json, si) {
-        (true, si) => {
-            let mut v = table::bending_json(&b, &fluid, &violations, tol);
-            if let Some(si) = si {
-                table::add_si(&mut v, si, Some(&b.observables));
-            }
-            v.to_string()
-        }
-        (false, Some(si)) => format!(
-            "{}{}",
-            table::groups_table(si, params),
-            table::bending_table(&b, &fluid, &violations, Some(si))
-        ),
-        (false, None) => table::bending_table(&b, &fluid, &violations, None),
-    };
-    judged(output, &violations)
 }
 
 /// `cellad-cont accuracy`: error against run time at one parameter set (its reference

@@ -379,3 +379,33 @@ pub fn bending_json(
     v["layout"] = serde_json::to_value(b.layout).expect("layout serialises");
     v
 }
+
+/// The point as `solve --json` prints it (with its SI inputs, groups, scales and SI
+/// values where `si` is given).
+pub fn point_json(point: &crate::results::Point, si: Option<&SiParams>) -> serde_json::Value {
+    match point {
+        crate::results::Point::Fluid { solution, route } => {
+            let mut v = solve_json(solution, si);
+            v["route"] = route.clone().into();
+            v
+        }
+        crate::results::Point::FreeSphere { sphere, kappa_b } => {
+            let mut v = solve_json(sphere, None);
+            v["params"]["kappa_b"] = (*kappa_b).into();
+            v["route"] = crate::results::FREE_SPHERE_ROUTE.into();
+            v
+        }
+        crate::results::Point::Bending {
+            bending,
+            fluid,
+            violations,
+            tol,
+        } => {
+            let mut v = bending_json(bending, fluid, violations, *tol);
+            if let Some(si) = si {
+                add_si(&mut v, si, Some(&bending.observables));
+            }
+            v
+        }
+    }
+}

@@ -5,11 +5,13 @@
 mod accuracy;
 mod event;
 mod outcome;
+mod point;
 mod solution;
 
 pub use accuracy::{AccuracyMethod, AccuracyReport, AccuracyRun, FailedRun};
 pub use event::{CellEvent, EventRecord};
 pub use outcome::{At, Boundary, Failure, Outcome};
+pub use point::{Point, FREE_SPHERE_ROUTE};
 pub use solution::{SiRecord, SolutionRecord};
 
 use crate::cell::problem::Companion;

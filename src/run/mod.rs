@@ -8,6 +8,7 @@ mod bending_branch;
 mod branch;
 pub mod error;
 mod events;
+pub mod point;
 pub mod reach;
 mod start;
 mod walk;

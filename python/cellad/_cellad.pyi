@@ -1,0 +1,29 @@
+"""The native module of cellad (Rust, through PyO3): JSON text in the command line's
+schema, which the package parses. Every call releases the GIL."""
+
+from typing import List, Optional, Tuple
+
+__version__: str
+
+class SceneError(ValueError):
+    """Bad input: a scene, a group or an SI input out of its range, with the key path."""
+
+class SolveError(RuntimeError):
+    """No solution was found, or a run failed."""
+
+def solve(
+    groups: List[Tuple[str, float]],
+    si: Optional[List[Tuple[str, float]]],
+    method: str,
+    tol: Optional[float] = None,
+    steps: Optional[int] = None,
+) -> Tuple[str, str]:
+    """`cellad-cont solve --json` at the groups (or SI inputs): its JSON, and the
+    profile's rows as JSON."""
+
+def sweep(text: str, file: str, out: Optional[str] = None) -> str:
+    """Run the scene `text` (named `file` in messages): its summary.json; the command
+    line's files are written into `out` where given."""
+
+def groups(si: List[Tuple[str, float]]) -> str:
+    """`cellad-cont groups --json` for the SI inputs `si` on the defaults."""
