@@ -20,7 +20,9 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
 import threading
+import time
 from typing import Any, Dict, List, Mapping, Optional, Union
 
 import numpy as np
@@ -72,7 +74,7 @@ def _table(rows: List[Dict[str, Any]]):
     return {k: np.asarray(v) for k, v in columns.items()}
 
 
-def _in_thread(call, *args):
+def _in_thread(call, *args, on_wait=None):
     """Run a native call (which releases the GIL) in a worker thread, waiting in short
     sleeps so that Ctrl-C raises KeyboardInterrupt within about 50 ms. The computation
     itself cannot be stopped: it finishes in the background and its result is dropped
@@ -89,6 +91,8 @@ def _in_thread(call, *args):
     worker.start()
     while worker.is_alive():
         worker.join(_POLL)
+        if on_wait is not None:
+            on_wait()
     if "error" in outcome:
         raise outcome["error"]
     return outcome["value"]
@@ -153,12 +157,26 @@ class Solution:
         )
 
 
+def _record_of(start) -> Dict[str, Any]:
+    """A start's record as the native solve reads it: a branch's point or mark (dicts of
+    a sweep's summary), or a Solution (whose SI inputs sit at the top of its record)."""
+    if isinstance(start, Solution):
+        record = dict(start.record)
+        if "inputs" in record:
+            record["si"] = {"inputs": record["inputs"]}
+        return record
+    if isinstance(start, Mapping):
+        return dict(start)
+    raise TypeError(f"start: a Solution or a point of a branch (a dict), not {type(start).__name__}")
+
+
 def solve(
     *,
     si: Optional[Mapping[str, float]] = None,
     method: str = "adaptive",
     tol: Optional[float] = None,
     steps: Optional[int] = None,
+    start: Optional[Union["Solution", Mapping[str, Any]]] = None,
     **groups: float,
 ) -> Solution:
     """Solve the cell at one parameter set.
@@ -170,12 +188,17 @@ def solve(
     Where Newton from the free sphere does not converge, the point is reached by
     continuation, as `cellad-cont solve` does.
 
+    `start` restarts from a point of a result, as `cellad-cont solve --from`: a Solution,
+    or a branch's point or mark (`result.branches["rho_l"].point(5)`). Its groups (or,
+    in SI, its inputs) are the base the keywords change, and Newton starts from it.
+
     Raises SceneError for bad input and SolveError where no solution is found. An
     invalid solution is returned, with `valid` False and its `violations`.
     """
     pairs = [(k, float(v)) for k, v in groups.items()]
     si_pairs = None if si is None else [(k, float(v)) for k, v in si.items()]
-    text, rows = _in_thread(_cellad.solve, pairs, si_pairs, method, tol, steps)
+    start_text = None if start is None else json.dumps(_record_of(start))
+    text, rows = _in_thread(_cellad.solve, pairs, si_pairs, method, tol, steps, start_text)
     record = json.loads(text)
     return Solution(record, json.loads(rows))
 
@@ -220,6 +243,10 @@ class Branch:
                         row[f"{key} [SI]"] = value
             rows.append(row)
         return _table(rows)
+
+    def point(self, k: int) -> Dict[str, Any]:
+        """Point `k` as its record (a start for `cellad.solve(start=...)`)."""
+        return self.record["points"][k]
 
     def kinks(self) -> List[Dict[str, Any]]:
         """The saturation kinks found on the branch."""
@@ -272,9 +299,28 @@ class SweepResult:
         )
 
 
+class _ProgressLine:
+    """One line on stderr, rewritten at most twice a second: points found and jobs
+    finished (a notebook shows stderr beneath the cell)."""
+
+    def __init__(self, scene: str, counter):
+        self.scene, self.counter, self.last = scene, counter, 0.0
+
+    def __call__(self, final: bool = False):
+        now = time.monotonic()
+        if not final and now - self.last < 0.5:
+            return
+        self.last = now
+        c = self.counter
+        end = "\n" if final else ""
+        sys.stderr.write(f"\r{self.scene}: {c.points} points, {c.finished} of {c.jobs} jobs{end}")
+        sys.stderr.flush()
+
+
 def sweep(
     scene: Union[str, os.PathLike, Mapping[str, Any]],
     out: Optional[Union[str, os.PathLike]] = None,
+    progress: bool = False,
 ) -> SweepResult:
     """Run a scene: a path to a scene file, or the scene as Python data (the JSON of a
     scene file, as dicts and lists).
@@ -282,7 +328,8 @@ def sweep(
     `out=None` writes nothing; a directory receives the command line's files (data,
     charts, summary.json last), each written whole through a temporary file. Raises
     SceneError (naming the file and the key) for a bad scene; a branch that stops short
-    is not an error: its `stop` says why.
+    is not an error: its `stop` says why. `progress=True` shows the points found and the
+    jobs finished on one line of stderr while it runs.
     """
     if isinstance(scene, Mapping):
         text, file = json.dumps(scene), "<scene>"
@@ -294,7 +341,13 @@ def sweep(
         except OSError as e:
             raise SceneError(f"{file}: {e.strerror or e}") from None
     target = None if out is None else os.fspath(out)
-    summary = _in_thread(_cellad.sweep, text, file, target)
+    if not progress:
+        summary = _in_thread(_cellad.sweep, text, file, target, None)
+        return SweepResult(json.loads(summary), target)
+    counter = _cellad.prepare(text, file)
+    line = _ProgressLine(json.loads(text).get("name", file), counter)
+    summary = _in_thread(_cellad.sweep, text, file, target, counter, on_wait=line)
+    line(final=True)
     return SweepResult(json.loads(summary), target)
 
 

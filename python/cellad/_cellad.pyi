@@ -17,13 +17,30 @@ def solve(
     method: str,
     tol: Optional[float] = None,
     steps: Optional[int] = None,
+    start: Optional[str] = None,
 ) -> Tuple[str, str]:
-    """`cellad-cont solve --json` at the groups (or SI inputs): its JSON, and the
-    profile's rows as JSON."""
+    """`cellad-cont solve --json` at the groups (or SI inputs; on those of `start`, a
+    point's record as JSON, from which Newton starts): its JSON, and the profile's rows
+    as JSON."""
 
-def sweep(text: str, file: str, out: Optional[str] = None) -> str:
-    """Run the scene `text` (named `file` in messages): its summary.json; the command
-    line's files are written into `out` where given."""
+class Progress:
+    """A sweep's progress while it runs."""
+
+    @property
+    def points(self) -> int: ...
+    @property
+    def finished(self) -> int: ...
+    @property
+    def jobs(self) -> int: ...
+
+def prepare(text: str, file: str) -> Progress:
+    """Check the scene `text` and make the counter its run reports to."""
+
+def sweep(
+    text: str, file: str, out: Optional[str] = None, progress: Optional[Progress] = None
+) -> str:
+    """Run the scene `text` (named `file` in messages), reporting to `progress`: its
+    summary.json; the command line's files are written into `out` where given."""
 
 def groups(si: List[Tuple[str, float]]) -> str:
     """`cellad-cont groups --json` for the SI inputs `si` on the defaults."""

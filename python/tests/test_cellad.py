@@ -190,3 +190,31 @@ def test_the_ligand_figure_example_draws_its_chart():
         assert p.returncode == 0, p.stderr
         assert out.stat().st_size > 10_000
         assert "kink at rho_l* = 0.98866" in p.stdout
+
+
+def test_a_solve_from_a_point_of_a_result_is_the_command_lines_solve_from():
+    code, out, err = cli(
+        "solve", "--json", "--from", "output/ligand/summary.json", "--branch", "rho_l",
+        "--point", "20", "--set", "rho_l=1.5",
+    )
+    assert code == 0, err
+    committed = json.loads((ROOT / "output" / "ligand" / "summary.json").read_text())
+    point = committed["branches"][0]["points"][20]
+    s = cellad.solve(start=point, rho_l=1.5)
+    expected = json.loads(out)
+    assert s.route == "from the start" and expected["route"].startswith("from point 20")
+    drop = lambda r: {k: v for k, v in without_timing(r).items() if k != "route"}
+    assert drop(s.record) == drop(expected)
+    again = cellad.solve(start=s, rho_l=1.6)
+    assert again.params["rho_l"] == 1.6 and again.params["gamma"] == point["params"]["gamma"]
+    with pytest.raises(cellad.SceneError, match="start: point 0 of branch start has no lambda_B"):
+        cellad.solve(start={"params": point["params"]})
+
+
+def test_progress_is_shown_only_when_asked(capfd):
+    quiet = cellad.sweep(ROOT / "sweeps" / "ligand.json")
+    assert capfd.readouterr().err == ""
+    shown = cellad.sweep(ROOT / "sweeps" / "ligand.json", progress=True)
+    err = capfd.readouterr().err
+    assert err.endswith("\n") and "ligand: " in err and "1 of 1 jobs" in err
+    assert shown.summary == quiet.summary

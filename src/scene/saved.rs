@@ -176,6 +176,23 @@ fn read_point(path: &Path, branch: &str, index: usize) -> Result<SavedPoint, Sav
             points: points.len(),
             index,
         })?;
+    saved_of(point, branch, index)
+}
+
+/// A point given by itself, as JSON: a branch's point or mark of a summary.json, or a
+/// `solve --json` record (its groups, the observables its unknowns follow from, and in
+/// SI `si.inputs`). Its problems name it as point 0 of branch `label`.
+pub fn point_of_record(text: &str, label: &str) -> Result<SavedPoint, SavedPointProblem> {
+    let point: PointEntry = serde_json::from_str(text)?;
+    saved_of(&point, label, 0)
+}
+
+/// The saved point of `point`, point `index` of branch `branch`.
+fn saved_of(
+    point: &PointEntry,
+    branch: &str,
+    index: usize,
+) -> Result<SavedPoint, SavedPointProblem> {
     let missing = |key: &str| SavedPointProblem::Missing {
         index,
         branch: branch.to_string(),
