@@ -74,11 +74,12 @@ def _table(rows: List[Dict[str, Any]]):
     return {k: np.asarray(v) for k, v in columns.items()}
 
 
-def _in_thread(call, *args, on_wait=None):
+def _in_thread(call, *args, on_wait=None, on_interrupt=None):
     """Run a native call (which releases the GIL) in a worker thread, waiting in short
-    sleeps so that Ctrl-C raises KeyboardInterrupt within about 50 ms. The computation
-    itself cannot be stopped: it finishes in the background and its result is dropped
-    (a sweep writes its files only when it is done, each one whole)."""
+    sleeps so that Ctrl-C raises KeyboardInterrupt within about 50 ms; `on_interrupt`
+    is called first (a sweep is told to stop: no job begins after it, and it writes
+    nothing). A job or solve already running finishes in the background, its result
+    dropped."""
     outcome: Dict[str, Any] = {}
 
     def work():
@@ -89,10 +90,15 @@ def _in_thread(call, *args, on_wait=None):
 
     worker = threading.Thread(target=work, daemon=True)
     worker.start()
-    while worker.is_alive():
-        worker.join(_POLL)
-        if on_wait is not None:
-            on_wait()
+    try:
+        while worker.is_alive():
+            worker.join(_POLL)
+            if on_wait is not None:
+                on_wait()
+    except KeyboardInterrupt:
+        if on_interrupt is not None:
+            on_interrupt()
+        raise
     if "error" in outcome:
         raise outcome["error"]
     return outcome["value"]
@@ -341,13 +347,13 @@ def sweep(
         except OSError as e:
             raise SceneError(f"{file}: {e.strerror or e}") from None
     target = None if out is None else os.fspath(out)
-    if not progress:
-        summary = _in_thread(_cellad.sweep, text, file, target, None)
-        return SweepResult(json.loads(summary), target)
     counter = _cellad.prepare(text, file)
-    line = _ProgressLine(json.loads(text).get("name", file), counter)
-    summary = _in_thread(_cellad.sweep, text, file, target, counter, on_wait=line)
-    line(final=True)
+    line = _ProgressLine(json.loads(text).get("name", file), counter) if progress else None
+    summary = _in_thread(
+        _cellad.sweep, text, file, target, counter, on_wait=line, on_interrupt=counter.stop
+    )
+    if line is not None:
+        line(final=True)
     return SweepResult(json.loads(summary), target)
 
 

@@ -32,6 +32,8 @@ class Progress:
     def finished(self) -> int: ...
     @property
     def jobs(self) -> int: ...
+    def stop(self) -> None:
+        """Ask the run to stop: no job begins after this, and nothing is written."""
 
 def prepare(text: str, file: str) -> Progress:
     """Check the scene `text` and make the counter its run reports to."""

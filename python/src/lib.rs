@@ -13,7 +13,7 @@ use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use std::path::Path;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 create_exception!(
     _cellad,
@@ -153,6 +153,7 @@ fn solve(
 struct Progress {
     points: AtomicU64,
     finished: AtomicU64,
+    stop: AtomicBool,
     #[pyo3(get)]
     jobs: u64,
 }
@@ -169,6 +170,10 @@ impl Progress {
     fn finished(&self) -> u64 {
         self.finished.load(Ordering::Relaxed)
     }
+    /// Ask the run to stop: no job begins after this, and nothing is written.
+    fn stop(&self) {
+        self.stop.store(true, Ordering::Relaxed);
+    }
 }
 
 impl cellad::run::Progress for Progress {
@@ -177,6 +182,9 @@ impl cellad::run::Progress for Progress {
     }
     fn finish(&self, _: usize, _: &cellad::results::BranchResult) {
         self.finished.fetch_add(1, Ordering::Relaxed);
+    }
+    fn stopped(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
     }
 }
 
@@ -188,6 +196,7 @@ fn prepare(text: &str, file: &str) -> PyResult<Progress> {
     Ok(Progress {
         points: AtomicU64::new(0),
         finished: AtomicU64::new(0),
+        stop: AtomicBool::new(false),
         jobs: cellad::plan::jobs(std::slice::from_ref(&scene)).len() as u64,
     })
 }
@@ -212,6 +221,15 @@ fn sweep(
             Some(p) => cellad::run::run_scenes(scenes, p.get()),
             None => cellad::run::run_scenes(scenes, &cellad::run::Silent),
         };
+        // A stopped run writes nothing: its jobs were left undone.
+        if progress
+            .as_ref()
+            .is_some_and(|p| p.get().stop.load(Ordering::Relaxed))
+        {
+            return Err(SolveError::new_err(
+                "the sweep was stopped; nothing was written",
+            ));
+        }
         let result = &results[0];
         let files =
             cellad::output::files(result).map_err(|e| SolveError::new_err(e.to_string()))?;

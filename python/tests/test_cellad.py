@@ -158,24 +158,30 @@ def test_two_solves_in_two_threads_overlap_in_time():
     assert max(a0, b0) < min(a1, b1), spans
 
 
-def test_ctrl_c_during_a_long_sweep_raises_keyboard_interrupt_promptly():
-    script = (
-        "import cellad, sys\n"
-        "print('started', flush=True)\n"
-        "try:\n"
-        f"    cellad.sweep({str(ROOT / 'sweeps' / 'map-bending.json')!r})\n"
-        "except KeyboardInterrupt:\n"
-        "    print('interrupted', flush=True)\n"
-        "    sys.exit(3)\n"
-    )
-    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
-    assert p.stdout.readline().strip() == "started"
-    time.sleep(1.0)
-    sent = time.perf_counter()
-    p.send_signal(signal.SIGINT)
-    out, _ = p.communicate(timeout=30)
-    assert p.returncode == 3 and "interrupted" in out
-    assert time.perf_counter() - sent < 1.0
+def test_ctrl_c_during_a_long_sweep_raises_keyboard_interrupt_promptly_and_writes_nothing():
+    with tempfile.TemporaryDirectory() as d:
+        out_dir = Path(d) / "out"
+        script = (
+            "import cellad, sys, time\n"
+            "print('started', flush=True)\n"
+            "try:\n"
+            f"    cellad.sweep({str(ROOT / 'sweeps' / 'map-bending.json')!r}, out={str(out_dir)!r})\n"
+            "except KeyboardInterrupt:\n"
+            "    print('interrupted', flush=True)\n"
+            # The jobs running go on in the background: they must not write either.
+            "    time.sleep(3)\n"
+            "    sys.exit(3)\n"
+        )
+        p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+        assert p.stdout.readline().strip() == "started"
+        time.sleep(1.0)
+        sent = time.perf_counter()
+        p.send_signal(signal.SIGINT)
+        assert p.stdout.readline().strip() == "interrupted"
+        assert time.perf_counter() - sent < 1.0
+        p.communicate(timeout=30)
+        assert p.returncode == 3
+        assert not out_dir.exists() or not any(out_dir.iterdir())
 
 
 def test_the_ligand_figure_example_draws_its_chart():

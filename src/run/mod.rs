@@ -28,7 +28,15 @@ pub trait Progress: Sync {
     fn point(&self, index: usize, value: f64);
     /// Job `index` finished with `result`.
     fn finish(&self, index: usize, result: &BranchResult);
+    /// Whether the run was asked to stop: jobs not yet begun are then left undone
+    /// (reported as stopped before they began); those running finish.
+    fn stopped(&self) -> bool {
+        false
+    }
 }
+
+/// The failure of a job a stopped run did not begin.
+pub const NOT_BEGUN: &str = "the run was stopped before this job began";
 
 /// No progress display.
 pub struct Silent;
@@ -57,6 +65,9 @@ pub fn run_jobs(
     let jobs = jobs(scenes);
     done.resize(jobs.len(), None);
     let run = |i: usize, job: &Job, branch: &BranchSpec| {
+        if progress.stopped() {
+            return not_begun(branch);
+        }
         let r = run_branch(&job.params, branch, &|v| progress.point(i, v));
         progress.finish(i, &r);
         r
@@ -89,6 +100,27 @@ pub fn run_jobs(
     done.into_iter()
         .map(|r| r.expect("every job ran"))
         .collect()
+}
+
+/// The result of a job a stopped run did not begin: no points, failed before its start.
+fn not_begun(branch: &BranchSpec) -> BranchResult {
+    BranchResult {
+        companion: branch.companion,
+        free: None,
+        name: branch.name.clone(),
+        param: branch.swept(),
+        log: branch.log,
+        track: None,
+        points: Vec::new(),
+        events: Vec::new(),
+        marks: Vec::new(),
+        outcome: crate::results::Outcome::Failed {
+            at: None,
+            why: crate::results::Failure::Start(NOT_BEGUN.into()),
+        },
+        settings: crate::results::SettingsRecord::of(&branch.solver),
+        timing: Default::default(),
+    }
 }
 
 /// A row's start from mark `row` of its column, where the column reached it.
