@@ -161,6 +161,27 @@ fn fit_order(runs: &[AccuracyRun]) -> f64 {
     -num / den
 }
 
+/// One method's report from its measured runs and the settings that failed.
+fn method_of(
+    method: &'static str,
+    (runs, failed): (Vec<AccuracyRun>, Vec<FailedRun>),
+) -> AccuracyMethod {
+    AccuracyMethod {
+        method,
+        observed_order: fit_order(&runs),
+        runs,
+        failed,
+    }
+}
+
+/// A method's setting as a report names it: RK4's steps or the adaptive tolerance.
+fn setting_of(method: Method) -> (Option<usize>, Option<f64>) {
+    match method {
+        Method::Rk4 { steps } => (Some(steps), None),
+        Method::Adaptive { tol } => (None, Some(tol)),
+    }
+}
+
 fn run(
     p: &Params,
     method: Method,
@@ -170,10 +191,7 @@ fn run(
     let (s, wall_s, from) = tight_solve(p, method, reference, previous)?;
     let shot = crate::cell::Shooting::new(*p, method).shoot(&s.unknowns, false)?;
     let (o, r): (&Observables, &Observables) = (&s.observables, &reference.observables);
-    let (steps, tol) = match method {
-        Method::Rk4 { steps } => (Some(steps), None),
-        Method::Adaptive { tol } => (None, Some(tol)),
-    };
+    let (steps, tol) = setting_of(method);
     let unknowns = s.unknowns;
     let run = AccuracyRun {
         steps,
@@ -256,20 +274,7 @@ pub fn accuracy(p: &Params, guess: Option<&Unknowns>) -> Result<AccuracyReport, 
     Ok(AccuracyReport {
         reference_tol: 1e-14,
         reference: SolutionRecord::new(&reference),
-        methods: vec![
-            AccuracyMethod {
-                method: "rk4",
-                observed_order: fit_order(&rk4.0),
-                runs: rk4.0,
-                failed: rk4.1,
-            },
-            AccuracyMethod {
-                method: "adaptive",
-                observed_order: fit_order(&adaptive.0),
-                runs: adaptive.0,
-                failed: adaptive.1,
-            },
-        ],
+        methods: vec![method_of("rk4", rk4), method_of("adaptive", adaptive)],
     })
 }
 
@@ -309,10 +314,7 @@ pub fn bending_accuracy(p: &Params) -> Result<AccuracyReport, AccuracyError> {
     };
     let run_of = |s: &BendingSolution, method: Method, wall_s: f64, from, steps| {
         let (error_f_ad, error_height, error_p_f) = errors(s);
-        let (rk4, tol) = match method {
-            Method::Rk4 { steps } => (Some(steps), None),
-            Method::Adaptive { tol } => (None, Some(tol)),
-        };
+        let (rk4, tol) = setting_of(method);
         AccuracyRun {
             steps: rk4,
             tol,
@@ -416,19 +418,6 @@ pub fn bending_accuracy(p: &Params) -> Result<AccuracyReport, AccuracyError> {
     Ok(AccuracyReport {
         reference_tol: REFERENCE_TOL,
         reference: SolutionRecord::of_bending(&reference, violations, REFERENCE_TOL),
-        methods: vec![
-            AccuracyMethod {
-                method: "rk4",
-                observed_order: fit_order(&rk4.0),
-                runs: rk4.0,
-                failed: rk4.1,
-            },
-            AccuracyMethod {
-                method: "adaptive",
-                observed_order: fit_order(&adaptive.0),
-                runs: adaptive.0,
-                failed: adaptive.1,
-            },
-        ],
+        methods: vec![method_of("rk4", rk4), method_of("adaptive", adaptive)],
     })
 }

@@ -637,6 +637,11 @@ fn a_failed_homotopy_is_rescued_through_a_softer_membrane() {
 /// `solve --json` with bending at the shipped scenes' state (γ̄ = 2π·1e-4), which must
 /// succeed: its JSON.
 fn solved_at(kappa_b: f64, rho_l: f64) -> serde_json::Value {
+    solved_with(kappa_b, "rho_l", rho_l)
+}
+
+/// [`solved_at`] with the group `name` at `value` instead of ρ̄_l's.
+fn solved_with(kappa_b: f64, name: &str, value: f64) -> serde_json::Value {
     let (code, stdout, stderr) = run(&[
         "solve",
         "--json",
@@ -645,7 +650,7 @@ fn solved_at(kappa_b: f64, rho_l: f64) -> serde_json::Value {
         "--set",
         &format!("kappa_b={kappa_b}"),
         "--set",
-        &format!("rho_l={rho_l}"),
+        &format!("{name}={value}"),
     ]);
     assert_eq!(code, 0, "{stderr}");
     serde_json::from_str(&stdout).unwrap()
@@ -948,20 +953,7 @@ fn a_branch_in_the_gap_is_not_stopped_by_the_curvature_rates_growth() {
     );
     let b = &summary["branches"][0];
     assert_eq!(b["stop"], "reached");
-    let direct = {
-        let (code, stdout, stderr) = run(&[
-            "solve",
-            "--json",
-            "--set",
-            "gamma=6.283185307179586e-4",
-            "--set",
-            "kappa_b=1e-3",
-            "--set",
-            "h0=0.17",
-        ]);
-        assert_eq!(code, 0, "{stderr}");
-        serde_json::from_str::<serde_json::Value>(&stdout).unwrap()
-    };
+    let direct = solved_with(1e-3, "h0", 0.17);
     let mark = &b["marks"][0];
     let (a, d) = (
         mark["F_ad"].as_f64().unwrap(),
