@@ -14,7 +14,7 @@ use cellad::cell::solve::sphere_guess;
 use cellad::cell::{solve, SolverSettings};
 use cellad::model::{ParamName, Params};
 use cellad::numerics::continuation::{continuation, ContinuationSettings, Start};
-use cellad::run::{run_branch, run_scenes, Silent};
+use cellad::run::{run_branch, run_scenes, JobWatch, Silent};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::DVector;
 use std::hint::black_box;
@@ -30,7 +30,7 @@ fn single_solve(c: &mut Criterion) {
 
 fn ligand_branch(c: &mut Criterion) {
     let scene = cellad::scene::load(Path::new("sweeps/ligand.json")).unwrap();
-    let once = run_branch(&scene.params, &scene.branches[0], &|_| {});
+    let once = run_branch(&scene.params, &scene.branches[0], &JobWatch::silent());
     println!(
         "ligand branch: {} points, {} shooting integrations ({:.2} per point)",
         once.points.len(),
@@ -41,7 +41,7 @@ fn ligand_branch(c: &mut Criterion) {
     group.sample_size(20);
     group.bench_function("rho_l 0 -> 2 with the kink, marks and profiles", |b| {
         b.iter(|| {
-            let r = run_branch(&scene.params, &scene.branches[0], &|_| {});
+            let r = run_branch(&scene.params, &scene.branches[0], &JobWatch::silent());
             assert_eq!(r.outcome, cellad::results::Outcome::Reached);
             r
         })

@@ -24,6 +24,10 @@ pub fn significant(v: f64, digits: usize, small: f64) -> String {
     if v == 0.0 {
         return "0".into();
     }
+    if !v.is_finite() {
+        // An input far outside its range can make a derived number overflow: say so.
+        return v.to_string();
+    }
     if v.abs() >= small && v.abs() < 1e4 {
         let decimals = (digits as i32 - 1 - v.abs().log10().floor() as i32).max(0) as usize;
         let s = format!("{v:.decimals$}");
@@ -130,5 +134,13 @@ mod tests {
         assert_eq!(number(6.283185307179586e-4), "6.28319e-4");
         assert_eq!(number(25.0), "25");
         assert_eq!(number(0.0), "0");
+    }
+
+    #[test]
+    fn overflowed_numbers_are_said_not_panicked_on() {
+        assert_eq!(number(f64::INFINITY), "inf");
+        assert_eq!(significant(f64::NEG_INFINITY, 4, 1e-3), "-inf");
+        assert_eq!(number(f64::NAN), "NaN");
+        assert!(with_unit(f64::INFINITY, "N").starts_with("inf"));
     }
 }

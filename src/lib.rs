@@ -34,6 +34,8 @@ pub mod model;
 pub mod numerics;
 
 #[cfg(feature = "cli")]
+pub mod cli;
+#[cfg(feature = "cli")]
 pub mod output;
 #[cfg(feature = "cli")]
 pub mod plan;

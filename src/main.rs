@@ -1,9 +1,8 @@
 //! `cellad-cont`: thin binary over the `cellad` library.
 
-mod cli;
-
+use cellad::cli;
+use cellad::cli::CliError;
 use clap::{Parser, Subcommand};
-use cli::CliError;
 use std::io::Write as _;
 use std::process::ExitCode;
 

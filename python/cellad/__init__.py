@@ -19,10 +19,12 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 import os
 import sys
 import threading
 import time
+import warnings
 from typing import Any, Dict, List, Mapping, Optional, Union
 
 import numpy as np
@@ -34,6 +36,7 @@ __all__ = [
     "solve",
     "sweep",
     "groups",
+    "units",
     "Solution",
     "SweepResult",
     "Branch",
@@ -50,15 +53,6 @@ try:  # pandas is optional: without it tables are dicts of NumPy arrays.
 except ImportError:  # pragma: no cover - exercised where pandas is absent
     _pd = None
 
-# The profile CSV's names of the fields whose JSON names differ.
-_CSV_NAMES = {
-    "j": "J",
-    "j_sp": "J_sp",
-    "j_e": "J_e",
-    "curvature": "C",
-    "curvature_rate": "G",
-}
-
 # How often a waiting call looks for Ctrl-C, in seconds.
 _POLL = 0.05
 
@@ -74,34 +68,71 @@ def _table(rows: List[Dict[str, Any]]):
     return {k: np.asarray(v) for k, v in columns.items()}
 
 
+# How long an interrupted sweep is given to end its running jobs (each ends before its
+# next continuation step) and, with an output directory, to leave it consistent.
+_GRACE = 10.0
+
+
 def _in_thread(call, *args, on_wait=None, on_interrupt=None):
     """Run a native call (which releases the GIL) in a worker thread, waiting in short
-    sleeps so that Ctrl-C raises KeyboardInterrupt within about 50 ms; `on_interrupt`
-    is called first (a sweep is told to stop: no job begins after it, and it writes
-    nothing). A job or solve already running finishes in the background, its result
-    dropped."""
+    sleeps so that Ctrl-C raises KeyboardInterrupt within about 50 ms.
+
+    With `on_interrupt` (a sweep: it tells the run to stop) the call is then given up to
+    `_GRACE` seconds to end: its running jobs end before their next step, and with an
+    output directory the finished ones are on disk, resumable. A second Ctrl-C stops the
+    waiting. A solve is not waited for: it finishes in the background, its result dropped.
+    """
     outcome: Dict[str, Any] = {}
+    # Waited on, not the thread: a Thread.join interrupted by Ctrl-C can leave is_alive()
+    # False while the thread runs (CPython gh-90882).
+    done = threading.Event()
 
     def work():
         try:
             outcome["value"] = call(*args)
         except BaseException as e:  # handed to the caller's thread
             outcome["error"] = e
+        finally:
+            done.set()
 
-    worker = threading.Thread(target=work, daemon=True)
-    worker.start()
+    threading.Thread(target=work, daemon=True).start()
     try:
-        while worker.is_alive():
-            worker.join(_POLL)
+        while not done.wait(_POLL):
             if on_wait is not None:
                 on_wait()
     except KeyboardInterrupt:
-        if on_interrupt is not None:
-            on_interrupt()
+        if on_interrupt is None:
+            raise
+        on_interrupt()
+        deadline = time.monotonic() + _GRACE
+        try:
+            while not done.wait(_POLL) and time.monotonic() < deadline:
+                pass
+        except KeyboardInterrupt:
+            pass
+        said = outcome.get("error")
+        if isinstance(said, SolveError):
+            # What the stopped run left, and how to go on.
+            raise KeyboardInterrupt(str(said)) from None
         raise
     if "error" in outcome:
         raise outcome["error"]
     return outcome["value"]
+
+
+def _number(key: str, value: Any) -> float:
+    """`value` as a float: a Python or NumPy number, not a string or a bool."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{key} = {value!r}: a number is needed, not {type(value).__name__}")
+    return float(value)
+
+
+def _pairs(where: str, values: Mapping[str, Any]) -> List[tuple]:
+    """A mapping of names to numbers as (name, float) pairs."""
+    if not isinstance(values, Mapping):
+        raise TypeError(f"{where}: a dict of names to numbers, not {type(values).__name__}")
+    prefix = f"{where}." if where else ""
+    return [(str(k), _number(f"{prefix}{k}", v)) for k, v in values.items()]
 
 
 class Solution:
@@ -117,15 +148,25 @@ class Solution:
     `record` (the whole JSON object).
     """
 
-    def __init__(self, record: Dict[str, Any], profile_rows: List[Dict[str, Any]]):
+    def __init__(self, record: Dict[str, Any], profile_csv: Optional[str]):
         self.record = record
-        self._profile_rows = profile_rows
+        self._profile_csv = profile_csv
 
     def __getattr__(self, name: str):
         record = self.__dict__.get("record", {})
         if name in record:
             return record[name]
         raise AttributeError(f"Solution has no {name!r}; it has {', '.join(record)}")
+
+    def __dir__(self):
+        return sorted(set(super().__dir__()) | set(self.record))
+
+    @property
+    def fluid(self) -> Optional["Solution"]:
+        """With bending: the fluid model's solution at the same groups (its observables and
+        identities; its profile is `cellad.solve` at kappa_b=0). Else None."""
+        fluid = self.record.get("fluid")
+        return None if fluid is None else Solution(fluid, None)
 
     @property
     def valid(self) -> bool:
@@ -150,11 +191,20 @@ class Solution:
     def profile(self):
         """The profile along φ: a pandas DataFrame (a dict of NumPy arrays without
         pandas), one row per integration node, with the columns of the command line's
-        profile CSV (phi, u, h, lambda, mu, tau, rho, f_b, J, J_sp, J_e; with bending also
-        tension, C, c_s, c_phi, G, carried_force and carried_load, over the free membrane).
+        profile CSV (phi, u, h, lambda, mu, tau, rho, f_b, J, J_sp, J_e; in SI also
+        u [m], h [m], rho [m⁻²], f_b [N/m²]; with bending also tension, C, c_s, c_phi, G,
+        carried_force and carried_load, over the free membrane), value for value.
         """
-        rows = [{_CSV_NAMES.get(k, k): v for k, v in row.items()} for row in self._profile_rows]
-        return _table(rows)
+        if self._profile_csv is None:
+            raise ValueError("this solution carries no profile: solve at its groups for one")
+        lines = self._profile_csv.splitlines()
+        names = lines[0].split(",")
+        values = np.array([[float(v) for v in line.split(",")] for line in lines[1:]], dtype=float)
+        values = values.reshape(len(lines) - 1, len(names))
+        columns = {name: values[:, k] for k, name in enumerate(names)}
+        if _pd is not None:
+            return _pd.DataFrame(columns)
+        return columns
 
     def __repr__(self) -> str:
         return (
@@ -198,25 +248,39 @@ def solve(
     or a branch's point or mark (`result.branches["rho_l"].point(5)`). Its groups (or,
     in SI, its inputs) are the base the keywords change, and Newton starts from it.
 
-    Raises SceneError for bad input and SolveError where no solution is found. An
-    invalid solution is returned, with `valid` False and its `violations`.
+    Raises SceneError for bad input (TypeError for a value that is not a number) and
+    SolveError where no solution is found. An invalid solution is returned, with `valid`
+    False and its `violations`.
     """
-    pairs = [(k, float(v)) for k, v in groups.items()]
-    si_pairs = None if si is None else [(k, float(v)) for k, v in si.items()]
-    start_text = None if start is None else json.dumps(_record_of(start))
-    text, rows = _in_thread(_cellad.solve, pairs, si_pairs, method, tol, steps, start_text)
+    pairs = _pairs("", groups)
+    si_pairs = None if si is None else _pairs("si", si)
+    if not isinstance(method, str):
+        raise TypeError(f"method = {method!r}: \"adaptive\" or \"rk4\"")
+    if tol is not None:
+        tol = _number("tol", tol)
+    if steps is not None:
+        if isinstance(steps, bool) or not isinstance(steps, numbers.Integral):
+            raise TypeError(f"steps = {steps!r}: a whole number of steps is needed")
+        if not 1 <= steps < 2**63:
+            raise SceneError(f"steps = {steps}: allowed range is 1 or more")
+        steps = int(steps)
+    start_text = None if start is None else json.dumps(_record_of(start), default=_plain)
+    text, profile = _in_thread(_cellad.solve, pairs, si_pairs, method, tol, steps, start_text)
     record = json.loads(text)
-    return Solution(record, json.loads(rows))
+    return Solution(record, profile)
 
 
 class Branch:
     """One computed branch of a sweep.
 
     `points`: a DataFrame, one row per point (the groups, then every observable and
-    identity, `valid`); `events`: the kinks, folds, validity boundaries (each a dict with
+    identity, `valid`; in SI also the swept SI input and the observables in SI, named with
+    their units as in the data file: `rho_l [m⁻²]`, `F_ad [N]`); `events`: the kinks, folds, validity boundaries (each a dict with
     its `kind`, `value`, `bracket` and fields); `marks`: the solutions at the marks
     (dicts); `stop`: how the branch ended, as its sentence ("reached" where it reached its
     end); `param`, `log`, `name`; `record`: the branch's summary.json object.
+    On an SI branch an event's `value` is the swept SI input's (the `... [unit]` column),
+    its `params` and the points' group columns dimensionless.
     """
 
     def __init__(self, record: Dict[str, Any]):
@@ -244,9 +308,14 @@ class Branch:
                     continue
                 row[key] = value
             if p.get("si"):
-                for key, value in p["si"].items():
+                # As the data file has them: the swept SI input, then the observables.
+                si, units = p["si"], _units()
+                if self.param in si["inputs"]:
+                    name = self.param
+                    row[f"{name} [{units['inputs'][name]}]"] = si["inputs"][name]
+                for key, value in si.items():
                     if key != "inputs":
-                        row[f"{key} [SI]"] = value
+                        row[f"{key} [{units['observables'][key]}]"] = value
             rows.append(row)
         return _table(rows)
 
@@ -323,37 +392,88 @@ class _ProgressLine:
         sys.stderr.flush()
 
 
+def _plain(value: Any) -> Any:
+    """NumPy scalars and arrays as the JSON data they hold."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"{type(value).__name__} {value!r} is not scene data (numbers, strings, lists, dicts)")
+
+
 def sweep(
     scene: Union[str, os.PathLike, Mapping[str, Any]],
     out: Optional[Union[str, os.PathLike]] = None,
     progress: bool = False,
+    resume: bool = False,
 ) -> SweepResult:
     """Run a scene: a path to a scene file, or the scene as Python data (the JSON of a
-    scene file, as dicts and lists).
+    scene file, as dicts and lists; NumPy numbers and arrays are taken as numbers and
+    lists).
 
-    `out=None` writes nothing; a directory receives the command line's files (data,
-    charts, summary.json last), each written whole through a temporary file. Raises
-    SceneError (naming the file and the key) for a bad scene; a branch that stops short
-    is not an error: its `stop` says why. `progress=True` shows the points found and the
+    `out=None` writes nothing. A directory receives the command line's files, durable as
+    `cellad-cont sweep --out` writes them: the directory is locked against a second run,
+    each finished job is journaled and its data files written as it finishes, summary.json
+    last; files of an earlier run are replaced, others kept (a warning names them).
+    `resume=True` continues a run that was interrupted there (Ctrl-C, a killed process),
+    to the same bytes as an uninterrupted one.
+
+    Raises SceneError (naming the file and the key) for bad input, before anything is
+    computed or written; a branch that stops short is not an error: its `stop` says why.
+    Ctrl-C raises KeyboardInterrupt: the running jobs end before their next step (within
+    about a second); without `out` nothing is kept, with it the finished jobs are on disk
+    and the message says how to resume. `progress=True` shows the points found and the
     jobs finished on one line of stderr while it runs.
     """
     if isinstance(scene, Mapping):
-        text, file = json.dumps(scene), "<scene>"
-    else:
+        try:
+            text = json.dumps(scene, default=_plain, allow_nan=False)
+        except ValueError as e:
+            raise SceneError(f"<scene>: {e} (a scene holds finite numbers only)") from None
+        file, shown = "<scene>", "scene"
+    elif isinstance(scene, (str, os.PathLike)):
         file = os.fspath(scene)
+        if isinstance(file, bytes):
+            file = os.fsdecode(file)
+        if file.lstrip().startswith("{") and not os.path.exists(file):
+            raise SceneError(
+                "scene: JSON text, where a path or a dict is taken: pass json.loads(text)"
+            )
         try:
             with open(file, encoding="utf-8") as f:
                 text = f.read()
         except OSError as e:
             raise SceneError(f"{file}: {e.strerror or e}") from None
+        except UnicodeDecodeError as e:
+            raise SceneError(f"{file}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+        shown = repr(file)
+    else:
+        raise TypeError(f"scene: a path or a dict, not {type(scene).__name__}")
+    if out is None and resume:
+        raise SceneError("resume=True continues a run in its output directory: give out=")
     target = None if out is None else os.fspath(out)
+    if isinstance(target, bytes):
+        target = os.fsdecode(target)
     counter = _cellad.prepare(text, file)
-    line = _ProgressLine(json.loads(text).get("name", file), counter) if progress else None
-    summary = _in_thread(
-        _cellad.sweep, text, file, target, counter, on_wait=line, on_interrupt=counter.stop
+    name = json.loads(text).get("name", file)  # (the scene was checked: it parses)
+    line = _ProgressLine(str(name), counter) if progress else None
+    hint = f"cellad.sweep({shown}, out={target!r}, resume=True)"
+    summary, notes = _in_thread(
+        _cellad.sweep,
+        text,
+        file,
+        counter,
+        target,
+        bool(resume),
+        hint,
+        on_wait=line,
+        on_interrupt=counter.stop,
     )
     if line is not None:
         line(final=True)
+    for note in notes:
+        word, _, said = note.partition(": ")
+        warnings.warn(said if word in ("note", "warning") else note, stacklevel=2)
     return SweepResult(json.loads(summary), target)
 
 
@@ -361,5 +481,21 @@ def groups(si: Optional[Mapping[str, float]] = None) -> Dict[str, Any]:
     """The SI inputs (the physical state of MODEL.md §10, changed by `si`), the groups
     they give, and the scales back to SI: `{"inputs": ..., "groups": ..., "scales": ...}`
     as `cellad-cont groups --json` prints it."""
-    pairs = [] if si is None else [(k, float(v)) for k, v in si.items()]
+    pairs = [] if si is None else _pairs("si", si)
     return json.loads(_cellad.groups(pairs))
+
+
+_UNITS: Optional[Dict[str, Dict[str, str]]] = None
+
+
+def _units() -> Dict[str, Dict[str, str]]:
+    global _UNITS
+    if _UNITS is None:
+        _UNITS = json.loads(_cellad.units())
+    return _UNITS
+
+
+def units() -> Dict[str, Dict[str, str]]:
+    """The SI units as the data files name their columns: `{"inputs": {"rho_l": "m⁻²",
+    ...}, "observables": {"F_ad": "N", ...}}`."""
+    return {k: dict(v) for k, v in _units().items()}

@@ -1,7 +1,7 @@
 """The native module of cellad (Rust, through PyO3): JSON text in the command line's
 schema, which the package parses. Every call releases the GIL."""
 
-from typing import List, Optional, Tuple
+from typing import List, Optional, Tuple, final
 
 __version__: str
 
@@ -20,9 +20,10 @@ def solve(
     start: Optional[str] = None,
 ) -> Tuple[str, str]:
     """`cellad-cont solve --json` at the groups (or SI inputs; on those of `start`, a
-    point's record as JSON, from which Newton starts): its JSON, and the profile's rows
-    as JSON."""
+    point's record as JSON, from which Newton starts): its JSON, and the profile as
+    the command line's profile CSV."""
 
+@final
 class Progress:
     """A sweep's progress while it runs."""
 
@@ -33,16 +34,27 @@ class Progress:
     @property
     def jobs(self) -> int: ...
     def stop(self) -> None:
-        """Ask the run to stop: no job begins after this, and nothing is written."""
+        """Ask the run to stop: no job begins after this, and those running end before
+        their next step. Without an output directory nothing is written; with one the
+        finished jobs are on disk, resumable."""
 
 def prepare(text: str, file: str) -> Progress:
     """Check the scene `text` and make the counter its run reports to."""
 
 def sweep(
-    text: str, file: str, out: Optional[str] = None, progress: Optional[Progress] = None
-) -> str:
+    text: str,
+    file: str,
+    progress: Progress,
+    out: Optional[str] = None,
+    resume: bool = False,
+    resume_hint: str = "",
+) -> Tuple[str, List[str]]:
     """Run the scene `text` (named `file` in messages), reporting to `progress`: its
-    summary.json; the command line's files are written into `out` where given."""
+    summary.json and the run's notes. With `out`, the command line's durable sweep into
+    that directory (`resume`: continue an interrupted one; `resume_hint` says how)."""
 
 def groups(si: List[Tuple[str, float]]) -> str:
     """`cellad-cont groups --json` for the SI inputs `si` on the defaults."""
+
+def units() -> str:
+    """The SI units of the inputs and observables, as JSON."""

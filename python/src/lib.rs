@@ -1,28 +1,34 @@
 //! The native half of the Python package `cellad`: the crate's own `solve`, `sweep` and
 //! `groups`, each returning what the command line prints or writes (JSON text, parsed
 //! on the Python side), so that none of the numerics is written twice and results are
-//! bit-identical to the command line's. Every call releases the GIL.
+//! bit-identical to the command line's. Every call releases the GIL and runs on a thread
+//! pool of its own.
 
 use cellad::cell::{Method, SolverSettings};
+use cellad::cli::{durable_sweep, CliError, DurableSweep, Interrupts};
 use cellad::model::{ParamName, Params, ParamsError, SiName, SiParams};
 use cellad::output::table::point_json;
+use cellad::output::{bending_profile_csv, profile_csv};
 use cellad::results::Point;
 use cellad::run::point::{solve_point, PointError};
+use cellad::run::Progress as _;
 use cellad::scene::saved::{point_of_record, SavedPoint};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
+// Named as the package exports them, so that they pickle (a process pool sends them
+// back) and print as `cellad.SceneError`.
 create_exception!(
-    _cellad,
+    cellad,
     SceneError,
     PyValueError,
     "Bad input: a scene, a group or an SI input out of its range, with the key path."
 );
 create_exception!(
-    _cellad,
+    cellad,
     SolveError,
     PyRuntimeError,
     "No solution was found, or a run failed."
@@ -95,8 +101,8 @@ fn state(
     }
 }
 
-/// Solve one point: the JSON `cellad-cont solve --json` prints, and the profile's rows
-/// as JSON. `start` (a point's record as JSON) is where Newton starts, as `--from`.
+/// Solve one point: the JSON `cellad-cont solve --json` prints, and the profile as the
+/// command line's profile CSV. `start` (a point's record as JSON) is where Newton starts, as `--from`.
 #[pyfunction]
 #[pyo3(signature = (groups, si, method, tol=None, steps=None, start=None))]
 fn solve(
@@ -115,41 +121,82 @@ fn solve(
         .transpose()?;
     let (params, si) =
         state(&groups, si.as_deref(), start.as_ref()).map_err(SceneError::new_err)?;
-    let method =
-        Method::parse(method, steps, tol).map_err(|e| SceneError::new_err(e.to_string()))?;
+    let method = match (method, steps, tol) {
+        ("rk4", _, Some(_)) => Err("tol applies to method=\"adaptive\", not \"rk4\"".into()),
+        ("adaptive", Some(_), _) => Err("steps applies to method=\"rk4\", not \"adaptive\"".into()),
+        _ => Method::parse(method, steps, tol).map_err(|e| e.to_string()),
+    }
+    .map_err(SceneError::new_err)?;
     let settings = SolverSettings {
         method,
         ..Default::default()
     };
-    py.allow_threads(|| {
-        let saved = start.as_ref().map(|s| (&s.unknowns, "the start"));
-        let point = solve_point(&params, &settings, saved, &|_, _| {}).map_err(|e| match e {
-            PointError::Input(why) => SceneError::new_err(why),
-            PointError::Failed(why) => SolveError::new_err(why),
+    py.allow_threads(|| own_pool(|| solve_at(&params, si.as_ref(), &settings, start.as_ref()))?)
+}
+
+/// [`solve`] once its inputs are checked.
+fn solve_at(
+    params: &Params,
+    si: Option<&SiParams>,
+    settings: &SolverSettings,
+    start: Option<&SavedPoint>,
+) -> PyResult<(String, String)> {
+    {
+        let saved = start.map(|s| (&s.unknowns, "the start"));
+        let point = solve_point(params, settings, saved, &|_, _| {}).map_err(|e| match e {
+            PointError::Input(why) => SceneError::new_err(in_python_words(&why)),
+            PointError::Failed(why) => SolveError::new_err(in_python_words(&why)),
         })?;
-        let json = point_json(&point, si.as_ref()).to_string();
+        let json = point_json(&point, si).to_string();
+        // The profile as the data files hold it (with SI columns in SI), so that its
+        // columns and numbers are the command line's.
+        let failed = |e: &dyn std::fmt::Display| SolveError::new_err(e.to_string());
         let profile = match &point {
             Point::Fluid { solution, .. }
             | Point::FreeSphere {
                 sphere: solution, ..
-            } => serde_json::to_string(
-                &solution
-                    .profile()
-                    .map_err(|e| SolveError::new_err(e.to_string()))?,
-            ),
-            Point::Bending { bending, tol, .. } => serde_json::to_string(
-                &bending
-                    .profile(*tol)
-                    .map_err(|e| SolveError::new_err(e.to_string()))?,
-            ),
-        }
-        .expect("profiles serialise");
+            } => profile_csv(&solution.profile().map_err(|e| failed(&e))?, si),
+            Point::Bending { bending, tol, .. } => {
+                bending_profile_csv(&bending.profile(*tol).map_err(|e| failed(&e))?, si)
+            }
+        };
         Ok((json, profile))
+    }
+}
+
+/// A message of the library in the package's words: the command line's flags as the
+/// keyword arguments that say the same (`--out` is `out=`, `--resume` `resume=True`).
+fn in_python_words(why: &str) -> String {
+    [
+        (
+            "choose a directory of its own with --out",
+            "choose a directory of its own for out=",
+        ),
+        ("choose another --out", "choose another out="),
+        ("run without --resume", "run without resume=True"),
+        ("--method rk4:", "method=\"rk4\":"),
+        ("(--method adaptive)", "(method=\"adaptive\")"),
+    ]
+    .iter()
+    .fold(why.to_string(), |said, (flag, words)| {
+        said.replace(flag, words)
     })
 }
 
+/// Run `work` on a thread pool of its own (as many threads as rayon's global pool would
+/// have), dropped when it returns. Not the global pool: a process forked after a call
+/// (`multiprocessing`) has that pool's registry but not its threads, and would wait on
+/// them for ever; and a short solve does not queue behind a long sweep's jobs.
+fn own_pool<T: Send>(work: impl FnOnce() -> T + Send) -> PyResult<T> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .thread_name(|i| format!("cellad-{i}"))
+        .build()
+        .map_err(|e| SolveError::new_err(format!("cannot start worker threads: {e}")))?;
+    Ok(pool.install(work))
+}
+
 /// A sweep's progress, read while it runs: points found and jobs finished, of `jobs`.
-#[pyclass(frozen)]
+#[pyclass(frozen, module = "cellad._cellad")]
 struct Progress {
     points: AtomicU64,
     finished: AtomicU64,
@@ -170,7 +217,9 @@ impl Progress {
     fn finished(&self) -> u64 {
         self.finished.load(Ordering::Relaxed)
     }
-    /// Ask the run to stop: no job begins after this, and nothing is written.
+    /// Ask the run to stop: no job begins after this, and those running end before their
+    /// next continuation step. Without an output directory nothing is written; with one,
+    /// the jobs finished are on disk and the run can be resumed.
     fn stop(&self) {
         self.stop.store(true, Ordering::Relaxed);
     }
@@ -201,49 +250,96 @@ fn prepare(text: &str, file: &str) -> PyResult<Progress> {
     })
 }
 
-/// Run one scene (its JSON text; `file` names it in messages), reporting to `progress`
-/// where given: its summary.json, after writing the command line's files into `out`
-/// where given (each file whole, through a temporary file and a rename, summary.json
-/// last).
+/// A [`Progress`] borrowed for a durable sweep's observer.
+struct Borrowed<'a>(&'a Progress);
+
+impl cellad::run::Progress for Borrowed<'_> {
+    fn point(&self, index: usize, value: f64) {
+        self.0.point(index, value)
+    }
+    fn finish(&self, index: usize, result: &cellad::results::BranchResult) {
+        self.0.finish(index, result)
+    }
+    fn stopped(&self) -> bool {
+        self.0.stopped()
+    }
+}
+
+/// Run one scene (its JSON text; `file` names it in messages), reporting to `progress`:
+/// its summary.json, and the notes and warnings of the run. Without `out` nothing is
+/// written. With `out` the run is the command line's durable sweep into that directory
+/// (each finished job journaled and its files written as it finishes; `resume`
+/// continues an interrupted run), `resume_hint` saying how to resume it.
 #[pyfunction]
-#[pyo3(signature = (text, file, out=None, progress=None))]
+#[pyo3(signature = (text, file, progress, out=None, resume=false, resume_hint=""))]
 fn sweep(
     py: Python<'_>,
     text: &str,
     file: &str,
+    progress: Py<Progress>,
     out: Option<&str>,
-    progress: Option<Py<Progress>>,
-) -> PyResult<String> {
+    resume: bool,
+    resume_hint: &str,
+) -> PyResult<(String, Vec<String>)> {
     let scene = cellad::scene::parse(text, file).map_err(|e| SceneError::new_err(e.to_string()))?;
+    let progress = progress.get();
     py.allow_threads(|| {
-        let scenes = std::slice::from_ref(&scene);
-        let results = match &progress {
-            Some(p) => cellad::run::run_scenes(scenes, p.get()),
-            None => cellad::run::run_scenes(scenes, &cellad::run::Silent),
-        };
-        // A stopped run writes nothing: its jobs were left undone.
-        if progress
-            .as_ref()
-            .is_some_and(|p| p.get().stop.load(Ordering::Relaxed))
-        {
-            return Err(SolveError::new_err(
-                "the sweep was stopped; nothing was written",
-            ));
-        }
-        let result = &results[0];
-        let files =
-            cellad::output::files(result).map_err(|e| SolveError::new_err(e.to_string()))?;
-        if let Some(dir) = out {
-            cellad::output::write_scene(Path::new(dir), &files)
-                .map_err(|e| SolveError::new_err(format!("writing {dir}: {e}")))?;
-        }
-        let summary = files
-            .into_iter()
-            .find(|(name, _)| name == "summary.json")
-            .map(|(_, text)| text)
-            .expect("a run writes its summary");
-        Ok(summary)
+        own_pool(|| match out {
+            None => in_memory(&scene, progress).map(|summary| (summary, Vec::new())),
+            Some(dir) => durable(scene, file, Path::new(dir), resume, resume_hint, progress),
+        })?
     })
+}
+
+/// A sweep that writes nothing: its summary.json.
+fn in_memory(scene: &cellad::scene::Scene, progress: &Progress) -> PyResult<String> {
+    let results = cellad::run::run_scenes(std::slice::from_ref(scene), progress);
+    // A stopped run gives nothing: its jobs were left undone.
+    if progress.stopped() {
+        return Err(SolveError::new_err(
+            "the sweep was stopped; nothing was written",
+        ));
+    }
+    let files =
+        cellad::output::files(&results[0]).map_err(|e| SolveError::new_err(e.to_string()))?;
+    Ok(files
+        .into_iter()
+        .find(|(name, _)| name == "summary.json")
+        .map(|(_, text)| text)
+        .expect("a run writes its summary"))
+}
+
+/// The command line's durable sweep of `scene` into `dir`: its summary.json, and its
+/// notes.
+fn durable(
+    scene: cellad::scene::Scene,
+    file: &str,
+    dir: &Path,
+    resume: bool,
+    resume_hint: &str,
+    progress: &Progress,
+) -> PyResult<(String, Vec<String>)> {
+    let notes = std::sync::Mutex::new(Vec::new());
+    let note = |line: &str| notes.lock().expect("notes").push(line.to_string());
+    let observer = |_: &[cellad::plan::Job]| -> Box<dyn cellad::run::Progress + '_> {
+        Box::new(Borrowed(progress))
+    };
+    let report = durable_sweep(DurableSweep {
+        scenes: vec![(PathBuf::from(file), scene)],
+        out: Some(dir),
+        resume,
+        interrupts: Interrupts::Observer {
+            resume: resume_hint.to_string(),
+        },
+        observer: &observer,
+        note: &note,
+    })
+    .map_err(|e| match e {
+        CliError::Input(why) => SceneError::new_err(in_python_words(&why)),
+        e => SolveError::new_err(in_python_words(&e.to_string())),
+    })?;
+    let summary = report.summaries.into_iter().next().unwrap_or_default();
+    Ok((summary, notes.into_inner().expect("notes")))
 }
 
 /// The SI inputs (defaults changed by `si`), their groups and the scales, as
@@ -256,6 +352,23 @@ fn groups(si: Vec<(String, f64)>) -> PyResult<String> {
     Ok(v.to_string())
 }
 
+/// The SI units, as the data files name their columns: of the SI inputs, and of the
+/// observables that have one.
+#[pyfunction]
+fn units() -> String {
+    use cellad::cell::Quantity;
+    let inputs: serde_json::Map<String, serde_json::Value> = SiName::EVERY
+        .iter()
+        .map(|n| (n.as_str().to_string(), n.unit().into()))
+        .collect();
+    let observables: serde_json::Map<String, serde_json::Value> = Quantity::ALL
+        .iter()
+        .chain(&Quantity::BENDING)
+        .filter_map(|q| Some((q.name().to_string(), q.si_unit()?.into())))
+        .collect();
+    serde_json::json!({"inputs": inputs, "observables": observables}).to_string()
+}
+
 /// The native module.
 #[pymodule]
 fn _cellad(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -264,6 +377,7 @@ fn _cellad(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(prepare, m)?)?;
     m.add_class::<Progress>()?;
     m.add_function(wrap_pyfunction!(groups, m)?)?;
+    m.add_function(wrap_pyfunction!(units, m)?)?;
     m.add("SceneError", m.py().get_type::<SceneError>())?;
     m.add("SolveError", m.py().get_type::<SolveError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -65,6 +65,12 @@ def test_the_profile_is_a_table_along_phi_with_the_csv_columns():
     bent = cellad.solve(kappa_b=1.3696e-3).profile()
     carried = np.asarray(bent["carried_force"]) - np.asarray(bent["carried_load"])
     assert np.max(np.abs(carried)) < 1e-8
+    # In SI, the SI columns of an SI scene's profile CSVs: lengths times 2 r0.
+    si = cellad.solve(si={"rho_l": 1e17}).profile()
+    header = (ROOT / "output" / "physical-ligand" / "rho_l-mark1.csv").read_text().splitlines()[0]
+    assert list(si.columns) == header.split(",")
+    length = cellad.groups(si={"rho_l": 1e17})["scales"]["length"]
+    assert list(si["u [m]"]) == [u * length for u in si["u"]]
 
 
 def test_the_ligand_sweep_is_the_command_lines_summary_point_by_point():
@@ -158,30 +164,102 @@ def test_two_solves_in_two_threads_overlap_in_time():
     assert max(a0, b0) < min(a1, b1), spans
 
 
-def test_ctrl_c_during_a_long_sweep_raises_keyboard_interrupt_promptly_and_writes_nothing():
+def interrupted(script):
+    """Run `script` (which prints 'started', then sweeps) in a Python of its own, send it
+    SIGINT a second after it started: (seconds until it said 'interrupted', its stdout)."""
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "started"
+    time.sleep(1.0)
+    sent = time.perf_counter()
+    p.send_signal(signal.SIGINT)
+    assert p.stdout.readline().strip() == "interrupted"
+    took = time.perf_counter() - sent
+    # Read through the pipe's buffer (communicate with a timeout reads past it).
+    rest = p.stdout.read()
+    assert p.wait(timeout=60) == 3, rest
+    return took, rest
+
+
+def test_ctrl_c_during_a_long_sweep_raises_keyboard_interrupt_promptly():
+    script = (
+        "import cellad, sys, time\n"
+        "print('started', flush=True)\n"
+        "try:\n"
+        f"    cellad.sweep({str(ROOT / 'sweeps' / 'map-bending.json')!r})\n"
+        "except KeyboardInterrupt as e:\n"
+        "    print('interrupted', flush=True)\n"
+        "    print(e, flush=True)\n"
+        "    sys.exit(3)\n"
+    )
+    took, said = interrupted(script)
+    assert took < 1.0
+    assert "the sweep was stopped; nothing was written" in said
+
+
+def test_ctrl_c_with_an_output_directory_leaves_a_run_that_resumes_to_the_same_bytes():
     with tempfile.TemporaryDirectory() as d:
         out_dir = Path(d) / "out"
+        scene = ROOT / "sweeps" / "map-bending.json"
         script = (
-            "import cellad, sys, time\n"
+            "import cellad, sys\n"
             "print('started', flush=True)\n"
             "try:\n"
-            f"    cellad.sweep({str(ROOT / 'sweeps' / 'map-bending.json')!r}, out={str(out_dir)!r})\n"
-            "except KeyboardInterrupt:\n"
+            f"    cellad.sweep({str(scene)!r}, out={str(out_dir)!r})\n"
+            "except KeyboardInterrupt as e:\n"
             "    print('interrupted', flush=True)\n"
-            # The jobs running go on in the background: they must not write either.
-            "    time.sleep(3)\n"
+            "    print(e, flush=True)\n"
             "    sys.exit(3)\n"
         )
-        p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
-        assert p.stdout.readline().strip() == "started"
-        time.sleep(1.0)
-        sent = time.perf_counter()
-        p.send_signal(signal.SIGINT)
-        assert p.stdout.readline().strip() == "interrupted"
-        assert time.perf_counter() - sent < 1.0
-        p.communicate(timeout=30)
-        assert p.returncode == 3
-        assert not out_dir.exists() or not any(out_dir.iterdir())
+        took, said = interrupted(script)
+        # The running jobs ended before their next step, and the directory was left
+        # consistent: finished jobs journaled, no lock, no temporary file.
+        assert took < 1.5
+        assert "jobs had finished and are on disk" in said and "resume=True" in said
+        left = sorted(os.listdir(out_dir))
+        assert ".cellad-cont.journal" in left and ".cellad-cont.lock" not in left, left
+        assert not [n for n in left if n.startswith(".cellad-cont-tmp")], left
+        # A second run without resume is refused nothing; with resume it completes the
+        # first, to the committed bytes.
+        with pytest.warns(UserWarning, match="rows stopped before the end"):
+            r = cellad.sweep(scene, out=out_dir, resume=True)
+        assert r.maps["F_ad-rho_l-kappa_b"].values.shape == (41, 41)
+        committed = ROOT / "output" / "map-bending"
+        for name in sorted(os.listdir(committed)):
+            if name != "timing.json":
+                assert (out_dir / name).read_bytes() == (committed / name).read_bytes(), name
+        assert ".cellad-cont.journal" not in os.listdir(out_dir)
+
+
+def test_an_output_directory_is_taken_as_the_command_line_takes_it():
+    scene = ROOT / "sweeps" / "sensitivity.json"
+    with tempfile.TemporaryDirectory() as d:
+        with pytest.raises(cellad.SceneError, match="empty path"):
+            cellad.sweep(scene, out="")
+        a_file = Path(d) / "file"
+        a_file.write_text("x")
+        with pytest.raises(cellad.SceneError, match="is not a directory: choose another out=$"):
+            cellad.sweep(scene, out=a_file)
+        # Refused before anything is computed: a directory that cannot be made.
+        started = time.perf_counter()
+        with pytest.raises(cellad.SceneError, match="cannot create output directory"):
+            cellad.sweep(ROOT / "sweeps" / "map-bending.json", out=a_file / "below")
+        assert time.perf_counter() - started < 0.5
+        # A directory holding something else is refused; beside an earlier output, files
+        # that no run wrote are kept, and said.
+        out_dir = Path(d) / "out"
+        out_dir.mkdir()
+        (out_dir / "notes.txt").write_text("mine")
+        with pytest.raises(cellad.SceneError, match="holds no earlier cellad-cont output"):
+            cellad.sweep(scene, out=out_dir)
+        (out_dir / "notes.txt").unlink()
+        first = cellad.sweep(scene, out=out_dir)
+        (out_dir / "notes.txt").write_text("mine")
+        with pytest.warns(UserWarning, match="did not write, kept as they are: notes.txt"):
+            again = cellad.sweep(scene, out=out_dir)
+        assert (out_dir / "notes.txt").read_text() == "mine"
+        assert again.summary == first.summary
+        with pytest.raises(cellad.SceneError, match="give out="):
+            cellad.sweep(scene, resume=True)
 
 
 def test_the_ligand_figure_example_draws_its_chart():
@@ -224,3 +302,98 @@ def test_progress_is_shown_only_when_asked(capfd):
     err = capfd.readouterr().err
     assert err.endswith("\n") and "ligand: " in err and "1 of 1 jobs" in err
     assert shown.summary == quiet.summary
+
+
+def test_errors_pickle_and_cross_a_forked_process_pool():
+    import multiprocessing
+    import pickle
+
+    error = pickle.loads(pickle.dumps(cellad.SceneError("rho_l = -1: allowed range is >= 0")))
+    assert type(error) is cellad.SceneError and str(error) == "rho_l = -1: allowed range is >= 0"
+    assert repr(cellad.SceneError).startswith("<class 'cellad.SceneError'")
+    # Used before the fork: the child must not wait on the parent's worker threads.
+    parent = cellad.solve(rho_l=0.5)
+    context = multiprocessing.get_context("fork")
+    with context.Pool(2) as pool:
+        children = pool.map(_f_ad, [0.5, -1.0], chunksize=1)
+    assert children[0] == parent.F_ad
+    assert type(children[1]) is cellad.SceneError
+
+
+def _f_ad(rho_l):
+    """F_ad at rho_l, or the error (pickled back to the parent)."""
+    try:
+        return cellad.solve(rho_l=rho_l).F_ad
+    except cellad.SceneError as e:
+        return e
+
+
+def test_inputs_are_checked_as_the_command_line_checks_them():
+    with pytest.raises(TypeError, match="rho_l = '0.5': a number is needed"):
+        cellad.solve(rho_l="0.5")
+    with pytest.raises(TypeError, match="si: a dict"):
+        cellad.solve(si=[("rho_l", 1e17)])
+    with pytest.raises(cellad.SceneError, match='steps applies to method="rk4"'):
+        cellad.solve(steps=100)
+    with pytest.raises(cellad.SceneError, match='tol applies to method="adaptive"'):
+        cellad.solve(method="rk4", tol=1e-8)
+    with pytest.raises(cellad.SceneError, match="steps = -1"):
+        cellad.solve(method="rk4", steps=-1)
+    # The command line's flags are said as the keywords that say the same.
+    with pytest.raises(cellad.SceneError, match='^method="rk4": not supported with bending'):
+        cellad.solve(kappa_b=1e-3, method="rk4", steps=100)
+    # A radius so large that the inflation's numbers overflow: said, not panicked on.
+    with pytest.raises(cellad.SceneError, match="not inflated"):
+        cellad.groups(si={"R": 1e300})
+    # NumPy numbers are numbers, in groups and in a scene.
+    assert cellad.solve(rho_l=np.float64(0.5)).F_ad == cellad.solve(rho_l=0.5).F_ad
+    scene = json.loads((ROOT / "sweeps" / "sensitivity.json").read_text())
+    scene["branches"][0]["to"] = np.float32(scene["branches"][0]["to"]).item()
+    as_numpy = dict(scene, branches=[dict(scene["branches"][0], to=np.float64(scene["branches"][0]["to"]))])
+    assert cellad.sweep(as_numpy).summary == cellad.sweep(scene).summary
+    with pytest.raises(cellad.SceneError, match="json.loads"):
+        cellad.sweep(json.dumps(scene))
+
+
+def test_a_start_far_off_ends_in_a_bounded_time():
+    committed = json.loads((ROOT / "output" / "physical-ligand" / "summary.json").read_text())
+    point = dict(committed["branches"][0]["points"][5], phi_s=1e-308)
+    started = time.perf_counter()
+    s = cellad.solve(start=point)
+    # Not from the start (it could not be shot to its end): reached as solve reaches it.
+    assert s.valid and s.route != "from the start"
+    assert time.perf_counter() - started < 5.0
+
+
+def test_an_si_branch_has_the_data_files_si_columns():
+    r = cellad.sweep(ROOT / "sweeps" / "physical-ligand.json")
+    points = r.branches["rho_l"].points
+    with open(ROOT / "output" / "physical-ligand" / "rho_l.csv", encoding="utf-8") as f:
+        header = f.readline().strip().split(",")
+        rows = [line.strip().split(",") for line in f]
+    si_columns = [c for c in header if "[" in c]
+    assert si_columns[:2] == ["rho_l [m⁻²]", "F_ad [N]"]
+    for column in si_columns:
+        assert list(points[column]) == [float(row[header.index(column)]) for row in rows], column
+    # An event's value on an SI branch is the swept SI input's.
+    kink = r.branches["rho_l"].kinks()[0]
+    assert points["rho_l [m⁻²]"].min() < kink["value"] < points["rho_l [m⁻²]"].max()
+    assert cellad.units()["observables"]["F_ad"] == "N"
+
+
+def test_a_solution_lists_its_observables_and_a_bending_one_its_fluid_solution():
+    s = cellad.solve(kappa_b=1.3696e-3)
+    assert {"F_ad", "p_f", "edge_reaction", "valid"} <= set(dir(s))
+    fluid = s.fluid
+    assert isinstance(fluid, cellad.Solution) and fluid.F_ad == s.record["fluid"]["F_ad"]
+    assert cellad.solve().fluid is None
+
+
+def test_a_short_solve_does_not_wait_behind_a_running_sweep():
+    sweeping = threading.Thread(target=cellad.sweep, args=(ROOT / "sweeps" / "map-bending.json",))
+    sweeping.start()
+    time.sleep(0.3)
+    s = cellad.solve(rho_l=0.5)
+    # Each call has its own worker threads: the solve is back while the sweep runs.
+    assert sweeping.is_alive() and s.valid
+    sweeping.join()

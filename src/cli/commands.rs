@@ -2,17 +2,17 @@
 
 use super::outdir::{prepare_dirs, Kind};
 use super::CliError;
-use cellad::cell::{sensitivity, Method, SolverSettings, Violation};
-use cellad::model::{Params, SiParams};
-use cellad::output::table::point_json;
-use cellad::output::{self, table};
-use cellad::results::{Point, FREE_SPHERE_ROUTE};
-use cellad::run::accuracy;
-use cellad::run::point::{solve_point, PointError};
+use crate::cell::{sensitivity, Method, SolverSettings, Violation};
+use crate::model::{Params, SiParams};
+use crate::output::table::point_json;
+use crate::output::{self, table};
+use crate::results::{Point, FREE_SPHERE_ROUTE};
+use crate::run::accuracy;
+use crate::run::point::{solve_point, PointError};
 use std::path::Path;
 
 /// `cellad-cont solve`: one solution, from a saved point where one is given (else, or
-/// where that fails, as [`cellad::run::reach::solve_reaching`] finds it); prints JSON or a table.
+/// where that fails, as [`crate::run::reach::solve_reaching`] finds it); prints JSON or a table.
 pub fn solve_command(
     params: &Params,
     si: Option<&SiParams>,
@@ -78,7 +78,7 @@ pub fn solve_command(
 
 /// A fluid solution printed with its sensitivities (`--sensitivities`).
 fn with_sensitivities_of(
-    solution: &cellad::cell::Solution,
+    solution: &crate::cell::Solution,
     route: &str,
     si: Option<&SiParams>,
     json: bool,

@@ -1,6 +1,7 @@
-//! The command-line front end, part of the binary only: turns arguments into library
-//! calls, results into printed lines and files, and errors into exit codes (0 success,
-//! 1 a computation that did not succeed, 2 bad input).
+//! The command-line front end: turns arguments into library calls, results into printed
+//! lines and files, and errors into exit codes (0 success, 1 a computation that did not
+//! succeed, 2 bad input). The binary parses the arguments and calls these; the Python
+//! package calls [`durable_sweep`] for its `sweep(out=...)`.
 
 mod commands;
 mod outdir;
@@ -9,10 +10,10 @@ mod sweep;
 
 pub use commands::{accuracy_command, solve_command};
 
-pub use sweep::sweep_command;
+pub use sweep::{durable_sweep, sweep_command, DurableSweep, Interrupts, SweepReport};
 
-use cellad::cell::Method;
-use cellad::model::{ParamName, Params, SiName, SiParams};
+use crate::cell::Method;
+use crate::model::{ParamName, Params, SiName, SiParams};
 
 /// An error with its exit code class.
 #[derive(Debug, thiserror::Error)]
@@ -23,6 +24,9 @@ pub enum CliError {
     /// A computation that did not succeed: exit code 1.
     #[error("{0}")]
     Failed(String),
+    /// A run its caller stopped (its finished jobs on disk, resumable): exit code 130.
+    #[error("{0}")]
+    Stopped(String),
     /// A result that is printed but not valid: exit code 1.
     #[error("{why}")]
     Invalid {
@@ -39,6 +43,7 @@ impl CliError {
         match self {
             CliError::Input(_) => 2,
             CliError::Failed(_) | CliError::Invalid { .. } => 1,
+            CliError::Stopped(_) => 130,
         }
     }
 }
@@ -50,14 +55,14 @@ pub struct Saved {
     /// Its SI inputs, where it was computed in SI.
     pub si: Option<SiParams>,
     /// Its unknowns.
-    pub unknowns: cellad::cell::Unknowns,
+    pub unknowns: crate::cell::Unknowns,
     /// Where it is, in words.
     pub label: String,
 }
 
 /// Point `point` of branch `branch` in the summary.json `file`.
 pub fn load_saved(file: &std::path::Path, branch: &str, point: usize) -> Result<Saved, CliError> {
-    let saved = cellad::scene::saved::load_point(file, branch, point)
+    let saved = crate::scene::saved::load_point(file, branch, point)
         .map_err(|e| CliError::Input(e.to_string()))?;
     Ok(Saved {
         params: saved.params,
@@ -190,10 +195,10 @@ fn si_on(base: SiParams, sets: &[String]) -> Result<(SiParams, Params), CliError
 pub fn groups_command(si: &SiParams, groups: &Params, json: bool) -> String {
     if json {
         let mut v = serde_json::json!({});
-        cellad::output::table::add_si(&mut v, si, None);
+        crate::output::table::add_si(&mut v, si, None);
         return v.to_string();
     }
-    cellad::output::table::groups_table(si, groups)
+    crate::output::table::groups_table(si, groups)
 }
 
 /// The integration method from `--method`, `--steps`, `--tol`.

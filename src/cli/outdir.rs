@@ -8,9 +8,9 @@
 //! changes nothing; the lock file is removed only by its owner.
 
 use super::CliError;
-use cellad::input::{read_text, MAX_RESULT_BYTES};
-use cellad::output::journal::{Journal, JOURNAL};
-use cellad::output::TEMPORARY_PREFIX;
+use crate::input::{read_text, MAX_RESULT_BYTES};
+use crate::output::journal::{Journal, JOURNAL};
+use crate::output::TEMPORARY_PREFIX;
 use std::fs::File;
 use std::io::Write as _;
 use std::os::unix::fs::MetadataExt as _;
@@ -342,7 +342,7 @@ fn acquire(path: &Path, shown: &str) -> Result<File, DirRefused> {
 }
 
 /// Remove this program's temporary files in `dir` (see
-/// [`cellad::output::temporary_name`]): those of
+/// [`crate::output::temporary_name`]): those of
 /// process `pid`, or all.
 pub fn remove_temporaries(dir: &Path, pid: Option<u32>) {
     let Ok(entries) = std::fs::read_dir(dir) else {
@@ -477,7 +477,7 @@ fn named_by_older_summary(summary: &serde_json::Value, names: &[String]) -> Vec<
             .collect()
     };
     let (branches, maps) = (listed("branches"), listed("maps"));
-    let curves: Vec<&str> = cellad::cell::Curve::ALL.iter().map(|c| c.name()).collect();
+    let curves: Vec<&str> = crate::cell::Curve::ALL.iter().map(|c| c.name()).collect();
     names
         .iter()
         .filter(|n| {

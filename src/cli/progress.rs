@@ -1,9 +1,9 @@
 //! Progress on stderr: bars, one per job, on a terminal; on anything else (a log, a
 //! pipe) a plain line every few seconds. Nothing when asked for quiet.
 
-use cellad::format::number;
-use cellad::model::ParamName;
-use cellad::plan::Job;
+use crate::format::number;
+use crate::model::ParamName;
+use crate::plan::Job;
 use std::io::{IsTerminal, Write as _};
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -78,7 +78,7 @@ impl Bars {
     }
 }
 
-impl cellad::run::Progress for Bars {
+impl crate::run::Progress for Bars {
     fn point(&self, index: usize, value: f64) {
         let bar = &self.bars[index];
         bar.set_message(format!("{} = {}", self.params[index], number(value)));
@@ -86,7 +86,7 @@ impl cellad::run::Progress for Bars {
         self.points.fetch_add(1, Ordering::Relaxed);
         self.plain_line();
     }
-    fn finish(&self, index: usize, _: &cellad::results::BranchResult) {
+    fn finish(&self, index: usize, _: &crate::results::BranchResult) {
         self.bars[index].finish();
         self.finished.fetch_add(1, Ordering::Relaxed);
         self.plain_line();

@@ -13,6 +13,7 @@ use super::bending::{solve_bending, BendingOutcome};
 use super::branch::refine_for_drawing;
 use super::events::error_estimate;
 use super::walk::{add_work, branch_to, engine_outcome, settings_for};
+use super::watch::JobWatch;
 use crate::cell::bending::{
     solve_problem, unknown_name, BendingProblem, BendingSolution, DENSITY_BOTTOM,
 };
@@ -44,7 +45,7 @@ const KINK_STEP: f64 = 1e-3;
 pub(super) fn bending_branch(
     params: &Params,
     branch: &BranchSpec,
-    on_value: &dyn Fn(f64),
+    watch: &JobWatch<'_>,
     timing: &mut BranchTiming,
     result: &mut BranchResult,
 ) -> Result<(), Failure> {
@@ -104,7 +105,7 @@ pub(super) fn bending_branch(
     // recorded either way.
     let mut segments = Vec::new();
     let broke_off = walked
-        .segments(start, (p_from, p_to), on_value, &mut segments)
+        .segments(start, (p_from, p_to), watch, &mut segments)
         .err();
     if segments.is_empty() {
         return Err(broke_off.expect("no segment walked without a reason"));
@@ -221,7 +222,7 @@ impl Walked<'_> {
         &self,
         start: BendingSolution,
         (from, to): (f64, f64),
-        on_value: &dyn Fn(f64),
+        watch: &JobWatch<'_>,
         segments: &mut Vec<Segment>,
     ) -> Result<(), Failure> {
         let solve_error = |e: crate::cell::bending::BendingError| Failure::Solve(e.0);
@@ -271,7 +272,7 @@ impl Walked<'_> {
                 (a, b),
                 None,
                 &settings,
-                &mut |pt: &BranchPoint| on_value(family.value(pt.p)),
+                &mut watch.observer(|p| family.value(p)),
             )
             .map_err(|e| Failure::Start(e.to_string()))?;
             let mut walked = walked;

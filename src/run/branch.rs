@@ -6,6 +6,7 @@ use super::error::StageError;
 use super::events::{error_estimate, find_fold, find_kink, kink_numbers};
 use super::start::from_free_sphere;
 use super::walk::{add_work, branch_to, outcome, settings_for};
+use super::watch::JobWatch;
 use crate::cell::problem::{CellFamily, CellMonitor, CellPlane, EvaluationError, Sweep, Watch};
 use crate::cell::sensitivity;
 use crate::cell::shooting::UNKNOWNS;
@@ -26,7 +27,7 @@ use rayon::prelude::*;
 use std::time::Instant;
 
 /// Run one branch.
-pub fn run_branch(params: &Params, branch: &BranchSpec, on_value: &dyn Fn(f64)) -> BranchResult {
+pub fn run_branch(params: &Params, branch: &BranchSpec, watch: &JobWatch<'_>) -> BranchResult {
     let start = Instant::now();
     let mut timing = BranchTiming::default();
     let mut result = BranchResult {
@@ -49,7 +50,7 @@ pub fn run_branch(params: &Params, branch: &BranchSpec, on_value: &dyn Fn(f64)) 
         settings: SettingsRecord::of(&branch.solver),
         timing,
     };
-    if let Err(why) = compute_branch(params, branch, on_value, &mut timing, &mut result) {
+    if let Err(why) = compute_branch(params, branch, watch, &mut timing, &mut result) {
         let at = result.points.last().map(|p| At {
             param: branch.swept(),
             value: p.swept_value(branch.swept()),
@@ -81,19 +82,19 @@ fn branch_family(params: &Params, branch: &BranchSpec) -> CellFamily {
 fn compute_branch(
     params: &Params,
     branch: &BranchSpec,
-    on_value: &dyn Fn(f64),
+    watch: &JobWatch<'_>,
     timing: &mut BranchTiming,
     result: &mut BranchResult,
 ) -> Result<(), Failure> {
     if branch.bending(params) {
         let params = branch.params(params);
-        return super::bending_branch::bending_branch(&params, branch, on_value, timing, result);
+        return super::bending_branch::bending_branch(&params, branch, watch, timing, result);
     }
     let walk = BranchWalk::new(params, branch);
     match branch.track {
-        None => walk.solution_branch(on_value, timing, result),
-        Some(Track::Kink) => walk.kink_curve(on_value, timing, result),
-        Some(Track::Fold { param, to }) => walk.fold_curve(param, to, on_value, timing, result),
+        None => walk.solution_branch(watch, timing, result),
+        Some(Track::Kink) => walk.kink_curve(watch, timing, result),
+        Some(Track::Fold { param, to }) => walk.fold_curve(param, to, watch, timing, result),
     }
 }
 
@@ -141,7 +142,7 @@ impl<'a> BranchWalk<'a> {
     /// solution reached from it at the start values.
     fn solution_branch(
         self,
-        on_value: &dyn Fn(f64),
+        watch: &JobWatch<'_>,
         timing: &mut BranchTiming,
         result: &mut BranchResult,
     ) -> Result<(), Failure> {
@@ -163,7 +164,7 @@ impl<'a> BranchWalk<'a> {
             (self.p_from, self.p_to),
             tangent0,
             &settings,
-            &mut |pt: &BranchPoint| on_value(family.value(pt.p)),
+            &mut watch.observer(|p| family.value(p)),
         )
         .map_err(|e| Failure::Start(e.to_string()))?;
         let mut b = b;
@@ -183,7 +184,7 @@ impl<'a> BranchWalk<'a> {
     /// the ρ̄_l branch at the start values.
     fn kink_curve(
         self,
-        on_value: &dyn Fn(f64),
+        watch: &JobWatch<'_>,
         timing: &mut BranchTiming,
         result: &mut BranchResult,
     ) -> Result<(), Failure> {
@@ -202,7 +203,7 @@ impl<'a> BranchWalk<'a> {
             Unknowns::kink_test(x, a)
         });
         let z0 = x.to_vector().insert_row(UNKNOWNS, rho_star);
-        walk.track(&plane, &curve, z0, &settings, on_value, timing, result)
+        walk.track(&plane, &curve, z0, &settings, watch, timing, result)
     }
 
     /// The fold in `a` (found on a branch from its start value to `a_to`) as a curve.
@@ -210,7 +211,7 @@ impl<'a> BranchWalk<'a> {
         self,
         a: ParamName,
         a_to: f64,
-        on_value: &dyn Fn(f64),
+        watch: &JobWatch<'_>,
         timing: &mut BranchTiming,
         result: &mut BranchResult,
     ) -> Result<(), Failure> {
@@ -225,7 +226,7 @@ impl<'a> BranchWalk<'a> {
         let curve = FoldCurve::new(&plane, &x.to_vector(), a_star, self.p_from)
             .map_err(|e| Failure::Start(e.to_string()))?;
         let z0 = x.to_vector().insert_row(UNKNOWNS, a_star);
-        walk.track(&plane, &curve, z0, &settings, on_value, timing, result)
+        walk.track(&plane, &curve, z0, &settings, watch, timing, result)
     }
 }
 
@@ -246,7 +247,7 @@ impl TrackWalk<'_> {
         curve: &impl ContinuationProblem,
         z0: DVector<f64>,
         settings: &ContinuationSettings,
-        on_value: &dyn Fn(f64),
+        watch: &JobWatch<'_>,
         timing: &mut BranchTiming,
         result: &mut BranchResult,
     ) -> Result<(), Failure> {
@@ -256,7 +257,7 @@ impl TrackWalk<'_> {
             (self.p_from, self.p_to),
             None,
             settings,
-            &mut |pt: &BranchPoint| on_value(plane.family.value(pt.p)),
+            &mut watch.observer(|p| plane.family.value(p)),
         )
         .map_err(|e| Failure::Start(e.to_string()))?;
         let solution_at = |pt: &BranchPoint| plane_solution(plane, pt);

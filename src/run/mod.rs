@@ -12,9 +12,11 @@ pub mod point;
 pub mod reach;
 mod start;
 mod walk;
+pub mod watch;
 
 pub use branch::run_branch;
 pub use walk::{corrector_settings, walk, walk_from_free_sphere, OutOfWork, WalkError};
+pub use watch::JobWatch;
 
 use crate::plan::{jobs, Job, Role};
 use crate::results::{BranchResult, MapResult, SceneResult};
@@ -28,8 +30,9 @@ pub trait Progress: Sync {
     fn point(&self, index: usize, value: f64);
     /// Job `index` finished with `result`.
     fn finish(&self, index: usize, result: &BranchResult);
-    /// Whether the run was asked to stop: jobs not yet begun are then left undone
-    /// (reported as stopped before they began); those running finish.
+    /// Whether the run was asked to stop: jobs not yet begun are then left undone, and
+    /// those running end before their next continuation step; both are reported as
+    /// stopped before they began (their results are not [`Progress::finish`]ed).
     fn stopped(&self) -> bool {
         false
     }
@@ -68,7 +71,14 @@ pub fn run_jobs(
         if progress.stopped() {
             return not_begun(branch);
         }
-        let r = run_branch(&job.params, branch, &|v| progress.point(i, v));
+        let asked = watch::Asked::default();
+        let on_value = |v: f64| progress.point(i, v);
+        let stop = || asked.ask(progress.stopped());
+        let r = run_branch(&job.params, branch, &JobWatch::new(&on_value, &stop));
+        if asked.said_yes() {
+            // Cut short by the stop: not the job's result, so not reported as finished.
+            return not_begun(branch);
+        }
         progress.finish(i, &r);
         r
     };

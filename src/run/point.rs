@@ -5,6 +5,7 @@
 
 use super::bending::{solve_bending, BendingOutcome};
 use super::reach;
+use crate::cell::solve::{solve_within, Steps};
 use crate::cell::{Method, SolverSettings, Unknowns};
 use crate::model::{ParamName, Params};
 use crate::results::Point;
@@ -32,8 +33,11 @@ pub fn solve_point(
     if params.kappa_b != 0.0 {
         return bending_point(params, settings);
     }
+    // Bounded like each of `solve`'s own Newton solves: a saved start may be anything
+    // (an edited file), and one far off must not take the machine's time unbounded.
     let from_saved = saved.and_then(|(unknowns, label)| {
-        crate::cell::solve(params, unknowns, settings)
+        let steps = Steps::at_most(reach::SOLVE_BUDGET);
+        solve_within(params, unknowns, settings, None, &steps)
             .ok()
             .map(|solution| (solution, format!("from {label}")))
     });

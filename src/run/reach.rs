@@ -4,6 +4,7 @@
 //! original state, one group at a time.
 
 use super::walk::walk_from_free_sphere_within;
+use super::watch::JobWatch;
 use super::{corrector_settings, walk};
 use crate::cell::problem::{CellFamily, Sweep, Watch};
 use crate::cell::solve::{solve_within, sphere_guess, Steps};
@@ -235,6 +236,7 @@ fn reach(
         .and_then(|c| c.to_builder().detect_folds(false).build())
         .map_err(|e| e.to_string())?;
     let on_rho_l = |v: f64| on_value(ParamName::RhoL, v);
+    let on_rho_l = JobWatch::values(&on_rho_l);
     let first = match from_free_sphere {
         true => {
             let (mut integrations, mut steps) = (0, 0);
@@ -280,9 +282,16 @@ fn reach(
         sweep.pin(to);
         let mut family = CellFamily::new(sweep, settings.method).watching(Watch::VALIDITY);
         family.budget = Some(spent.walk_budget(WALK_BUDGET));
-        let walked = walk(&family, x, from, to, None, &continuation, &|v| {
-            on_value(name, v)
-        });
+        let on_name = |v: f64| on_value(name, v);
+        let walked = walk(
+            &family,
+            x,
+            from,
+            to,
+            None,
+            &continuation,
+            &JobWatch::values(&on_name),
+        );
         spent.walk_work(family.integrations(), family.steps());
         let (reached, work) =
             walked.map_err(|e| format!("{first_error}; from the original state: {e}"))?;

@@ -4,6 +4,7 @@
 use super::error::StageError;
 use super::reach::solve_reaching_otherwise;
 use super::walk::{add_work, walk_from_free_sphere, WalkError};
+use super::watch::JobWatch;
 use crate::cell::{SolverSettings, Unknowns};
 use crate::model::{ParamName, Params};
 use crate::numerics::continuation::ContinuationSettings;
@@ -33,7 +34,7 @@ pub(super) fn from_free_sphere(
         rho_l,
         branch.solver.method,
         &settings,
-        &|_| {},
+        &JobWatch::silent(),
         &mut timing.shooting_integrations,
     );
     match walked {

@@ -2,6 +2,7 @@
 //! from the free sphere, the corrector settings they take, and what a walk that stopped
 //! short says of itself, in the cell's terms.
 
+use super::watch::JobWatch;
 use crate::cell::problem::{CellFamily, CellMonitor, Sweep, Watch};
 use crate::cell::solve::corrector_newton;
 use crate::cell::{Method, Unknowns};
@@ -132,7 +133,7 @@ pub fn walk_from_free_sphere(
     rho_l: f64,
     method: Method,
     settings: &ContinuationSettings,
-    on_value: &dyn Fn(f64),
+    watch: &JobWatch<'_>,
     integrations: &mut u64,
 ) -> Result<(Unknowns, ContinuationWork), WalkError> {
     let mut steps = 0;
@@ -141,7 +142,7 @@ pub fn walk_from_free_sphere(
         rho_l,
         method,
         settings,
-        on_value,
+        watch,
         integrations,
         &mut steps,
         None,
@@ -156,7 +157,7 @@ pub(super) fn walk_from_free_sphere_within(
     rho_l: f64,
     method: Method,
     settings: &ContinuationSettings,
-    on_value: &dyn Fn(f64),
+    watch: &JobWatch<'_>,
     integrations: &mut u64,
     steps: &mut u64,
     budget: Option<u64>,
@@ -177,7 +178,7 @@ pub(super) fn walk_from_free_sphere_within(
         rho_l,
         Some(Unknowns::free_sphere_tangent()),
         settings,
-        on_value,
+        watch,
     );
     *integrations += family.integrations();
     *steps += family.steps();
@@ -211,7 +212,7 @@ pub(super) fn branch_to<P: ContinuationProblem>(
 }
 
 /// Continue `family` from `x0` at `from` to `to` (values) and return the end solution;
-/// `on_value` sees the swept group's value at each point. A walk that spends the
+/// `watch` sees the swept group's value at each point. A walk that spends the
 /// family's work budget ([`CellFamily::budget`]) fails saying where, and whether it had
 /// stalled there.
 pub fn walk(
@@ -221,7 +222,7 @@ pub fn walk(
     to: f64,
     tangent0: Option<DVector<f64>>,
     settings: &ContinuationSettings,
-    on_value: &dyn Fn(f64),
+    watch: &JobWatch<'_>,
 ) -> Result<(Unknowns, ContinuationWork), WalkError> {
     let b = branch_to(
         family,
@@ -229,7 +230,7 @@ pub fn walk(
         (family.coordinate(from), family.coordinate(to)),
         tangent0,
         settings,
-        &mut |pt: &BranchPoint| on_value(family.value(pt.p)),
+        &mut watch.observer(|p| family.value(p)),
     )?;
     match (&b.stop, b.points.last()) {
         (Stop::Reached, Some(end)) => Ok((Unknowns::from_slice(end.x.as_slice()), b.work)),
@@ -462,6 +463,11 @@ pub(super) fn engine_outcome(
         Stop::Failed { p, error } => Outcome::Failed {
             at: Some(at(*p)),
             why: Failure::Solve(error.to_string()),
+        },
+        // (A run discards a job it stopped: this is never reported.)
+        Stop::Cancelled { p } => Outcome::Failed {
+            at: Some(at(*p)),
+            why: Failure::Solve(b.stop.to_string()),
         },
         // (Only walks with a budget end so, and [`walk`] says so itself.)
         Stop::OutOfWork { p } => Outcome::Failed {

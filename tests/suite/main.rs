@@ -21,6 +21,7 @@ mod reach_property;
 mod sensitivity;
 mod si;
 mod solver;
+mod stopping;
 mod sweep;
 mod textbook;
 mod tracking;

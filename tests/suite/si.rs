@@ -142,6 +142,11 @@ fn bad_si_input_names_the_input_its_value_and_range_and_exits_2() {
             vec!["unknown SI input", "K_m"],
         ),
         (vec!["groups", "--si", "D=0"], vec!["D = 0", "> 0"]),
+        // A radius so large that the inflation's numbers overflow: said, not panicked on.
+        (
+            vec!["groups", "--si", "R=1e300"],
+            vec!["not inflated", "R = 1e300 m"],
+        ),
         // P0 <= 0 in terms of the SI inputs that cause it.
         (
             vec!["solve", "--si", "R=1e-8"],

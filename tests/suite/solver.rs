@@ -232,7 +232,7 @@ fn a_solve_counts_the_work_of_the_attempts_that_failed() {
         p.rho_l,
         settings.method,
         &continuation,
-        &|_| {},
+        &cellad::run::JobWatch::silent(),
         &mut walked,
     )
     .unwrap();

@@ -1,10 +1,10 @@
 //! The lines a sweep prints for people: one per branch, notes, and warnings.
 
-use cellad::cell::Quantity;
-use cellad::format::{prefixed, significant, with_unit, Exact};
-use cellad::model::Swept;
-use cellad::output;
-use cellad::results::{BranchResult, CellEvent, SceneResult};
+use crate::cell::Quantity;
+use crate::format::{prefixed, significant, with_unit, Exact};
+use crate::model::Swept;
+use crate::output;
+use crate::results::{BranchResult, CellEvent, SceneResult};
 use std::io::Write as _;
 
 /// `v` to the digits its uncertainty `u` leaves known (the last one at u's order), or to
@@ -64,20 +64,19 @@ pub(super) fn branch_line(scene: &SceneResult, b: &BranchResult) -> String {
     )
 }
 
-/// Say `line` on stderr.
+/// Say `line` (a note or a warning, with its word) on stderr.
 pub(super) fn note(line: &str) {
-    let _ = writeln!(std::io::stderr(), "note: {line}");
+    let _ = writeln!(std::io::stderr(), "{line}");
 }
 
-/// Say on stderr which map rows stopped before the end of their axis.
-pub(super) fn warn_cut_rows(result: &SceneResult) {
+/// Tell `note` which map rows stopped before the end of their axis.
+pub(super) fn warn_cut_rows(result: &SceneResult, note: &dyn Fn(&str)) {
     for m in &result.maps {
         let cut: Vec<String> = output::cut_rows(m)
             .map(|(y, outcome)| format!("{} = {}: {outcome}", m.map.y.swept(), Exact(y)))
             .collect();
         if !cut.is_empty() {
-            let _ = writeln!(
-                std::io::stderr(),
+            note(&format!(
                 "warning: {}/{}: {} of {} rows stopped before the end of {} (summary.json, rows_cut_short): {}",
                 result.scene.name,
                 m.map.name,
@@ -85,7 +84,7 @@ pub(super) fn warn_cut_rows(result: &SceneResult) {
                 m.rows.len(),
                 m.map.x.swept(),
                 cut.join("; ")
-            );
+            ));
         }
     }
 }

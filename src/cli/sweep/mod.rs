@@ -5,12 +5,11 @@
 use super::outdir::{prepare_dirs, remove_temporaries, Kind, OutputDir};
 use super::progress::Bars;
 use super::CliError;
-use cellad::output;
-use cellad::output::journal::{Found, JobId, Journal};
-use cellad::results::BranchResult;
-use cellad::run::Progress as _;
-use cellad::run::{assemble, run_jobs};
-use cellad::scene::Scene;
+use crate::output;
+use crate::output::journal::{Found, JobId, Journal};
+use crate::results::BranchResult;
+use crate::run::{assemble, run_jobs};
+use crate::scene::Scene;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -21,9 +20,8 @@ mod recorder;
 use lines::{branch_line, note, warn_cut_rows};
 use recorder::{catch_signals, lock, watch_signals, Recorder, SceneOut, Shared};
 
-/// Load and validate every scene before anything is computed or written: each with the
-/// names of the files it will write.
-fn load_scenes(paths: &[PathBuf]) -> Result<Vec<(Scene, Vec<String>)>, CliError> {
+/// Load and validate every scene before anything is computed or written.
+fn load_scenes(paths: &[PathBuf]) -> Result<Vec<Scene>, CliError> {
     if paths.is_empty() {
         return Err(CliError::Input(
             "sweep: give at least one scene file".into(),
@@ -31,11 +29,18 @@ fn load_scenes(paths: &[PathBuf]) -> Result<Vec<(Scene, Vec<String>)>, CliError>
     }
     paths
         .iter()
-        .map(|p| {
-            let scene = cellad::scene::load(p).map_err(|e| CliError::Input(e.to_string()))?;
-            let files = output::check_file_names(&scene)
-                .map_err(|e| CliError::Input(format!("{}: {e}", p.display())))?;
-            Ok((scene, files))
+        .map(|p| crate::scene::load(p).map_err(|e| CliError::Input(e.to_string())))
+        .collect()
+}
+
+/// The names of the files each scene (read from the file of the same index) will write.
+fn planned_files(paths: &[PathBuf], scenes: &[Scene]) -> Result<Vec<Vec<String>>, CliError> {
+    paths
+        .iter()
+        .zip(scenes)
+        .map(|(p, scene)| {
+            output::check_file_names(scene)
+                .map_err(|e| CliError::Input(format!("{}: {e}", p.display())))
         })
         .collect()
 }
@@ -46,6 +51,11 @@ fn output_dirs(
     scenes: &[Scene],
     out: Option<&Path>,
 ) -> Result<Vec<PathBuf>, CliError> {
+    if out.is_some_and(|d| d.as_os_str().is_empty()) {
+        return Err(CliError::Input(
+            "the output directory is an empty path: name a directory".into(),
+        ));
+    }
     let dirs: Vec<PathBuf> = scenes
         .iter()
         .map(|s| match out {
@@ -96,7 +106,7 @@ fn starts_outside(paths: &[PathBuf], scenes: &[Scene], dirs: &[PathBuf]) -> Resu
 /// an edited scene of the same name is another scene), and the files it names that are
 /// missing.
 fn complete_run_of(dir: &Path, scene: &Scene) -> Option<(bool, Vec<String>)> {
-    let v = cellad::input::read_text(&dir.join("summary.json"), cellad::input::MAX_RESULT_BYTES)
+    let v = crate::input::read_text(&dir.join("summary.json"), crate::input::MAX_RESULT_BYTES)
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
         .filter(|v| v.get("scene").is_some() && v.get("complete").is_none())?;
@@ -131,11 +141,12 @@ fn begin(
     resume: bool,
     ids: &[JobId],
     planned: &[String],
+    note: &dyn Fn(&str),
 ) -> Result<Begin, CliError> {
     let shown = out.dir.display();
     if !out.foreign().is_empty() {
         note(&format!(
-            "{shown} holds files that cellad-cont did not write, kept as they are: {}",
+            "note: {shown} holds files that cellad-cont did not write, kept as they are: {}",
             out.foreign().join(", ")
         ));
     }
@@ -165,7 +176,7 @@ fn begin(
     match Journal::open(&out.dir, scene, ids) {
         Found::Resumable(journal, entries, notes) => {
             for line in notes {
-                note(&format!("{shown}: {line}"));
+                note(&format!("note: {shown}: {line}"));
             }
             Ok(Begin::Resumed(journal, entries))
         }
@@ -179,7 +190,7 @@ fn begin(
             Some((true, missing)) if missing.is_empty() => Ok(Begin::Complete),
             Some((true, missing)) => {
                 note(&format!(
-                    "{shown} holds a complete run of scene {}, but {} missing: running it again",
+                    "note: {shown} holds a complete run of scene {}, but {} missing: running it again",
                     scene.name,
                     match missing.len() {
                         1 => format!("{} is", missing[0]),
@@ -198,13 +209,63 @@ fn begin(
             // Interrupted before anything was recorded (or never run): start from nothing.
             None => {
                 note(&format!(
-                    "{shown} holds no interrupted run of scene {}: starting it afresh",
+                    "note: {shown} holds no interrupted run of scene {}: starting it afresh",
                     scene.name
                 ));
                 fresh()
             }
         },
     }
+}
+
+/// How a durable sweep is interrupted.
+pub enum Interrupts {
+    /// By SIGINT or SIGTERM (the command line): the directories are made consistent
+    /// (every finished job on disk, no temporary file or lock left), the line that
+    /// resumes the run is said, and the process ends with 128 + the signal.
+    Signals {
+        /// The command that resumes the run.
+        resume: String,
+    },
+    /// By the observer's [`crate::run::Progress::stopped`] (a library caller): running
+    /// jobs end before their next step, the directories are made consistent, and the
+    /// call returns [`CliError::Stopped`], saying `resume`, how to resume it.
+    Observer {
+        /// How to resume the run, in the caller's words.
+        resume: String,
+    },
+}
+
+/// A durable sweep of scenes: each finished job journaled and its data files written as
+/// it finishes, so that an interrupted sweep leaves a consistent directory and can be
+/// resumed to the same bytes.
+pub struct DurableSweep<'a> {
+    /// The scenes, each with the file it came from (as messages name it).
+    pub scenes: Vec<(PathBuf, Scene)>,
+    /// The output directory (of a single scene, or the parent of each scene's own); none:
+    /// `output/<scene name>`.
+    pub out: Option<&'a Path>,
+    /// Continue interrupted runs from their journals.
+    pub resume: bool,
+    /// How the run is interrupted.
+    pub interrupts: Interrupts,
+    /// Told of the jobs once they are known, it gives the run's observer (progress).
+    pub observer: &'a dyn Fn(&[crate::plan::Job]) -> Box<dyn crate::run::Progress + 'a>,
+    /// Told the notes and warnings of the run (files kept, a resume, rows cut short), each
+    /// a line beginning with "note: " or "warning: ".
+    pub note: &'a dyn Fn(&str),
+}
+
+/// What a durable sweep did.
+pub struct SweepReport {
+    /// A line per branch and output directory, and per scene a resume found complete.
+    pub lines: Vec<String>,
+    /// Each scene's summary.json as written (read back where a resume found the scene
+    /// complete), in the order given.
+    pub summaries: Vec<String>,
+    /// The lines of the branches that failed or missed their accuracy (their data is
+    /// written all the same).
+    pub failed: Vec<String>,
 }
 
 /// `cellad-cont sweep`: run scenes, writing each job's data as it finishes; return a
@@ -215,32 +276,108 @@ pub fn sweep_command(
     quiet: bool,
     resume: bool,
 ) -> Result<String, CliError> {
+    // Caught from before the scenes are read: a signal while the run is prepared waits
+    // for the watcher instead of ending the process with its locks in place.
     let signals = catch_signals()?;
-    let (scenes, planned): (Vec<Scene>, Vec<Vec<String>>) = load_scenes(paths)?.into_iter().unzip();
-    let dirs = output_dirs(paths, &scenes, out)?;
-    starts_outside(paths, &scenes, &dirs)?;
+    let scenes = load_scenes(paths)?;
+    let observer = |jobs: &[crate::plan::Job]| -> Box<dyn crate::run::Progress> {
+        Box::new(Bars::new(jobs, quiet))
+    };
+    let sweep = DurableSweep {
+        scenes: paths.iter().cloned().zip(scenes).collect(),
+        out,
+        resume,
+        interrupts: Interrupts::Signals {
+            resume: resume_command(paths, out),
+        },
+        observer: &observer,
+        note: &note,
+    };
+    let report = run_durable(sweep, Some(signals))?;
+    if !report.failed.is_empty() {
+        return Err(CliError::Failed(format!(
+            "{} branch(es) did not reach their end or missed the requested accuracy (data written):\n{}",
+            report.failed.len(),
+            report.failed.join("\n")
+        )));
+    }
+    Ok(report.lines.join("\n"))
+}
+
+/// Run a durable sweep (see [`DurableSweep`]). Fails with bad input before anything is
+/// computed or written; with [`CliError::Failed`] where the run's files were changed
+/// under it; with [`CliError::Stopped`] where its observer stopped it.
+pub fn durable_sweep(sweep: DurableSweep<'_>) -> Result<SweepReport, CliError> {
+    run_durable(sweep, None)
+}
+
+/// [`durable_sweep`], watching `signals` where the run is interrupted by them.
+fn run_durable(
+    sweep: DurableSweep<'_>,
+    signals: Option<signal_hook::iterator::Signals>,
+) -> Result<SweepReport, CliError> {
+    let signals = match (&sweep.interrupts, signals) {
+        (Interrupts::Signals { .. }, None) => Some(catch_signals()?),
+        (_, s) => s,
+    };
+    let (paths, scenes): (Vec<PathBuf>, Vec<Scene>) = sweep.scenes.into_iter().unzip();
+    if scenes.is_empty() {
+        return Err(CliError::Input("sweep: give at least one scene".into()));
+    }
+    let planned = planned_files(&paths, &scenes)?;
+    let dirs = output_dirs(&paths, &scenes, sweep.out)?;
+    starts_outside(&paths, &scenes, &dirs)?;
     let taken = prepare_dirs(&dirs, Kind::Sweep, &planned)?;
     let mut lines = Vec::new();
-    let Some((shared, jobs)) = prepare_run(&scenes, &planned, &taken, resume, &mut lines)? else {
-        return Ok(lines.join("\n"));
+    let Some((shared, jobs)) = prepare_run(
+        &scenes,
+        &planned,
+        &taken,
+        sweep.resume,
+        &mut lines,
+        sweep.note,
+    )?
+    else {
+        let summaries = complete_summaries(&taken)?;
+        return Ok(SweepReport {
+            lines,
+            summaries,
+            failed: Vec::new(),
+        });
     };
     let run_scenes = shared.scenes.clone();
     let done = shared.results.clone();
     let shared = Arc::new(Mutex::new(shared));
-    watch_signals(signals, Arc::clone(&shared), resume_command(paths, out));
-    let bars = Bars::new(&jobs, quiet);
+    let resume_hint = match &sweep.interrupts {
+        Interrupts::Signals { resume } | Interrupts::Observer { resume } => resume.clone(),
+    };
+    if let Some(signals) = signals {
+        watch_signals(signals, Arc::clone(&shared), resume_hint.clone());
+    }
+    let observer = (sweep.observer)(&jobs);
     for (i, r) in done.iter().enumerate() {
         if let Some(r) = r {
-            bars.finish(i, r);
+            observer.finish(i, r);
         }
     }
     let recorder = Recorder {
-        bars: &bars,
+        observer: &*observer,
         shared: &shared,
     };
     let results = run_jobs(&run_scenes, done, &recorder);
-    drop(bars);
-    let failed = finish_run(&mut lock(&shared), results, &taken, &mut lines)?;
+    let stopped = matches!(sweep.interrupts, Interrupts::Observer { .. }) && observer.stopped();
+    drop(observer);
+    if stopped {
+        let mut shared = lock(&shared);
+        shared.abandon();
+        let finished = shared.results.iter().filter(|r| r.is_some()).count();
+        return Err(CliError::Stopped(format!(
+            "the sweep was stopped: {finished} of {} jobs had finished and are on disk; continue with {resume_hint}",
+            shared.results.len()
+        )));
+    }
+    let (failed, mut summaries) =
+        finish_run(&mut lock(&shared), results, &taken, &mut lines, sweep.note)?;
     let lost = std::mem::take(&mut lock(&shared).lost);
     if !lost.is_empty() {
         let more = match lost.len() {
@@ -252,14 +389,32 @@ pub fn sweep_command(
             lost[..lost.len().min(3)].join("; ")
         )));
     }
-    if !failed.is_empty() {
-        return Err(CliError::Failed(format!(
-            "{} branch(es) did not reach their end or missed the requested accuracy (data written):\n{}",
-            failed.len(),
-            failed.join("\n")
-        )));
+    // Scenes a resume found complete are read back, in the order given.
+    let ran: Vec<PathBuf> = lock(&shared).outs.iter().map(|o| o.dir.clone()).collect();
+    let mut ordered = Vec::with_capacity(taken.len());
+    for t in &taken {
+        match ran.iter().position(|d| *d == t.dir) {
+            Some(k) => ordered.push(std::mem::take(&mut summaries[k])),
+            None => ordered.extend(complete_summaries(std::slice::from_ref(t))?),
+        }
     }
-    Ok(lines.join("\n"))
+    Ok(SweepReport {
+        lines,
+        summaries: ordered,
+        failed,
+    })
+}
+
+/// The summary.json of each of `taken`, which a resume found complete.
+fn complete_summaries(taken: &[OutputDir]) -> Result<Vec<String>, CliError> {
+    taken
+        .iter()
+        .map(|t| {
+            let file = t.dir.join("summary.json");
+            crate::input::read_text(&file, crate::input::MAX_RESULT_BYTES)
+                .map_err(|e| CliError::Failed(format!("{}: {e}", file.display())))
+        })
+        .collect()
 }
 
 /// What a sweep starts from: for each scene that has work to do, its journal and the jobs
@@ -271,11 +426,12 @@ fn prepare_run(
     taken: &[OutputDir],
     resume: bool,
     lines: &mut Vec<String>,
-) -> Result<Option<(Shared, Vec<cellad::plan::Job>)>, CliError> {
+    note: &dyn Fn(&str),
+) -> Result<Option<(Shared, Vec<crate::plan::Job>)>, CliError> {
     let mut active: Vec<(Scene, &OutputDir, Begin)> = Vec::new();
     for ((scene, dir), files) in scenes.iter().zip(taken).zip(planned) {
-        let ids = job_ids(&cellad::plan::jobs(std::slice::from_ref(scene)));
-        match begin(scene, dir, resume, &ids, files)? {
+        let ids = job_ids(&crate::plan::jobs(std::slice::from_ref(scene)));
+        match begin(scene, dir, resume, &ids, files, note)? {
             Begin::Complete => lines.push(format!(
                 "{}: complete in {}, nothing to resume",
                 scene.name,
@@ -288,7 +444,7 @@ fn prepare_run(
         return Ok(None);
     }
     let run_scenes: Vec<Scene> = active.iter().map(|(s, _, _)| s.clone()).collect();
-    let jobs = cellad::plan::jobs(&run_scenes);
+    let jobs = crate::plan::jobs(&run_scenes);
     let mut place = Vec::with_capacity(jobs.len());
     for job in &jobs {
         let local = place.iter().filter(|(s, _)| *s == job.scene).count();
@@ -349,7 +505,7 @@ fn prepare_run(
 }
 
 /// What job `job`'s journal entry says it is (`index`: among its scene's jobs).
-fn job_id(job: &cellad::plan::Job, index: usize) -> JobId {
+fn job_id(job: &crate::plan::Job, index: usize) -> JobId {
     JobId {
         kind: job.kind().to_string(),
         name: job.branch.name.clone(),
@@ -358,26 +514,35 @@ fn job_id(job: &cellad::plan::Job, index: usize) -> JobId {
 }
 
 /// The journal ids of one scene's jobs.
-fn job_ids(jobs: &[cellad::plan::Job]) -> Vec<JobId> {
+fn job_ids(jobs: &[crate::plan::Job]) -> Vec<JobId> {
     jobs.iter().enumerate().map(|(i, j)| job_id(j, i)).collect()
 }
 
 /// Write every scene's files (charts too), remove what an earlier run left and the
 /// journal; add a line per branch and directory to `lines`, and return those of the
-/// branches that failed.
+/// branches that failed, and each scene's summary.json.
 fn finish_run(
     shared: &mut Shared,
     results: Vec<BranchResult>,
     taken: &[OutputDir],
     lines: &mut Vec<String>,
-) -> Result<Vec<String>, CliError> {
+    note: &dyn Fn(&str),
+) -> Result<(Vec<String>, Vec<String>), CliError> {
     let results: Vec<Option<BranchResult>> = results.into_iter().map(Some).collect();
     let mut failed = Vec::new();
+    let mut summaries = Vec::new();
     for (s, result) in assemble(&shared.scenes.clone(), &results)
         .iter()
         .enumerate()
     {
         let files = output::files(result).map_err(|e| CliError::Failed(e.to_string()))?;
+        summaries.push(
+            files
+                .iter()
+                .find(|(name, _)| name == "summary.json")
+                .map(|(_, text)| text.clone())
+                .unwrap_or_default(),
+        );
         let dir = shared.outs[s].dir.clone();
         if !shared.still_ours(s) {
             // Another run may be writing there: its files and journal are left alone.
@@ -406,7 +571,7 @@ fn finish_run(
                 );
             }
         }
-        warn_cut_rows(result);
+        warn_cut_rows(result, note);
         for b in &result.branches {
             let line = branch_line(result, b);
             if b.outcome.is_failure() {
@@ -417,7 +582,7 @@ fn finish_run(
         failed.extend(result.inaccuracies());
         lines.push(format!("wrote {}", dir.display()));
     }
-    Ok(failed)
+    Ok((failed, summaries))
 }
 
 /// The command that resumes this sweep.

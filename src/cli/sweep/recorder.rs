@@ -2,13 +2,12 @@
 //! signals that stop a run cleanly.
 
 use super::super::outdir::{remove_temporaries, still_locked, LockId};
-use super::super::progress::Bars;
 use super::super::CliError;
-use cellad::output;
-use cellad::output::journal::{JobId, Journal};
-use cellad::results::{BranchResult, SceneResult};
-use cellad::run::assemble;
-use cellad::scene::Scene;
+use crate::output;
+use crate::output::journal::{JobId, Journal};
+use crate::results::{BranchResult, SceneResult};
+use crate::run::assemble;
+use crate::scene::Scene;
 use std::collections::HashMap;
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -180,7 +179,7 @@ impl Shared {
 
     /// On a signal: write what finished since the last flush, and leave no temporary
     /// file and no lock behind.
-    fn abandon(&mut self) {
+    pub(super) fn abandon(&mut self) {
         for s in 0..self.outs.len() {
             if self.outs[s].dirty {
                 let _ = self.flush(s);
@@ -198,19 +197,23 @@ impl Shared {
     }
 }
 
-/// Records each finished job (under the shared lock) besides showing progress.
+/// Records each finished job (under the shared lock) besides telling the run's observer
+/// (progress), and asks it whether to stop.
 pub(super) struct Recorder<'a> {
-    pub(super) bars: &'a Bars,
+    pub(super) observer: &'a dyn crate::run::Progress,
     pub(super) shared: &'a Mutex<Shared>,
 }
 
-impl cellad::run::Progress for Recorder<'_> {
+impl crate::run::Progress for Recorder<'_> {
     fn point(&self, index: usize, value: f64) {
-        self.bars.point(index, value);
+        self.observer.point(index, value);
     }
     fn finish(&self, index: usize, result: &BranchResult) {
-        self.bars.finish(index, result);
+        self.observer.finish(index, result);
         lock(self.shared).finished(index, result);
+    }
+    fn stopped(&self) -> bool {
+        self.observer.stopped()
     }
 }
 

@@ -120,6 +120,11 @@ pub enum Stop {
         /// What failed.
         error: Error,
     },
+    /// Its observer asked it to stop ([`super::Observer::cancelled`]).
+    Cancelled {
+        /// Last parameter value reached.
+        p: f64,
+    },
 }
 
 impl std::fmt::Display for Stop {
@@ -154,6 +159,7 @@ impl std::fmt::Display for Stop {
             Stop::Failed { p, error } => {
                 write!(f, "a solve failed after p = {}: {error}", Exact(*p))
             }
+            Stop::Cancelled { p } => write!(f, "stopped on request at p = {}", Exact(*p)),
         }
     }
 }

@@ -62,11 +62,17 @@ impl Start {
 }
 
 /// Observes a walk: told of each accepted point (e.g. a progress display, or to collect
-/// points as they come). Every method has a default that does nothing; `()` observes
-/// nothing, and a closure `FnMut(&BranchPoint)` observes the points.
+/// points as they come), and asked before each step whether to stop. Every method has a
+/// default that does nothing; `()` observes nothing, and a closure `FnMut(&BranchPoint)`
+/// observes the points.
 pub trait Observer {
     /// A point was accepted.
     fn point(&mut self, _point: &BranchPoint) {}
+    /// Whether the walk is to stop before its next step (its caller was interrupted): it
+    /// then ends with [`Stop::Cancelled`], keeping the points found.
+    fn cancelled(&mut self) -> bool {
+        false
+    }
 }
 
 impl Observer for () {}
@@ -202,6 +208,9 @@ pub fn continuation(
         let last = points.last().expect("branch has a start").clone();
         if problem.out_of_work() {
             break Stop::OutOfWork { p: last.p };
+        }
+        if observer.cancelled() {
+            break Stop::Cancelled { p: last.p };
         }
         let next = match walker.step(&last, ds) {
             Ok(p) => p,

@@ -469,8 +469,13 @@ impl<const N: usize, T: Scalar, S: OdeSystem<N, T>> Run<'_, N, T, S> {
         let mut h = initial_step(span);
         let mut k1 = self.sys.rhs(self.mode, self.t, &self.y);
         self.stats.evaluations += 1;
+        // A step rejected as the last one is retried shorter, not snapped back to the end:
+        // near the end a shrunk step still lands within the snapping window, and the
+        // same step would be rejected for ever.
+        let mut retry_short = false;
         while self.t.re() < t1.re() {
-            let last = self.t.re() + h >= t1.re() - 1e-12 * span;
+            let snaps = self.t.re() + h >= t1.re() - 1e-12 * span;
+            let last = snaps && !(retry_short && self.t.re() + h < t1.re());
             let h_try = match (last, T::DERIVATIVES) {
                 (true, _) => t1 - self.t,
                 (false, false) => T::constant(h),
@@ -494,6 +499,12 @@ impl<const N: usize, T: Scalar, S: OdeSystem<N, T>> Run<'_, N, T, S> {
             );
             if !err.is_finite() || err > 1.0 {
                 self.stats.rejected += 1;
+                if self.stats.rejected > self.max_steps {
+                    return Err(OdeError::TooManySteps {
+                        max: self.max_steps,
+                    });
+                }
+                retry_short = last;
                 let shrink = if err.is_finite() {
                     (0.9 * err.powf(-0.2)).clamp(0.1, 0.9)
                 } else {
@@ -505,6 +516,7 @@ impl<const N: usize, T: Scalar, S: OdeSystem<N, T>> Run<'_, N, T, S> {
                 }
                 continue;
             }
+            retry_short = false;
             let target = if last { t1 } else { self.t + h_try };
             match self.locate_switch(&y1, h_try, dp5_step_no_error) {
                 None => {
@@ -591,6 +603,39 @@ mod tests {
         };
         let order = (err(20) / err(40)).log2();
         assert!((order - 4.0).abs() < 0.2, "observed order {order}");
+    }
+
+    /// dy/dt = 1/√(1 − t): singular at the end t = 1, where y(1) = 2.
+    struct SingularEnd;
+    impl OdeSystem<1> for SingularEnd {
+        type Mode = ();
+        fn rhs(&self, _: (), t: f64, _: &[f64; 1]) -> [f64; 1] {
+            [1.0 / (1.0 - t).sqrt()]
+        }
+    }
+
+    /// A last step rejected (here: at the singular end itself) is retried shorter; it once
+    /// snapped back to the same last step and was rejected for ever.
+    #[test]
+    fn a_rejected_last_step_is_retried_shorter_not_for_ever() {
+        let tol = Tolerances {
+            rtol: 1e-10,
+            atol: 1e-10,
+        };
+        let r = integrate(
+            &SingularEnd,
+            (),
+            0.0,
+            [0.0],
+            1.0,
+            Stepping::Adaptive(tol),
+            false,
+        );
+        match r {
+            // The end is not reached (every step onto it is rejected), and that is said.
+            Err(OdeError::StepTooSmall { t }) => assert!(t > 1.0 - 1e-12 && t < 1.0, "{t}"),
+            other => panic!("{other:?}"),
+        }
     }
 
     /// The hang guard bounds the steps an integration adds, not those it is given: RK4 at
