@@ -41,6 +41,7 @@ __all__ = [
     "SweepResult",
     "Branch",
     "Map",
+    "Stop",
     "SceneError",
     "SolveError",
     "__version__",
@@ -270,15 +271,71 @@ def solve(
     return Solution(record, profile)
 
 
+# What a stop's reason begins with, as the command line words it: its name as a value.
+_REASONS = [
+    ("the contact vanishes", "contact_vanished"),
+    ("the groups leave the model's domain", "outside_domain"),
+    ("the contact became too small", "small_contact"),
+    ("the solution runs off", "runaway"),
+    ("the branch could not start", "start"),
+    ("the step fell below ds_min", "step_too_small"),
+    ("max_points = ", "max_points"),
+    ("no progress", "stalled"),
+    ("the residual cannot be lowered", "residual_floor"),
+    ("a solve failed", "solve"),
+]
+
+
+class Stop(str):
+    """How a branch ended: its sentence (this string, as summary.json has it), and as
+    values `kind` ("reached", "stopped" at a boundary of the admissible region, or
+    "failed" for a numerical reason), `param` and `value` (where it stopped or failed; None
+    where it reached its end or failed before its start), `why` (the sentence's reason)
+    and `reason`, the reason's name: "invalid" (a validity condition, named in
+    `condition`), "contact_vanished", "outside_domain", "small_contact", "runaway",
+    "start", "step_too_small", "max_points", "stalled", "residual_floor" or "solve"."""
+
+    kind: str
+    param: Optional[str]
+    value: Optional[float]
+    why: Optional[str]
+    reason: Optional[str]
+    condition: Optional[str]
+
+    def __new__(cls, sentence: str) -> "Stop":
+        stop = super().__new__(cls, sentence)
+        stop.param = stop.value = stop.why = stop.reason = stop.condition = None
+        if sentence == "reached":
+            stop.kind = "reached"
+            return stop
+        # "stopped at X = v: why", "failed after X = v: why" or "failed: why".
+        for kind, start in (("stopped", "stopped at "), ("failed", "failed after ")):
+            if sentence.startswith(start):
+                place, _, stop.why = sentence[len(start) :].partition(": ")
+                stop.param, _, value = place.partition(" = ")
+                stop.kind, stop.value = kind, float(value)
+                break
+        else:
+            stop.kind, _, stop.why = sentence.partition(": ")
+        why = stop.why or ""
+        stop.reason = next((name for start, name in _REASONS if why.startswith(start)), None)
+        if stop.kind == "stopped" and stop.reason is None and why.endswith(")"):
+            # A validity condition: "<what fails> (<its name>)".
+            stop.reason, stop.condition = "invalid", why[why.rindex("(") + 1 : -1]
+        return stop
+
+
 class Branch:
     """One computed branch of a sweep.
 
     `points`: a DataFrame, one row per point (the groups, then every observable and
     identity, `valid`; in SI also the swept SI input and the observables in SI, named with
-    their units as in the data file: `rho_l [m⁻²]`, `F_ad [N]`); `events`: the kinks, folds, validity boundaries (each a dict with
-    its `kind`, `value`, `bracket` and fields); `marks`: the solutions at the marks
-    (dicts); `stop`: how the branch ended, as its sentence ("reached" where it reached its
-    end); `param`, `log`, `name`; `record`: the branch's summary.json object.
+    their units as in the data file: `rho_l [m⁻²]`, `F_ad [N]`); `events`: the kinks,
+    folds, validity boundaries (each a dict with its `kind`, `value`, `bracket` and
+    fields); `marks`: the solutions at the marks (dicts); `stop`: how the branch ended, a
+    `Stop` (its sentence, "reached" where it reached its end, with its kind, place and
+    reason as values); `param`, `log`, `name`; `record`: the branch's summary.json
+    object.
     On an SI branch an event's `value` is the swept SI input's (the `... [unit]` column),
     its `params` and the points' group columns dimensionless.
     """
@@ -290,7 +347,7 @@ class Branch:
         self.log: bool = record["log"]
         self.events: List[Dict[str, Any]] = record["events"]
         self.marks: List[Dict[str, Any]] = record["marks"]
-        self.stop: str = record["stop"]
+        self.stop: Stop = Stop(record["stop"])
 
     @property
     def reached(self) -> bool:

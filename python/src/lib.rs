@@ -207,7 +207,8 @@ struct Progress {
 
 #[pymethods]
 impl Progress {
-    /// Points found so far.
+    /// Continuation points found so far, over every job (a branch's table also holds
+    /// the points its events and charts add: the ligand branch's 32 are 34 rows).
     #[getter]
     fn points(&self) -> u64 {
         self.points.load(Ordering::Relaxed)

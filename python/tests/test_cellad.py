@@ -397,3 +397,36 @@ def test_a_short_solve_does_not_wait_behind_a_running_sweep():
     # Each call has its own worker threads: the solve is back while the sweep runs.
     assert sweeping.is_alive() and s.valid
     sweeping.join()
+
+
+def test_a_branchs_stop_is_its_sentence_and_its_values():
+    for scene in ["ligand", "bending", "physical-bending"]:
+        committed = json.loads((ROOT / "output" / scene / "summary.json").read_text())
+        for record in committed["branches"]:
+            b = cellad.Branch(record)
+            assert b.stop == record["stop"]
+            if b.stop == "reached":
+                assert b.stop.kind == "reached" and b.reached and b.stop.value is None
+                continue
+            # Where it stopped: the last point's swept value (in SI, its SI input's).
+            last = record["points"][-1]
+            at = (last.get("si") or {}).get("inputs", last["params"])[b.param]
+            assert (b.stop.kind, b.stop.reason, b.stop.param) == ("stopped", "small_contact", b.param)
+            assert b.stop.value == at and not b.reached
+    failed = cellad.Stop("failed after rho_l = 2: max_points = 500 reached")
+    assert (failed.kind, failed.param, failed.value, failed.reason) == ("failed", "rho_l", 2.0, "max_points")
+    assert cellad.Stop("failed: the branch could not start: x").reason == "start"
+
+
+def test_without_pandas_tables_are_dicts_of_arrays():
+    script = (
+        "import sys; sys.modules['pandas'] = None\n"
+        "import cellad, numpy as np\n"
+        "p = cellad.solve(rho_l=0.5).profile()\n"
+        f"b = cellad.sweep({str(ROOT / 'sweeps' / 'ligand.json')!r}).branches['rho_l'].points\n"
+        "assert isinstance(p, dict) and isinstance(p['phi'], np.ndarray) and p['phi'][0] == 0\n"
+        "assert isinstance(b, dict) and len(b['F_ad']) == 34\n"
+        "print('ok')\n"
+    )
+    p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert p.returncode == 0 and p.stdout.strip() == "ok", p.stderr
