@@ -107,6 +107,7 @@ pub(super) fn bending_branch(
     let broke_off = walked
         .segments(start, (p_from, p_to), watch, &mut segments)
         .err();
+    watch.go_on()?;
     if segments.is_empty() {
         return Err(broke_off.expect("no segment walked without a reason"));
     }

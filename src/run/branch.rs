@@ -167,6 +167,7 @@ impl<'a> BranchWalk<'a> {
             &mut watch.observer(|p| family.value(p)),
         )
         .map_err(|e| Failure::Start(e.to_string()))?;
+        watch.go_on()?;
         let mut b = b;
         let evaluate = |x: &DVector<f64>, p: f64| {
             family
@@ -260,6 +261,7 @@ impl TrackWalk<'_> {
             &mut watch.observer(|p| plane.family.value(p)),
         )
         .map_err(|e| Failure::Start(e.to_string()))?;
+        watch.go_on()?;
         let solution_at = |pt: &BranchPoint| plane_solution(plane, pt);
         record(
             &plane.family,

@@ -12,6 +12,9 @@ pub struct JobWatch<'a> {
     stop: &'a dyn Fn() -> bool,
 }
 
+/// Why a job its run stopped has no result of its own (never reported: the run drops it).
+const STOPPED: &str = "the run was stopped while this job ran";
+
 fn no_value(_: f64) {}
 fn never() -> bool {
     false
@@ -47,6 +50,15 @@ impl<'a> JobWatch<'a> {
     /// Whether the run was interrupted.
     pub fn stopped(&self) -> bool {
         (self.stop)()
+    }
+
+    /// `Err` once the run was interrupted: a job then skips what it would do with its
+    /// walk (drawing refinement, records, error estimates), since its result is dropped.
+    pub fn go_on(&self) -> Result<(), crate::results::Failure> {
+        match self.stopped() {
+            true => Err(crate::results::Failure::Solve(STOPPED.into())),
+            false => Ok(()),
+        }
     }
 
     /// The observer of a walk whose coordinate `p` is the swept value `value_of(p)`.
