@@ -69,19 +69,16 @@ def _table(rows: List[Dict[str, Any]]):
     return {k: np.asarray(v) for k, v in columns.items()}
 
 
-# How long an interrupted sweep is given to end its running jobs (each ends before its
-# next continuation step) and, with an output directory, to leave it consistent.
-_GRACE = 10.0
-
-
-def _in_thread(call, *args, on_wait=None, on_interrupt=None):
+def _in_thread(call, *args, on_wait=None, on_interrupt=None, abandoned=""):
     """Run a native call (which releases the GIL) in a worker thread, waiting in short
     sleeps so that Ctrl-C raises KeyboardInterrupt within about 50 ms.
 
-    With `on_interrupt` (a sweep: it tells the run to stop) the call is then given up to
-    `_GRACE` seconds to end: its running jobs end before their next step, and with an
-    output directory the finished ones are on disk, resumable. A second Ctrl-C stops the
-    waiting. A solve is not waited for: it finishes in the background, its result dropped.
+    With `on_interrupt` (a sweep: it tells the run to stop) the call is then waited for:
+    its running jobs end before their next step (within about a second; a bending
+    branch still finding its start, later), and with an output directory the finished
+    ones are on disk, resumable. A second Ctrl-C stops the waiting, and the
+    KeyboardInterrupt says `abandoned`: what goes on in the background. A solve is not
+    waited for: it finishes in the background, its result dropped.
     """
     outcome: Dict[str, Any] = {}
     # Waited on, not the thread: a Thread.join interrupted by Ctrl-C can leave is_alive()
@@ -105,12 +102,18 @@ def _in_thread(call, *args, on_wait=None, on_interrupt=None):
         if on_interrupt is None:
             raise
         on_interrupt()
-        deadline = time.monotonic() + _GRACE
+        asked = time.monotonic()
+        told = False
         try:
-            while not done.wait(_POLL) and time.monotonic() < deadline:
-                pass
+            while not done.wait(_POLL):
+                if not told and time.monotonic() - asked > 1.0:
+                    told = True
+                    sys.stderr.write(
+                        "cellad: stopping: waiting for the running jobs to reach their next "
+                        "step (Ctrl-C again to stop waiting)\n"
+                    )
         except KeyboardInterrupt:
-            pass
+            raise KeyboardInterrupt(abandoned) from None
         said = outcome.get("error")
         if isinstance(said, SolveError):
             # What the stopped run left, and how to go on.
@@ -125,7 +128,10 @@ def _number(key: str, value: Any) -> float:
     """`value` as a float: a Python or NumPy number, not a string or a bool."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise TypeError(f"{key} = {value!r}: a number is needed, not {type(value).__name__}")
-    return float(value)
+    try:
+        return float(value)
+    except OverflowError:
+        raise SceneError(f"{key}: a number beyond the range of a double (about 1.8e308)") from None
 
 
 def _pairs(where: str, values: Mapping[str, Any]) -> List[tuple]:
@@ -265,7 +271,12 @@ def solve(
         if not 1 <= steps < 2**63:
             raise SceneError(f"steps = {steps}: allowed range is 1 or more")
         steps = int(steps)
-    start_text = None if start is None else json.dumps(_record_of(start), default=_plain)
+    try:
+        start_text = (
+            None if start is None else json.dumps(_record_of(start), default=_plain, allow_nan=False)
+        )
+    except ValueError:
+        raise SceneError("start: a value that is not a finite number (NaN or infinity)") from None
     text, profile = _in_thread(_cellad.solve, pairs, si_pairs, method, tol, steps, start_text)
     record = json.loads(text)
     return Solution(record, profile)
@@ -451,6 +462,12 @@ class _ProgressLine:
 
 def _plain(value: Any) -> Any:
     """NumPy scalars and arrays as the JSON data they hold."""
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)  # (a long double's item() is a long double again)
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, np.ndarray):
@@ -478,8 +495,11 @@ def sweep(
     Raises SceneError (naming the file and the key) for bad input, before anything is
     computed or written; a branch that stops short is not an error: its `stop` says why.
     Ctrl-C raises KeyboardInterrupt: the running jobs end before their next step (within
-    about a second); without `out` nothing is kept, with it the finished jobs are on disk
-    and the message says how to resume. `progress=True` shows the points found and the
+    about a second; a bending branch still finding its start, a solve that cannot be cut,
+    when it has found it: at kappa_b = 1e-6 that is seconds); without `out` nothing is
+    kept, with it the finished jobs are on disk and the message says how to resume. A
+    second Ctrl-C stops the waiting (the run then ends in the background, holding `out`
+    until it has left it resumable). `progress=True` shows the points found and the
     jobs finished on one line of stderr while it runs.
     """
     if isinstance(scene, Mapping):
@@ -488,29 +508,22 @@ def sweep(
         except ValueError as e:
             raise SceneError(f"<scene>: {e} (a scene holds finite numbers only)") from None
         file, shown = "<scene>", "scene"
-    elif isinstance(scene, (str, os.PathLike)):
-        file = os.fspath(scene)
-        if isinstance(file, bytes):
-            file = os.fsdecode(file)
-        if file.lstrip().startswith("{") and not os.path.exists(file):
+    elif isinstance(scene, (str, bytes, os.PathLike)):
+        path = os.fsdecode(os.fspath(scene))
+        if path.lstrip().startswith("{") and not os.path.exists(path):
             raise SceneError(
                 "scene: JSON text, where a path or a dict is taken: pass json.loads(text)"
             )
-        try:
-            with open(file, encoding="utf-8") as f:
-                text = f.read()
-        except OSError as e:
-            raise SceneError(f"{file}: {e.strerror or e}") from None
-        except UnicodeDecodeError as e:
-            raise SceneError(f"{file}: not UTF-8 text ({e.reason} at byte {e.start})") from None
-        shown = repr(file)
+        # Read as the command line reads it: a regular file only, bounded in size.
+        text, file = _cellad.read_scene(path)
+        shown = repr(path)
     else:
         raise TypeError(f"scene: a path or a dict, not {type(scene).__name__}")
     if out is None and resume:
         raise SceneError("resume=True continues a run in its output directory: give out=")
-    target = None if out is None else os.fspath(out)
-    if isinstance(target, bytes):
-        target = os.fsdecode(target)
+    if out is not None and not isinstance(out, (str, bytes, os.PathLike)):
+        raise TypeError(f"out: a directory's path, not {type(out).__name__}")
+    target = None if out is None else os.fsdecode(os.fspath(out))
     counter = _cellad.prepare(text, file)
     name = json.loads(text).get("name", file)  # (the scene was checked: it parses)
     line = _ProgressLine(str(name), counter) if progress else None
@@ -525,6 +538,10 @@ def sweep(
         hint,
         on_wait=line,
         on_interrupt=counter.stop,
+        abandoned=(
+            "the sweep was left stopping in the background"
+            + ("" if target is None else f": it holds {target} until it has left it resumable, then {hint} continues it")
+        ),
     )
     if line is not None:
         line(final=True)

@@ -38,6 +38,10 @@ class Progress:
         their next step. Without an output directory nothing is written; with one the
         finished jobs are on disk, resumable."""
 
+def read_scene(path: str) -> Tuple[str, str]:
+    """A scene file's text, read as the command line reads it (a regular file, bounded
+    in size, UTF-8), and its name as messages give it."""
+
 def prepare(text: str, file: str) -> Progress:
     """Check the scene `text` and make the counter its run reports to."""
 

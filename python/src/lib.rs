@@ -238,6 +238,16 @@ impl cellad::run::Progress for Progress {
     }
 }
 
+/// A scene file's text, read as the command line reads it (a regular file only, at most
+/// `MAX_SCENE_BYTES`, UTF-8), and its name as messages give it.
+#[pyfunction]
+fn read_scene(path: PathBuf) -> PyResult<(String, String)> {
+    let shown = path.display().to_string();
+    let text = cellad::input::read_text(&path, cellad::input::MAX_SCENE_BYTES)
+        .map_err(|e| SceneError::new_err(format!("{shown}: {e}")))?;
+    Ok((text, shown))
+}
+
 /// Check a scene (its JSON text; `file` names it in messages) and make the progress
 /// counter its run reports to.
 #[pyfunction]
@@ -278,7 +288,7 @@ fn sweep(
     text: &str,
     file: &str,
     progress: Py<Progress>,
-    out: Option<&str>,
+    out: Option<PathBuf>,
     resume: bool,
     resume_hint: &str,
 ) -> PyResult<(String, Vec<String>)> {
@@ -287,7 +297,7 @@ fn sweep(
     py.allow_threads(|| {
         own_pool(|| match out {
             None => in_memory(&scene, progress).map(|summary| (summary, Vec::new())),
-            Some(dir) => durable(scene, file, Path::new(dir), resume, resume_hint, progress),
+            Some(dir) => durable(scene, file, &dir, resume, resume_hint, progress),
         })?
     })
 }
@@ -376,6 +386,7 @@ fn _cellad(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add_function(wrap_pyfunction!(prepare, m)?)?;
+    m.add_function(wrap_pyfunction!(read_scene, m)?)?;
     m.add_class::<Progress>()?;
     m.add_function(wrap_pyfunction!(groups, m)?)?;
     m.add_function(wrap_pyfunction!(units, m)?)?;

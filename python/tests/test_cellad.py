@@ -430,3 +430,51 @@ def test_without_pandas_tables_are_dicts_of_arrays():
     )
     p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
     assert p.returncode == 0 and p.stdout.strip() == "ok", p.stderr
+
+
+def test_a_forked_child_does_not_hold_the_output_directory():
+    import multiprocessing
+
+    with tempfile.TemporaryDirectory() as d:
+        scene = ROOT / "sweeps" / "kink-map.json"
+        sweeping = threading.Thread(target=cellad.sweep, args=(scene,), kwargs={"out": d})
+        sweeping.start()
+        time.sleep(0.2)
+        # Forked while the sweep holds the directory's lock.
+        child = multiprocessing.get_context("fork").Process(target=time.sleep, args=(30,))
+        child.start()
+        try:
+            sweeping.join()
+            # The child lives on: the directory is free all the same.
+            again = cellad.sweep(scene, out=d)
+            assert again.maps and child.is_alive()
+        finally:
+            child.kill()
+            child.join()
+
+
+def test_scene_files_are_read_as_the_command_line_reads_them():
+    with tempfile.TemporaryDirectory() as d:
+        for path, words in [("/dev/urandom", "not a regular file (a device)")]:
+            with pytest.raises(cellad.SceneError, match=words.replace("(", r"\(").replace(")", r"\)")):
+                cellad.sweep(path)
+        fifo = Path(d) / "fifo"
+        os.mkfifo(fifo)
+        with pytest.raises(cellad.SceneError, match="a named pipe"):
+            cellad.sweep(fifo)
+        big = Path(d) / "big.json"
+        big.write_text(" " * (2 << 20))
+        with pytest.raises(cellad.SceneError, match="larger than the 1048576 bytes"):
+            cellad.sweep(big)
+        # A directory whose name is not UTF-8, as the command line takes it.
+        odd = os.fsdecode(os.fsencode(d) + b"/out\xff")
+        cellad.sweep(ROOT / "sweeps" / "sensitivity.json", out=odd)
+        assert b"summary.json" in os.listdir(os.fsencode(odd))
+    scene = json.loads((ROOT / "sweeps" / "sensitivity.json").read_text())
+    longdouble = dict(scene, branches=[dict(scene["branches"][0], to=np.longdouble(scene["branches"][0]["to"]))])
+    assert cellad.sweep(longdouble).summary == cellad.sweep(scene).summary
+    with pytest.raises(cellad.SceneError, match="beyond the range of a double"):
+        cellad.solve(rho_l=10**400)
+    point = json.loads((ROOT / "output" / "ligand" / "summary.json").read_text())["branches"][0]["points"][3]
+    with pytest.raises(cellad.SceneError, match="not a finite number"):
+        cellad.solve(start=dict(point, phi_s=float("nan")))

@@ -13,8 +13,11 @@ use crate::output::journal::{Journal, JOURNAL};
 use crate::output::TEMPORARY_PREFIX;
 use std::fs::File;
 use std::io::Write as _;
+use std::os::fd::{AsRawFd as _, RawFd};
 use std::os::unix::fs::MetadataExt as _;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicI32, Ordering};
+use std::sync::Once;
 
 /// What kind of output a directory holds, or a command writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -149,7 +152,8 @@ pub struct OutputDir {
     pub lock: PathBuf,
     /// The lock file, held locked while this value lives.
     held: File,
-    created: bool,
+    /// The topmost directory this run created on the way to it (none: it existed).
+    created: Option<PathBuf>,
     /// The files of an earlier run of the same kind that it recorded as its own (none
     /// where the directory held no earlier output).
     earlier: Option<Vec<String>>,
@@ -168,28 +172,29 @@ impl OutputDir {
             return Err(DirRefused::Root { dir: shown });
         }
         let existed = dir.exists();
+        let created = (!existed).then(|| topmost_missing(dir));
         if existed && !dir.is_dir() {
             return Err(DirRefused::NotADirectory { dir: shown });
         }
-        std::fs::create_dir_all(dir).map_err(|source| DirRefused::Create {
-            dir: shown.clone(),
-            source,
-        })?;
+        if let Err(source) = std::fs::create_dir_all(dir) {
+            // Those of its ancestors made before the failure go too (the leaf failed).
+            remove_created(dir.parent().unwrap_or(dir), created.as_deref());
+            return Err(DirRefused::Create { dir: shown, source });
+        }
         let lock = dir.join(LOCK);
         let held = match acquire(&lock, &shown) {
             Ok(held) => held,
             Err(e) => {
-                if !existed {
-                    let _ = std::fs::remove_dir(dir);
-                }
+                remove_created(dir, created.as_deref());
                 return Err(e);
             }
         };
+        hold(held.as_raw_fd());
         let mut taken = OutputDir {
             dir: dir.to_path_buf(),
             lock,
             held,
-            created: !existed,
+            created: created.clone(),
             earlier: None,
             foreign: Vec::new(),
         };
@@ -202,9 +207,7 @@ impl OutputDir {
             }
             Err(e) => {
                 drop(taken);
-                if !existed {
-                    let _ = std::fs::remove_dir(dir);
-                }
+                remove_created(dir, created.as_deref());
                 Err(e)
             }
         }
@@ -244,8 +247,60 @@ impl OutputDir {
     }
 }
 
+/// The lock files this process holds, by descriptor (-1: a free slot). A child forked
+/// while a run holds one (the Python package's `multiprocessing`) would otherwise share
+/// its lock, and keep the directory locked after the run ended however it ended: the
+/// child closes its copies as it starts ([`close_held_in_child`]), which leaves the
+/// parent's lock as it is.
+static HELD: [AtomicI32; 64] = [const { AtomicI32::new(-1) }; 64];
+
+/// Installs [`close_held_in_child`] once.
+static AT_FORK: Once = Once::new();
+
+/// Note `fd` as a held lock (beyond 64 at once, a forked child keeps the rest).
+fn hold(fd: RawFd) {
+    AT_FORK.call_once(|| {
+        // SAFETY: registers a plain function, which only closes descriptors (safe to
+        // call in a forked child).
+        unsafe { libc::pthread_atfork(None, None, Some(close_held_in_child)) };
+    });
+    for slot in &HELD {
+        if slot
+            .compare_exchange(-1, fd, Ordering::SeqCst, Ordering::SeqCst)
+            .is_ok()
+        {
+            return;
+        }
+    }
+}
+
+/// `fd` is no longer a held lock.
+fn release(fd: RawFd) {
+    for slot in &HELD {
+        if slot
+            .compare_exchange(fd, -1, Ordering::SeqCst, Ordering::SeqCst)
+            .is_ok()
+        {
+            return;
+        }
+    }
+}
+
+/// In a forked child: close the inherited descriptors of the locks the parent holds.
+extern "C" fn close_held_in_child() {
+    for slot in &HELD {
+        let fd = slot.swap(-1, Ordering::SeqCst);
+        if fd >= 0 {
+            // SAFETY: closing a descriptor is async-signal-safe; the child's copy of the
+            // value that owns it is never dropped (its thread is not in the child).
+            unsafe { libc::close(fd) };
+        }
+    }
+}
+
 impl Drop for OutputDir {
     fn drop(&mut self) {
+        release(self.held.as_raw_fd());
         // Only the owner removes the lock file, and only while it is the file locked
         // (its inode), never one that another run made after it.
         if same_file(&self.held, &self.lock) {
@@ -504,6 +559,31 @@ fn named_by_older_summary(summary: &serde_json::Value, names: &[String]) -> Vec<
         .collect()
 }
 
+/// The topmost of `dir` and its ancestors that does not exist (`dir` does not).
+fn topmost_missing(dir: &Path) -> PathBuf {
+    let mut top = dir.to_path_buf();
+    while let Some(parent) = top.parent() {
+        if parent.as_os_str().is_empty() || parent.exists() {
+            break;
+        }
+        top = parent.to_path_buf();
+    }
+    top
+}
+
+/// Remove the directories a refused run created: `dir` and its ancestors up to `top`,
+/// each only if empty.
+fn remove_created(dir: &Path, top: Option<&Path>) {
+    let Some(top) = top else { return };
+    let mut at = Some(dir);
+    while let Some(d) = at.filter(|d| d.starts_with(top)) {
+        if std::fs::remove_dir(d).is_err() {
+            return;
+        }
+        at = d.parent();
+    }
+}
+
 /// Take every output directory (for runs of `kind`, each writing the files `planned` of
 /// its index); on a failure release the ones taken and remove the ones this call
 /// created, so that bad input leaves nothing behind.
@@ -519,11 +599,9 @@ pub fn prepare_dirs(
             Ok(t) => taken.push(t),
             Err(refused) => {
                 for t in taken.into_iter().rev() {
-                    let (dir, created) = (t.dir.clone(), t.created);
+                    let (dir, created) = (t.dir.clone(), t.created.clone());
                     drop(t);
-                    if created {
-                        let _ = std::fs::remove_dir(dir);
-                    }
+                    remove_created(&dir, created.as_deref());
                 }
                 return Err(refused.into());
             }

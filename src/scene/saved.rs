@@ -41,7 +41,7 @@ pub enum SavedPointProblem {
         names: Vec<String>,
     },
     /// The branch has no point of that index.
-    #[error("branch {branch} has {points} points; --point {index} is not one of 0 ..= {}", points.saturating_sub(1))]
+    #[error("branch {branch} has {points} points; point {index} is not one of 0 ..= {}", points.saturating_sub(1))]
     NoPoint {
         /// The branch.
         branch: String,
@@ -51,7 +51,7 @@ pub enum SavedPointProblem {
         index: usize,
     },
     /// The point has bending (not taken as a start yet).
-    #[error("point {index} of branch {branch} has kappa_b = {kappa_b}: starting from a point with bending is not supported yet; give its groups with --set kappa_b=VALUE instead")]
+    #[error("point {index} of branch {branch} has kappa_b = {kappa_b}: starting from a point with bending is not supported yet; give its groups, kappa_b among them, without the point instead")]
     Bending {
         /// The point.
         index: usize,

@@ -482,3 +482,30 @@ fn saved_points_are_read_without_holding_the_summary() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("not a summary.json of cellad-cont"));
 }
+
+/// Groups so extreme that a point's observables overflow (a gap of 1e-300, where the
+/// binding force 1/h0^5 is not a number; a Debye factor of 1e300): the sweep says what it
+/// found and draws its charts, never panics (plotters refuses a NaN axis range).
+#[test]
+fn observables_that_overflow_are_charted_not_panicked_on() {
+    let dir = tempfile::tempdir().unwrap();
+    for (i, params) in [r#"{"h0": 1e-300}"#, r#"{"kappa": 1e300}"#]
+        .iter()
+        .enumerate()
+    {
+        let scene = dir.path().join(format!("s{i}.json"));
+        std::fs::write(
+            &scene,
+            format!(
+                r#"{{"name": "s{i}", "params": {params}, "branches": [{{"name": "b", "param": "rho_l", "from": 0, "to": 1}}], "curves": ["F_ad", "p_f"]}}"#
+            ),
+        )
+        .unwrap();
+        let out = dir.path().join(format!("out{i}"));
+        let o = common::sweep(&scene, &out).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(matches!(o.status.code(), Some(0 | 1)), "{params}: {err}");
+        assert!(!err.contains("panicked"), "{params}: {err}");
+        assert!(out.join("F_ad.svg").is_file() && out.join("summary.json").is_file());
+    }
+}

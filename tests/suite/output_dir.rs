@@ -39,6 +39,22 @@ fn scene(dir: &Path, marks: &str) -> std::path::PathBuf {
     path
 }
 
+/// A refused run changes nothing: the directories it made on the way to its output
+/// (here: a path whose leaf is too long a name) go again.
+#[test]
+fn a_refused_run_leaves_no_directory_it_made() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = scene(dir.path(), "0.1");
+    let deep = dir.path().join("a").join("b").join("x".repeat(300));
+    let (code, err) = sweep(&s, &deep);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("cannot create output directory"), "{err}");
+    assert_eq!(
+        names(dir.path()),
+        [s.file_name().unwrap().to_str().unwrap()]
+    );
+}
+
 #[test]
 fn root_and_foreign_directories_are_refused_and_left_alone() {
     let dir = tempfile::tempdir().unwrap();

@@ -469,6 +469,11 @@ fn extent(values: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 fn padded(lo: f64, hi: f64) -> Range<f64> {
+    if !(lo.is_finite() && hi.is_finite()) {
+        // No finite value to show (an extreme input's observables overflowed): an
+        // empty axis over [0, 1], not a range the plotting library refuses.
+        return 0.0..1.0;
+    }
     let span = if hi > lo {
         hi - lo
     } else {
