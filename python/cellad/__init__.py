@@ -129,9 +129,12 @@ def _number(key: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise TypeError(f"{key} = {value!r}: a number is needed, not {type(value).__name__}")
     try:
-        return float(value)
+        number = float(value)
     except OverflowError:
-        raise SceneError(f"{key}: a number beyond the range of a double (about 1.8e308)") from None
+        number = math.inf
+    if math.isinf(number) and not (isinstance(value, (float, np.floating)) and np.isinf(value)):
+        raise SceneError(f"{key}: a number beyond the range of a double (about 1.8e308)")
+    return number
 
 
 def _pairs(where: str, values: Mapping[str, Any]) -> List[tuple]:
@@ -460,6 +463,18 @@ class _ProgressLine:
         sys.stderr.flush()
 
 
+def _path(where: str, path: Any) -> str:
+    """A path (str, bytes or path-like) as a str the file system can hold."""
+    if not isinstance(path, (str, bytes, os.PathLike)):
+        raise TypeError(f"{where}: a path, not {type(path).__name__}")
+    text = os.fsdecode(os.fspath(path))
+    try:
+        os.fsencode(text)
+    except UnicodeEncodeError as e:
+        raise SceneError(f"{where}: {text!r} is not a path the file system can hold ({e.reason})") from None
+    return text
+
+
 def _plain(value: Any) -> Any:
     """NumPy scalars and arrays as the JSON data they hold."""
     if isinstance(value, np.bool_):
@@ -509,7 +524,7 @@ def sweep(
             raise SceneError(f"<scene>: {e} (a scene holds finite numbers only)") from None
         file, shown = "<scene>", "scene"
     elif isinstance(scene, (str, bytes, os.PathLike)):
-        path = os.fsdecode(os.fspath(scene))
+        path = _path("scene", scene)
         if path.lstrip().startswith("{") and not os.path.exists(path):
             raise SceneError(
                 "scene: JSON text, where a path or a dict is taken: pass json.loads(text)"
@@ -521,9 +536,7 @@ def sweep(
         raise TypeError(f"scene: a path or a dict, not {type(scene).__name__}")
     if out is None and resume:
         raise SceneError("resume=True continues a run in its output directory: give out=")
-    if out is not None and not isinstance(out, (str, bytes, os.PathLike)):
-        raise TypeError(f"out: a directory's path, not {type(out).__name__}")
-    target = None if out is None else os.fsdecode(os.fspath(out))
+    target = None if out is None else _path("out", out)
     counter = _cellad.prepare(text, file)
     name = json.loads(text).get("name", file)  # (the scene was checked: it parses)
     line = _ProgressLine(str(name), counter) if progress else None

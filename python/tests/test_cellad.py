@@ -475,6 +475,12 @@ def test_scene_files_are_read_as_the_command_line_reads_them():
     assert cellad.sweep(longdouble).summary == cellad.sweep(scene).summary
     with pytest.raises(cellad.SceneError, match="beyond the range of a double"):
         cellad.solve(rho_l=10**400)
+    with pytest.raises(cellad.SceneError, match="beyond the range of a double"):
+        cellad.solve(rho_l=np.longdouble("1e400"))
+    # A str no file system holds (a lone surrogate): said, not panicked on.
+    for kwargs in [{"scene": "/tmp/x\ud800.json"}, {"scene": ROOT / "sweeps" / "ligand.json", "out": "/tmp/o\ud800"}]:
+        with pytest.raises(cellad.SceneError, match="not a path the file system can hold"):
+            cellad.sweep(**kwargs)
     point = json.loads((ROOT / "output" / "ligand" / "summary.json").read_text())["branches"][0]["points"][3]
     with pytest.raises(cellad.SceneError, match="not a finite number"):
         cellad.solve(start=dict(point, phi_s=float("nan")))

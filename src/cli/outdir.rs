@@ -152,8 +152,9 @@ pub struct OutputDir {
     pub lock: PathBuf,
     /// The lock file, held locked while this value lives.
     held: File,
-    /// The topmost directory this run created on the way to it (none: it existed).
-    created: Option<PathBuf>,
+    /// The directories this run created on the way to it, outermost first (none: it
+    /// existed).
+    created: Vec<PathBuf>,
     /// The files of an earlier run of the same kind that it recorded as its own (none
     /// where the directory held no earlier output).
     earlier: Option<Vec<String>>,
@@ -171,21 +172,18 @@ impl OutputDir {
         if dir.canonicalize().is_ok_and(|c| c.parent().is_none()) {
             return Err(DirRefused::Root { dir: shown });
         }
-        let existed = dir.exists();
-        let created = (!existed).then(|| topmost_missing(dir));
-        if existed && !dir.is_dir() {
+        if dir.exists() && !dir.is_dir() {
             return Err(DirRefused::NotADirectory { dir: shown });
         }
-        if let Err(source) = std::fs::create_dir_all(dir) {
-            // Those of its ancestors made before the failure go too (the leaf failed).
-            remove_created(dir.parent().unwrap_or(dir), created.as_deref());
-            return Err(DirRefused::Create { dir: shown, source });
-        }
+        let created = create_dirs(dir).map_err(|source| DirRefused::Create {
+            dir: shown.clone(),
+            source,
+        })?;
         let lock = dir.join(LOCK);
         let held = match acquire(&lock, &shown) {
             Ok(held) => held,
             Err(e) => {
-                remove_created(dir, created.as_deref());
+                remove_made(&created);
                 return Err(e);
             }
         };
@@ -207,7 +205,7 @@ impl OutputDir {
             }
             Err(e) => {
                 drop(taken);
-                remove_created(dir, created.as_deref());
+                remove_made(&created);
                 Err(e)
             }
         }
@@ -559,28 +557,51 @@ fn named_by_older_summary(summary: &serde_json::Value, names: &[String]) -> Vec<
         .collect()
 }
 
-/// The topmost of `dir` and its ancestors that does not exist (`dir` does not).
-fn topmost_missing(dir: &Path) -> PathBuf {
-    let mut top = dir.to_path_buf();
-    while let Some(parent) = top.parent() {
-        if parent.as_os_str().is_empty() || parent.exists() {
-            break;
+/// Create `dir` and its missing ancestors, one at a time: the directories this call
+/// made, outermost first (exactly those its `mkdir` made, whatever `..` or links the
+/// path holds). An ancestor that vanishes meanwhile (another run, refused, removing what
+/// it made) is made again.
+fn create_dirs(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+    let mut along: Vec<&Path> = dir
+        .ancestors()
+        .filter(|a| !a.as_os_str().is_empty())
+        .collect();
+    along.reverse();
+    let mut made = Vec::new();
+    let mut tries = 0;
+    let mut k = 0;
+    while let Some(a) = along.get(k) {
+        match std::fs::create_dir(a) {
+            Ok(()) if !made.iter().any(|m| m == a) => made.push(a.to_path_buf()),
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && a.is_dir() => {}
+            // A parent gone, or this one gone as it was found: made again from the top.
+            Err(e)
+                if tries < 8
+                    && (e.kind() == std::io::ErrorKind::NotFound
+                        || (e.kind() == std::io::ErrorKind::AlreadyExists && !a.exists())) =>
+            {
+                tries += 1;
+                k = 0;
+                continue;
+            }
+            Err(e) => {
+                remove_made(&made);
+                return Err(e);
+            }
         }
-        top = parent.to_path_buf();
+        k += 1;
     }
-    top
+    Ok(made)
 }
 
-/// Remove the directories a refused run created: `dir` and its ancestors up to `top`,
-/// each only if empty.
-fn remove_created(dir: &Path, top: Option<&Path>) {
-    let Some(top) = top else { return };
-    let mut at = Some(dir);
-    while let Some(d) = at.filter(|d| d.starts_with(top)) {
+/// Remove the directories a refused run made (`made`, outermost first), innermost first,
+/// each only while empty.
+fn remove_made(made: &[PathBuf]) {
+    for d in made.iter().rev() {
         if std::fs::remove_dir(d).is_err() {
             return;
         }
-        at = d.parent();
     }
 }
 
@@ -599,9 +620,9 @@ pub fn prepare_dirs(
             Ok(t) => taken.push(t),
             Err(refused) => {
                 for t in taken.into_iter().rev() {
-                    let (dir, created) = (t.dir.clone(), t.created.clone());
+                    let created = t.created.clone();
                     drop(t);
-                    remove_created(&dir, created.as_deref());
+                    remove_made(&created);
                 }
                 return Err(refused.into());
             }

@@ -479,7 +479,12 @@ fn padded(lo: f64, hi: f64) -> Range<f64> {
     } else {
         lo.abs().max(1e-12)
     };
-    (lo - 0.06 * span)..(hi + 0.06 * span)
+    let (start, end) = (lo - 0.06 * span, hi + 0.06 * span);
+    if !(start.is_finite() && end.is_finite()) {
+        // Values near the largest double: the padding itself would overflow.
+        return lo..hi.max(lo.next_up());
+    }
+    start..end
 }
 
 type Svg<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
