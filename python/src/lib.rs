@@ -261,21 +261,6 @@ fn prepare(text: &str, file: &str) -> PyResult<Progress> {
     })
 }
 
-/// A [`Progress`] borrowed for a durable sweep's observer.
-struct Borrowed<'a>(&'a Progress);
-
-impl cellad::run::Progress for Borrowed<'_> {
-    fn point(&self, index: usize, value: f64) {
-        self.0.point(index, value)
-    }
-    fn finish(&self, index: usize, result: &cellad::results::BranchResult) {
-        self.0.finish(index, result)
-    }
-    fn stopped(&self) -> bool {
-        self.0.stopped()
-    }
-}
-
 /// Run one scene (its JSON text; `file` names it in messages), reporting to `progress`:
 /// its summary.json, and the notes and warnings of the run. Without `out` nothing is
 /// written. With `out` the run is the command line's durable sweep into that directory
@@ -332,9 +317,8 @@ fn durable(
 ) -> PyResult<(String, Vec<String>)> {
     let notes = std::sync::Mutex::new(Vec::new());
     let note = |line: &str| notes.lock().expect("notes").push(line.to_string());
-    let observer = |_: &[cellad::plan::Job]| -> Box<dyn cellad::run::Progress + '_> {
-        Box::new(Borrowed(progress))
-    };
+    let observer =
+        |_: &[cellad::plan::Job]| -> Box<dyn cellad::run::Progress + '_> { Box::new(progress) };
     let report = durable_sweep(DurableSweep {
         scenes: vec![(PathBuf::from(file), scene)],
         out: Some(dir),

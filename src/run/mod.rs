@@ -38,6 +38,20 @@ pub trait Progress: Sync {
     }
 }
 
+/// A borrowed observer observes as the one it borrows (a caller keeps its own and hands a
+/// run a reference, boxed where the run wants to own one).
+impl<P: Progress + ?Sized> Progress for &P {
+    fn point(&self, index: usize, value: f64) {
+        (**self).point(index, value)
+    }
+    fn finish(&self, index: usize, result: &BranchResult) {
+        (**self).finish(index, result)
+    }
+    fn stopped(&self) -> bool {
+        (**self).stopped()
+    }
+}
+
 /// The failure of a job a stopped run did not begin.
 pub const NOT_BEGUN: &str = "the run was stopped before this job began";
 

@@ -88,7 +88,7 @@ fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
 fn durable(out: &Path, resume: bool, progress: &dyn Progress) -> Result<String, CliError> {
     let path = shipped("kink-map");
     let scene = cellad::scene::load(&path).unwrap();
-    let observer = |_: &[Job]| -> Box<dyn Progress + '_> { Box::new(Borrowed(progress)) };
+    let observer = |_: &[Job]| -> Box<dyn Progress + '_> { Box::new(progress) };
     let notes = Mutex::new(Vec::new());
     let note = |line: &str| notes.lock().unwrap().push(line.to_string());
     durable_sweep(DurableSweep {
@@ -102,19 +102,6 @@ fn durable(out: &Path, resume: bool, progress: &dyn Progress) -> Result<String, 
         note: &note,
     })
     .map(|report| report.summaries.concat())
-}
-
-struct Borrowed<'a>(&'a dyn Progress);
-impl Progress for Borrowed<'_> {
-    fn point(&self, i: usize, v: f64) {
-        self.0.point(i, v)
-    }
-    fn finish(&self, i: usize, r: &BranchResult) {
-        self.0.finish(i, r)
-    }
-    fn stopped(&self) -> bool {
-        self.0.stopped()
-    }
 }
 
 #[test]
